@@ -1,0 +1,105 @@
+"""Absolute pose error (ATE): associate, align, then the error of each matched pose.
+
+With E_i = inv(Q_i) P_i (Q reference, P aligned estimate):
+- ``trans``: |t(E_i)| = |p_i - q_i| in metres;
+- ``rot``: the rotation angle of E_i in degrees;
+- ``full``: ||E_i - I||_F (unitless) = sqrt(8 |vec(q_E)|^2 + |p_i - q_i|^2), evo's ``full``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .align import Alignment, align
+from .associate import SyncInfo, SyncOptions, synchronize
+from .errors import SlamevalError
+from .rotations import quat_angle, quat_conjugate, quat_multiply
+from .stats import ErrorStats, error_stats
+from .trajectory import Trajectory
+
+RELATIONS = ("trans", "rot", "full")
+UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
+RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose"}
+
+
+@dataclass(frozen=True)
+class ApeResult:
+    """Errors of matched poses with their statistics, the alignment and the association.
+
+    ``path_length`` (m) is the reference's over the matched poses; ``rmse_pct`` the trans RMSE
+    as a percentage of it (None for other relations)."""
+
+    relation: str
+    unit: str
+    alignment: Alignment
+    sync: SyncInfo
+    stats: ErrorStats
+    errors: np.ndarray
+    ref: Trajectory
+    est_aligned: Trajectory
+    path_length: float
+    rmse_pct: float | None
+
+    metric = "ape"
+
+    @property
+    def stamps_ns(self) -> np.ndarray | None:
+        return self.ref.stamps_ns
+
+    def to_dict(self) -> dict:
+        return {
+            "metric": self.metric,
+            "relation": self.relation,
+            "unit": self.unit,
+            "alignment": self.alignment.to_dict(),
+            "sync": self.sync.to_dict(),
+            "stats": self.stats.to_dict(),
+            "path_length": self.path_length,
+            "rmse_pct": self.rmse_pct,
+        }
+
+
+def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
+    """Per-pose error of matched, aligned poses under ``relation`` (trans m, rot deg, full)."""
+    if relation not in RELATIONS:
+        raise SlamevalError(f"unknown relation {relation!r}; choose one of {', '.join(RELATIONS)}")
+    dp = np.linalg.norm(est.positions - ref.positions, axis=1)
+    if relation == "trans":
+        return dp
+    why = "--relation " + relation
+    qe = quat_multiply(quat_conjugate(ref.require_orientations(why)), est.require_orientations(why))
+    if relation == "rot":
+        return np.degrees(quat_angle(qe))
+    v2 = np.einsum("ij,ij->i", qe[:, :3], qe[:, :3]) / np.einsum("ij,ij->i", qe, qe)
+    return np.sqrt(8.0 * v2 + dp * dp)
+
+
+def ape(
+    ref: Trajectory,
+    est: Trajectory,
+    *,
+    relation: str = "trans",
+    align_method: str = "none",
+    align_first: int | None = None,
+    sync: SyncOptions = SyncOptions(),
+) -> ApeResult:
+    """Absolute pose error of ``est`` against ``ref``.
+
+    Poses are paired by ``sync``, the estimate is aligned by ``align_method`` (estimated from
+    the first ``align_first`` pairs, all when None), then each pair's error is measured.
+    """
+    if relation not in RELATIONS:
+        raise SlamevalError(f"unknown relation {relation!r}; choose one of {', '.join(RELATIONS)}")
+    if relation != "trans":
+        ref.require_orientations("--relation " + relation)
+        est.require_orientations("--relation " + relation)
+    ref_m, est_m, info = synchronize(ref, est, sync)
+    alignment = align(align_method, ref_m, est_m, align_first)
+    est_a = alignment.apply(est_m)
+    errors = pose_errors(ref_m, est_a, relation)
+    stats = error_stats(errors)
+    length = ref_m.path_length()
+    pct = 100.0 * stats.rmse / length if relation == "trans" and length > 0 else None
+    return ApeResult(relation, UNITS[relation], alignment, info, stats, errors, ref_m, est_a, length, pct)

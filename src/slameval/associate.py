@@ -1,0 +1,269 @@
+"""Time association: which estimate pose goes with which reference pose.
+
+All stamps are int64 nanoseconds and all arithmetic on them is exact. Every function works
+on sorted stamp arrays with ``searchsorted``; none scans pairs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SlamevalError
+from .rotations import quat_slerp
+from .timestamps import ns_to_float_seconds, seconds_to_ns
+
+# Decisions closer than this to a tie or to max_dt are taken as evo takes them, comparing
+# float64 seconds (whose rounding at ~1e9 s is ~240 ns), so that the same pairs form.
+FLOAT_AMBIGUITY_NS = 2000
+from .trajectory import Trajectory
+
+
+def associate_nearest(
+    ref_ns: np.ndarray, est_ns: np.ndarray, max_dt_ns: int, offset_ns: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """evo's pairs: each pose of the trajectory with fewer poses (the estimate when both have
+    as many) takes the pose of the other whose stamp is nearest, if |dt| <= max_dt.
+
+    ``offset_ns`` is added to the estimate stamps. A tie goes to the earlier stamp; among
+    equal stamps the candidate below is the last of them and the one above the first. A pose
+    of the longer trajectory may serve twice. Ties and |dt| = max_dt to within 2 us are
+    decided in float64 seconds, as evo does, so that the same pairs form.
+    Returns (ref_index, est_index), int64.
+    """
+    est_ns = est_ns + offset_ns
+    ref_is_short = len(ref_ns) < len(est_ns)
+    short, long_ = (ref_ns, est_ns) if ref_is_short else (est_ns, ref_ns)
+    short_idx, long_idx = _nearest(short, long_, max_dt_ns)
+    return (short_idx, long_idx) if ref_is_short else (long_idx, short_idx)
+
+
+def _nearest(short: np.ndarray, long_: np.ndarray, max_dt_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    if len(long_) == 0 or len(short) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    above = np.searchsorted(long_, short, side="right")
+    above_c = np.minimum(above, len(long_) - 1)
+    below_c = np.maximum(above - 1, 0)
+    d_above = np.where(above < len(long_), long_[above_c] - short, np.iinfo(np.int64).max)
+    d_below = np.where(above > 0, short - long_[below_c], np.iinfo(np.int64).max)
+    take_above = d_above < d_below
+    d_best = np.where(take_above, d_above, d_below)
+    ok = d_best <= max_dt_ns
+    near_tie = np.abs(d_above - d_below) <= FLOAT_AMBIGUITY_NS
+    near_limit = np.abs(d_best - max_dt_ns) <= FLOAT_AMBIGUITY_NS
+    amb = np.flatnonzero((near_tie | near_limit) & (above > 0) & (above < len(long_)))
+    if amb.size:
+        s = ns_to_float_seconds(short[amb])
+        fa = ns_to_float_seconds(long_[above_c[amb]]) - s
+        fb = s - ns_to_float_seconds(long_[below_c[amb]])
+        limit = max_dt_ns / 1e9
+        take_above[amb] = (fa <= limit) & (fa < fb)
+        ok[amb] = take_above[amb] | ((fb <= limit) & (fb <= fa))
+    best = np.where(take_above, above_c, below_c)
+    return np.flatnonzero(ok).astype(np.int64), best[ok].astype(np.int64)
+
+
+def associate_one_to_one(
+    ref_ns: np.ndarray, est_ns: np.ndarray, max_dt_ns: int, offset_ns: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The TUM benchmark's (and rpg's) greedy one-to-one matching.
+
+    Candidates are all pairs with |t_ref - (t_est + offset)| < max_dt (strict); taken in order
+    of (|dt|, ref index, est index), each pose at most once. Computed by rounds of locally
+    dominant candidates, which gives exactly the greedy result. Returns pairs sorted by ref.
+    """
+    est_ns = est_ns + offset_ns
+    lo = np.searchsorted(ref_ns, est_ns - max_dt_ns, side="right")
+    hi = np.searchsorted(ref_ns, est_ns + max_dt_ns, side="left")
+    counts = np.maximum(hi - lo, 0)
+    ei = np.repeat(np.arange(len(est_ns), dtype=np.int64), counts)
+    starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+    ri = (np.arange(counts.sum(), dtype=np.int64) + starts).astype(np.int64)
+    dt = np.abs(ref_ns[ri] - est_ns[ei])
+    order = np.lexsort((ei, ri, dt))
+    ri, ei = ri[order], ei[order]
+    rank = np.arange(len(ri))
+    out_r, out_e = [], []
+    while len(ri):
+        best_r = np.full(len(ref_ns), len(ri), dtype=np.int64)
+        best_e = np.full(len(est_ns), len(ri), dtype=np.int64)
+        np.minimum.at(best_r, ri, rank)
+        np.minimum.at(best_e, ei, rank)
+        take = (best_r[ri] == rank) & (best_e[ei] == rank)
+        out_r.append(ri[take])
+        out_e.append(ei[take])
+        used_r = np.zeros(len(ref_ns), dtype=bool)
+        used_e = np.zeros(len(est_ns), dtype=bool)
+        used_r[ri[take]] = True
+        used_e[ei[take]] = True
+        keep = ~(used_r[ri] | used_e[ei])
+        ri, ei = ri[keep], ei[keep]
+        rank = np.arange(len(ri))
+    r = np.concatenate(out_r) if out_r else np.zeros(0, dtype=np.int64)
+    e = np.concatenate(out_e) if out_e else np.zeros(0, dtype=np.int64)
+    order = np.argsort(r, kind="stable")
+    return r[order], e[order]
+
+
+def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | None = None):
+    """Poses of ``traj`` at ``stamps_ns``: linear in position, slerp in rotation.
+
+    Stamps before the first or after the last pose take that end pose (never extrapolated).
+    Returns (trajectory at the kept stamps, kept mask); a stamp whose bracketing poses are
+    more than ``max_gap_ns`` apart is not kept.
+    """
+    s = traj.stamps_ns
+    n = len(traj)
+    if n < 2:
+        raise SlamevalError(f"cannot interpolate {traj.name or 'a trajectory'}: it has {n} pose(s)")
+    nxt = np.clip(np.searchsorted(s, stamps_ns, side="left"), 1, n - 1)
+    prv = nxt - 1
+    gap = s[nxt] - s[prv]
+    # the fraction as evo computes it, from float64 seconds, so that its numbers are reproduced
+    t, t0, t1 = (ns_to_float_seconds(x) for x in (stamps_ns, s[prv], s[nxt]))
+    frac = np.where(gap > 0, (t - t0) / np.where(gap > 0, t1 - t0, 1.0), 0.0)
+    frac = np.clip(frac, 0.0, 1.0)
+    keep = np.ones(len(stamps_ns), dtype=bool)
+    if max_gap_ns is not None:
+        inside = (stamps_ns > s[0]) & (stamps_ns < s[-1])
+        keep = ~inside | (gap <= max_gap_ns) | (frac == 0.0) | (frac == 1.0)
+    prv, nxt, frac = prv[keep], nxt[keep], frac[keep]
+    p = traj.positions[prv] + frac[:, None] * (traj.positions[nxt] - traj.positions[prv])
+    q = None
+    if traj.orientations_xyzw is not None:
+        q = quat_slerp(traj.orientations_xyzw[prv], traj.orientations_xyzw[nxt], frac)
+    return Trajectory(p, q, stamps_ns[keep], traj.name), keep
+
+
+@dataclass(frozen=True)
+class SyncOptions:
+    """How poses are paired: ``method`` 'nearest' or 'interpolate', ``max_dt`` and ``offset``
+    in seconds (the offset is added to the estimate's stamps), ``one_to_one`` for the TUM
+    script's greedy matching, ``max_gap`` (s) the longest interval interpolation may bridge,
+    ``t_start`` / ``t_end`` (s, reference clock) a window."""
+
+    method: str = "nearest"
+    max_dt: float = 0.01
+    offset: float = 0.0
+    one_to_one: bool = False
+    max_gap: float | None = None
+    t_start: float | None = None
+    t_end: float | None = None
+
+
+@dataclass(frozen=True)
+class SyncInfo:
+    """What association did: method, options, how many pairs, and |dt| statistics (s)."""
+
+    method: str
+    max_dt: float | None
+    offset: float
+    n_matched: int
+    n_ref: int
+    n_est: int
+    dt_mean: float | None = None
+    dt_max: float | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "method": self.method,
+            "max_dt": self.max_dt,
+            "offset": self.offset,
+            "n_matched": self.n_matched,
+            "n_ref": self.n_ref,
+            "n_est": self.n_est,
+            "dt_mean": self.dt_mean,
+            "dt_max": self.dt_max,
+        }
+
+
+def synchronize(
+    ref: Trajectory, est: Trajectory, options: SyncOptions = SyncOptions()
+) -> tuple[Trajectory, Trajectory, SyncInfo]:
+    """Matched copies (ref_i, est_i) of equal length, and what was done.
+
+    Trajectories without stamps (KITTI) are paired by index and must have equal lengths.
+    """
+    if not ref.has_stamps or not est.has_stamps:
+        if ref.has_stamps != est.has_stamps:
+            missing = est.name if ref.has_stamps else ref.name
+            raise SlamevalError(
+                f"{missing or 'one trajectory'} has no timestamps and the other has; give its "
+                "times file (--ref-times / --est-times) or use two index-matched KITTI files"
+            )
+        if len(ref) != len(est):
+            raise SlamevalError(
+                f"KITTI files are matched by index but have {len(ref)} (reference) and "
+                f"{len(est)} (estimate) poses; the counts must be equal (or give --ref-times / "
+                "--est-times)"
+            )
+        return ref, est, SyncInfo("index", None, 0.0, len(ref), len(ref), len(est))
+    offset_ns = seconds_to_ns(options.offset)
+    max_dt_ns = seconds_to_ns(options.max_dt)
+    ref_w, est_w = _window(ref, est, options, offset_ns)
+    if options.one_to_one:
+        ri, ei = associate_one_to_one(ref_w.stamps_ns, est_w.stamps_ns, max_dt_ns, offset_ns)
+        method = "nearest-one-to-one"
+    else:
+        ri, ei = associate_nearest(ref_w.stamps_ns, est_w.stamps_ns, max_dt_ns, offset_ns)
+        method = "nearest"
+    if len(ri) == 0:
+        raise SlamevalError(_no_match_message(ref_w, est_w, options))
+    dt = np.abs(est_w.stamps_ns[ei] + offset_ns - ref_w.stamps_ns[ri]) / 1e9
+    ref_m, est_m = ref_w.subset(ri), est_w.subset(ei)
+    if options.method == "interpolate":
+        method = "interpolate"
+        max_gap_ns = None if options.max_gap is None else seconds_to_ns(options.max_gap)
+        if len(ref_w) >= len(est_w):  # resample the denser reference at the estimate's stamps
+            ref_m, keep = interpolate_at(ref_w, est_m.stamps_ns + offset_ns, max_gap_ns)
+            est_m = est_m.subset(keep)
+        else:
+            est_m, keep = interpolate_at(est_w, ref_m.stamps_ns - offset_ns, max_gap_ns)
+            ref_m = ref_m.subset(keep)
+        dt = dt[keep]
+        if len(ref_m) == 0:
+            raise SlamevalError("no pose could be interpolated: every gap exceeds --max-gap")
+    elif options.method != "nearest":
+        raise SlamevalError(f"unknown sync method {options.method!r}; use nearest or interpolate")
+    info = SyncInfo(
+        method, options.max_dt, options.offset, len(ref_m), len(ref), len(est),
+        float(dt.mean()), float(dt.max()),
+    )
+    return ref_m, est_m, info
+
+
+def _window(ref: Trajectory, est: Trajectory, options: SyncOptions, offset_ns: int):
+    if options.t_start is None and options.t_end is None:
+        return ref, est
+    lo = -np.iinfo(np.int64).max if options.t_start is None else seconds_to_ns(options.t_start)
+    hi = np.iinfo(np.int64).max if options.t_end is None else seconds_to_ns(options.t_end)
+    rs, es = ref.stamps_ns, est.stamps_ns + offset_ns
+    ref_w = ref.subset((rs >= lo) & (rs <= hi))
+    est_w = est.subset((es >= lo) & (es <= hi))
+    if len(ref_w) == 0 or len(est_w) == 0:
+        raise SlamevalError(
+            f"the window --t-start/--t-end leaves no pose of the "
+            f"{'reference' if len(ref_w) == 0 else 'estimate'} ({_range(ref if len(ref_w) == 0 else est)})"
+        )
+    return ref_w, est_w
+
+
+def _range(t: Trajectory) -> str:
+    return f"{t.stamps_ns[0] / 1e9:.6f} .. {t.stamps_ns[-1] / 1e9:.6f} s"
+
+
+def _no_match_message(ref: Trajectory, est: Trajectory, options: SyncOptions) -> str:
+    r0, r1 = ref.stamps_ns[0] / 1e9, ref.stamps_ns[-1] / 1e9
+    e0, e1 = (est.stamps_ns[0] / 1e9 + options.offset), (est.stamps_ns[-1] / 1e9 + options.offset)
+    msg = (
+        f"no pose pairs within --max-dt {options.max_dt} s: reference {r0:.6f} .. {r1:.6f} s, "
+        f"estimate {e0:.6f} .. {e1:.6f} s (offset {options.offset} s)"
+    )
+    big, small = max(abs(r0), abs(e0)), max(min(abs(r0), abs(e0)), 1e-300)
+    if big / small > 1e5:
+        return msg + "; one file's stamps look like nanoseconds or frame indices, the other's like seconds"
+    if e1 < r0 or e0 > r1:
+        return msg + "; the time ranges do not overlap: different clocks? try --offset"
+    return msg + "; the ranges overlap but no stamps are close: try a larger --max-dt or --offset"

@@ -1,0 +1,80 @@
+"""The ``slameval`` command line: subcommands, one-line errors, exit status.
+
+Exit status: 0 success, 1 a regression gate failed, 2 bad input or usage. Each subcommand is a
+module of this package with ``add_parser(subparsers)`` and ``run(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import warnings
+
+from ..errors import SlamevalError, SlamevalWarning
+
+COMMANDS = {
+    "ape": "absolute pose error (ATE)",
+    "demo": "evaluate a built-in synthetic example",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, like every other error
+        raise SlamevalError(f"{message} (see: {self.prog} --help)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = _Parser(prog="slameval", description="Trajectory accuracy: ATE, RPE, KITTI, relative errors.")
+    parser.add_argument("--version", action="version", version=f"slameval {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, help_text in COMMANDS.items():
+        module = importlib.import_module(f".{name}", __name__)
+        module.add_parser(sub.add_parser(name, help=help_text, description=help_text))
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, SlamevalWarning):
+        print(f"slameval: warning: {message}", file=sys.stderr)
+    else:
+        print(f"slameval: warning: {category.__name__}: {message}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    warnings.showwarning = _show_warning
+    if "--quiet" in argv or "-q" in argv:
+        warnings.simplefilter("ignore", SlamevalWarning)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not args.command:
+            parser.print_help()
+            return 2
+        module = importlib.import_module(f".{args.command}", __name__)
+        return int(module.run(args) or 0)
+    except SlamevalError as e:
+        print(f"slameval: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("slameval: error: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as e:  # a bug: still one line, the traceback on request
+        if os.environ.get("SLAMEVAL_DEBUG"):
+            raise
+        print(
+            f"slameval: error: internal error {type(e).__name__}: {e} "
+            "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""``slameval ape REF EST [EST ...]``: absolute pose error."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..ape import RELATION_TITLES, RELATIONS, ApeResult, ape
+from ..formats.write import atomic_write
+from ..timestamps import ns_to_seconds_text
+from . import common
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
+    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
+    p.add_argument("--relation", choices=RELATIONS, default="trans",
+                   help="trans (m, default), rot (deg) or full (unitless)")
+    common.add_input_options(p)
+    common.add_sync_options(p)
+    common.add_align_options(p)
+    common.add_output_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    ref, ref_info = common.load(args.ref, args.ref_format, args.ref_times, args)
+    sync = common.sync_options(args)
+    results = []
+    for path in args.est:
+        est, est_info = common.load(path, args.est_format, args.est_times, args)
+        res = ape(ref, est, relation=args.relation, align_method=args.align,
+                  align_first=args.align_first, sync=sync)
+        results.append((res, est_info))
+    if args.save_errors:
+        for i, (res, info) in enumerate(results):
+            save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
+    if args.json:
+        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+        common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})
+    else:
+        print(render(results, ref_info))
+    return 0
+
+
+def save_errors(path: str, res: ApeResult) -> None:
+    stamps = res.ref.stamps_ns
+    stamp_text = ns_to_seconds_text(stamps) if stamps is not None else [str(i) for i in range(len(res.errors))]
+    rows = [f"{s},{e!r}" for s, e in zip(stamp_text, res.errors.tolist())]
+    col = "stamp_s" if stamps is not None else "index"
+    atomic_write(path, f"{col},ape_{res.relation}_{res.unit}\n" + "\n".join(rows) + "\n")
+
+
+def describe_alignment(res: ApeResult) -> str:
+    a = res.alignment
+    if a.method == "none":
+        return "alignment: none (poses compared as given)"
+    r = np.array2string(a.rotation, precision=6, suppress_small=True, separator=" ").replace("\n", "")
+    t = np.array2string(a.translation, precision=6, suppress_small=True, separator=" ")
+    return f"alignment: {a.method} ({a.title}) from {a.n_used} poses: R {r}  t {t} m  s {a.scale:.9g}"
+
+
+def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
+    first = results[0][0]
+    lines = [f"APE {RELATION_TITLES[first.relation]} ({first.unit}), {first.alignment.title}; "
+             f"reference {ref_info['path']} ({ref_info['format']}, {ref_info['n']} poses)"]
+    rows = []
+    for res, info in results:
+        s = res.sync
+        extra = (f"; rmse {res.rmse_pct:.4g} % of the {res.path_length:.4g} m path" if res.rmse_pct is not None else "")
+        sync_txt = (f"{s.method}, {s.n_matched} pairs" if s.method == "index"
+                    else f"{s.method} max-dt {s.max_dt} s offset {s.offset} s: {s.n_matched} pairs "
+                         f"of {s.n_est} estimate poses")
+        lines.append(f"{info['path']}: {sync_txt}{extra}")
+        lines.append("  " + describe_alignment(res))
+        rows.append((info["path"], res.stats.to_dict()))
+    lines.append(common.stats_table(rows, first.unit))
+    return "\n".join(lines)

@@ -1,0 +1,113 @@
+"""Options and input handling shared by the metric subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from ..associate import SyncOptions
+from ..errors import SlamevalError
+from ..formats import read_trajectory
+from ..trajectory import Trajectory
+
+ALL_FORMATS = ("tum", "kitti", "euroc")
+
+
+def add_input_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("input")
+    g.add_argument("--ref-format", choices=ALL_FORMATS, help="reference format (default: detected)")
+    g.add_argument("--est-format", choices=ALL_FORMATS, help="estimate format (default: detected)")
+    g.add_argument("--ref-times", metavar="FILE", help="KITTI times file for the reference")
+    g.add_argument("--est-times", metavar="FILE", help="KITTI times file for the estimate(s)")
+    g.add_argument("--drop-duplicates", action="store_true",
+                   help="keep only the first pose of a repeated timestamp (default: keep all, as evo)")
+
+
+def add_sync_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("association")
+    g.add_argument("--sync", choices=("nearest", "interpolate"), default="nearest",
+                   help="nearest stamp (default) or the denser trajectory interpolated")
+    g.add_argument("--max-dt", type=float, default=0.01, metavar="S",
+                   help="largest stamp difference of a pair, seconds (default 0.01)")
+    g.add_argument("--offset", type=float, default=0.0, metavar="S",
+                   help="seconds added to the estimate's stamps (default 0)")
+    g.add_argument("--one-to-one", action="store_true",
+                   help="greedy one-to-one matching with strict |dt| < max-dt (TUM / rpg scripts)")
+    g.add_argument("--max-gap", type=float, metavar="S",
+                   help="with --sync interpolate: longest interval to bridge, seconds (default: any)")
+    g.add_argument("--t-start", type=float, metavar="S", help="ignore poses before this time (s)")
+    g.add_argument("--t-end", type=float, metavar="S", help="ignore poses after this time (s)")
+
+
+def add_align_options(p: argparse.ArgumentParser, default: str = "none") -> None:
+    from ..align import ALIGN_METHODS
+
+    g = p.add_argument_group("alignment")
+    g.add_argument("--align", choices=ALIGN_METHODS, default=default,
+                   help=f"how the estimate is aligned to the reference (default {default})")
+    g.add_argument("--align-first", type=int, metavar="N",
+                   help="estimate the alignment from the first N matched poses only")
+
+
+def add_output_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("output")
+    g.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    g.add_argument("--save-errors", metavar="FILE.csv", help="per-pose (or per-pair) errors as CSV")
+    g.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress")
+
+
+def sync_options(args: argparse.Namespace) -> SyncOptions:
+    if args.max_dt is not None and args.max_dt < 0:
+        raise SlamevalError(f"--max-dt must be >= 0, got {args.max_dt}")
+    return SyncOptions(
+        method=args.sync, max_dt=args.max_dt, offset=args.offset, one_to_one=args.one_to_one,
+        max_gap=args.max_gap, t_start=args.t_start, t_end=args.t_end,
+    )
+
+
+def load(path: str, fmt: str | None, times: str | None, args: argparse.Namespace) -> tuple[Trajectory, dict]:
+    """Read one input; returns the trajectory and its description for the JSON output."""
+    from ..formats import detect_format
+
+    fmt = fmt or detect_format(path)
+    traj = read_trajectory(path, fmt, times, drop_duplicates=args.drop_duplicates)
+    return traj, {"path": path, "format": fmt, "n": len(traj)}
+
+
+def emit_json(obj: dict) -> None:
+    json.dump(obj, sys.stdout, indent=1, allow_nan=False, default=_json_default)
+    sys.stdout.write("\n")
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:
+    """Rows of (label, stats dict) as an aligned text table."""
+    keys = ("rmse", "mean", "median", "std", "min", "max")
+    label_w = max([len("estimate")] + [len(r[0]) for r in rows])
+    head = f"{'estimate':<{label_w}}  " + "  ".join(f"{k:>10}" for k in keys) + f"  {'n':>7}"
+    lines = [head]
+    for label, st in rows:
+        lines.append(
+            f"{label:<{label_w}}  " + "  ".join(f"{st[k]:>10.6g}" for k in keys) + f"  {st['n']:>7d}"
+        )
+    return "\n".join(lines) + f"\n(values in {unit})"
+
+
+def errors_path(base: str, index: int, count: int, name: str) -> str:
+    """The --save-errors file for estimate ``index`` of ``count``."""
+    if count == 1:
+        return base
+    stem, ext = os.path.splitext(base)
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in os.path.splitext(name)[0])
+    return f"{stem}_{index + 1}_{safe}{ext or '.csv'}"

@@ -1,0 +1,37 @@
+"""``slameval demo [DIR]``: write a synthetic ground truth / estimate pair and evaluate it."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..ape import ape
+from ..associate import SyncOptions
+from ..formats import write_trajectory
+from ..synthetic import make_pair
+from . import ape as ape_cli
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", nargs="?", default="slameval-demo", metavar="DIR",
+                   help="folder for the example files (default ./slameval-demo)")
+    p.add_argument("--poses", type=int, default=2000, help="estimate poses (default 2000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no warnings")
+
+
+def run(args: argparse.Namespace) -> int:
+    os.makedirs(args.dir, exist_ok=True)
+    ref, est, truth = make_pair(args.poses, seed=args.seed)
+    ref_path = os.path.join(args.dir, "groundtruth.txt")
+    est_path = os.path.join(args.dir, "estimate.txt")
+    write_trajectory(ref_path, ref, "tum")
+    write_trajectory(est_path, est, "tum")
+    print(f"wrote {ref_path} ({len(ref)} poses, 100 Hz) and {est_path} ({len(est)} poses, 20 Hz: "
+          f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a loop-closure jump at "
+          f"{truth.jump_time_s:.0f} s, in a rotated world frame)")
+    print(f"$ slameval ape {ref_path} {est_path} --align se3\n")
+    res = ape(ref, est, align_method="se3", sync=SyncOptions())
+    ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}
+    print(ape_cli.render([(res, {"path": est_path, "format": "tum", "n": len(est)})], ref_info))
+    return 0

@@ -1,0 +1,77 @@
+"""Checks every reader applies: unit quaternions, increasing unique stamps.
+
+Defined behaviour (documented in the README):
+- a quaternion whose norm is off by more than 1e-3 is normalised with a warning; a norm
+  below 1e-6 is an error;
+- stamps that are not increasing are sorted (stable) with a warning;
+- poses that repeat the stamp of the pose before are kept in file order with a warning (this
+  is what evo does, so its numbers are reproduced); with ``drop_duplicates`` only the first
+  pose of each stamp is kept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import SlamevalError, warn
+from ..rotations import quat_normalize
+from ..trajectory import Trajectory
+
+QUAT_NORM_TOL = 1e-3
+
+
+def checked_trajectory(
+    positions: np.ndarray,
+    quats_xyzw: np.ndarray | None,
+    stamps_ns: np.ndarray | None,
+    path: str,
+    line_of: Callable[[int], int],
+    name: str = "",
+    drop_duplicates: bool = False,
+) -> Trajectory:
+    """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file."""
+    if quats_xyzw is not None:
+        norm = np.linalg.norm(quats_xyzw, axis=1)
+        zero = norm < 1e-6
+        if zero.any():
+            raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmax(zero))))
+        off = np.abs(norm - 1.0) > QUAT_NORM_TOL
+        if off.any():
+            first = int(np.argmax(off))
+            warn(
+                f"{int(off.sum())} quaternion(s) not of unit norm (first: {norm[first]:.6g}); "
+                "normalised",
+                path,
+                line_of(first),
+            )
+        quats_xyzw = quat_normalize(quats_xyzw)
+    if stamps_ns is not None and stamps_ns.size > 1:
+        step = np.diff(stamps_ns)
+        if (step < 0).any():
+            first = int(np.argmax(step < 0)) + 1
+            warn(
+                f"{int((step < 0).sum())} timestamp(s) earlier than the one before; poses sorted by time",
+                path,
+                line_of(first),
+            )
+            order = np.argsort(stamps_ns, kind="stable")
+            positions, stamps_ns = positions[order], stamps_ns[order]
+            quats_xyzw = None if quats_xyzw is None else quats_xyzw[order]
+            step = np.diff(stamps_ns)
+            line_of = _sorted_lines(line_of, order)
+        dup = np.concatenate([[False], step == 0])
+        if dup.any():
+            first = int(np.argmax(dup))
+            action = "dropped" if drop_duplicates else "kept (--drop-duplicates drops them)"
+            warn(f"{int(dup.sum())} pose(s) repeat the timestamp before; {action}", path, line_of(first))
+            if drop_duplicates:
+                keep = ~dup
+                positions, stamps_ns = positions[keep], stamps_ns[keep]
+                quats_xyzw = None if quats_xyzw is None else quats_xyzw[keep]
+    return Trajectory(positions, quats_xyzw, stamps_ns, name)
+
+
+def _sorted_lines(line_of: Callable[[int], int], order: np.ndarray) -> Callable[[int], int]:
+    return lambda row: line_of(int(order[row]))

@@ -1,0 +1,33 @@
+"""EuRoC MAV CSV files: ``#timestamp [ns], p_RS_R_x, p_RS_R_y, p_RS_R_z, q_RS_w, q_RS_x,
+q_RS_y, q_RS_z, ...`` (ground truth has velocities and biases after; estimates may stop at q).
+
+Timestamps are integer nanoseconds (decimal seconds are accepted too); the quaternion is
+stored w first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..trajectory import Trajectory
+from .checks import checked_trajectory
+from .text import read_table
+from .write import atomic_write, format_rows
+
+EUROC_COLUMNS = (8, 11, 14, 17)
+
+
+def read_euroc(path: str, name: str = "", drop_duplicates: bool = False) -> Trajectory:
+    table = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV")
+    v = table.values
+    quats = v[:, [5, 6, 7, 4]]
+    return checked_trajectory(v[:, 1:4], quats, table.stamps_ns, path, table.line_of, name, drop_duplicates)
+
+
+def write_euroc(path: str, traj: Trajectory) -> None:
+    """Write ``#timestamp [ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z`` with integer-ns stamps."""
+    q = traj.require_orientations("the EuRoC format")
+    stamps = traj.stamps_ns if traj.stamps_ns is not None else np.arange(len(traj), dtype=np.int64)
+    header = "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n"
+    body = format_rows(np.hstack([traj.positions, q[:, [3, 0, 1, 2]]]), stamps, ns_integer=True, sep=",")
+    atomic_write(path, header + body)

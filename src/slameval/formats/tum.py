@@ -1,0 +1,28 @@
+"""TUM RGB-D trajectory files: ``timestamp tx ty tz qx qy qz qw`` per line.
+
+Timestamps in decimal seconds, ``#`` comments, spaces or commas. Rows of 4 numbers
+(``timestamp tx ty tz``) give a position-only trajectory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..trajectory import Trajectory
+from .checks import checked_trajectory
+from .text import read_table
+from .write import atomic_write, format_rows
+
+
+def read_tum(path: str, name: str = "", drop_duplicates: bool = False) -> Trajectory:
+    table = read_table(path, (8, 4), stamp_column=True, what="TUM")
+    v = table.values
+    quats = v[:, 4:8] if v.shape[1] == 8 else None
+    return checked_trajectory(v[:, 1:4], quats, table.stamps_ns, path, table.line_of, name, drop_duplicates)
+
+
+def write_tum(path: str, traj: Trajectory) -> None:
+    """Write ``stamp x y z qx qy qz qw`` with exact stamps and round-trip float precision."""
+    stamps = traj.stamps_ns if traj.stamps_ns is not None else np.arange(len(traj), dtype=np.int64) * 10**9
+    cols = [traj.positions] + ([traj.orientations_xyzw] if traj.has_orientations else [])
+    atomic_write(path, format_rows(np.hstack(cols), stamps))

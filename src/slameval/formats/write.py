@@ -1,0 +1,42 @@
+"""Writing text files atomically (never half-written) with round-trip float precision."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from ..errors import SlamevalError
+from ..timestamps import ns_to_seconds_text
+
+
+def format_rows(
+    values: np.ndarray, stamps_ns: np.ndarray | None, ns_integer: bool = False, sep: str = " "
+) -> str:
+    """Rows of ``repr`` floats (shortest exact round trip), led by the stamp when given."""
+    rows = [sep.join(map(repr, r)) for r in values.tolist()]
+    if stamps_ns is not None:
+        stamp_text = [str(s) for s in stamps_ns.tolist()] if ns_integer else ns_to_seconds_text(stamps_ns)
+        rows = [s + sep + r for s, r in zip(stamp_text, rows)]
+    return "\n".join(rows) + ("\n" if rows else "")
+
+
+def atomic_write(path: str, text: str | bytes) -> None:
+    """Write to a temporary file beside ``path`` and rename it over, so readers never see a
+    partial file and a failure leaves nothing behind."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise SlamevalError("cannot write: the folder does not exist", path)
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".slameval-", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        with os.fdopen(fd, "wb") as f:
+            f.write(text.encode("utf-8") if isinstance(text, str) else text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,157 @@
+"""Vectorised rotation algebra on unit quaternions in (x, y, z, w) order, Hamilton convention.
+
+A quaternion array has shape (N, 4); q and -q are the same rotation. ``R(q) v`` rotates a
+vector from the body frame into the world frame. All functions work on whole arrays at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """q / |q| row-wise."""
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Inverse of a unit quaternion: (-x, -y, -z, w)."""
+    out = q.copy()
+    out[..., :3] *= -1.0
+    return out
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b (apply b first, then a)."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q) v for unit quaternions q (N, 4) or (4,) and vectors v (N, 3)."""
+    u = q[..., :3]
+    w = q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4)."""
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.empty(q.shape[:-1] + (3, 3))
+    m[..., 0, 0] = 1 - 2 * (yy + zz)
+    m[..., 0, 1] = 2 * (xy - wz)
+    m[..., 0, 2] = 2 * (xz + wy)
+    m[..., 1, 0] = 2 * (xy + wz)
+    m[..., 1, 1] = 1 - 2 * (xx + zz)
+    m[..., 1, 2] = 2 * (yz - wx)
+    m[..., 2, 0] = 2 * (xz - wy)
+    m[..., 2, 1] = 2 * (yz + wx)
+    m[..., 2, 2] = 1 - 2 * (xx + yy)
+    return m
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4) of rotation matrices (N, 3, 3), w >= 0.
+
+    Shepperd's method: each row uses the largest of w, x, y, z as pivot, so the result is
+    accurate for every rotation; the quaternion is normalised at the end.
+    """
+    m = np.asarray(m, dtype=np.float64)
+    tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    diag = np.stack([m[..., 0, 0], m[..., 1, 1], m[..., 2, 2], tr], axis=-1)
+    pivot = np.argmax(diag, axis=-1)
+    q = np.empty(m.shape[:-2] + (4,))
+    # pivot w
+    s = pivot == 3
+    if np.any(s):
+        r = m[s]
+        t = 1.0 + r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]
+        q[s] = np.stack(
+            [r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1], t], axis=-1
+        )
+    for i in range(3):  # pivot x, y or z
+        s = pivot == i
+        if not np.any(s):
+            continue
+        j, k = (i + 1) % 3, (i + 2) % 3
+        r = m[s]
+        t = 1.0 + r[:, i, i] - r[:, j, j] - r[:, k, k]
+        qi = np.empty((r.shape[0], 4))
+        qi[:, i] = t
+        qi[:, j] = r[:, j, i] + r[:, i, j]
+        qi[:, k] = r[:, k, i] + r[:, i, k]
+        qi[:, 3] = r[:, k, j] - r[:, j, k]
+        q[s] = qi
+    q = quat_normalize(q)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def quat_angle(q: np.ndarray) -> np.ndarray:
+    """Rotation angle in radians, in [0, pi]: 2 atan2(|(x, y, z)|, |w|) (accurate near 0 and pi)."""
+    return 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
+
+
+def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical linear interpolation from q0 (t = 0) to q1 (t = 1) along the shorter arc."""
+    dot = np.sum(q0 * q1, axis=-1)
+    q1 = np.where(dot[..., None] < 0, -q1, q1)
+    dot = np.abs(dot)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))[..., None]
+    sin_theta = np.sin(theta)
+    small = sin_theta < 1e-12
+    safe = np.where(small, 1.0, sin_theta)
+    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    w1 = np.where(small, t, np.sin(t * theta) / safe)
+    return quat_normalize(w0 * q0 + w1 * q1)
+
+
+def orthonormalize(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest rotation matrices (polar decomposition U V^T) and each input's distance from one.
+
+    Returns ``(rotations, deviation)`` where deviation = max |M^T M - I| per matrix, and
+    det(M) <= 0 gives deviation = inf (a reflection or a singular matrix is no rotation).
+    """
+    u, _, vt = np.linalg.svd(m)
+    r = u @ vt
+    det = np.linalg.det(r)
+    flip = det < 0
+    if np.any(flip):
+        u[flip, :, 2] *= -1.0
+        r[flip] = u[flip] @ vt[flip]
+    gram = np.swapaxes(m, -1, -2) @ m - np.eye(3)
+    deviation = np.abs(gram).max(axis=(-1, -2))
+    deviation = np.where(np.linalg.det(m) <= 0, np.inf, deviation)
+    return r, deviation
+
+
+def yaw_quat(theta: np.ndarray | float) -> np.ndarray:
+    """Quaternion of a rotation by theta (rad) about z."""
+    theta = np.asarray(theta, dtype=np.float64)
+    out = np.zeros(theta.shape + (4,))
+    out[..., 2] = np.sin(theta / 2)
+    out[..., 3] = np.cos(theta / 2)
+    return out
+
+
+def rotation_matrix_angle(m: np.ndarray) -> np.ndarray:
+    """Angle (rad) of rotation matrices: atan2(|vee(M - M^T)| / 2, (tr M - 1) / 2)."""
+    s = 0.5 * np.stack(
+        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]],
+        axis=-1,
+    )
+    c = 0.5 * (m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2] - 1.0)
+    return np.arctan2(np.linalg.norm(s, axis=-1), c)

@@ -1,0 +1,43 @@
+"""Summary statistics of a vector of errors."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """rmse = sqrt(mean(e^2)), mean, median, std (population, ddof = 0), min, max,
+    sse = sum(e^2), n."""
+
+    rmse: float
+    mean: float
+    median: float
+    std: float
+    min: float
+    max: float
+    sse: float
+    n: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def error_stats(errors: np.ndarray) -> ErrorStats:
+    """Statistics of ``errors`` (at least one value)."""
+    e = np.asarray(errors, dtype=np.float64)
+    if e.size == 0:
+        raise ValueError("no error values")
+    sse = float(np.dot(e, e))
+    return ErrorStats(
+        rmse=float(np.sqrt(sse / e.size)),
+        mean=float(np.mean(e)),
+        median=float(np.median(e)),
+        std=float(np.std(e)),
+        min=float(np.min(e)),
+        max=float(np.max(e)),
+        sse=sse,
+        n=int(e.size),
+    )

@@ -1,0 +1,99 @@
+"""The trajectory type: many poses in one vectorised value.
+
+A :class:`Trajectory` holds N poses as plain arrays: positions (N, 3) in metres, optional
+orientations as unit quaternions (N, 4) in (x, y, z, w) order, and optional timestamps as
+int64 nanoseconds. A pose maps body coordinates to world coordinates:
+``p_world = R(q) p_body + position``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SlamevalError
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """N poses: ``positions`` (N, 3) m, ``orientations_xyzw`` (N, 4) or None, ``stamps_ns``
+    (N,) int64 or None (index-only, as KITTI files without times)."""
+
+    positions: np.ndarray
+    orientations_xyzw: np.ndarray | None = None
+    stamps_ns: np.ndarray | None = None
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        p = np.ascontiguousarray(self.positions, dtype=np.float64)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
+        object.__setattr__(self, "positions", p)
+        n = p.shape[0]
+        if self.orientations_xyzw is not None:
+            q = np.ascontiguousarray(self.orientations_xyzw, dtype=np.float64)
+            if q.shape != (n, 4):
+                raise ValueError(f"orientations_xyzw must have shape ({n}, 4), got {q.shape}")
+            object.__setattr__(self, "orientations_xyzw", q)
+        if self.stamps_ns is not None:
+            s = np.asarray(self.stamps_ns)
+            if s.shape != (n,) or s.dtype != np.int64:
+                raise ValueError(f"stamps_ns must be int64 of shape ({n},), got {s.dtype} {s.shape}")
+            object.__setattr__(self, "stamps_ns", s)
+
+    def __len__(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def has_orientations(self) -> bool:
+        return self.orientations_xyzw is not None
+
+    @property
+    def has_stamps(self) -> bool:
+        return self.stamps_ns is not None
+
+    @property
+    def stamps_s(self) -> np.ndarray:
+        """Timestamps in seconds as float64 (for display; use ``stamps_ns`` for arithmetic)."""
+        if self.stamps_ns is None:
+            return np.arange(len(self), dtype=np.float64)
+        return self.stamps_ns / 1e9
+
+    def step_lengths(self) -> np.ndarray:
+        """|p_{i+1} - p_i| (m), N - 1 values."""
+        return np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+
+    def distances(self) -> np.ndarray:
+        """Travelled distance from the first pose to each pose (m), N values starting at 0."""
+        d = np.zeros(len(self))
+        np.cumsum(self.step_lengths(), out=d[1:])
+        return d
+
+    def path_length(self) -> float:
+        """Total travelled distance sum |p_{i+1} - p_i| (m)."""
+        return float(self.step_lengths().sum())
+
+    def subset(self, index: np.ndarray | slice) -> Trajectory:
+        """The poses at ``index`` (an index array, a boolean mask or a slice)."""
+        return Trajectory(
+            self.positions[index],
+            None if self.orientations_xyzw is None else self.orientations_xyzw[index],
+            None if self.stamps_ns is None else self.stamps_ns[index],
+            self.name,
+        )
+
+    def with_positions(self, positions: np.ndarray, orientations_xyzw: np.ndarray | None) -> Trajectory:
+        return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name)
+
+    def with_stamps(self, stamps_ns: np.ndarray | None) -> Trajectory:
+        return Trajectory(self.positions, self.orientations_xyzw, stamps_ns, self.name)
+
+    def require_orientations(self, why: str) -> np.ndarray:
+        """The orientations, or an error saying this trajectory has positions only."""
+        if self.orientations_xyzw is None:
+            raise SlamevalError(
+                f"{why} needs orientations, but {self.name or 'this trajectory'} has positions "
+                "only; use --relation trans"
+            )
+        return self.orientations_xyzw
