@@ -56,10 +56,12 @@ class Alignment:
         r = matrix_to_quat(self.rotation[None])[0]
         rb = np.broadcast_to(r, (len(traj), 4))
         p = self.scale * quat_rotate(rb, traj.positions - self.pivot_est) + pivot_ref
-        q = None
+        q = m = None
         if traj.orientations_xyzw is not None:
             q = quat_normalize(quat_multiply(rb, traj.orientations_xyzw))
-        return traj.with_positions(p, q)
+        if traj.rotation_matrices is not None:
+            m = self.rotation @ traj.rotation_matrices
+        return traj.with_poses(p, q, m)
 
     def to_dict(self) -> dict:
         return {

@@ -13,11 +13,11 @@ import numpy as np
 from .errors import SlamevalError
 from .rotations import quat_slerp
 from .timestamps import ns_to_float_seconds, seconds_to_ns
+from .trajectory import Trajectory
 
 # Decisions closer than this to a tie or to max_dt are taken as evo takes them, comparing
 # float64 seconds (whose rounding at ~1e9 s is ~240 ns), so that the same pairs form.
 FLOAT_AMBIGUITY_NS = 2000
-from .trajectory import Trajectory
 
 
 def associate_nearest(

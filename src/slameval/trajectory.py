@@ -13,17 +13,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SlamevalError
+from .rotations import quat_to_matrix
 
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """N poses: ``positions`` (N, 3) m, ``orientations_xyzw`` (N, 4) or None, ``stamps_ns``
-    (N,) int64 or None (index-only, as KITTI files without times)."""
+    (N,) int64 or None (index-only, as KITTI files without times).
+
+    ``rotation_matrices`` (N, 3, 3) keeps the rotation matrices exactly as a file stored them
+    (KITTI prints 7 digits, so they are a little off orthonormal); ``orientations_xyzw`` is then
+    their nearest rotation. Error metrics compose the stored matrices, as evo and the KITTI
+    devkit do, so that their numbers are reproduced."""
 
     positions: np.ndarray
     orientations_xyzw: np.ndarray | None = None
     stamps_ns: np.ndarray | None = None
     name: str = ""
+    rotation_matrices: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -41,6 +48,9 @@ class Trajectory:
             if s.shape != (n,) or s.dtype != np.int64:
                 raise ValueError(f"stamps_ns must be int64 of shape ({n},), got {s.dtype} {s.shape}")
             object.__setattr__(self, "stamps_ns", s)
+        if self.rotation_matrices is not None:
+            if self.orientations_xyzw is None or np.shape(self.rotation_matrices) != (n, 3, 3):
+                raise ValueError("rotation_matrices must have shape (N, 3, 3) beside orientations")
 
     def __len__(self) -> int:
         return self.positions.shape[0]
@@ -81,13 +91,23 @@ class Trajectory:
             None if self.orientations_xyzw is None else self.orientations_xyzw[index],
             None if self.stamps_ns is None else self.stamps_ns[index],
             self.name,
+            None if self.rotation_matrices is None else self.rotation_matrices[index],
         )
 
-    def with_positions(self, positions: np.ndarray, orientations_xyzw: np.ndarray | None) -> Trajectory:
-        return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name)
+    def with_poses(
+        self,
+        positions: np.ndarray,
+        orientations_xyzw: np.ndarray | None,
+        rotation_matrices: np.ndarray | None = None,
+    ) -> Trajectory:
+        """The same stamps and name with other poses."""
+        return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name, rotation_matrices)
 
-    def with_stamps(self, stamps_ns: np.ndarray | None) -> Trajectory:
-        return Trajectory(self.positions, self.orientations_xyzw, stamps_ns, self.name)
+    def rotations(self, why: str = "this metric") -> np.ndarray:
+        """Rotation matrices (N, 3, 3): as stored in the file when it stored matrices."""
+        if self.rotation_matrices is not None:
+            return self.rotation_matrices
+        return quat_to_matrix(self.require_orientations(why))
 
     def require_orientations(self, why: str) -> np.ndarray:
         """The orientations, or an error saying this trajectory has positions only."""

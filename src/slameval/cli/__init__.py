@@ -16,6 +16,7 @@ from ..errors import SlamevalError, SlamevalWarning
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
+    "rpe": "relative pose error over fixed deltas",
     "demo": "evaluate a built-in synthetic example",
 }
 

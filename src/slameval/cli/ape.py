@@ -24,17 +24,18 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    ref, ref_info = common.load(args.ref, args.ref_format, args.ref_times, args)
+    ref, ref_info = common.load(args.ref, "ref", args)
     sync = common.sync_options(args)
     results = []
     for path in args.est:
-        est, est_info = common.load(path, args.est_format, args.est_times, args)
+        est, est_info = common.load(path, "est", args)
         res = ape(ref, est, relation=args.relation, align_method=args.align,
                   align_first=args.align_first, sync=sync)
         results.append((res, est_info))
     if args.save_errors:
         for i, (res, info) in enumerate(results):
             save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
+    common.draw(args, results, ref_info)
     if args.json:
         objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
         common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})

@@ -9,20 +9,24 @@ import sys
 
 from ..associate import SyncOptions
 from ..errors import SlamevalError
-from ..formats import read_trajectory
+from ..formats import FORMATS, read_trajectory
 from ..trajectory import Trajectory
-
-ALL_FORMATS = ("tum", "kitti", "euroc")
 
 
 def add_input_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("input")
-    g.add_argument("--ref-format", choices=ALL_FORMATS, help="reference format (default: detected)")
-    g.add_argument("--est-format", choices=ALL_FORMATS, help="estimate format (default: detected)")
+    g.add_argument("--ref-format", choices=FORMATS, help="reference format (default: detected)")
+    g.add_argument("--est-format", choices=FORMATS, help="estimate format (default: detected)")
     g.add_argument("--ref-times", metavar="FILE", help="KITTI times file for the reference")
     g.add_argument("--est-times", metavar="FILE", help="KITTI times file for the estimate(s)")
     g.add_argument("--drop-duplicates", action="store_true",
                    help="keep only the first pose of a repeated timestamp (default: keep all, as evo)")
+    g.add_argument("--ref-topic", metavar="TOPIC", help="bag/MCAP topic of the reference (/tf:PARENT.CHILD for TF)")
+    g.add_argument("--est-topic", metavar="TOPIC", help="bag/MCAP topic of the estimate")
+    g.add_argument("--ref-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the reference")
+    g.add_argument("--est-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the estimate")
+    g.add_argument("--use-record-time", action="store_true",
+                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
 
 
 def add_sync_options(p: argparse.ArgumentParser) -> None:
@@ -55,6 +59,12 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv", help="per-pose (or per-pair) errors as CSV")
+    g.add_argument("--plot", metavar="FILE", help="draw figures to FILE (.png, .pdf or .svg)")
+    g.add_argument("--plot-mode", choices=("xy", "xz", "yz", "xyz"), default="xy",
+                   help="trajectory projection (default xy)")
+    g.add_argument("--plot-x", choices=("time", "distance", "index"), default="time",
+                   help="x axis of error curves (default time)")
+    g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")
     g.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress")
 
 
@@ -67,13 +77,35 @@ def sync_options(args: argparse.Namespace) -> SyncOptions:
     )
 
 
-def load(path: str, fmt: str | None, times: str | None, args: argparse.Namespace) -> tuple[Trajectory, dict]:
-    """Read one input; returns the trajectory and its description for the JSON output."""
+def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, dict]:
+    """Read the input ``path`` as the ``role`` 'ref' or 'est' with that role's options;
+    returns the trajectory and its description for the output."""
     from ..formats import detect_format
 
-    fmt = fmt or detect_format(path)
-    traj = read_trajectory(path, fmt, times, drop_duplicates=args.drop_duplicates)
-    return traj, {"path": path, "format": fmt, "n": len(traj)}
+    fmt = getattr(args, f"{role}_format") or detect_format(path)
+    topic = getattr(args, f"{role}_topic", None)
+    frames = getattr(args, f"{role}_frames", None)
+    traj = read_trajectory(
+        path, fmt, getattr(args, f"{role}_times", None), drop_duplicates=args.drop_duplicates,
+        topic=topic, frames=tuple(frames) if frames else None,
+        use_record_time=getattr(args, "use_record_time", False),
+    )
+    info = {"path": path, "format": fmt, "n": len(traj)}
+    if topic or frames:
+        info["topic"] = topic if topic else "/tf:" + ".".join(frames)
+    return traj, info
+
+
+def draw(args: argparse.Namespace, results: list, ref_info: dict) -> None:
+    """--plot and --report for a metric command's results [(result, est_info), ...]."""
+    if getattr(args, "plot", None):
+        from ..plot import plot_results  # lazy: matplotlib only when a figure is asked for
+
+        plot_results(results, args.plot, mode=args.plot_mode, x_axis=args.plot_x)
+    if getattr(args, "report", None):
+        from ..report import write_report
+
+        write_report(results, args.report, ref_info=ref_info, argv=sys.argv[1:])
 
 
 def emit_json(obj: dict) -> None:

@@ -16,11 +16,20 @@ from .text import read_bytes, scan_head
 from .tum import read_tum, write_tum
 
 TEXT_FORMATS = ("tum", "kitti", "euroc")
+BAG_FORMATS = ("bag", "bag2", "mcap")
+FORMATS = TEXT_FORMATS + BAG_FORMATS
 
 
 def detect_format(path: str) -> str:
-    """'tum', 'kitti' or 'euroc' from the extension and the first lines of the file."""
+    """The format of ``path`` from its extension and content: 'tum', 'kitti', 'euroc' for text
+    files, 'bag' (ROS 1), 'bag2' (a ROS 2 bag folder or its .db3) or 'mcap'."""
     ext = os.path.splitext(path)[1].lower()
+    if os.path.isdir(path):
+        if os.path.exists(os.path.join(path, "metadata.yaml")):
+            return "bag2"
+        raise SlamevalError("is a directory, not a trajectory file or a ROS 2 bag folder", path)
+    if ext in (".bag", ".mcap", ".db3"):
+        return {".bag": "bag", ".mcap": "mcap", ".db3": "bag2"}[ext]
     head = scan_head(read_bytes(path))
     if head.first_data is None:
         raise SlamevalError("no data rows (empty or comments only)", path)
@@ -51,21 +60,32 @@ def read_trajectory(
     times_path: str | None = None,
     name: str | None = None,
     drop_duplicates: bool = False,
+    topic: str | None = None,
+    frames: tuple[str, str] | None = None,
+    use_record_time: bool = False,
 ) -> Trajectory:
-    """Read a trajectory file; ``fmt`` is 'tum', 'kitti', 'euroc' or None to detect.
+    """Read a trajectory file; ``fmt`` is one of FORMATS or None to detect.
 
     ``times_path``: a KITTI times file; ``drop_duplicates``: keep only the first pose of a
-    repeated stamp (default: keep all, as evo).
+    repeated stamp (default: keep all, as evo). For bags and MCAP: ``topic`` (or ``/tf`` with
+    ``frames=(parent, child)``) and ``use_record_time`` instead of header stamps.
     """
     fmt = fmt or detect_format(path)
-    name = os.path.basename(path) if name is None else name
+    name = os.path.basename(path.rstrip("/")) if name is None else name
+    if fmt in BAG_FORMATS:
+        from .bag import read_bag  # lazy: the bag readers are an optional extra
+
+        return read_bag(path, fmt, topic, frames=frames, use_record_time=use_record_time,
+                        name=name, drop_duplicates=drop_duplicates)
+    if topic is not None or frames is not None:
+        raise SlamevalError(f"a topic was given but this is a {fmt} file, not a bag or MCAP", path)
     if fmt == "tum":
         return read_tum(path, name, drop_duplicates)
     if fmt == "kitti":
         return read_kitti(path, name, times_path, drop_duplicates)
     if fmt == "euroc":
         return read_euroc(path, name, drop_duplicates)
-    raise SlamevalError(f"unknown format {fmt!r}; choose one of {', '.join(TEXT_FORMATS)}")
+    raise SlamevalError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
 
 
 def write_trajectory(path: str, traj: Trajectory, fmt: str) -> None:
@@ -76,4 +96,4 @@ def write_trajectory(path: str, traj: Trajectory, fmt: str) -> None:
     writers[fmt](path, traj)
 
 
-__all__ = ["TEXT_FORMATS", "detect_format", "read_trajectory", "write_trajectory"]
+__all__ = ["BAG_FORMATS", "FORMATS", "TEXT_FORMATS", "detect_format", "read_trajectory", "write_trajectory"]

@@ -30,8 +30,10 @@ def checked_trajectory(
     line_of: Callable[[int], int],
     name: str = "",
     drop_duplicates: bool = False,
+    rotation_matrices: np.ndarray | None = None,
 ) -> Trajectory:
-    """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file."""
+    """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
+    ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI)."""
     if quats_xyzw is not None:
         norm = np.linalg.norm(quats_xyzw, axis=1)
         zero = norm < 1e-6
@@ -59,6 +61,7 @@ def checked_trajectory(
             order = np.argsort(stamps_ns, kind="stable")
             positions, stamps_ns = positions[order], stamps_ns[order]
             quats_xyzw = None if quats_xyzw is None else quats_xyzw[order]
+            rotation_matrices = None if rotation_matrices is None else rotation_matrices[order]
             step = np.diff(stamps_ns)
             line_of = _sorted_lines(line_of, order)
         dup = np.concatenate([[False], step == 0])
@@ -70,7 +73,8 @@ def checked_trajectory(
                 keep = ~dup
                 positions, stamps_ns = positions[keep], stamps_ns[keep]
                 quats_xyzw = None if quats_xyzw is None else quats_xyzw[keep]
-    return Trajectory(positions, quats_xyzw, stamps_ns, name)
+                rotation_matrices = None if rotation_matrices is None else rotation_matrices[keep]
+    return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
 
 
 def _sorted_lines(line_of: Callable[[int], int], order: np.ndarray) -> Callable[[int], int]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SlamevalError
-from ..rotations import matrix_to_quat, orthonormalize, quat_to_matrix
+from ..rotations import matrix_to_quat, orthonormalize
 from ..trajectory import Trajectory
 from .checks import checked_trajectory
 from .text import read_table
@@ -43,7 +43,8 @@ def read_kitti(
                 times_path,
             )
     return checked_trajectory(
-        m[:, :, 3].copy(), matrix_to_quat(rot), stamps, path, table.line_of, name, drop_duplicates
+        m[:, :, 3].copy(), matrix_to_quat(rot), stamps, path, table.line_of, name, drop_duplicates,
+        rotation_matrices=np.ascontiguousarray(m[:, :, :3]),
     )
 
 
@@ -55,6 +56,5 @@ def read_times(path: str) -> np.ndarray:
 
 def write_kitti(path: str, traj: Trajectory) -> None:
     """Write 3x4 row-major poses, full precision."""
-    q = traj.require_orientations("the KITTI format")
-    m = np.concatenate([quat_to_matrix(q), traj.positions[:, :, None]], axis=2)
+    m = np.concatenate([traj.rotations("the KITTI format"), traj.positions[:, :, None]], axis=2)
     atomic_write(path, format_rows(m.reshape(-1, 12), None))

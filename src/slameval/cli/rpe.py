@@ -1,0 +1,84 @@
+"""``slameval rpe REF EST [EST ...]``: relative pose error over fixed deltas."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..ape import RELATION_TITLES, RELATIONS
+from ..formats.write import atomic_write
+from ..pairs import DELTA_UNITS
+from ..rpe import RpeResult, rpe
+from ..timestamps import ns_to_seconds_text
+from . import common
+from .ape import describe_alignment
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
+    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
+    p.add_argument("--delta", type=float, default=1.0, help="pair distance (default 1)")
+    p.add_argument("--delta-unit", choices=DELTA_UNITS, default="frames",
+                   help="frames (default), m of travelled path, s, deg or rad of accumulated rotation")
+    p.add_argument("--all-pairs", action="store_true",
+                   help="every start pose, not a chain of consecutive pairs")
+    p.add_argument("--delta-tol", type=float, default=0.1,
+                   help="with --all-pairs: relative tolerance on the delta (default 0.1)")
+    p.add_argument("--pairs-from-ref", action="store_true",
+                   help="choose pairs along the reference instead of the estimate")
+    p.add_argument("--relation", choices=RELATIONS, default="trans",
+                   help="trans (m, default), rot (deg) or full (unitless)")
+    common.add_input_options(p)
+    common.add_sync_options(p)
+    common.add_align_options(p)
+    common.add_output_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    ref, ref_info = common.load(args.ref, "ref", args)
+    sync = common.sync_options(args)
+    results = []
+    for path in args.est:
+        est, est_info = common.load(path, "est", args)
+        res = rpe(ref, est, delta=args.delta, delta_unit=args.delta_unit, relation=args.relation,
+                  all_pairs=args.all_pairs, rel_tol=args.delta_tol, pairs_from_ref=args.pairs_from_ref,
+                  align_method=args.align, align_first=args.align_first, sync=sync)
+        results.append((res, est_info))
+    if args.save_errors:
+        for i, (res, info) in enumerate(results):
+            save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
+    common.draw(args, results, ref_info)
+    if args.json:
+        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+        common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})
+    else:
+        print(render(results, ref_info))
+    return 0
+
+
+def save_errors(path: str, res: RpeResult) -> None:
+    stamps = res.ref.stamps_ns
+    if stamps is not None:
+        a, b = ns_to_seconds_text(stamps[res.first]), ns_to_seconds_text(stamps[res.second])
+        head = "stamp_i_s,stamp_j_s"
+    else:
+        a, b = [str(x) for x in res.first.tolist()], [str(x) for x in res.second.tolist()]
+        head = "index_i,index_j"
+    rows = [f"{x},{y},{e!r}" for x, y, e in zip(a, b, res.errors.tolist())]
+    atomic_write(path, f"{head},rpe_{res.relation}_{res.unit}\n" + "\n".join(rows) + "\n")
+
+
+def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
+    first = results[0][0]
+    kind = "all pairs" if first.all_pairs else "consecutive pairs"
+    lines = [f"RPE {RELATION_TITLES[first.relation]} ({first.unit}) for delta {first.delta:g} "
+             f"{first.delta_unit} ({kind}), {first.alignment.title}; reference {ref_info['path']} "
+             f"({ref_info['format']}, {ref_info['n']} poses)"]
+    rows = []
+    for res, info in results:
+        lines.append(f"{info['path']}: {res.sync.n_matched} matched poses ({res.sync.method}), "
+                     f"{len(res.errors)} pairs")
+        if res.alignment.method != "none":
+            lines.append("  " + describe_alignment(res))
+        rows.append((info["path"], res.stats.to_dict()))
+    lines.append(common.stats_table(rows, first.unit))
+    return "\n".join(lines)

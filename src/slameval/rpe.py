@@ -1,0 +1,131 @@
+"""Relative pose error (RPE) over pose pairs a fixed delta apart.
+
+For a pair (i, j) of matched poses, with reference Q and (aligned) estimate P:
+E = inv(inv(Q_i) Q_j) inv(P_i) P_j (evo's convention); ``trans`` |t(E)| (m), ``rot`` the
+angle of E (deg), ``full`` ||E - I||_F. Pairs come from the estimate (or the reference with
+``pairs_from_ref``), see :mod:`slameval.pairs`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .align import Alignment, align
+from .ape import RELATIONS, UNITS, rotation_error, rotation_error_matrix
+from .associate import SyncInfo, SyncOptions, synchronize
+from .errors import SlamevalError
+from .pairs import pairs_by_delta
+from .rotations import quat_conjugate, quat_multiply, quat_rotate
+from .stats import ErrorStats, error_stats
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class RpeResult:
+    """Errors of the pose pairs (``first``, ``second``: indices into the matched ``ref`` /
+    ``est_aligned``), their statistics, and what was done to get them."""
+
+    relation: str
+    unit: str
+    delta: float
+    delta_unit: str
+    all_pairs: bool
+    alignment: Alignment
+    sync: SyncInfo
+    stats: ErrorStats
+    errors: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    ref: Trajectory
+    est_aligned: Trajectory
+
+    metric = "rpe"
+
+    def to_dict(self) -> dict:
+        return {
+            "metric": self.metric,
+            "relation": self.relation,
+            "unit": self.unit,
+            "delta": self.delta,
+            "delta_unit": self.delta_unit,
+            "all_pairs": self.all_pairs,
+            "n_pairs": int(len(self.errors)),
+            "alignment": self.alignment.to_dict(),
+            "sync": self.sync.to_dict(),
+            "stats": self.stats.to_dict(),
+        }
+
+
+def relative_motion(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """inv(T_i) T_j as (rotation quaternions, translations in frame i)."""
+    q = traj.require_orientations("relative errors")
+    qi_inv = quat_conjugate(q[i])
+    return quat_multiply(qi_inv, q[j]), quat_rotate(qi_inv, traj.positions[j] - traj.positions[i])
+
+
+def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """inv(T_i) T_j as (R_i^T R_j, R_i^T (p_j - p_i)) on the stored rotation matrices."""
+    r = traj.rotations("relative errors")
+    ri_t = np.swapaxes(r[i], 1, 2)
+    return ri_t @ r[j], np.einsum("nij,nj->ni", ri_t, traj.positions[j] - traj.positions[i])
+
+
+def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, relation: str) -> np.ndarray:
+    """E = inv(dQ) dP for each pair; its translation norm, angle (deg) or ||E - I||_F."""
+    if ref.rotation_matrices is not None or est.rotation_matrices is not None:
+        rr, rt = relative_motion_matrix(ref, i, j)
+        er, et = relative_motion_matrix(est, i, j)
+        rr_t = np.swapaxes(rr, 1, 2)
+        t = np.linalg.norm(np.einsum("nij,nj->ni", rr_t, et - rt), axis=1)
+        return t if relation == "trans" else rotation_error_matrix(rr_t @ er, t, relation)
+    rq, rt = relative_motion(ref, i, j)
+    eq, et = relative_motion(est, i, j)
+    rq_inv = quat_conjugate(rq)
+    t = np.linalg.norm(quat_rotate(rq_inv, et - rt), axis=1)
+    return t if relation == "trans" else rotation_error(quat_multiply(rq_inv, eq), t, relation)
+
+
+def rpe(
+    ref: Trajectory,
+    est: Trajectory,
+    *,
+    delta: float = 1.0,
+    delta_unit: str = "frames",
+    relation: str = "trans",
+    all_pairs: bool = False,
+    rel_tol: float = 0.1,
+    pairs_from_ref: bool = False,
+    align_method: str = "none",
+    align_first: int | None = None,
+    sync: SyncOptions = SyncOptions(),
+) -> RpeResult:
+    """Relative pose error of ``est`` against ``ref`` over pairs ``delta`` ``delta_unit``
+    apart (frames, m, s, deg, rad); the estimate is first associated and aligned as in
+    :func:`slameval.ape`."""
+    if relation not in RELATIONS:
+        raise SlamevalError(f"unknown relation {relation!r}; choose one of {', '.join(RELATIONS)}")
+    ref.require_orientations("rpe")
+    est.require_orientations("rpe")
+    ref_m, est_m, info = synchronize(ref, est, sync)
+    alignment = align(align_method, ref_m, est_m, align_first)
+    est_a = alignment.apply(est_m)
+    i, j = pairs_by_delta(ref_m if pairs_from_ref else est_a, delta, delta_unit, all_pairs, rel_tol)
+    if len(i) == 0:
+        basis = ref_m if pairs_from_ref else est_a
+        raise SlamevalError(
+            f"no pose pair is {delta} {delta_unit} apart: the {'reference' if pairs_from_ref else 'estimate'} "
+            f"spans {_extent(basis, delta_unit)} over {len(basis)} matched poses; use a smaller --delta"
+        )
+    errors = pair_errors(ref_m, est_a, i, j, relation)
+    return RpeResult(relation, UNITS[relation], delta, delta_unit, all_pairs, alignment, info,
+                     error_stats(errors), errors, i, j, ref_m, est_a)
+
+
+def _extent(traj: Trajectory, unit: str) -> str:
+    from .pairs import accumulated
+
+    if unit == "frames":
+        return f"{len(traj)} frames"
+    return f"{accumulated(traj, unit)[-1]:.6g} {unit}"
