@@ -71,17 +71,21 @@ def associate_one_to_one(
     """The TUM benchmark's (and rpg's) greedy one-to-one matching.
 
     Candidates are all pairs with |t_ref - (t_est + offset)| < max_dt (strict); taken in order
-    of (|dt|, ref index, est index), each pose at most once. Computed by rounds of locally
-    dominant candidates, which gives exactly the greedy result. Returns pairs sorted by ref.
+    of (|dt|, ref index, est index), each pose at most once. |dt| is compared in float64
+    seconds as those scripts compute it, so near-ties resolve as theirs do. Computed by rounds
+    of locally dominant candidates, which gives exactly the greedy result. Returns pairs
+    sorted by ref.
     """
-    est_ns = est_ns + offset_ns
-    lo = np.searchsorted(ref_ns, est_ns - max_dt_ns, side="right")
-    hi = np.searchsorted(ref_ns, est_ns + max_dt_ns, side="left")
+    margin = max_dt_ns + FLOAT_AMBIGUITY_NS
+    lo = np.searchsorted(ref_ns, est_ns + offset_ns - margin, side="left")
+    hi = np.searchsorted(ref_ns, est_ns + offset_ns + margin, side="right")
     counts = np.maximum(hi - lo, 0)
     ei = np.repeat(np.arange(len(est_ns), dtype=np.int64), counts)
     starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
     ri = (np.arange(counts.sum(), dtype=np.int64) + starts).astype(np.int64)
-    dt = np.abs(ref_ns[ri] - est_ns[ei])
+    dt = np.abs(ns_to_float_seconds(ref_ns[ri]) - (ns_to_float_seconds(est_ns[ei]) + offset_ns / 1e9))
+    inside = dt < max_dt_ns / 1e9
+    ri, ei, dt = ri[inside], ei[inside], dt[inside]
     order = np.lexsort((ei, ri, dt))
     ri, ei = ri[order], ei[order]
     rank = np.arange(len(ri))

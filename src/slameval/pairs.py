@@ -68,20 +68,25 @@ def consecutive_pairs(acc: np.ndarray, delta: float) -> tuple[np.ndarray, np.nda
     return ids[:-1], ids[1:]
 
 
-def nearest_pairs(acc: np.ndarray, delta: float, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """For every i, the j > i with acc[j] - acc[i] nearest delta (first such j on ties),
-    kept when |acc[j] - acc[i] - delta| <= tol."""
+def nearest_pairs(
+    acc: np.ndarray, delta: float, tol: float, min_offset: int = 1, strict: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """For every i, the j >= i + min_offset whose acc[j] - acc[i] is nearest delta (the first
+    such j on ties), kept when |acc[j] - acc[i] - delta| <= tol (< tol when ``strict``).
+
+    evo's all-pairs rule is min_offset=1, inclusive; rpg's sub-trajectory rule is
+    min_offset=0, strict."""
     n = len(acc)
-    i = np.arange(n - 1)
-    k = np.searchsorted(acc, acc[:-1] + delta, side="left")
-    hi = np.clip(k, i + 1, n - 1)
-    lo = np.clip(k - 1, i + 1, n - 1)
-    lo = np.maximum(np.searchsorted(acc, acc[lo], side="left"), i + 1)  # first of a plateau
+    i = np.arange(n - min_offset)
+    k = np.searchsorted(acc, acc[i] + delta, side="left")
+    hi = np.clip(k, i + min_offset, n - 1)
+    lo = np.clip(k - 1, i + min_offset, n - 1)
+    lo = np.maximum(np.searchsorted(acc, acc[lo], side="left"), i + min_offset)  # first of a plateau
     d_hi = np.abs(acc[hi] - acc[i] - delta)
     d_lo = np.abs(acc[lo] - acc[i] - delta)
     j = np.where(d_lo <= d_hi, lo, hi)
     d = np.minimum(d_lo, d_hi)
-    keep = d <= tol
+    keep = d < tol if strict else d <= tol
     return i[keep], j[keep]
 
 

@@ -17,6 +17,8 @@ from ..errors import SlamevalError, SlamevalWarning
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
     "rpe": "relative pose error over fixed deltas",
+    "kitti": "KITTI odometry segment errors, as the official devkit",
+    "rel": "relative errors over sub-trajectory lengths, as rpg_trajectory_evaluation",
     "demo": "evaluate a built-in synthetic example",
 }
 

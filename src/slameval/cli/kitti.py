@@ -1,0 +1,99 @@
+"""``slameval kitti REF EST``: the KITTI odometry benchmark's segment errors (devkit-exact)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..errors import SlamevalError
+from ..formats.write import atomic_write
+from ..kitti_odometry import KITTI_LENGTHS, KITTI_STEP, KittiResult, kitti_odometry_pooled
+from . import common
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", metavar="REF EST", nargs="*",
+                   help="ground truth and estimate files, or two folders in the devkit's layout "
+                        "(GT/[poses/]NN.txt and EST/[data/]NN.txt, paired by name)")
+    p.add_argument("--pairs", nargs="+", metavar="FILE",
+                   help="several sequences pooled as the devkit pools them: GT1 EST1 GT2 EST2 ...")
+    p.add_argument("--lengths", nargs="+", type=float, metavar="M",
+                   help="segment lengths in m (default the benchmark's 100 200 ... 800)")
+    p.add_argument("--step", type=int, default=KITTI_STEP, help="frames between segment starts (default 10)")
+    common.add_input_options(p)
+    common.add_sync_options(p)
+    common.add_output_options(p)
+
+
+def _devkit_pairs(gt_dir: str, est_dir: str) -> list[tuple[str, str]]:
+    gt = os.path.join(gt_dir, "poses") if os.path.isdir(os.path.join(gt_dir, "poses")) else gt_dir
+    est = os.path.join(est_dir, "data") if os.path.isdir(os.path.join(est_dir, "data")) else est_dir
+    names = sorted(n for n in os.listdir(gt) if n.endswith(".txt") and os.path.isfile(os.path.join(est, n)))
+    if not names:
+        raise SlamevalError(f"no sequence file NN.txt is in both {gt} and {est}")
+    return [(os.path.join(gt, n), os.path.join(est, n)) for n in names]
+
+
+def input_pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
+    if args.pairs:
+        if args.inputs:
+            raise SlamevalError("give either REF EST or --pairs, not both")
+        if len(args.pairs) % 2:
+            raise SlamevalError(f"--pairs takes GT EST pairs, got an odd number of files ({len(args.pairs)})")
+        return list(zip(args.pairs[::2], args.pairs[1::2]))
+    if len(args.inputs) != 2:
+        raise SlamevalError(f"kitti takes REF EST (or --pairs), got {len(args.inputs)} input(s)")
+    ref, est = args.inputs
+    if os.path.isdir(ref) and os.path.isdir(est):
+        return _devkit_pairs(ref, est)
+    return [(ref, est)]
+
+
+def run(args: argparse.Namespace) -> int:
+    paths = input_pairs(args)
+    loaded, infos = [], []
+    for ref_path, est_path in paths:
+        ref, ref_info = common.load(ref_path, "ref", args)
+        est, est_info = common.load(est_path, "est", args)
+        loaded.append((ref, est))
+        infos.append((ref_info, est_info))
+    res = kitti_odometry_pooled(loaded, lengths=args.lengths or KITTI_LENGTHS, step=args.step,
+                                sync=common.sync_options(args))
+    if args.save_errors:
+        save_errors(args.save_errors, res, [p for p, _ in paths])
+    common.draw(args, [(res, infos[0][1])], infos[0][0])
+    if args.json:
+        common.emit_json(dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos]))
+    else:
+        print(render(res, infos))
+    return 0
+
+
+def save_errors(path: str, res: KittiResult, names: list[str]) -> None:
+    s = res.segments
+    rows = [
+        f"{names[q]},{f},{L!r},{t!r},{r!r},{v!r}"
+        for q, f, L, t, r, v in zip(s.sequence.tolist(), s.first_frame.tolist(), s.length.tolist(),
+                                     s.t_err.tolist(), s.r_err.tolist(), s.speed.tolist())
+    ]
+    atomic_write(path, "sequence,first_frame,length_m,t_err_m_per_m,r_err_rad_per_m,speed_m_per_s\n"
+                 + "\n".join(rows) + "\n")
+
+
+def render(res: KittiResult, infos: list[tuple[dict, dict]]) -> str:
+    if res.is_kitti_protocol:
+        proto = "KITTI odometry protocol (devkit): segments of 100..800 m starting every 10 frames"
+    else:
+        proto = (f"CUSTOM protocol (not the KITTI benchmark's numbers): segments of "
+                 f"{', '.join(f'{x:g}' for x in res.segment_lengths)} m every {res.step} frames")
+    lines = [proto, "no alignment (as the devkit)"]
+    for ref_info, est_info in infos:
+        lines.append(f"  {est_info['path']} against {ref_info['path']} ({ref_info['n']} poses)")
+    lines.append(f"t_err {res.t_err_pct:.4f} %   r_err {res.r_err_deg_per_100m:.4f} deg/100 m   "
+                 f"over {res.n_segments} segments")
+    lines.append(f"{'length m':>9}  {'t_err %':>8}  {'r_err deg/100m':>14}  {'n':>5}")
+    for g in res.lengths:
+        t = f"{g.t_err_pct:8.4f}" if g.t_err_pct is not None else f"{'-':>8}"
+        r = f"{g.r_err_deg_per_100m:14.4f}" if g.r_err_deg_per_100m is not None else f"{'-':>14}"
+        lines.append(f"{g.key:9g}  {t}  {r}  {g.n:5d}")
+    return "\n".join(lines)

@@ -1,0 +1,69 @@
+"""``slameval rel REF EST``: sub-trajectory relative errors (rpg_trajectory_evaluation)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..formats.write import atomic_write
+from ..rel import ERROR_KINDS, ERROR_UNITS, RelResult, rel
+from . import common
+from .ape import describe_alignment
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
+    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
+    p.add_argument("--lengths", nargs="+", type=float, metavar="M",
+                   help="sub-trajectory lengths in m (default 10, 20, 30, 40, 50 %% of the reference path)")
+    common.add_input_options(p)
+    common.add_sync_options(p)
+    common.add_align_options(p, default="posyaw")
+    common.add_output_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    ref, ref_info = common.load(args.ref, "ref", args)
+    sync = common.sync_options(args)
+    results = []
+    for path in args.est:
+        est, est_info = common.load(path, "est", args)
+        results.append((rel(ref, est, lengths=args.lengths, align_method=args.align,
+                            align_first=args.align_first, sync=sync), est_info))
+    if args.save_errors:
+        for i, (res, info) in enumerate(results):
+            save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
+    common.draw(args, results, ref_info)
+    if args.json:
+        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+        common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})
+    else:
+        print(render(results, ref_info))
+    return 0
+
+
+def save_errors(path: str, res: RelResult) -> None:
+    head = "length_m,start_index,end_index," + ",".join(f"{k}_{ERROR_UNITS[k].replace('/', '_per_')}"
+                                                      for k in ERROR_KINDS)
+    rows = []
+    for x in res.lengths:
+        cols = [x.errors[k].tolist() for k in ERROR_KINDS]
+        for n, (i, j) in enumerate(zip(x.first.tolist(), x.second.tolist())):
+            rows.append(f"{x.length!r},{i},{j}," + ",".join(repr(c[n]) for c in cols))
+    atomic_write(path, head + "\n" + "\n".join(rows) + "\n")
+
+
+def render(results: list[tuple[RelResult, dict]], ref_info: dict) -> str:
+    first = results[0][0]
+    lines = [f"relative error over sub-trajectories (rpg), reference {ref_info['path']} "
+             f"(path {first.ref_path_length:.4g} m)"]
+    for res, info in results:
+        lines.append(f"{info['path']}: {res.sync.n_matched} matched poses; "
+                     f"{describe_alignment(res)} (only its scale enters these errors)")
+        lines.append(f"{'length m':>9} {'n':>6} {'trans m rmse':>12} {'median':>9} {'trans %':>8} "
+                     f"{'rot deg':>8} {'deg/m':>8} {'yaw deg':>8} {'grav deg':>8}   (means unless said)")
+        for x in res.lengths:
+            s = x.stats
+            lines.append(f"{x.length:9g} {x.n:6d} {s['trans'].rmse:12.5g} {s['trans'].median:9.5g} "
+                         f"{s['trans_pct'].mean:8.4g} {s['rot'].mean:8.4g} {s['rot_per_m'].mean:8.4g} "
+                         f"{s['yaw'].mean:8.4g} {s['gravity'].mean:8.4g}")
+    return "\n".join(lines)

@@ -1,0 +1,226 @@
+"""The KITTI odometry benchmark's segment errors, computed as the official devkit
+(evaluate_odometry.cpp) computes them, float32 effects included.
+
+Segments start every ``step`` frames (10) and have lengths 100, 200, ..., 800 m of
+ground-truth path; the last frame is the first whose travelled distance exceeds start + length.
+With G the ground truth and P the estimate, E = inv(inv(P_f) P_l) inv(G_f) G_l;
+t_err = |t(E)| / length and r_err = angle(E) / length. The overall figures are the plain mean
+over all segments of all lengths (and of all sequences, pooled); per length and per speed the
+mean over segments within 1 m of the length / 2 m/s of the speed, given from 3 segments on.
+Units: t_err in % (100 m/m), r_err in deg/100 m (and deg/m). No alignment is applied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .associate import SyncInfo, SyncOptions, synchronize
+from .errors import SlamevalError
+from .trajectory import Trajectory
+
+KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+KITTI_STEP = 10
+KITTI_SPEEDS = tuple(float(s) for s in range(2, 25, 2))
+_F = np.float32
+_RAD_TO_DEG_100M = 180.0 / np.pi * 100.0
+
+
+@dataclass(frozen=True)
+class Segments:
+    """One entry per segment: first frame, length (m), t_err (m/m), r_err (rad/m), speed (m/s)."""
+
+    first_frame: np.ndarray
+    length: np.ndarray
+    t_err: np.ndarray
+    r_err: np.ndarray
+    speed: np.ndarray
+    sequence: np.ndarray
+
+    @staticmethod
+    def concatenate(parts: list[Segments]) -> Segments:
+        return Segments(*(np.concatenate([getattr(p, f) for p in parts]) for f in Segments.__dataclass_fields__))
+
+
+@dataclass(frozen=True)
+class GroupError:
+    """Mean errors of the segments of one length (or speed); None below 3 segments."""
+
+    key: float
+    t_err_pct: float | None
+    r_err_deg_per_100m: float | None
+    n: int
+
+
+@dataclass(frozen=True)
+class KittiResult:
+    t_err_pct: float
+    r_err_deg_per_100m: float
+    n_segments: int
+    lengths: list[GroupError]
+    speeds: list[GroupError]
+    segments: Segments
+    segment_lengths: tuple[float, ...]
+    step: int
+    syncs: list[SyncInfo] = field(default_factory=list)
+    refs: list[Trajectory] = field(default_factory=list)
+    ests: list[Trajectory] = field(default_factory=list)
+
+    metric = "kitti"
+
+    @property
+    def is_kitti_protocol(self) -> bool:
+        return tuple(self.segment_lengths) == KITTI_LENGTHS and self.step == KITTI_STEP
+
+    @property
+    def ref(self) -> Trajectory:
+        return self.refs[0]
+
+    @property
+    def est(self) -> Trajectory:
+        return self.ests[0]
+
+    def to_dict(self) -> dict:
+        return {
+            "metric": self.metric,
+            "protocol": "kitti" if self.is_kitti_protocol else "custom (not the KITTI benchmark's)",
+            "segment_lengths": list(self.segment_lengths),
+            "step": self.step,
+            "t_err_pct": self.t_err_pct,
+            "r_err_deg_per_100m": self.r_err_deg_per_100m,
+            "r_err_deg_per_m": self.r_err_deg_per_100m / 100.0,
+            "n_segments": self.n_segments,
+            "n_sequences": len(self.refs),
+            "lengths": [
+                {"length": g.key, "t_err_pct": g.t_err_pct, "r_err_deg_per_100m": g.r_err_deg_per_100m, "n": g.n}
+                for g in self.lengths
+            ],
+            "speeds": [
+                {"speed": g.key, "t_err_pct": g.t_err_pct, "r_err_deg_per_100m": g.r_err_deg_per_100m, "n": g.n}
+                for g in self.speeds
+            ],
+            "sync": [s.to_dict() for s in self.syncs],
+        }
+
+
+def trajectory_distances_f32(positions: np.ndarray) -> np.ndarray:
+    """The devkit's float32 travelled distance: d_i = d_{i-1} + sqrtf(dx*dx + dy*dy + dz*dz)
+    with float32 dx, dy, dz, summed in order."""
+    d = (positions[:-1] - positions[1:]).astype(_F)
+    step = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+    return np.concatenate([np.zeros(1, _F), np.cumsum(step, dtype=_F)])
+
+
+def _poses44(traj: Trajectory) -> np.ndarray:
+    m = np.zeros((len(traj), 4, 4))
+    m[:, :3, :3] = traj.rotations("the KITTI metric")
+    m[:, :3, 3] = traj.positions
+    m[:, 3, 3] = 1.0
+    return m
+
+
+def sequence_segments(
+    ref: Trajectory, est: Trajectory, lengths=KITTI_LENGTHS, step: int = KITTI_STEP, sequence: int = 0
+) -> Segments:
+    """The segment errors of one index-matched sequence, in the devkit's order."""
+    if len(ref) != len(est):
+        raise SlamevalError(f"the KITTI metric needs as many estimate poses as ground-truth poses: "
+                            f"{len(est)} vs {len(ref)}")
+    dist = trajectory_distances_f32(ref.positions)
+    first = np.arange(0, len(ref), step)
+    lens = np.asarray(lengths, dtype=_F)
+    f = np.repeat(first, len(lens))
+    L = np.tile(lens, len(first))
+    target = dist[f] + L  # float32 + float32
+    last = np.searchsorted(dist, target, side="right")
+    ok = last < len(dist)
+    f, L, last = f[ok], L[ok], last[ok]
+    g, p = _poses44(ref), _poses44(est)
+    g_inv, p_inv = np.linalg.inv(g), np.linalg.inv(p)
+    delta_g = g_inv[f] @ g[last]
+    delta_p = p_inv[f] @ p[last]
+    e = np.linalg.inv(delta_p) @ delta_g
+    a, b, c = (e[:, k, k].astype(_F) for k in range(3))
+    d = (0.5 * ((a + b + c).astype(np.float64) - 1.0)).astype(_F)
+    r_err = np.arccos(np.clip(d, _F(-1.0), _F(1.0)))
+    t = e[:, :3, 3].astype(_F)
+    t_err = np.sqrt(t[:, 0] * t[:, 0] + t[:, 1] * t[:, 1] + t[:, 2] * t[:, 2])
+    num_frames = (last - f + 1).astype(_F)
+    speed = (L.astype(np.float64) / (0.1 * num_frames.astype(np.float64))).astype(_F)
+    return Segments(f.astype(np.int64), L, (t_err / L).astype(_F), (r_err / L).astype(_F), speed,
+                    np.full(len(f), sequence, dtype=np.int64))
+
+
+def _mean_f32(x: np.ndarray) -> float:
+    """Sum in order in float32, divided by the float32 count, as the devkit."""
+    return float(np.cumsum(x, dtype=_F)[-1] / _F(len(x)))
+
+
+def _group(seg: Segments, values: np.ndarray, keys, tol: float) -> list[GroupError]:
+    out = []
+    for k in keys:
+        sel = np.abs(values - _F(k)) < tol
+        n = int(sel.sum())
+        if n > 2.5:
+            out.append(GroupError(float(k), 100.0 * _mean_f32(seg.t_err[sel]),
+                                  _mean_f32(seg.r_err[sel]) * _RAD_TO_DEG_100M, n))
+        else:
+            out.append(GroupError(float(k), None, None, n))
+    return out
+
+
+def kitti_odometry_pooled(
+    pairs: list[tuple[Trajectory, Trajectory]],
+    *,
+    lengths=KITTI_LENGTHS,
+    step: int = KITTI_STEP,
+    sync: SyncOptions = SyncOptions(),
+) -> KittiResult:
+    """KITTI segment errors of several (ground truth, estimate) sequences pooled as the
+    devkit pools them (segments concatenated in sequence order). Timestamped inputs are
+    associated first as in :func:`slameval.ape`."""
+    lengths = tuple(float(x) for x in lengths)
+    if not lengths or min(lengths) <= 0:
+        raise SlamevalError(f"segment lengths must be positive, got {lengths}")
+    if step < 1:
+        raise SlamevalError(f"--step must be at least 1, got {step}")
+    parts, syncs, refs, ests = [], [], [], []
+    for k, (ref, est) in enumerate(pairs):
+        ref_m, est_m, info = synchronize(ref, est, sync)
+        parts.append(sequence_segments(ref_m, est_m, lengths, step, k))
+        syncs.append(info)
+        refs.append(ref_m)
+        ests.append(est_m)
+    seg = Segments.concatenate(parts)
+    if len(seg.t_err) == 0:
+        longest = max(trajectory_distances_f32(r.positions)[-1] for r in refs)
+        raise SlamevalError(
+            f"no KITTI segment: the ground truth's path is {longest:.6g} m, shorter than the "
+            f"shortest segment length {min(lengths):g} m; use --lengths"
+        )
+    return KittiResult(
+        t_err_pct=100.0 * _mean_f32(seg.t_err),
+        r_err_deg_per_100m=_mean_f32(seg.r_err) * _RAD_TO_DEG_100M,
+        n_segments=len(seg.t_err),
+        lengths=_group(seg, seg.length, lengths, 1.0),
+        speeds=_group(seg, seg.speed, KITTI_SPEEDS, 2.0),
+        segments=seg,
+        segment_lengths=lengths,
+        step=step,
+        syncs=syncs,
+        refs=refs,
+        ests=ests,
+    )
+
+
+def kitti_odometry(
+    ref: Trajectory,
+    est: Trajectory,
+    *,
+    lengths=KITTI_LENGTHS,
+    step: int = KITTI_STEP,
+    sync: SyncOptions = SyncOptions(),
+) -> KittiResult:
+    """KITTI odometry segment errors of one sequence (see :func:`kitti_odometry_pooled`)."""
+    return kitti_odometry_pooled([(ref, est)], lengths=lengths, step=step, sync=sync)

@@ -1,0 +1,150 @@
+"""Relative errors over sub-trajectories, as rpg_trajectory_evaluation (Zhang & Scaramuzza,
+IROS 2018) defines them.
+
+Sub-trajectory lengths default to 10, 20, 30, 40 and 50 % of the reference's whole path
+length (the full input, before association), truncated to 2 decimals. Along the matched
+reference poses, every start pose i takes the end pose j >= i whose travelled distance is
+nearest to d_i + L, if it is off by less than 20 % of L. With G the reference and P the
+estimate (its translation deltas times the alignment's scale; only sim3 has one):
+E = inv(inv(G_i) G_j) inv(P_i) P_j, expressed in the world frame of P_j's orientation.
+Errors: trans |t(E)| (m), trans_pct 100 |t(E)| / L, rot angle(E) (deg), rot_per_m (deg/m),
+yaw |yaw(E)| and gravity sqrt(pitch^2 + roll^2) (deg) of E's z-y-x Euler angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .align import Alignment, align
+from .associate import SyncInfo, SyncOptions, synchronize
+from .errors import SlamevalError
+from .pairs import nearest_pairs
+from .stats import ErrorStats, error_stats
+from .trajectory import Trajectory
+
+DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
+MAX_LENGTH_DEVIATION = 0.2
+ERROR_KINDS = ("trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity")
+ERROR_UNITS = {"trans": "m", "trans_pct": "%", "rot": "deg", "rot_per_m": "deg/m", "yaw": "deg", "gravity": "deg"}
+
+
+@dataclass(frozen=True)
+class RelLength:
+    """The errors of the sub-trajectories of one length (m): ``errors[kind]`` per start pose."""
+
+    length: float
+    n: int
+    first: np.ndarray
+    second: np.ndarray
+    errors: dict[str, np.ndarray]
+    stats: dict[str, ErrorStats]
+
+    def to_dict(self) -> dict:
+        return {"length": self.length, "n": self.n, **{k: self.stats[k].to_dict() for k in ERROR_KINDS}}
+
+
+@dataclass(frozen=True)
+class RelResult:
+    lengths: list[RelLength]
+    alignment: Alignment
+    sync: SyncInfo
+    ref: Trajectory
+    est_aligned: Trajectory
+    ref_path_length: float
+
+    metric = "rel"
+
+    def to_dict(self) -> dict:
+        return {
+            "metric": self.metric,
+            "lengths": [x.to_dict() for x in self.lengths],
+            "alignment": self.alignment.to_dict(),
+            "sync": self.sync.to_dict(),
+            "ref_path_length": self.ref_path_length,
+            "units": ERROR_UNITS,
+        }
+
+
+def default_lengths(path_length: float, fractions=DEFAULT_FRACTIONS) -> list[float]:
+    """rpg's lengths: fraction * path length, truncated (not rounded) to 2 decimals."""
+    return [float(np.floor(f * path_length * 100.0) / 100.0) for f in fractions]
+
+
+def _matrices(traj: Trajectory) -> np.ndarray:
+    return traj.rotations("rel")
+
+
+def subtrajectory_errors(
+    ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, length: float, scale: float
+) -> dict[str, np.ndarray]:
+    """rpg's relative errors of the pairs (i, j) of matched ``ref`` / unaligned ``est``."""
+    rg, rp = _matrices(ref), _matrices(est)
+    rgi_t, rpi_t = np.swapaxes(rg[i], 1, 2), np.swapaxes(rp[i], 1, 2)
+    dg_r = rgi_t @ rg[j]
+    dg_t = np.einsum("nij,nj->ni", rgi_t, ref.positions[j] - ref.positions[i])
+    dp_r = rpi_t @ rp[j]
+    dp_t = scale * np.einsum("nij,nj->ni", rpi_t, est.positions[j] - est.positions[i])
+    dg_r_t = np.swapaxes(dg_r, 1, 2)
+    e_r = dg_r_t @ dp_r
+    e_t = np.einsum("nij,nj->ni", dg_r_t, dp_t - dg_t)
+    # expressed in the world axes of the estimate's end pose (rpg's T_c2_rot conjugation)
+    rj = rp[j]
+    e_w = rj @ e_r @ np.swapaxes(rj, 1, 2)
+    trans = np.linalg.norm(e_t, axis=1)
+    cos = np.clip((np.trace(e_r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    rot = np.degrees(np.arccos(cos))
+    yaw = np.arctan2(e_w[:, 1, 0], e_w[:, 0, 0])
+    cy = np.sqrt(e_w[:, 0, 0] ** 2 + e_w[:, 1, 0] ** 2)
+    pitch = np.arctan2(-e_w[:, 2, 0], cy)
+    roll = np.where(cy > 4 * np.finfo(float).eps, np.arctan2(e_w[:, 2, 1], e_w[:, 2, 2]),
+                    np.arctan2(-e_w[:, 1, 2], e_w[:, 1, 1]))
+    yaw = np.where(cy > 4 * np.finfo(float).eps, yaw, 0.0)
+    return {
+        "trans": trans,
+        "trans_pct": trans / length * 100.0,
+        "rot": rot,
+        "rot_per_m": rot / length,
+        "yaw": np.degrees(np.abs(yaw)),
+        "gravity": np.degrees(np.sqrt(pitch**2 + roll**2)),
+    }
+
+
+def rel(
+    ref: Trajectory,
+    est: Trajectory,
+    *,
+    lengths: list[float] | None = None,
+    align_method: str = "posyaw",
+    align_first: int | None = None,
+    sync: SyncOptions = SyncOptions(),
+) -> RelResult:
+    """Sub-trajectory relative errors of ``est`` against the whole reference ``ref``.
+
+    ``lengths`` in metres; default 10..50 % of the reference's full path length. The
+    alignment only contributes its scale (sim3) to the errors; the aligned estimate is kept
+    for display."""
+    ref.require_orientations("rel")
+    est.require_orientations("rel")
+    full_length = ref.path_length()
+    ref_m, est_m, info = synchronize(ref, est, sync)
+    alignment = align(align_method, ref_m, est_m, align_first)
+    if lengths is None:
+        lengths = default_lengths(full_length)
+    if not lengths or min(lengths) <= 0:
+        raise SlamevalError(f"sub-trajectory lengths must be positive, got {lengths}")
+    acc = ref_m.distances()
+    out = []
+    for length in lengths:
+        i, j = nearest_pairs(acc, length, MAX_LENGTH_DEVIATION * length, min_offset=0, strict=True)
+        if len(i) == 0:
+            continue
+        errs = subtrajectory_errors(ref_m, est_m, i, j, length, alignment.scale)
+        out.append(RelLength(float(length), len(i), i, j, errs, {k: error_stats(v) for k, v in errs.items()}))
+    if not out:
+        raise SlamevalError(
+            f"no sub-trajectory of lengths {', '.join(f'{x:g}' for x in lengths)} m: the matched "
+            f"reference path is {acc[-1]:.6g} m long; use shorter --lengths"
+        )
+    return RelResult(out, alignment, info, ref_m, alignment.apply(est_m), full_length)
