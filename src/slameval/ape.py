@@ -46,7 +46,8 @@ class ApeResult:
 
     @property
     def stamps_ns(self) -> np.ndarray | None:
-        return self.ref.stamps_ns
+        """The estimate's stamps of the matched poses (None for index-matched KITTI files)."""
+        return self.est_aligned.stamps_ns
 
     def to_dict(self) -> dict:
         return {

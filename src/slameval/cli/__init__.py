@@ -40,18 +40,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
-    if issubclass(category, SlamevalWarning):
-        print(f"slameval: warning: {message}", file=sys.stderr)
-    else:
-        print(f"slameval: warning: {category.__name__}: {message}", file=sys.stderr)
+def _format_warning(w: warnings.WarningMessage) -> str:
+    if issubclass(w.category, SlamevalWarning):
+        return f"slameval: warning: {w.message}"
+    return f"slameval: warning: {w.category.__name__}: {w.message}"
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Warnings are held back and printed to stderr when the command
+    succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-    warnings.showwarning = _show_warning
-    if "--quiet" in argv or "-q" in argv:
-        warnings.simplefilter("ignore", SlamevalWarning)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if "--quiet" in argv or "-q" in argv:
+            warnings.simplefilter("ignore", SlamevalWarning)
+        status = _run(argv)
+    if status in (0, 1):
+        seen = set()
+        for w in caught:
+            text = _format_warning(w)
+            if text not in seen:
+                seen.add(text)
+                print(text, file=sys.stderr)
+    return status
+
+
+def _run(argv: list[str]) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def save_errors(path: str, res: ApeResult) -> None:
-    stamps = res.ref.stamps_ns
+    stamps = res.stamps_ns
     stamp_text = ns_to_seconds_text(stamps) if stamps is not None else [str(i) for i in range(len(res.errors))]
     rows = [f"{s},{e!r}" for s, e in zip(stamp_text, res.errors.tolist())]
     col = "stamp_s" if stamps is not None else "index"

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def save_errors(path: str, res: RpeResult) -> None:
-    stamps = res.ref.stamps_ns
+    stamps = res.est_aligned.stamps_ns
     if stamps is not None:
         a, b = ns_to_seconds_text(stamps[res.first]), ns_to_seconds_text(stamps[res.second])
         head = "stamp_i_s,stamp_j_s"

@@ -1,8 +1,8 @@
 """Checks every reader applies: unit quaternions, increasing unique stamps.
 
 Defined behaviour (documented in the README):
-- a quaternion whose norm is off by more than 1e-3 is normalised with a warning; a norm
-  below 1e-6 is an error;
+- every quaternion is normalised (one already unit to 1e-15 keeps its bits); one whose norm
+  is off by more than 1e-3 gives a warning; a norm below 1e-6 is an error;
 - stamps that are not increasing are sorted (stable) with a warning;
 - poses that repeat the stamp of the pose before are kept in file order with a warning (this
   is what evo does, so its numbers are reproduced); with ``drop_duplicates`` only the first
@@ -48,7 +48,11 @@ def checked_trajectory(
                 path,
                 line_of(first),
             )
-        quats_xyzw = quat_normalize(quats_xyzw)
+        # rows already unit to a few ulps keep their bits, so write -> read round-trips exactly
+        inexact = np.abs(norm - 1.0) > 1e-15
+        if inexact.any():
+            quats_xyzw = quats_xyzw.copy()
+            quats_xyzw[inexact] = quat_normalize(quats_xyzw[inexact])
     if stamps_ns is not None and stamps_ns.size > 1:
         step = np.diff(stamps_ns)
         if (step < 0).any():

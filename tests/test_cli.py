@@ -1,0 +1,150 @@
+"""The command line: JSON contract, several estimates, saved errors, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from slameval.cli import main
+
+EXE = str(Path(sys.executable).with_name("slameval"))
+
+
+def run(*args, cwd=None):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def test_ape_json_contract(real):
+    p = run("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--align", "se3", "--json", "-q")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["metric"] == "ape" and out["relation"] == "trans" and out["unit"] == "m"
+    assert set(out["alignment"]) >= {"method", "rotation", "translation", "scale", "n_used"}
+    assert out["alignment"]["method"] == "se3" and out["alignment"]["n_used"] == 2174
+    assert set(out["sync"]) >= {"method", "max_dt", "offset", "n_matched"}
+    assert set(out["stats"]) == {"rmse", "mean", "median", "std", "min", "max", "sse", "n"}
+    assert abs(out["stats"]["rmse"] - 0.008118977562045396) < 1e-12
+    assert out["ref"]["n"] == 20957 and out["est"]["format"] == "tum"
+    assert abs(out["rmse_pct"] - 100 * out["stats"]["rmse"] / out["path_length"]) < 1e-12
+    assert p.stderr == ""
+
+
+def test_several_estimates_give_a_list(real):
+    p = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
+            real("freiburg1_xyz-rgbdslam_drift.txt"), "--align", "se3", "--json")
+    res = json.loads(p.stdout)["results"]
+    assert [r["stats"]["rmse"] for r in res] == pytest.approx([0.013470088849733695, 0.013470118951368277], rel=1e-9)
+    table = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
+                real("freiburg1_xyz-rgbdslam_drift.txt"), "--align", "se3").stdout
+    assert "SE(3) Umeyama alignment" in table and table.count("rgbdslam") >= 4
+
+
+def test_text_output_states_the_alignment(real):
+    out = run("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB_kf_mono.txt"), "--align", "sim3", "-q").stdout
+    assert "Sim(3) Umeyama alignment" in out and "from 118 poses" in out and " s 2.228" in out
+
+
+def test_save_errors(tmp_path, real):
+    f = tmp_path / "e.csv"
+    p = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"), "--align", "se3",
+            "--save-errors", str(f), "--json")
+    lines = f.read_text().splitlines()
+    assert lines[0] == "stamp_s,ape_trans_m" and len(lines) == 786
+    errs = [float(x.split(",")[1]) for x in lines[1:]]
+    assert max(errs) == json.loads(p.stdout)["stats"]["max"]
+    assert lines[1].split(",")[0] == "1305031102.160407000"  # the estimate's exact stamp
+
+
+def test_rpe_kitti_rel_json(real):
+    rp = json.loads(run("rpe", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--delta", "1",
+                        "--delta-unit", "m", "--json", "-q").stdout)
+    assert rp["metric"] == "rpe" and rp["n_pairs"] == 19 and rp["delta_unit"] == "m"
+    k = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
+    assert k["metric"] == "kitti" and k["n_segments"] == 3283 and k["protocol"] == "kitti"
+    assert [x["length"] for x in k["lengths"]] == [100.0 * i for i in range(1, 9)]
+    assert abs(k["r_err_deg_per_m"] * 100 - k["r_err_deg_per_100m"]) < 1e-12
+    custom = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--lengths", "50",
+                            "--json").stdout)
+    assert custom["protocol"].startswith("custom")
+    r = json.loads(run("rel", real("rpg_MH_04/stamped_groundtruth.txt"), real("rpg_MH_04/stamped_traj_estimate0.txt"),
+                       "--max-dt", "0.02", "--one-to-one", "--json").stdout)
+    assert r["metric"] == "rel" and [x["n"] for x in r["lengths"]] == [1122, 1028, 916, 854, 716]
+    assert set(r["lengths"][0]) == {"length", "n", "trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity"}
+
+
+def test_kitti_pairs_pool_as_the_devkit(real):
+    one = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
+    two = json.loads(run("kitti", "--pairs", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
+                         real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
+    assert two["n_segments"] == 2 * one["n_segments"]
+    assert abs(two["t_err_pct"] - one["t_err_pct"]) < 1e-5 * one["t_err_pct"]
+
+
+def _one_error_line(p):
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("slameval: error: "), p.stderr
+    assert "Traceback" not in p.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "content, expect",
+    [
+        ("1 2 3 4 5 6 7 8\n1 2 3\n", "bad.txt:2: 3 columns"),
+        ("1 2 3 4 5 6 7 8\n2 2 zz 4 5 6 7 8\n", "bad.txt:2: column 3: 'zz' is not a number"),
+        ("1 2 3 4 5 6 7 nan\n", "bad.txt:1: column 8 is not a finite number"),
+        ("1 2 3 4 0 0 0 0\n", "bad.txt:1: quaternion has zero norm"),
+        ("", "bad.txt: no data rows"),
+        ("# nothing\n", "bad.txt: no data rows"),
+    ],
+)
+def test_bad_files_end_with_one_line_and_status_2(tmp_path, real, content, expect):
+    bad = tmp_path / "bad.txt"
+    bad.write_text(content)
+    line = _one_error_line(run("ape", real("fr2_desk_groundtruth.txt"), str(bad)))
+    assert expect in line
+
+
+def test_user_mistakes_end_with_one_line(tmp_path, real):
+    gt = real("fr2_desk_groundtruth.txt")
+    assert "no such file" in _one_error_line(run("ape", gt, str(tmp_path / "nope.txt")))
+    assert "is a directory" in _one_error_line(run("ape", gt, str(tmp_path)))
+    (tmp_path / "junk.bin").write_bytes(bytes(range(256)) * 8)
+    assert "binary data" in _one_error_line(run("ape", gt, str(tmp_path / "junk.bin"), "--est-format", "tum"))
+    shifted = tmp_path / "late.txt"
+    shifted.write_text("".join(f"{2e9 + i} 0 0 0 0 0 0 1\n" for i in range(5)))
+    line = _one_error_line(run("ape", gt, str(shifted)))
+    assert "no pose pairs" in line and "reference 1311868163" in line
+    short = tmp_path / "short.txt"
+    short.write_text(open(real("KITTI_00_ORB.txt")).read().split("\n", 1)[1])
+    assert "4541 (reference) and 4540 (estimate)" in _one_error_line(run("ape", real("KITTI_00_gt.txt"), str(short)))
+    assert "no KITTI segment" in _one_error_line(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
+                                                     "--lengths", "1e6"))
+    assert "no pose pair is 1000" in _one_error_line(run("rpe", gt, real("fr2_desk_ORB.txt"), "--delta", "1000",
+                                                         "--delta-unit", "m", "-q"))
+    assert "--relation" in _one_error_line(run("ape", gt, real("fr2_desk_ORB.txt"), "--relation", "bogus"))
+    pos_only = tmp_path / "gnss.txt"
+    pos_only.write_text("".join(f"{1311868164.4 + 0.1 * i} {i} 0 0\n" for i in range(20)))
+    assert "positions only" in _one_error_line(run("ape", gt, str(pos_only), "--relation", "rot"))
+
+
+def test_failed_run_leaves_no_output_file(tmp_path, real):
+    out = tmp_path / "errors.csv"
+    _one_error_line(run("ape", real("fr2_desk_groundtruth.txt"), str(tmp_path / "missing.txt"),
+                        "--save-errors", str(out)))
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_demo_writes_and_evaluates(tmp_path, capsys):
+    assert main(["demo", str(tmp_path / "d")]) == 0
+    out = capsys.readouterr().out
+    assert "SE(3) Umeyama alignment" in out and (tmp_path / "d" / "estimate.txt").exists()
+    again = run("ape", str(tmp_path / "d" / "groundtruth.txt"), str(tmp_path / "d" / "estimate.txt"),
+                "--align", "se3", "--json")
+    rmse = json.loads(again.stdout)["stats"]["rmse"]
+    assert f"{rmse:.6g}" in out
