@@ -169,3 +169,39 @@ def test_matrix_quaternion_round_trip():
     q = _rand_quat(rng, 1000)
     q = np.where(q[:, 3:] < 0, -q, q)
     np.testing.assert_allclose(matrix_to_quat(quat_to_matrix(q)), q, atol=1e-12)
+
+
+def test_interpolation_does_not_bridge_long_gaps():
+    stamps = np.concatenate([np.arange(0, 10**9, 10**7), np.arange(3 * 10**9, 4 * 10**9, 10**7)]).astype(np.int64)
+    ref = Trajectory(np.stack([stamps / 1e9] * 3, 1), np.tile([0, 0, 0, 1.0], (len(stamps), 1)), stamps)
+    est_stamps = np.arange(5 * 10**6, 4 * 10**9, 10**8, dtype=np.int64)
+    est = Trajectory(np.stack([est_stamps / 1e9] * 3, 1), np.tile([0, 0, 0, 1.0], (len(est_stamps), 1)),
+                     est_stamps)
+    _, e_all, _ = synchronize(ref, est, SyncOptions(method="interpolate", max_dt=5.0))
+    r, e, _ = synchronize(ref, est, SyncOptions(method="interpolate", max_dt=5.0, max_gap=0.5))
+    inside_gap = (est_stamps > 10**9) & (est_stamps < 3 * 10**9)
+    assert len(e_all) == len(est_stamps) and len(e) == len(est_stamps) - inside_gap.sum()
+    assert np.abs(r.positions - e.positions).max() < 1e-9
+
+
+def test_time_window_and_offset():
+    ref, est, truth = make_pair(400, seed=9)
+    full = ape(ref, est, align_method="se3")
+    t0 = ref.stamps_ns[0] / 1e9
+    win = ape(ref, est, align_method="se3", sync=SyncOptions(t_start=t0 + 5, t_end=t0 + 10))
+    assert 0 < win.sync.n_matched < full.sync.n_matched
+    assert np.all(win.ref.stamps_ns >= (t0 + 5) * 1e9 - 1) and np.all(win.ref.stamps_ns <= (t0 + 10) * 1e9 + 1)
+    # the synthetic estimate is stamped late by truth.time_offset_s: the offset takes it back
+    fixed = ape(ref, est, sync=SyncOptions(offset=-truth.time_offset_s, max_dt=1e-6), align_method="se3")
+    assert fixed.sync.n_matched == len(est) and fixed.sync.dt_max < 1e-6
+
+
+def test_alignment_needs_enough_distinct_poses():
+    t = Trajectory(np.zeros((5, 3)), np.tile([0, 0, 0, 1.0], (5, 1)), np.arange(5, dtype=np.int64))
+    with pytest.raises(SlamevalError, match="all 5 estimate positions are equal"):
+        align("se3", t, t)
+    with pytest.raises(SlamevalError, match="at least 3"):
+        align("sim3", t.subset(slice(0, 2)), t.subset(slice(0, 2)))
+    line = Trajectory(np.outer(np.arange(5.0), [1, 0, 0]), None, np.arange(5, dtype=np.int64))
+    with pytest.warns(UserWarning, match="collinear"):
+        align("se3", line, line)

@@ -74,7 +74,7 @@ def make_pair(
     p_ref, q_ref = _ground_truth_at((ref_ns - start_ns) / 1e9)
     ref = Trajectory(p_ref, q_ref, ref_ns, "synthetic ground truth")
 
-    t_est_true_ns = start_ns + np.round((0.5 + np.arange(n_est)) * (1e9 / est_rate_hz)).astype(np.int64)
+    t_est_true_ns = start_ns + np.round((1 + np.arange(n_est)) * (1e9 / est_rate_hz)).astype(np.int64)
     t = (t_est_true_ns - start_ns) / 1e9
     p, q = _ground_truth_at(t)
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
