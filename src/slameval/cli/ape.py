@@ -24,24 +24,12 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    ref, ref_info = common.load(args.ref, "ref", args)
-    sync = common.sync_options(args)
-    results = []
-    for path in args.est:
-        est, est_info = common.load(path, "est", args)
-        res = ape(ref, est, relation=args.relation, align_method=args.align,
-                  align_first=args.align_first, sync=sync)
-        results.append((res, est_info))
-    if args.save_errors:
-        for i, (res, info) in enumerate(results):
-            save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
-    common.draw(args, results, ref_info)
-    if args.json:
-        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
-        common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})
-    else:
-        print(render(results, ref_info))
-    return 0
+    return common.run_per_estimate(
+        args,
+        lambda ref, est, sync: ape(ref, est, relation=args.relation, align_method=args.align,
+                                   align_first=args.align_first, sync=sync),
+        save_errors, render,
+    )
 
 
 def save_errors(path: str, res: ApeResult) -> None:

@@ -96,6 +96,27 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
     return traj, info
 
 
+def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
+    """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
+    estimate, then --save-errors, --plot / --report, and --json or the text table."""
+    ref, ref_info = load(args.ref, "ref", args)
+    sync = sync_options(args)
+    results = []
+    for path in args.est:
+        est, est_info = load(path, "est", args)
+        results.append((evaluate(ref, est, sync), est_info))
+    if args.save_errors:
+        for i, (res, info) in enumerate(results):
+            save_errors(errors_path(args.save_errors, i, len(results), info["path"]), res)
+    draw(args, results, ref_info)
+    if args.json:
+        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+        emit_json(objs[0] if len(objs) == 1 else {"results": objs})
+    else:
+        print(render(results, ref_info))
+    return 0
+
+
 def draw(args: argparse.Namespace, results: list, ref_info: dict) -> None:
     """--plot and --report for a metric command's results [(result, est_info), ...]."""
     if getattr(args, "plot", None):

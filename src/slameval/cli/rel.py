@@ -22,23 +22,12 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    ref, ref_info = common.load(args.ref, "ref", args)
-    sync = common.sync_options(args)
-    results = []
-    for path in args.est:
-        est, est_info = common.load(path, "est", args)
-        results.append((rel(ref, est, lengths=args.lengths, align_method=args.align,
-                            align_first=args.align_first, sync=sync), est_info))
-    if args.save_errors:
-        for i, (res, info) in enumerate(results):
-            save_errors(common.errors_path(args.save_errors, i, len(results), info["path"]), res)
-    common.draw(args, results, ref_info)
-    if args.json:
-        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
-        common.emit_json(objs[0] if len(objs) == 1 else {"results": objs})
-    else:
-        print(render(results, ref_info))
-    return 0
+    return common.run_per_estimate(
+        args,
+        lambda ref, est, sync: rel(ref, est, lengths=args.lengths, align_method=args.align,
+                                   align_first=args.align_first, sync=sync),
+        save_errors, render,
+    )
 
 
 def save_errors(path: str, res: RelResult) -> None:
