@@ -60,8 +60,8 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv", help="per-pose (or per-pair) errors as CSV")
     g.add_argument("--plot", metavar="FILE", help="draw figures to FILE (.png, .pdf or .svg)")
-    g.add_argument("--plot-mode", choices=("xy", "xz", "yz", "xyz"), default="xy",
-                   help="trajectory projection (default xy)")
+    g.add_argument("--plot-mode", choices=("auto", "xy", "xz", "yz", "xyz"), default="auto",
+                   help="trajectory projection (default auto: the plane the motion spans most)")
     g.add_argument("--plot-x", choices=("time", "distance", "index"), default="time",
                    help="x axis of error curves (default time)")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")
@@ -99,26 +99,30 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
 def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
     """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
     estimate, then --save-errors, --plot / --report, and --json or the text table."""
+    from ..progress import iterate
+
     ref, ref_info = load(args.ref, "ref", args)
     sync = sync_options(args)
     results = []
-    for path in args.est:
+    for path in iterate(args.est, "estimates", enabled=len(args.est) > 1):
         est, est_info = load(path, "est", args)
         results.append((evaluate(ref, est, sync), est_info))
     if args.save_errors:
         for i, (res, info) in enumerate(results):
             save_errors(errors_path(args.save_errors, i, len(results), info["path"]), res)
-    draw(args, results, ref_info)
+    objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+    obj = objs[0] if len(objs) == 1 else {"results": objs}
+    draw(args, results, ref_info, obj)
     if args.json:
-        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
-        emit_json(objs[0] if len(objs) == 1 else {"results": objs})
+        emit_json(obj)
     else:
         print(render(results, ref_info))
     return 0
 
 
-def draw(args: argparse.Namespace, results: list, ref_info: dict) -> None:
-    """--plot and --report for a metric command's results [(result, est_info), ...]."""
+def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict) -> None:
+    """--plot and --report for a metric command's results [(result, est_info), ...];
+    ``json_obj`` is what --json prints, shown in the report."""
     if getattr(args, "plot", None):
         from ..plot import plot_results  # lazy: matplotlib only when a figure is asked for
 
@@ -126,7 +130,7 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict) -> None:
     if getattr(args, "report", None):
         from ..report import write_report
 
-        write_report(results, args.report, ref_info=ref_info, argv=sys.argv[1:])
+        write_report(results, args.report, ref_info=ref_info, argv=sys.argv[1:], json_obj=json_obj)
 
 
 def emit_json(obj: dict) -> None:

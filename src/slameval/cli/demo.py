@@ -17,6 +17,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="folder for the example files (default ./slameval-demo)")
     p.add_argument("--poses", type=int, default=2000, help="estimate poses (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--report", metavar="FILE.html", help="also write the demo's self-contained HTML report")
     p.add_argument("-q", "--quiet", action="store_true", help="no warnings")
 
 
@@ -33,5 +34,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"$ slameval ape {ref_path} {est_path} --align se3\n")
     res = ape(ref, est, align_method="se3", sync=SyncOptions())
     ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}
-    print(ape_cli.render([(res, {"path": est_path, "format": "tum", "n": len(est)})], ref_info))
+    results = [(res, {"path": est_path, "format": "tum", "n": len(est)})]
+    print(ape_cli.render(results, ref_info))
+    if args.report:
+        from ..report import write_report
+
+        # the report records the equivalent ape command, which reproduces its numbers
+        write_report(results, args.report, ref_info=ref_info,
+                     argv=["ape", ref_path, est_path, "--align", "se3", "--report", args.report], quiet=args.quiet)
+        print(f"\nwrote the report {args.report}")
     return 0

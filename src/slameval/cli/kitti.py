@@ -61,9 +61,10 @@ def run(args: argparse.Namespace) -> int:
                                 sync=common.sync_options(args))
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
-    common.draw(args, [(res, infos[0][1])], infos[0][0])
+    obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])
+    common.draw(args, [(res, infos[0][1])], infos[0][0], obj)
     if args.json:
-        common.emit_json(dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos]))
+        common.emit_json(obj)
     else:
         print(render(res, infos))
     return 0

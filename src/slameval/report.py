@@ -1,0 +1,615 @@
+"""``--report FILE.html``: one self-contained HTML page with the whole result.
+
+The page holds a summary (statistics, alignment and its transform, association, the input
+files with their sha256, the slameval version and command line: enough to reproduce every
+number), an interactive trajectory view (pan, zoom, hover for the stamp and error of a pose,
+xy / xz / yz projection), the error over time / distance / index, its distribution, the
+metric's box plots and curves, and for several estimates a comparison table with overlaid
+curves. Every number of ``--json`` is shown, each table cell carrying its JSON path and exact
+value (``data-path``, ``data-value``).
+
+It needs nothing but a browser: the renderer is a small hand-written canvas script in
+``report_assets/`` inlined into the page, the data is embedded (typed arrays in base64,
+decimated for display to at most :data:`TRAJECTORY_POINTS` / :data:`SERIES_POINTS` points per
+estimate, keeping each bucket's extremes; statistics and histograms come from every value), and
+a Content-Security-Policy (``default-src 'none'``, the script allowed by its hash) forbids any
+network load. Every string from the user is escaped (HTML text) or set with ``textContent``.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import hashlib
+import html
+import json
+import math
+import os
+import platform
+import shlex
+from importlib import resources
+
+import numpy as np
+
+from .errors import SlamevalError
+from .plot import common_t0, decimate_indices, histogram_edges, views_of, x_values
+
+TRAJECTORY_POINTS = 40_000
+SERIES_POINTS = 40_000
+ERROR_VECTORS = 60
+MAX_FLIERS = 200
+MAX_LIST_NUMBERS = 64  # longer number lists of the JSON are not spread over the numbers table
+STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
+
+
+# --------------------------------------------------------------------------- entry points
+
+
+def write_report(results: list, path: str, *, ref_info: dict | None = None, argv: list[str] | None = None,
+                 title: str | None = None, quiet: bool = False, json_obj: dict | None = None) -> None:
+    """Write the report of ``results`` [(result, est_info), ...] to ``path`` atomically.
+
+    ``argv`` is the command line shown for reproduction; ``json_obj`` the command's ``--json``
+    object when it is more than :func:`json_object` rebuilds (e.g. pooled KITTI sequences)."""
+    from .formats.write import atomic_write
+
+    if not path:
+        raise SlamevalError("--report needs a file name")
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise SlamevalError("--report: cannot write: the folder does not exist", path)
+    atomic_write(path, render_report(results, ref_info=ref_info, argv=argv, title=title, quiet=quiet,
+                                     json_obj=json_obj))
+
+
+def render_report(results: list, *, ref_info: dict | None = None, argv: list[str] | None = None,
+                  title: str | None = None, quiet: bool = False, json_obj: dict | None = None) -> str:
+    """The HTML text of the report (see :func:`write_report`)."""
+    from .progress import Progress
+
+    figs = views_of(results)
+    with Progress(3, "writing the report", not quiet) as bar:
+        hashes = _hashes(ref_info, results, bar)
+        bar.set(1)
+        payload = _payload(figs)
+        bar.set(2)
+        raw = _to_jsonable(json_object(results, ref_info) if json_obj is None else json_obj)
+        doc = _document(figs, results, ref_info, argv, title, hashes, payload, raw)
+        bar.set(3)
+    return doc
+
+
+def json_object(results: list, ref_info: dict | None) -> dict:
+    """The object ``--json`` prints for these results."""
+    objs = []
+    for res, info in results:
+        d = dict(res.to_dict())
+        if res.metric == "kitti":  # as ``slameval kitti --json``
+            d["inputs"] = [{"ref": ref_info, "est": info}]
+        else:
+            if ref_info is not None:
+                d["ref"] = ref_info
+            d["est"] = info
+        objs.append(d)
+    return objs[0] if len(objs) == 1 else {"results": objs}
+
+
+# --------------------------------------------------------------------------- data for the page
+
+
+def _b64(a: np.ndarray, dtype: str) -> str:
+    return base64.b64encode(np.ascontiguousarray(a, dtype=dtype).tobytes()).decode("ascii")
+
+
+def _stamps(stamps_ns: np.ndarray | None, idx: np.ndarray) -> dict | None:
+    if stamps_ns is None:
+        return None
+    sec, frac = np.divmod(stamps_ns[idx].astype(np.int64), 1_000_000_000)
+    return {"sec": _b64(sec.astype(np.float64), "<f8"), "ns": _b64(frac.astype(np.int32), "<i4")}
+
+
+def box_summary(values: np.ndarray) -> dict | None:
+    """Box-plot numbers of ``values``: quartiles (linear interpolation), whiskers at the last
+    values within 1.5 IQR of the box, mean, min, max, n and the outliers beyond the whiskers
+    (at most :data:`MAX_FLIERS` shown, always both extremes)."""
+    v = np.sort(np.asarray(values, dtype=np.float64))
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    q1, med, q3 = (float(x) for x in np.percentile(v, [25, 50, 75]))
+    iqr = q3 - q1
+    inside = v[(v >= q1 - 1.5 * iqr) & (v <= q3 + 1.5 * iqr)]
+    lo, hi = (float(inside[0]), float(inside[-1])) if inside.size else (q1, q3)
+    fliers = v[(v < lo) | (v > hi)]
+    if len(fliers) > MAX_FLIERS:
+        fliers = fliers[np.unique(np.linspace(0, len(fliers) - 1, MAX_FLIERS).round().astype(np.int64))]
+    return {"q1": q1, "median": med, "q3": q3, "lo": lo, "hi": hi, "mean": float(v.mean()), "min": float(v[0]),
+            "max": float(v[-1]), "n": int(v.size), "fliers": fliers.tolist()}
+
+
+def _payload(figs) -> dict:
+    views = figs.views
+    with_ref = max(views, key=lambda v: v.n)
+    origin = with_ref.ref[0] if with_ref.n else np.zeros(3)
+    t0 = common_t0(views)
+    estimates = []
+    for view in views:
+        has_vals = view.values is not None and view.n > 0
+        idx = decimate_indices(view.values if has_vals else view.n, TRAJECTORY_POINTS)
+        vec = decimate_indices(view.n, ERROR_VECTORS)
+        e = {
+            "label": view.label,
+            "n": int(view.n),
+            "idx": _b64(idx, "<i4"),
+            "ref": _b64(view.ref[idx] - origin, "<f4"),
+            "est": _b64(view.est[idx] - origin, "<f4"),
+            "val": _b64(view.values[idx], "<f8") if has_vals else None,
+            "vmin": float(np.min(view.values)) if has_vals else None,
+            "vmax": float(np.max(view.values)) if has_vals else None,
+            "stamps": _stamps(view.stamps_ns, idx),
+            "vec": _b64(np.concatenate([view.ref[vec], view.est[vec]], axis=1) - np.tile(origin, 2), "<f4"),
+            "start": (view.est[0] - origin).tolist() if view.n else None,
+            "end": (view.est[-1] - origin).tolist() if view.n else None,
+        }
+        if figs.metric in ("ape", "rpe") and len(view.errors):
+            k = decimate_indices(view.errors, SERIES_POINTS)
+            at = view.at[k]
+            e["series"] = {
+                "n": int(len(view.errors)),
+                "at": _b64(at, "<i4"),
+                "err": _b64(view.errors[k], "<f8"),
+                "t": _b64(x_values(view, at, "time", t0)[0], "<f8") if view.stamps_ns is not None else None,
+                "d": _b64(view.distances[at], "<f8"),
+                "stamps": _stamps(view.stamps_ns, at),
+            }
+            e["stats"] = view.result.stats.to_dict()
+        estimates.append(e)
+    out = {
+        "metric": figs.metric,
+        "title": figs.title,
+        "unit": figs.unit,
+        "alignment": figs.alignment,
+        "colourLabel": figs.colour_label,
+        "valueLabel": _value_label(figs),
+        "origin": [float(x) for x in origin],
+        "refLabel": "reference",
+        "refStart": (with_ref.ref[0] - origin).tolist() if with_ref.n else None,
+        "refEnd": (with_ref.ref[-1] - origin).tolist() if with_ref.n else None,
+        "estimates": estimates,
+        "hasStamps": any(v.stamps_ns is not None for v in views),
+        "histogram": _histogram(figs),
+        "groups": _groups(figs),
+        "curves": _curves(figs),
+    }
+    return out
+
+
+def _value_label(figs) -> str:
+    if figs.metric == "ape":
+        return figs.title.split(",")[0]
+    if figs.metric == "rpe":
+        return "error of the pair starting here (" + figs.unit + ")"
+    return figs.colour_label
+
+
+def _histogram(figs) -> dict | None:
+    if figs.metric == "kitti":
+        values = [100.0 * np.asarray(v.result.segments.t_err, dtype=np.float64) for v in figs.views]
+        xlabel = "segment translation error (%)"
+    elif figs.metric in ("ape", "rpe"):
+        values = [np.asarray(v.errors, dtype=np.float64) for v in figs.views]
+        xlabel = f"{figs.title.split(',')[0]}"
+    else:
+        return None
+    nonempty = [v for v in values if len(v)]
+    if not nonempty:
+        return None
+    edges = histogram_edges(np.concatenate(nonempty))
+    return {
+        "xlabel": xlabel,
+        "edges": edges.tolist(),
+        "counts": [np.histogram(v, bins=edges)[0].tolist() for v in values],
+        "boxes": [box_summary(v) for v in values],
+    }
+
+
+def _groups(figs) -> list[dict]:
+    """Box plots against a category (delta, segment length)."""
+    views = figs.views
+    if figs.metric == "rpe":
+        cats: dict[str, list] = {}
+        for i, v in enumerate(views):
+            cats.setdefault(f"{v.result.delta:g} {v.result.delta_unit}", [None] * len(views))[i] = box_summary(v.errors)
+        return [{"title": f"{figs.title.split(',')[0]} against delta", "xlabel": "delta",
+                 "ylabel": f"error ({figs.unit})", "categories": list(cats), "boxes": list(cats.values())}]
+    if figs.metric == "kitti":
+        lengths = sorted({float(x) for v in views for x in np.unique(v.result.segments.length)})
+        out = []
+        for key, scale, ylabel in (("t_err", 100.0, "translation error (%)"),
+                                   ("r_err", 180.0 / math.pi * 100.0, "rotation error (deg / 100 m)")):
+            boxes = []
+            for length in lengths:
+                row = []
+                for v in views:
+                    seg = v.result.segments
+                    sel = np.asarray(seg.length, dtype=np.float64) == length
+                    row.append(box_summary(scale * np.asarray(getattr(seg, key), dtype=np.float64)[sel]))
+                boxes.append(row)
+            out.append({"title": f"segment {ylabel.split(' (')[0]} per length", "xlabel": "segment length (m)",
+                        "ylabel": ylabel, "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
+        return out
+    if figs.metric == "rel":
+        from .plot import REL_ERRORS
+
+        lengths = sorted({float(x.length) for v in views for x in v.result.lengths})
+        out = []
+        for name, ylabel in REL_ERRORS:
+            boxes = []
+            for length in lengths:
+                row = []
+                for v in views:
+                    found = [x for x in v.result.lengths if float(x.length) == length and name in x.errors]
+                    row.append(box_summary(found[0].errors[name]) if found else None)
+                boxes.append(row)
+            out.append({"title": f"{ylabel.split(' (')[0]} per sub-trajectory length",
+                        "xlabel": "sub-trajectory length (m)", "ylabel": ylabel,
+                        "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
+        return out
+    return []
+
+
+def _curves(figs) -> list[dict]:
+    if figs.metric != "kitti":
+        return []
+
+    def series(groups_of, attr):
+        out = []
+        for i, v in enumerate(figs.views):
+            kept = [g for g in groups_of(v.result) if getattr(g, attr) is not None]
+            out.append({"est": i, "x": [float(g.key) for g in kept], "y": [float(getattr(g, attr)) for g in kept]})
+        return out
+
+    return [
+        {"title": "translation error per segment length", "xlabel": "segment length (m)",
+         "ylabel": "translation error (%)", "series": series(lambda r: r.lengths, "t_err_pct")},
+        {"title": "rotation error per segment length", "xlabel": "segment length (m)",
+         "ylabel": "rotation error (deg / 100 m)", "series": series(lambda r: r.lengths, "r_err_deg_per_100m")},
+        {"title": "translation error per speed", "xlabel": "speed (m/s)", "ylabel": "translation error (%)",
+         "series": series(lambda r: r.speeds, "t_err_pct")},
+        {"title": "rotation error per speed", "xlabel": "speed (m/s)", "ylabel": "rotation error (deg / 100 m)",
+         "series": series(lambda r: r.speeds, "r_err_deg_per_100m")},
+    ]
+
+
+def _hashes(ref_info: dict | None, results: list, bar) -> dict[str, str | None]:
+    paths = ([ref_info.get("path")] if ref_info else []) + [info.get("path") for _, info in results]
+    out: dict[str, str | None] = {}
+    for p in paths:
+        if p is None or p in out:
+            continue
+        out[p] = sha256_of(p)
+    return out
+
+
+def sha256_of(path: str) -> str | None:
+    """sha256 of a file (hex), or None when it is not a readable regular file."""
+    try:
+        if not os.path.isfile(path):
+            return None
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        return h.hexdigest()
+    except OSError:
+        return None
+
+
+# --------------------------------------------------------------------------- HTML
+
+
+def _esc(s) -> str:
+    return html.escape(str(s), quote=True)
+
+
+def _num(v) -> str:
+    """Display text of a number: 6 significant digits (ints whole)."""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower()
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if v is None:
+        return "—"
+    f = float(v)
+    if not math.isfinite(f):
+        return str(f)
+    return f"{f:.6g}"
+
+
+def _exact(v) -> str:
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        return str(int(v))
+    return repr(float(v))
+
+
+def _cell(value, path: str | None = None, cls: str = "num") -> str:
+    if value is None:
+        return '<td class="none">—</td>'
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return f"<td>{_esc(value)}</td>"
+    attrs = f' class="{cls}"'
+    if path is not None:
+        attrs += f' data-path="{_esc(path)}" data-value="{_esc(_exact(value))}" title="{_esc(_exact(value))}"'
+    return f"<td{attrs}>{_esc(_num(value))}</td>"
+
+
+def _prefix(i: int, n: int) -> str:
+    return f"results[{i}]." if n > 1 else ""
+
+
+def _to_jsonable(o):
+    if isinstance(o, dict):
+        return {str(k): _to_jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_to_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _to_jsonable(o.tolist())
+    if isinstance(o, np.generic):
+        return _to_jsonable(o.item())
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
+
+
+def _flatten(o, path: str = "") -> list[tuple[str, object]]:
+    """(JSON path, number) for every number of ``o``; long lists of numbers stay whole."""
+    out: list[tuple[str, object]] = []
+    if isinstance(o, dict):
+        for k, v in o.items():
+            out += _flatten(v, f"{path}.{k}" if path else str(k))
+    elif isinstance(o, list):
+        if len(o) > MAX_LIST_NUMBERS and all(isinstance(x, (int, float)) for x in o):
+            out.append((path, f"[{len(o)} numbers]"))
+        else:
+            for i, v in enumerate(o):
+                out += _flatten(v, f"{path}[{i}]")
+    elif isinstance(o, bool) or o is None or isinstance(o, str):
+        out.append((path, o))
+    elif isinstance(o, (int, float)):
+        out.append((path, o))
+    return out
+
+
+def _script_json(obj) -> str:
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
+    return (text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+            .replace("\u2028", "\\u2028").replace("\u2029", "\\u2029"))
+
+
+def _asset(name: str) -> str:
+    return resources.files("slameval").joinpath("report_assets", name).read_text(encoding="utf-8")
+
+
+def _csp_hash(text: str) -> str:
+    return "'sha256-" + base64.b64encode(hashlib.sha256(text.encode("utf-8")).digest()).decode("ascii") + "'"
+
+
+def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str:
+    from . import __version__
+
+    js = _asset("report.js")
+    css = _asset("report.css")
+    n = len(results)
+    head_title = title or f"slameval report: {figs.title}"
+    csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
+           "base-uri 'none'; form-action 'none'")
+    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f'<meta http-equiv="Content-Security-Policy" content="{csp}">',  # no user text in it
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        '<link rel="icon" href="data:,">',
+        f"<title>{_esc(head_title)}</title>",
+        f"<style>{css}</style></head><body>",
+        f'<header><h1 id="title">{_esc(head_title)}</h1>',
+        f'<p class="sub">{_esc(figs.alignment)}; {n} estimate{"s" if n > 1 else ""}'
+        + (f"; reference {_esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>",
+        "<main>",
+        _summary_section(figs, results),
+        '<section id="views"><h2>Views</h2>',
+        '<p class="hint">Drag to pan, wheel to zoom, double-click to reset; hover a line for its values.</p>',
+        '<div class="panels" id="panels"></div></section>',
+        _inputs_section(ref_info, results, hashes),
+        _alignment_section(figs, results),
+        _sync_section(results),
+        _reproduce_section(__version__, command, now, raw),
+        "</main>",
+        '<div id="tooltip" role="tooltip" hidden></div>',
+        f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
+        f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
+        f"<script>{js}</script>",
+        "</body></html>",
+    ]
+    return "\n".join(parts) + "\n"
+
+
+def _summary_section(figs, results) -> str:
+    n = len(results)
+    rows = []
+    has_stats = all(hasattr(r, "stats") and hasattr(r.stats, "to_dict") for r, _ in results)
+    out = ['<section id="summary"><h2>Summary</h2>']
+    if has_stats:
+        keys = [k for k in STAT_KEYS]
+        extra = []
+        if figs.metric == "ape" and any(getattr(r, "rmse_pct", None) is not None for r, _ in results):
+            extra = [("path_length", "path (m)"), ("rmse_pct", "rmse % of path")]
+        if figs.metric == "rpe":
+            extra = [("n_pairs", "pairs")]
+        best = min(float(r.stats.rmse) for r, _ in results)
+        head = "".join(f"<th>{_esc(k)}</th>" for k in keys) + "".join(f"<th>{_esc(t)}</th>" for _, t in extra)
+        if n > 1:
+            head += "<th>rmse / best</th>"
+        out.append(f'<p class="what">{_esc(figs.title)}, {_esc(figs.alignment)}; values in {_esc(figs.unit)}</p>')
+        out.append(f'<table id="stats" class="stats"><thead><tr><th>estimate</th>{head}</tr></thead><tbody>')
+        for i, ((res, info), view) in enumerate(zip(results, figs.views)):
+            d = res.to_dict()
+            p = _prefix(i, n)
+            cells = "".join(_cell(d["stats"][k], f"{p}stats.{k}") for k in keys)
+            cells += "".join(_cell(d.get(k), f"{p}{k}") for k, _ in extra)
+            if n > 1:
+                ratio = float(res.stats.rmse) / best if best > 0 else float("nan")
+                cells += f'<td class="num">{"best" if res.stats.rmse == best else f"x{ratio:.3f}"}</td>'
+            mark = ' class="best"' if n > 1 and res.stats.rmse == best else ""
+            rows.append(f'<tr{mark} data-est="{i}"><th class="label" title="{_esc(info.get("path", ""))}">'
+                        f'{_esc(view.label)}</th>{cells}</tr>')
+        out += rows
+        out.append("</tbody></table>")
+    if figs.metric == "kitti":
+        out.append(_kitti_summary(results))
+    if figs.metric == "rel":
+        out.append(_rel_summary(results, figs))
+    out.append("</section>")
+    return "\n".join(out)
+
+
+def _kitti_summary(results) -> str:
+    n = len(results)
+    out = ['<table id="kitti" class="stats"><thead><tr><th>estimate</th><th>translation error (%)</th>'
+           "<th>rotation error (deg / 100 m)</th><th>rotation error (deg / m)</th><th>segments</th>"
+           "<th>sequences</th><th>protocol</th></tr></thead><tbody>"]
+    groups = []
+    for i, (res, info) in enumerate(results):
+        d = _to_jsonable(res.to_dict())
+        p = _prefix(i, n)
+        label = _esc(os.path.basename(str(info.get("path", ""))))
+        out.append(f'<tr data-est="{i}"><th class="label">{label}</th>'
+                   + "".join(_cell(d.get(k), p + k) for k in ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
+                                                              "n_segments", "n_sequences"))
+                   + f"<td>{_esc(d.get('protocol', ''))}</td></tr>")
+        for key, name, head in (("lengths", "length", "length (m)"), ("speeds", "speed", "speed (m/s)")):
+            rows = "".join(
+                "<tr>" + "".join(_cell(g.get(c), f"{p}{key}[{k}].{c}") for c in (name, "t_err_pct",
+                                                                                 "r_err_deg_per_100m", "n"))
+                + "</tr>" for k, g in enumerate(d.get(key, [])))
+            groups.append(f'<table class="stats kitti-{key}"><caption>{label}: per {name}</caption>'
+                          f"<thead><tr><th>{_esc(head)}</th><th>translation error (%)</th>"
+                          f"<th>rotation error (deg / 100 m)</th><th>segments</th></tr></thead><tbody>{rows}"
+                          "</tbody></table>")
+    out.append("</tbody></table>")
+    out.append('<p class="hint">No alignment (as the devkit); a dash: fewer than 3 segments.</p>')
+    return "".join(out) + '<div class="cards">' + "".join(f'<div class="card">{g}</div>' for g in groups) + "</div>"
+
+
+REL_COLUMNS = (("trans", "rmse", "trans rmse (m)"), ("trans", "median", "trans median (m)"),
+               ("trans_pct", "mean", "trans mean (%)"), ("rot", "mean", "rot mean (deg)"),
+               ("rot_per_m", "mean", "rot mean (deg/m)"), ("yaw", "mean", "yaw mean (deg)"),
+               ("gravity", "mean", "gravity mean (deg)"))
+
+
+def _rel_summary(results, figs) -> str:
+    n = len(results)
+    out = ['<table id="rel" class="stats"><thead><tr><th>estimate</th><th>length (m)</th><th>n</th>']
+    out += [f"<th>{_esc(head)}</th>" for _, _, head in REL_COLUMNS]
+    out.append("</tr></thead><tbody>")
+    for i, ((res, _), view) in enumerate(zip(results, figs.views)):
+        d = _to_jsonable(res.to_dict())
+        p = _prefix(i, n)
+        for k, x in enumerate(d["lengths"]):
+            q = f"{p}lengths[{k}]."
+            row = (f'<tr data-est="{i}"><th class="label">{_esc(view.label)}</th>{_cell(x["length"], q + "length")}'
+                   f'{_cell(x["n"], q + "n")}')
+            row += "".join(_cell(x[kind][stat], f"{q}{kind}.{stat}") for kind, stat, _ in REL_COLUMNS)
+            out.append(row + "</tr>")
+    out.append("</tbody></table>")
+    out.append('<p class="hint">Every statistic of every error kind is in the table of every number below.</p>')
+    return "".join(out)
+
+
+def _inputs_section(ref_info, results, hashes) -> str:
+    rows = []
+    entries = ([("reference", ref_info)] if ref_info else []) + [
+        (f"estimate {i + 1}" if len(results) > 1 else "estimate", info) for i, (_, info) in enumerate(results)]
+    for role, info in entries:
+        path = info.get("path")
+        digest = hashes.get(path) if path is not None else None
+        rows.append(
+            f"<tr><th>{_esc(role)}</th><td class=\"path\">{_esc(path)}</td><td>{_esc(info.get('format', ''))}</td>"
+            f"{_cell(info.get('n'))}<td>{_esc(info.get('topic', ''))}</td>"
+            f"<td class=\"hash\">{_esc(digest) if digest else '—'}</td></tr>"
+        )
+    return ('<section id="inputs"><h2>Inputs</h2><table class="kv"><thead><tr><th>role</th><th>file</th>'
+            "<th>format</th><th>poses</th><th>topic</th><th>sha256</th></tr></thead><tbody>"
+            + "".join(rows) + "</tbody></table></section>")
+
+
+def _alignment_section(figs, results) -> str:
+    if not all(hasattr(r, "alignment") for r, _ in results):
+        return ""
+    n = len(results)
+    out = ['<section id="alignment"><h2>Alignment</h2>',
+           '<p class="hint">p &rarr; s R p + t applied to the estimate.</p><div class="cards">']
+    for i, ((res, _), view) in enumerate(zip(results, figs.views)):
+        a = _to_jsonable(res.alignment.to_dict())
+        p = _prefix(i, n) + "alignment."
+        rot = "".join("<tr>" + "".join(_cell(a["rotation"][r][c], f"{p}rotation[{r}][{c}]") for c in range(3))
+                      + "</tr>" for r in range(3))
+        trans = "<tr>" + "".join(_cell(a["translation"][c], f"{p}translation[{c}]") for c in range(3)) + "</tr>"
+        out.append(
+            f'<div class="card"><h3>{_esc(view.label)}</h3><table class="kv">'
+            f"<tr><th>method</th><td>{_esc(a['method'])} ({_esc(res.alignment.title)})</td></tr>"
+            f"<tr><th>poses used</th>{_cell(a['n_used'], p + 'n_used')}</tr>"
+            f"<tr><th>scale s</th>{_cell(a['scale'], p + 'scale')}</tr></table>"
+            f'<table class="matrix"><caption>rotation R</caption>{rot}</table>'
+            f'<table class="matrix"><caption>translation t (m)</caption>{trans}</table></div>'
+        )
+    out.append("</div></section>")
+    return "\n".join(out)
+
+
+def _sync_section(results) -> str:
+    n = len(results)
+    keys = ("method", "max_dt", "offset", "n_matched", "n_ref", "n_est", "dt_mean", "dt_max")
+    heads = ("method", "max dt (s)", "offset (s)", "matched", "reference poses", "estimate poses",
+             "mean |dt| (s)", "max |dt| (s)")
+    out = ['<section id="sync"><h2>Association</h2><table class="stats"><thead><tr><th>estimate</th>'
+           + "".join(f"<th>{_esc(h)}</th>" for h in heads) + "</tr></thead><tbody>"]
+    labels = [os.path.basename(str(info.get("path", ""))) for _, info in results]
+    for i, (res, _) in enumerate(results):
+        d = _to_jsonable(res.to_dict())
+        syncs = d.get("sync")
+        if isinstance(syncs, dict):
+            syncs, paths = [syncs], [_prefix(i, n) + "sync."]
+        elif isinstance(syncs, list):  # kitti: one per sequence
+            paths = [_prefix(i, n) + f"sync[{q}]." for q in range(len(syncs))]
+        else:
+            continue
+        for q, (s, p) in enumerate(zip(syncs, paths)):
+            name = labels[i] + (f" (sequence {q + 1})" if len(syncs) > 1 else "")
+            out.append(f'<tr><th class="label">{_esc(name)}</th>'
+                       + "".join(_cell(s.get(k), p + k) for k in keys) + "</tr>")
+    out.append("</tbody></table></section>")
+    return "\n".join(out)
+
+
+def _reproduce_section(version: str, command: str, now: str, raw) -> str:
+    numbers = []
+    for path, value in _flatten(raw):
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            numbers.append(f"<tr><td><code>{_esc(path)}</code></td>{_cell(value, path)}</tr>")
+        else:
+            numbers.append(f"<tr><td><code>{_esc(path)}</code></td><td>{_esc(_num(value) if value is None else value)}"
+                           "</td></tr>")
+    return (
+        '<section id="reproduce"><h2>Reproduce</h2><table class="kv">'
+        f"<tr><th>command</th><td><code id=\"command\">{_esc(command)}</code></td></tr>"
+        f"<tr><th>slameval</th><td id=\"version\">{_esc(version)}</td></tr>"
+        f"<tr><th>Python / numpy</th><td>{_esc(platform.python_version())} / {_esc(np.__version__)}</td></tr>"
+        f"<tr><th>platform</th><td>{_esc(platform.platform())}</td></tr>"
+        f"<tr><th>written</th><td>{_esc(now)}</td></tr></table>"
+        '<details id="numbers"><summary>every number of <code>--json</code></summary>'
+        '<table class="kv numbers"><tbody>' + "".join(numbers) + "</tbody></table></details>"
+        '<details id="raw"><summary>the <code>--json</code> output</summary><pre>'
+        + _esc(json.dumps(raw, indent=1)) + "</pre></details></section>"
+    )

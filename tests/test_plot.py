@@ -1,0 +1,361 @@
+"""Figures (--plot) drawn for real: every kind rendered to a file and its artists checked; and
+the progress bar."""
+
+from __future__ import annotations
+
+import io
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from slameval import ape
+from slameval.errors import SlamevalError
+from slameval.rpe import rpe
+from slameval.synthetic import make_pair
+
+mpl = pytest.importorskip("matplotlib")
+
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+from slameval import plot, progress  # noqa: E402
+from slameval.formats import read_trajectory  # noqa: E402
+
+pytestmark = pytest.mark.filterwarnings("ignore::slameval.errors.SlamevalWarning")  # fr2's repeated stamp
+
+
+def png_size(path) -> tuple[int, int]:
+    data = open(path, "rb").read(32)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG file"
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def axes_by_label(fig, label):
+    found = [ax for ax in fig.axes if ax.get_label() == label]
+    assert len(found) == 1, f"expected one axes {label!r}, found {[a.get_label() for a in fig.axes]}"
+    return found[0]
+
+
+def by_gid(ax, kind, gid):
+    children = ax.lines if kind is Line2D else ax.collections
+    return [a for a in children if isinstance(a, kind) and a.get_gid() == gid]
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return make_pair(3000, seed=1)
+
+
+@pytest.fixture(scope="module")
+def ape_result(pair):
+    ref, est, _ = pair
+    return ape(ref, est, align_method="se3")
+
+
+@pytest.fixture(scope="module")
+def ape_two(pair):
+    ref, est, _ = pair
+    _, est2, _ = make_pair(3000, seed=2, noise_m=0.03)
+    return [(ape(ref, est, align_method="se3"), {"path": "runs/a/est.txt"}),
+            (ape(ref, est2, align_method="se3"), {"path": "runs/b/orb.txt"})]
+
+
+# --------------------------------------------------------------------------- ape
+
+
+def test_ape_png_has_its_pixel_size_and_the_expected_artists(tmp_path, ape_result):
+    out = tmp_path / "ape.png"
+    fig = plot.plot_results([(ape_result, {"path": "data/est.txt"})], str(out))
+    assert out.stat().st_size > 20_000
+    assert png_size(out) == (int(plot.FIGSIZE[0] * plot.DPI), int(plot.FIGSIZE[1] * plot.DPI))
+
+    traj = axes_by_label(fig, "trajectory")
+    assert len(by_gid(traj, Line2D, "ref")) == 1
+    est = by_gid(traj, LineCollection, "est:0")
+    assert len(est) == 1, "one LineCollection for the colour-mapped estimate, not a call per segment"
+    lc = est[0]
+    assert lc.colorbar is not None and "APE translation (m)" in lc.colorbar.ax.get_ylabel()
+    assert lc.get_clim() == (ape_result.stats.min, ape_result.stats.max)
+    vectors = by_gid(traj, LineCollection, "error-vectors")
+    assert len(vectors) == 1 and 2 <= len(vectors[0].get_segments()) <= plot.MAX_ERROR_VECTORS
+    assert len(by_gid(traj, Line2D, "start")) == 1 and len(by_gid(traj, Line2D, "end")) == 1
+    assert traj.get_aspect() == 1.0, "equal axis scale"
+    assert traj.get_xlabel() == "x (m)" and traj.get_ylabel() == "y (m)"
+    assert "APE translation (m)" in fig.get_suptitle() and "SE(3) Umeyama alignment" in fig.get_suptitle()
+    assert "est.txt" in fig.get_suptitle()
+
+    err = axes_by_label(fig, "errors")
+    (curve,) = by_gid(err, Line2D, "error:0")
+    assert len(curve.get_xdata()) == len(ape_result.errors)  # 3000 < 20k: not decimated
+    np.testing.assert_array_equal(np.sort(curve.get_ydata()), np.sort(ape_result.errors))
+    for name in ("rmse", "median", "mean"):
+        (line,) = by_gid(err, Line2D, f"{name}:0")
+        assert line.get_ydata()[0] == getattr(ape_result.stats, name)
+    assert err.get_xlabel() == "time (s)" and err.get_ylabel() == "error (m)"
+
+    hist = axes_by_label(fig, "histogram")
+    (stairs,) = [p for p in hist.patches if p.get_gid() == "hist:0"]
+    assert int(stairs.get_data().values.sum()) == len(ape_result.errors)
+    box = axes_by_label(fig, "box")
+    assert len([p for p in box.patches]) == 1  # one box
+
+
+@pytest.mark.parametrize("x_axis, label", [("distance", "distance travelled (m)"), ("index", "pose index")])
+def test_ape_error_axis_by_distance_or_index(ape_result, x_axis, label):
+    fig = plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis=x_axis)
+    err = axes_by_label(fig, "errors")
+    (curve,) = by_gid(err, Line2D, "error:0")
+    x = curve.get_xdata()
+    if x_axis == "index":
+        np.testing.assert_array_equal(x, np.arange(len(ape_result.errors)))
+    else:
+        assert x[0] == 0 and x[-1] == pytest.approx(ape_result.path_length)
+    assert err.get_xlabel() == label
+
+
+def test_several_estimates_one_figure_one_colour_each_legend_by_name(tmp_path, ape_two):
+    out = tmp_path / "two.svg"
+    fig = plot.plot_results(ape_two, str(out))
+    text = out.read_text()
+    assert text.lstrip().startswith("<?xml") and "<svg" in text
+    traj = axes_by_label(fig, "trajectory")
+    lines = [by_gid(traj, Line2D, f"est:{i}") for i in range(2)]
+    assert all(len(x) == 1 for x in lines), "one line per trajectory"
+    assert lines[0][0].get_color() != lines[1][0].get_color()
+    assert not [c for c in traj.collections if getattr(c, "colorbar", None)], "no colorbar for several"
+    legend = [t.get_text() for t in traj.get_legend().get_texts()]
+    assert "est.txt" in legend and "orb.txt" in legend and "reference" in legend
+    err = axes_by_label(fig, "errors")
+    assert len(by_gid(err, Line2D, "error:0")) == 1 and len(by_gid(err, Line2D, "error:1")) == 1
+    assert len(axes_by_label(fig, "box").patches) == 2
+    assert "2 estimates" in fig.get_suptitle()
+
+
+def test_same_file_names_are_told_apart_by_path():
+    assert plot.labels_for(["a/est.txt", "b/est.txt", "c/x.txt"]) == ["a/est.txt", "b/est.txt", "x.txt"]
+
+
+def test_3d_mode_pdf(tmp_path, ape_result):
+    from mpl_toolkits.mplot3d import Axes3D
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    out = tmp_path / "ape3d.pdf"
+    fig = plot.plot_results([(ape_result, {"path": "e.txt"})], str(out), mode="xyz")
+    assert out.read_bytes()[:5] == b"%PDF-" and out.stat().st_size > 10_000
+    traj = axes_by_label(fig, "trajectory")
+    assert isinstance(traj, Axes3D)
+    assert [c for c in traj.collections if isinstance(c, Line3DCollection) and c.get_gid() == "est:0"]
+    assert traj.get_zlabel() == "z (m)"
+    lo, hi = traj.get_xlim(), traj.get_zlim()
+    assert lo[1] - lo[0] == pytest.approx(hi[1] - hi[0]), "equal scale on every axis"
+
+
+@pytest.mark.parametrize("mode", ["xz", "yz"])
+def test_2d_projections(ape_result, mode):
+    fig = plot.make_figure([(ape_result, {"path": "e.txt"})], mode=mode)
+    traj = axes_by_label(fig, "trajectory")
+    assert traj.get_xlabel() == f"{mode[0]} (m)" and traj.get_ylabel() == f"{mode[1]} (m)"
+    seg = by_gid(traj, LineCollection, "est:0")[0].get_segments()
+    a, b = plot.AXES[mode[0]], plot.AXES[mode[1]]
+    assert seg[0][0][0] == ape_result.est_aligned.positions[0, a]
+    assert seg[0][0][1] == ape_result.est_aligned.positions[0, b]
+
+
+def test_auto_mode_picks_the_plane_the_motion_spans():
+    flat_xz = np.array([[0, 0, 0], [100, 1, 0], [100, 2, 300], [0, 1, 300]], dtype=float)
+    assert plot.best_plane(flat_xz) == "xz"
+    assert plot.best_plane(flat_xz[:, [0, 2, 1]]) == "xy"
+    assert plot.best_plane(flat_xz[:, [1, 0, 2]]) == "yz"
+
+
+# --------------------------------------------------------------------------- rpe, kitti, rel
+
+
+def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
+    ref, est, _ = pair
+    res = rpe(ref, est, delta=2, delta_unit="m", align_method="se3")
+    out = tmp_path / "rpe.png"
+    fig = plot.plot_results([(res, {"path": "e.txt"})], str(out), x_axis="distance")
+    assert png_size(out) == (1400, 800)
+    traj = axes_by_label(fig, "trajectory")
+    assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
+    err = axes_by_label(fig, "errors")
+    (curve,) = by_gid(err, Line2D, "error:0")
+    assert len(curve.get_ydata()) == len(res.errors)
+    by_delta = axes_by_label(fig, "by-delta")
+    assert [t.get_text() for t in by_delta.get_xticklabels()] == ["2 m"]
+    assert len(by_delta.patches) == 1
+    assert "RPE translation (m), delta 2 m" in fig.get_suptitle()
+
+
+def test_kitti_figure_on_real_data(tmp_path, real):
+    from slameval.kitti_odometry import kitti_odometry
+
+    gt = read_trajectory(real("KITTI_00_gt.txt"))
+    est = read_trajectory(real("KITTI_00_ORB.txt"))
+    res = kitti_odometry(gt, est)
+    out = tmp_path / "kitti.png"
+    fig = plot.plot_results([(res, {"path": "KITTI_00_ORB.txt"})], str(out), mode="auto")
+    assert png_size(out) == (1400, 800) and out.stat().st_size > 30_000
+    traj = axes_by_label(fig, "trajectory")
+    assert traj.get_ylabel() == "z (m)", "KITTI's camera frame drives in x-z"
+    assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
+    (lt,) = by_gid(axes_by_label(fig, "length-t"), Line2D, "length-t:0")
+    np.testing.assert_array_equal(lt.get_xdata(), [g.key for g in res.lengths])
+    np.testing.assert_array_equal(lt.get_ydata(), [g.t_err_pct for g in res.lengths])
+    (lr,) = by_gid(axes_by_label(fig, "length-r"), Line2D, "length-r:0")
+    np.testing.assert_array_equal(lr.get_ydata(), [g.r_err_deg_per_100m for g in res.lengths])
+    (st,) = by_gid(axes_by_label(fig, "speed-t"), Line2D, "speed-t:0")
+    assert len(st.get_xdata()) == len(res.speeds)
+    box = axes_by_label(fig, "by-length")
+    assert [t.get_text() for t in box.get_xticklabels()] == ["100", "200", "300", "400", "500", "600", "700", "800"]
+    assert len(box.patches) == 8
+
+
+def test_rel_figure_on_real_data(tmp_path, real):
+    from slameval.rel import rel
+
+    ref = read_trajectory(real("fr2_desk_groundtruth.txt"))
+    est = read_trajectory(real("fr2_desk_ORB.txt"))
+    res = rel(ref, est, align_method="se3")
+    out = tmp_path / "rel.png"
+    fig = plot.plot_results([(res, {"path": "fr2_desk_ORB.txt"})], str(out))
+    assert png_size(out) == (1400, 800)
+    traj = axes_by_label(fig, "trajectory")
+    assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
+    for name, _ in plot.REL_ERRORS:
+        ax = axes_by_label(fig, f"by-length:{name}")
+        assert len(ax.patches) == len(res.lengths)
+        assert [t.get_text() for t in ax.get_xticklabels()] == [f"{x.length:g}" for x in res.lengths]
+
+
+# --------------------------------------------------------------------------- decimation and speed
+
+
+def test_decimation_keeps_extremes_and_changes_no_number():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=100_000)
+    v[12345], v[67890] = 50.0, -50.0
+    k = plot.decimate_indices(v, 20_000)
+    assert len(k) <= 20_001 and np.all(np.diff(k) > 0)
+    assert {0, 99_999, 12345, 67890} <= set(k.tolist())
+    for a in range(0, 100_000, 10_000):  # every stretch keeps its own min and max
+        seg = v[a:a + 10_000]
+        kk = k[(k >= a) & (k < a + 10_000)]
+        assert v[kk].max() == seg.max() and v[kk].min() == seg.min()
+    assert len(plot.decimate_indices(v[:500])) == 500
+
+
+def test_100k_pose_figure_is_decimated_for_display_and_fast(tmp_path):
+    ref, est, _ = make_pair(100_000, seed=3)
+    res = ape(ref, est, align_method="se3")
+    plot.make_figure([(res, {"path": "warm.txt"})])  # import matplotlib and its fonts once
+    best = np.inf
+    for i in range(2):
+        t = time.perf_counter()
+        fig = plot.plot_results([(res, {"path": "e.txt"})], str(tmp_path / f"big{i}.png"))
+        best = min(best, time.perf_counter() - t)
+    assert best < 2.0, f"100k-pose figure took {best:.2f} s"
+    traj = axes_by_label(fig, "trajectory")
+    (lc,) = by_gid(traj, LineCollection, "est:0")
+    assert len(lc.get_segments()) <= plot.MAX_DISPLAY_POINTS
+    assert lc.get_clim() == (res.stats.min, res.stats.max), "the colour scale spans every value"
+    err = axes_by_label(fig, "errors")
+    (curve,) = by_gid(err, Line2D, "error:0")
+    assert curve.get_ydata().max() == res.stats.max and curve.get_ydata().min() == res.stats.min
+    (rmse,) = by_gid(err, Line2D, "rmse:0")
+    assert rmse.get_ydata()[0] == res.stats.rmse
+    hist = axes_by_label(fig, "histogram")
+    (stairs,) = [p for p in hist.patches if p.get_gid() == "hist:0"]
+    assert int(stairs.get_data().values.sum()) == 100_000, "the histogram counts every value"
+
+
+# --------------------------------------------------------------------------- errors and the command line
+
+
+def test_bad_requests_are_one_line_errors(tmp_path, ape_result):
+    with pytest.raises(SlamevalError, match="name it .png, .pdf or .svg"):
+        plot.plot_results([(ape_result, {"path": "e"})], str(tmp_path / "x.jpg"))
+    with pytest.raises(SlamevalError, match="folder does not exist"):
+        plot.plot_results([(ape_result, {"path": "e"})], str(tmp_path / "nope" / "x.png"))
+    with pytest.raises(SlamevalError, match="plot-mode"):
+        plot.make_figure([(ape_result, {"path": "e"})], mode="zz")
+    assert not list(tmp_path.iterdir()), "nothing half-written"
+
+
+def run_cli(*args, cwd=None):
+    code = "import sys; from slameval.cli import main; sys.exit(main())"
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_plot_on_real_data(tmp_path, real):
+    out = tmp_path / "fr2.png"
+    r = run_cli("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--align", "se3",
+                "--plot", out, "--plot-x", "distance", "-q")
+    assert r.returncode == 0, r.stderr
+    assert png_size(out) == (1400, 800)
+    assert r.stderr == "", "no progress output when stderr is not a terminal"
+
+
+def test_matplotlib_is_imported_only_for_a_figure(tmp_path, real):
+    code = ("import sys; from slameval.cli import main; main(sys.argv[1:]); "
+            "print('MPL', 'matplotlib' in sys.modules, file=sys.stderr)")
+    args = ["ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "-q"]
+    r = subprocess.run([sys.executable, "-c", code, *args, "--report", str(tmp_path / "r.html")],
+                       capture_output=True, text=True)
+    assert "MPL False" in r.stderr, r.stderr
+    r = subprocess.run([sys.executable, "-c", code, *args, "--plot", str(tmp_path / "p.png")],
+                       capture_output=True, text=True)
+    assert "MPL True" in r.stderr, r.stderr
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_draws_on_a_terminal_and_clears_its_line():
+    s = Tty()
+    with progress.Progress(10, "reading", stream=s, delay=0, interval=0) as bar:
+        for _ in range(10):
+            bar.update()
+        assert "reading" in s.getvalue() and "100%" in s.getvalue()
+        assert "#" in bar.line()
+    assert s.getvalue().endswith("\r\x1b[K")
+
+
+def test_progress_is_silent_off_a_terminal_when_quiet_or_quick():
+    plain = io.StringIO()
+    with progress.Progress(3, "x", stream=plain, delay=0, interval=0) as bar:
+        bar.update(3)
+    assert plain.getvalue() == ""
+    s = Tty()
+    with progress.Progress(3, "x", enabled=False, stream=s, delay=0, interval=0) as bar:
+        bar.update(3)
+    with progress.Progress(3, "x", stream=s) as bar:  # default 1 s delay: quick work prints nothing
+        bar.update(3)
+    progress.set_quiet(True)
+    try:
+        with progress.Progress(3, "x", stream=s, delay=0, interval=0) as bar:
+            bar.update(3)
+    finally:
+        progress.set_quiet(False)
+    assert s.getvalue() == ""
+
+
+def test_progress_iterate_and_unknown_total():
+    s = Tty()
+    assert list(progress.iterate(range(5), "items", stream=s, delay=0, interval=0)) == [0, 1, 2, 3, 4]
+    assert "items" in s.getvalue()
+    bar = progress.Progress(None, "lines", stream=s, delay=0, interval=0)
+    bar.set(1234, label="lines read")
+    assert "lines read 1234" in bar.line()
+    bar.close()

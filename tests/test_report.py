@@ -1,0 +1,428 @@
+"""The HTML report (--report): its content checked as text, then in a real headless Chromium
+driven by Playwright: it loads with no console error and no network request, shows the
+--json numbers, answers hover with the pose's stamp and error, and renders hostile file names
+as text. Browser tests skip when Chromium or Playwright is missing, except in CI (CI=true),
+where they fail."""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import os
+import re
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slameval import ape
+from slameval.associate import SyncOptions
+from slameval.formats import read_trajectory
+from slameval.report import render_report, write_report
+from slameval.synthetic import make_pair
+from slameval.timestamps import ns_to_seconds_text
+
+pytestmark = pytest.mark.filterwarnings("ignore::slameval.errors.SlamevalWarning")  # fr2's repeated stamp
+
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+XSS_DIR = "<script>alert(1)<"  # with the file inside: the path reads <script>alert(1)</script>.txt
+XSS_FILE = "<img src=x onerror=alert(1)>.txt"
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def run_cli(*args) -> subprocess.CompletedProcess:
+    code = "import sys; from slameval.cli import main; sys.exit(main())"
+    r = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def resolve(obj, path: str):
+    """The value at a JSON path such as ``results[1].alignment.rotation[0][2]``."""
+    for name, index in re.findall(r"([^.\[\]]+)|\[(\d+)\]", path):
+        obj = obj[int(index)] if index else obj[name]
+    return obj
+
+
+def numeric_paths(obj, path: str = "") -> set[str]:
+    out: set[str] = set()
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out |= numeric_paths(v, f"{path}.{k}" if path else k)
+    elif isinstance(obj, list):
+        if not (len(obj) > 64 and all(isinstance(x, (int, float)) for x in obj)):
+            for i, v in enumerate(obj):
+                out |= numeric_paths(v, f"{path}[{i}]")
+    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
+        out.add(path)
+    return out
+
+
+def shown(v) -> str:
+    return str(v) if isinstance(v, int) else f"{v:.6g}"
+
+
+def check_numbers(cells: list, truth: dict) -> int:
+    """Every [data-path] cell holds the exact --json number and shows it to 6 digits."""
+    assert cells, "no number cell in the page"
+    for path, value, text in cells:
+        v = resolve(truth, path)
+        assert isinstance(v, (int, float)), path
+        assert float(value) == v, f"{path}: page {value} != json {v!r}"
+        assert text.strip() == shown(v), f"{path}: shows {text!r} for {v!r}"
+    missing = numeric_paths(truth) - {c[0] for c in cells}
+    assert not missing, f"--json numbers missing from the page: {sorted(missing)[:10]}"
+    return len(cells)
+
+
+def png_size(path) -> tuple[int, int]:
+    data = Path(path).read_bytes()[:24]
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return struct.unpack(">II", data[16:24])
+
+
+def chromium_path() -> str | None:
+    for c in (os.environ.get("SLAMEVAL_CHROMIUM"), "/usr/bin/chromium", shutil.which("chromium"),
+              shutil.which("chromium-browser")):
+        if c and os.path.exists(c):
+            return c
+    return None
+
+
+def unavailable(message: str):
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{message} (required in CI)")
+    pytest.skip(message)
+
+
+# --------------------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="session")
+def browser():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        unavailable("playwright is not installed (pip install playwright)")
+    exe = chromium_path()
+    if exe is None:
+        unavailable("chromium not found (apt-get install chromium)")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS, headless=True)
+        yield b
+        b.close()
+
+
+class Page:
+    """A report opened offline, with its console messages, page errors, requests and dialogs."""
+
+    def __init__(self, browser, path: Path, width: int = 1400, height: int = 1000):
+        self.context = browser.new_context(viewport={"width": width, "height": height}, offline=True)
+        self.page = self.context.new_page()
+        self.console, self.errors, self.requests, self.dialogs = [], [], [], []
+        self.page.on("console", lambda m: self.console.append((m.type, m.text)))
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.page.on("dialog", lambda d: (self.dialogs.append(d.message), d.dismiss()))
+        self.url = path.resolve().as_uri()
+        self.page.goto(self.url)
+        self.page.wait_for_function("window.slameval && window.slameval.ready === true", timeout=15_000)
+
+    def check_clean(self):
+        assert self.errors == [], self.errors
+        bad = [m for m in self.console if m[0] in ("error", "warning")]
+        assert bad == [], bad
+        assert self.requests == [self.url], f"network requests besides the page: {self.requests}"
+        assert self.dialogs == []
+        assert self.page.evaluate("window.slameval.errors") == []
+
+    def cells(self) -> list:
+        return self.page.eval_on_selector_all(
+            "[data-path]", "els => els.map(e => [e.dataset.path, e.dataset.value, e.textContent])")
+
+    def hover(self, x: float, y: float) -> dict:
+        self.page.mouse.move(x, y)
+        self.page.wait_for_function("!document.getElementById('tooltip').hidden", timeout=5000)
+        return self.page.evaluate(
+            "(() => { const t = document.getElementById('tooltip'); "
+            "return Object.assign({text: t.innerText}, t.dataset); })()")
+
+    def first_paint_ms(self):
+        return self.page.evaluate("""() => new Promise(done => {
+            const got = performance.getEntriesByName('first-contentful-paint');
+            if (got.length) return done(got[0].startTime);
+            new PerformanceObserver(list => {
+              for (const e of list.getEntries()) if (e.name === 'first-contentful-paint') done(e.startTime);
+            }).observe({type: 'paint', buffered: true});
+            setTimeout(() => done(null), 5000);
+        })""")
+
+    def close(self):
+        self.context.close()
+
+
+@pytest.fixture
+def open_page(browser):
+    pages = []
+
+    def opener(path, **kw):
+        p = Page(browser, Path(path), **kw)
+        pages.append(p)
+        return p
+
+    yield opener
+    for p in pages:
+        p.close()
+
+
+@pytest.fixture(scope="module")
+def fr2(real, tmp_path_factory):
+    """``slameval ape fr2 GT ORB --align se3 --json --report``: (html path, json, result)."""
+    out = tmp_path_factory.mktemp("fr2") / "report.html"
+    gt, est = real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt")
+    r = run_cli("ape", gt, est, "--align", "se3", "--json", "--report", out)
+    res = ape(read_trajectory(gt), read_trajectory(est), align_method="se3", sync=SyncOptions())
+    return out, json.loads(r.stdout), res
+
+
+# --------------------------------------------------------------------------- the page as text
+
+
+def test_page_is_self_contained_and_loads_nothing(fr2):
+    path, _, _ = fr2
+    text = path.read_text()
+    assert re.findall(r"""(?:src|href)\s*=\s*["']?(?!data:)[^"'\s>]""", text) == []
+    assert "http://" not in text and "https://" not in text
+    csp = re.search(r'http-equiv="Content-Security-Policy" content="([^"]+)"', text).group(1)
+    assert "default-src 'none'" in csp
+    (script,) = re.findall(r"<script>(.*?)</script>", text, flags=re.S)
+    digest = base64.b64encode(hashlib.sha256(script.encode()).digest()).decode()
+    assert f"'sha256-{digest}'" in csp, "the script is allowed by its hash, nothing else"
+    assert path.stat().st_size < 2_000_000
+
+
+def test_input_files_are_listed_with_their_sha256(fr2, real):
+    path, _, _ = fr2
+    text = path.read_text()
+    for name in ("fr2_desk_groundtruth.txt", "fr2_desk_ORB.txt"):
+        digest = hashlib.sha256(Path(real(name)).read_bytes()).hexdigest()
+        assert digest in text
+    from slameval import __version__
+
+    assert f'<td id="version">{__version__}</td>' in text
+    assert "slameval ape " in text and "--align se3" in text
+
+
+def test_user_strings_are_escaped_in_the_html():
+    ref, est, _ = make_pair(300)
+    res = ape(ref, est, align_method="se3")
+    text = render_report([(res, {"path": XSS_FILE, "format": "tum", "n": len(est)})],
+                         ref_info={"path": XSS_DIR + "/script>.txt", "format": "tum", "n": len(ref)},
+                         argv=["ape", XSS_DIR + "/script>.txt", XSS_FILE])
+    assert "<img" not in text
+    assert "<script>alert" not in text
+    assert "&lt;img src=x onerror=alert(1)&gt;.txt" in text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;.txt" in text
+    assert text.count("<script") == 3  # the two data blocks and the renderer
+
+
+def test_the_commands_own_json_can_be_given():
+    ref, est, _ = make_pair(300)
+    res = ape(ref, est)
+    own = {"results": [dict(res.to_dict(), extra=12.5)]}
+    text = render_report([(res, {"path": "e.txt"})], json_obj=own)
+    assert 'data-path="results[0].extra" data-value="12.5"' in text
+
+
+@pytest.fixture(scope="module")
+def million(tmp_path_factory) -> Path:
+    """The report of a 1M-pose estimate (against 1M reference poses)."""
+    ref, est, _ = make_pair(1_000_000, ref_rate_hz=20.0)
+    res = ape(ref, est, align_method="se3")
+    out = tmp_path_factory.mktemp("million") / "big.html"
+    write_report([(res, {"path": "big.txt", "format": "tum", "n": len(est)})], str(out),
+                 ref_info={"path": "gt.txt", "format": "tum", "n": len(ref)}, argv=["ape", "gt.txt", "big.txt"])
+    return out
+
+
+def test_a_million_poses_stay_under_10_mb(million):
+    assert million.stat().st_size < 10_000_000
+
+
+# --------------------------------------------------------------------------- in Chromium
+
+
+def test_report_in_chromium_matches_json_and_hover(fr2, open_page, tmp_path):
+    path, truth, res = fr2
+    assert truth["stats"]["rmse"] == res.stats.rmse  # the API and the command agree
+    p = open_page(path)
+    p.check_clean()
+    fcp = p.first_paint_ms()
+    assert fcp is not None and fcp < 3000
+    n = check_numbers(p.cells(), truth)
+    assert n > 40
+    page = p.page
+    assert page.inner_text("#stats tbody tr th") == "fr2_desk_ORB.txt"
+
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    stamps = ns_to_seconds_text(res.ref.stamps_ns)
+    shown_n = page.evaluate("window.slameval.trajectoryPoint(0, 0).shown")
+    assert shown_n == len(res.errors)  # 2174 poses: all drawn
+    for j in (0, shown_n // 3, shown_n // 2, shown_n - 1):
+        pt = page.evaluate(f"window.slameval.trajectoryPoint(0, {j})")
+        tip = p.hover(pt["x"], pt["y"])
+        assert tip["kind"] == "pose"
+        k = int(tip["index"])
+        assert abs(k - pt["index"]) < 200 or np.linalg.norm(
+            res.est_aligned.positions[k, :2] - res.est_aligned.positions[pt["index"], :2]) < 0.05
+        assert tip["stamp"] == stamps[k]
+        assert float(tip["value"]) == res.errors[k]
+        assert f"stamp {stamps[k]} s" in tip["text"]
+        shown_err = float(re.search(r"APE translation \(m\): (\S+)", tip["text"]).group(1))
+        assert shown_err == pytest.approx(res.errors[k], rel=1e-5)
+        assert f"pose {k} of {len(res.errors)}" in tip["text"]
+
+    page.locator("#panel-errors").scroll_into_view_if_needed()
+    pt = page.evaluate("window.slameval.seriesPoint(0, 1000)")
+    tip = p.hover(pt["x"], pt["y"])
+    assert tip["kind"] == "error"
+    k = int(tip["index"])
+    assert float(tip["value"]) == res.errors[k] and tip["stamp"] == stamps[k]
+
+    shot = tmp_path / "report.png"
+    page.screenshot(path=str(shot), full_page=True)
+    w, h = png_size(shot)
+    assert w == 1400 and h > 1500
+    p.check_clean()
+
+
+def test_projection_pan_zoom_and_reset(fr2, open_page):
+    path, _, _ = fr2
+    p = open_page(path)
+    page = p.page
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    get = "(() => { const t = window.slameval.plots.trajectory; return [t.o.xlabel, t.o.ylabel, t.sx, t.cx]; })()"
+    xl, yl, sx0, cx0 = page.evaluate(get)
+    assert (xl, yl) == ("x (m)", "y (m)")
+    box = page.locator("#panel-trajectory canvas.overlay").bounding_box()
+    mx, my = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(mx, my)
+    page.mouse.wheel(0, -400)
+    page.wait_for_timeout(100)
+    _, _, sx1, cxz = page.evaluate(get)
+    assert sx1 > sx0 * 1.5, "the wheel zooms in"
+    page.mouse.move(mx, my)
+    page.mouse.down()
+    page.mouse.move(mx + 120, my, steps=4)
+    page.mouse.up()
+    _, _, _, cx1 = page.evaluate(get)
+    assert cx1 == pytest.approx(cxz - 120 / sx1, rel=1e-6, abs=1e-9), "a drag pans"
+    page.mouse.dblclick(mx, my)
+    page.wait_for_timeout(100)
+    _, _, sx2, cx2 = page.evaluate(get)
+    assert sx2 == pytest.approx(sx0) and cx2 == pytest.approx(cx0)
+    page.click("#panel-trajectory .seg button[data-value='xz']")
+    xl, yl, _, _ = page.evaluate(get)
+    assert (xl, yl) == ("x (m)", "z (m)")
+    p.check_clean()
+
+
+def test_hostile_file_names_render_as_text(real, tmp_path, open_page):
+    d = tmp_path / XSS_DIR
+    d.mkdir()
+    a = d / "script>.txt"
+    b = tmp_path / XSS_FILE
+    shutil.copy(real("fr2_desk_ORB.txt"), a)
+    shutil.copy(real("fr2_desk_ORB.txt"), b)
+    out = tmp_path / "xss.html"
+    r = run_cli("ape", real("fr2_desk_groundtruth.txt"), a, b, "--align", "se3", "--json", "--report", out, "-q")
+    truth = json.loads(r.stdout)
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    assert page.evaluate("document.querySelectorAll('img').length") == 0
+    assert page.evaluate("document.scripts.length") == 3
+    inputs = page.inner_text("#inputs")
+    assert str(a) in inputs and str(b) in inputs
+    assert str(a).endswith("<script>alert(1)</script>.txt")
+    assert XSS_FILE in page.inner_text("#stats")
+    legend = page.eval_on_selector_all("#panel-trajectory .legend .name", "els => els.map(e => e.textContent)")
+    assert legend == ["script>.txt", XSS_FILE]
+    assert XSS_FILE in page.inner_text("#command")
+    check_numbers(p.cells(), truth)
+    assert p.dialogs == []
+
+
+def test_several_estimates_compare(real, tmp_path, open_page):
+    out = tmp_path / "cmp.html"
+    gt = real("freiburg1_xyz-groundtruth.txt")
+    ests = [real("freiburg1_xyz-rgbdslam.txt"), real("freiburg1_xyz-rgbdslam_drift.txt")]
+    r = run_cli("ape", gt, *ests, "--align", "se3", "--json", "--report", out, "-q")
+    truth = json.loads(r.stdout)
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    rows = page.eval_on_selector_all("#stats tbody tr", "els => els.map(e => e.className)")
+    assert len(rows) == 2
+    rmse = [x["stats"]["rmse"] for x in truth["results"]]
+    assert rows[int(np.argmin(rmse))] == "best"
+    assert page.evaluate("window.slameval.seriesPoint(1, 0).shown") > 0
+    for panel in ("trajectory", "errors", "distribution"):
+        items = page.eval_on_selector_all(f"#panel-{panel} .legend .name", "els => els.map(e => e.textContent)")
+        assert items == ["freiburg1_xyz-rgbdslam.txt", "freiburg1_xyz-rgbdslam_drift.txt"]
+    check_numbers(p.cells(), truth)
+    page.screenshot(path=str(tmp_path / "compare.png"), full_page=True)
+
+
+@pytest.mark.parametrize("command", [
+    ["rpe", "fr2_desk_groundtruth.txt", "fr2_desk_ORB.txt", "--delta", "1", "--delta-unit", "m", "--align", "se3"],
+    ["kitti", "KITTI_00_gt.txt", "KITTI_00_ORB.txt"],
+    ["rel", "fr2_desk_groundtruth.txt", "fr2_desk_ORB.txt", "--align", "se3"],
+])
+def test_every_metric_report_loads_and_shows_its_numbers(command, real, tmp_path, open_page):
+    out = tmp_path / f"{command[0]}.html"
+    args = [command[0], real(command[1]), real(command[2]), *command[3:]]
+    r = run_cli(*args, "--json", "--report", out, "-q")
+    truth = json.loads(r.stdout)
+    p = open_page(out)
+    p.check_clean()
+    check_numbers(p.cells(), truth)
+    page = p.page
+    plots = page.evaluate("Object.keys(window.slameval.plots)")
+    assert "trajectory" in plots
+    if command[0] == "rpe":
+        assert {"errors", "distribution", "group-0"} <= set(plots)
+    if command[0] == "kitti":
+        assert {"curve-0", "curve-1", "curve-2", "curve-3", "group-0", "group-1"} <= set(plots)
+        assert page.evaluate("window.slameval.plots.trajectory.o.ylabel") == "z (m)", "KITTI drives in x-z"
+    if command[0] == "rel":
+        assert {"group-0", "group-1", "group-2", "group-3"} <= set(plots)
+    page.screenshot(path=str(tmp_path / f"{command[0]}.png"), full_page=True)
+    p.check_clean()
+
+
+def test_a_million_pose_report_paints_within_3_s(million, open_page):
+    p = open_page(million)
+    p.check_clean()
+    fcp = p.first_paint_ms()
+    ready = p.page.evaluate("window.slameval.readyAt")
+    assert fcp is not None and fcp < 3000, fcp
+    assert ready < 3000, ready
+    assert p.page.evaluate("window.slameval.trajectoryPoint(0, 0).shown") <= 40_001
+
+
+def test_demo_writes_its_report(tmp_path, open_page):
+    out = tmp_path / "demo.html"
+    r = run_cli("demo", tmp_path / "demo", "--poses", "500", "--report", out)
+    assert "wrote the report" in r.stdout
+    p = open_page(out)
+    p.check_clean()
+    assert "slameval ape " in p.page.inner_text("#command")
