@@ -55,7 +55,7 @@ def make_pair(
     noise_m: float = 0.01,
     noise_rad: float = 0.002,
     drift_m_per_m: float = 0.005,
-    jump_m: float = 0.05,
+    jump_m: float = 0.15,
     start_s: float = 1_700_000_000.0,
     seed: int = 0,
 ) -> tuple[Trajectory, Trajectory, SyntheticTruth]:
