@@ -1,0 +1,253 @@
+"""``slameval info FILE...``: what a trajectory file or recording holds, and what is wrong with it.
+
+For a text file: the statistics and checks of :mod:`slameval.inspect` on the poses as stored
+(file order, quaternions unnormalised), so that what the readers would silently fix shows.
+For a bag or MCAP: its topics, the statistics of every pose topic (or of ``--topic``), and the
+TF tree; ``--topics`` lists the topics only.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import SlamevalError
+from ..formats import BAG_FORMATS, FORMATS, detect_format, read_trajectory
+from ..inspect import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
+from ..timestamps import ns_to_seconds_text
+from ..trajectory import Trajectory
+from . import common
+
+FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "ROS 1 bag", "bag2": "ROS 2 bag",
+                "mcap": "MCAP"}
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", metavar="FILE", nargs="+",
+                   help="trajectory files, ROS 1 bags, ROS 2 bag folders or MCAP files")
+    g = p.add_argument_group("input")
+    g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
+    g.add_argument("--times", metavar="FILE", help="KITTI times file")
+    g.add_argument("--topic", metavar="TOPIC",
+                   help="bag/MCAP: the topic to inspect, /tf:PARENT.CHILD for TF (default: every pose topic)")
+    g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames to inspect")
+    g.add_argument("--use-record-time", action="store_true",
+                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
+    g.add_argument("--topics", action="store_true",
+                   help="bag/MCAP: list the topics with their types and message counts, nothing else")
+    c = p.add_argument_group("checks")
+    c.add_argument("--jump-factor", type=float, default=JUMP_FACTOR, metavar="X",
+                   help=f"a jump is a step X times beyond the usual speed (default {JUMP_FACTOR:g})")
+    c.add_argument("--strict", action="store_true", help="exit status 1 when a check finds a problem")
+    o = p.add_argument_group("output")
+    o.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    o.add_argument("-q", "--quiet", action="store_true", help="no warnings")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jump_factor <= 0:
+        raise SlamevalError(f"--jump-factor must be > 0, got {args.jump_factor}")
+    results = [describe(path, args) for path in args.files]
+    if args.json:
+        common.emit_json(results[0] if len(results) == 1 else {"results": results})
+    else:
+        print("\n\n".join(render(r) for r in results))
+    bad = any(not t["info"]["ok"] for r in results for t in r.get("trajectories", []))
+    return 1 if args.strict and bad else 0
+
+
+# ---------------------------------------------------------------------------------- reading
+
+
+def describe(path: str, args: argparse.Namespace) -> dict:
+    """The JSON-ready description of one input."""
+    fmt = args.format or detect_format(path)
+    out: dict = {"path": path, "format": fmt}
+    frames = tuple(args.frames) if args.frames else None
+    if fmt not in BAG_FORMATS:
+        if args.topics or args.topic or frames:
+            raise SlamevalError(f"--topics, --topic and --frames are for bags and MCAP files; this is a "
+                                f"{FORMAT_NAMES[fmt]} file", path)
+        traj = read_raw(path, fmt, args.times)
+        out["trajectories"] = [{"info": _inspect(traj, args).to_dict()}]
+        return out
+    from ..formats.bag import list_topics, read_bag_columns, read_tf_tree
+
+    topics = list_topics(path, fmt)
+    out["topics"] = [t.to_dict() for t in topics]
+    if args.topics:
+        return out
+    if args.topic or frames:
+        wanted = [(args.topic, frames)]
+    else:
+        wanted = [(t.name, None) for t in topics if t.kind in ("pose", "position") and t.count]
+    out["trajectories"] = []
+    for topic, fr in wanted:
+        cols = read_bag_columns(path, fmt, topic, fr, args.use_record_time)
+        traj = Trajectory(cols.positions, cols.quats_xyzw, cols.stamps_ns, f"{_base(path)}:{cols.topic}")
+        out["trajectories"].append({"topic": cols.topic, "type": cols.msgtype, "frame_id": cols.frame_id,
+                                    "child_frame_id": cols.child_frame_id, "info": _inspect(traj, args).to_dict()})
+    if not (args.topic or frames):
+        tf_topics = [t.name for t in topics if t.kind == "tf" and t.count and not t.name.endswith("_static")]
+        out["tf"] = []
+        for name in tf_topics:
+            tree = read_tf_tree(path, fmt, name, args.use_record_time)
+            edges = []
+            for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child)):
+                edges.append({"parent": e.parent, "child": e.child, "static": e.static, "count": len(e),
+                              "start_s": float(e.stamps_ns[0]) / 1e9, "end_s": float(e.stamps_ns[-1]) / 1e9})
+            out["tf"].append({"topic": name, "frames": tree.frames, "edges": edges,
+                              "conflicts": {k: list(v) for k, v in tree.conflicts.items()}})
+    return out
+
+
+def read_raw(path: str, fmt: str, times: str | None) -> Trajectory:
+    """The poses of a text file as stored: file order, quaternions not normalised (KITTI stores
+    matrices, which its reader checks)."""
+    from ..formats.euroc import EUROC_COLUMNS
+    from ..formats.text import read_table
+
+    name = _base(path)
+    if times is not None and fmt != "kitti":
+        raise SlamevalError("--times is for KITTI files", path)
+    if fmt == "tum":
+        t = read_table(path, (8, 4), stamp_column=True, what="TUM")
+        return Trajectory(t.values[:, 1:4], t.values[:, 4:8] if t.values.shape[1] == 8 else None, t.stamps_ns, name)
+    if fmt == "euroc":
+        t = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV")
+        return Trajectory(t.values[:, 1:4], t.values[:, [5, 6, 7, 4]], t.stamps_ns, name)
+    return read_trajectory(path, fmt, times, name=name)
+
+
+def _inspect(traj: Trajectory, args: argparse.Namespace) -> TrajectoryInfo:
+    return inspect_trajectory(traj, jump_factor=args.jump_factor)
+
+
+def _base(path: str) -> str:
+    import os
+
+    return os.path.basename(path.rstrip("/"))
+
+
+# ---------------------------------------------------------------------------------- text
+
+
+def _stamp(ns: int | None) -> str:
+    return "-" if ns is None else ns_to_seconds_text([ns])[0] + " s"
+
+
+def _g(x: float | None, unit: str = "", digits: int = 4) -> str:
+    return "-" if x is None else f"{x:.{digits}g}{unit}"
+
+
+def render(r: dict) -> str:
+    lines = []
+    if "topics" in r:
+        lines.append(f"{r['path']} ({FORMAT_NAMES[r['format']]}): {len(r['topics'])} topics")
+        w = max([len("topic")] + [len(t["name"]) for t in r["topics"]])
+        tw = max([len("type")] + [len(t["type"].replace("/msg/", "/")) for t in r["topics"]])
+        lines.append(f"  {'topic':<{w}}  {'type':<{tw}}  {'messages':>8}  slameval reads")
+        for t in r["topics"]:
+            reads = {"pose": "poses", "position": "positions", "tf": "TF (as /tf:PARENT.CHILD)"}.get(t["reads"], "-")
+            lines.append(f"  {t['name']:<{w}}  {t['type'].replace('/msg/', '/'):<{tw}}  {t['count']:>8}  {reads}")
+    for t in r.get("trajectories", []):
+        label = f"{r['path']}:{t['topic']}" if "topic" in t else f"{r['path']} ({FORMAT_NAMES[r['format']]})"
+        if lines:
+            lines.append("")
+        lines.extend(render_info(t["info"], label, t))
+    for tf in r.get("tf", []):
+        lines.append("")
+        lines.extend(render_tf(tf))
+    return "\n".join(lines)
+
+
+def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
+    what = "poses" if d["has_orientations"] else "positions (no orientations)"
+    head = f"{label}: {d['n_poses']} {what}"
+    if meta and meta.get("type"):
+        frames = meta.get("frame_id") or ""
+        if meta.get("child_frame_id"):
+            frames += f" -> {meta['child_frame_id']}"
+        head += f" ({meta['type'].replace('/msg/', '/')}" + (f", frame {frames}" if frames else "") + ")"
+    out = [head]
+    if d["has_stamps"]:
+        out.append(f"  time      {_stamp(d['start_ns'])} .. {_stamp(d['end_ns'])}  ({_g(d['duration_s'], ' s', 6)})")
+        if d["rate_hz"] is not None:
+            out.append(f"  rate      {_g(d['rate_hz'], ' Hz')} (median interval {_g(d['median_dt_s'] * 1e3, ' ms')}); "
+                       f"largest gap {_g(d['max_gap_s'], ' s')} after {_stamp(d['max_gap_after_ns'])}")
+    else:
+        out.append("  time      no timestamps (poses by index)")
+    out.append(f"  path      {_g(d['path_length_m'], ' m', 6)}")
+    lo, hi, ex = d["bbox_min"], d["bbox_max"], d["extent"]
+    box = "  ".join(f"{a} {_g(lo[i])} .. {_g(hi[i])}" for i, a in enumerate("xyz"))
+    out.append(f"  box       {box} m  (extent {' x '.join(_g(e) for e in ex)} m)")
+    c = d["checks"]
+    problems = []
+    ni, du, nq, jm = c["stamps_not_increasing"], c["duplicate_stamps"], c["non_unit_quaternions"], c["jumps"]
+    if ni["count"]:
+        problems.append(f"{ni['count']} stamp(s) earlier than the one before (first: pose #{ni['first_index'] + 1} at "
+                        f"{_stamp(ni['first_stamp_ns'])}); the readers sort them")
+    if du["count"]:
+        problems.append(f"{du['count']} pose(s) repeat the stamp before (first: pose #{du['first_index'] + 1} at "
+                        f"{_stamp(du['first_stamp_ns'])}); --drop-duplicates keeps the first")
+    if nq["count"]:
+        at = f" at {_stamp(nq['first_stamp_ns'])}" if nq["first_stamp_ns"] is not None else ""
+        problems.append(f"{nq['count']} quaternion(s) not of unit norm (largest error {nq['max_norm_error']:.3g}; "
+                        f"first: pose #{nq['first_index'] + 1}{at}); the readers normalise them")
+    if jm["count"]:
+        speed = "m/s" if d["has_stamps"] else "m per pose"
+        problems.append(f"{jm['count']} jump(s), steps over {jm['factor']:g}x the usual speed "
+                        f"({_g(jm['usual_speed'])} {speed}" + (f", {_g(jm['usual_angular_speed'])} "
+                                                               f"{'deg/s' if d['has_stamps'] else 'deg per pose'}"
+                                                               if jm["usual_angular_speed"] is not None else "") + "):")
+        for j in jm["listed"]:
+            dt = f" in {_g(j['dt_s'])} s" if j["dt_s"] is not None else ""
+            at = f" at {_stamp(j['stamp_ns'])}" if j["stamp_ns"] is not None else ""
+            problems.append(f"    pose #{j['index'] + 1}{at}: {j['kind']} {_g(j['size'])} {j['unit']}{dt} "
+                            f"({j['ratio']:.3g}x)")
+        if jm["count"] > len(jm["listed"]):
+            problems.append(f"    ... {jm['count'] - len(jm['listed'])} more (--json lists the first "
+                            f"{len(jm['listed'])})")
+    if not d["has_orientations"]:
+        done = "stamps increasing and unique, no jumps" if d["has_stamps"] else "no jumps"
+    else:
+        done = ("stamps increasing and unique, " if d["has_stamps"] else "") + "no jumps, unit quaternions"
+    if problems:
+        out.append(f"  checks    {len(problems) - sum(p.startswith('    ') for p in problems)} problem(s):")
+        out.extend(("  ! " + p) if not p.startswith("    ") else ("    " + p) for p in problems)
+    else:
+        out.append(f"  checks    ok: {done}")
+    return out
+
+
+def render_tf(tf: dict) -> list[str]:
+    edges = tf["edges"]
+    out = [f"TF tree of {tf['topic']} (+ static): {len(tf['frames'])} frames, {len(edges)} transforms; "
+           f"read one with --topic {tf['topic']}:PARENT.CHILD"]
+    children: dict[str, list[dict]] = {}
+    for e in edges:
+        children.setdefault(e["parent"], []).append(e)
+    has_parent = {e["child"] for e in edges}
+    roots = sorted(f for f in tf["frames"] if f not in has_parent)
+
+    def walk(frame: str, depth: int, edge: dict | None, seen: set) -> None:
+        if edge is None:
+            desc = ""
+        elif edge["static"]:
+            desc = "  (static)"
+        else:
+            span = edge["end_s"] - edge["start_s"]
+            rate = f", {_g((edge['count'] - 1) / span, ' Hz', 3)}" if span > 0 and edge["count"] > 1 else ""
+            desc = f"  ({edge['count']} transforms{rate})"
+        out.append("  " + "  " * depth + frame + desc)
+        if frame in seen:
+            return
+        seen.add(frame)
+        for e in sorted(children.get(frame, []), key=lambda e: e["child"]):
+            walk(e["child"], depth + 1, e, seen)
+
+    seen: set = set()
+    for root in roots:
+        walk(root, 0, None, seen)
+    for frame, parents in tf.get("conflicts", {}).items():
+        out.append(f"  ! frame {frame} has more than one parent: {', '.join(parents)}")
+    return out
