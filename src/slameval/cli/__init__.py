@@ -20,6 +20,11 @@ COMMANDS = {
     "kitti": "KITTI odometry segment errors, as the official devkit",
     "rel": "relative errors over sub-trajectory lengths, as rpg_trajectory_evaluation",
     "demo": "evaluate a built-in synthetic example",
+    "info": "what a trajectory file or bag holds: statistics and checks",
+    "convert": "convert any readable input (bags included) to TUM, KITTI or EuRoC, optionally re-framed",
+    "bench": "many runs: algorithms x sequences x trials, tables, gates, history",
+    "compare": "compare two benchmark results (files or history entries) run by run",
+    "history": "the recorded results over time",
 }
 
 
@@ -50,11 +55,18 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Warnings are held back and printed to stderr when the command
     succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
+    from ..progress import is_quiet, set_quiet
+
+    was_quiet = is_quiet()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if "--quiet" in argv or "-q" in argv:
             warnings.simplefilter("ignore", SlamevalWarning)
-        status = _run(argv)
+            set_quiet(True)
+        try:
+            status = _run(argv)
+        finally:
+            set_quiet(was_quiet)
     if status in (0, 1):
         seen = set()
         for w in caught:

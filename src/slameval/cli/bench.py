@@ -1,0 +1,154 @@
+"""``slameval bench CONFIG``: every algorithm x sequence x trial x metric, tables, gates, history."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from ..errors import SlamevalError
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", metavar="CONFIG", nargs="?", help="benchmark config (.yaml, .yml or .toml)")
+    p.add_argument("--rpg-tree", metavar="DIR",
+                   help="read an rpg_trajectory_evaluation results tree <platform>/<alg>/<platform>_<alg>_<dataset>/")
+    g = p.add_argument_group("execution")
+    g.add_argument("-j", "--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
+    g.add_argument("--scheduler", metavar="ADDR",
+                   help="run on the Dask cluster at tcp://HOST:PORT (or 'local' / 'local:N' for a LocalCluster)")
+    g.add_argument("--scheduler-timeout", type=float, default=15.0, metavar="S",
+                   help="seconds to wait for the scheduler to answer (default 15)")
+    g = p.add_argument_group("tables")
+    g.add_argument("--format", choices=("md", "csv", "latex", "json"), default="md",
+                   help="what is printed on stdout (default md)")
+    g.add_argument("-o", "--output", action="append", default=[], metavar="FILE",
+                   help="also write the tables to FILE: .md, .csv, .tex or .json (the results, for compare); "
+                        "repeatable")
+    g.add_argument("--stat", metavar="VALUE", help="value shown (default: rmse, kitti t_err_pct, rel trans_pct.mean)")
+    g.add_argument("--cell", choices=("rpg", "mean", "median", "min", "max", "std", "pooled"), default="rpg",
+                   help="cell over trials: rpg 'mean, median (min - max)' (default), one statistic, or pooled errors")
+    g.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits (default 4)")
+    g.add_argument("--plot", metavar="DIR", help="write box plots and overview figures (PNG) into DIR")
+    g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report of the benchmark")
+    g = p.add_argument_group("regression gates")
+    g.add_argument("--fail-if", action="append", default=[], metavar="EXPR",
+                   help="exit 1 when e.g. 'ape.rmse > 0.05', 'fr2_*: kitti.t_err_pct > 1.2', "
+                        "'mean(ape.rmse_pct) > 0.5' holds for a run; repeatable")
+    g.add_argument("--junit", metavar="FILE.xml", help="JUnit XML: one test case per run and gate")
+    g = p.add_argument_group("history")
+    g.add_argument("--record", dest="record", action="store_true", default=True,
+                   help="store every result in the history database (default)")
+    g.add_argument("--no-record", dest="record", action="store_false", help="do not touch the history")
+    g.add_argument("--db", metavar="PATH", default="slameval.db", help="history database (default ./slameval.db)")
+    g.add_argument("--label", action="append", default=[], metavar="KEY=VALUE",
+                   help="free label of this history entry, e.g. commit=abc123; repeatable")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or warnings")
+
+
+def parse_labels(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        k, sep, v = item.partition("=")
+        if not sep or not k.strip():
+            raise SlamevalError(f"--label takes KEY=VALUE, got {item!r}")
+        out[k.strip()] = v.strip()
+    return out
+
+
+def output_format(path: str) -> str:
+    from ..runs.tables import EXTENSIONS
+
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in EXTENSIONS:
+        raise SlamevalError(f"-o: cannot tell the table format from {ext or 'no extension'!r}; name it .md, .csv, "
+                            ".tex or .json", path)
+    return EXTENSIONS[ext]
+
+
+def _check_writable(path: str, what: str) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        raise SlamevalError(f"{what}: cannot write: the folder does not exist", path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..progress import is_quiet, set_quiet
+
+    before = is_quiet()
+    if args.quiet:
+        set_quiet(True)
+    try:
+        return _run(args)
+    finally:
+        set_quiet(before)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..runs import load_config, run_bench
+    from ..runs.gates import failed_table, junit_xml
+    from ..runs.tables import render
+
+    if args.jobs is not None and args.jobs < 1:
+        raise SlamevalError(f"--jobs must be at least 1, got {args.jobs}")
+    labels = parse_labels(args.label)
+    formats = [(p, output_format(p)) for p in args.output]
+    for p, _ in formats:
+        _check_writable(p, "-o")
+    for p, what in ((args.junit, "--junit"), (args.report, "--report")):
+        if p:
+            _check_writable(p, what)
+    if args.record:
+        _check_writable(args.db, "--db")
+    config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if)  # validates all, before any work
+    if args.stat:
+        from ..runs.metrics import STAT_KEYS, known_value, value_names
+
+        if not any(known_value(m, args.stat) for m in config.metrics) and args.stat not in STAT_KEYS:
+            raise SlamevalError(f"--stat {args.stat}: no metric of this benchmark has that value; "
+                                f"{config.metrics[0].name} has {', '.join(value_names(config.metrics[0]))}")
+    results = run_bench(config, jobs=args.jobs, scheduler=args.scheduler, db=args.db if args.record else None,
+                        labels=labels, argv=sys.argv[1:], progress=not args.quiet,
+                        scheduler_timeout=args.scheduler_timeout)
+    if not args.quiet:
+        seen = set()
+        for o in results.outcomes:
+            for w in o.warnings:
+                if w not in seen:
+                    seen.add(w)
+                    print(f"slameval: warning: {w}", file=sys.stderr)
+    from ..formats.write import atomic_write
+
+    for path, fmt in formats:
+        atomic_write(path, render(results, fmt, args.stat, args.cell, args.digits))
+    if args.junit:
+        atomic_write(args.junit, junit_xml(results.checks, results.runs, seconds=results.seconds))
+    pngs = None
+    if args.plot or args.report:
+        from ..runs.figures import figure_pngs
+
+        pngs = figure_pngs(results, args.stat)
+    if args.plot:
+        from ..runs.figures import write_plots
+
+        write_plots(results, args.plot, args.stat, pngs)
+    if args.report:
+        from ..runs.figures import write_bench_report
+
+        write_bench_report(results, args.report, stat=args.stat, cell=args.cell, digits=args.digits,
+                           argv=sys.argv[1:], pngs=pngs)
+    sys.stdout.write(render(results, args.format, args.stat, args.cell, args.digits))
+    bad = results.failed_checks
+    if results.checks:
+        gate_out = sys.stdout if args.format == "md" else sys.stderr
+        if bad:
+            print(f"\n### Regression gates: {len(bad)} of {len(results.checks)} checks failed\n", file=gate_out)
+            print(failed_table(results.checks), file=gate_out)
+        else:
+            print(f"\nRegression gates: all {len(results.checks)} checks passed.", file=gate_out)
+    if results.n_failed and args.format != "md":
+        print(f"slameval: {results.n_failed} of {len(results.outcomes)} runs failed (see the results)",
+              file=sys.stderr)
+    if results.bench_id is not None and not args.quiet:
+        print(f"slameval: recorded as history entry {results.bench_id} in {args.db}", file=sys.stderr)
+    return 1 if bad else 0

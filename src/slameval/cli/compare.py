@@ -1,0 +1,49 @@
+"""``slameval compare BASELINE CURRENT``: per run, how each metric changed, and what got worse."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..errors import SlamevalError
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("baseline", metavar="BASELINE",
+                   help="results file (slameval bench -o FILE.json) or history entry @ID (@-1: the latest)")
+    p.add_argument("current", metavar="CURRENT", help="the same, to compare with the baseline")
+    p.add_argument("--db", metavar="PATH", default="slameval.db",
+                   help="history database for @ID (default ./slameval.db)")
+    p.add_argument("--value", action="append", default=[], metavar="KEY",
+                   help="value to compare, e.g. rmse, median, t_err_pct; repeatable (default: each metric's "
+                        "headline values: ape rmse and rmse_pct, rpe rmse, kitti t_err_pct and r_err_deg_per_100m, "
+                        "rel trans_pct.mean and rot_per_m.mean)")
+    p.add_argument("--rel-tol", type=float, default=0.05, metavar="F",
+                   help="worse when the value grew by more than this fraction of the baseline (default 0.05)")
+    p.add_argument("--abs-tol", type=float, default=0.0, metavar="X",
+                   help="... and by more than this absolute amount (default 0)")
+    p.add_argument("--changes-only", action="store_true", help="leave out the rows that stayed the same")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--fail-on-worse", action="store_true",
+                   help="exit 1 when a run got worse, newly failed or is missing")
+    p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits (default 4)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..runs.compare import compare, load_runs, render
+
+    if args.rel_tol < 0 or args.abs_tol < 0:
+        raise SlamevalError("--rel-tol and --abs-tol must be >= 0")
+    base_name, base = load_runs(args.baseline, args.db)
+    cur_name, cur = load_runs(args.current, args.db)
+    changes = compare(base, cur, args.value or None, args.rel_tol, args.abs_tol)
+    regressions = [c for c in changes if c.is_regression]
+    if args.json:
+        json.dump({"baseline": base_name, "current": cur_name, "rel_tol": args.rel_tol, "abs_tol": args.abs_tol,
+                   "n_regressions": len(regressions), "changes": [c.to_dict() for c in changes]},
+                  sys.stdout, indent=1, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(render(changes, base_name, cur_name, args.digits, args.changes_only))
+    return 1 if (args.fail_on_worse and regressions) else 0

@@ -1,0 +1,68 @@
+"""Many runs at once: algorithms x sequences x trials x metrics, with tables, regression gates,
+a results history in SQLite, and scale-out on a Dask cluster.
+
+>>> from slameval.runs import load_config, run_bench
+>>> results = run_bench(load_config("bench.yaml"), db="slameval.db")
+>>> print(results.summaries[0].trials["rmse"]["mean"])
+
+The command line is ``slameval bench``, ``slameval compare`` and ``slameval history``.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .config import BenchConfig, ConfigErrors, load_config
+from .gates import Gate, GateCheck, evaluate_gates, parse_gate
+from .metrics import MetricSpec
+from .results import BenchResults
+from .runner import Outcome, Summary, execute, summarize
+
+
+def run_bench(
+    config: BenchConfig,
+    *,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    db: str | None = None,
+    labels: dict | None = None,
+    argv: list[str] | None = None,
+    progress: bool = True,
+    scheduler_timeout: float = 15.0,
+) -> BenchResults:
+    """Run every (algorithm, sequence, trial, metric) of ``config`` on ``jobs`` processes (all
+    cores by default) or the Dask cluster at ``scheduler``; with ``db`` each result is
+    recorded in that history as it arrives (by this process only). Gates of the config are
+    checked; the results hold everything the tables, figures and files need."""
+    labels = {**config.labels, **(labels or {})}
+    history = bench_id = None
+    if db:
+        from .history import History
+
+        history = History(db)
+        bench_id = history.start_bench(title=config.title, config=config.path, argv=argv, labels=labels,
+                                       n_runs=config.n_runs)
+    t0 = time.perf_counter()
+    try:
+        outcomes = execute(config, jobs=jobs, scheduler=scheduler, progress=progress,
+                           scheduler_timeout=scheduler_timeout,
+                           on_outcomes=(lambda batch: history.record(bench_id, batch)) if history else None)
+        seconds = time.perf_counter() - t0
+        if history is not None:
+            history.finish_bench(bench_id, len(outcomes), sum(1 for o in outcomes if not o.ok))
+    finally:
+        if history is not None:
+            history.close()
+    results = BenchResults(
+        config.title, config.metrics, [(s.name, s.label) for s in config.sequences],
+        [(a.name, a.label) for a in config.algorithms], outcomes, labels=labels, config=config.path,
+        seconds=seconds, bench_id=bench_id,
+    )
+    results.checks = evaluate_gates(config.gates, results.runs)
+    return results
+
+
+__all__ = [
+    "BenchConfig", "BenchResults", "ConfigErrors", "Gate", "GateCheck", "MetricSpec", "Outcome", "Summary",
+    "evaluate_gates", "execute", "load_config", "parse_gate", "run_bench", "summarize",
+]

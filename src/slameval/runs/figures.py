@@ -1,0 +1,308 @@
+"""Benchmark figures (``--plot DIR``) and the benchmark's HTML report (``--report FILE.html``).
+
+Figures, per metric: one box plot per sequence with a box per algorithm (the individual
+errors of all its trials pooled; whiskers at 1.5 IQR, outliers not drawn), and an overview:
+for every sequence and algorithm the mean over trials of the table's value with the trials'
+min..max as error bar. matplotlib is imported only here, without pyplot (no global state).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import os
+import re
+import time
+
+import numpy as np
+
+from ..errors import SlamevalError
+from ..formats.write import atomic_write
+from .results import BenchResults
+
+DPI = 110
+
+
+def _figure(size):
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise SlamevalError("figures need matplotlib: pip install matplotlib") from None
+    return Figure(figsize=size, layout="constrained")
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": "slameval"})
+    return buf.getvalue()
+
+
+def safe_name(s: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", s).strip("_") or "x"
+
+
+def _colours(n: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10" if n <= 10 else "tab20"]
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def box_figure(results: BenchResults, metric: str, sequence: str):
+    spec = next(m for m in results.metrics if m.name == metric)
+    fig = _figure((max(4.0, 1.1 * len(results.algorithms) + 2), 4.0))
+    ax = fig.add_subplot()
+    data, labels, notes = [], [], []
+    for alg, label in results.algorithms:
+        runs = [o for o in results.outcomes if (o.algorithm, o.sequence, o.metric) == (alg, sequence, metric)]
+        ok = [o.errors for o in runs if o.ok and o.errors is not None and len(o.errors)]
+        data.append(np.concatenate(ok) if ok else np.array([np.nan]))
+        n_fail = sum(1 for o in runs if not o.ok)
+        labels.append(label or alg)
+        notes.append("n/a" if not runs else "failed" if not ok else f"{n_fail} failed" if n_fail else "")
+    colours = _colours(len(data))
+    bp = ax.boxplot(data, showfliers=False, patch_artist=True, medianprops={"color": "black"})
+    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30 if len(labels) > 4 else 0, ha="right"
+                  if len(labels) > 4 else "center")
+    for patch, c in zip(bp["boxes"], colours):
+        patch.set_facecolor(c)
+        patch.set_alpha(0.7)
+    for i, note in enumerate(notes):
+        if note:
+            ax.annotate(note, (i + 1, 0.98), xycoords=("data", "axes fraction"), ha="center", va="top",
+                        fontsize=8, color="firebrick")
+    unit = spec.pooled_unit()
+    what = {"ape": "APE", "rpe": "RPE", "kitti": "KITTI t_err", "rel": "relative trans error"}[spec.kind]
+    ax.set_ylabel(f"{what}" + (f" [{unit}]" if unit else ""))
+    ax.set_title(f"{metric} on {results_label(results, sequence)} (trials pooled)")
+    ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def results_label(results: BenchResults, sequence: str) -> str:
+    for name, label in results.sequences:
+        if name == sequence:
+            return label or name
+    return sequence
+
+
+def overview_figure(results: BenchResults, metric: str, stat: str | None = None):
+    from .tables import default_stat
+
+    spec = next(m for m in results.metrics if m.name == metric)
+    key = default_stat(spec, stat)
+    n_s, n_a = len(results.sequences), len(results.algorithms)
+    fig = _figure((max(5.0, 0.5 * n_s * max(n_a, 1) * 0.6 + 3), 4.2))
+    ax = fig.add_subplot()
+    width = 0.8 / max(n_a, 1)
+    colours = _colours(n_a)
+    x = np.arange(n_s)
+    for ai, (alg, label) in enumerate(results.algorithms):
+        mean, lo, hi = [], [], []
+        for si, (seq, _) in enumerate(results.sequences):
+            s = results.summary(alg, seq, metric)
+            t = s.trials.get(key) if s is not None and s.n_ok else None
+            if t is None:
+                mean.append(np.nan)
+                lo.append(0.0)
+                hi.append(0.0)
+                if s is not None and s.n_ok == 0:
+                    ax.annotate("failed", (x[si] - 0.4 + width * (ai + 0.5), 0.02), xycoords=("data", "axes fraction"),
+                                rotation=90, fontsize=7, color="firebrick", ha="center", va="bottom")
+                continue
+            mean.append(t["mean"])
+            lo.append(t["mean"] - t["min"])
+            hi.append(t["max"] - t["mean"])
+        pos = x - 0.4 + width * (ai + 0.5)
+        ax.bar(pos, mean, width, yerr=[lo, hi], capsize=2, label=label or alg, color=colours[ai], alpha=0.85)
+    ax.set_xticks(x, [lab or name for name, lab in results.sequences], rotation=30 if n_s > 4 else 0,
+                  ha="right" if n_s > 4 else "center")
+    unit = spec.unit(key)
+    ax.set_ylabel(key + (f" [{unit}]" if unit else ""))
+    ax.set_title(f"{metric}: {key}, mean over trials (bars: min..max)")
+    ax.grid(axis="y", alpha=0.3)
+    if n_a > 1:
+        ax.legend(fontsize=8)
+    return fig
+
+
+def figures(results: BenchResults, stat: str | None = None) -> list[tuple[str, object]]:
+    """[(file name, Figure)] of the whole benchmark."""
+    out = []
+    for spec in results.metrics:
+        out.append((f"{safe_name(spec.name)}_overview.png", overview_figure(results, spec.name, stat)))
+        for seq, _ in results.sequences:
+            out.append((f"{safe_name(spec.name)}_{safe_name(seq)}_box.png", box_figure(results, spec.name, seq)))
+    return out
+
+
+def figure_pngs(results: BenchResults, stat: str | None = None) -> dict[str, bytes]:
+    """{file name: PNG} of every figure (drawn once for both --plot and --report)."""
+    return {name: _png(fig) for name, fig in figures(results, stat)}
+
+
+def write_plots(results: BenchResults, directory: str, stat: str | None = None,
+                pngs: dict[str, bytes] | None = None) -> list[str]:
+    """Write every figure into ``directory`` (created when missing) as PNG; returns the paths."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as e:
+        raise SlamevalError(f"--plot: cannot create the folder: {e.strerror}", directory) from None
+    paths = []
+    for name, png in (pngs if pngs is not None else figure_pngs(results, stat)).items():
+        p = os.path.join(directory, name)
+        atomic_write(p, png)
+        paths.append(p)
+    return paths
+
+
+# --------------------------------------------------------------------------------------
+# HTML
+
+CSS = """
+body{font:14px/1.45 system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1200px;
+padding:0 1em;color:#222}
+h1{font-size:1.6em}h2{font-size:1.25em;margin-top:2em;border-bottom:1px solid #ddd}h3{font-size:1.05em}
+table{border-collapse:collapse;margin:.6em 0 1.2em}th,td{padding:.25em .7em;border-bottom:1px solid #e3e3e3;
+text-align:right}th:first-child,td:first-child{text-align:left}thead th{border-bottom:2px solid #999}
+td.best{font-weight:700}td.failed,.bad{color:#b00020;font-weight:600}td.partial{color:#a65e00}
+.meta{color:#555}img{max-width:100%;height:auto;border:1px solid #eee;margin:.3em 0}
+code{background:#f4f4f4;padding:0 .25em}table.text td,table.text th{text-align:left}
+"""
+
+
+def _esc(s) -> str:
+    return html.escape(str(s), quote=True)
+
+
+def _img(fig, alt: str) -> str:
+    png = fig if isinstance(fig, bytes) else _png(fig)
+    return f'<img alt="{_esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
+
+
+def _html_table(header: list[str], rows: list[list[tuple[str, str]]], cls: str = "") -> str:
+    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
+    out = [(f'<table class="{cls}">' if cls else "<table>") + f"<thead><tr>{head}</tr></thead><tbody>"]
+    for row in rows:
+        out.append("<tr>" + "".join(f'<td class="{c}">{_esc(t)}</td>' if c else f"<td>{_esc(t)}</td>"
+                                    for t, c in row) + "</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
+def page(title: str, body: str) -> str:
+    return ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
+            "style-src 'unsafe-inline'\">"
+            f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\"><title>{_esc(title)}</title>"
+            f"<style>{CSS}</style></head><body>{body}</body></html>\n")
+
+
+def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
+                      argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
+    from .. import __version__
+    from .tables import _grid, title_of
+
+    title = results.title or "slameval benchmark"
+    n = len(results.outcomes)
+    meta = [f"slameval {__version__}", time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(results.created)),
+            f"{n} runs, {n - results.n_failed} ok, {results.n_failed} failed"]
+    if results.config:
+        meta.append(f"config {results.config}")
+    if results.labels:
+        meta.append("labels " + ", ".join(f"{k}={v}" for k, v in results.labels.items()))
+    if results.bench_id is not None:
+        meta.append(f"history entry {results.bench_id}")
+    body = [f"<h1>{_esc(title)}</h1>", f"<p class=\"meta\">{_esc(' · '.join(meta))}</p>"]
+    if argv:
+        body.append(f"<p class=\"meta\"><code>slameval {_esc(' '.join(argv))}</code></p>")
+    if results.checks:
+        bad = results.failed_checks
+        body.append("<h2>Regression gates</h2>")
+        body.append(f"<p class=\"{'bad' if bad else ''}\">{len(results.checks) - len(bad)} of "
+                    f"{len(results.checks)} checks passed</p>")
+        if bad:
+            body.append(_html_table(["gate", "algorithm", "sequence", "trial", "why"],
+                                    [[(c.gate.text, ""), (c.algorithm, ""), (c.sequence, ""), (c.trial, ""),
+                                      (c.message, "failed")] for c in bad], "text"))
+    for spec in results.metrics:
+        key, rows = _grid(results, spec, stat, cell, digits)
+        body.append(f"<h2>{_esc(spec.name)}</h2><h3>{_esc(title_of(spec, key, cell, results))}</h3>")
+        hrows = []
+        for label, row in rows:
+            cells = [(label, "")]
+            for text, best, partial in row:
+                cls = "failed" if text == "failed" else "best" if best else "partial" if partial else ""
+                cells.append((text, cls))
+            hrows.append(cells)
+        body.append(_html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
+        pngs = pngs if pngs is not None else {}
+        over = pngs.get(f"{safe_name(spec.name)}_overview.png") or overview_figure(results, spec.name, stat)
+        body.append(_img(over, f"{spec.name} overview"))
+        for seq, _ in results.sequences:
+            box = pngs.get(f"{safe_name(spec.name)}_{safe_name(seq)}_box.png") or box_figure(results, spec.name, seq)
+            body.append(_img(box, f"{spec.name} on {seq}"))
+    failed = [o for o in results.outcomes if not o.ok]
+    if failed:
+        body.append("<h2>Failed runs</h2>")
+        body.append(_html_table(["algorithm", "sequence", "trial", "metric", "why it failed"],
+                                [[(o.algorithm, ""), (o.sequence, ""), (o.trial, ""), (o.metric, ""),
+                                  (o.error or "", "failed")] for o in failed], "text"))
+    return page(title, "\n".join(body))
+
+
+def write_bench_report(results: BenchResults, path: str, **kw) -> None:
+    atomic_write(path, bench_report_html(results, **kw))
+
+
+# --------------------------------------------------------------------------------------
+# history trend
+
+
+def trend_figure(rows: list[dict], metric: str):
+    fig = _figure((7.5, 4.0))
+    ax = fig.add_subplot()
+    series: dict[tuple, list[dict]] = {}
+    for r in rows:
+        series.setdefault((r["algorithm"], r["sequence"], r["metric"]), []).append(r)
+    entries = sorted({r["bench_id"] for r in rows})
+    pos = {b: i for i, b in enumerate(entries)}
+    colours = _colours(len(series))
+    for (alg, seq, _), pts, c in zip(series.keys(), series.values(), colours):
+        x = [pos[p["bench_id"]] for p in pts if p["mean"] is not None]
+        y = [p["mean"] for p in pts if p["mean"] is not None]
+        lo = [p["mean"] - p["min"] for p in pts if p["mean"] is not None]
+        hi = [p["max"] - p["mean"] for p in pts if p["mean"] is not None]
+        ax.errorbar(x, y, yerr=[lo, hi], marker="o", ms=4, capsize=2, color=c, label=f"{alg} / {seq}")
+        bad = [pos[p["bench_id"]] for p in pts if p["mean"] is None]
+        if bad:
+            ax.plot(bad, [0] * len(bad), "x", color=c)
+    ax.set_xticks(range(len(entries)), [str(e) for e in entries])
+    ax.set_xlabel("history entry")
+    ax.set_ylabel(metric)
+    ax.set_title(f"{metric} over the history (mean over trials, bars min..max; x: failed)")
+    ax.grid(alpha=0.3)
+    if len(series) <= 12:
+        ax.legend(fontsize=8)
+    return fig
+
+
+def write_trend_plot(rows: list[dict], metric: str, path: str) -> None:
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in (".png", ".svg", ".pdf"):
+        raise SlamevalError("--plot: name the figure .png, .svg or .pdf", path)
+    fig = trend_figure(rows, metric)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=ext[1:], dpi=DPI)
+    atomic_write(path, buf.getvalue())
+
+
+def trend_report_html(rows: list[dict], metric: str, table_rows: list[list[str]]) -> str:
+    header, body_rows = table_rows[0], table_rows[1:]
+    body = [f"<h1>slameval history: {_esc(metric)}</h1>",
+            f"<p class=\"meta\">{len({r['bench_id'] for r in rows})} entries, {len(rows)} points</p>",
+            "<section><h2>Trend</h2>", _img(trend_figure(rows, metric), "trend") if rows else "<p>no data</p>",
+            _html_table(header, [[(c, "failed" if c == "failed" else "") for c in r] for r in body_rows], "text"),
+            "</section>"]
+    return page(f"slameval history {metric}", "\n".join(body))

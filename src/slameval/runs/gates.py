@@ -1,0 +1,198 @@
+"""Regression gates (``--fail-if``) and their JUnit XML.
+
+A gate is ``[SCOPE:] [AGG(]METRIC.VALUE[)] OP NUMBER``:
+
+- ``METRIC`` a metric's name or kind (``ape``, ``rpe``, ``kitti``, ``rel`` or a name from the
+  config); ``VALUE`` one of its values (``rmse``, ``rmse_pct``, ``t_err_pct``, ...);
+- ``OP`` one of ``>``, ``>=``, ``<``, ``<=``: the gate *fails* when the comparison holds;
+- ``SCOPE`` (optional) ``SEQUENCE`` or ``ALGORITHM/SEQUENCE``, shell patterns
+  (``fr2_*: ape.rmse > 0.05``); without it the gate applies to every run;
+- ``AGG`` (optional) ``mean``, ``median``, ``min`` or ``max`` over the trials of each
+  (algorithm, sequence) instead of each trial on its own.
+
+A run that failed (missing file, no matches) fails every gate that concerns it.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import operator
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SlamevalError
+from .metrics import MetricSpec, known_value, value_names
+
+OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+AGGS = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}
+_GATE_RE = re.compile(
+    r"^\s*(?:(?P<scope>[^:]+?)\s*:)?\s*(?:(?P<agg>mean|median|min|max)\s*\(\s*)?"
+    r"(?P<metric>[A-Za-z_][A-Za-z0-9_\-]*)\.(?P<key>[A-Za-z0-9_.]+?)\s*(?(agg)\))\s*"
+    r"(?P<op>>=|<=|>|<)\s*(?P<num>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$"
+)
+
+
+@dataclass(frozen=True)
+class Gate:
+    text: str
+    metric: str
+    key: str
+    op: str
+    threshold: float
+    agg: str | None = None
+    algorithm: str = "*"
+    sequence: str = "*"
+
+    @property
+    def label(self) -> str:
+        return f"{self.metric}.{self.key}" if not self.agg else f"{self.agg}({self.metric}.{self.key})"
+
+    def concerns(self, spec_name: str, spec_kind: str, algorithm: str, sequence: str) -> bool:
+        return (self.metric in (spec_name, spec_kind) and fnmatch.fnmatchcase(algorithm, self.algorithm)
+                and fnmatch.fnmatchcase(sequence, self.sequence))
+
+    def fails(self, value: float) -> bool:
+        return bool(OPS[self.op](value, self.threshold))
+
+
+@dataclass(frozen=True)
+class GateCheck:
+    """One gate on one run (trial) or, with an aggregate, one (algorithm, sequence)."""
+
+    gate: Gate
+    algorithm: str
+    sequence: str
+    trial: str
+    metric: str
+    value: float | None
+    passed: bool
+    message: str
+
+    def to_dict(self) -> dict:
+        return {"gate": self.gate.text, "algorithm": self.algorithm, "sequence": self.sequence, "trial": self.trial,
+                "metric": self.metric, "value": self.value, "threshold": self.gate.threshold,
+                "passed": self.passed, "message": self.message}
+
+
+def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
+    """The gate ``text``; with ``metrics``, also checks that it names one of them and a value
+    it has. Raises SlamevalError with a one-line reason."""
+    m = _GATE_RE.match(text)
+    if not m:
+        raise SlamevalError(
+            f"cannot read the gate {text!r}: expected [SEQUENCE:] METRIC.VALUE OP NUMBER with OP one of "
+            "> >= < <=, e.g. 'ape.rmse > 0.05' or 'fr2_desk: mean(ape.rmse_pct) > 0.5'"
+        )
+    scope = (m["scope"] or "").strip()
+    algorithm, sequence = "*", "*"
+    if scope:
+        algorithm, _, sequence = scope.rpartition("/") if "/" in scope else ("*", "", scope)
+        algorithm, sequence = algorithm.strip() or "*", sequence.strip() or "*"
+    gate = Gate(text.strip(), m["metric"], m["key"], m["op"], float(m["num"]), m["agg"], algorithm, sequence)
+    if metrics is not None:
+        matching = [s for s in metrics if gate.metric in (s.name, s.kind)]
+        if not matching:
+            names = sorted({s.name for s in metrics} | {s.kind for s in metrics})
+            raise SlamevalError(f"the gate {text!r} names no metric of this benchmark; it has {', '.join(names)}")
+        if not any(known_value(s, gate.key) for s in matching):
+            raise SlamevalError(
+                f"the gate {text!r}: {gate.metric} has no value {gate.key!r}; it has "
+                f"{', '.join(value_names(matching[0]))}"
+            )
+    return gate
+
+
+def evaluate_gates(gates: list[Gate], runs: list[dict]) -> list[GateCheck]:
+    """Every gate against every run (dicts of runner.Outcome.to_dict shape) it concerns."""
+    checks: list[GateCheck] = []
+    for gate in gates:
+        mine = [r for r in runs if gate.concerns(r["metric"], r["kind"], r["algorithm"], r["sequence"])]
+        if gate.agg is None:
+            for r in mine:
+                checks.append(_check_one(gate, r))
+            continue
+        groups: dict[tuple, list[dict]] = {}
+        for r in mine:
+            groups.setdefault((r["algorithm"], r["sequence"], r["metric"]), []).append(r)
+        for (alg, seq, metric), group in groups.items():
+            failed = [r for r in group if r["status"] != "ok"]
+            vals = [r["values"].get(gate.key) for r in group if r["status"] == "ok"]
+            trial = f"{len(group)} trials"
+            if failed:
+                msg = f"{len(failed)} of {len(group)} trials failed: {failed[0]['error']}"
+                checks.append(GateCheck(gate, alg, seq, trial, metric, None, False, msg))
+            elif any(v is None for v in vals):
+                checks.append(GateCheck(gate, alg, seq, trial, metric, None, False, f"no value {gate.key}"))
+            else:
+                v = float(AGGS[gate.agg](np.asarray(vals, dtype=float)))
+                checks.append(_verdict(gate, alg, seq, trial, metric, v))
+    return checks
+
+
+def _check_one(gate: Gate, r: dict) -> GateCheck:
+    a, s, t, m = r["algorithm"], r["sequence"], r["trial"], r["metric"]
+    if r["status"] != "ok":
+        return GateCheck(gate, a, s, t, m, None, False, f"the run failed: {r['error']}")
+    v = r["values"].get(gate.key)
+    if v is None:
+        return GateCheck(gate, a, s, t, m, None, False, f"the run has no value {gate.key}")
+    return _verdict(gate, a, s, t, m, float(v))
+
+
+def _verdict(gate: Gate, a: str, s: str, t: str, m: str, v: float) -> GateCheck:
+    failed = gate.fails(v)
+    label = gate.label if gate.metric == m else gate.label.replace(gate.metric + ".", m + ".", 1)
+    msg = f"{label} = {v:.6g} {gate.op} {gate.threshold:g}" if failed else f"{label} = {v:.6g}"
+    return GateCheck(gate, a, s, t, m, v, not failed, msg)
+
+
+def failed_table(checks: list[GateCheck]) -> str:
+    """The checks that failed as a Markdown table (empty string when none did)."""
+    bad = [c for c in checks if not c.passed]
+    if not bad:
+        return ""
+    rows = [["gate", "algorithm", "sequence", "trial", "value", "why"]]
+    for c in bad:
+        rows.append([c.gate.text, c.algorithm, c.sequence, c.trial, "-" if c.value is None else f"{c.value:.6g}",
+                     c.message])
+    from .tables import markdown_grid
+
+    return markdown_grid(rows)
+
+
+def junit_xml(checks: list[GateCheck], runs: list[dict], suite: str = "slameval bench", seconds: float = 0.0) -> str:
+    """JUnit XML: one test case per (run, gate); without gates one per run (failed runs are
+    errors). Runs concerned by no gate are still listed, as passed (or errored) runs."""
+    from xml.sax.saxutils import quoteattr
+
+    cases = []
+    gated = set()
+    for c in checks:
+        gated.add((c.algorithm, c.sequence, c.trial, c.metric))
+        name = f"{c.metric}: {c.gate.text}"
+        body = ""
+        if not c.passed:
+            tag = "failure"
+            body = f"<{tag} message={quoteattr(c.message)} type={quoteattr('gate')}/>"
+        cases.append((f"{c.algorithm}.{c.sequence}.{c.trial}", name, body))
+    for r in runs:
+        if (r["algorithm"], r["sequence"], r["trial"], r["metric"]) in gated:
+            continue
+        body = "" if r["status"] == "ok" else f"<error message={quoteattr(r['error'] or '')} type=\"run\"/>"
+        cases.append((f"{r['algorithm']}.{r['sequence']}.{r['trial']}", r["metric"], body))
+    n_fail = sum(1 for *_, b in cases if b.startswith("<failure"))
+    n_err = sum(1 for *_, b in cases if b.startswith("<error"))
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<testsuites name={quoteattr(suite)} tests="{len(cases)}" failures="{n_fail}" errors="{n_err}" '
+             f'time="{seconds:.3f}">',
+             f'  <testsuite name={quoteattr(suite)} tests="{len(cases)}" failures="{n_fail}" errors="{n_err}" '
+             f'time="{seconds:.3f}">']
+    for classname, name, body in cases:
+        if body:
+            lines.append(f"    <testcase classname={quoteattr(classname)} name={quoteattr(name)}>{body}</testcase>")
+        else:
+            lines.append(f"    <testcase classname={quoteattr(classname)} name={quoteattr(name)}/>")
+    lines += ["  </testsuite>", "</testsuites>", ""]
+    return "\n".join(lines)
