@@ -65,7 +65,8 @@ def test_se3_ate_is_invariant_to_a_rigid_motion_of_the_estimate(seed, relation):
 
 
 @settings(max_examples=100, deadline=None)
-@given(seeds, st.integers(1, 200), st.integers(1, 200), st.integers(0, 50_000_000), st.integers(-20_000_000, 20_000_000))
+@given(seeds, st.integers(1, 200), st.integers(1, 200), st.integers(0, 50_000_000),
+       st.integers(-20_000_000, 20_000_000))
 def test_association_never_exceeds_max_dt(seed, n_ref, n_est, max_dt, offset):
     rng = np.random.default_rng(seed)
     ref = np.sort(rng.integers(0, 10**9, size=n_ref)).astype(np.int64)
@@ -148,7 +149,7 @@ def test_consecutive_metre_pairs_follow_the_running_sum_rule():
     ref, est, _ = make_pair(400, seed=4)
     i, j = pairs_by_delta(est, 1.0, "m")
     steps = est.step_lengths()
-    k, expect = 0, [0]
+    expect = [0]
     acc = 0.0
     for m in range(1, len(est)):
         acc += steps[m - 1]
@@ -205,3 +206,10 @@ def test_alignment_needs_enough_distinct_poses():
     line = Trajectory(np.outer(np.arange(5.0), [1, 0, 0]), None, np.arange(5, dtype=np.int64))
     with pytest.warns(UserWarning, match="collinear"):
         align("se3", line, line)
+
+
+@given(st.lists(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False), min_size=1, max_size=60))
+def test_median_equals_numpy(values):
+    from slameval.stats import median
+
+    assert median(np.array(values)) == float(np.median(np.array(values)))

@@ -25,6 +25,17 @@ class ErrorStats:
         return asdict(self)
 
 
+def median(e: np.ndarray) -> float:
+    """np.median's value (the mean of the two middle values for an even count), by
+    np.partition: np.median itself imports numpy.ma, ~20 ms of a short command's start."""
+    n = e.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(e, k)[k])
+    part = np.partition(e, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2.0)
+
+
 def error_stats(errors: np.ndarray) -> ErrorStats:
     """Statistics of ``errors`` (at least one value)."""
     e = np.asarray(errors, dtype=np.float64)
@@ -34,7 +45,7 @@ def error_stats(errors: np.ndarray) -> ErrorStats:
     return ErrorStats(
         rmse=float(np.sqrt(sse / e.size)),
         mean=float(np.mean(e)),
-        median=float(np.median(e)),
+        median=median(e),
         std=float(np.std(e)),
         min=float(np.min(e)),
         max=float(np.max(e)),
