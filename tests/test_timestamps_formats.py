@@ -169,3 +169,12 @@ def test_binary_missing_and_directory(tmp_path):
         read_trajectory(str(tmp_path / "missing.txt"))
     with pytest.raises(SlamevalError, match="is a directory"):
         read_trajectory(str(tmp_path))
+
+
+def test_euroc_integer_stamps_are_nanoseconds_whatever_their_size(tmp_path):
+    p = tmp_path / "sim.csv"
+    p.write_text("#timestamp [ns],x,y,z,qw,qx,qy,qz\n928000000000,1,2,3,1,0,0,0\n928050000000,1,2,3,1,0,0,0\n")
+    assert read_trajectory(str(p), "euroc").stamps_ns.tolist() == [928000000000, 928050000000]
+    t = tmp_path / "sim.txt"  # in a TUM file a short integer is seconds
+    t.write_text("928 1 2 3 0 0 0 1\n929 1 2 3 0 0 0 1\n")
+    assert read_trajectory(str(t)).stamps_ns.tolist() == [928 * 10**9, 929 * 10**9]

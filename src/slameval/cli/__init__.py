@@ -66,7 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Warnings are held back and printed to stderr when the command
     succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
+    from ..formats.text import keep_freed_memory
     from ..progress import is_quiet, set_quiet
+
+    keep_freed_memory()
 
     was_quiet = is_quiet()
     with warnings.catch_warnings(record=True) as caught:

@@ -30,7 +30,7 @@ def detect_format(path: str) -> str:
         raise SlamevalError("is a directory, not a trajectory file or a ROS 2 bag folder", path)
     if ext in (".bag", ".mcap", ".db3"):
         return {".bag": "bag", ".mcap": "mcap", ".db3": "bag2"}[ext]
-    head = scan_head(read_bytes(path))
+    head = scan_head(read_bytes(path, head_only=True))
     if head.first_data is None:
         raise SlamevalError("no data rows (empty or comments only)", path)
     sep = b"," if b"," in head.first_data else None

@@ -1,8 +1,8 @@
 """EuRoC MAV CSV files: ``#timestamp [ns], p_RS_R_x, p_RS_R_y, p_RS_R_z, q_RS_w, q_RS_x,
 q_RS_y, q_RS_z, ...`` (ground truth has velocities and biases after; estimates may stop at q).
 
-Timestamps are integer nanoseconds (decimal seconds are accepted too); the quaternion is
-stored w first.
+Timestamps are integer nanoseconds, whatever their size (decimal seconds are accepted too);
+the quaternion is stored w first.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ EUROC_COLUMNS = (8, 11, 14, 17)
 
 
 def read_euroc(path: str, name: str = "", drop_duplicates: bool = False) -> Trajectory:
-    table = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV")
+    table = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV", ns_digits=1)
     v = table.values
     quats = v[:, [5, 6, 7, 4]]
     return checked_trajectory(v[:, 1:4], quats, table.stamps_ns, path, table.line_of, name, drop_duplicates)

@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""``slameval rpe`` against ``evo_rpe`` (evo 1.38.1), and ``slameval kitti`` / ``slameval rel``
+on large inputs, whole commands side by side.
+
+- 2k and 100k estimate poses (``make_pair``: ground truth 100 Hz, estimate 20 Hz, TUM files):
+  ``slameval rpe GT EST --delta 1 --delta-unit m`` vs ``evo_rpe tum GT EST -d 1 -u m``
+- 100k: ``slameval rpe ... --relation rot`` vs ``evo_rpe ... -r angle_deg``
+- ``slameval kitti GT EST`` on a 100k-frame KITTI pair (evo has no KITTI segment metric: timed
+  alone; ``--evo-analogue`` adds ``evo_rpe kitti GT EST -d 100 -u m --all_pairs``, one of the
+  eight lengths, for scale only)
+- ``slameval rel GT EST`` on the 100k TUM pair (rpg_trajectory_evaluation's metric: timed alone)
+
+A subcommand that slameval does not have yet is skipped with a note. A markdown table goes to
+stdout and the raw numbers to bench/out/bench_rpe.json.
+
+    python bench/bench_rpe.py [--quick] [--evo-analogue] [--evo-timeout 900] [--repeats 3]
+
+``--quick`` leaves out kitti and rel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _common as C  # noqa: E402
+import evo_env  # noqa: E402
+
+RPE_CASES = [
+    # name, n_est, slameval args, evo args, target evo/slameval
+    ("rpe 1 m, 2k poses", 2_000, ["--delta", "1", "--delta-unit", "m"], ["-d", "1", "-u", "m"], None),
+    ("rpe 1 m, 100k poses", 100_000, ["--delta", "1", "--delta-unit", "m"], ["-d", "1", "-u", "m"], 50.0),
+    (
+        "rpe rot 1 m, 100k poses",
+        100_000,
+        ["--delta", "1", "--delta-unit", "m", "--relation", "rot"],
+        ["-d", "1", "-u", "m", "-r", "angle_deg"],
+        None,
+    ),
+]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="rpe only (no kitti, rel)")
+    ap.add_argument(
+        "--evo-analogue",
+        action="store_true",
+        help="also time evo_rpe --all_pairs -d 100 -u m on the KITTI pair (not the same metric)",
+    )
+    ap.add_argument("--evo-timeout", type=float, default=900.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--evo-repeats", type=int, default=2)
+    ap.add_argument("--wait-quiet", type=float, default=0.0, metavar="LOAD")
+    args = ap.parse_args()
+
+    evo = evo_env.ensure()
+    print(f"machine: {C.machine()}", file=sys.stderr)
+    rows, raw, notes = [], [], []
+
+    def case(name, s_cmd, e_cmd, target, n_gt, n_est):
+        load = C.wait_quiet(args.wait_quiet) if args.wait_quiet else C.load_1min()
+        print(f"{name}: slameval...", file=sys.stderr, flush=True)
+        s = C.run_best(s_cmd, args.repeats)
+        s_rmse = C.rmse_of(C.slameval_json(s_cmd))
+        e = None
+        if e_cmd is not None:
+            print(f"{name}: evo...", file=sys.stderr, flush=True)
+            e = C.run_best(e_cmd, args.evo_repeats, args.evo_timeout)
+        e_time = None if e is None or e["timeout"] else e["time"]
+        e_rmse = None if e_time is None else C.evo_stat(e["out"])
+        ratio = None if e_time is None else e_time / s["time"]
+        verdict = "" if target is None or ratio is None else ("ok" if ratio >= target else "MISSED")
+        evo_txt = "timeout" if e is not None and e["timeout"] else ("-" if e is None else C.fmt_s(e_time))
+        parsed_mb = (n_gt + n_est) * C.BYTES_PER_POSE / 1e6
+        agree = C.agree(s_rmse, e_rmse) if e_rmse is not None else None
+        rows.append(
+            [
+                name,
+                f"{n_gt:,} + {n_est:,}",
+                C.fmt_s(s["time"]),
+                evo_txt,
+                C.fmt_ratio(s["time"], e_time),
+                "-" if target is None else f">= {target:g}x",
+                verdict,
+                f"{s['rss_mb']:.0f}",
+                "-" if e_time is None else f"{e['rss_mb']:.0f}",
+                f"{s['rss_mb'] / parsed_mb:.2f}x",
+                "-" if s_rmse is None else f"{s_rmse:.6f}",
+                "-" if e_rmse is None else f"{e_rmse:.6f}",
+                {True: "yes", False: "NO", None: "-"}[agree],
+                f"{load:.2f}",
+            ]
+        )
+        raw.append(
+            {
+                "case": name,
+                "slameval_s": s["times"],
+                "evo_s": None if e is None else e["times"],
+                "slameval_rss_mb": s["rss_mb"],
+                "evo_rss_mb": None if e_time is None else e["rss_mb"],
+                "rmse_slameval": s_rmse,
+                "rmse_evo": e_rmse,
+                "load": load,
+                "slameval_cmd": s_cmd,
+                "evo_cmd": e_cmd,
+            }
+        )
+        print(f"  slameval {C.fmt_s(s['time'])} s, evo {evo_txt}", file=sys.stderr, flush=True)
+
+    if C.has_subcommand("rpe"):
+        for name, n, s_args, e_args, target in RPE_CASES:
+            gt, est, n_gt, n_est = C.tum_pair(n)
+            case(
+                name,
+                [C.slameval_bin(), "rpe", gt, est] + s_args,
+                [evo["evo_rpe"], "tum", gt, est] + e_args,
+                target,
+                n_gt,
+                n_est,
+            )
+    else:
+        notes.append("`slameval rpe` is not there yet: rpe cases skipped")
+    if not args.quick:
+        if C.has_subcommand("kitti"):
+            gt, est = C.kitti_pair(100_000)
+            e_cmd = None
+            if args.evo_analogue:
+                e_cmd = [evo["evo_rpe"], "kitti", gt, est, "-d", "100", "-u", "m", "--all_pairs"]
+            case("kitti segments, 100k frames", [C.slameval_bin(), "kitti", gt, est], e_cmd, None, 100_000, 100_000)
+            if e_cmd:
+                notes.append(
+                    "evo on the kitti row: `evo_rpe --all_pairs -d 100 -u m`, one segment "
+                    "length of the eight, an analogue for scale, not the same numbers"
+                )
+        else:
+            notes.append("`slameval kitti` is not there yet: skipped")
+        if C.has_subcommand("rel"):
+            gt, est, n_gt, n_est = C.tum_pair(100_000)
+            case("rel (rpg), 100k poses", [C.slameval_bin(), "rel", gt, est], None, None, n_gt, n_est)
+        else:
+            notes.append("`slameval rel` is not there yet: skipped")
+    headers = [
+        "case",
+        "poses (gt + est)",
+        "slameval s",
+        "evo s",
+        "evo/slameval",
+        "target",
+        "",
+        "slameval MB",
+        "evo MB",
+        "slameval MB / parsed",
+        "rmse slameval",
+        "rmse evo",
+        "agree",
+        "load",
+    ]
+    print(f"machine: {C.machine()}\n")
+    print(C.markdown(headers, rows))
+    for n in notes:
+        print(f"\nnote: {n}")
+    print(f"\nraw numbers: {C.save_json('bench_rpe.json', raw)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
