@@ -230,3 +230,10 @@ def save_json(name: str, obj) -> str:
     with open(path, "w") as f:
         json.dump(obj, f, indent=1)
     return path
+
+
+# the columns of bench_ape.py's and bench_rpe.py's result tables
+RESULT_HEADERS = [
+    "case", "poses (gt + est)", "slameval s", "evo s", "evo/slameval", "target", "", "slameval MB", "evo MB",
+    "slameval MB / parsed", "rmse slameval", "rmse evo", "agree", "load",
+]

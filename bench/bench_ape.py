@@ -124,24 +124,8 @@ def main() -> int:
             }
         )
         print(f"  slameval {C.fmt_s(s['time'])} s, evo {evo_txt} s", file=sys.stderr, flush=True)
-    headers = [
-        "case",
-        "poses (gt + est)",
-        "slameval s",
-        "evo s",
-        "evo/slameval",
-        "target",
-        "",
-        "slameval MB",
-        "evo MB",
-        "slameval MB / parsed",
-        "rmse slameval",
-        "rmse evo",
-        "agree",
-        "load",
-    ]
     print(f"machine: {C.machine()}\n")
-    print(C.markdown(headers, rows))
+    print(C.markdown(C.RESULT_HEADERS, rows))
     print(f"\nraw numbers: {C.save_json('bench_ape.json', raw)}")
     return 0
 

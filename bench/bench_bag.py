@@ -32,9 +32,10 @@ import sys
 import tempfile
 import time
 
+import evo_env  # bench/ is on sys.path when run as a script
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(HERE, "out")
-EVO_VERSION = "1.38.1"
 TOPIC = "/pose"
 
 
@@ -45,13 +46,8 @@ def default_evo_venv() -> str:
 
 
 def ensure_evo(venv: str) -> str:
-    """The bin folder of a venv with evo, created from PyPI when missing."""
-    exe = os.path.join(venv, "bin", "evo_traj")
-    if not os.path.exists(exe):
-        print(f"creating {venv} with evo {EVO_VERSION} from PyPI ...", file=sys.stderr)
-        subprocess.run([sys.executable, "-m", "venv", venv], check=True)
-        subprocess.run([os.path.join(venv, "bin", "pip"), "install", "-q", f"evo=={EVO_VERSION}"], check=True)
-    return os.path.join(venv, "bin")
+    """The bin folder of a venv with evo 1.38.1, created from PyPI when missing (evo_env.py)."""
+    return os.path.dirname(evo_env.ensure(venv)["evo_ape"])
 
 
 def slameval_cmd() -> list[str]:
@@ -191,7 +187,7 @@ def main() -> None:
     results = {"messages": args.messages, "repeat": args.repeat, "machine": {
         "python": platform.python_version(), "platform": platform.platform(), "cpu": platform.processor() or
         platform.machine(), "cpus": os.cpu_count(), "slameval": slameval.__version__, "rosbags": version("rosbags"),
-        "numpy": numpy.__version__, "evo": None if args.skip_evo else EVO_VERSION}, "bags": {}}
+        "numpy": numpy.__version__, "evo": None if args.skip_evo else evo_env.EVO_VERSION}, "bags": {}}
     for storage, bag in bags.items():
         size = sum(os.path.getsize(os.path.join(bag, f)) for f in os.listdir(bag))
         row = {"path": bag, "size_mb": size / 1e6}
@@ -214,7 +210,7 @@ def main() -> None:
     m = results["machine"]
     print(f"\n{args.messages:,} geometry_msgs/PoseStamped on {TOPIC}; best of {args.repeat}; "
           f"{m['cpu']}, {m['cpus']} cpus, Python {m['python']}, slameval {m['slameval']}, rosbags {m['rosbags']}"
-          + (f", evo {EVO_VERSION}" if evo_bin else "") + "\n")
+          + (f", evo {evo_env.EVO_VERSION}" if evo_bin else "") + "\n")
     print("| ROS 2 bag storage | size | reading: evo `read_bag_trajectory` | reading: slameval `read_trajectory` "
           "| speed-up | `evo_traj bag2 BAG /pose --save_as_tum` | `slameval convert BAG out.tum --topic /pose` "
           "| speed-up |")

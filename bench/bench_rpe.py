@@ -143,24 +143,8 @@ def main() -> int:
             case("rel (rpg), 100k poses", [C.slameval_bin(), "rel", gt, est], None, None, n_gt, n_est)
         else:
             notes.append("`slameval rel` is not there yet: skipped")
-    headers = [
-        "case",
-        "poses (gt + est)",
-        "slameval s",
-        "evo s",
-        "evo/slameval",
-        "target",
-        "",
-        "slameval MB",
-        "evo MB",
-        "slameval MB / parsed",
-        "rmse slameval",
-        "rmse evo",
-        "agree",
-        "load",
-    ]
     print(f"machine: {C.machine()}\n")
-    print(C.markdown(headers, rows))
+    print(C.markdown(C.RESULT_HEADERS, rows))
     for n in notes:
         print(f"\nnote: {n}")
     print(f"\nraw numbers: {C.save_json('bench_rpe.json', raw)}")

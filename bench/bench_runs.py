@@ -33,10 +33,11 @@ import subprocess
 import sys
 import time
 
+import evo_env  # bench/ is on sys.path when run as a script
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 N_REF, N_EST, REF_HZ, EST_HZ = 20960, 2893, 210.0, 29.0
-EVO_VERSION = "1.38.1"
 
 
 def slameval_bin() -> str:
@@ -87,12 +88,8 @@ def timed(cmd: list[str], **kw) -> tuple[float, subprocess.CompletedProcess]:
 
 
 def ensure_evo(venv: str) -> str:
-    exe = os.path.join(venv, "bin", "evo_ape")
-    if not os.path.exists(exe):
-        print(f"creating {venv} with evo {EVO_VERSION} from PyPI ...", file=sys.stderr)
-        subprocess.run([sys.executable, "-m", "venv", venv], check=True)
-        subprocess.run([os.path.join(venv, "bin", "pip"), "install", "-q", f"evo=={EVO_VERSION}"], check=True)
-    return os.path.join(venv, "bin")
+    """The bin folder of a venv with evo 1.38.1, created from PyPI when missing (evo_env.py)."""
+    return os.path.dirname(evo_env.ensure(venv)["evo_ape"])
 
 
 def evo_loop(cfg: str, n: int, venv: str, results_json: str) -> dict:
@@ -176,7 +173,7 @@ def main() -> int:
     evo = None
     if not args.skip_evo:
         evo = evo_loop(cfg, args.evo_pairs, args.evo_venv, os.path.join(work, "pool0.json"))
-        rows.append((f"shell loop evo_ape + evo_rpe (evo {EVO_VERSION}), timed on {evo['pairs']} pairs, "
+        rows.append((f"shell loop evo_ape + evo_rpe (evo {evo_env.EVO_VERSION}), timed on {evo['pairs']} pairs, "
                      f"extrapolated", evo["per_pair"] * n_pairs, n_pairs))
 
     print(f"\n{n_pairs} pairs ({N_REF} ground-truth and {N_EST} estimate poses each), ape se3 + rpe 1 m, "
