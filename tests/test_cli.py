@@ -76,12 +76,30 @@ def test_rpe_kitti_rel_json(real):
     assert set(r["lengths"][0]) == {"length", "n", "trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity"}
 
 
-def test_kitti_pairs_pool_as_the_devkit(real):
-    one = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
-    two = json.loads(run("kitti", "--pairs", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
-                         real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
-    assert two["n_segments"] == 2 * one["n_segments"]
-    assert abs(two["t_err_pct"] - one["t_err_pct"]) < 1e-5 * one["t_err_pct"]
+def test_kitti_pairs_pool_as_the_devkit(tmp_path, real):
+    """Pooling concatenates the segments: the overall error is their mean, not a mean of the
+    sequences' means (which differs when the sequences have different segment counts)."""
+    lines = open(real("KITTI_00_gt.txt")).read().splitlines(keepends=True)
+    est = open(real("KITTI_00_ORB.txt")).read().splitlines(keepends=True)
+    (tmp_path / "gt_b.txt").write_text("".join(lines[:1500]))
+    (tmp_path / "est_b.txt").write_text("".join(est[:1500]))
+    a = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
+    b = json.loads(run("kitti", str(tmp_path / "gt_b.txt"), str(tmp_path / "est_b.txt"), "--json").stdout)
+    both = json.loads(run("kitti", "--pairs", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
+                          str(tmp_path / "gt_b.txt"), str(tmp_path / "est_b.txt"), "--json").stdout)
+    assert both["n_segments"] == a["n_segments"] + b["n_segments"] and a["n_segments"] != b["n_segments"]
+    pooled = (a["t_err_pct"] * a["n_segments"] + b["t_err_pct"] * b["n_segments"]) / both["n_segments"]
+    assert abs(both["t_err_pct"] - pooled) < 1e-5 * pooled
+    assert abs(both["t_err_pct"] - (a["t_err_pct"] + b["t_err_pct"]) / 2) > 1e-3
+    gt_dir, est_dir = tmp_path / "gt" / "poses", tmp_path / "res" / "data"
+    gt_dir.mkdir(parents=True), est_dir.mkdir(parents=True)
+    for name, src in (("00.txt", real("KITTI_00_gt.txt")), ("01.txt", str(tmp_path / "gt_b.txt"))):
+        (gt_dir / name).write_text(open(src).read())
+    (est_dir / "00.txt").write_text(open(real("KITTI_00_ORB.txt")).read())
+    assert "no estimate for 01.txt" in _one_error_line(run("kitti", str(tmp_path / "gt"), str(tmp_path / "res")))
+    (est_dir / "01.txt").write_text((tmp_path / "est_b.txt").read_text())
+    layout = json.loads(run("kitti", str(tmp_path / "gt"), str(tmp_path / "res"), "--json").stdout)
+    assert layout["t_err_pct"] == both["t_err_pct"] and layout["n_sequences"] == 2
 
 
 def _one_error_line(p):
@@ -131,6 +149,30 @@ def test_user_mistakes_end_with_one_line(tmp_path, real):
     pos_only = tmp_path / "gnss.txt"
     pos_only.write_text("".join(f"{1311868164.4 + 0.1 * i} {i} 0 0\n" for i in range(20)))
     assert "positions only" in _one_error_line(run("ape", gt, str(pos_only), "--relation", "rot"))
+
+
+@pytest.mark.parametrize("option", [["--max-dt", "nan"], ["--offset", "1e300"], ["--t-start", "inf"],
+                                    ["--max-gap", "-1", "--sync", "interpolate"], ["--align-first", "-5"]])
+def test_bad_numeric_options(real, option):
+    gt, est = real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt")
+    line = _one_error_line(run("ape", gt, est, *option))
+    assert option[0] in line
+
+
+def test_bad_deltas_and_lengths(real):
+    gt, est = real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt")
+    assert "--delta must be" in _one_error_line(run("rpe", gt, est, "--delta", "inf"))
+    assert "--delta-tol" in _one_error_line(run("rpe", gt, est, "--delta", "1", "--delta-unit", "m", "--all-pairs",
+                                               "--delta-tol", "nan"))
+    assert "finite" in _one_error_line(run("rel", gt, est, "--lengths", "nan"))
+    assert "--poses" in _one_error_line(run("demo", "/tmp", "--poses", "0"))
+
+
+def test_unwritable_output_stops_before_any_file(tmp_path, real):
+    left = tmp_path / "left.csv"
+    line = _one_error_line(run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
+                               "--save-errors", str(left), "--report", str(tmp_path / "nodir" / "r.html")))
+    assert "--report" in line and not left.exists()
 
 
 def test_failed_run_leaves_no_output_file(tmp_path, real):

@@ -35,7 +35,7 @@ def test_malformed_stamps_are_flagged(text):
     assert not ok[0]
 
 
-@given(st.integers(min_value=0, max_value=4_000_000_000 * 10**9))
+@given(st.integers(min_value=-9_000_000_000 * 10**9, max_value=9_000_000_000 * 10**9))
 def test_ns_text_round_trip(ns):
     text = ns_to_seconds_text(np.array([ns], dtype=np.int64))[0]
     got, ok = parse_seconds_ns(np.array([text.encode()]))
@@ -98,7 +98,7 @@ def test_real_files_are_detected_and_read(real):
 
 def test_positions_only_tum(tmp_path):
     p = tmp_path / "gnss.txt"
-    p.write_text("# t x y z\n1.0 1 2 3\n2.0, 4, 5, 6\n" if False else "# t x y z\n1.0 1 2 3\n2.0 4 5 6\n")
+    p.write_text("# t x y z\n1.0 1 2 3\n2.0 4 5 6\n")
     t = read_trajectory(str(p))
     assert not t.has_orientations and t.positions.tolist() == [[1, 2, 3], [4, 5, 6]]
     with pytest.raises(SlamevalError, match="positions only"):
@@ -178,3 +178,41 @@ def test_euroc_integer_stamps_are_nanoseconds_whatever_their_size(tmp_path):
     t = tmp_path / "sim.txt"  # in a TUM file a short integer is seconds
     t.write_text("928 1 2 3 0 0 0 1\n929 1 2 3 0 0 0 1\n")
     assert read_trajectory(str(t)).stamps_ns.tolist() == [928 * 10**9, 929 * 10**9]
+
+
+def test_stamps_beyond_int64_are_refused():
+    _, ok = parse_seconds_ns(np.array([b"9.3e9", b"9223372036.8547758075", b"9.2e9"]))
+    assert ok.tolist() == [False, False, True]
+
+
+def test_negative_stamps_write_and_read_back(tmp_path):
+    t = Trajectory(np.zeros((2, 3)), None, np.array([-1_500_000_000, -1], dtype=np.int64))
+    write_trajectory(str(tmp_path / "n.txt"), t, "tum")
+    assert (tmp_path / "n.txt").read_text().split()[0] == "-1.500000000"
+    assert read_trajectory(str(tmp_path / "n.txt")).stamps_ns.tolist() == [-1_500_000_000, -1]
+
+
+def test_detection_does_not_guess_silently(tmp_path):
+    k11 = tmp_path / "k11.txt"
+    k11.write_text("1 0 0 0 0 1 0 0 0 0 1\n" * 3)
+    with pytest.raises(SlamevalError, match="cannot tell the format from a first row of 11"):
+        read_trajectory(str(k11))
+    eu = tmp_path / "eu.csv"
+    eu.write_text("1.0,1,2,3,1,0,0,0\n2.0,1,2,3,1,0,0,0\n")
+    with pytest.warns(UserWarning, match="read as TUM"):
+        assert detect_format(str(eu)) == "tum"
+    named = tmp_path / "named.csv"
+    named.write_text("# t, x, y, z, qw, qx, qy, qz\n1.0,1,2,3,1,0,0,0\n")
+    assert detect_format(str(named)) == "euroc"
+    assert read_trajectory(str(named)).orientations_xyzw[0].tolist() == [0, 0, 0, 1]
+    trailing = tmp_path / "trailing.txt"
+    trailing.write_text("1.0,1,2,3,0,0,0,1,\n2.0,1,2,3,0,0,0,1,\n")
+    with pytest.warns(UserWarning):
+        assert detect_format(str(trailing)) == "tum"
+
+
+def test_absurd_coordinates_are_an_error(tmp_path):
+    p = tmp_path / "far.txt"
+    p.write_text("1 1 2 3 0 0 0 1\n2 1e308 2 3 0 0 0 1\n")
+    with pytest.raises(SlamevalError, match=r"far.txt:2: position .* is beyond"):
+        read_trajectory(str(p))

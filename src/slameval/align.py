@@ -144,12 +144,12 @@ def align(method: str, ref: Trajectory, est: Trajectory, first_n: int | None = N
     ``first_n`` pairs (all when None)."""
     if method not in ALIGN_METHODS:
         raise SlamevalError(f"unknown alignment {method!r}; choose one of {', '.join(ALIGN_METHODS)}")
+    if first_n is not None and first_n < 1:
+        raise SlamevalError(f"--align-first must be at least 1, got {first_n}")
     if method == "none":
         return identity(len(ref))
     if method == "origin":
         return align_origin(ref, est)
-    if first_n is not None and first_n < 1:
-        raise SlamevalError(f"--align-first must be at least 1, got {first_n}")
     n = len(ref) if first_n is None else min(first_n, len(ref))
     e, r = est.positions[:n], ref.positions[:n]
     if method == "posyaw":

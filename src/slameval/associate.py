@@ -6,6 +6,7 @@ on sorted stamp arrays with ``searchsorted``; none scans pairs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,6 +157,23 @@ class SyncOptions:
     t_start: float | None = None
     t_end: float | None = None
 
+    def __post_init__(self) -> None:
+        if self.method not in ("nearest", "interpolate"):
+            raise SlamevalError(f"unknown sync method {self.method!r}; use nearest or interpolate")
+        _check_seconds("--max-dt", self.max_dt, minimum=0.0)
+        _check_seconds("--offset", self.offset)
+        for name, value in (("--max-gap", self.max_gap), ("--t-start", self.t_start), ("--t-end", self.t_end)):
+            if value is not None:
+                _check_seconds(name, value, minimum=0.0 if name == "--max-gap" else None)
+
+
+def _check_seconds(name: str, value: float, minimum: float | None = None) -> None:
+    """A time option must be a finite number of seconds within int64 nanoseconds."""
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or abs(value) > 9.2e9:
+        raise SlamevalError(f"{name} must be a finite number of seconds (|value| < 9.2e9), got {value}")
+    if minimum is not None and value < minimum:
+        raise SlamevalError(f"{name} must be >= {minimum:g} s, got {value}")
+
 
 @dataclass(frozen=True)
 class SyncInfo:
@@ -229,8 +247,6 @@ def synchronize(
         dt = dt[keep]
         if len(ref_m) == 0:
             raise SlamevalError("no pose could be interpolated: every gap exceeds --max-gap")
-    elif options.method != "nearest":
-        raise SlamevalError(f"unknown sync method {options.method!r}; use nearest or interpolate")
     info = SyncInfo(
         method, options.max_dt, options.offset, len(ref_m), len(ref), len(est),
         float(dt.mean()), float(dt.max()),

@@ -181,8 +181,8 @@ def kitti_odometry_pooled(
     devkit pools them (segments concatenated in sequence order). Timestamped inputs are
     associated first as in :func:`slameval.ape`."""
     lengths = tuple(float(x) for x in lengths)
-    if not lengths or min(lengths) <= 0:
-        raise SlamevalError(f"segment lengths must be positive, got {lengths}")
+    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
+        raise SlamevalError(f"segment lengths must be positive finite numbers, got {list(lengths)}")
     if step < 1:
         raise SlamevalError(f"--step must be at least 1, got {step}")
     parts, syncs, refs, ests = [], [], [], []

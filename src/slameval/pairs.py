@@ -118,8 +118,10 @@ def pairs_by_delta(
     """Index arrays (i, j) of the pose pairs ``delta`` ``unit`` apart along ``traj``."""
     if unit not in DELTA_UNITS:
         raise SlamevalError(f"unknown delta unit {unit!r}; choose one of {', '.join(DELTA_UNITS)}")
-    if not delta > 0:
-        raise SlamevalError(f"--delta must be positive, got {delta}")
+    if not (delta > 0 and np.isfinite(delta)):
+        raise SlamevalError(f"--delta must be a positive finite number, got {delta}")
+    if not (rel_tol >= 0 and np.isfinite(rel_tol)):
+        raise SlamevalError(f"--delta-tol must be a finite number >= 0, got {rel_tol}")
     n = len(traj)
     if unit == "frames":
         if delta != int(delta):

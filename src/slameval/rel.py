@@ -132,8 +132,8 @@ def rel(
     alignment = align(align_method, ref_m, est_m, align_first)
     if lengths is None:
         lengths = default_lengths(full_length)
-    if not lengths or min(lengths) <= 0:
-        raise SlamevalError(f"sub-trajectory lengths must be positive, got {lengths}")
+    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
+        raise SlamevalError(f"sub-trajectory lengths must be positive finite numbers, got {list(lengths)}")
     acc = ref_m.distances()
     out = []
     for length in lengths:

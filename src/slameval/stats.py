@@ -25,6 +25,20 @@ class ErrorStats:
         return asdict(self)
 
 
+def to_json_text(obj) -> str:
+    """``obj`` as JSON text (numpy scalars and arrays included; NaN refused, as JSON has none)."""
+    import json
+
+    def default(o):
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        raise TypeError(type(o).__name__)
+
+    return json.dumps(obj, indent=1, allow_nan=False, default=default) + "\n"
+
+
 def median(e: np.ndarray) -> float:
     """np.median's value (the mean of the two middle values for an even count), by
     np.partition: np.median itself imports numpy.ma, ~20 ms of a short command's start."""

@@ -73,7 +73,9 @@ def _parse_chunk(tokens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     power = np.where(col < dot_pos[:, None], dot_pos[:, None] - col - 1, dot_pos[:, None] - col)
     p9 = power.astype(np.int32) + exp_val[:, None].astype(np.int32) + 9
     d = np.where(mant_digit, b - 48, 0).astype(np.int64)
-    too_big = (mant_digit & (d > 0) & (p9 > 18)).any(axis=1)
+    # beyond int64 (+-9.22e18 ns, 292 years from 1970): refuse rather than wrap around
+    approx = (d * np.where(mant_digit & (p9 >= -1), 10.0 ** np.clip(p9, -1, 30), 0.0)).sum(axis=1)
+    too_big = (mant_digit & (d > 0) & (p9 > 18)).any(axis=1) | (approx > 9.2233720368547e18)
     ok &= ~too_big
     keep = mant_digit & (p9 >= 0) & (p9 <= 18)
     ns = (d * np.where(keep, _POW10[np.clip(p9, 0, 18)], 0)).sum(axis=1)
@@ -86,8 +88,9 @@ def _parse_chunk(tokens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def ns_to_seconds_text(stamps_ns: np.ndarray) -> list[str]:
     """int64 ns -> exact decimal seconds with 9 fractional digits (``1305031910.771502000``)."""
     s = np.asarray(stamps_ns, dtype=np.int64)
-    sec, frac = np.divmod(s, 1_000_000_000)
-    return [f"{a}.{b:09d}" for a, b in zip(sec.tolist(), frac.tolist())]
+    sec, frac = np.divmod(np.abs(s), 1_000_000_000)
+    sign = np.where(s < 0, "-", "").tolist()
+    return [f"{g}{a}.{b:09d}" for g, a, b in zip(sign, sec.tolist(), frac.tolist())]
 
 
 def ns_to_float_seconds(stamps_ns: np.ndarray) -> np.ndarray:

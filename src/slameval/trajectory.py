@@ -114,6 +114,6 @@ class Trajectory:
         if self.orientations_xyzw is None:
             raise SlamevalError(
                 f"{why} needs orientations, but {self.name or 'this trajectory'} has positions "
-                "only; use --relation trans"
+                "only (of the metrics, only ape --relation trans works on positions alone)"
             )
         return self.orientations_xyzw

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -69,8 +68,6 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
 
 
 def sync_options(args: argparse.Namespace) -> SyncOptions:
-    if args.max_dt is not None and args.max_dt < 0:
-        raise SlamevalError(f"--max-dt must be >= 0, got {args.max_dt}")
     return SyncOptions(
         method=args.sync, max_dt=args.max_dt, offset=args.offset, one_to_one=args.one_to_one,
         max_gap=args.max_gap, t_start=args.t_start, t_end=args.t_end,
@@ -96,11 +93,25 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
     return traj, info
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any work, output files that could not be written, so that a failure
+    leaves no output behind (each file itself is written atomically)."""
+    for option in ("save_errors", "plot", "report"):
+        path = getattr(args, option, None)
+        if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
+            raise SlamevalError(f"--{option.replace('_', '-')}: cannot write: the folder does not exist", path)
+    if getattr(args, "plot", None):
+        from ..plot import figure_format  # light: matplotlib is imported only to draw
+
+        figure_format(args.plot)
+
+
 def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
     """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
     estimate, then --save-errors, --plot / --report, and --json or the text table."""
     from ..progress import iterate
 
+    check_outputs(args)
     ref, ref_info = load(args.ref, "ref", args)
     sync = sync_options(args)
     results = []
@@ -134,18 +145,9 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict
 
 
 def emit_json(obj: dict) -> None:
-    json.dump(obj, sys.stdout, indent=1, allow_nan=False, default=_json_default)
-    sys.stdout.write("\n")
+    from ..stats import to_json_text
 
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
+    sys.stdout.write(to_json_text(obj))  # built whole first: a failure prints nothing half-done
 
 
 def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:

@@ -7,6 +7,7 @@ import os
 
 from ..ape import ape
 from ..associate import SyncOptions
+from ..errors import SlamevalError
 from ..formats import write_trajectory
 from ..synthetic import make_pair
 from . import ape as ape_cli
@@ -22,6 +23,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.poses < 10:
+        raise SlamevalError(f"--poses must be at least 10, got {args.poses}")
+    if os.path.exists(args.dir) and not os.path.isdir(args.dir):
+        raise SlamevalError("exists and is not a folder; give another DIR", args.dir)
     os.makedirs(args.dir, exist_ok=True)
     ref, est, truth = make_pair(args.poses, seed=args.seed)
     ref_path = os.path.join(args.dir, "groundtruth.txt")

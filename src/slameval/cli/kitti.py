@@ -28,9 +28,13 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def _devkit_pairs(gt_dir: str, est_dir: str) -> list[tuple[str, str]]:
     gt = os.path.join(gt_dir, "poses") if os.path.isdir(os.path.join(gt_dir, "poses")) else gt_dir
     est = os.path.join(est_dir, "data") if os.path.isdir(os.path.join(est_dir, "data")) else est_dir
-    names = sorted(n for n in os.listdir(gt) if n.endswith(".txt") and os.path.isfile(os.path.join(est, n)))
+    names = sorted(n for n in os.listdir(gt) if n.endswith(".txt"))
     if not names:
-        raise SlamevalError(f"no sequence file NN.txt is in both {gt} and {est}")
+        raise SlamevalError(f"no sequence file NN.txt in {gt}")
+    missing = [n for n in names if not os.path.isfile(os.path.join(est, n))]
+    if missing:
+        raise SlamevalError(f"no estimate for {', '.join(missing)} (ground truth in {gt}); the devkit needs one "
+                            "per sequence: give --pairs to evaluate only some", est)
     return [(os.path.join(gt, n), os.path.join(est, n)) for n in names]
 
 
@@ -50,6 +54,7 @@ def input_pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    common.check_outputs(args)
     paths = input_pairs(args)
     loaded, infos = [], []
     for ref_path, est_path in paths:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 
-from ..errors import SlamevalError
+from ..errors import SlamevalError, warn
 from ..trajectory import Trajectory
 from .euroc import read_euroc, write_euroc
 from .kitti import read_kitti, write_kitti
@@ -33,25 +33,41 @@ def detect_format(path: str) -> str:
     head = scan_head(read_bytes(path, head_only=True))
     if head.first_data is None:
         raise SlamevalError("no data rows (empty or comments only)", path)
-    sep = b"," if b"," in head.first_data else None
-    tokens = [t for t in head.first_data.split(sep) if t.strip()]
+    comma = b"," in head.first_data
+    tokens = head.first_data.replace(b",", b" ").split()
     n = len(tokens)
     header = head.header.lower()
     if n == 12:
         return "kitti"
-    if "q_rs_w" in header or ("qw" in header and header.find("qw") < header.find("qx")):
-        return "euroc"
-    if ext == ".csv" and n >= 8 and tokens[0].strip().isdigit() and len(tokens[0].strip()) >= 13:
+    named = _order_from_header(header)
+    if named and n >= 8:
+        return named
+    ns_stamps = tokens[0].isdigit() and len(tokens[0]) >= 13
+    if comma and n in (8, 11, 14, 17) and (ns_stamps or n > 8):
+        if n == 8:
+            warn("no header names the columns: read as EuRoC (ns stamps, then x y z, qw qx qy qz); "
+                 "if the quaternion is x y z w give --ref-format/--est-format tum", path)
         return "euroc"
     if n in (4, 8):
+        if comma and n == 8:
+            warn("no header names the columns: read as TUM (stamp, x y z, qx qy qz qw); if the "
+                 "quaternion is w x y z give --ref-format/--est-format euroc", path)
         return "tum"
-    if n in (11, 14, 17):
-        return "euroc"
     raise SlamevalError(
-        f"cannot tell the format from a first row of {n} numbers (TUM has 8, KITTI 12, "
-        "EuRoC 8 or 17 with ns stamps); give --ref-format / --est-format",
+        f"cannot tell the format from a first row of {n} numbers (TUM has 8 or 4, KITTI 12, "
+        "EuRoC CSV 8 to 17, comma-separated); give --ref-format / --est-format",
         path,
     )
+
+
+def _order_from_header(header: str) -> str | None:
+    """'euroc' or 'tum' when the header names the quaternion columns (w first or last)."""
+    if "q_rs_w" in header:
+        return "euroc"
+    iw, ix = header.find("qw"), header.find("qx")
+    if iw < 0 or ix < 0:
+        return None
+    return "euroc" if iw < ix else "tum"
 
 
 def read_trajectory(

@@ -20,6 +20,7 @@ from ..rotations import quat_normalize
 from ..trajectory import Trajectory
 
 QUAT_NORM_TOL = 1e-3
+MAX_COORDINATE_M = 1e10  # 67 astronomical units: anything farther is a misread column
 
 
 def checked_trajectory(
@@ -34,6 +35,12 @@ def checked_trajectory(
 ) -> Trajectory:
     """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
     ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI)."""
+    far = np.abs(positions) > MAX_COORDINATE_M
+    if far.any():
+        row = int(np.argmax(far.any(axis=1)))
+        raise SlamevalError(
+            f"position {positions[row].tolist()} is beyond {MAX_COORDINATE_M:.0e} m: not a position in "
+            "metres (wrong columns or format?)", path, line_of(row))
     if quats_xyzw is not None:
         norm = np.linalg.norm(quats_xyzw, axis=1)
         zero = norm < 1e-6

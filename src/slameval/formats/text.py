@@ -167,7 +167,8 @@ def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS
     if not ok.all():
         row = int(np.argmin(ok))
         line = _data_line_numbers(path)[row]
-        raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is not a number", path, line)
+        raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is not a number of seconds "
+                            "within +-9.2e9 s (int64 nanoseconds)", path, line)
     return ns
 
 

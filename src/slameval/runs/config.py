@@ -112,12 +112,6 @@ class BenchConfig:
                 return s.label or s.name
         return name
 
-    def algorithm_label(self, name: str) -> str:
-        for a in self.algorithms:
-            if a.name == name:
-                return a.label or a.name
-        return name
-
 
 class ConfigErrors(SlamevalError):
     """Several configuration errors at once; ``str()`` gives one per line, each after the
@@ -605,7 +599,7 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
         if kind == "rpe" and isinstance(opts["delta"], list):
             unit = opts["delta_unit"]
             for d in opts["delta"]:
-                out.append(MetricSpec(f"{name}_{d:g}{unit}", kind, {**opts, "delta": d}))
+                out.append(MetricSpec(f"{name}_{d:g}{unit}".replace(".", "_"), kind, {**opts, "delta": d}))
         else:
             out.append(MetricSpec(name, kind, opts))
     names = [m.name for m in out]

@@ -165,7 +165,7 @@ class History:
                 d = o.to_dict() if hasattr(o, "to_dict") else o
                 result_id = None
                 if d["status"] == "ok":
-                    options = {"metric": d["options"], "sync": d.get("sync") or {}}
+                    options = {"metric": d["options"], "sync": d.get("sync") or {}, "read": d.get("read") or {}}
                     version = d.get("version") or __version__
                     key = result_key(d["ref_sha256"], d["est_sha256"], d["kind"], options, version)
                     cur = self.db.execute(

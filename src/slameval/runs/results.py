@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 
+from ..stats import to_json_text
 from .gates import GateCheck
 from .metrics import MetricSpec
 from .runner import Outcome, Summary, summarize
@@ -76,14 +76,4 @@ class BenchResults:
         }
 
     def dumps(self) -> str:
-        return json.dumps(self.to_json(), indent=1, allow_nan=False, default=_default) + "\n"
-
-
-def _default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
+        return to_json_text(self.to_json())

@@ -48,6 +48,7 @@ class Outcome:
     sync: dict = field(default_factory=dict)
     seconds: float = 0.0
     warnings: list = field(default_factory=list)
+    read: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -57,9 +58,6 @@ class Outcome:
     def run_key(self) -> tuple[str, str, str, str]:
         return (self.algorithm, self.sequence, self.trial, self.metric)
 
-    def full_options(self) -> dict:
-        """The metric's options with the association: what the history keys a result by."""
-        return {"metric": self.options, "sync": self.sync}
 
     def to_dict(self) -> dict:
         return {
@@ -67,7 +65,7 @@ class Outcome:
             "kind": self.kind, "status": self.status, "error": self.error, "values": self.values,
             "options": self.options, "sync": self.sync, "ref": self.ref, "est": self.est,
             "ref_sha256": self.ref_sha256, "est_sha256": self.est_sha256, "seconds": self.seconds,
-            "warnings": self.warnings,
+            "warnings": self.warnings, "read": self.read,
         }
 
 
@@ -133,7 +131,7 @@ def evaluate_task(task: Task) -> list[Outcome]:
 
     def outcome(spec: MetricSpec, **kw) -> Outcome:
         return Outcome(task.algorithm, task.sequence, task.trial, spec.name, spec.kind, spec.options,
-                       ref=task.ref, est=task.est, sync=task.sync, **kw)
+                       ref=task.ref, est=task.est, sync=task.sync, read=read_options(task), **kw)
 
     if task.error:
         return [outcome(s, status="failed", error=task.error) for s in task.metrics]
@@ -280,7 +278,14 @@ def local_cluster(n_workers: int):
 
 def _chunk_failed(chunk: list[Task], message: str) -> list[Outcome]:
     return [Outcome(t.algorithm, t.sequence, t.trial, s.name, s.kind, s.options, "failed", message,
-                    ref=t.ref, est=t.est, sync=t.sync) for t in chunk for s in t.metrics]
+                    ref=t.ref, est=t.est, sync=t.sync, read=read_options(t)) for t in chunk for s in t.metrics]
+
+
+def read_options(task: Task) -> dict:
+    """How the inputs were read (format, times file, duplicates): part of a result's identity."""
+    return {"ref_format": task.ref_format, "est_format": task.est_format, "ref_times": task.ref_times,
+            "est_times": task.est_times, "ref_drop_duplicates": task.ref_drop_duplicates,
+            "est_drop_duplicates": task.est_drop_duplicates}
 
 
 def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None = None,
