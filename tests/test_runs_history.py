@@ -83,6 +83,26 @@ def test_same_result_twice_is_one_row_changed_estimate_is_a_new_row(tmp_path, tr
     assert latest[("0", "ape")]["values"] == first[("0", "ape")]["values"]
 
 
+def test_a_changed_read_option_is_a_new_row(tmp_path, tree):
+    """Same files, but duplicates dropped: other poses, so another result, never the stale one."""
+    db = str(tmp_path / "h.db")
+    dup = tmp_path / "dup"
+    (dup / "a").mkdir(parents=True)
+    lines = (tree / "a" / "s1_0.txt").read_text().splitlines(keepends=True)
+    (dup / "a" / "s1_0.txt").write_text("".join(line for line in lines for _ in (0, 1)))  # every pose twice
+    os.symlink(tree / "gt_s1.txt", dup / "gt_s1.txt")
+    for drop in ("false", "true"):
+        (dup / "bench.yaml").write_text(
+            f"root: {dup}\nsequences: {{s1: gt_s1.txt}}\n"
+            f"algorithms:\n  a: {{estimate: 'a/{{sequence}}_{{trial}}.txt', drop_duplicates: {drop}}}\n"
+            "metrics: {ape: {align: se3}}\n")
+        assert main(["bench", str(dup / "bench.yaml"), "-q", "--db", db]) == 0
+    assert rows(db) == 2
+    with History(db) as h:
+        n = [h.bench_runs(h.resolve(k))[0]["values"]["n"] for k in ("@1", "@2")]
+    assert n[0] == 2 * n[1]
+
+
 def _writer(db: str, worker: int, batches: int, per_batch: int, go) -> None:
     h = History(db, timeout=120)
     go.wait(60)  # all writers start together

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SlamevalError
+from .errors import SlamevalError, warn
 from .rotations import quat_slerp
 from .timestamps import ns_to_float_seconds, seconds_to_ns
 from .trajectory import Trajectory
@@ -221,6 +221,9 @@ def synchronize(
                 f"{len(est)} (estimate) poses; the counts must be equal (or give --ref-times / "
                 "--est-times)"
             )
+        if options != SyncOptions(max_dt=options.max_dt):
+            warn("poses without timestamps are matched by index: --offset, --sync interpolate, "
+                 "--one-to-one and --t-start/--t-end do not apply")
         return ref, est, SyncInfo("index", None, 0.0, len(ref), len(ref), len(est))
     offset_ns = seconds_to_ns(options.offset)
     max_dt_ns = seconds_to_ns(options.max_dt)

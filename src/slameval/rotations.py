@@ -145,13 +145,3 @@ def yaw_quat(theta: np.ndarray | float) -> np.ndarray:
     out[..., 2] = np.sin(theta / 2)
     out[..., 3] = np.cos(theta / 2)
     return out
-
-
-def rotation_matrix_angle(m: np.ndarray) -> np.ndarray:
-    """Angle (rad) of rotation matrices: atan2(|vee(M - M^T)| / 2, (tr M - 1) / 2)."""
-    s = 0.5 * np.stack(
-        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]],
-        axis=-1,
-    )
-    c = 0.5 * (m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2] - 1.0)
-    return np.arctan2(np.linalg.norm(s, axis=-1), c)

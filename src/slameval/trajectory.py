@@ -63,13 +63,6 @@ class Trajectory:
     def has_stamps(self) -> bool:
         return self.stamps_ns is not None
 
-    @property
-    def stamps_s(self) -> np.ndarray:
-        """Timestamps in seconds as float64 (for display; use ``stamps_ns`` for arithmetic)."""
-        if self.stamps_ns is None:
-            return np.arange(len(self), dtype=np.float64)
-        return self.stamps_ns / 1e9
-
     def step_lengths(self) -> np.ndarray:
         """|p_{i+1} - p_i| (m), N - 1 values."""
         return np.linalg.norm(np.diff(self.positions, axis=0), axis=1)

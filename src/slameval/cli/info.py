@@ -44,7 +44,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.jump_factor <= 0:
+    if not args.jump_factor > 0 or args.jump_factor == float("inf"):
         raise SlamevalError(f"--jump-factor must be > 0, got {args.jump_factor}")
     results = [describe(path, args) for path in args.files]
     if args.json:
