@@ -35,19 +35,19 @@ def checked_trajectory(
 ) -> Trajectory:
     """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
     ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI)."""
-    far = np.abs(positions) > MAX_COORDINATE_M
-    if far.any():
-        row = int(np.argmax(far.any(axis=1)))
+    if len(positions) and max(positions.max(), -positions.min()) > MAX_COORDINATE_M:
+        row = int(np.argmax((np.abs(positions) > MAX_COORDINATE_M).any(axis=1)))
         raise SlamevalError(
             f"position {positions[row].tolist()} is beyond {MAX_COORDINATE_M:.0e} m: not a position in "
             "metres (wrong columns or format?)", path, line_of(row))
     if quats_xyzw is not None:
-        norm = np.linalg.norm(quats_xyzw, axis=1)
-        zero = norm < 1e-6
-        if zero.any():
-            raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmax(zero))))
-        off = np.abs(norm - 1.0) > QUAT_NORM_TOL
-        if off.any():
+        norm = np.sqrt(np.einsum("ij,ij->i", quats_xyzw, quats_xyzw))
+        if len(norm) and norm.min() < 1e-6:
+            raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmin(norm))))
+        dev = np.abs(norm - 1.0)
+        worst = float(dev.max()) if len(dev) else 0.0
+        if worst > QUAT_NORM_TOL:
+            off = dev > QUAT_NORM_TOL
             first = int(np.argmax(off))
             warn(
                 f"{int(off.sum())} quaternion(s) not of unit norm (first: {norm[first]:.6g}); "
@@ -56,8 +56,8 @@ def checked_trajectory(
                 line_of(first),
             )
         # rows already unit to a few ulps keep their bits, so write -> read round-trips exactly
-        inexact = np.abs(norm - 1.0) > 1e-15
-        if inexact.any():
+        if worst > 1e-15:
+            inexact = dev > 1e-15
             quats_xyzw = quats_xyzw.copy()
             quats_xyzw[inexact] = quat_normalize(quats_xyzw[inexact])
     if stamps_ns is not None and stamps_ns.size > 1:
