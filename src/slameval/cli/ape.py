@@ -6,21 +6,14 @@ import argparse
 
 import numpy as np
 
-from ..ape import RELATION_TITLES, RELATIONS, ApeResult, ape
+from ..ape import RELATION_TITLES, ApeResult, ape
 from ..formats.write import atomic_write
 from ..timestamps import ns_to_seconds_text
 from . import common
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
-    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
-    p.add_argument("--relation", choices=RELATIONS, default="trans",
-                   help="trans (m, default), rot (deg) or full (unitless)")
-    common.add_input_options(p)
-    common.add_sync_options(p)
-    common.add_align_options(p)
-    common.add_output_options(p)
+    common.add_per_estimate_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -12,6 +12,21 @@ from ..formats import FORMATS, read_trajectory
 from ..trajectory import Trajectory
 
 
+def add_per_estimate_arguments(p: argparse.ArgumentParser, relation: bool = True, align: str = "none") -> None:
+    """REF EST [EST ...] and the option groups of a per-estimate metric command."""
+    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
+    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
+    if relation:
+        from ..ape import RELATIONS
+
+        p.add_argument("--relation", choices=RELATIONS, default="trans",
+                       help="trans (m, default), rot (deg) or full (unitless)")
+    add_input_options(p)
+    add_sync_options(p)
+    add_align_options(p, default=align)
+    add_output_options(p)
+
+
 def add_input_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("input")
     g.add_argument("--ref-format", choices=FORMATS, help="reference format (default: detected)")

@@ -11,14 +11,9 @@ from .ape import describe_alignment
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
-    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
     p.add_argument("--lengths", nargs="+", type=float, metavar="M",
                    help="sub-trajectory lengths in m (default 10, 20, 30, 40, 50 %% of the reference path)")
-    common.add_input_options(p)
-    common.add_sync_options(p)
-    common.add_align_options(p, default="posyaw")
-    common.add_output_options(p)
+    common.add_per_estimate_arguments(p, relation=False, align="posyaw")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..ape import RELATION_TITLES, RELATIONS
+from ..ape import RELATION_TITLES
 from ..formats.write import atomic_write
 from ..pairs import DELTA_UNITS
 from ..rpe import RpeResult, rpe
@@ -14,8 +14,6 @@ from .ape import describe_alignment
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
-    p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
     p.add_argument("--delta", type=float, default=1.0, help="pair distance (default 1)")
     p.add_argument("--delta-unit", choices=DELTA_UNITS, default="frames",
                    help="frames (default), m of travelled path, s, deg or rad of accumulated rotation")
@@ -25,12 +23,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="with --all-pairs: relative tolerance on the delta (default 0.1)")
     p.add_argument("--pairs-from-ref", action="store_true",
                    help="choose pairs along the reference instead of the estimate")
-    p.add_argument("--relation", choices=RELATIONS, default="trans",
-                   help="trans (m, default), rot (deg) or full (unitless)")
-    common.add_input_options(p)
-    common.add_sync_options(p)
-    common.add_align_options(p)
-    common.add_output_options(p)
+    common.add_per_estimate_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
