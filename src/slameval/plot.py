@@ -269,6 +269,9 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
                  quiet: bool = False):
     """Draw ``results`` [(result, est_info), ...] into ``path`` (.png, .pdf, .svg); returns the
     matplotlib Figure (for tests). The file is written atomically."""
+    import io
+
+    from .formats.write import atomic_write
     from .progress import Progress
 
     fmt = figure_format(path)
@@ -278,19 +281,9 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
     with Progress(2, f"drawing {os.path.basename(path)}", not quiet) as bar:
         fig = make_figure(results, mode=mode, x_axis=x_axis)
         bar.update(1)
-        import tempfile
-
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".slameval-", suffix="." + fmt)
-        os.close(fd)
-        try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=_metadata(fmt))
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=_metadata(fmt))
+        atomic_write(path, buf.getvalue())
         bar.update(1)
     return fig
 
