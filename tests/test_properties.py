@@ -213,3 +213,15 @@ def test_median_equals_numpy(values):
     from slameval.stats import median
 
     assert median(np.array(values)) == float(np.median(np.array(values)))
+
+
+def test_all_pairs_by_angle_match_the_direct_rule():
+    from slameval.pairs import angle_pairs
+    from slameval.rotations import quat_angle, quat_conjugate
+
+    rng = np.random.default_rng(7)
+    q = _rand_quat(rng, 300)
+    i, j = angle_pairs(q, np.radians(90.0), np.radians(9.0), block=64)  # blocks smaller than N
+    ang = quat_angle(quat_multiply(quat_conjugate(q)[:, None, :], q[None, :, :]))
+    ii, jj = np.nonzero((ang >= np.radians(81.0)) & (ang <= np.radians(99.0)) & np.triu(np.ones_like(ang, bool), 1))
+    assert len(i) > 100 and i.tolist() == ii.tolist() and j.tolist() == jj.tolist()

@@ -90,7 +90,7 @@ def nearest_pairs(
     return i[keep], j[keep]
 
 
-def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 2048):
+def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 1024):
     """Every (i, j > i) whose direct rotation angle is within delta +- tol (evo's all-pairs
     rule for angles). Necessarily quadratic in time; memory stays linear in the pairs found."""
     n = len(q)
