@@ -472,14 +472,30 @@ def _error_panel(ax, figs: Figures, x_axis: str) -> None:
     ax.grid(True, linewidth=0.4, alpha=0.5)
 
 
-def _box_stats(values: np.ndarray, label: str) -> dict:
-    from matplotlib.cbook import boxplot_stats
+def box_summary(values: np.ndarray) -> dict | None:
+    """Box-plot numbers of ``values``: quartiles (linear interpolation), whiskers at the last
+    values within 1.5 IQR of the box, mean, min, max, n and the outliers beyond the whiskers
+    (at most :data:`MAX_FLIERS` shown, always both extremes)."""
+    v = np.sort(np.asarray(values, dtype=np.float64))
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    q1, med, q3 = (float(x) for x in np.percentile(v, [25, 50, 75]))
+    iqr = q3 - q1
+    inside = v[(v >= q1 - 1.5 * iqr) & (v <= q3 + 1.5 * iqr)]
+    lo, hi = (float(inside[0]), float(inside[-1])) if inside.size else (q1, q3)
+    fliers = v[(v < lo) | (v > hi)]
+    if len(fliers) > MAX_FLIERS:
+        fliers = fliers[np.unique(np.linspace(0, len(fliers) - 1, MAX_FLIERS).round().astype(np.int64))]
+    return {"q1": q1, "median": med, "q3": q3, "lo": lo, "hi": hi, "mean": float(v.mean()), "min": float(v[0]),
+            "max": float(v[-1]), "n": int(v.size), "fliers": fliers.tolist()}
 
-    st = boxplot_stats(np.asarray(values, dtype=np.float64), labels=[label])[0]
-    fl = np.sort(st["fliers"])
-    if len(fl) > MAX_FLIERS:  # display only: keep both extremes, thin the middle
-        st["fliers"] = fl[np.unique(np.linspace(0, len(fl) - 1, MAX_FLIERS).round().astype(np.int64))]
-    return st
+
+def _box_stats(values: np.ndarray, label: str) -> dict:
+    """:func:`box_summary` in the form matplotlib's ``bxp`` draws (figure and report agree)."""
+    b = box_summary(values)
+    return {"label": label, "med": b["median"], "q1": b["q1"], "q3": b["q3"], "whislo": b["lo"],
+            "whishi": b["hi"], "mean": b["mean"], "fliers": np.asarray(b["fliers"])}
 
 
 def _distribution_panel(hist_ax, box_ax, figs: Figures) -> None:

@@ -32,12 +32,11 @@ from importlib import resources
 import numpy as np
 
 from .errors import SlamevalError
-from .plot import common_t0, decimate_indices, histogram_edges, views_of, x_values
+from .plot import box_summary, common_t0, decimate_indices, histogram_edges, views_of, x_values
 
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
 ERROR_VECTORS = 60
-MAX_FLIERS = 200
 MAX_LIST_NUMBERS = 64  # longer number lists of the JSON are not spread over the numbers table
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 
@@ -106,25 +105,6 @@ def _stamps(stamps_ns: np.ndarray | None, idx: np.ndarray) -> dict | None:
         return None
     sec, frac = np.divmod(stamps_ns[idx].astype(np.int64), 1_000_000_000)
     return {"sec": _b64(sec.astype(np.float64), "<f8"), "ns": _b64(frac.astype(np.int32), "<i4")}
-
-
-def box_summary(values: np.ndarray) -> dict | None:
-    """Box-plot numbers of ``values``: quartiles (linear interpolation), whiskers at the last
-    values within 1.5 IQR of the box, mean, min, max, n and the outliers beyond the whiskers
-    (at most :data:`MAX_FLIERS` shown, always both extremes)."""
-    v = np.sort(np.asarray(values, dtype=np.float64))
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return None
-    q1, med, q3 = (float(x) for x in np.percentile(v, [25, 50, 75]))
-    iqr = q3 - q1
-    inside = v[(v >= q1 - 1.5 * iqr) & (v <= q3 + 1.5 * iqr)]
-    lo, hi = (float(inside[0]), float(inside[-1])) if inside.size else (q1, q3)
-    fliers = v[(v < lo) | (v > hi)]
-    if len(fliers) > MAX_FLIERS:
-        fliers = fliers[np.unique(np.linspace(0, len(fliers) - 1, MAX_FLIERS).round().astype(np.int64))]
-    return {"q1": q1, "median": med, "q3": q3, "lo": lo, "hi": hi, "mean": float(v.mean()), "min": float(v[0]),
-            "max": float(v[-1]), "n": int(v.size), "fliers": fliers.tolist()}
 
 
 def _payload(figs) -> dict:
@@ -292,15 +272,11 @@ def _hashes(ref_info: dict | None, results: list, bar) -> dict[str, str | None]:
 
 
 def sha256_of(path: str) -> str | None:
-    """sha256 of a file (hex), or None when it is not a readable regular file."""
+    """sha256 of an input (a file, or a ROS 2 bag folder), or None when it cannot be read."""
+    from .formats import file_sha256
+
     try:
-        if not os.path.isfile(path):
-            return None
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
-        return h.hexdigest()
+        return file_sha256(path) if os.path.exists(path) else None
     except OSError:
         return None
 

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 
 from ..errors import SlamevalError, warn
@@ -112,4 +113,22 @@ def write_trajectory(path: str, traj: Trajectory, fmt: str) -> None:
     writers[fmt](path, traj)
 
 
-__all__ = ["BAG_FORMATS", "FORMATS", "TEXT_FORMATS", "detect_format", "read_trajectory", "write_trajectory"]
+def file_sha256(path: str) -> str:
+    """sha256 of a file, or of a folder's files (names and contents, sorted: ROS 2 bags)."""
+    h = hashlib.sha256()
+    if os.path.isdir(path):
+        for dirpath, dirnames, filenames in os.walk(path):
+            dirnames.sort()
+            for name in sorted(filenames):
+                p = os.path.join(dirpath, name)
+                h.update(os.path.relpath(p, path).encode() + b"\0")
+                h.update(bytes.fromhex(file_sha256(p)))
+        return h.hexdigest()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+__all__ = ["BAG_FORMATS", "FORMATS", "TEXT_FORMATS", "detect_format", "file_sha256", "read_trajectory",
+           "write_trajectory"]

@@ -76,26 +76,9 @@ _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 16
 
 
-def file_sha256(path: str) -> str:
-    """sha256 of a file, or of a folder's files (names and contents, sorted: ROS 2 bags)."""
-    h = hashlib.sha256()
-    if os.path.isdir(path):
-        for dirpath, dirnames, filenames in os.walk(path):
-            dirnames.sort()
-            for name in sorted(filenames):
-                p = os.path.join(dirpath, name)
-                h.update(os.path.relpath(p, path).encode() + b"\0")
-                h.update(bytes.fromhex(file_sha256(p)))
-        return h.hexdigest()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _read(path: str, fmt: str | None, times: str | None, drop_duplicates: bool, cache: bool):
     """(trajectory, sha256, warnings) of an input; references are kept per worker."""
-    from ..formats import read_trajectory
+    from ..formats import file_sha256, read_trajectory
 
     st = os.stat(path)
     key = (path, fmt, times, drop_duplicates, st.st_mtime_ns, st.st_size)
