@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SlamevalError, warn
-from .rotations import quat_slerp
+from .rotations import interpolate_poses
 from .timestamps import ns_to_float_seconds, seconds_to_ns
 from .trajectory import Trajectory
 
@@ -135,10 +135,7 @@ def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | No
         inside = (stamps_ns > s[0]) & (stamps_ns < s[-1])
         keep = ~inside | (gap <= max_gap_ns) | (frac == 0.0) | (frac == 1.0)
     prv, nxt, frac = prv[keep], nxt[keep], frac[keep]
-    p = traj.positions[prv] + frac[:, None] * (traj.positions[nxt] - traj.positions[prv])
-    q = None
-    if traj.orientations_xyzw is not None:
-        q = quat_slerp(traj.orientations_xyzw[prv], traj.orientations_xyzw[nxt], frac)
+    p, q = interpolate_poses(traj.positions, traj.orientations_xyzw, prv, nxt, frac)
     return Trajectory(p, q, stamps_ns[keep], traj.name), keep
 
 

@@ -119,6 +119,21 @@ def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     return quat_normalize(w0 * q0 + w1 * q1)
 
 
+def interpolate_poses(
+    positions: np.ndarray, quats_xyzw: np.ndarray | None, i0: np.ndarray, i1: np.ndarray, frac: np.ndarray
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Poses a fraction ``frac`` in [0, 1] of the way from poses ``i0`` to ``i1``: positions
+    linearly, rotations by slerp; at frac = 0 the pose at ``i0`` exactly."""
+    p = positions[i0] + frac[:, None] * (positions[i1] - positions[i0])
+    if quats_xyzw is None:
+        return p, None
+    q = quats_xyzw[i0].copy()
+    mid = frac > 0
+    if mid.any():
+        q[mid] = quat_slerp(quats_xyzw[i0[mid]], quats_xyzw[i1[mid]], frac[mid])
+    return p, q
+
+
 def orthonormalize(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Nearest rotation matrices (polar decomposition U V^T) and each input's distance from one.
 

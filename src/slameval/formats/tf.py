@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SlamevalError, warn
-from ..rotations import quat_conjugate, quat_multiply, quat_normalize, quat_rotate, quat_slerp
+from ..rotations import interpolate_poses, quat_conjugate, quat_multiply, quat_normalize, quat_rotate
 
 
 def frame_name(name: str) -> str:
@@ -65,12 +65,7 @@ class Edge:
         i0 = np.where(exact, i1, np.clip(hi - 1, 0, s.size - 1))
         span = (s[i1] - s[i0]).astype(np.float64)
         alpha = np.where(span > 0, (t_ns - s[i0]).astype(np.float64) / np.where(span > 0, span, 1.0), 0.0)
-        t0, t1 = self.translations[i0], self.translations[i1]
-        trans = t0 + alpha[:, None] * (t1 - t0)
-        rot = self.rotations_xyzw[i0].copy()
-        mid = alpha > 0
-        if mid.any():
-            rot[mid] = quat_slerp(self.rotations_xyzw[i0[mid]], self.rotations_xyzw[i1[mid]], alpha[mid])
+        trans, rot = interpolate_poses(self.translations, self.rotations_xyzw, i0, i1, alpha)
         return trans, rot, valid
 
 
