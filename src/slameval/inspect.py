@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .formats.checks import QUAT_NORM_TOL
-from .rotations import quat_angle, quat_conjugate, quat_multiply, quat_normalize
+from .rotations import quat_normalize, step_angles
 from .trajectory import Trajectory
 
 JUMP_FACTOR = 10.0
@@ -191,7 +191,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
     usual_ang = None
     if q is not None and n > 1:
         qs = quat_normalize(np.where(np.linalg.norm(q, axis=1, keepdims=True) > 0, q[order], [0.0, 0.0, 0.0, 1.0]))
-        angles = np.degrees(quat_angle(quat_multiply(quat_conjugate(qs[:-1]), qs[1:])))
+        angles = np.degrees(step_angles(qs))
         usual_ang, jr = _jumps(angles, dt, median_dt, jump_factor)
         for i, ratio in jr:
             jumps.append(Jump("rotation", int(order[i + 1]), None if st is None else int(st[i + 1]),

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SlamevalError
-from .rotations import quat_angle, quat_conjugate, quat_multiply
+from .rotations import quat_angle, quat_conjugate, quat_multiply, step_angles
 from .trajectory import Trajectory
 
 DELTA_UNITS = ("frames", "m", "s", "deg", "rad")
@@ -52,7 +52,7 @@ def accumulated(traj: Trajectory, unit: str) -> np.ndarray:
             raise SlamevalError("--delta-unit s needs timestamps; these poses have none (KITTI?)")
         return (traj.stamps_ns - traj.stamps_ns[0]) / 1e9
     q = traj.require_orientations(f"--delta-unit {unit}")
-    step = quat_angle(quat_multiply(quat_conjugate(q[:-1]), q[1:]))
+    step = step_angles(q)
     if unit == "deg":
         step = np.degrees(step)
     out = np.zeros(len(traj))

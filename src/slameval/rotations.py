@@ -104,6 +104,11 @@ def quat_angle(q: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
 
 
+def step_angles(q: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad) from each quaternion to the next: angle(q_i^-1 q_{i+1}), N - 1 values."""
+    return quat_angle(quat_multiply(quat_conjugate(q[:-1]), q[1:]))
+
+
 def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spherical linear interpolation from q0 (t = 0) to q1 (t = 1) along the shorter arc."""
     dot = np.sum(q0 * q1, axis=-1)
