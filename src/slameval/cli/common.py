@@ -43,6 +43,18 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
                    help="bag/MCAP: stamp poses by record time instead of message header stamps")
 
 
+def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> argparse._ArgumentGroup:
+    """The input group of the one-input commands (info, convert); returns it for more options."""
+    g = p.add_argument_group("input")
+    g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
+    g.add_argument("--times", metavar="FILE", help="KITTI times file of the input")
+    g.add_argument("--topic", metavar="TOPIC", help=topic_help)
+    g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames")
+    g.add_argument("--use-record-time", action="store_true",
+                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
+    return g
+
+
 def add_sync_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("association")
     g.add_argument("--sync", choices=("nearest", "interpolate"), default="nearest",

@@ -13,7 +13,7 @@ import argparse
 import os
 
 from ..errors import SlamevalError, warn
-from ..formats import FORMATS, detect_format, read_trajectory, write_trajectory
+from ..formats import detect_format, read_trajectory, write_trajectory
 from ..formats.transform import read_transform, transform_trajectory
 from ..formats.write import atomic_write
 from ..timestamps import ns_to_seconds_text
@@ -27,13 +27,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT", help="the file to write")
     p.add_argument("--to", choices=OUT_FORMATS,
                    help="output format (default: euroc for a .csv OUT, kitti for .kitti, else tum)")
-    g = p.add_argument_group("input")
-    g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
-    g.add_argument("--times", metavar="FILE", help="KITTI times file of the input")
-    g.add_argument("--topic", metavar="TOPIC", help="bag/MCAP topic (/tf:PARENT.CHILD for TF)")
-    g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: TF frames")
-    g.add_argument("--use-record-time", action="store_true",
-                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
+    g = common.add_single_input_options(p, "bag/MCAP topic (/tf:PARENT.CHILD for TF)")
     g.add_argument("--drop-duplicates", action="store_true",
                    help="keep only the first pose of a repeated timestamp")
     t = p.add_argument_group("frames")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import SlamevalError
-from ..formats import BAG_FORMATS, FORMATS, detect_format, read_trajectory
+from ..formats import BAG_FORMATS, detect_format, read_trajectory
 from ..inspect import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
 from ..timestamps import ns_to_seconds_text
 from ..trajectory import Trajectory
@@ -24,14 +24,8 @@ FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "RO
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", metavar="FILE", nargs="+",
                    help="trajectory files, ROS 1 bags, ROS 2 bag folders or MCAP files")
-    g = p.add_argument_group("input")
-    g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
-    g.add_argument("--times", metavar="FILE", help="KITTI times file")
-    g.add_argument("--topic", metavar="TOPIC",
-                   help="bag/MCAP: the topic to inspect, /tf:PARENT.CHILD for TF (default: every pose topic)")
-    g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames to inspect")
-    g.add_argument("--use-record-time", action="store_true",
-                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
+    g = common.add_single_input_options(
+        p, "bag/MCAP: the topic to inspect, /tf:PARENT.CHILD for TF (default: every pose topic)")
     g.add_argument("--topics", action="store_true",
                    help="bag/MCAP: list the topics with their types and message counts, nothing else")
     c = p.add_argument_group("checks")
