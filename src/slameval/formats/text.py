@@ -893,16 +893,21 @@ def _to_float(m: np.ndarray, power: np.ndarray, neg: np.ndarray, t: dict) -> np.
     if t["x87"] and nwide * 2 > m.size:
         return _x87(m, power, neg, t)
     # Clinger's fast path: M < 2**53 and 10**|p| exact, so one correctly rounded operation
-    values = m.astype(np.float64)
-    if hi <= 0:
-        values /= t["p10f_signed"].take(p * -2 + neg)
-    else:
-        k = np.abs(p) * 2 + neg
-        values = np.where(p < 0, values / t["p10f_signed"].take(k), values * t["p10f_signed"].take(k))
+    values = _scaled(m.astype(np.float64), p, neg, hi, t["p10f_signed"])
     if nwide:
         idx = np.flatnonzero(wide)
         values[idx] = _x87(m.take(idx), power.take(idx), neg.take(idx), t)
     return values
+
+
+def _scaled(x: np.ndarray, p: np.ndarray, neg: np.ndarray, hi: int, p10_signed: np.ndarray) -> np.ndarray:
+    """x * 10**p with the sign: one exact-operand multiplication or division per value
+    (``p10_signed[2 |p| + neg]`` is +-10**|p|; ``hi`` = max(p))."""
+    if hi <= 0:
+        x /= p10_signed.take(p * -2 + neg)
+        return x
+    k = np.abs(p) * 2 + neg
+    return np.where(p < 0, x / p10_signed.take(k), x * p10_signed.take(k))
 
 
 def _x87(m: np.ndarray, power: np.ndarray, neg: np.ndarray, t: dict) -> np.ndarray:
@@ -914,12 +919,7 @@ def _x87(m: np.ndarray, power: np.ndarray, neg: np.ndarray, t: dict) -> np.ndarr
         return np.full(m.size, np.nan)
     lo, hi = int(power.min()), int(power.max())
     p = power if lo >= -27 and hi <= 27 else np.clip(power, -27, 27)
-    x = m.astype(np.longdouble)
-    if hi <= 0:
-        x /= t["p10l_signed"].take(p * -2 + neg)
-    else:
-        k = np.abs(p) * 2 + neg
-        x = np.where(p < 0, x / t["p10l_signed"].take(k), x * t["p10l_signed"].take(k))
+    x = _scaled(m.astype(np.longdouble), p, neg, hi, t["p10l_signed"])
     values = x.astype(np.float64)
     bad = x.view(np.uint64)[::2] & _U64(0x7FF) == _U64(0x400)
     if p is not power:
