@@ -195,5 +195,7 @@ def errors_path(base: str, index: int, count: int, name: str) -> str:
     if count == 1:
         return base
     stem, ext = os.path.splitext(base)
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in os.path.splitext(name)[0])
+    from ..formats.write import safe_filename
+
+    safe = safe_filename(os.path.splitext(os.path.basename(name))[0])
     return f"{stem}_{index + 1}_{safe}{ext or '.csv'}"

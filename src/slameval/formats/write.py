@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 
 import numpy as np
@@ -20,6 +21,11 @@ def format_rows(
         stamp_text = [str(s) for s in stamps_ns.tolist()] if ns_integer else ns_to_seconds_text(stamps_ns)
         rows = [s + sep + r for s, r in zip(stamp_text, rows)]
     return "\n".join(rows) + ("\n" if rows else "")
+
+
+def safe_filename(s: str) -> str:
+    """``s`` as a file name part: runs of characters other than letters, digits, ``_.-`` become ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", s).strip("_") or "x"
 
 
 def atomic_write(path: str, text: str | bytes) -> None:

@@ -12,13 +12,12 @@ import base64
 import html
 import io
 import os
-import re
 import time
 
 import numpy as np
 
 from ..errors import SlamevalError
-from ..formats.write import atomic_write
+from ..formats.write import atomic_write, safe_filename
 from .results import BenchResults
 
 DPI = 110
@@ -38,8 +37,12 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def safe_name(s: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", s).strip("_") or "x"
+def _box_png(metric: str, sequence: str) -> str:
+    return f"{safe_filename(metric)}_{safe_filename(sequence)}_box.png"
+
+
+def _overview_png(metric: str) -> str:
+    return f"{safe_filename(metric)}_overview.png"
 
 
 def _colours(n: int) -> list:
@@ -131,9 +134,9 @@ def figures(results: BenchResults, stat: str | None = None) -> list[tuple[str, o
     """[(file name, Figure)] of the whole benchmark."""
     out = []
     for spec in results.metrics:
-        out.append((f"{safe_name(spec.name)}_overview.png", overview_figure(results, spec.name, stat)))
+        out.append((_overview_png(spec.name), overview_figure(results, spec.name, stat)))
         for seq, _ in results.sequences:
-            out.append((f"{safe_name(spec.name)}_{safe_name(seq)}_box.png", box_figure(results, spec.name, seq)))
+            out.append((_box_png(spec.name, seq), box_figure(results, spec.name, seq)))
     return out
 
 
@@ -238,10 +241,10 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
             hrows.append(cells)
         body.append(_html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
         pngs = pngs if pngs is not None else {}
-        over = pngs.get(f"{safe_name(spec.name)}_overview.png") or overview_figure(results, spec.name, stat)
+        over = pngs.get(_overview_png(spec.name)) or overview_figure(results, spec.name, stat)
         body.append(_img(over, f"{spec.name} overview"))
         for seq, _ in results.sequences:
-            box = pngs.get(f"{safe_name(spec.name)}_{safe_name(seq)}_box.png") or box_figure(results, spec.name, seq)
+            box = pngs.get(_box_png(spec.name, seq)) or box_figure(results, spec.name, seq)
             body.append(_img(box, f"{spec.name} on {seq}"))
     failed = [o for o in results.outcomes if not o.ok]
     if failed:
