@@ -25,10 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..rel import ERROR_KINDS as REL_KINDS
+from ..rel import ERROR_UNITS as REL_UNITS
+
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 KINDS = ("ape", "rpe", "kitti", "rel")
-REL_KINDS = ("trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity")
-REL_UNITS = {"trans": "m", "trans_pct": "%", "rot": "deg", "rot_per_m": "deg/m", "yaw": "deg", "gravity": "deg"}
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
 # the value a table shows by default, and what the pooled errors are
