@@ -95,21 +95,10 @@ def describe(path: str, args: argparse.Namespace) -> dict:
 
 
 def read_raw(path: str, fmt: str, times: str | None) -> Trajectory:
-    """The poses of a text file as stored: file order, quaternions not normalised (KITTI stores
-    matrices, which its reader checks)."""
-    from ..formats.euroc import EUROC_COLUMNS
-    from ..formats.text import read_table
-
-    name = _base(path)
+    """The poses of a text file as stored: file order, quaternions not normalised."""
     if times is not None and fmt != "kitti":
         raise SlamevalError("--times is for KITTI files", path)
-    if fmt == "tum":
-        t = read_table(path, (8, 4), stamp_column=True, what="TUM")
-        return Trajectory(t.values[:, 1:4], t.values[:, 4:8] if t.values.shape[1] == 8 else None, t.stamps_ns, name)
-    if fmt == "euroc":
-        t = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV")
-        return Trajectory(t.values[:, 1:4], t.values[:, [5, 6, 7, 4]], t.stamps_ns, name)
-    return read_trajectory(path, fmt, times, name=name)
+    return read_trajectory(path, fmt, times, name=_base(path), as_stored=True)
 
 
 def _inspect(traj: Trajectory, args: argparse.Namespace) -> TrajectoryInfo:

@@ -80,12 +80,14 @@ def read_trajectory(
     topic: str | None = None,
     frames: tuple[str, str] | None = None,
     use_record_time: bool = False,
+    as_stored: bool = False,
 ) -> Trajectory:
     """Read a trajectory file; ``fmt`` is one of FORMATS or None to detect.
 
     ``times_path``: a KITTI times file; ``drop_duplicates``: keep only the first pose of a
     repeated stamp (default: keep all, as evo). For bags and MCAP: ``topic`` (or ``/tf`` with
     ``frames=(parent, child)``) and ``use_record_time`` instead of header stamps.
+    ``as_stored``: text files' poses as stored, without sorting, dropping or normalising.
     """
     fmt = fmt or detect_format(path)
     name = os.path.basename(path.rstrip("/")) if name is None else name
@@ -97,11 +99,11 @@ def read_trajectory(
     if topic is not None or frames is not None:
         raise SlamevalError(f"a topic was given but this is a {fmt} file, not a bag or MCAP", path)
     if fmt == "tum":
-        return read_tum(path, name, drop_duplicates)
+        return read_tum(path, name, drop_duplicates, as_stored)
     if fmt == "kitti":
-        return read_kitti(path, name, times_path, drop_duplicates)
+        return read_kitti(path, name, times_path, drop_duplicates, as_stored)
     if fmt == "euroc":
-        return read_euroc(path, name, drop_duplicates)
+        return read_euroc(path, name, drop_duplicates, as_stored)
     raise SlamevalError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
 
 

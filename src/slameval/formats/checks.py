@@ -32,9 +32,13 @@ def checked_trajectory(
     name: str = "",
     drop_duplicates: bool = False,
     rotation_matrices: np.ndarray | None = None,
+    as_stored: bool = False,
 ) -> Trajectory:
     """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
-    ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI)."""
+    ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI).
+    ``as_stored``: no checks or fix-ups at all (``slameval info`` reports what they would fix)."""
+    if as_stored:
+        return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
     if len(positions) and max(positions.max(), -positions.min()) > MAX_COORDINATE_M:
         row = int(np.argmax((np.abs(positions) > MAX_COORDINATE_M).any(axis=1)))
         raise SlamevalError(
