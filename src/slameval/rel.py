@@ -21,6 +21,7 @@ from .align import Alignment, align
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
 from .pairs import nearest_pairs
+from .rpe import relative_motion_matrix
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -72,25 +73,17 @@ def default_lengths(path_length: float, fractions=DEFAULT_FRACTIONS) -> list[flo
     return [float(np.floor(f * path_length * 100.0) / 100.0) for f in fractions]
 
 
-def _matrices(traj: Trajectory) -> np.ndarray:
-    return traj.rotations("rel")
-
-
 def subtrajectory_errors(
     ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, length: float, scale: float
 ) -> dict[str, np.ndarray]:
     """rpg's relative errors of the pairs (i, j) of matched ``ref`` / unaligned ``est``."""
-    rg, rp = _matrices(ref), _matrices(est)
-    rgi_t, rpi_t = np.swapaxes(rg[i], 1, 2), np.swapaxes(rp[i], 1, 2)
-    dg_r = rgi_t @ rg[j]
-    dg_t = np.einsum("nij,nj->ni", rgi_t, ref.positions[j] - ref.positions[i])
-    dp_r = rpi_t @ rp[j]
-    dp_t = scale * np.einsum("nij,nj->ni", rpi_t, est.positions[j] - est.positions[i])
+    dg_r, dg_t = relative_motion_matrix(ref, i, j)
+    dp_r, dp_t = relative_motion_matrix(est, i, j)
     dg_r_t = np.swapaxes(dg_r, 1, 2)
     e_r = dg_r_t @ dp_r
-    e_t = np.einsum("nij,nj->ni", dg_r_t, dp_t - dg_t)
+    e_t = np.einsum("nij,nj->ni", dg_r_t, scale * dp_t - dg_t)
     # expressed in the world axes of the estimate's end pose (rpg's T_c2_rot conjugation)
-    rj = rp[j]
+    rj = est.rotations("rel")[j]
     e_w = rj @ e_r @ np.swapaxes(rj, 1, 2)
     trans = np.linalg.norm(e_t, axis=1)
     cos = np.clip((np.trace(e_r, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
