@@ -15,7 +15,7 @@ import numpy as np
 from .align import Alignment, align
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
-from .rotations import matrix_to_quat, quat_angle, quat_conjugate, quat_multiply
+from .rotations import matrix_to_quat, quat_angle
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -70,26 +70,14 @@ def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
     if relation == "trans":
         return dp
     why = "--relation " + relation
-    if ref.rotation_matrices is None and est.rotation_matrices is None:
-        qe = quat_multiply(quat_conjugate(ref.require_orientations(why)), est.require_orientations(why))
-        return rotation_error(qe, dp, relation)
     re = np.swapaxes(ref.rotations(why), 1, 2) @ est.rotations(why)
     return rotation_error_matrix(re, dp, relation)
 
 
-def rotation_error(qe: np.ndarray, t_norm: np.ndarray, relation: str) -> np.ndarray:
-    """'rot': angle of the error rotation qe in degrees; 'full': ||E - I||_F of the pose
-    (qe, t) from ||R - I||_F^2 = 8 |vec(q)|^2 for a unit q."""
-    if relation == "rot":
-        return np.degrees(quat_angle(qe))
-    v2 = np.einsum("ij,ij->i", qe[:, :3], qe[:, :3]) / np.einsum("ij,ij->i", qe, qe)
-    return np.sqrt(8.0 * v2 + t_norm * t_norm)
-
-
 def rotation_error_matrix(re: np.ndarray, t_norm: np.ndarray, relation: str) -> np.ndarray:
-    """As :func:`rotation_error` for error rotation matrices that need not be orthonormal
-    (composed from stored KITTI matrices): the angle of their quaternion (normalised, as
-    evo's), and ||R - I||_F computed on the matrix itself."""
+    """'rot': the angle (deg) of the error rotation matrices, through their normalised
+    quaternion as evo's; 'full': ||E - I||_F of the pose (re, t), computed on the matrix
+    itself (stored KITTI matrices need not be orthonormal)."""
     if relation == "rot":
         return np.degrees(quat_angle(matrix_to_quat(re)))
     d = re - np.eye(3)

@@ -13,11 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .align import Alignment, align
-from .ape import RELATIONS, UNITS, rotation_error, rotation_error_matrix
+from .ape import RELATIONS, UNITS, rotation_error_matrix
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
 from .pairs import pairs_by_delta
-from .rotations import quat_conjugate, quat_multiply, quat_rotate
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -58,15 +57,8 @@ class RpeResult:
         }
 
 
-def relative_motion(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """inv(T_i) T_j as (rotation quaternions, translations in frame i)."""
-    q = traj.require_orientations("relative errors")
-    qi_inv = quat_conjugate(q[i])
-    return quat_multiply(qi_inv, q[j]), quat_rotate(qi_inv, traj.positions[j] - traj.positions[i])
-
-
 def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """inv(T_i) T_j as (R_i^T R_j, R_i^T (p_j - p_i)) on the stored rotation matrices."""
+    """inv(T_i) T_j as (R_i^T R_j, R_i^T (p_j - p_i)), on the stored rotation matrices."""
     r = traj.rotations("relative errors")
     ri_t = np.swapaxes(r[i], 1, 2)
     return ri_t @ r[j], np.einsum("nij,nj->ni", ri_t, traj.positions[j] - traj.positions[i])
@@ -74,17 +66,11 @@ def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tu
 
 def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, relation: str) -> np.ndarray:
     """E = inv(dQ) dP for each pair; its translation norm, angle (deg) or ||E - I||_F."""
-    if ref.rotation_matrices is not None or est.rotation_matrices is not None:
-        rr, rt = relative_motion_matrix(ref, i, j)
-        er, et = relative_motion_matrix(est, i, j)
-        rr_t = np.swapaxes(rr, 1, 2)
-        t = np.linalg.norm(np.einsum("nij,nj->ni", rr_t, et - rt), axis=1)
-        return t if relation == "trans" else rotation_error_matrix(rr_t @ er, t, relation)
-    rq, rt = relative_motion(ref, i, j)
-    eq, et = relative_motion(est, i, j)
-    rq_inv = quat_conjugate(rq)
-    t = np.linalg.norm(quat_rotate(rq_inv, et - rt), axis=1)
-    return t if relation == "trans" else rotation_error(quat_multiply(rq_inv, eq), t, relation)
+    rr, rt = relative_motion_matrix(ref, i, j)
+    er, et = relative_motion_matrix(est, i, j)
+    rr_t = np.swapaxes(rr, 1, 2)
+    t = np.linalg.norm(np.einsum("nij,nj->ni", rr_t, et - rt), axis=1)
+    return t if relation == "trans" else rotation_error_matrix(rr_t @ er, t, relation)
 
 
 def rpe(
