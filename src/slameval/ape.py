@@ -3,7 +3,7 @@
 With E_i = inv(Q_i) P_i (Q reference, P aligned estimate):
 - ``trans``: |t(E_i)| = |p_i - q_i| in metres;
 - ``rot``: the rotation angle of E_i in degrees;
-- ``full``: ||E_i - I||_F (unitless) = sqrt(8 |vec(q_E)|^2 + |p_i - q_i|^2), evo's ``full``.
+- ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``.
 """
 
 from __future__ import annotations
