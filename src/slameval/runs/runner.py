@@ -296,8 +296,8 @@ def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None 
     for i, t in enumerate(config.tasks):
         for s in t.metrics:
             order[(t.algorithm, t.sequence, t.trial, s.name)] = i
-    done.sort(key=lambda o: (order.get(o.run_key, len(order)), [s.name for s in config.metrics].index(o.metric)
-                             if o.metric in [s.name for s in config.metrics] else 0))
+    metric_rank = {s.name: k for k, s in enumerate(config.metrics)}
+    done.sort(key=lambda o: (order.get(o.run_key, len(order)), metric_rank.get(o.metric, 0)))
     return done
 
 
