@@ -7,7 +7,7 @@ on sorted stamp arrays with ``searchsorted``; none scans pairs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -186,16 +186,7 @@ class SyncInfo:
     dt_max: float | None = None
 
     def to_dict(self) -> dict:
-        return {
-            "method": self.method,
-            "max_dt": self.max_dt,
-            "offset": self.offset,
-            "n_matched": self.n_matched,
-            "n_ref": self.n_ref,
-            "n_est": self.n_est,
-            "dt_mean": self.dt_mean,
-            "dt_max": self.dt_max,
-        }
+        return asdict(self)
 
 
 def synchronize(
