@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from slameval import SlamevalError
 from slameval.formats import text as tx
+from slameval.formats.text_arrow import read_table_arrow
 from slameval.timestamps import parse_seconds_ns
 
 
@@ -24,10 +25,15 @@ def _both(path, columns=(8, 4), stamps=True, what="TUM"):
     return fast, ref
 
 
+def _values(table):
+    return table.columns(range(0 if table.stamps_ns is None else 1, table.n_cols))
+
+
 def _same(fast, ref):
-    assert fast.values.shape == ref.values.shape
-    assert fast.values.dtype == np.float64
-    assert np.array_equal(fast.values.view(np.uint64), ref.values.view(np.uint64))
+    assert (fast.n_rows, fast.n_cols) == (ref.n_rows, ref.n_cols)
+    got, want = _values(fast), _values(ref)
+    assert got.dtype == np.float64 and got.flags.c_contiguous
+    assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
     if ref.stamps_ns is None:
         assert fast.stamps_ns is None
     else:
@@ -35,6 +41,11 @@ def _same(fast, ref):
         assert np.array_equal(fast.stamps_ns, ref.stamps_ns)
     assert fast.header == ref.header
     assert fast.delimiter == ref.delimiter
+
+
+def _arrow(path, columns=(8, 4), stamps=True, ns_digits=tx.NS_DIGITS):
+    """pyarrow's reader on any file, whatever its size (read_table sends it only large ones)."""
+    return read_table_arrow(str(path), columns, stamps, ns_digits)
 
 
 def _read_fast_only(path, columns, stamps):
@@ -48,8 +59,10 @@ def _read_fast_only(path, columns, stamps):
         tx._chunk_loadtxt = original
 
 
-def _check(tmp_path, text: bytes | str, columns=(8, 4), stamps=True, fast_expected=True, name="t.txt"):
-    """Both readers agree; with ``fast_expected`` the vectorised parser read every chunk."""
+def _check(tmp_path, text: bytes | str, columns=(8, 4), stamps=True, fast_expected=True, name="t.txt",
+           arrow_expected=False):
+    """The readers agree: the vectorised one (with ``fast_expected`` it read every chunk) and,
+    when it takes the file (it must with ``arrow_expected``), pyarrow's, with the loadtxt path."""
     path = tmp_path / name
     path.write_bytes(text.encode() if isinstance(text, str) else text)
     if fast_expected:
@@ -57,6 +70,10 @@ def _check(tmp_path, text: bytes | str, columns=(8, 4), stamps=True, fast_expect
         assert table is not None and declined == 0, "the fast reader declined"
     fast, ref = _both(path, columns, stamps)
     _same(fast, ref)
+    arrow = _arrow(path, columns, stamps)
+    assert arrow is not None or not arrow_expected, "pyarrow's reader declined"
+    if arrow is not None:
+        _same(arrow, ref)
     return fast
 
 
@@ -149,8 +166,8 @@ def test_random_values_bit_identical(tmp_path, seed):
     tokens = _random_tokens(rng, n * 7)
     stamps = _stamps(rng, n)
     rows = [stamps[i] + " " + " ".join(tokens[7 * i : 7 * i + 7]) for i in range(n)]
-    fast = _check(tmp_path, "\n".join(rows) + "\n")
-    assert fast.values.shape == (n, 8)
+    fast = _check(tmp_path, "\n".join(rows) + "\n", arrow_expected=True)
+    assert (fast.n_rows, fast.n_cols) == (n, 8)
 
 
 @settings(max_examples=300, deadline=None)
@@ -192,11 +209,11 @@ def test_typical_files_take_the_fast_path(tmp_path):
         f"{1311868164.363181 + i * 0.033:.6f} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {a:.9f} {b:.9f} {c:.9f} {w:.9f}\n"
         for i, (p, (a, b, c, w)) in enumerate(zip(rng.normal(size=(500, 3)), q))
     )
-    _check(tmp_path, "# ground truth\n# timestamp tx ty tz qx qy qz qw\n" + body)
+    _check(tmp_path, "# ground truth\n# timestamp tx ty tz qx qy qz qw\n" + body, arrow_expected=True)
     # numpy savetxt's %.18e (stamps too), as in evo's example files
     arr = np.column_stack([1.403715529112143517e09 + np.arange(400) * 0.1, rng.normal(size=(400, 7))])
     text = "".join(" ".join(f"{v:.18e}" for v in r) + "\n" for r in arr)
-    _check(tmp_path, text, name="sci.txt")
+    _check(tmp_path, text, name="sci.txt", arrow_expected=True)
 
 
 def test_commas_spaces_tabs_crlf_comments_blank_lines(tmp_path):
@@ -205,8 +222,8 @@ def test_commas_spaces_tabs_crlf_comments_blank_lines(tmp_path):
     stamps = _stamps(rng, 200)
     rows = [[stamps[i]] + tokens[8 * i + 1 : 8 * i + 8] for i in range(200)]
     plain = "\n".join(" ".join(r) for r in rows) + "\n"
-    _check(tmp_path, plain.replace("\n", "\r\n"), name="crlf.txt")
-    _check(tmp_path, "\n".join(",".join(r) for r in rows) + "\n", name="c.csv")
+    _check(tmp_path, plain.replace("\n", "\r\n"), name="crlf.txt", arrow_expected=True)
+    _check(tmp_path, "\n".join(",".join(r) for r in rows) + "\n", name="c.csv", arrow_expected=True)
     _check(tmp_path, "\n".join(", ".join(r) for r in rows) + "\r\n", name="cs.csv")
     _check(tmp_path, "\n".join("\t".join(r) for r in rows) + "\n", name="tab.txt")
     _check(tmp_path, "\n".join("  " + "   ".join(r) + " " for r in rows) + "\n\n\n", name="sp.txt")
@@ -217,7 +234,7 @@ def test_commas_spaces_tabs_crlf_comments_blank_lines(tmp_path):
     lines[90] += "  # inline"
     lines.insert(120, "% matlab comment")
     _check(tmp_path, "\n".join(lines) + "\n", name="comments.txt", fast_expected=False)
-    _check(tmp_path, "timestamp x y z qx qy qz qw\n" + plain, name="header.txt")
+    _check(tmp_path, "timestamp x y z qx qy qz qw\n" + plain, name="header.txt", arrow_expected=True)
     _check(
         tmp_path, "#timestamp [ns],x,y,z,qw,qx,qy,qz\n" + "\n".join(",".join(r) for r in rows) + "\n", name="hdr.csv"
     )
@@ -230,7 +247,7 @@ def test_euroc_integer_ns_and_position_only(tmp_path):
     text = "#timestamp [ns],p_RS_R_x [m]\n" + "".join(
         f"{s}," + ",".join(f"{x:.6f}" for x in r) + "\n" for s, r in zip(ns.tolist(), v)
     )
-    fast = _check(tmp_path, text, columns=(8, 11, 14, 17), name="gt.csv")
+    fast = _check(tmp_path, text, columns=(8, 11, 14, 17), name="gt.csv", arrow_expected=True)
     assert np.array_equal(fast.stamps_ns, ns)
     text4 = "".join(f"{s} {a!r} {b!r} {c!r}\n" for s, (a, b, c) in zip(_stamps(rng, 300), v[:, :3].tolist()))
     _check(tmp_path, text4, name="pos.txt")
@@ -318,10 +335,12 @@ def test_errors_are_those_of_the_loadtxt_path(tmp_path, text):
         try:
             table = read(str(path), (8, 4), True, "TUM")
             stamps = None if table.stamps_ns is None else table.stamps_ns.tobytes()
-            errors.append(("ok", table.values.tobytes(), stamps))
+            errors.append(("ok", _values(table).tobytes(), stamps))
         except SlamevalError as e:
             errors.append(("error", str(e)))
     assert errors[0] == errors[1]
+    arrow = _arrow(path)
+    assert arrow is None or errors[0] == ("ok", _values(arrow).tobytes(), arrow.stamps_ns.tobytes())
 
 
 def test_bad_stamps_are_errors_of_the_loadtxt_path(tmp_path, monkeypatch):
@@ -358,3 +377,40 @@ def test_the_head_alone_scans_as_the_whole_file(tmp_path):
     (tmp_path / "bin.txt").write_bytes(b"\x00\x01" * 100)
     with pytest.raises(SlamevalError, match="binary"):
         tx.read_bytes(str(tmp_path / "bin.txt"), head_only=True)
+
+
+@pytest.mark.parametrize(
+    "name, columns, stamps, ns_digits",
+    [
+        ("fr2_desk_groundtruth.txt", (8, 4), True, tx.NS_DIGITS),
+        ("fr2_desk_ORB.txt", (8, 4), True, tx.NS_DIGITS),
+        ("freiburg1_xyz-rgbdslam.txt", (8, 4), True, tx.NS_DIGITS),
+        ("V102.txt", (8, 4), True, tx.NS_DIGITS),
+        ("V102_groundtruth.csv", (8, 11, 14, 17), True, 1),
+        ("KITTI_00_gt.txt", (12,), False, tx.NS_DIGITS),
+        ("KITTI_00_ORB.txt", (12,), False, tx.NS_DIGITS),
+        ("KITTI_00_gt_times.txt", (1,), True, tx.NS_DIGITS),
+        ("georeferenced.tum", (8, 4), True, tx.NS_DIGITS),
+    ],
+)
+def test_pyarrow_reads_the_real_files_bit_identically(real, name, columns, stamps, ns_digits):
+    path = real(name)
+    arrow = read_table_arrow(path, columns, stamps, ns_digits)
+    assert arrow is not None, "pyarrow's reader declined"
+    _same(arrow, tx._read_table_loadtxt(path, columns, stamps, "TUM", ns_digits))
+
+
+def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
+    rng = np.random.default_rng(7)
+    rows = [f"{1700000000 + i * 0.01:.9f} " + " ".join(map(repr, rng.normal(size=7).tolist())) for i in range(2000)]
+    path = tmp_path / "big.txt"
+    path.write_text("# big\n" + "\n".join(rows) + "\n")
+    called = []
+    monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size)
+    monkeypatch.setattr(tx, "_read_fast", lambda *a: called.append("numpy"))
+    table = tx.read_table(str(path), (8, 4), True, "TUM")
+    assert called == [] and table.batches, "read by pyarrow"
+    _same(table, tx._read_table_loadtxt(str(path), (8, 4), True, "TUM"))
+    monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size + 1)
+    tx.read_table(str(path), (8, 4), True, "TUM")
+    assert called == ["numpy"], "smaller files go to the numpy reader"

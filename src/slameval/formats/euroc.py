@@ -19,9 +19,8 @@ EUROC_COLUMNS = (8, 11, 14, 17)
 
 def read_euroc(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:
     table = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV", ns_digits=1)
-    v = table.values
-    quats = v[:, [5, 6, 7, 4]]
-    return checked_trajectory(v[:, 1:4], quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
+    positions, quats = table.columns(range(1, 4)), table.columns([5, 6, 7, 4])
+    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
                               as_stored=as_stored)
 
 

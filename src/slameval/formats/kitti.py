@@ -23,7 +23,7 @@ def read_kitti(
     path: str, name: str = "", times_path: str | None = None, drop_duplicates: bool = False, as_stored: bool = False
 ) -> Trajectory:
     table = read_table(path, (12,), stamp_column=False, what="KITTI")
-    m = table.values.reshape(-1, 3, 4)
+    m = table.columns(range(12)).reshape(-1, 3, 4)
     rot, deviation = orthonormalize(m[:, :, :3])
     bad = deviation > ROTATION_TOL
     if bad.any():

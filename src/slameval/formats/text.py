@@ -1,8 +1,10 @@
 """Reading numeric text tables (TUM, KITTI, EuRoC CSV) fast, with exact line-located errors.
 
-The fast path hands the whole file to numpy's C parser. When that fails or a value is not
-finite, a slow diagnostic pass walks the lines to name the first bad one, so a good file costs
-nothing extra and a bad one gets ``FILE:LINE: what is wrong``.
+Three readers give the same numbers bit for bit: files of ``ARROW_MIN_BYTES`` or more go to
+pyarrow's CSV reader first (:mod:`.text_arrow`: C++ on every core), the rest and whatever it
+declines to the vectorised numpy parser below, and anything that one declines, and every
+error, to ``np.loadtxt`` with a line-by-line diagnosis, so a bad file gets ``FILE:LINE: what
+is wrong``.
 """
 
 from __future__ import annotations
@@ -21,18 +23,49 @@ from ..timestamps import parse_seconds_ns
 # integer stamps with this many digits or more are nanoseconds (1e12 ns is 16 min; 1e12 s is
 # 31,700 years), shorter ones seconds; EuRoC files pass 1: their integer stamps are always ns
 NS_DIGITS = 13
+# files this large go to pyarrow's CSV reader first: below, importing it (~35 ms) costs more than it saves
+ARROW_MIN_BYTES = 4 << 20
 
 
 @dataclass(frozen=True)
 class Table:
-    """The numeric rows of a text file: ``values`` (N, C) float64 and, when the first column
-    is a timestamp, ``stamps_ns`` (N,) int64; ``header`` is the first comment or header line."""
+    """The numeric rows of a text file: ``n_rows`` rows of ``n_cols`` fields. When the first
+    column is a timestamp it is ``stamps_ns`` (N,) int64, exact; :meth:`columns` gives the
+    value columns as float64. ``header`` is the first comment or header line.
+
+    The values are held as the reader made them: one (N, C) array (``values``), or record
+    batches of per-column arrays (``batches``, None for a stamp column: pyarrow's reader), copied out once by
+    :meth:`columns` into the contiguous arrays a Trajectory keeps."""
 
     path: str
-    values: np.ndarray
+    n_rows: int
+    n_cols: int
     stamps_ns: np.ndarray | None
     header: str
     delimiter: str | None
+    values: np.ndarray | None = None
+    batches: tuple[tuple[np.ndarray, ...], ...] = ()
+
+    def columns(self, index) -> np.ndarray:
+        """A new C-contiguous (N, len(index)) float64 array of these columns, in this order."""
+        index = list(index)
+        if not all(0 <= c < self.n_cols for c in index):
+            raise IndexError(f"columns {index} of a table of {self.n_cols}")
+        if self.stamps_ns is not None and 0 in index:
+            raise ValueError("column 0 holds the timestamps: use stamps_ns")
+        out = np.empty((self.n_rows, len(index)))
+        if self.values is not None:
+            return np.take(self.values, index, axis=1, out=out, mode="clip")  # indices checked above
+        if not index:
+            return out
+        row = 0
+        for batch in self.batches:
+            k = batch[-1].shape[0]
+            block = out[row : row + k]
+            for j, c in enumerate(index):
+                block[:, j] = batch[c]
+            row += k
+        return out
 
     def line_of(self, row: int) -> int:
         """1-based line number in the file of data row ``row``."""
@@ -120,10 +153,23 @@ def read_table(path: str, columns: tuple[int, ...], stamp_column: bool, what: st
     gives bit-identical numbers; anything it does not handle, and every error, goes through
     numpy's ``loadtxt`` and the line-by-line diagnosis.
     """
-    table = _read_fast(path, columns, stamp_column, ns_digits)
+    table = None
+    if _size(path) >= ARROW_MIN_BYTES:
+        from .text_arrow import read_table_arrow
+
+        table = read_table_arrow(path, columns, stamp_column, ns_digits)
+    if table is None:
+        table = _read_fast(path, columns, stamp_column, ns_digits)
     if table is not None:
         return table
     return _read_table_loadtxt(path, columns, stamp_column, what, ns_digits)
+
+
+def _size(path: str) -> int:
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
 
 
 def _read_table_loadtxt(
@@ -155,7 +201,7 @@ def _read_table_loadtxt(
     if stamp_column:
         tokens = np.loadtxt(io.BytesIO(data), dtype="S40", usecols=0, ndmin=1, **options)
         stamps = stamps_from_tokens(np.atleast_1d(tokens), path, ns_digits)
-    return Table(path, values, stamps, head.header, delimiter)
+    return Table(path, values.shape[0], values.shape[1], stamps, head.header, delimiter, values)
 
 
 def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS) -> np.ndarray:
@@ -404,7 +450,7 @@ def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_
     if values.shape[0] == 0:
         return None
     stamps = _join_stamps(chunks, ns_digits) if stamp_column else None
-    return Table(path, values, stamps, head.header, "," if comma else None)
+    return Table(path, values.shape[0], values.shape[1], stamps, head.header, "," if comma else None, values)
 
 
 def _cores() -> int:

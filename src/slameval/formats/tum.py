@@ -16,9 +16,9 @@ from .write import atomic_write, format_rows
 
 def read_tum(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:
     table = read_table(path, (8, 4), stamp_column=True, what="TUM")
-    v = table.values
-    quats = v[:, 4:8] if v.shape[1] == 8 else None
-    return checked_trajectory(v[:, 1:4], quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
+    positions = table.columns(range(1, 4))
+    quats = table.columns(range(4, 8)) if table.n_cols == 8 else None
+    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
                               as_stored=as_stored)
 
 
