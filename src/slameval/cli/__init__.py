@@ -11,6 +11,7 @@ import importlib
 import os
 import sys
 import warnings
+from typing import NoReturn
 
 from ..errors import SlamevalError, SlamevalWarning
 
@@ -60,6 +61,19 @@ def _format_warning(w: warnings.WarningMessage) -> str:
     if issubclass(w.category, SlamevalWarning):
         return f"slameval: warning: {w.message}"
     return f"slameval: warning: {w.category.__name__}: {w.message}"
+
+
+def entry() -> NoReturn:
+    """The console script: :func:`main`, its output flushed, then an immediate exit. The
+    interpreter's teardown (freeing every module and array, ~15 ms) is skipped; commands
+    close their files, pools and databases themselves before they return."""
+    status = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError):
+            pass
+    os._exit(status)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 
 from ..errors import SlamevalError, warn
@@ -117,6 +116,8 @@ def write_trajectory(path: str, traj: Trajectory, fmt: str) -> None:
 
 def file_sha256(path: str) -> str:
     """sha256 of a file, or of a folder's files (names and contents, sorted: ROS 2 bags)."""
+    import hashlib  # ~4 ms to import (OpenSSL): only when a report or history asks
+
     h = hashlib.sha256()
     if os.path.isdir(path):
         for dirpath, dirnames, filenames in os.walk(path):

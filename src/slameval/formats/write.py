@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 
 import numpy as np
 
@@ -34,6 +33,8 @@ def atomic_write(path: str, text: str | bytes) -> None:
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory):
         raise SlamevalError("cannot write: the folder does not exist", path)
+    import tempfile  # ~4 ms to import: only when writing
+
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=".slameval-", suffix=".tmp")
     try:
         umask = os.umask(0)
