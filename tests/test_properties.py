@@ -225,3 +225,33 @@ def test_all_pairs_by_angle_match_the_direct_rule():
     ang = quat_angle(quat_multiply(quat_conjugate(q)[:, None, :], q[None, :, :]))
     ii, jj = np.nonzero((ang >= np.radians(81.0)) & (ang <= np.radians(99.0)) & np.triu(np.ones_like(ang, bool), 1))
     assert len(i) > 100 and i.tolist() == ii.tolist() and j.tolist() == jj.tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds)
+def test_quaternion_and_matrix_paths_give_the_same_errors(seed):
+    """ape rot and rpe trans/rot on quaternions equal the same errors composed on matrices
+    (the path taken when a trajectory keeps stored matrices), angles near 0 and pi included."""
+    from slameval.ape import pose_errors
+    from slameval.rpe import pair_errors
+
+    rng = np.random.default_rng(seed)
+    n = 200
+    ref = _cloud(rng, n)
+    q_est = quat_multiply(ref.orientations_xyzw, _rand_quat(rng, n) * np.array([1e-3, 1e-3, 1e-3, 1.0]))
+    q_est = q_est / np.linalg.norm(q_est, axis=1, keepdims=True)
+    q_est[:20] = ref.orientations_xyzw[:20]  # zero error
+    q_est[20:40] = quat_multiply(ref.orientations_xyzw[20:40], np.array([1.0, 0, 0, 1e-9]))  # ~pi
+    est = Trajectory(ref.positions + rng.normal(scale=0.1, size=(n, 3)), q_est, ref.stamps_ns)
+
+    def stored(t):
+        return Trajectory(t.positions, t.orientations_xyzw, t.stamps_ns,
+                          rotation_matrices=quat_to_matrix(t.orientations_xyzw))
+
+    np.testing.assert_allclose(pose_errors(ref, est, "rot"), pose_errors(stored(ref), stored(est), "rot"),
+                               rtol=1e-9, atol=1e-9)
+    i = rng.integers(0, n, 300)
+    j = rng.integers(0, n, 300)
+    for relation in ("trans", "rot"):
+        np.testing.assert_allclose(pair_errors(ref, est, i, j, relation),
+                                   pair_errors(stored(ref), stored(est), i, j, relation), rtol=1e-9, atol=1e-9)

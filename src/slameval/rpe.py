@@ -17,6 +17,7 @@ from .ape import RELATIONS, UNITS, rotation_error_matrix
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
 from .pairs import pairs_by_delta
+from .rotations import quat_angle, quat_conjugate, quat_multiply, quat_rotate
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -65,7 +66,20 @@ def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tu
 
 
 def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, relation: str) -> np.ndarray:
-    """E = inv(dQ) dP for each pair; its translation norm, angle (deg) or ||E - I||_F."""
+    """E = inv(dQ) dP for each pair; its translation norm, angle (deg) or ||E - I||_F.
+
+    On unit quaternions when neither trajectory keeps stored matrices: |t(E)| = |dt_P - dt_Q|
+    (inv(dQ) is a rotation, which keeps lengths) and angle(E) = angle(dq_Q^-1 dq_P), without
+    (N, 3, 3) matrices. Stored (KITTI) matrices are not quite rotations: E is composed as is."""
+    if relation != "full" and ref.rotation_matrices is None and est.rotation_matrices is None:
+        qr, qe = ref.require_orientations("relative errors"), est.require_orientations("relative errors")
+        qr_i, qe_i = quat_conjugate(qr[i]), quat_conjugate(qe[i])
+        if relation == "trans":
+            rt = quat_rotate(qr_i, ref.positions[j] - ref.positions[i])
+            et = quat_rotate(qe_i, est.positions[j] - est.positions[i])
+            return np.linalg.norm(et - rt, axis=1)
+        dq_ref, dq_est = quat_multiply(qr_i, qr[j]), quat_multiply(qe_i, qe[j])
+        return np.degrees(quat_angle(quat_multiply(quat_conjugate(dq_ref), dq_est)))
     rr, rt = relative_motion_matrix(ref, i, j)
     er, et = relative_motion_matrix(est, i, j)
     rr_t = np.swapaxes(rr, 1, 2)
