@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SlamevalError, warn
-from .rotations import matrix_to_quat, quat_multiply, quat_normalize, quat_rotate, quat_to_matrix
+from .rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
 from .trajectory import Trajectory
 
 ALIGN_METHODS = ("none", "origin", "scale", "se3", "sim3", "posyaw")
@@ -53,12 +53,11 @@ class Alignment:
         if self.method == "none":
             return traj
         pivot_ref = self.translation if self.pivot_ref is None else self.pivot_ref
-        r = matrix_to_quat(self.rotation[None])[0]
-        rb = np.broadcast_to(r, (len(traj), 4))
-        p = self.scale * quat_rotate(rb, traj.positions - self.pivot_est) + pivot_ref
+        p = (traj.positions - self.pivot_est) @ (self.scale * self.rotation).T
+        p += pivot_ref
         q = m = None
         if traj.orientations_xyzw is not None:
-            q = quat_normalize(quat_multiply(rb, traj.orientations_xyzw))
+            q = quat_premultiply(matrix_to_quat(self.rotation[None])[0], traj.orientations_xyzw)
         if traj.rotation_matrices is not None:
             m = self.rotation @ traj.rotation_matrices
         return traj.with_poses(p, q, m)

@@ -36,6 +36,13 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def quat_premultiply(r: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """r * q for one quaternion r (4,) and many q (N, 4): one (N, 4) @ (4, 4) product."""
+    x, y, z, w = r
+    left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
+    return q @ left.T
+
+
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R(q) v for unit quaternions q (N, 4) or (4,) and vectors v (N, 3)."""
     u = q[..., :3]

@@ -78,7 +78,10 @@ class Trajectory:
         return float(self.step_lengths().sum())
 
     def subset(self, index: np.ndarray | slice) -> Trajectory:
-        """The poses at ``index`` (an index array, a boolean mask or a slice)."""
+        """The poses at ``index`` (an index array, a boolean mask or a slice); the trajectory
+        itself when an index array takes every pose in order (its arrays are never written)."""
+        if _is_every_index(index, len(self)):
+            return self
         return Trajectory(
             self.positions[index],
             None if self.orientations_xyzw is None else self.orientations_xyzw[index],
@@ -110,3 +113,13 @@ class Trajectory:
                 "only (of the metrics, only ape --relation trans works on positions alone)"
             )
         return self.orientations_xyzw
+
+
+def _is_every_index(index, n: int) -> bool:
+    """``index`` is the int array 0, 1, ..., n - 1."""
+    return (
+        isinstance(index, np.ndarray)
+        and index.dtype.kind in "iu"
+        and index.shape == (n,)
+        and (n == 0 or (index[0] == 0 and index[-1] == n - 1 and bool((np.diff(index) == 1).all())))
+    )
