@@ -19,19 +19,27 @@ from slameval.formats.text_arrow import read_table_arrow
 from slameval.timestamps import parse_seconds_ns
 
 
+def _whole(columns, stamps):
+    """A layout that keeps every value column, in one group."""
+    return {c: (tuple(range(1 if stamps else 0, c)),) for c in columns}
+
+
 def _both(path, columns=(8, 4), stamps=True, what="TUM"):
-    fast = tx.read_table(str(path), columns, stamps, what)
+    fast = tx.read_table(str(path), _whole(columns, stamps), stamps, what)
     ref = tx._read_table_loadtxt(str(path), columns, stamps, what)
     return fast, ref
 
 
-def _values(table):
-    return table.columns(range(0 if table.stamps_ns is None else 1, table.n_cols))
+def _values(t):
+    """The value columns of a Table (its one group) or of the loadtxt reader's every column."""
+    if isinstance(t, tx.Table):
+        return t.groups[0]
+    return t.values[:, 0 if t.stamps_ns is None else 1 :]
 
 
 def _same(fast, ref):
-    assert (fast.n_rows, fast.n_cols) == (ref.n_rows, ref.n_cols)
     got, want = _values(fast), _values(ref)
+    assert fast.n_rows == want.shape[0] and fast.n_cols == ref.values.shape[1]
     assert got.dtype == np.float64 and got.flags.c_contiguous
     assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
     if ref.stamps_ns is None:
@@ -45,7 +53,7 @@ def _same(fast, ref):
 
 def _arrow(path, columns=(8, 4), stamps=True, ns_digits=tx.NS_DIGITS):
     """pyarrow's reader on any file, whatever its size (read_table sends it only large ones)."""
-    return read_table_arrow(str(path), columns, stamps, ns_digits)
+    return read_table_arrow(str(path), _whole(columns, stamps), stamps, ns_digits)
 
 
 def _read_fast_only(path, columns, stamps):
@@ -333,7 +341,7 @@ def test_errors_are_those_of_the_loadtxt_path(tmp_path, text):
     errors = []
     for read in (tx.read_table, tx._read_table_loadtxt):
         try:
-            table = read(str(path), (8, 4), True, "TUM")
+            table = read(str(path), _whole((8, 4), True) if read is tx.read_table else (8, 4), True, "TUM")
             stamps = None if table.stamps_ns is None else table.stamps_ns.tobytes()
             errors.append(("ok", _values(table).tobytes(), stamps))
         except SlamevalError as e:
@@ -350,7 +358,7 @@ def test_bad_stamps_are_errors_of_the_loadtxt_path(tmp_path, monkeypatch):
     lines[60] = "1e99 1 2 3"
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(SlamevalError) as fast:
-        tx.read_table(str(path), (8, 4), True, "TUM")
+        tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
     with pytest.raises(SlamevalError) as ref:
         tx._read_table_loadtxt(str(path), (8, 4), True, "TUM")
     assert str(fast.value) == str(ref.value) and ":61:" in str(fast.value)
@@ -395,7 +403,7 @@ def test_the_head_alone_scans_as_the_whole_file(tmp_path):
 )
 def test_pyarrow_reads_the_real_files_bit_identically(real, name, columns, stamps, ns_digits):
     path = real(name)
-    arrow = read_table_arrow(path, columns, stamps, ns_digits)
+    arrow = _arrow(path, columns, stamps, ns_digits)
     assert arrow is not None, "pyarrow's reader declined"
     _same(arrow, tx._read_table_loadtxt(path, columns, stamps, "TUM", ns_digits))
 
@@ -408,9 +416,30 @@ def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
     called = []
     monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size)
     monkeypatch.setattr(tx, "_read_fast", lambda *a: called.append("numpy"))
-    table = tx.read_table(str(path), (8, 4), True, "TUM")
-    assert called == [] and table.batches, "read by pyarrow"
+    table = tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
+    assert called == [], "read by pyarrow"
     _same(table, tx._read_table_loadtxt(str(path), (8, 4), True, "TUM"))
     monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size + 1)
-    tx.read_table(str(path), (8, 4), True, "TUM")
+    tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
     assert called == ["numpy"], "smaller files go to the numpy reader"
+
+
+def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch):
+    """Pieces cut at line ends (also inside a line that outlasts the 64 KiB look-ahead), rows
+    beyond the size estimate, and a bad line in a late piece (declined: numpy names it)."""
+    import slameval.formats.text_arrow as ta
+
+    monkeypatch.setattr(ta, "PIECE_BYTES", 50_000)
+    rng = np.random.default_rng(8)
+    long_rows = [f"{1700000000 + i}.123456789 " + " ".join(map(repr, rng.normal(size=7).tolist())) for i in range(2000)]
+    short_rows = [f"{1800000000 + i} 1 2 3 4 5 6 7" for i in range(30000)]
+    text = "\n".join(long_rows + short_rows) + "\n"
+    fast = _check(tmp_path, text, name="pieces.txt", arrow_expected=True)
+    assert fast.n_rows == 32000
+    lines = text.splitlines()
+    lines[31000] = "1800031000 1 2 3 4 5 6 nan"
+    path = tmp_path / "late_nan.txt"
+    path.write_text("\n".join(lines) + "\n")
+    assert _arrow(path) is None
+    with pytest.raises(SlamevalError, match=":31001:"):
+        tx.read_table(str(path), _whole((8, 4), True), True, "TUM")

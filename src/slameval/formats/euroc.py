@@ -15,11 +15,13 @@ from .text import read_table
 from .write import atomic_write, format_rows
 
 EUROC_COLUMNS = (8, 11, 14, 17)
+# positions 1-3, the quaternion stored w first (4-7) kept as x y z w; the other columns checked only
+EUROC_LAYOUTS = {n: ((1, 2, 3), (5, 6, 7, 4)) for n in EUROC_COLUMNS}
 
 
 def read_euroc(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:
-    table = read_table(path, EUROC_COLUMNS, stamp_column=True, what="EuRoC CSV", ns_digits=1)
-    positions, quats = table.columns(range(1, 4)), table.columns([5, 6, 7, 4])
+    table = read_table(path, EUROC_LAYOUTS, stamp_column=True, what="EuRoC CSV", ns_digits=1)
+    positions, quats = table.groups
     return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
                               as_stored=as_stored)
 

@@ -22,8 +22,8 @@ ROTATION_TOL = 1e-2
 def read_kitti(
     path: str, name: str = "", times_path: str | None = None, drop_duplicates: bool = False, as_stored: bool = False
 ) -> Trajectory:
-    table = read_table(path, (12,), stamp_column=False, what="KITTI")
-    m = table.columns(range(12)).reshape(-1, 3, 4)
+    table = read_table(path, {12: (tuple(range(12)),)}, stamp_column=False, what="KITTI")
+    m = table.groups[0].reshape(-1, 3, 4)
     rot, deviation = orthonormalize(m[:, :, :3])
     bad = deviation > ROTATION_TOL
     if bad.any():
@@ -50,7 +50,7 @@ def read_kitti(
 
 def read_times(path: str) -> np.ndarray:
     """A KITTI times file (seconds, one a line) -> int64 ns."""
-    table = read_table(path, (1,), stamp_column=True, what="times")
+    table = read_table(path, {1: ()}, stamp_column=True, what="times")
     return table.stamps_ns
 
 

@@ -27,49 +27,40 @@ NS_DIGITS = 13
 ARROW_MIN_BYTES = 4 << 20
 
 
+# the column groups a format keeps, by the column counts it allows: {count: ((column, ...), ...)}
+Layouts = dict[int, tuple[tuple[int, ...], ...]]
+
+
 @dataclass(frozen=True)
 class Table:
-    """The numeric rows of a text file: ``n_rows`` rows of ``n_cols`` fields. When the first
-    column is a timestamp it is ``stamps_ns`` (N,) int64, exact; :meth:`columns` gives the
-    value columns as float64. ``header`` is the first comment or header line.
-
-    The values are held as the reader made them: one (N, C) array (``values``), or record
-    batches of per-column arrays (``batches``, None for a stamp column: pyarrow's reader), copied out once by
-    :meth:`columns` into the contiguous arrays a Trajectory keeps."""
+    """The numeric rows of a text file, laid out as its format keeps them: ``groups`` holds
+    one C-contiguous (N, k) float64 array per column group of the layout for its ``n_cols``
+    (TUM: positions 1-3 and quaternion 4-7), ready to become a Trajectory's arrays. When the
+    first column is a timestamp it is ``stamps_ns`` (N,) int64, exact. ``header`` is the first
+    comment or header line."""
 
     path: str
     n_rows: int
     n_cols: int
+    groups: tuple[np.ndarray, ...]
     stamps_ns: np.ndarray | None
     header: str
     delimiter: str | None
-    values: np.ndarray | None = None
-    batches: tuple[tuple[np.ndarray, ...], ...] = ()
-
-    def columns(self, index) -> np.ndarray:
-        """A new C-contiguous (N, len(index)) float64 array of these columns, in this order."""
-        index = list(index)
-        if not all(0 <= c < self.n_cols for c in index):
-            raise IndexError(f"columns {index} of a table of {self.n_cols}")
-        if self.stamps_ns is not None and 0 in index:
-            raise ValueError("column 0 holds the timestamps: use stamps_ns")
-        out = np.empty((self.n_rows, len(index)))
-        if self.values is not None:
-            return np.take(self.values, index, axis=1, out=out, mode="clip")  # indices checked above
-        if not index:
-            return out
-        row = 0
-        for batch in self.batches:
-            k = batch[-1].shape[0]
-            block = out[row : row + k]
-            for j, c in enumerate(index):
-                block[:, j] = batch[c]
-            row += k
-        return out
 
     def line_of(self, row: int) -> int:
         """1-based line number in the file of data row ``row``."""
         return _data_line_numbers(self.path)[row]
+
+
+@dataclass(frozen=True)
+class _Parsed:
+    """What the numpy and loadtxt readers give: every column, (N, C) float64."""
+
+    path: str
+    values: np.ndarray
+    stamps_ns: np.ndarray | None
+    header: str
+    delimiter: str | None
 
 
 def read_bytes(path: str, head_only: bool = False) -> bytes:
@@ -142,27 +133,32 @@ def _is_header(line: bytes) -> bool:
     return True
 
 
-def read_table(path: str, columns: tuple[int, ...], stamp_column: bool, what: str, ns_digits: int = NS_DIGITS) -> Table:
-    """Rows of one of the allowed column counts; the first column exact ns when ``stamp_column``.
+def read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_digits: int = NS_DIGITS) -> Table:
+    """Rows of one of the column counts of ``layouts``, in its column groups; the first column
+    exact ns when ``stamp_column``. Every field is checked, also those of no group.
 
     ``what`` names the format in error messages (``TUM``, ``KITTI``...). Stamps that are all
     integers of at least ``ns_digits`` digits are nanoseconds (EuRoC: any integer), others
     decimal seconds.
 
-    A well-formed file is parsed by the vectorised reader below (:func:`_read_fast`), which
-    gives bit-identical numbers; anything it does not handle, and every error, goes through
-    numpy's ``loadtxt`` and the line-by-line diagnosis.
+    Files of ``ARROW_MIN_BYTES`` or more go to pyarrow's reader first, the rest and what it
+    declines to the vectorised numpy reader (:func:`_read_fast`); anything that one does not
+    handle, and every error, to numpy's ``loadtxt`` and the line-by-line diagnosis. All three
+    give bit-identical numbers.
     """
-    table = None
     if _size(path) >= ARROW_MIN_BYTES:
         from .text_arrow import read_table_arrow
 
-        table = read_table_arrow(path, columns, stamp_column, ns_digits)
-    if table is None:
-        table = _read_fast(path, columns, stamp_column, ns_digits)
-    if table is not None:
-        return table
-    return _read_table_loadtxt(path, columns, stamp_column, what, ns_digits)
+        table = read_table_arrow(path, layouts, stamp_column, ns_digits)
+        if table is not None:
+            return table
+    columns = tuple(layouts)
+    parsed = _read_fast(path, columns, stamp_column, ns_digits)
+    if parsed is None:
+        parsed = _read_table_loadtxt(path, columns, stamp_column, what, ns_digits)
+    v = parsed.values
+    groups = tuple(np.take(v, g, axis=1, out=np.empty((v.shape[0], len(g))), mode="clip") for g in layouts[v.shape[1]])
+    return Table(path, v.shape[0], v.shape[1], groups, parsed.stamps_ns, parsed.header, parsed.delimiter)
 
 
 def _size(path: str) -> int:
@@ -174,7 +170,7 @@ def _size(path: str) -> int:
 
 def _read_table_loadtxt(
     path: str, columns: tuple[int, ...], stamp_column: bool, what: str, ns_digits: int = NS_DIGITS
-) -> Table:
+) -> _Parsed:
     data = read_bytes(path)
     head = scan_head(data)
     if head.first_data is None:
@@ -201,7 +197,7 @@ def _read_table_loadtxt(
     if stamp_column:
         tokens = np.loadtxt(io.BytesIO(data), dtype="S40", usecols=0, ndmin=1, **options)
         stamps = stamps_from_tokens(np.atleast_1d(tokens), path, ns_digits)
-    return Table(path, values.shape[0], values.shape[1], stamps, head.header, delimiter, values)
+    return _Parsed(path, values, stamps, head.header, delimiter)
 
 
 def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS) -> np.ndarray:
@@ -388,7 +384,7 @@ class _Chunk:
         self.first_len = 0  # length of the first field without its leading '-'
 
 
-def _read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int = NS_DIGITS) -> Table | None:
+def _read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int = NS_DIGITS) -> _Parsed | None:
     """The table, or None when the loadtxt path must read this file (as for every error)."""
     try:
         f = open(path, "rb")
@@ -419,7 +415,7 @@ def _data_start(data: bytes) -> int | None:
     return None
 
 
-def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> Table | None:
+def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> _Parsed | None:
     first = f.read(_CHUNK)
     if b"\x00" in first[:65536] or _looks_binary(first[:4096]):
         return None
@@ -450,7 +446,7 @@ def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_
     if values.shape[0] == 0:
         return None
     stamps = _join_stamps(chunks, ns_digits) if stamp_column else None
-    return Table(path, values.shape[0], values.shape[1], stamps, head.header, "," if comma else None, values)
+    return _Parsed(path, values, stamps, head.header, "," if comma else None)
 
 
 def _cores() -> int:

@@ -6,16 +6,24 @@ fields on every line, no comment after the first data line, numbers as pyarrow a
 bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nanoseconds), or
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
 None: the numpy reader in :mod:`.text` then reads the file and names the bad line.
+
+The file is read in pieces of ``PIECE_BYTES`` (cut at line ends), each parsed by one call on
+every core and copied at once into the column groups the format keeps, then freed: memory
+holds the output and one piece, never a whole Arrow table beside it.
 """
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
-from .text import Table, _data_start, _looks_binary, _read_start, _split, scan_head
+from .text import Layouts, Table, _data_start, _looks_binary, _read_start, _split, scan_head
+
+PIECE_BYTES = 16 << 20
 
 
-def read_table_arrow(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> Table | None:
+def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits: int) -> Table | None:
     """The table as :func:`.text.read_table` gives it, or None when the numpy reader must read it."""
     try:
         import pyarrow as pa
@@ -23,6 +31,7 @@ def read_table_arrow(path: str, columns: tuple[int, ...], stamp_column: bool, ns
     except ImportError:
         return None
     try:
+        size = os.path.getsize(path)
         with open(path, "rb") as f:
             head_bytes = _read_start(f)
     except OSError:
@@ -38,7 +47,7 @@ def read_table_arrow(path: str, columns: tuple[int, ...], stamp_column: bool, ns
     fields = _split(first, "," if comma else None)
     ncols = len(fields)
     # only lines exactly like "f0 f1 ... fn": one separator byte between fields, none around
-    if ncols not in columns or first != (b"," if comma else b" ").join(fields):
+    if ncols not in layouts or first != (b"," if comma else b" ").join(fields):
         return None
     names = [f"c{i}" for i in range(ncols)]
     types = {name: pa.float64() for name in names}
@@ -47,44 +56,103 @@ def read_table_arrow(path: str, columns: tuple[int, ...], stamp_column: bool, ns
         token = fields[0].lstrip(b"-")
         integer_ns = token.isdigit() and len(token) >= ns_digits
         types["c0"] = pa.int64() if integer_ns else pa.decimal128(19, 9)
+    options = dict(
+        read_options=pc.ReadOptions(column_names=names, block_size=1 << 20),
+        parse_options=pc.ParseOptions(delimiter="," if comma else " ", quote_char=False),
+        convert_options=pc.ConvertOptions(
+            column_types=types, null_values=[], strings_can_be_null=False, quoted_strings_can_be_null=False
+        ),
+    )
+    sample = head_bytes[start:]
+    line_bytes = len(sample) / max(sample.count(b"\n"), 1)
+    out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
     try:
-        with pa.memory_map(path) as source:
-            source.seek(start)
-            table = pc.read_csv(
-                source,
-                read_options=pc.ReadOptions(column_names=names, block_size=1 << 22),
-                parse_options=pc.ParseOptions(delimiter="," if comma else " ", quote_char=False),
-                convert_options=pc.ConvertOptions(
-                    column_types=types, null_values=[], strings_can_be_null=False, quoted_strings_can_be_null=False
-                ),
-            )
+        with pa.OSFile(path) as source:
+            for lo, hi in _pieces(source, start, size):
+                source.seek(lo)
+                piece = pc.read_csv(pa.BufferReader(source.read_buffer(hi - lo)), **options)
+                if not out.take(piece, integer_ns):
+                    return None
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError):
         return None
-    n = table.num_rows
-    if n == 0 or any(table.column(i).null_count for i in range(ncols)):
+    if out.rows == 0:
         return None
-    first_value = 1 if stamp_column else 0
-    stamps = np.empty(n, dtype=np.int64) if stamp_column else None
-    batches = []
-    row = 0
-    for batch in table.to_batches():
-        k = batch.num_rows
-        if k == 0:
-            continue
-        cols = [batch.column(j).to_numpy(zero_copy_only=True) for j in range(first_value, ncols)]
-        if not all(np.isfinite(c).all() for c in cols):
-            return None  # the numpy reader names the line
-        if stamp_column:
-            col = batch.column(0)
-            if integer_ns:
-                stamps[row : row + k] = col.to_numpy(zero_copy_only=True)
-            else:  # decimal128 with 9 decimals: the unscaled 128-bit integer is the ns count
-                words = np.frombuffer(col.buffers()[1], dtype=np.int64, count=2 * (col.offset + k))
-                lo, hi = words[2 * col.offset :: 2], words[2 * col.offset + 1 :: 2]
-                if (hi != (lo >> 63)).any():  # beyond int64 nanoseconds
-                    return None
-                stamps[row : row + k] = lo
-            cols.insert(0, None)
-        batches.append(tuple(cols))
-        row += k
-    return Table(path, n, ncols, stamps, head.header, "," if comma else None, batches=tuple(batches))
+    groups, stamps = out.result()
+    return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
+
+
+def _pieces(source, start: int, size: int):
+    """(lo, hi) byte ranges of about PIECE_BYTES from ``start``, each ending at a line end."""
+    lo = start
+    while lo < size:
+        hi = min(lo + PIECE_BYTES, size)
+        while hi < size:
+            window = source.read_at(min(1 << 16, size - hi), hi)
+            cut = window.find(b"\n")
+            if cut >= 0:
+                hi += cut + 1
+                break
+            hi += len(window)
+        yield lo, hi
+        lo = hi
+
+
+class _Output:
+    """The column groups and stamps, sized from the file (rows never written are pages never
+    touched: no memory), grown in the rare case the estimate falls short."""
+
+    def __init__(self, capacity: int, layout: tuple[tuple[int, ...], ...], stamp_column: bool):
+        self.layout = layout
+        self.groups = [np.empty((capacity, len(g))) for g in layout]
+        self.stamps = np.empty(capacity, dtype=np.int64) if stamp_column else None
+        self.first_value = 1 if stamp_column else 0
+        self.rows = 0
+        self.capacity = capacity
+
+    def _grow(self, need: int) -> None:
+        self.capacity = max(2 * self.capacity, need)
+        self.groups = [_grown(g, self.rows, self.capacity) for g in self.groups]
+        if self.stamps is not None:
+            self.stamps = _grown(self.stamps, self.rows, self.capacity)
+
+    def take(self, piece, integer_ns: bool) -> bool:
+        """Copy a parsed piece in; False when it holds what the numpy reader must judge."""
+        ncols = piece.num_columns
+        if any(piece.column(i).null_count for i in range(ncols)):
+            return False
+        if self.rows + piece.num_rows > self.capacity:
+            self._grow(self.rows + piece.num_rows)
+        for batch in piece.to_batches():
+            k = batch.num_rows
+            if k == 0:
+                continue
+            rows = slice(self.rows, self.rows + k)
+            for j in range(self.first_value, ncols):
+                col = batch.column(j).to_numpy(zero_copy_only=True)
+                if not np.isfinite(col).all():
+                    return False  # the numpy reader names the line
+                for group, g in zip(self.groups, self.layout):
+                    if j in g:
+                        group[rows, g.index(j)] = col
+            if self.stamps is not None:
+                col = batch.column(0)
+                if integer_ns:
+                    self.stamps[rows] = col.to_numpy(zero_copy_only=True)
+                else:  # decimal128 with 9 decimals: the unscaled 128-bit integer is the ns count
+                    words = np.frombuffer(col.buffers()[1], dtype=np.int64, count=2 * (col.offset + k))
+                    lo, hi = words[2 * col.offset :: 2], words[2 * col.offset + 1 :: 2]
+                    if (hi != (lo >> 63)).any():  # beyond int64 nanoseconds
+                        return False
+                    self.stamps[rows] = lo
+            self.rows += k
+        return True
+
+    def result(self) -> tuple[tuple[np.ndarray, ...], np.ndarray | None]:
+        n = self.rows
+        return tuple(g[:n] for g in self.groups), None if self.stamps is None else self.stamps[:n]
+
+
+def _grown(a: np.ndarray, rows: int, capacity: int) -> np.ndarray:
+    b = np.empty((capacity,) + a.shape[1:], dtype=a.dtype)
+    b[:rows] = a[:rows]
+    return b

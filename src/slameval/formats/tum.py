@@ -13,11 +13,13 @@ from .checks import checked_trajectory
 from .text import read_table
 from .write import atomic_write, format_rows
 
+# stamp, then positions 1-3 and the quaternion 4-7 (x y z w); 4 columns: positions only
+TUM_LAYOUTS = {8: ((1, 2, 3), (4, 5, 6, 7)), 4: ((1, 2, 3),)}
+
 
 def read_tum(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:
-    table = read_table(path, (8, 4), stamp_column=True, what="TUM")
-    positions = table.columns(range(1, 4))
-    quats = table.columns(range(4, 8)) if table.n_cols == 8 else None
+    table = read_table(path, TUM_LAYOUTS, stamp_column=True, what="TUM")
+    positions, quats = table.groups if table.n_cols == 8 else (table.groups[0], None)
     return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
                               as_stored=as_stored)
 
