@@ -330,6 +330,11 @@ def test_many_chunks_threads_and_mixed_chunks(tmp_path, monkeypatch):
         "1,2,3,4,5,6,7,8\n1,2,,4,5,6,7,8\n",
         "1,2,3,4,5,6,7,8,\n1,2,3,4,5,6,7,8,\n",
         "1 2 3 4 5 6 7 8\r1 2 3 4 5 6 7 8\n",
+        "1 2 3 4 5 6 7 8\n1 2 3 4 5 6 7 8\r1 2 3 4 5 6 7 8\n",  # a lone CR after the first line
+        "\ufeff1 2 3 4 5 6 7 8\n1 2 3 4 5 6 7 8\n",  # a byte-order mark
+        "1403715273262142976 1 2 3 4 5 6 7\n0x137B0E1F2A3C4D5E 1 2 3 4 5 6 7\n",  # hexadecimal ns
+        "1403715273262142976 1 2 3 4 5 6 7\n14037152732621429760 1 2 3 4 5 6 7\n",  # beyond int64
+        "9999999999999999999 1 2 3 4 5 6 7\n",
         "1 2 3\n4 5 6\n",
         "# only comments\n",
         "",

@@ -68,11 +68,17 @@ def entry() -> NoReturn:
     interpreter's teardown (freeing every module and array, ~15 ms) is skipped; commands
     close their files, pools and databases themselves before they return."""
     status = main()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (BrokenPipeError, ValueError):
-            pass
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        pass
+    except OSError as e:  # a full disk under "> file": the output is incomplete
+        print(f"slameval: error: cannot write the output: {e.strerror}", file=sys.stderr)
+        status = 2
+    try:
+        sys.stderr.flush()
+    except OSError:
+        pass
     os._exit(status)
 
 

@@ -66,11 +66,15 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     sample = head_bytes[start:]
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
+    if head_bytes.startswith(_BOM):
+        return None
     try:
         with pa.OSFile(path) as source:
             for lo, hi in _pieces(source, start, size):
-                source.seek(lo)
-                piece = pc.read_csv(pa.BufferReader(source.read_buffer(hi - lo)), **options)
+                text = source.read_at(hi - lo, lo)
+                if not _plain(text, integer_ns):
+                    return None
+                piece = pc.read_csv(pa.BufferReader(pa.py_buffer(text)), **options)
                 if not out.take(piece, integer_ns):
                     return None
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError):
@@ -79,6 +83,20 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         return None
     groups, stamps = out.result()
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
+
+
+_BOM = b"\xef\xbb\xbf"
+
+
+def _plain(text: bytes, integer_ns: bool) -> bool:
+    """Nothing pyarrow would read where the numpy reader declines or fails: a byte-order mark
+    (pyarrow drops it at the start of every buffer), a carriage return that is not part of a
+    CRLF (pyarrow ends a line there), hexadecimal integers (pyarrow's int64 takes ``0x..``)."""
+    if text.startswith(_BOM):
+        return False
+    if b"\r" in text and text.count(b"\r") != text.count(b"\r\n"):
+        return False
+    return not (integer_ns and (b"x" in text or b"X" in text))
 
 
 def _pieces(source, start: int, size: int):
