@@ -204,16 +204,14 @@ def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS
     """Timestamp tokens -> int64 ns: integer nanoseconds (EuRoC) or decimal seconds."""
     integral = np.char.isdigit(np.char.lstrip(tokens, b"-"))
     if integral.all() and tokens.size and len(tokens[0].lstrip(b"-")) >= ns_digits:
-        digits = np.char.str_len(np.char.lstrip(tokens, b"-"))
-        big = digits >= 19  # 2**63 has 19 digits: those may not fit
-        if big.any():
-            wide = np.array([int(t) for t in tokens[big]], dtype=object)
-            bad = (wide > np.iinfo(np.int64).max) | (wide < np.iinfo(np.int64).min)
-            if bad.any():
-                row = int(np.flatnonzero(big)[np.argmax(bad)])
-                raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is beyond int64 "
-                                    "nanoseconds (+-9.2e18 ns, the year 2262)", path, _data_line_numbers(path)[row])
-        return tokens.astype(np.int64)
+        try:
+            return tokens.astype(np.int64)
+        except OverflowError:
+            limit = np.iinfo(np.int64)
+            row = next(i for i, t in enumerate(tokens.tolist()) if not limit.min <= int(t) <= limit.max)
+            line = _data_line_numbers(path)[row]
+            raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is beyond int64 "
+                                "nanoseconds (+-9.2e18 ns, the year 2262)", path, line) from None
     ns, ok = parse_seconds_ns(tokens)
     if not ok.all():
         row = int(np.argmin(ok))

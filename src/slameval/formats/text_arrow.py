@@ -21,6 +21,7 @@ import numpy as np
 from .text import Layouts, Table, _data_start, _looks_binary, _read_start, _split, scan_head
 
 PIECE_BYTES = 16 << 20
+_BOM = b"\xef\xbb\xbf"
 
 
 def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits: int) -> Table | None:
@@ -36,7 +37,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
             head_bytes = _read_start(f)
     except OSError:
         return None
-    if b"\x00" in head_bytes[:65536] or _looks_binary(head_bytes[:4096]):
+    if b"\x00" in head_bytes[:65536] or _looks_binary(head_bytes[:4096]) or head_bytes.startswith(_BOM):
         return None
     head = scan_head(head_bytes)
     start = _data_start(head_bytes)
@@ -66,8 +67,6 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     sample = head_bytes[start:]
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
-    if head_bytes.startswith(_BOM):
-        return None
     try:
         with pa.OSFile(path) as source:
             for lo, hi in _pieces(source, start, size):
@@ -83,9 +82,6 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         return None
     groups, stamps = out.result()
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
-
-
-_BOM = b"\xef\xbb\xbf"
 
 
 def _plain(text: bytes, integer_ns: bool) -> bool:
