@@ -300,6 +300,7 @@ def test_exact_nanosecond_stamps(tmp_path):
 
 def test_many_chunks_threads_and_mixed_chunks(tmp_path, monkeypatch):
     monkeypatch.setattr(tx, "_CHUNK", 4096)
+    monkeypatch.setattr(tx, "_THREADS_FROM", 4 * 4096)
     monkeypatch.setattr(tx, "_cores", lambda: 2)  # worker threads, even on one CPU
     rng = np.random.default_rng(5)
     n = 4000

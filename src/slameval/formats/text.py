@@ -313,7 +313,8 @@ def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str |
 # np.loadtxt; a file with an error is read again by _read_table_loadtxt, which names it.
 # ---------------------------------------------------------------------------------------------
 
-_CHUNK = 1 << 20  # bytes of text per chunk: its temporaries stay in the CPU caches
+_CHUNK = 1 << 19  # bytes of text per chunk: its temporaries stay in the caches and are reused
+_THREADS_FROM = 4 << 20  # files this large are parsed on worker threads
 _PAD = 32  # zero bytes before and after a chunk, so that every window stays inside
 _WIN = 24  # bytes of the mantissa window (sign, digits and dot)
 _NMASK = (_WIN + 1) * (_WIN + 1) * 2  # mask rows by (mantissa length, digits after dot, sign)
@@ -438,7 +439,7 @@ def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_
         return None
     size = os.fstat(f.fileno()).st_size
     rows = _Rows(ncols, size, first[start:])
-    workers = min(_cores(), 4) if size > 4 * _CHUNK else 1
+    workers = min(_cores(), 4) if size > _THREADS_FROM else 1
     pool = None
     if workers > 1:
         from concurrent.futures import ThreadPoolExecutor
