@@ -237,3 +237,25 @@ RESULT_HEADERS = [
     "case", "poses (gt + est)", "slameval s", "evo s", "evo/slameval", "target", "", "slameval MB", "evo MB",
     "slameval MB / parsed", "rmse slameval", "rmse evo", "agree", "load",
 ]
+
+
+def result_row(name: str, n_gt: int, n_est: int, s: dict, e: dict | None, e_time: float | None, evo_txt: str,
+               goal: str, verdict: str, s_rmse: float | None, e_rmse: float | None, load: float) -> list[str]:
+    """One row under RESULT_HEADERS: slameval's run ``s`` beside evo's ``e`` (None: not run)."""
+    parsed_mb = (n_gt + n_est) * BYTES_PER_POSE / 1e6
+    return [
+        name,
+        f"{n_gt:,} + {n_est:,}",
+        fmt_s(s["time"]),
+        evo_txt,
+        fmt_ratio(s["time"], e_time),
+        goal,
+        verdict,
+        f"{s['rss_mb']:.0f}",
+        "-" if e is None or e["timeout"] else f"{e['rss_mb']:.0f}",
+        f"{s['rss_mb'] / parsed_mb:.2f}x",
+        "-" if s_rmse is None else f"{s_rmse:.6f}",
+        "-" if e_rmse is None else f"{e_rmse:.6f}",
+        {True: "yes", False: "NO", None: "-"}[agree(s_rmse, e_rmse)],
+        f"{load:.2f}",
+    ]

@@ -86,26 +86,8 @@ def main() -> int:
             ok = s["time"] < TARGET_1M_S and mem_ratio < TARGET_1M_MEM
             verdict = "ok" if ok else "MISSED"
             goal = f"< {TARGET_1M_S:g} s, mem < {TARGET_1M_MEM:g}x"
-        agree = C.agree(s_rmse, e_rmse)
         evo_txt = "timeout" if e is not None and e["timeout"] else ("not run" if e is None else C.fmt_s(e_time))
-        rows.append(
-            [
-                name,
-                f"{n_gt:,} + {n_est:,}",
-                C.fmt_s(s["time"]),
-                evo_txt,
-                C.fmt_ratio(s["time"], e_time),
-                goal,
-                verdict,
-                f"{s['rss_mb']:.0f}",
-                "-" if not e or e["timeout"] else f"{e['rss_mb']:.0f}",
-                f"{mem_ratio:.2f}x",
-                f"{s_rmse:.6f}" if s_rmse is not None else "-",
-                f"{e_rmse:.6f}" if e_rmse is not None else "-",
-                {True: "yes", False: "NO", None: "-"}[agree],
-                f"{load:.2f}",
-            ]
-        )
+        rows.append(C.result_row(name, n_gt, n_est, s, e, e_time, evo_txt, goal, verdict, s_rmse, e_rmse, load))
         raw.append(
             {
                 "case": name,

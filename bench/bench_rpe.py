@@ -75,26 +75,8 @@ def main() -> int:
         ratio = None if e_time is None else e_time / s["time"]
         verdict = "" if target is None or ratio is None else ("ok" if ratio >= target else "MISSED")
         evo_txt = "timeout" if e is not None and e["timeout"] else ("-" if e is None else C.fmt_s(e_time))
-        parsed_mb = (n_gt + n_est) * C.BYTES_PER_POSE / 1e6
-        agree = C.agree(s_rmse, e_rmse) if e_rmse is not None else None
-        rows.append(
-            [
-                name,
-                f"{n_gt:,} + {n_est:,}",
-                C.fmt_s(s["time"]),
-                evo_txt,
-                C.fmt_ratio(s["time"], e_time),
-                "-" if target is None else f">= {target:g}x",
-                verdict,
-                f"{s['rss_mb']:.0f}",
-                "-" if e_time is None else f"{e['rss_mb']:.0f}",
-                f"{s['rss_mb'] / parsed_mb:.2f}x",
-                "-" if s_rmse is None else f"{s_rmse:.6f}",
-                "-" if e_rmse is None else f"{e_rmse:.6f}",
-                {True: "yes", False: "NO", None: "-"}[agree],
-                f"{load:.2f}",
-            ]
-        )
+        goal = "-" if target is None else f">= {target:g}x"
+        rows.append(C.result_row(name, n_gt, n_est, s, e, e_time, evo_txt, goal, verdict, s_rmse, e_rmse, load))
         raw.append(
             {
                 "case": name,
