@@ -14,6 +14,7 @@ holds the output and one piece, never a whole Arrow table beside it.
 
 from __future__ import annotations
 
+import mmap
 import os
 
 import numpy as np
@@ -68,15 +69,19 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
     try:
-        with pa.OSFile(path) as source:
-            for lo, hi in _pieces(source, start, size):
-                text = source.read_at(hi - lo, lo)
-                if not _plain(text, integer_ns):
+        # mapped, not read: parsing straight from the page cache touches no fresh memory. The
+        # Python map finds line ends and odd bytes; Arrow's own map lends the pieces, which keep
+        # it open while anything still holds them.
+        with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped, \
+                pa.memory_map(path) as source:
+            for lo, hi in _pieces(mapped, start, size):
+                if not _plain(mapped, lo, hi, integer_ns):
                     return None
-                piece = pc.read_csv(pa.BufferReader(pa.py_buffer(text)), **options)
+                source.seek(lo)
+                piece = pc.read_csv(pa.BufferReader(source.read_buffer(hi - lo)), **options)
                 if not out.take(piece, integer_ns):
                     return None
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError):
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError):
         return None
     if out.rows == 0:
         return None
@@ -84,29 +89,26 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
 
 
-def _plain(text: bytes, integer_ns: bool) -> bool:
-    """Nothing pyarrow would read where the numpy reader declines or fails: a byte-order mark
-    (pyarrow drops it at the start of every buffer), a carriage return that is not part of a
-    CRLF (pyarrow ends a line there), hexadecimal integers (pyarrow's int64 takes ``0x..``)."""
-    if text.startswith(_BOM):
+def _plain(mapped: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
+    """Nothing in bytes ``lo:hi`` that pyarrow would read where the numpy reader declines or
+    fails: a byte-order mark (pyarrow drops it at the start of every buffer), a carriage
+    return that is not part of a CRLF (pyarrow ends a line there), hexadecimal integers
+    (pyarrow's int64 takes ``0x..``)."""
+    if mapped[lo : lo + len(_BOM)] == _BOM:
         return False
-    if b"\r" in text and text.count(b"\r") != text.count(b"\r\n"):
-        return False
-    return not (integer_ns and (b"x" in text or b"X" in text))
+    if mapped.find(b"\r", lo, hi) >= 0:
+        text = mapped[lo:hi]
+        if text.count(b"\r") != text.count(b"\r\n"):
+            return False
+    return not (integer_ns and (mapped.find(b"x", lo, hi) >= 0 or mapped.find(b"X", lo, hi) >= 0))
 
 
-def _pieces(source, start: int, size: int):
+def _pieces(mapped: mmap.mmap, start: int, size: int):
     """(lo, hi) byte ranges of about PIECE_BYTES from ``start``, each ending at a line end."""
     lo = start
     while lo < size:
-        hi = min(lo + PIECE_BYTES, size)
-        while hi < size:
-            window = source.read_at(min(1 << 16, size - hi), hi)
-            cut = window.find(b"\n")
-            if cut >= 0:
-                hi += cut + 1
-                break
-            hi += len(window)
+        cut = mapped.find(b"\n", min(lo + PIECE_BYTES, size) - 1)
+        hi = size if cut < 0 else cut + 1
         yield lo, hi
         lo = hi
 
