@@ -69,20 +69,29 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
     try:
-        # mapped, not read: parsing straight from the page cache touches no fresh memory. The
-        # Python map finds line ends and odd bytes; Arrow's own map lends the pieces, which keep
-        # it open while anything still holds them.
-        with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped, \
-                pa.memory_map(path) as source:
-            for lo, hi in _pieces(mapped, start, size):
-                if not _plain(mapped, lo, hi, integer_ns):
-                    return None
-                source.seek(lo)
-                piece = pc.read_csv(pa.BufferReader(source.read_buffer(hi - lo)), **options)
-                if not out.take(piece, integer_ns):
-                    return None
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError):
+        with open(path, "rb") as f:
+            mapped = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    except (OSError, ValueError):
         return None
+    # parsed straight from the page cache: no fresh buffers to fill (the file's pages are
+    # shared), and each piece's pages leave this process once read
+    try:
+        done = 0
+        for lo, hi in _pieces(mapped, start, size):
+            if not _plain(mapped, lo, hi, integer_ns):
+                return None
+            piece = pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(mapped)[lo:hi])), **options)
+            if not out.take(piece, integer_ns):
+                return None
+            del piece
+            done = _release(mapped, done, hi)
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError):
+        return None
+    finally:
+        try:
+            mapped.close()
+        except BufferError:  # Arrow's threads still hold a piece: unmapped once they let go
+            pass
     if out.rows == 0:
         return None
     groups, stamps = out.result()
@@ -101,6 +110,17 @@ def _plain(mapped: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
         if text.count(b"\r") != text.count(b"\r\n"):
             return False
     return not (integer_ns and (mapped.find(b"x", lo, hi) >= 0 or mapped.find(b"X", lo, hi) >= 0))
+
+
+def _release(mapped: mmap.mmap, done: int, end: int) -> int:
+    """Drop the mapped pages of bytes ``done:end`` from this process's memory (they stay in
+    the page cache), so its peak holds one piece of the file, not all of it. Returns the new
+    ``done``, page-aligned."""
+    end -= end % mmap.PAGESIZE
+    if end > done and hasattr(mapped, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
+        mapped.madvise(mmap.MADV_DONTNEED, done, end - done)
+        return end
+    return done
 
 
 def _pieces(mapped: mmap.mmap, start: int, size: int):
