@@ -44,28 +44,14 @@ def checked_trajectory(
         raise SlamevalError(
             f"position {positions[row].tolist()} is beyond {MAX_COORDINATE_M:.0e} m: not a position in "
             "metres (wrong columns or format?)", path, line_of(row))
-    if quats_xyzw is not None:
-        norm = np.sqrt(np.einsum("ij,ij->i", quats_xyzw, quats_xyzw))
-        if len(norm) and norm.min() < 1e-6:
-            raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmin(norm))))
-        dev = np.abs(norm - 1.0)
-        worst = float(dev.max()) if len(dev) else 0.0
-        if worst > QUAT_NORM_TOL:
-            off = dev > QUAT_NORM_TOL
-            first = int(np.argmax(off))
-            warn(
-                f"{int(off.sum())} quaternion(s) not of unit norm (first: {norm[first]:.6g}); "
-                "normalised",
-                path,
-                line_of(first),
-            )
-        # rows already unit to a few ulps keep their bits, so write -> read round-trips exactly
-        if worst > 1e-15:
-            inexact = dev > 1e-15
-            quats_xyzw = quats_xyzw.copy()
-            quats_xyzw[inexact] = quat_normalize(quats_xyzw[inexact])
-    if stamps_ns is not None and stamps_ns.size > 1:
-        step = np.diff(stamps_ns)
+    if quats_xyzw is not None and len(quats_xyzw):
+        # sqrt is monotonic: the extremes of |q|^2 give the worst norm without a (N,) pass more
+        norm2 = np.einsum("ij,ij->i", quats_xyzw, quats_xyzw)
+        low, high = np.sqrt(norm2.min()), np.sqrt(norm2.max())
+        if low < 1e-6 or max(high - 1.0, 1.0 - low) > 1e-15:
+            quats_xyzw = _normalised(quats_xyzw, path, line_of)
+    # strictly increasing stamps (the usual case) need nothing more
+    if stamps_ns is not None and stamps_ns.size > 1 and (step := np.diff(stamps_ns)).min() <= 0:
         if (step < 0).any():
             first = int(np.argmax(step < 0)) + 1
             warn(
@@ -90,6 +76,24 @@ def checked_trajectory(
                 quats_xyzw = None if quats_xyzw is None else quats_xyzw[keep]
                 rotation_matrices = None if rotation_matrices is None else rotation_matrices[keep]
     return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
+
+
+def _normalised(quats_xyzw: np.ndarray, path: str, line_of: Callable[[int], int]) -> np.ndarray:
+    """Unit quaternions; an error for a norm below 1e-6, a warning for one off by more than
+    QUAT_NORM_TOL. Rows already unit to 1e-15 keep their bits, so write -> read round-trips."""
+    norm = np.sqrt(np.einsum("ij,ij->i", quats_xyzw, quats_xyzw))
+    if norm.min() < 1e-6:
+        raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmin(norm))))
+    dev = np.abs(norm - 1.0)
+    if dev.max() > QUAT_NORM_TOL:
+        off = dev > QUAT_NORM_TOL
+        first = int(np.argmax(off))
+        warn(f"{int(off.sum())} quaternion(s) not of unit norm (first: {norm[first]:.6g}); normalised",
+             path, line_of(first))
+    inexact = dev > 1e-15
+    quats_xyzw = quats_xyzw.copy()
+    quats_xyzw[inexact] = quat_normalize(quats_xyzw[inexact])
+    return quats_xyzw
 
 
 def _sorted_lines(line_of: Callable[[int], int], order: np.ndarray) -> Callable[[int], int]:
