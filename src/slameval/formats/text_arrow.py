@@ -59,6 +59,9 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         integer_ns = token.isdigit() and len(token) >= ns_digits
         types["c0"] = pa.int64() if integer_ns else pa.decimal128(19, 9)
     options = dict(
+        # malloc's pool, not Arrow's own (mimalloc): memory freed by one piece serves the next
+        # and then numpy's arrays, so less memory is touched for the first time (~20 ms at 80 MB)
+        memory_pool=pa.system_memory_pool(),
         read_options=pc.ReadOptions(column_names=names, block_size=1 << 20),
         parse_options=pc.ParseOptions(delimiter="," if comma else " ", quote_char=False),
         convert_options=pc.ConvertOptions(
