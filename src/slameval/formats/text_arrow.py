@@ -81,10 +81,9 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     try:
         done = 0
         for lo, hi in _pieces(mapped, start, size):
-            if not _plain(mapped, lo, hi, integer_ns):
-                return None
             piece = pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(mapped)[lo:hi])), **options)
-            if not out.take(piece, integer_ns):
+            # checked once Arrow's threads have brought the pages in: a plain memchr then
+            if not _plain(mapped, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                 return None
             del piece
             done = _release(mapped, done, hi)
