@@ -22,9 +22,17 @@ OUT = os.path.join(HERE, "out")  # gitignored
 BYTES_PER_POSE = 8 + 24 + 32  # int64 stamp, 3 float64 position, 4 float64 quaternion
 
 
+_SLAMEVAL: list[str] = []
+
+
 def slameval_bin() -> str:
-    cand = os.path.join(os.path.dirname(sys.executable), "slameval")
-    return cand if os.path.exists(cand) else "slameval"
+    """The ``slameval`` of a venv holding this checkout and its core dependencies only (see
+    slameval_env.py), installed afresh on the first call."""
+    if not _SLAMEVAL:
+        import slameval_env  # bench/ is on sys.path when run as a script
+
+        _SLAMEVAL.append(slameval_env.ensure())
+    return _SLAMEVAL[0]
 
 
 def has_subcommand(name: str) -> bool:
