@@ -190,3 +190,36 @@ def test_demo_writes_and_evaluates(tmp_path, capsys):
                 "--align", "se3", "--json")
     rmse = json.loads(again.stdout)["stats"]["rmse"]
     assert f"{rmse:.6g}" in out
+
+
+def test_import_is_lazy_and_api_names_stay_functions():
+    # the command line settles its process (OpenBLAS threads) before numpy is imported; the
+    # submodules named like API functions do not replace them when imported first
+    code = (
+        "import sys, slameval.cli; assert 'numpy' not in sys.modules, 'numpy imported'\n"
+        "from slameval.ape import ApeResult; import slameval.align, slameval\n"
+        "assert slameval.ape.__module__ == 'slameval.ape' and callable(slameval.ape)\n"
+        "assert slameval.align.__name__ == 'align' and callable(slameval.align)\n"
+        "from slameval import *\n"
+        "assert set(dir(slameval)) >= set(slameval.__all__)\n"
+        "print(Trajectory.__name__, read_trajectory.__name__)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["Trajectory", "read_trajectory"]
+
+
+def test_console_script_holds_openblas_to_one_thread(tmp_path):
+    code = ("import os, sys; sys.argv = ['slameval', '--version']\n"
+            "os.environ.pop('OPENBLAS_NUM_THREADS', None)\n"
+            "from slameval import cli\n"
+            "cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules) or 0\n"
+            "cli.entry()")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.split() == ["1", "False"], r.stderr
+
+
+def test_lazy_exports_are_the_public_names():
+    import slameval
+
+    assert sorted(slameval.__all__) == sorted([*slameval._EXPORTS, "SlamevalError", "SlamevalWarning"])

@@ -66,7 +66,13 @@ def _format_warning(w: warnings.WarningMessage) -> str:
 def entry() -> NoReturn:
     """The console script: :func:`main`, its output flushed, then an immediate exit. The
     interpreter's teardown (freeing every module and array, ~15 ms) is skipped; commands
-    close their files, pools and databases themselves before they return."""
+    close their files, pools and databases themselves before they return.
+
+    OpenBLAS gets one thread unless the user chose otherwise: the threads it starts when numpy
+    is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
+    command does matrix work large enough to gain from them. (numpy is not imported yet:
+    ``import slameval`` is lazy.)"""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     status = main()
     try:
         sys.stdout.flush()
