@@ -17,7 +17,6 @@ No dependency; not thread-safe (one bar at a time, from one thread).
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -97,6 +96,8 @@ class Progress:
     def line(self, now: float | None = None) -> str:
         """The text drawn (without the carriage return), fitted to the terminal width."""
         elapsed = (time.monotonic() if now is None else now) - self.start
+        import shutil  # only once a bar is drawn: it imports bz2 and lzma (~2 ms)
+
         width = shutil.get_terminal_size((80, 24)).columns - 1
         tail = f" {elapsed:5.1f} s"
         if self.total:

@@ -35,16 +35,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser; only ``command``'s module is imported to declare its options (the others
-    are listed by name), so a command starts without importing the rest. None: all."""
+    """The parser of ``command`` alone (its module is the only one imported), so a command
+    starts without building or importing the rest; None: every command (the overall help,
+    an unknown command)."""
     from .. import __version__
 
     parser = _Parser(prog="slameval", description="Trajectory accuracy: ATE, RPE, KITTI, relative errors.")
     parser.add_argument("--version", action="version", version=f"slameval {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, help_text in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
         if command is None or name == command:
+            p = sub.add_parser(name, help=help_text, description=help_text)
             importlib.import_module(f".{name}", __name__).add_parser(p)
     return parser
 
