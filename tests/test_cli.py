@@ -209,14 +209,16 @@ def test_import_is_lazy_and_api_names_stay_functions():
     assert r.stdout.split() == ["Trajectory", "read_trajectory"]
 
 
-def test_console_script_holds_openblas_to_one_thread(tmp_path):
+def test_console_script_settles_its_process(tmp_path):
+    # one OpenBLAS thread, set before numpy is imported; no cyclic garbage collector
     code = ("import os, sys; sys.argv = ['slameval', '--version']\n"
             "os.environ.pop('OPENBLAS_NUM_THREADS', None)\n"
             "from slameval import cli\n"
-            "cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules) or 0\n"
+            "import gc; cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules, "
+            "gc.isenabled()) or 0\n"
             "cli.entry()")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.stdout.split() == ["1", "False"], r.stderr
+    assert r.stdout.split() == ["1", "False", "False"], r.stderr
 
 
 def test_lazy_exports_are_the_public_names():

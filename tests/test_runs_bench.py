@@ -5,6 +5,7 @@ figures and the report."""
 from __future__ import annotations
 
 import csv
+import gc
 import io
 import json
 import os
@@ -194,8 +195,14 @@ def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys):
     assert tree.get("failures") == "6" and tree.get("errors") == "0"
     data = json.loads((tmp_path / "t.json").read_text())
     assert sum(not g["passed"] for g in data["gates"]) == 6
-    # passing gates: exit 0; aggregate gate over trials
-    rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 1.0001}"])
+    # passing gates: exit 0; aggregate gate over trials. bench, a long command, turns the
+    # garbage collector back on (the console script starts with it off)
+    gc.disable()
+    try:
+        rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 1.0001}"])
+        assert gc.isenabled()
+    finally:
+        gc.enable()
     assert rc == 0 and "all 2 checks passed" in capsys.readouterr().out
     rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 0.9999}"])
     assert rc == 1

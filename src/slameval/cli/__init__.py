@@ -7,6 +7,7 @@ module of this package with ``add_parser(subparsers)`` and ``run(args) -> int``.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -72,8 +73,13 @@ def entry() -> NoReturn:
     OpenBLAS gets one thread unless the user chose otherwise: the threads it starts when numpy
     is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
     command does matrix work large enough to gain from them. (numpy is not imported yet:
-    ``import slameval`` is lazy.)"""
+    ``import slameval`` is lazy.)
+
+    The cyclic garbage collector is off: in a short command it would only re-scan the
+    objects of numpy's and our imports again and again (~6 ms of a 0.1 s run); arrays are
+    freed by reference counting. ``bench``, which runs long, turns it back on."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    gc.disable()
     status = main()
     try:
         sys.stdout.flush()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -74,6 +75,8 @@ def _check_writable(path: str, what: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..progress import is_quiet, set_quiet
+
+    gc.enable()  # many runs, in this process or its workers: the console script turned it off
 
     before = is_quiet()
     if args.quiet:
