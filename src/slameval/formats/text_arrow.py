@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import mmap
 import os
+import threading
 
 import numpy as np
 
@@ -78,10 +79,12 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         return None
     # parsed straight from the page cache: no fresh buffers to fill (the file's pages are
     # shared), and each piece's pages leave this process once read
+    def parse(lo: int, hi: int):
+        return pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(mapped)[lo:hi])), **options)
+
     try:
         done = 0
-        for lo, hi in _pieces(mapped, start, size):
-            piece = pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(mapped)[lo:hi])), **options)
+        for lo, hi, piece in _parsed_ahead(parse, _pieces(mapped, start, size)):
             # checked once Arrow's threads have brought the pages in: a plain memchr then
             if not _plain(mapped, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                 return None
@@ -123,6 +126,50 @@ def _release(mapped: mmap.mmap, done: int, end: int) -> int:
         mapped.madvise(mmap.MADV_DONTNEED, done, end - done)
         return end
     return done
+
+
+def _parsed_ahead(parse, ranges):
+    """(lo, hi, parse(lo, hi)) for each byte range in order; the next range is parsed on a
+    helper thread while the caller copies this one out, so Arrow's threads are not idle then
+    (~10 ms at 80 MB). Closing the generator early waits for that thread."""
+    ahead = _Ahead(parse, next(ranges, None))
+    try:
+        while ahead.range is not None:
+            table = ahead.result()
+            current, ahead = ahead, _Ahead(parse, next(ranges, None))
+            yield (*current.range, table)
+            del table
+    finally:
+        ahead.wait()
+
+
+class _Ahead:
+    """``parse(lo, hi)`` of one byte range on a helper thread; ``range`` None: nothing."""
+
+    def __init__(self, parse, byte_range: tuple[int, int] | None):
+        self.range = byte_range
+        self._out: list = []
+        self._thread = None
+        if byte_range is not None:
+            self._thread = threading.Thread(target=self._run, args=(parse, *byte_range), daemon=True)
+            self._thread.start()
+
+    def _run(self, parse, lo: int, hi: int) -> None:
+        try:
+            self._out.append((True, parse(lo, hi)))
+        except BaseException as e:  # handed to the caller's thread by result()
+            self._out.append((False, e))
+
+    def wait(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+
+    def result(self):
+        self.wait()
+        ok, value = self._out.pop()
+        if not ok:
+            raise value
+        return value
 
 
 def _pieces(mapped: mmap.mmap, start: int, size: int):
