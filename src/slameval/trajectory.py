@@ -82,13 +82,14 @@ class Trajectory:
         itself when an index array takes every pose in order (its arrays are never written)."""
         if _is_every_index(index, len(self)):
             return self
-        return Trajectory(
-            self.positions[index],
-            None if self.orientations_xyzw is None else self.orientations_xyzw[index],
-            None if self.stamps_ns is None else self.stamps_ns[index],
-            self.name,
-            None if self.rotation_matrices is None else self.rotation_matrices[index],
-        )
+        by_number = isinstance(index, np.ndarray) and index.dtype.kind in "iu"
+
+        def rows(a: np.ndarray | None) -> np.ndarray | None:
+            if a is None:
+                return None
+            return a.take(index, axis=0) if by_number else a[index]  # take: twice as fast for rows
+        return Trajectory(rows(self.positions), rows(self.orientations_xyzw), rows(self.stamps_ns), self.name,
+                          rows(self.rotation_matrices))
 
     def with_poses(
         self,
