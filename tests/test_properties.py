@@ -12,7 +12,16 @@ from slameval import SlamevalError, SyncOptions, Trajectory, ape
 from slameval.align import align
 from slameval.associate import associate_nearest, associate_one_to_one, synchronize
 from slameval.pairs import chain, pairs_by_delta
-from slameval.rotations import matrix_to_quat, quat_multiply, quat_rotate, quat_to_matrix, yaw_quat
+from slameval.rotations import (
+    matrix_to_quat,
+    quat_angle,
+    quat_conjugate,
+    quat_multiply,
+    quat_rotate,
+    quat_to_matrix,
+    relative_angle,
+    yaw_quat,
+)
 from slameval.synthetic import make_pair
 
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
@@ -163,6 +172,22 @@ def test_frame_pairs():
     t = Trajectory(np.zeros((10, 3)), np.tile([0, 0, 0, 1.0], (10, 1)))
     assert pairs_by_delta(t, 3, "frames")[1].tolist() == [3, 6, 9]
     assert pairs_by_delta(t, 3, "frames", all_pairs=True)[0].tolist() == list(range(7))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_relative_angle_is_the_composed_angle_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(500, 4))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = a + rng.normal(size=(500, 4)) * 10.0 ** rng.uniform(-12, 0.5, (500, 1))  # near 0 ...
+    b[::7] *= -1.0  # ... and the same rotations as -q
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    composed = quat_angle(quat_multiply(quat_conjugate(a), b))
+    assert np.array_equal(relative_angle(a, b).view(np.uint64), composed.view(np.uint64))
+    blocks = relative_angle(a[:20, None, :], b[None, :30, :])  # broadcast, as the all-pairs rule uses it
+    assert blocks.shape == (20, 30)
+    assert np.array_equal(blocks, quat_angle(quat_multiply(quat_conjugate(a[:20, None, :]), b[None, :30, :])))
 
 
 def test_matrix_quaternion_round_trip():

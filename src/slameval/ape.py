@@ -15,7 +15,7 @@ import numpy as np
 from .align import Alignment, align
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
-from .rotations import matrix_to_quat, quat_angle, quat_conjugate, quat_multiply
+from .rotations import matrix_to_quat, quat_angle, relative_angle
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -72,8 +72,7 @@ def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
     why = "--relation " + relation
     if relation == "rot" and ref.rotation_matrices is None and est.rotation_matrices is None:
         # angle(q_ref^-1 q_est): the angle of inv(Q_i) P_i without building (N, 3, 3) matrices
-        q_err = quat_multiply(quat_conjugate(ref.require_orientations(why)), est.require_orientations(why))
-        return np.degrees(quat_angle(q_err))
+        return np.degrees(relative_angle(ref.require_orientations(why), est.require_orientations(why)))
     re = np.swapaxes(ref.rotations(why), 1, 2) @ est.rotations(why)
     return rotation_error_matrix(re, dp, relation)
 

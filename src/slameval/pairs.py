@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SlamevalError
-from .rotations import quat_angle, quat_conjugate, quat_multiply, step_angles
+from .rotations import relative_angle, step_angles
 from .trajectory import Trajectory
 
 DELTA_UNITS = ("frames", "m", "s", "deg", "rad")
@@ -99,8 +99,7 @@ def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 10
         rows = np.arange(start, min(start + block, n - 1))
         for j0 in range(start + 1, n, block):
             cols = np.arange(j0, min(j0 + block, n))
-            rel = quat_multiply(quat_conjugate(q[rows])[:, None, :], q[cols][None, :, :])
-            ang = quat_angle(rel)
+            ang = relative_angle(q[rows][:, None, :], q[cols][None, :, :])
             hit = (ang >= delta_rad - tol_rad) & (ang <= delta_rad + tol_rad) & (cols[None, :] > rows[:, None])
             ii, jj = np.nonzero(hit)
             out_i.append(rows[ii])

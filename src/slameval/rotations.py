@@ -111,9 +111,22 @@ def quat_angle(q: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
 
 
+def relative_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """angle(a^-1 b) in radians, in [0, pi], for unit quaternions a, b (..., 4) (broadcast):
+    bit for bit ``quat_angle(quat_multiply(quat_conjugate(a), b))``, computed on contiguous
+    components without building the product quaternions."""
+    ax, ay, az, aw = np.ascontiguousarray(np.moveaxis(a, -1, 0))
+    bx, by, bz, bw = np.ascontiguousarray(np.moveaxis(b, -1, 0))
+    x = aw * bx - ax * bw - ay * bz + az * by
+    y = aw * by + ax * bz - ay * bw - az * bx
+    z = aw * bz - ax * by + ay * bx - az * bw
+    w = aw * bw + ax * bx + ay * by + az * bz
+    return 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), np.abs(w))
+
+
 def step_angles(q: np.ndarray) -> np.ndarray:
     """Rotation angle (rad) from each quaternion to the next: angle(q_i^-1 q_{i+1}), N - 1 values."""
-    return quat_angle(quat_multiply(quat_conjugate(q[:-1]), q[1:]))
+    return relative_angle(q[:-1], q[1:])
 
 
 def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from .ape import RELATIONS, UNITS, rotation_error_matrix
 from .associate import SyncInfo, SyncOptions, synchronize
 from .errors import SlamevalError
 from .pairs import pairs_by_delta
-from .rotations import quat_angle, quat_conjugate, quat_multiply, quat_rotate
+from .rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from .stats import ErrorStats, error_stats
 from .trajectory import Trajectory
 
@@ -79,7 +79,7 @@ def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, 
             et = quat_rotate(qe_i, est.positions[j] - est.positions[i])
             return np.linalg.norm(et - rt, axis=1)
         dq_ref, dq_est = quat_multiply(qr_i, qr[j]), quat_multiply(qe_i, qe[j])
-        return np.degrees(quat_angle(quat_multiply(quat_conjugate(dq_ref), dq_est)))
+        return np.degrees(relative_angle(dq_ref, dq_est))
     rr, rt = relative_motion_matrix(ref, i, j)
     er, et = relative_motion_matrix(est, i, j)
     rr_t = np.swapaxes(rr, 1, 2)
