@@ -12,8 +12,7 @@ from __future__ import annotations
 import io
 import os
 import sys
-from dataclasses import dataclass
-from typing import NoReturn
+from typing import NamedTuple, NoReturn
 
 import numpy as np
 
@@ -31,7 +30,8 @@ ARROW_MIN_BYTES = 4 << 20
 Layouts = dict[int, tuple[tuple[int, ...], ...]]
 
 
-@dataclass(frozen=True)
+# plain classes, not dataclasses: these are internal records, and a dataclass costs ~0.5 ms of
+# import time each (the console script imports this module on every start)
 class Table:
     """The numeric rows of a text file, laid out as its format keeps them: ``groups`` holds
     one C-contiguous (N, k) float64 array per column group of the layout for its ``n_cols``
@@ -39,28 +39,26 @@ class Table:
     first column is a timestamp it is ``stamps_ns`` (N,) int64, exact. ``header`` is the first
     comment or header line."""
 
-    path: str
-    n_rows: int
-    n_cols: int
-    groups: tuple[np.ndarray, ...]
-    stamps_ns: np.ndarray | None
-    header: str
-    delimiter: str | None
+    __slots__ = ("path", "n_rows", "n_cols", "groups", "stamps_ns", "header", "delimiter")
+
+    def __init__(self, path: str, n_rows: int, n_cols: int, groups: tuple[np.ndarray, ...],
+                 stamps_ns: np.ndarray | None, header: str, delimiter: str | None):
+        self.path, self.n_rows, self.n_cols, self.groups = path, n_rows, n_cols, groups
+        self.stamps_ns, self.header, self.delimiter = stamps_ns, header, delimiter
 
     def line_of(self, row: int) -> int:
         """1-based line number in the file of data row ``row``."""
         return _data_line_numbers(self.path)[row]
 
 
-@dataclass(frozen=True)
 class _Parsed:
     """What the numpy and loadtxt readers give: every column, (N, C) float64."""
 
-    path: str
-    values: np.ndarray
-    stamps_ns: np.ndarray | None
-    header: str
-    delimiter: str | None
+    __slots__ = ("path", "values", "stamps_ns", "header", "delimiter")
+
+    def __init__(self, path: str, values: np.ndarray, stamps_ns: np.ndarray | None, header: str,
+                 delimiter: str | None):
+        self.path, self.values, self.stamps_ns, self.header, self.delimiter = path, values, stamps_ns, header, delimiter
 
 
 def read_bytes(path: str, head_only: bool = False) -> bytes:
@@ -223,8 +221,7 @@ def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS
     return ns
 
 
-@dataclass(frozen=True)
-class Head:
+class Head(NamedTuple):
     """The start of a text file: its first comment or column-name line, the first data line,
     and how many raw lines precede the data when a column-name line must be skipped."""
 
