@@ -61,7 +61,7 @@ def main() -> int:
     print(f"machine: {C.machine()}", file=sys.stderr)
     rows, raw, notes = [], [], []
 
-    def case(name, s_cmd, e_cmd, target, n_gt, n_est):
+    def case(name, s_cmd, e_cmd, target, n_gt, n_est, limit_s=None):
         load = C.wait_quiet(args.wait_quiet) if args.wait_quiet else C.load_1min()
         print(f"{name}: slameval...", file=sys.stderr, flush=True)
         s = C.run_best(s_cmd, args.repeats)
@@ -76,6 +76,8 @@ def main() -> int:
         verdict = "" if target is None or ratio is None else ("ok" if ratio >= target else "MISSED")
         evo_txt = "timeout" if e is not None and e["timeout"] else ("-" if e is None else C.fmt_s(e_time))
         goal = "-" if target is None else f">= {target:g}x"
+        if limit_s is not None:  # an absolute target (no evo counterpart)
+            goal, verdict = f"< {limit_s:g} s", ("ok" if s["time"] < limit_s else "MISSED")
         rows.append(C.result_row(name, n_gt, n_est, s, e, e_time, evo_txt, goal, verdict, s_rmse, e_rmse, load))
         raw.append(
             {
@@ -112,7 +114,8 @@ def main() -> int:
             e_cmd = None
             if args.evo_analogue:
                 e_cmd = [evo["evo_rpe"], "kitti", gt, est, "-d", "100", "-u", "m", "--all_pairs"]
-            case("kitti segments, 100k frames", [C.slameval_bin(), "kitti", gt, est], e_cmd, None, 100_000, 100_000)
+            case("kitti segments, 100k frames", [C.slameval_bin(), "kitti", gt, est], e_cmd, None, 100_000, 100_000,
+                 limit_s=1.0)
             if e_cmd:
                 notes.append(
                     "evo on the kitti row: `evo_rpe --all_pairs -d 100 -u m`, one segment "
@@ -122,7 +125,7 @@ def main() -> int:
             notes.append("`slameval kitti` is not there yet: skipped")
         if C.has_subcommand("rel"):
             gt, est, n_gt, n_est = C.tum_pair(100_000)
-            case("rel (rpg), 100k poses", [C.slameval_bin(), "rel", gt, est], None, None, n_gt, n_est)
+            case("rel (rpg), 100k poses", [C.slameval_bin(), "rel", gt, est], None, None, n_gt, n_est, limit_s=1.0)
         else:
             notes.append("`slameval rel` is not there yet: skipped")
     print(f"machine: {C.machine()}\n")
