@@ -200,6 +200,8 @@ def test_import_is_lazy_and_api_names_stay_functions():
         "from slameval.ape import ApeResult; import slameval.align, slameval\n"
         "assert slameval.ape.__module__ == 'slameval.ape' and callable(slameval.ape)\n"
         "assert slameval.align.__name__ == 'align' and callable(slameval.align)\n"
+        "assert slameval.rpe.rpe.__name__ == 'rpe' and slameval.formats.read_trajectory is slameval.read_trajectory\n"
+        "assert not hasattr(slameval, 'no_such_name') and not hasattr(slameval, '__wrapped__')\n"
         "from slameval import *\n"
         "assert set(dir(slameval)) >= set(slameval.__all__)\n"
         "print(Trajectory.__name__, read_trajectory.__name__)\n"
