@@ -248,19 +248,6 @@ def test_commas_spaces_tabs_crlf_comments_blank_lines(tmp_path):
     )
 
 
-def test_a_lone_cr_ends_a_line_in_every_reader(tmp_path):
-    # universal newlines, as Python's text files: old Mac line ends, or mixed ones
-    text = "1 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\r3 0 0 0 0 0 0 1\r\n4 0 0 0 0 0 0 1\n"
-    fast = _check(tmp_path, text, name="cr.txt", fast_expected=False, arrow_expected=True)
-    assert fast.stamps_ns.tolist() == [1_000_000_000, 2_000_000_000, 3_000_000_000, 4_000_000_000]
-    _check(tmp_path, text.replace("\n", "\r", 1), name="cr_first.txt", fast_expected=False)
-    path = tmp_path / "bad_cr.txt"
-    path.write_bytes(b"1 0 0 0 0 0 0 1\r2 0 0 0 x 0 0 1\n")
-    with pytest.raises(SlamevalError, match=r"bad_cr.txt:2:"):
-        tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
-    assert _arrow(path) is None
-
-
 def test_euroc_integer_ns_and_position_only(tmp_path):
     rng = np.random.default_rng(3)
     ns = 1403636579758555392 + np.cumsum(rng.integers(1, 10**7, 300))

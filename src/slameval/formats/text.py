@@ -170,8 +170,6 @@ def _read_table_loadtxt(
     path: str, columns: tuple[int, ...], stamp_column: bool, what: str, ns_digits: int = NS_DIGITS
 ) -> _Parsed:
     data = read_bytes(path)
-    if b"\r" in data:  # universal newlines, as Python's text files: a lone CR ends a line too
-        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     head = scan_head(data)
     if head.first_data is None:
         raise SlamevalError(f"no data rows (empty or comments only): not a {what} file", path)

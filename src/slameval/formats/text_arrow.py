@@ -85,6 +85,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     try:
         done = 0
         for lo, hi, piece in _parsed_ahead(parse, _pieces(mapped, start, size)):
+            # checked once Arrow's threads have brought the pages in: a plain memchr then
             if not _plain(mapped, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                 return None
             del piece
@@ -104,10 +105,15 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
 
 def _plain(mapped: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
     """Nothing in bytes ``lo:hi`` that pyarrow would read where the numpy reader declines or
-    fails: a byte-order mark (pyarrow drops it at the start of every buffer), hexadecimal
-    integers (pyarrow's int64 takes ``0x..``). A lone CR ends a line in every reader."""
+    fails: a byte-order mark (pyarrow drops it at the start of every buffer), a carriage
+    return that is not part of a CRLF (pyarrow ends a line there), hexadecimal integers
+    (pyarrow's int64 takes ``0x..``)."""
     if mapped[lo : lo + len(_BOM)] == _BOM:
         return False
+    if mapped.find(b"\r", lo, hi) >= 0:
+        text = mapped[lo:hi]
+        if text.count(b"\r") != text.count(b"\r\n"):
+            return False
     return not (integer_ns and (mapped.find(b"x", lo, hi) >= 0 or mapped.find(b"X", lo, hi) >= 0))
 
 
