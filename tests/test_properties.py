@@ -240,6 +240,24 @@ def test_median_equals_numpy(values):
     assert median(np.array(values)) == float(np.median(np.array(values)))
 
 
+def test_rmse_is_evos_formula_whatever_the_blas_threads():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from slameval.stats import error_stats\n"
+            "e = np.random.default_rng(3).random(600_000)\n"
+            "s = error_stats(e); assert s.rmse == float(np.sqrt(np.mean(np.power(e, 2)))), s.rmse\n"
+            "print(s.rmse.hex(), s.sse.hex())")
+    out = set()
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        out.add(r.stdout)
+    assert len(out) == 1
+
+
 def test_all_pairs_by_angle_match_the_direct_rule():
     from slameval.pairs import angle_pairs
     from slameval.rotations import quat_angle, quat_conjugate

@@ -55,7 +55,9 @@ def error_stats(errors: np.ndarray) -> ErrorStats:
     e = np.asarray(errors, dtype=np.float64)
     if e.size == 0:
         raise ValueError("no error values")
-    sse = float(np.dot(e, e))
+    # numpy's pairwise sum, not BLAS's dot: its rounding would depend on the thread count, and
+    # sqrt(sum(e^2) / n) is then evo's rmse, sqrt(mean(e^2)), to the last bit
+    sse = float(np.add.reduce(e * e))
     return ErrorStats(
         rmse=float(np.sqrt(sse / e.size)),
         mean=float(np.mean(e)),
