@@ -7,16 +7,19 @@ bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nano
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
 None: the numpy reader in :mod:`.text` then reads the file and names the bad line.
 
-The file is read in pieces of ``PIECE_BYTES`` (cut at line ends), each parsed by one call on
-every core and copied at once into the column groups the format keeps, then freed: memory
-holds the output and one piece, never a whole Arrow table beside it.
+The file is read in pieces of ``PIECE_BYTES`` (cut at line ends) into two reused buffers; each
+piece is parsed by one call on every core, the next one on a helper thread while this one is
+copied into the column groups the format keeps, then freed: memory holds the output and two
+pieces, never a whole Arrow table beside it.
 """
 
 from __future__ import annotations
 
+import itertools
 import mmap
 import os
 import threading
+import time
 
 import numpy as np
 
@@ -74,95 +77,169 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
     try:
         with open(path, "rb") as f:
-            mapped = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
-    except (OSError, ValueError):
-        return None
-    # parsed straight from the page cache: no fresh buffers to fill (the file's pages are
-    # shared), and each piece's pages leave this process once read
-    def parse(lo: int, hi: int):
-        return pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(mapped)[lo:hi])), **options)
+            source = _Mapped(f, start, size) if _settled(f) else _Read(f, start, size)
+            try:
+                pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
 
-    try:
-        done = 0
-        for lo, hi, piece in _parsed_ahead(parse, _pieces(mapped, start, size)):
-            # checked once Arrow's threads have brought the pages in: a plain memchr then
-            if not _plain(mapped, lo, hi, integer_ns) or not out.take(piece, integer_ns):
-                return None
-            del piece
-            done = _release(mapped, done, hi)
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError):
+                def parse():  # checked here: the next parse may reuse the buffer
+                    got = next(pieces, None)
+                    if got is None:
+                        return None
+                    buf, lo, hi = got
+                    table = pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
+                    plain = _plain(buf, lo, hi, integer_ns)
+                    source.done(lo, hi)
+                    return plain, table
+
+                for plain, piece in _ahead(parse):  # ... and parsed while the one before is copied out
+                    if not plain or not out.take(piece, integer_ns):
+                        return None
+                    del piece
+            finally:
+                source.close()
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError, _LongLine):
         return None
-    finally:
-        try:
-            mapped.close()
-        except BufferError:  # Arrow's threads still hold a piece: unmapped once they let go
-            pass
     if out.rows == 0:
         return None
     groups, stamps = out.result()
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
 
 
-def _plain(mapped: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
-    """Nothing in bytes ``lo:hi`` that pyarrow would read where the numpy reader declines or
-    fails: a byte-order mark (pyarrow drops it at the start of every buffer), a carriage
-    return that is not part of a CRLF (pyarrow ends a line there), hexadecimal integers
-    (pyarrow's int64 takes ``0x..``)."""
-    if mapped[lo : lo + len(_BOM)] == _BOM:
+def _plain(buf, lo: int, hi: int, integer_ns: bool) -> bool:
+    """Nothing in the piece ``buf[lo:hi]`` that pyarrow would read where the numpy reader
+    declines or fails: a byte-order mark (pyarrow drops it at the start of every buffer), a
+    carriage return that is not part of a CRLF (pyarrow ends a line there), hexadecimal
+    integers (pyarrow's int64 takes ``0x..``)."""
+    if buf[lo : lo + len(_BOM)] == _BOM:
         return False
-    if mapped.find(b"\r", lo, hi) >= 0:
-        text = mapped[lo:hi]
+    if buf.find(b"\r", lo, hi) >= 0:
+        text = buf[lo:hi]
         if text.count(b"\r") != text.count(b"\r\n"):
             return False
-    return not (integer_ns and (mapped.find(b"x", lo, hi) >= 0 or mapped.find(b"X", lo, hi) >= 0))
+    return not (integer_ns and (buf.find(b"x", lo, hi) >= 0 or buf.find(b"X", lo, hi) >= 0))
 
 
-def _release(mapped: mmap.mmap, done: int, end: int) -> int:
-    """Drop the mapped pages of bytes ``done:end`` from this process's memory (they stay in
-    the page cache), so its peak holds one piece of the file, not all of it. Returns the new
-    ``done``, page-aligned."""
-    end -= end % mmap.PAGESIZE
-    if end > done and hasattr(mapped, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
-        mapped.madvise(mmap.MADV_DONTNEED, done, end - done)
-        return end
-    return done
+# A file is mapped only when it has not changed for this long: a file shortened while it is
+# mapped kills the process (SIGBUS) when its lost pages are touched, so one that may still be
+# being written (a running estimator's output) is read instead, which is ~20 ms slower at 80 MB.
+SETTLED_S = 10.0
 
 
-def _parsed_ahead(parse, ranges):
-    """(lo, hi, parse(lo, hi)) for each byte range in order; the next range is parsed on a
-    helper thread while the caller copies this one out, so Arrow's threads are not idle then
-    (~10 ms at 80 MB). Closing the generator early waits for that thread."""
-    ahead = _Ahead(parse, next(ranges, None))
+def _settled(f) -> bool:
+    return time.time() - os.fstat(f.fileno()).st_mtime > SETTLED_S
+
+
+class _LongLine(Exception):
+    """A line longer than a piece: the numpy reader judges such a file."""
+
+
+class _Mapped:
+    """The file from ``start`` mapped, in pieces of about PIECE_BYTES that end at line ends:
+    ``pieces`` gives (map, lo, hi). Parsing straight from the page cache fills no buffer;
+    ``done`` drops a parsed piece's pages from this process (they stay in the page cache)."""
+
+    def __init__(self, f, start: int, size: int):
+        self.map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        self.pieces = self._pieces(start, size)
+        self._dropped = 0
+
+    def _pieces(self, lo: int, size: int):
+        while lo < size:
+            cut = self.map.find(b"\n", min(lo + PIECE_BYTES, size) - 1)
+            hi = size if cut < 0 else cut + 1
+            yield self.map, lo, hi
+            lo = hi
+
+    def done(self, lo: int, hi: int) -> None:
+        end = hi - hi % mmap.PAGESIZE
+        if end > self._dropped and hasattr(self.map, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
+            self.map.madvise(mmap.MADV_DONTNEED, self._dropped, end - self._dropped)
+            self._dropped = end
+
+    def close(self) -> None:
+        try:
+            self.map.close()
+        except BufferError:  # Arrow's threads still hold a piece: unmapped once they let go
+            pass
+
+
+class _Read:
+    """The file from ``start`` read (``readinto``) in pieces of about PIECE_BYTES that end at
+    line ends: ``pieces`` gives (buffer, 0, n). Two buffers are filled in turn, so a piece's
+    buffer is written again two pieces later, once Arrow's table of it (which holds copies) is
+    gone. A file shortened while it is read just ends sooner."""
+
+    def __init__(self, f, start: int, size: int):
+        f.seek(start)
+        cap = min(PIECE_BYTES, size - start) + (1 << 16)
+        self.pieces = self._pieces(f, cap, [_buffer(cap), _buffer(cap)])
+
+    @staticmethod
+    def _pieces(f, cap: int, bufs: list):
+        carry = b""
+        for k in itertools.count():
+            buf = bufs[k % 2]
+            buf[: len(carry)] = carry
+            n = len(carry)
+            with memoryview(buf) as view:
+                while n < cap and (got := f.readinto(view[n:])):
+                    n += got
+            if n < cap:  # the end of the file
+                if n:
+                    yield buf, 0, n
+                return
+            cut = buf.rfind(b"\n", 0, n) + 1
+            if cut == 0:
+                raise _LongLine
+            carry = buf[cut:n]
+            yield buf, 0, cut
+
+    def done(self, lo: int, hi: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _buffer(size: int) -> mmap.mmap:
+    """Anonymous memory: untouched pages cost nothing, and it searches like bytes (memchr)."""
+    buf = mmap.mmap(-1, size)
+    if hasattr(buf, "madvise") and hasattr(mmap, "MADV_HUGEPAGE"):
+        buf.madvise(mmap.MADV_HUGEPAGE)  # 2 MB pages: 512 times fewer first-touch faults
+    return buf
+
+
+def _ahead(job):
+    """The results of ``job()`` called again and again until it gives None, each call made on a
+    helper thread while the caller works on the result before: reading, parsing and copying
+    overlap (they release the GIL), so Arrow's threads are never idle waiting for the rest.
+    Closing the generator early waits for that thread."""
+    ahead = _Ahead(job)
     try:
-        while ahead.range is not None:
-            table = ahead.result()
-            current, ahead = ahead, _Ahead(parse, next(ranges, None))
-            yield (*current.range, table)
-            del table
+        while (got := ahead.result()) is not None:
+            ahead = _Ahead(job)
+            yield got
+            del got
     finally:
         ahead.wait()
 
 
 class _Ahead:
-    """``parse(lo, hi)`` of one byte range on a helper thread; ``range`` None: nothing."""
+    """One ``job()`` on a helper thread."""
 
-    def __init__(self, parse, byte_range: tuple[int, int] | None):
-        self.range = byte_range
+    def __init__(self, job):
         self._out: list = []
-        self._thread = None
-        if byte_range is not None:
-            self._thread = threading.Thread(target=self._run, args=(parse, *byte_range), daemon=True)
-            self._thread.start()
+        self._thread = threading.Thread(target=self._run, args=(job,), daemon=True)
+        self._thread.start()
 
-    def _run(self, parse, lo: int, hi: int) -> None:
+    def _run(self, job) -> None:
         try:
-            self._out.append((True, parse(lo, hi)))
+            self._out.append((True, job()))
         except BaseException as e:  # handed to the caller's thread by result()
             self._out.append((False, e))
 
     def wait(self) -> None:
-        if self._thread is not None:
-            self._thread.join()
+        self._thread.join()
 
     def result(self):
         self.wait()
@@ -170,16 +247,6 @@ class _Ahead:
         if not ok:
             raise value
         return value
-
-
-def _pieces(mapped: mmap.mmap, start: int, size: int):
-    """(lo, hi) byte ranges of about PIECE_BYTES from ``start``, each ending at a line end."""
-    lo = start
-    while lo < size:
-        cut = mapped.find(b"\n", min(lo + PIECE_BYTES, size) - 1)
-        hi = size if cut < 0 else cut + 1
-        yield lo, hi
-        lo = hi
 
 
 class _Output:
