@@ -227,3 +227,10 @@ def test_lazy_exports_are_the_public_names():
     import slameval
 
     assert sorted(slameval.__all__) == sorted([*slameval._EXPORTS, "SlamevalError", "SlamevalWarning"])
+
+
+def test_overall_help_before_a_command_lists_every_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["-h", "ape"])
+    out = capsys.readouterr().out
+    assert all(f"    {name}" in out for name in ("ape", "rpe", "kitti", "bench", "history"))

@@ -52,8 +52,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def _command_of(argv: list[str]) -> str | None:
-    """The subcommand named in ``argv`` (its first word that is not an option)."""
+    """The subcommand named in ``argv`` (its first word that is not an option); None when the
+    overall help is asked for before it (``slameval -h ape`` lists every command)."""
     for word in argv:
+        if word in ("-h", "--help"):
+            return None
         if not word.startswith("-"):
             return word if word in COMMANDS else None
     return None
