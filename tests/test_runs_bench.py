@@ -175,7 +175,10 @@ def test_tables_in_every_format(tmp_path, synth):
     assert f(res.summary("bad", "seqB", "ape").pooled["max"]) in pooled
 
 
-def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys):
+def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys, monkeypatch):
+    from slameval.cli import bench as bench_cli
+
+    original = bench_cli._run
     cfg = synth_config(synth)
     good = res_rmse(synth, "good")
     bad = res_rmse(synth, "bad")
@@ -198,9 +201,11 @@ def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys):
     # passing gates: exit 0; aggregate gate over trials. bench, a long command, turns the
     # garbage collector back on (the console script starts with it off)
     gc.disable()
+    seen = []
+    monkeypatch.setattr(bench_cli, "_run", lambda args: seen.append(gc.isenabled()) or original(args))
     try:
         rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 1.0001}"])
-        assert gc.isenabled()
+        assert seen == [True] and not gc.isenabled(), "on during the runs, as it was afterwards"
     finally:
         gc.enable()
     assert rc == 0 and "all 2 checks passed" in capsys.readouterr().out

@@ -76,6 +76,7 @@ def _check_writable(path: str, what: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..progress import is_quiet, set_quiet
 
+    collecting = gc.isenabled()
     gc.enable()  # many runs, in this process or its workers: the console script turned it off
 
     before = is_quiet()
@@ -85,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         return _run(args)
     finally:
         set_quiet(before)
+        if not collecting:
+            gc.disable()
 
 
 def _run(args: argparse.Namespace) -> int:
