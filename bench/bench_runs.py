@@ -41,6 +41,8 @@ N_REF, N_EST, REF_HZ, EST_HZ = 20960, 2893, 210.0, 29.0
 
 
 def slameval_bin() -> str:
+    """The slameval of the running venv, not bench/out/venv (_common.slameval_bin): Dask, which
+    this benchmark needs, is a test extra that a plain install lacks."""
     cand = os.path.join(os.path.dirname(sys.executable), "slameval")
     return cand if os.path.exists(cand) else "slameval"
 

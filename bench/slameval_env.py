@@ -27,7 +27,9 @@ def venv_path() -> str:
 
 
 def _bin(venv: str, name: str) -> str:
-    return os.path.join(venv, "Scripts" if os.name == "nt" else "bin", name)
+    if os.name == "nt":
+        return os.path.join(venv, "Scripts", name + ".exe")
+    return os.path.join(venv, "bin", name)
 
 
 def ensure(venv: str | None = None, quiet: bool = False) -> str:
