@@ -173,16 +173,34 @@ def run_rusage(cmd: list[str], timeout: float | None = None) -> dict:
 
 def run_best(cmd: list[str], repeats: int = 3, timeout: float | None = None) -> dict:
     """Best (smallest) wall time of ``repeats`` runs and the largest peak RSS among them."""
-    runs = []
-    for _ in range(max(1, repeats)):
+    return run_side_by_side({"cmd": (cmd, repeats)}, timeout)["cmd"]
+
+
+def run_side_by_side(commands: dict[str, tuple[list[str], int]], timeout: float | None = None) -> dict:
+    """{key: (cmd, repeats)} -> {key: best run}: the runs of the commands interleaved (each
+    command's runs spread evenly over the whole time), so that a slow spell of a shared
+    machine weighs on every command alike; per command the smallest wall time and the largest
+    peak RSS. A command that times out is run no more."""
+    slots = sorted((i / repeats, key) for key, (_, repeats) in commands.items() for i in range(max(1, repeats)))
+    runs: dict[str, list] = {key: [] for key in commands}
+    stopped: dict[str, dict] = {}
+    for _, key in slots:
+        if key in stopped:
+            continue
+        cmd = commands[key][0]
         r = run_rusage(cmd, timeout)
         if r["timeout"]:
-            return dict(r, times=[])
+            stopped[key] = dict(r, times=[])
+            continue
         if r["rc"] != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({r['rc']}): {r['err'].strip()[-500:]}")
-        runs.append(r)
-    best = min(runs, key=lambda r: r["time"])
-    return dict(best, times=[r["time"] for r in runs], rss_mb=max(r["rss_mb"] for r in runs))
+        runs[key].append(r)
+    out = dict(stopped)
+    for key, rs in runs.items():
+        if key not in stopped:
+            best = min(rs, key=lambda r: r["time"])
+            out[key] = dict(best, times=[r["time"] for r in rs], rss_mb=max(r["rss_mb"] for r in rs))
+    return out
 
 
 # ------------------------------------------------------------------------------------ numbers

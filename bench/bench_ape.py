@@ -67,13 +67,17 @@ def main() -> int:
         load = C.wait_quiet(args.wait_quiet) if args.wait_quiet else C.load_1min()
         s_cmd = [C.slameval_bin(), "ape", gt, est] + s_args
         e_cmd = [evo["evo_ape"], "tum", gt, est] + e_args
-        print(f"{name}: slameval...", file=sys.stderr, flush=True)
-        s = C.run_best(s_cmd, args.repeats)
-        s_rmse = C.rmse_of(C.slameval_json(s_cmd))
         e = None
-        if not (n >= 1_000_000 and args.no_evo_1m):
-            print(f"{name}: evo...", file=sys.stderr, flush=True)
-            e = C.run_best(e_cmd, 1 if n >= 1_000_000 else args.evo_repeats, args.evo_timeout)
+        if n >= 1_000_000 and args.no_evo_1m:
+            print(f"{name}: slameval...", file=sys.stderr, flush=True)
+            s = C.run_best(s_cmd, args.repeats)
+        else:
+            print(f"{name}: slameval and evo, runs interleaved...", file=sys.stderr, flush=True)
+            both = C.run_side_by_side(
+                {"s": (s_cmd, args.repeats), "e": (e_cmd, 1 if n >= 1_000_000 else args.evo_repeats)}, args.evo_timeout
+            )
+            s, e = both["s"], both["e"]
+        s_rmse = C.rmse_of(C.slameval_json(s_cmd))
         e_time = None if e is None else e["time"]
         e_rmse = None if e is None or e["timeout"] else C.evo_stat(e["out"])
         parsed_mb = (n_gt + n_est) * C.BYTES_PER_POSE / 1e6

@@ -63,13 +63,15 @@ def main() -> int:
 
     def case(name, s_cmd, e_cmd, target, n_gt, n_est, limit_s=None):
         load = C.wait_quiet(args.wait_quiet) if args.wait_quiet else C.load_1min()
-        print(f"{name}: slameval...", file=sys.stderr, flush=True)
-        s = C.run_best(s_cmd, args.repeats)
-        s_rmse = C.rmse_of(C.slameval_json(s_cmd))
         e = None
-        if e_cmd is not None:
-            print(f"{name}: evo...", file=sys.stderr, flush=True)
-            e = C.run_best(e_cmd, args.evo_repeats, args.evo_timeout)
+        if e_cmd is None:
+            print(f"{name}: slameval...", file=sys.stderr, flush=True)
+            s = C.run_best(s_cmd, args.repeats)
+        else:
+            print(f"{name}: slameval and evo, runs interleaved...", file=sys.stderr, flush=True)
+            both = C.run_side_by_side({"s": (s_cmd, args.repeats), "e": (e_cmd, args.evo_repeats)}, args.evo_timeout)
+            s, e = both["s"], both["e"]
+        s_rmse = C.rmse_of(C.slameval_json(s_cmd))
         e_time = None if e is None or e["timeout"] else e["time"]
         e_rmse = None if e_time is None else C.evo_stat(e["out"])
         ratio = None if e_time is None else e_time / s["time"]
