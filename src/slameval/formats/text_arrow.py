@@ -7,10 +7,11 @@ bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nano
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
 None: the numpy reader in :mod:`.text` then reads the file and names the bad line.
 
-The file is read in pieces of ``PIECE_BYTES`` (cut at line ends) into two reused buffers; each
-piece is parsed by one call on every core, the next one on a helper thread while this one is
-copied into the column groups the format keeps, then freed: memory holds the output and two
-pieces, never a whole Arrow table beside it.
+The file is mapped (or, when it may still be being written, read into three reused buffers)
+in pieces of ``PIECE_BYTES`` cut at line ends; each piece is parsed by one call on every core,
+the next one on a helper thread while this one is checked and copied into the column groups
+the format keeps, then freed: memory holds the output and two parsed pieces, never a whole
+Arrow table beside it.
 """
 
 from __future__ import annotations
@@ -81,20 +82,19 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
             try:
                 pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
 
-                def parse():  # checked here: the next parse may reuse the buffer
+                def parse():
                     got = next(pieces, None)
                     if got is None:
                         return None
                     buf, lo, hi = got
-                    table = pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
-                    plain = _plain(buf, lo, hi, integer_ns)
-                    source.done(lo, hi)
-                    return plain, table
+                    return buf, lo, hi, pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
 
-                for plain, piece in _ahead(parse):  # ... and parsed while the one before is copied out
-                    if not plain or not out.take(piece, integer_ns):
+                # ... and parsed while the one before is checked and copied out
+                for buf, lo, hi, piece in _ahead(parse):
+                    if not _plain(buf, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                         return None
                     del piece
+                    source.done(lo, hi)
             finally:
                 source.close()
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError, _LongLine):
@@ -165,20 +165,21 @@ class _Mapped:
 
 class _Read:
     """The file from ``start`` read (``readinto``) in pieces of about PIECE_BYTES that end at
-    line ends: ``pieces`` gives (buffer, 0, n). Two buffers are filled in turn, so a piece's
-    buffer is written again two pieces later, once Arrow's table of it (which holds copies) is
-    gone. A file shortened while it is read just ends sooner."""
+    line ends: ``pieces`` gives (buffer, 0, n). Three buffers are filled in turn: while piece
+    k is checked and copied out, k + 1 is parsed and k + 2 read, so a piece's buffer is written
+    again only once its table (which holds copies) is gone. A file shortened while it is read
+    just ends sooner."""
 
     def __init__(self, f, start: int, size: int):
         f.seek(start)
         cap = min(PIECE_BYTES, size - start) + (1 << 16)
-        self.pieces = self._pieces(f, cap, [_buffer(cap), _buffer(cap)])
+        self.pieces = self._pieces(f, cap, [_buffer(cap) for _ in range(3)])
 
     @staticmethod
     def _pieces(f, cap: int, bufs: list):
         carry = b""
         for k in itertools.count():
-            buf = bufs[k % 2]
+            buf = bufs[k % len(bufs)]
             buf[: len(carry)] = carry
             n = len(carry)
             with memoryview(buf) as view:
