@@ -465,3 +465,31 @@ def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch, settled):
     with pytest.raises(SlamevalError, match=":101:"):
         tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
 
+
+
+@pytest.mark.parametrize("settled", [True, False], ids=["mapped", "read"])
+def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monkeypatch, settled):
+    import gc
+    import threading
+    import weakref
+
+    import slameval.formats.text_arrow as ta
+
+    monkeypatch.setattr(ta, "PIECE_BYTES", 20_000)
+    monkeypatch.setattr(ta, "SETTLED_S", -1e9 if settled else 1e9)
+    outputs = []
+    real_output = ta._Output
+    monkeypatch.setattr(ta, "_Output", lambda *a: outputs.append(o := real_output(*a)) or o)
+    rows = [f"{1800000000 + i} 1 2 3 4 5 6 7" for i in range(20000)]
+    rows[15000] = "1800015000 1 2 3 4 5 6 x"  # Arrow raises on a helper thread, late in the file
+    path = tmp_path / "late_bad.txt"
+    path.write_text("\n".join(rows) + "\n")
+    before = threading.active_count()
+    gc.disable()  # so that nothing is freed but by reference counting, as in the command line
+    try:
+        assert _arrow(path) is None
+        alive = weakref.ref(outputs.pop())
+        assert alive() is None, "the reader's state outlived the call (a reference cycle)"
+        assert threading.active_count() == before
+    finally:
+        gc.enable()

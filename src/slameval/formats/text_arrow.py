@@ -79,23 +79,25 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     try:
         with open(path, "rb") as f:
             source = _Mapped(f, start, size) if _settled(f) else _Read(f, start, size)
+            pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
+
+            def parse():
+                got = next(pieces, None)
+                if got is None:
+                    return None
+                buf, lo, hi = got
+                return buf, lo, hi, pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
+
+            parsed = _ahead(parse)  # ... and parsed while the one before is checked and copied out
             try:
-                pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
-
-                def parse():
-                    got = next(pieces, None)
-                    if got is None:
-                        return None
-                    buf, lo, hi = got
-                    return buf, lo, hi, pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
-
-                # ... and parsed while the one before is checked and copied out
-                for buf, lo, hi, piece in _ahead(parse):
+                for buf, lo, hi, piece in parsed:
                     if not _plain(buf, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                         return None
                     del piece
                     source.done(lo, hi)
             finally:
+                parsed.close()  # waits for the parse (which may be inside next(pieces)) ...
+                pieces.close()  # ... then for the read it started, before the file closes
                 source.close()
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError, _LongLine):
         return None
@@ -245,9 +247,12 @@ class _Ahead:
     def result(self):
         self.wait()
         ok, value = self._out.pop()
-        if not ok:
+        if ok:
+            return value
+        try:
             raise value
-        return value
+        finally:
+            value = None  # no cycle through the traceback keeping the reader's state alive
 
 
 class _Output:
