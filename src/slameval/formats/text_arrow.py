@@ -99,7 +99,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
                 parsed.close()  # waits for the parse (which may be inside next(pieces)) ...
                 pieces.close()  # ... then for the read it started, before the file closes
                 source.close()
-    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, OSError, ValueError, _LongLine):
+    except (pa.ArrowException, OSError, ValueError, _LongLine):  # every Arrow error: numpy judges
         return None
     if out.rows == 0:
         return None
