@@ -49,7 +49,7 @@ def checked_trajectory(
         norm2 = np.einsum("ij,ij->i", quats_xyzw, quats_xyzw)
         low, high = np.sqrt(norm2.min()), np.sqrt(norm2.max())
         if low < 1e-6 or max(high - 1.0, 1.0 - low) > 1e-15:
-            quats_xyzw = _normalised(quats_xyzw, path, line_of)
+            quats_xyzw = _normalised(quats_xyzw, np.sqrt(norm2), path, line_of)
     # strictly increasing stamps (the usual case) need nothing more
     if stamps_ns is not None and stamps_ns.size > 1 and (step := np.diff(stamps_ns)).min() <= 0:
         if (step < 0).any():
@@ -78,10 +78,10 @@ def checked_trajectory(
     return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
 
 
-def _normalised(quats_xyzw: np.ndarray, path: str, line_of: Callable[[int], int]) -> np.ndarray:
-    """Unit quaternions; an error for a norm below 1e-6, a warning for one off by more than
-    QUAT_NORM_TOL. Rows already unit to 1e-15 keep their bits, so write -> read round-trips."""
-    norm = np.sqrt(np.einsum("ij,ij->i", quats_xyzw, quats_xyzw))
+def _normalised(quats_xyzw: np.ndarray, norm: np.ndarray, path: str, line_of: Callable[[int], int]) -> np.ndarray:
+    """Unit quaternions from ``quats_xyzw`` and their norms; an error for a norm below 1e-6, a
+    warning for one off by more than QUAT_NORM_TOL. Rows already unit to 1e-15 keep their bits,
+    so write -> read round-trips."""
     if norm.min() < 1e-6:
         raise SlamevalError("quaternion has zero norm: not a rotation", path, line_of(int(np.argmin(norm))))
     dev = np.abs(norm - 1.0)
