@@ -194,13 +194,14 @@ def test_demo_writes_and_evaluates(tmp_path, capsys):
 
 def test_import_is_lazy_and_api_names_stay_functions():
     # the command line settles its process (OpenBLAS threads) before numpy is imported; the
-    # submodules named like API functions do not replace them when imported first
+    # the API functions stay functions when their modules are imported first
     code = (
         "import sys, slameval.cli; assert 'numpy' not in sys.modules, 'numpy imported'\n"
-        "from slameval.ape import ApeResult; import slameval.align, slameval\n"
-        "assert slameval.ape.__module__ == 'slameval.ape' and callable(slameval.ape)\n"
+        "from slameval.metrics.absolute import ApeResult; import slameval.core.alignment, slameval\n"
+        "assert slameval.ape.__module__ == 'slameval.metrics.absolute' and callable(slameval.ape)\n"
         "assert slameval.align.__name__ == 'align' and callable(slameval.align)\n"
-        "assert slameval.rpe.rpe.__name__ == 'rpe' and slameval.formats.read_trajectory is slameval.read_trajectory\n"
+        "assert slameval.rpe.__name__ == 'rpe' and slameval.metrics.relative.rpe is slameval.rpe\n"
+        "assert slameval.formats.read_trajectory is slameval.read_trajectory\n"
         "assert not hasattr(slameval, 'no_such_name') and not hasattr(slameval, '__wrapped__')\n"
         "from slameval import *\n"
         "assert set(dir(slameval)) >= set(slameval.__all__)\n"

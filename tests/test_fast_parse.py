@@ -14,9 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slameval import SlamevalError
+from slameval.core.timestamps import parse_seconds_ns
 from slameval.formats import text as tx
 from slameval.formats.text_arrow import read_table_arrow
-from slameval.timestamps import parse_seconds_ns
 
 
 def _whole(columns, stamps):

@@ -11,9 +11,9 @@ import pytest
 
 from slameval import SlamevalError, SyncOptions, Trajectory, ape, read_trajectory
 from slameval.cli import main
+from slameval.core.rotations import quat_to_matrix, yaw_quat
 from slameval.formats.transform import parse_transform, read_transform, transform_trajectory
-from slameval.inspect import inspect_trajectory
-from slameval.rotations import quat_to_matrix, yaw_quat
+from slameval.metrics.inspection import inspect_trajectory
 
 
 def run_cli(argv, capsys):

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from slameval import SyncOptions, ape, read_trajectory
-from slameval.kitti_odometry import kitti_odometry
-from slameval.rel import rel
-from slameval.rpe import rpe
+from slameval.metrics.kitti import kitti_odometry
+from slameval.metrics.relative import rpe
+from slameval.metrics.subtrajectory import rel
 
 STATS = ("rmse", "mean", "median", "std", "min", "max")
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from slameval import ape
-from slameval.errors import SlamevalError
-from slameval.rpe import rpe
+from slameval.core.errors import SlamevalError
+from slameval.metrics.relative import rpe
 from slameval.synthetic import make_pair
 
 mpl = pytest.importorskip("matplotlib")
@@ -22,10 +22,11 @@ mpl = pytest.importorskip("matplotlib")
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from slameval import plot, progress  # noqa: E402
 from slameval.formats import read_trajectory  # noqa: E402
+from slameval.output import figures as plot  # noqa: E402
+from slameval.output import progress  # noqa: E402
 
-pytestmark = pytest.mark.filterwarnings("ignore::slameval.errors.SlamevalWarning")  # fr2's repeated stamp
+pytestmark = pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
 
 
 def png_size(path) -> tuple[int, int]:
@@ -194,7 +195,7 @@ def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
 
 
 def test_kitti_figure_on_real_data(tmp_path, real):
-    from slameval.kitti_odometry import kitti_odometry
+    from slameval.metrics.kitti import kitti_odometry
 
     gt = read_trajectory(real("KITTI_00_gt.txt"))
     est = read_trajectory(real("KITTI_00_ORB.txt"))
@@ -218,7 +219,7 @@ def test_kitti_figure_on_real_data(tmp_path, real):
 
 
 def test_rel_figure_on_real_data(tmp_path, real):
-    from slameval.rel import rel
+    from slameval.metrics.subtrajectory import rel
 
     ref = read_trajectory(real("fr2_desk_groundtruth.txt"))
     est = read_trajectory(real("fr2_desk_ORB.txt"))

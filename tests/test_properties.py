@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slameval import SlamevalError, SyncOptions, Trajectory, ape
-from slameval.align import align
-from slameval.associate import associate_nearest, associate_one_to_one, synchronize
-from slameval.pairs import chain, pairs_by_delta
-from slameval.rotations import (
+from slameval.core.alignment import align
+from slameval.core.associate import associate_nearest, associate_one_to_one, synchronize
+from slameval.core.pairs import chain, pairs_by_delta
+from slameval.core.rotations import (
     matrix_to_quat,
     quat_angle,
     quat_conjugate,
@@ -235,7 +235,7 @@ def test_alignment_needs_enough_distinct_poses():
 
 @given(st.lists(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False), min_size=1, max_size=60))
 def test_median_equals_numpy(values):
-    from slameval.stats import median
+    from slameval.core.stats import median
 
     assert median(np.array(values)) == float(np.median(np.array(values)))
 
@@ -245,7 +245,7 @@ def test_rmse_is_evos_formula_whatever_the_blas_threads():
     import subprocess
     import sys
 
-    code = ("import numpy as np; from slameval.stats import error_stats\n"
+    code = ("import numpy as np; from slameval.core.stats import error_stats\n"
             "e = np.random.default_rng(3).random(600_000)\n"
             "s = error_stats(e); assert s.rmse == float(np.sqrt(np.mean(np.power(e, 2)))), s.rmse\n"
             "print(s.rmse.hex(), s.sse.hex())")
@@ -259,8 +259,8 @@ def test_rmse_is_evos_formula_whatever_the_blas_threads():
 
 
 def test_all_pairs_by_angle_match_the_direct_rule():
-    from slameval.pairs import angle_pairs
-    from slameval.rotations import quat_angle, quat_conjugate
+    from slameval.core.pairs import angle_pairs
+    from slameval.core.rotations import quat_angle, quat_conjugate
 
     rng = np.random.default_rng(7)
     q = _rand_quat(rng, 300)
@@ -275,8 +275,8 @@ def test_all_pairs_by_angle_match_the_direct_rule():
 def test_quaternion_and_matrix_paths_give_the_same_errors(seed):
     """ape rot and rpe trans/rot on quaternions equal the same errors composed on matrices
     (the path taken when a trajectory keeps stored matrices), angles near 0 and pi included."""
-    from slameval.ape import pose_errors
-    from slameval.rpe import pair_errors
+    from slameval.metrics.absolute import pose_errors
+    from slameval.metrics.relative import pair_errors
 
     rng = np.random.default_rng(seed)
     n = 200

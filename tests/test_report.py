@@ -21,13 +21,13 @@ import numpy as np
 import pytest
 
 from slameval import ape
-from slameval.associate import SyncOptions
+from slameval.core.associate import SyncOptions
+from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import read_trajectory
-from slameval.report import render_report, write_report
+from slameval.output.report import render_report, write_report
 from slameval.synthetic import make_pair
-from slameval.timestamps import ns_to_seconds_text
 
-pytestmark = pytest.mark.filterwarnings("ignore::slameval.errors.SlamevalWarning")  # fr2's repeated stamp
+pytestmark = pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
 
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]

@@ -17,12 +17,12 @@ import pytest
 
 from slameval import SyncOptions, ape, read_trajectory
 from slameval.cli import main
+from slameval.core.stats import error_stats
 from slameval.formats import write_trajectory
-from slameval.kitti_odometry import kitti_odometry
-from slameval.rel import rel
-from slameval.rpe import rpe
+from slameval.metrics.kitti import kitti_odometry
+from slameval.metrics.relative import rpe
+from slameval.metrics.subtrajectory import rel
 from slameval.runs import load_config, run_bench
-from slameval.stats import error_stats
 from slameval.synthetic import make_pair
 
 

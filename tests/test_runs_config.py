@@ -9,7 +9,7 @@ import textwrap
 import pytest
 
 from slameval.cli import main
-from slameval.errors import SlamevalError
+from slameval.core.errors import SlamevalError
 from slameval.runs import ConfigErrors, load_config, parse_gate
 from slameval.runs.gates import evaluate_gates
 
@@ -237,7 +237,7 @@ def test_rpg_tree_bench_numbers(tmp_path, real, capsys):
         os.symlink(os.path.join(src, name), d / name)
     (d / "eval_cfg.yaml").write_text("align_type: posyaw\nalign_num_frames: -1\n")
     from slameval import SyncOptions, ape, read_trajectory
-    from slameval.rel import rel
+    from slameval.metrics.subtrajectory import rel
     from slameval.runs import run_bench
 
     res = run_bench(load_config(None, rpg_tree=str(tmp_path)), jobs=1, progress=False)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from slameval import SyncOptions, ape
-from slameval.rotations import quat_to_matrix
+from slameval.core.rotations import quat_to_matrix
 from slameval.synthetic import make_pair
 
 

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slameval import SlamevalError, Trajectory, read_trajectory, write_trajectory
+from slameval.core.timestamps import ns_to_seconds_text, parse_seconds_ns
 from slameval.formats import detect_format
-from slameval.timestamps import ns_to_seconds_text, parse_seconds_ns
 
 
 @pytest.mark.parametrize(

@@ -11,42 +11,47 @@ a typed result with the statistics, the alignment and the association used.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING
 
-from .errors import SlamevalError, SlamevalWarning
+from slameval.core.errors import SlamevalError, SlamevalWarning
 
 __version__ = "0.1.0"
 
 # The public API by the module that defines it, imported on first use: ``import slameval``
 # does not import numpy, so the command line can settle its process first (cli.entry).
 _EXPORTS = {
-    "Alignment": "align", "align": "align",
-    "ApeResult": "ape", "ape": "ape",
-    "SyncInfo": "associate", "SyncOptions": "associate", "associate_nearest": "associate",
-    "associate_one_to_one": "associate", "synchronize": "associate",
+    "Alignment": "core.alignment", "align": "core.alignment",
+    "ApeResult": "metrics.absolute", "ape": "metrics.absolute",
+    "RpeResult": "metrics.relative", "rpe": "metrics.relative",
+    "KittiResult": "metrics.kitti", "kitti_odometry": "metrics.kitti", "kitti_odometry_pooled": "metrics.kitti",
+    "RelResult": "metrics.subtrajectory", "rel": "metrics.subtrajectory",
+    "SyncInfo": "core.associate", "SyncOptions": "core.associate", "associate_nearest": "core.associate",
+    "associate_one_to_one": "core.associate", "synchronize": "core.associate",
     "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
-    "ErrorStats": "stats", "error_stats": "stats",
-    "Trajectory": "trajectory",
+    "ErrorStats": "core.stats", "error_stats": "core.stats",
+    "Trajectory": "core.trajectory",
 }
 __all__ = [
-    "Alignment", "ApeResult", "ErrorStats", "SlamevalError", "SlamevalWarning", "SyncInfo",
-    "SyncOptions", "Trajectory", "align", "ape", "associate_nearest", "associate_one_to_one",
-    "detect_format", "error_stats", "read_trajectory", "synchronize", "write_trajectory",
+    "Alignment", "ApeResult", "ErrorStats", "KittiResult", "RelResult", "RpeResult", "SlamevalError",
+    "SlamevalWarning", "SyncInfo", "SyncOptions", "Trajectory", "align", "ape", "associate_nearest",
+    "associate_one_to_one", "detect_format", "error_stats", "kitti_odometry", "kitti_odometry_pooled",
+    "read_trajectory", "rel", "rpe", "synchronize", "write_trajectory",
 ]
 
 if TYPE_CHECKING:
-    from .align import Alignment, align
-    from .ape import ApeResult, ape
-    from .associate import SyncInfo, SyncOptions, associate_nearest, associate_one_to_one, synchronize
-    from .formats import detect_format, read_trajectory, write_trajectory
-    from .stats import ErrorStats, error_stats
-    from .trajectory import Trajectory
+    from slameval.core.alignment import Alignment, align
+    from slameval.core.associate import SyncInfo, SyncOptions, associate_nearest, associate_one_to_one, synchronize
+    from slameval.core.stats import ErrorStats, error_stats
+    from slameval.core.trajectory import Trajectory
+    from slameval.formats import detect_format, read_trajectory, write_trajectory
+    from slameval.metrics.absolute import ApeResult, ape
+    from slameval.metrics.kitti import KittiResult, kitti_odometry, kitti_odometry_pooled
+    from slameval.metrics.relative import RpeResult, rpe
+    from slameval.metrics.subtrajectory import RelResult, rel
 
 
 def __getattr__(name: str):
-    """A public name, imported from its module on first use; or a submodule (``slameval.rpe``),
+    """A public name, imported from its module on first use; or a submodule (``slameval.formats``),
     imported on first use as well."""
     module = _EXPORTS.get(name)
     if module is not None:
@@ -65,15 +70,3 @@ def __getattr__(name: str):
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS))
 
-
-class _Package(types.ModuleType):
-    """``slameval.ape`` and ``slameval.align`` stay the functions when their modules (of the
-    same names) are imported: the import system's binding of the submodule is not kept."""
-
-    def __setattr__(self, name: str, value) -> None:
-        if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name:
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotations import quat_multiply, quat_normalize, quat_rotate
-from .trajectory import Trajectory
+from slameval.core.rotations import quat_multiply, quat_normalize, quat_rotate
+from slameval.core.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import sys
 import warnings
 from typing import NoReturn
 
-from ..errors import SlamevalError, SlamevalWarning
+from slameval.core.errors import SlamevalError, SlamevalWarning
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -39,7 +39,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser of ``command`` alone (its module is the only one imported), so a command
     starts without building or importing the rest; None: every command (the overall help,
     an unknown command)."""
-    from .. import __version__
+    from slameval import __version__
 
     parser = _Parser(prog="slameval", description="Trajectory accuracy: ATE, RPE, KITTI, relative errors.")
     parser.add_argument("--version", action="version", version=f"slameval {__version__}")
@@ -102,8 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Warnings are held back and printed to stderr when the command
     succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-    from ..formats.text import keep_freed_memory
-    from ..progress import is_quiet, set_quiet
+    from slameval.formats.text import keep_freed_memory
+    from slameval.output.progress import is_quiet, set_quiet
 
     keep_freed_memory()
 

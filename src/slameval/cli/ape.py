@@ -6,10 +6,10 @@ import argparse
 
 import numpy as np
 
-from ..ape import RELATION_TITLES, ApeResult, ape
-from ..formats.write import atomic_write
-from ..timestamps import ns_to_seconds_text
-from . import common
+from slameval.cli import common
+from slameval.core.timestamps import ns_to_seconds_text
+from slameval.formats.write import atomic_write
+from slameval.metrics.absolute import RELATION_TITLES, ApeResult, ape
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ import gc
 import os
 import sys
 
-from ..errors import SlamevalError
+from slameval.core.errors import SlamevalError
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -58,7 +58,7 @@ def parse_labels(items: list[str]) -> dict:
 
 
 def output_format(path: str) -> str:
-    from ..runs.tables import EXTENSIONS
+    from slameval.runs.tables import EXTENSIONS
 
     ext = os.path.splitext(path)[1].lower()
     if ext not in EXTENSIONS:
@@ -74,7 +74,7 @@ def _check_writable(path: str, what: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..progress import is_quiet, set_quiet
+    from slameval.output.progress import is_quiet, set_quiet
 
     collecting = gc.isenabled()
     gc.enable()  # many runs, in this process or its workers: the console script turned it off
@@ -91,9 +91,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..runs import load_config, run_bench
-    from ..runs.gates import failed_table, junit_xml
-    from ..runs.tables import render
+    from slameval.runs import load_config, run_bench
+    from slameval.runs.gates import failed_table, junit_xml
+    from slameval.runs.tables import render
 
     if args.jobs is not None and args.jobs < 1:
         raise SlamevalError(f"--jobs must be at least 1, got {args.jobs}")
@@ -108,7 +108,7 @@ def _run(args: argparse.Namespace) -> int:
         _check_writable(args.db, "--db")
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if)  # validates all, before any work
     if args.stat:
-        from ..runs.metrics import STAT_KEYS, known_value, value_names
+        from slameval.runs.metrics import STAT_KEYS, known_value, value_names
 
         if not any(known_value(m, args.stat) for m in config.metrics) and args.stat not in STAT_KEYS:
             raise SlamevalError(f"--stat {args.stat}: no metric of this benchmark has that value; "
@@ -123,7 +123,7 @@ def _run(args: argparse.Namespace) -> int:
                 if w not in seen:
                     seen.add(w)
                     print(f"slameval: warning: {w}", file=sys.stderr)
-    from ..formats.write import atomic_write
+    from slameval.formats.write import atomic_write
 
     for path, fmt in formats:
         atomic_write(path, render(results, fmt, args.stat, args.cell, args.digits))
@@ -131,15 +131,15 @@ def _run(args: argparse.Namespace) -> int:
         atomic_write(args.junit, junit_xml(results.checks, results.runs, seconds=results.seconds))
     pngs = None
     if args.plot or args.report:
-        from ..runs.figures import figure_pngs
+        from slameval.runs.figures import figure_pngs
 
         pngs = figure_pngs(results, args.stat)
     if args.plot:
-        from ..runs.figures import write_plots
+        from slameval.runs.figures import write_plots
 
         write_plots(results, args.plot, args.stat, pngs)
     if args.report:
-        from ..runs.figures import write_bench_report
+        from slameval.runs.figures import write_bench_report
 
         write_bench_report(results, args.report, stat=args.stat, cell=args.cell, digits=args.digits,
                            argv=sys.argv[1:], pngs=pngs)

@@ -6,10 +6,10 @@ import argparse
 import os
 import sys
 
-from ..associate import SyncOptions
-from ..errors import SlamevalError
-from ..formats import FORMATS, read_trajectory
-from ..trajectory import Trajectory
+from slameval.core.associate import SyncOptions
+from slameval.core.errors import SlamevalError
+from slameval.core.trajectory import Trajectory
+from slameval.formats import FORMATS, read_trajectory
 
 
 def add_per_estimate_arguments(p: argparse.ArgumentParser, relation: bool = True, align: str = "none") -> None:
@@ -17,7 +17,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, relation: bool = True
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
     if relation:
-        from ..ape import RELATIONS
+        from slameval.metrics.absolute import RELATIONS
 
         p.add_argument("--relation", choices=RELATIONS, default="trans",
                        help="trans (m, default), rot (deg) or full (unitless)")
@@ -72,7 +72,7 @@ def add_sync_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_align_options(p: argparse.ArgumentParser, default: str = "none") -> None:
-    from ..align import ALIGN_METHODS
+    from slameval.core.alignment import ALIGN_METHODS
 
     g = p.add_argument_group("alignment")
     g.add_argument("--align", choices=ALIGN_METHODS, default=default,
@@ -104,7 +104,7 @@ def sync_options(args: argparse.Namespace) -> SyncOptions:
 def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, dict]:
     """Read the input ``path`` as the ``role`` 'ref' or 'est' with that role's options;
     returns the trajectory and its description for the output."""
-    from ..formats import detect_format
+    from slameval.formats import detect_format
 
     fmt = getattr(args, f"{role}_format") or detect_format(path)
     topic = getattr(args, f"{role}_topic", None)
@@ -128,7 +128,7 @@ def check_outputs(args: argparse.Namespace) -> None:
         if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
             raise SlamevalError(f"--{option.replace('_', '-')}: cannot write: the folder does not exist", path)
     if getattr(args, "plot", None):
-        from ..plot import figure_format  # light: matplotlib is imported only to draw
+        from slameval.output.figures import figure_format  # light: matplotlib is imported only to draw
 
         figure_format(args.plot)
 
@@ -136,7 +136,7 @@ def check_outputs(args: argparse.Namespace) -> None:
 def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
     """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
     estimate, then --save-errors, --plot / --report, and --json or the text table."""
-    from ..progress import iterate
+    from slameval.output.progress import iterate
 
     check_outputs(args)
     ref, ref_info = load(args.ref, "ref", args)
@@ -162,17 +162,17 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict
     """--plot and --report for a metric command's results [(result, est_info), ...];
     ``json_obj`` is what --json prints, shown in the report."""
     if getattr(args, "plot", None):
-        from ..plot import plot_results  # lazy: matplotlib only when a figure is asked for
+        from slameval.output.figures import plot_results  # lazy: matplotlib only when a figure is asked for
 
         plot_results(results, args.plot, mode=args.plot_mode, x_axis=args.plot_x)
     if getattr(args, "report", None):
-        from ..report import write_report
+        from slameval.output.report import write_report
 
         write_report(results, args.report, ref_info=ref_info, argv=sys.argv[1:], json_obj=json_obj)
 
 
 def emit_json(obj: dict) -> None:
-    from ..stats import to_json_text
+    from slameval.core.stats import to_json_text
 
     sys.stdout.write(to_json_text(obj))  # built whole first: a failure prints nothing half-done
 
@@ -195,7 +195,7 @@ def errors_path(base: str, index: int, count: int, name: str) -> str:
     if count == 1:
         return base
     stem, ext = os.path.splitext(base)
-    from ..formats.write import safe_filename
+    from slameval.formats.write import safe_filename
 
     safe = safe_filename(os.path.splitext(os.path.basename(name))[0])
     return f"{stem}_{index + 1}_{safe}{ext or '.csv'}"

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from ..errors import SlamevalError
+from slameval.core.errors import SlamevalError
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -31,7 +31,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..runs.compare import compare, load_runs, render
+    from slameval.runs.compare import compare, load_runs, render
 
     if args.rel_tol < 0 or args.abs_tol < 0:
         raise SlamevalError("--rel-tol and --abs-tol must be >= 0")

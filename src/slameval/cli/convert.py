@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..errors import SlamevalError, warn
-from ..formats import detect_format, read_trajectory, write_trajectory
-from ..formats.transform import read_transform, transform_trajectory
-from ..formats.write import atomic_write
-from ..timestamps import ns_to_seconds_text
-from . import common
+from slameval.cli import common
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.timestamps import ns_to_seconds_text
+from slameval.formats import detect_format, read_trajectory, write_trajectory
+from slameval.formats.transform import read_transform, transform_trajectory
+from slameval.formats.write import atomic_write
 
 OUT_FORMATS = ("tum", "kitti", "euroc")
 

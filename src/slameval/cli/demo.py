@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..ape import ape
-from ..associate import SyncOptions
-from ..errors import SlamevalError
-from ..formats import write_trajectory
-from ..synthetic import make_pair
-from . import ape as ape_cli
+from slameval.cli import ape as ape_cli
+from slameval.core.associate import SyncOptions
+from slameval.core.errors import SlamevalError
+from slameval.formats import write_trajectory
+from slameval.metrics.absolute import ape
+from slameval.synthetic import make_pair
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     results = [(res, {"path": est_path, "format": "tum", "n": len(est)})]
     print(ape_cli.render(results, ref_info))
     if args.report:
-        from ..report import write_report
+        from slameval.output.report import write_report
 
         # the report records the equivalent ape command, which reproduces its numbers
         write_report(results, args.report, ref_info=ref_info,

@@ -9,7 +9,7 @@ import json
 import sys
 import time
 
-from ..errors import SlamevalError
+from slameval.core.errors import SlamevalError
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -37,7 +37,7 @@ def _labels(d: dict) -> str:
 
 
 def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
-    from ..runs.tables import markdown_grid
+    from slameval.runs.tables import markdown_grid
 
     if fmt == "json":
         json.dump(objs, sys.stdout, indent=1, allow_nan=False)
@@ -51,10 +51,10 @@ def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..formats.write import atomic_write
-    from ..runs.history import History
-    from ..runs.tables import fmt
-    from .bench import parse_labels
+    from slameval.cli.bench import parse_labels
+    from slameval.formats.write import atomic_write
+    from slameval.runs.history import History
+    from slameval.runs.tables import fmt
 
     labels = parse_labels(args.label)
     with History(args.db, create=False) as h:
@@ -78,11 +78,11 @@ def run(args: argparse.Namespace) -> int:
                      fmt(p["max"], args.digits)])
     _emit(rows, points, args.format)
     if args.plot:
-        from ..runs.figures import write_trend_plot
+        from slameval.runs.figures import write_trend_plot
 
         write_trend_plot(points, args.metric, args.plot)
     if args.report:
-        from ..runs.figures import trend_report_html
+        from slameval.runs.figures import trend_report_html
 
         atomic_write(args.report, trend_report_html(points, args.metric, rows))
     return 0

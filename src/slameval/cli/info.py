@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import SlamevalError
-from ..formats import BAG_FORMATS, detect_format, read_trajectory
-from ..inspect import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
-from ..timestamps import ns_to_seconds_text
-from ..trajectory import Trajectory
-from . import common
+from slameval.cli import common
+from slameval.core.errors import SlamevalError
+from slameval.core.timestamps import ns_to_seconds_text
+from slameval.core.trajectory import Trajectory
+from slameval.formats import BAG_FORMATS, detect_format, read_trajectory
+from slameval.metrics.inspection import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
 
 FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "ROS 1 bag", "bag2": "ROS 2 bag",
                 "mcap": "MCAP"}
@@ -64,7 +64,7 @@ def describe(path: str, args: argparse.Namespace) -> dict:
         traj = read_raw(path, fmt, args.times)
         out["trajectories"] = [{"info": _inspect(traj, args).to_dict()}]
         return out
-    from ..formats.bag import list_topics, read_bag_columns, read_tf_tree
+    from slameval.formats.bag import list_topics, read_bag_columns, read_tf_tree
 
     topics = list_topics(path, fmt)
     out["topics"] = [t.to_dict() for t in topics]

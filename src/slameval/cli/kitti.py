@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..errors import SlamevalError
-from ..formats.write import atomic_write
-from ..kitti_odometry import KITTI_LENGTHS, KITTI_STEP, KittiResult, kitti_odometry_pooled
-from . import common
+from slameval.cli import common
+from slameval.core.errors import SlamevalError
+from slameval.formats.write import atomic_write
+from slameval.metrics.kitti import KITTI_LENGTHS, KITTI_STEP, KittiResult, kitti_odometry_pooled
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from ..formats.write import atomic_write
-from ..rel import ERROR_KINDS, ERROR_UNITS, RelResult, rel
-from . import common
-from .ape import describe_alignment
+from slameval.cli import common
+from slameval.cli.ape import describe_alignment
+from slameval.formats.write import atomic_write
+from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelResult, rel
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from ..ape import RELATION_TITLES
-from ..formats.write import atomic_write
-from ..pairs import DELTA_UNITS
-from ..rpe import RpeResult, rpe
-from ..timestamps import ns_to_seconds_text
-from . import common
-from .ape import describe_alignment
+from slameval.cli import common
+from slameval.cli.ape import describe_alignment
+from slameval.core.pairs import DELTA_UNITS
+from slameval.core.timestamps import ns_to_seconds_text
+from slameval.formats.write import atomic_write
+from slameval.metrics.absolute import RELATION_TITLES
+from slameval.metrics.relative import RpeResult, rpe
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

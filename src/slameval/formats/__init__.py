@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import os
 
-from ..errors import SlamevalError, warn
-from ..trajectory import Trajectory
-from .euroc import read_euroc, write_euroc
-from .kitti import read_kitti, write_kitti
-from .text import read_bytes, scan_head
-from .tum import read_tum, write_tum
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.trajectory import Trajectory
+from slameval.formats.euroc import read_euroc, write_euroc
+from slameval.formats.kitti import read_kitti, write_kitti
+from slameval.formats.text import read_bytes, scan_head
+from slameval.formats.tum import read_tum, write_tum
 
 TEXT_FORMATS = ("tum", "kitti", "euroc")
 BAG_FORMATS = ("bag", "bag2", "mcap")
@@ -91,7 +91,7 @@ def read_trajectory(
     fmt = fmt or detect_format(path)
     name = os.path.basename(path.rstrip("/")) if name is None else name
     if fmt in BAG_FORMATS:
-        from .bag import read_bag  # lazy: the bag readers are an optional extra
+        from slameval.formats.bag import read_bag  # lazy: the bag readers are an optional extra
 
         return read_bag(path, fmt, topic, frames=frames, use_record_time=use_record_time,
                         name=name, drop_duplicates=drop_duplicates)

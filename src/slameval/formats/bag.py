@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..trajectory import Trajectory
-from .checks import checked_trajectory
-from .tf import TfTree, build_tree, frame_name
+from slameval.core.errors import SlamevalError
+from slameval.core.trajectory import Trajectory
+from slameval.formats.checks import checked_trajectory
+from slameval.formats.tf import TfTree, build_tree, frame_name
 
 INSTALL_HINT = "pip install 'slameval[bag]'  (or: pip install rosbags)"
 

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..trajectory import Trajectory
-from .checks import checked_trajectory
-from .text import read_table
-from .write import atomic_write, format_rows
+from slameval.core.trajectory import Trajectory
+from slameval.formats.checks import checked_trajectory
+from slameval.formats.text import read_table
+from slameval.formats.write import atomic_write, format_rows
 
 EUROC_COLUMNS = (8, 11, 14, 17)
 # positions 1-3, the quaternion stored w first (4-7) kept as x y z w; the other columns checked only

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..rotations import matrix_to_quat, orthonormalize
-from ..trajectory import Trajectory
-from .checks import checked_trajectory
-from .text import read_table
-from .write import atomic_write, format_rows
+from slameval.core.errors import SlamevalError
+from slameval.core.rotations import matrix_to_quat, orthonormalize
+from slameval.core.trajectory import Trajectory
+from slameval.formats.checks import checked_trajectory
+from slameval.formats.text import read_table
+from slameval.formats.write import atomic_write, format_rows
 
 ROTATION_TOL = 1e-2
 

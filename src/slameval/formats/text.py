@@ -16,8 +16,8 @@ from typing import NamedTuple, NoReturn
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..timestamps import parse_seconds_ns
+from slameval.core.errors import SlamevalError
+from slameval.core.timestamps import parse_seconds_ns
 
 # integer stamps with this many digits or more are nanoseconds (1e12 ns is 16 min; 1e12 s is
 # 31,700 years), shorter ones seconds; EuRoC files pass 1: their integer stamps are always ns
@@ -145,7 +145,7 @@ def read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_di
     give bit-identical numbers.
     """
     if _size(path) >= ARROW_MIN_BYTES:
-        from .text_arrow import read_table_arrow
+        from slameval.formats.text_arrow import read_table_arrow
 
         table = read_table_arrow(path, layouts, stamp_column, ns_digits)
         if table is not None:

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from .text import Layouts, Table, _data_start, _looks_binary, _read_start, _split, scan_head
+from slameval.formats.text import Layouts, Table, _data_start, _looks_binary, _read_start, _split, scan_head
 
 PIECE_BYTES = 16 << 20
 _BOM = b"\xef\xbb\xbf"

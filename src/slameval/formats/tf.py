@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SlamevalError, warn
-from ..rotations import interpolate_poses, quat_conjugate, quat_multiply, quat_normalize, quat_rotate
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.rotations import interpolate_poses, quat_conjugate, quat_multiply, quat_normalize, quat_rotate
 
 
 def frame_name(name: str) -> str:

@@ -25,9 +25,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..rotations import matrix_to_quat, orthonormalize, quat_conjugate, quat_multiply, quat_rotate, quat_to_matrix
-from ..trajectory import Trajectory
+from slameval.core.errors import SlamevalError
+from slameval.core.rotations import (
+    matrix_to_quat,
+    orthonormalize,
+    quat_conjugate,
+    quat_multiply,
+    quat_rotate,
+    quat_to_matrix,
+)
+from slameval.core.trajectory import Trajectory
 
 ROTATION_TOL = 1e-4
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")

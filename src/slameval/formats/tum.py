@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..trajectory import Trajectory
-from .checks import checked_trajectory
-from .text import read_table
-from .write import atomic_write, format_rows
+from slameval.core.trajectory import Trajectory
+from slameval.formats.checks import checked_trajectory
+from slameval.formats.text import read_table
+from slameval.formats.write import atomic_write, format_rows
 
 # stamp, then positions 1-3 and the quaternion 4-7 (x y z w); 4 columns: positions only
 TUM_LAYOUTS = {8: ((1, 2, 3), (4, 5, 6, 7)), 4: ((1, 2, 3),)}

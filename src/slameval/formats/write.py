@@ -7,8 +7,8 @@ import re
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..timestamps import ns_to_seconds_text
+from slameval.core.errors import SlamevalError
+from slameval.core.timestamps import ns_to_seconds_text
 
 
 def format_rows(

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import time
 
-from .config import BenchConfig, ConfigErrors, load_config
-from .gates import Gate, GateCheck, evaluate_gates, parse_gate
-from .metrics import MetricSpec
-from .results import BenchResults
-from .runner import Outcome, Summary, execute, summarize
+from slameval.runs.config import BenchConfig, ConfigErrors, load_config
+from slameval.runs.gates import Gate, GateCheck, evaluate_gates, parse_gate
+from slameval.runs.metrics import MetricSpec
+from slameval.runs.results import BenchResults
+from slameval.runs.runner import Outcome, Summary, execute, summarize
 
 
 def run_bench(
@@ -37,7 +37,7 @@ def run_bench(
     labels = {**config.labels, **(labels or {})}
     history = bench_id = None
     if db:
-        from .history import History
+        from slameval.runs.history import History
 
         history = History(db)
         bench_id = history.start_bench(title=config.title, config=config.path, argv=argv, labels=labels,

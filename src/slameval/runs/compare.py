@@ -6,8 +6,8 @@ import json
 import os
 from dataclasses import dataclass
 
-from ..errors import SlamevalError
-from .results import FORMAT_TAG
+from slameval.core.errors import SlamevalError
+from slameval.runs.results import FORMAT_TAG
 
 # the values compared by default for each metric kind (all: lower is better)
 DEFAULT_VALUES = {"ape": ("rmse", "rmse_pct"), "rpe": ("rmse",), "kitti": ("t_err_pct", "r_err_deg_per_100m"),
@@ -64,7 +64,7 @@ def load_runs(ref: str, db: str | None) -> tuple[str, list[dict]]:
             raise SlamevalError("not a slameval bench results file (write one with slameval bench -o FILE.json)", ref)
         return ref, data["runs"]
     if ref.startswith("@") or ref.lstrip("-").isdigit():
-        from .history import History
+        from slameval.runs.history import History
 
         path = db or "slameval.db"
         with History(path, create=False) as h:
@@ -118,13 +118,13 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
 
 
 def _natural(s: str):
-    from .config import natural_key
+    from slameval.runs.config import natural_key
 
     return natural_key(s)
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
-    from .tables import fmt, markdown_grid
+    from slameval.runs.tables import fmt, markdown_grid
 
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]
     for c in changes:

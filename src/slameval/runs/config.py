@@ -32,9 +32,9 @@ import os
 import re
 from dataclasses import dataclass, field, replace
 
-from ..errors import SlamevalError
-from .gates import Gate, parse_gate
-from .metrics import KINDS, NAME_RE, MetricSpec, available, check_option, option_schema
+from slameval.core.errors import SlamevalError
+from slameval.runs.gates import Gate, parse_gate
+from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec, available, check_option, option_schema
 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels")
 SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", "drop_duplicates")
@@ -407,7 +407,7 @@ def _check_keys(doc: Doc, kp: tuple, body: dict, known: tuple) -> None:
 
 
 def _format(doc: Doc, kp: tuple, value) -> str | None:
-    from ..formats import FORMATS
+    from slameval.formats import FORMATS
 
     if value is None:
         return None

@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from ..errors import SlamevalError
-from ..formats.write import atomic_write, safe_filename
-from .results import BenchResults
+from slameval.core.errors import SlamevalError
+from slameval.formats.write import atomic_write, safe_filename
+from slameval.runs.results import BenchResults
 
 DPI = 110
 
@@ -91,7 +91,7 @@ def results_label(results: BenchResults, sequence: str) -> str:
 
 
 def overview_figure(results: BenchResults, metric: str, stat: str | None = None):
-    from .tables import default_stat
+    from slameval.runs.tables import default_stat
 
     spec = next(m for m in results.metrics if m.name == metric)
     key = default_stat(spec, stat)
@@ -204,8 +204,8 @@ def page(title: str, body: str) -> str:
 
 def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
                       argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
-    from .. import __version__
-    from .tables import _grid, title_of
+    from slameval import __version__
+    from slameval.runs.tables import _grid, title_of
 
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)

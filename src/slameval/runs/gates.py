@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SlamevalError
-from .metrics import MetricSpec, known_value, value_names
+from slameval.core.errors import SlamevalError
+from slameval.runs.metrics import MetricSpec, known_value, value_names
 
 OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
 AGGS = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}
@@ -157,7 +157,7 @@ def failed_table(checks: list[GateCheck]) -> str:
     for c in bad:
         rows.append([c.gate.text, c.algorithm, c.sequence, c.trial, "-" if c.value is None else f"{c.value:.6g}",
                      c.message])
-    from .tables import markdown_grid
+    from slameval.runs.tables import markdown_grid
 
     return markdown_grid(rows)
 

@@ -27,7 +27,7 @@ import sqlite3
 import time
 from collections.abc import Iterable
 
-from ..errors import SlamevalError
+from slameval.core.errors import SlamevalError
 
 SCHEMA_VERSION = 1
 SCHEMA = """
@@ -137,7 +137,7 @@ class History:
 
     def start_bench(self, *, title: str = "", config: str | None = None, argv: list[str] | None = None,
                     labels: dict | None = None, n_runs: int | None = None) -> int:
-        from .. import __version__
+        from slameval import __version__
 
         with self.transaction():
             cur = self.db.execute(
@@ -156,7 +156,7 @@ class History:
     def record(self, bench_id: int, outcomes: Iterable) -> int:
         """Store a batch of runs (runner.Outcome or their dicts) of entry ``bench_id`` in one
         transaction; returns how many new result rows it added."""
-        from .. import __version__
+        from slameval import __version__
 
         added = 0
         now = time.time()

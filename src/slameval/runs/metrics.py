@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..rel import ERROR_KINDS as REL_KINDS
-from ..rel import ERROR_UNITS as REL_UNITS
+from slameval.metrics.subtrajectory import ERROR_KINDS as REL_KINDS
+from slameval.metrics.subtrajectory import ERROR_UNITS as REL_UNITS
 
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 KINDS = ("ape", "rpe", "kitti", "rel")
@@ -80,19 +80,19 @@ class MetricSpec:
 
 
 def _relations():
-    from ..ape import RELATIONS
+    from slameval.metrics.absolute import RELATIONS
 
     return RELATIONS
 
 
 def _align_methods():
-    from ..align import ALIGN_METHODS
+    from slameval.core.alignment import ALIGN_METHODS
 
     return ALIGN_METHODS
 
 
 def _delta_units():
-    from ..pairs import DELTA_UNITS
+    from slameval.core.pairs import DELTA_UNITS
 
     return DELTA_UNITS
 
@@ -156,8 +156,8 @@ def available(kind: str) -> bool:
     """Whether this slameval has the module that computes ``kind``."""
     import importlib.util
 
-    module = {"ape": "ape", "rpe": "rpe", "kitti": "kitti_odometry", "rel": "rel"}[kind]
-    return importlib.util.find_spec(f"slameval.{module}") is not None
+    module = {"ape": "absolute", "rpe": "relative", "kitti": "kitti", "rel": "subtrajectory"}[kind]
+    return importlib.util.find_spec(f"slameval.metrics.{module}") is not None
 
 
 def known_value(spec: MetricSpec, key: str) -> bool:
@@ -185,7 +185,7 @@ def value_names(spec: MetricSpec) -> list[str]:
 
 
 def _sync(options: dict):
-    from ..associate import SyncOptions
+    from slameval.core.associate import SyncOptions
 
     return SyncOptions(**options)
 
@@ -195,14 +195,14 @@ def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray]:
     o = spec.options
     s = _sync(sync)
     if spec.kind == "ape":
-        from ..ape import ape
+        from slameval.metrics.absolute import ape
 
         r = ape(ref, est, relation=o["relation"], align_method=o["align"], align_first=o["align_first"], sync=s)
         values = r.stats.to_dict()
         values.update(rmse_pct=r.rmse_pct, path_length=r.path_length, n_matched=r.sync.n_matched)
         return values, r.errors
     if spec.kind == "rpe":
-        from ..rpe import rpe
+        from slameval.metrics.relative import rpe
 
         r = rpe(ref, est, delta=o["delta"], delta_unit=o["delta_unit"], relation=o["relation"],
                 all_pairs=o["all_pairs"], rel_tol=o["delta_tol"], pairs_from_ref=o["pairs_from_ref"],
@@ -211,7 +211,7 @@ def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray]:
         values.update(n_matched=r.sync.n_matched)
         return values, r.errors
     if spec.kind == "kitti":
-        from ..kitti_odometry import kitti_odometry
+        from slameval.metrics.kitti import kitti_odometry
 
         kw = {} if o["lengths"] is None else {"lengths": tuple(o["lengths"])}
         r = kitti_odometry(ref, est, step=o["step"], sync=s, **kw)
@@ -222,8 +222,8 @@ def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray]:
                 values[f"{g.key:g}m.r_err_deg_per_100m"] = g.r_err_deg_per_100m
         return values, 100.0 * np.asarray(r.segments.t_err, dtype=np.float64)
     if spec.kind == "rel":
-        from ..rel import rel
-        from ..stats import error_stats
+        from slameval.core.stats import error_stats
+        from slameval.metrics.subtrajectory import rel
 
         r = rel(ref, est, lengths=o["lengths"], align_method=o["align"], align_first=o["align_first"], sync=s)
         values: dict = {"n_lengths": len(r.lengths)}

@@ -5,10 +5,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from ..stats import to_json_text
-from .gates import GateCheck
-from .metrics import MetricSpec
-from .runner import Outcome, Summary, summarize
+from slameval.core.stats import to_json_text
+from slameval.runs.gates import GateCheck
+from slameval.runs.metrics import MetricSpec
+from slameval.runs.runner import Outcome, Summary, summarize
 
 FORMAT_TAG = "slameval-bench-results"
 FORMAT_VERSION = 1
@@ -52,7 +52,7 @@ class BenchResults:
         return None
 
     def to_json(self) -> dict:
-        from .. import __version__
+        from slameval import __version__
 
         return {
             "format": FORMAT_TAG,

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SlamevalError
-from .config import BenchConfig, Task
-from .metrics import MetricSpec, evaluate
+from slameval.core.errors import SlamevalError
+from slameval.runs.config import BenchConfig, Task
+from slameval.runs.metrics import MetricSpec, evaluate
 
 
 @dataclass
@@ -78,7 +78,7 @@ _CACHE_SIZE = 16
 
 def _read(path: str, fmt: str | None, times: str | None, drop_duplicates: bool, cache: bool):
     """(trajectory, sha256, warnings) of an input; references are kept per worker."""
-    from ..formats import file_sha256, read_trajectory
+    from slameval.formats import file_sha256, read_trajectory
 
     st = os.stat(path)
     key = (path, fmt, times, drop_duplicates, st.st_mtime_ns, st.st_size)
@@ -276,7 +276,7 @@ def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None 
             progress: bool = True, scheduler_timeout: float = 15.0) -> list[Outcome]:
     """Every run of ``config``; ``on_outcomes`` sees each batch as it arrives (the history
     writes them there). Outcomes are returned in the config's task order."""
-    from ..progress import Progress
+    from slameval.output.progress import Progress
 
     jobs = jobs or os.cpu_count() or 1
     workers = jobs if scheduler is None else 8
@@ -334,7 +334,7 @@ def trial_stats(values: list[float]) -> dict:
 
 
 def summarize(outcomes: list[Outcome]) -> list[Summary]:
-    from ..stats import error_stats
+    from slameval.core.stats import error_stats
 
     groups: dict[tuple, list[Outcome]] = {}
     for o in outcomes:

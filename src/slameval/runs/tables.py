@@ -20,9 +20,9 @@ from __future__ import annotations
 import csv
 import io
 
-from .metrics import STAT_KEYS, MetricSpec
-from .results import BenchResults
-from .runner import Summary
+from slameval.runs.metrics import STAT_KEYS, MetricSpec
+from slameval.runs.results import BenchResults
+from slameval.runs.runner import Summary
 
 CELLS = ("rpg", "mean", "median", "min", "max", "std", "pooled")
 FORMATS = ("md", "csv", "latex", "json")
@@ -53,7 +53,7 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
 def default_stat(spec: MetricSpec, stat: str | None, cell: str = "rpg") -> str:
     """The value a table shows for ``spec``: ``stat`` when that metric has it, else its main
     one; for pooled cells a statistic of the pooled errors (rmse for ape/rpe, else mean)."""
-    from .metrics import known_value
+    from slameval.runs.metrics import known_value
 
     if cell == "pooled":
         if stat in STAT_KEYS:

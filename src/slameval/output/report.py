@@ -9,7 +9,7 @@ curves. Every number of ``--json`` is shown, each table cell carrying its JSON p
 value (``data-path``, ``data-value``).
 
 It needs nothing but a browser: the renderer is a small hand-written canvas script in
-``report_assets/`` inlined into the page, the data is embedded (typed arrays in base64,
+``assets/`` inlined into the page, the data is embedded (typed arrays in base64,
 decimated for display to at most :data:`TRAJECTORY_POINTS` / :data:`SERIES_POINTS` points per
 estimate, keeping each bucket's extremes; statistics and histograms come from every value), and
 a Content-Security-Policy (``default-src 'none'``, the script allowed by its hash) forbids any
@@ -31,8 +31,8 @@ from importlib import resources
 
 import numpy as np
 
-from .errors import SlamevalError
-from .plot import box_summary, common_t0, decimate_indices, histogram_edges, views_of, x_values
+from slameval.core.errors import SlamevalError
+from slameval.output.figures import box_summary, common_t0, decimate_indices, histogram_edges, views_of, x_values
 
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
@@ -50,7 +50,7 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 
     ``argv`` is the command line shown for reproduction; ``json_obj`` the command's ``--json``
     object when it is more than :func:`json_object` rebuilds (e.g. pooled KITTI sequences)."""
-    from .formats.write import atomic_write
+    from slameval.formats.write import atomic_write
 
     if not path:
         raise SlamevalError("--report needs a file name")
@@ -64,7 +64,7 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 def render_report(results: list, *, ref_info: dict | None = None, argv: list[str] | None = None,
                   title: str | None = None, quiet: bool = False, json_obj: dict | None = None) -> str:
     """The HTML text of the report (see :func:`write_report`)."""
-    from .progress import Progress
+    from slameval.output.progress import Progress
 
     figs = views_of(results)
     with Progress(3, "writing the report", not quiet) as bar:
@@ -219,7 +219,7 @@ def _groups(figs) -> list[dict]:
                         "ylabel": ylabel, "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
         return out
     if figs.metric == "rel":
-        from .plot import REL_ERRORS
+        from slameval.output.figures import REL_ERRORS
 
         lengths = sorted({float(x.length) for v in views for x in v.result.lengths})
         out = []
@@ -273,7 +273,7 @@ def _hashes(ref_info: dict | None, results: list, bar) -> dict[str, str | None]:
 
 def sha256_of(path: str) -> str | None:
     """sha256 of an input (a file, or a ROS 2 bag folder), or None when it cannot be read."""
-    from .formats import file_sha256
+    from slameval.formats import file_sha256
 
     try:
         return file_sha256(path) if os.path.exists(path) else None
@@ -363,7 +363,7 @@ def _script_json(obj) -> str:
 
 
 def _asset(name: str) -> str:
-    return resources.files("slameval").joinpath("report_assets", name).read_text(encoding="utf-8")
+    return resources.files("slameval.output").joinpath("assets", name).read_text(encoding="utf-8")
 
 
 def _csp_hash(text: str) -> str:
@@ -371,7 +371,7 @@ def _csp_hash(text: str) -> str:
 
 
 def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str:
-    from . import __version__
+    from slameval import __version__
 
     js = _asset("report.js")
     css = _asset("report.css")

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .associate import SyncInfo, SyncOptions, synchronize
-from .errors import SlamevalError
-from .trajectory import Trajectory
+from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.errors import SlamevalError
+from slameval.core.trajectory import Trajectory
 
 KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 KITTI_STEP = 10

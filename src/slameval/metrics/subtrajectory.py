@@ -17,13 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .align import Alignment, align
-from .associate import SyncInfo, SyncOptions, synchronize
-from .errors import SlamevalError
-from .pairs import nearest_pairs
-from .rpe import relative_motion_matrix
-from .stats import ErrorStats, error_stats
-from .trajectory import Trajectory
+from slameval.core.alignment import Alignment, align
+from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.errors import SlamevalError
+from slameval.core.pairs import nearest_pairs
+from slameval.core.stats import ErrorStats, error_stats
+from slameval.core.trajectory import Trajectory
+from slameval.metrics.relative import relative_motion_matrix
 
 DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
 MAX_LENGTH_DEVIATION = 0.2

@@ -11,9 +11,9 @@ on large inputs, whole commands side by side.
 - ``slameval rel GT EST`` on the 100k TUM pair (rpg_trajectory_evaluation's metric: timed alone)
 
 A subcommand that slameval does not have yet is skipped with a note. A markdown table goes to
-stdout and the raw numbers to bench/out/bench_rpe.json.
+stdout and the raw numbers to perf/out/bench_rpe.json.
 
-    python bench/bench_rpe.py [--quick] [--evo-analogue] [--evo-timeout 900] [--repeats 3]
+    python perf/bench_rpe.py [--quick] [--evo-analogue] [--evo-timeout 900] [--repeats 3]
 
 ``--quick`` leaves out kitti and rel.
 """

@@ -12,14 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .align import Alignment, align
-from .ape import RELATIONS, UNITS, rotation_error_matrix
-from .associate import SyncInfo, SyncOptions, synchronize
-from .errors import SlamevalError
-from .pairs import pairs_by_delta
-from .rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
-from .stats import ErrorStats, error_stats
-from .trajectory import Trajectory
+from slameval.core.alignment import Alignment, align
+from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.errors import SlamevalError
+from slameval.core.pairs import pairs_by_delta
+from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
+from slameval.core.stats import ErrorStats, error_stats
+from slameval.core.trajectory import Trajectory
+from slameval.metrics.absolute import RELATIONS, UNITS, rotation_error_matrix
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,7 @@ def rpe(
 
 
 def _extent(traj: Trajectory, unit: str) -> str:
-    from .pairs import accumulated
+    from slameval.core.pairs import accumulated
 
     if unit == "frames":
         return f"{len(traj)} frames"

@@ -29,7 +29,7 @@ def slameval_bin() -> str:
     """The ``slameval`` of a venv holding this checkout and its core dependencies only (see
     slameval_env.py), installed afresh on the first call."""
     if not _SLAMEVAL:
-        import slameval_env  # bench/ is on sys.path when run as a script
+        import slameval_env  # perf/ is on sys.path when run as a script
 
         _SLAMEVAL.append(slameval_env.ensure())
     return _SLAMEVAL[0]
@@ -77,7 +77,7 @@ def _write_if_missing(path: str, make) -> None:
 
 def tum_pair(n_est: int) -> tuple[str, str, int, int]:
     """(gt path, est path, gt poses, est poses) of ``make_pair(n_est)`` as TUM files: ground
-    truth at 100 Hz, estimate at 20 Hz (5 * n_est + 1 and n_est poses). Kept in bench/out/."""
+    truth at 100 Hz, estimate at 20 Hz (5 * n_est + 1 and n_est poses). Kept in perf/out/."""
     from slameval.formats import write_trajectory
     from slameval.synthetic import make_pair
 

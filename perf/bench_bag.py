@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reading a 1M-message pose topic from a ROS 2 bag: slameval against evo on the same files.
 
-Writes (once, kept under bench/out/bags/) two ROS 2 bags holding the same 1,000,000
+Writes (once, kept under perf/out/bags/) two ROS 2 bags holding the same 1,000,000
 geometry_msgs/PoseStamped messages on /pose (a 200 Hz random walk, 83 min): one with MCAP
 storage, one with sqlite3 storage. Then, for each bag, side by side in one run:
 
@@ -15,9 +15,9 @@ and checks the two TUM files agree: positions and quaternions to 1e-12, and how 
 stamps (float seconds, %.18e) are from the exact nanoseconds in the bag.
 
 evo is used from --evo-venv (default: $EVO_VENV, else /work/evo-venv when it exists, else
-bench/out/evo-venv), which is created from PyPI (``pip install evo==1.38.1``) when missing.
+perf/out/evo-venv), which is created from PyPI (``pip install evo==1.38.1``) when missing.
 
-    python bench/bench_bag.py [--messages 1000000] [--repeat 3] [--skip-evo] [--json FILE]
+    python perf/bench_bag.py [--messages 1000000] [--repeat 3] [--skip-evo] [--json FILE]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 
-import evo_env  # bench/ is on sys.path when run as a script
+import evo_env  # perf/ is on sys.path when run as a script
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(HERE, "out")

@@ -2,7 +2,7 @@
 """``slameval ape`` against ``evo_ape`` (evo 1.38.1), whole commands side by side.
 
 Synthetic pairs from ``slameval.synthetic.make_pair(n_est)`` (ground truth at 100 Hz, estimate
-at 20 Hz, so 5 * n_est + 1 ground-truth poses), written as TUM files into bench/out/ (kept
+at 20 Hz, so 5 * n_est + 1 ground-truth poses), written as TUM files into perf/out/ (kept
 between runs). Cases:
 
 - 2k, 100k and 1M estimate poses: ``slameval ape GT EST --align se3`` vs ``evo_ape tum GT EST -a``
@@ -11,9 +11,9 @@ between runs). Cases:
 Each command is timed as a subprocess (wall clock, best of a few runs) with its peak RSS; the
 peak is also given as a multiple of the parsed arrays (N * (8 + 24 + 32) bytes over both files).
 Both tools' RMSEs are compared (evo's printed 6 decimals). A markdown table goes to stdout and
-the raw numbers to bench/out/bench_ape.json.
+the raw numbers to perf/out/bench_ape.json.
 
-    python bench/bench_ape.py [--quick] [--no-evo-1m] [--evo-timeout 900] [--repeats 3]
+    python perf/bench_ape.py [--quick] [--no-evo-1m] [--evo-timeout 900] [--repeats 3]
 
 ``--quick`` leaves out the 1M case; ``--no-evo-1m`` runs slameval at 1M but not evo (which
 takes minutes there).

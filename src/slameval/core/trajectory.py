@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SlamevalError
-from .rotations import quat_to_matrix
+from slameval.core.errors import SlamevalError
+from slameval.core.rotations import quat_to_matrix
 
 
 @dataclass(frozen=True, eq=False)

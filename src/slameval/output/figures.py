@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SlamevalError
+from slameval.core.errors import SlamevalError
 
 FIGURE_FORMATS = ("png", "pdf", "svg")
 PLOT_MODES = ("xy", "xz", "yz", "xyz", "auto")  # auto: the plane the motion spans most (KITTI: xz)
@@ -120,7 +120,7 @@ def views_of(results: list) -> Figures:
     builder = {"ape": _ape_view, "rpe": _rpe_view, "kitti": _kitti_view, "rel": _rel_view}[metric]
     views = [builder(res, info, label) for (res, info), label in zip(results, labels)]
     first = results[0][0]
-    from .ape import RELATION_TITLES
+    from slameval.metrics.absolute import RELATION_TITLES
 
     if metric in ("ape", "rpe"):
         title = f"{metric.upper()} {RELATION_TITLES[first.relation]} ({first.unit})"
@@ -271,8 +271,8 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
     matplotlib Figure (for tests). The file is written atomically."""
     import io
 
-    from .formats.write import atomic_write
-    from .progress import Progress
+    from slameval.formats.write import atomic_write
+    from slameval.output.progress import Progress
 
     fmt = figure_format(path)
     directory = os.path.dirname(os.path.abspath(path))
@@ -289,7 +289,7 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
 
 
 def _metadata(fmt: str) -> dict:
-    from . import __version__
+    from slameval import __version__
 
     creator = f"slameval {__version__}"
     if fmt == "png":

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SlamevalError
-from .rotations import relative_angle, step_angles
-from .trajectory import Trajectory
+from slameval.core.errors import SlamevalError
+from slameval.core.rotations import relative_angle, step_angles
+from slameval.core.trajectory import Trajectory
 
 DELTA_UNITS = ("frames", "m", "s", "deg", "rad")
 

@@ -13,13 +13,13 @@ evaluated with APE (SE(3) aligned) and RPE over 1 m, three ways side by side:
 
 The data is synthetic (slameval.synthetic.make_pair with fr2_desk's sizes: 20,960 ground-truth
 poses, 2,893 estimate poses over ~100 s), laid out as a paper table: 10 algorithms x 10
-sequences x 10 trials, under bench/out/runs/ (kept between runs). evo is used from
+sequences x 10 trials, under perf/out/runs/ (kept between runs). evo is used from
 --evo-venv, which is created from PyPI when missing.
 
 slameval's timings are the best of --repeat runs, each a whole ``slameval bench`` command
 (start-up, validation, recording the history, writing the results file included).
 
-    python bench/bench_runs.py [--pairs 1000] [--repeat 3] [--evo-pairs 10] [--skip-evo] [--skip-dask]
+    python perf/bench_runs.py [--pairs 1000] [--repeat 3] [--evo-pairs 10] [--skip-evo] [--skip-dask]
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import subprocess
 import sys
 import time
 
-import evo_env  # bench/ is on sys.path when run as a script
+import evo_env  # perf/ is on sys.path when run as a script
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -41,7 +41,7 @@ N_REF, N_EST, REF_HZ, EST_HZ = 20960, 2893, 210.0, 29.0
 
 
 def slameval_bin() -> str:
-    """The slameval of the running venv, not bench/out/venv (_common.slameval_bin): Dask, which
+    """The slameval of the running venv, not perf/out/venv (_common.slameval_bin): Dask, which
     this benchmark needs, is a test extra that a plain install lacks."""
     cand = os.path.join(os.path.dirname(sys.executable), "slameval")
     return cand if os.path.exists(cand) else "slameval"

@@ -11,10 +11,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .errors import SlamevalError, warn
-from .rotations import interpolate_poses
-from .timestamps import ns_to_float_seconds, seconds_to_ns
-from .trajectory import Trajectory
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.rotations import interpolate_poses
+from slameval.core.timestamps import ns_to_float_seconds, seconds_to_ns
+from slameval.core.trajectory import Trajectory
 
 # Decisions closer than this to a tie or to max_dt are taken as evo takes them, comparing
 # float64 seconds (whose rounding at ~1e9 s is ~240 ns), so that the same pairs form.

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SlamevalError, warn
-from .rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
-from .trajectory import Trajectory
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
+from slameval.core.trajectory import Trajectory
 
 ALIGN_METHODS = ("none", "origin", "scale", "se3", "sim3", "posyaw")
 METHOD_TITLES = {

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .formats.checks import QUAT_NORM_TOL
-from .rotations import quat_normalize, step_angles
-from .trajectory import Trajectory
+from slameval.core.rotations import quat_normalize, step_angles
+from slameval.core.trajectory import Trajectory
+from slameval.formats.checks import QUAT_NORM_TOL
 
 JUMP_FACTOR = 10.0
 USUAL_PERCENTILE = 90.0

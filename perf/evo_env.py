@@ -5,8 +5,8 @@
 it is missing, or holds another version, it is created with ``python -m venv`` and
 ``pip install evo==1.38.1`` from PyPI, so the scripts also work on a fresh machine.
 
-    python bench/evo_env.py            # make sure it exists, print its evo_ape / evo_rpe
-    python bench/evo_env.py --check    # only report, exit 1 when missing
+    python perf/evo_env.py            # make sure it exists, print its evo_ape / evo_rpe
+    python perf/evo_env.py --check    # only report, exit 1 when missing
 
 evo is GPL-licensed: it is only run as a separate program here, never imported into slameval.
 """

@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """The slameval the speed benchmarks time: this checkout installed as a user installs it.
 
-``$SLAMEVAL_BENCH_VENV`` (default ``bench/out/venv``, gitignored) is a virtual environment
+``$SLAMEVAL_BENCH_VENV`` (default ``perf/out/venv``, gitignored) is a virtual environment
 holding this checkout, installed from its sources (not editable) with its core dependencies
 only, from PyPI: the footing evo has in its own venv. The development venv is not used: it
 holds the test extras (Dask, hypothesis, matplotlib, ...), and pyarrow imports cloudpickle
 when it finds it (~10 ms that a plain ``pip install slameval`` does not pay). The checkout is
 reinstalled on every call, so the timed code is the code in the tree.
 
-    python bench/slameval_env.py       # create or refresh it, print its slameval
+    python perf/slameval_env.py       # create or refresh it, print its slameval
 """
 
 from __future__ import annotations

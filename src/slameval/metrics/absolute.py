@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .align import Alignment, align
-from .associate import SyncInfo, SyncOptions, synchronize
-from .errors import SlamevalError
-from .rotations import matrix_to_quat, quat_angle, relative_angle
-from .stats import ErrorStats, error_stats
-from .trajectory import Trajectory
+from slameval.core.alignment import Alignment, align
+from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.errors import SlamevalError
+from slameval.core.rotations import matrix_to_quat, quat_angle, relative_angle
+from slameval.core.stats import ErrorStats, error_stats
+from slameval.core.trajectory import Trajectory
 
 RELATIONS = ("trans", "rot", "full")
 UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
