@@ -9,7 +9,8 @@ import numpy as np
 from slameval.cli import common
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
-from slameval.metrics.absolute import RELATION_TITLES, ApeResult, ape
+from slameval.metrics.absolute import ApeResult, ape
+from slameval.metrics.motion import RELATION_TITLES
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

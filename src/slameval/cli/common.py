@@ -17,7 +17,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, relation: bool = True
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
     if relation:
-        from slameval.metrics.absolute import RELATIONS
+        from slameval.metrics.motion import RELATIONS
 
         p.add_argument("--relation", choices=RELATIONS, default="trans",
                        help="trans (m, default), rot (deg) or full (unitless)")

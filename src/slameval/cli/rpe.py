@@ -9,7 +9,7 @@ from slameval.cli.ape import describe_alignment
 from slameval.core.pairs import DELTA_UNITS
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
-from slameval.metrics.absolute import RELATION_TITLES
+from slameval.metrics.motion import RELATION_TITLES
 from slameval.metrics.relative import RpeResult, rpe
 
 

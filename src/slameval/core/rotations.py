@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+# a stored quaternion whose norm is off 1 by more than this is reported (and normalised on reading)
+QUAT_NORM_TOL = 1e-3
+
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """q / |q| row-wise."""

@@ -16,10 +16,9 @@ from collections.abc import Callable
 import numpy as np
 
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.rotations import quat_normalize
+from slameval.core.rotations import QUAT_NORM_TOL, quat_normalize
 from slameval.core.trajectory import Trajectory
 
-QUAT_NORM_TOL = 1e-3
 MAX_COORDINATE_M = 1e10  # 67 astronomical units: anything farther is a misread column
 
 

@@ -15,13 +15,10 @@ import numpy as np
 from slameval.core.alignment import Alignment, align
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
-from slameval.core.rotations import matrix_to_quat, quat_angle, relative_angle
+from slameval.core.rotations import relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-
-RELATIONS = ("trans", "rot", "full")
-UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
-RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose"}
+from slameval.metrics.motion import RELATIONS, UNITS, rotation_error_matrix
 
 
 @dataclass(frozen=True)
@@ -75,16 +72,6 @@ def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
         return np.degrees(relative_angle(ref.require_orientations(why), est.require_orientations(why)))
     re = np.swapaxes(ref.rotations(why), 1, 2) @ est.rotations(why)
     return rotation_error_matrix(re, dp, relation)
-
-
-def rotation_error_matrix(re: np.ndarray, t_norm: np.ndarray, relation: str) -> np.ndarray:
-    """'rot': the angle (deg) of the error rotation matrices, through their normalised
-    quaternion as evo's; 'full': ||E - I||_F of the pose (re, t), computed on the matrix
-    itself (stored KITTI matrices need not be orthonormal)."""
-    if relation == "rot":
-        return np.degrees(quat_angle(matrix_to_quat(re)))
-    d = re - np.eye(3)
-    return np.sqrt(np.einsum("nij,nij->n", d, d) + t_norm * t_norm)
 
 
 def ape(

@@ -24,9 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slameval.core.rotations import quat_normalize, step_angles
+from slameval.core.rotations import QUAT_NORM_TOL, quat_normalize, step_angles
 from slameval.core.trajectory import Trajectory
-from slameval.formats.checks import QUAT_NORM_TOL
 
 JUMP_FACTOR = 10.0
 USUAL_PERCENTILE = 90.0

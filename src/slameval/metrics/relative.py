@@ -19,7 +19,7 @@ from slameval.core.pairs import pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.absolute import RELATIONS, UNITS, rotation_error_matrix
+from slameval.metrics.motion import RELATIONS, UNITS, relative_motion_matrix, rotation_error_matrix
 
 
 @dataclass(frozen=True)
@@ -56,13 +56,6 @@ class RpeResult:
             "sync": self.sync.to_dict(),
             "stats": self.stats.to_dict(),
         }
-
-
-def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """inv(T_i) T_j as (R_i^T R_j, R_i^T (p_j - p_i)), on the stored rotation matrices."""
-    r = traj.rotations("relative errors")
-    ri_t = np.swapaxes(r[i], 1, 2)
-    return ri_t @ r[j], np.einsum("nij,nj->ni", ri_t, traj.positions[j] - traj.positions[i])
 
 
 def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, relation: str) -> np.ndarray:

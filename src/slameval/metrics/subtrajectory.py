@@ -23,7 +23,7 @@ from slameval.core.errors import SlamevalError
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.relative import relative_motion_matrix
+from slameval.metrics.motion import relative_motion_matrix
 
 DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
 MAX_LENGTH_DEVIATION = 0.2

@@ -120,7 +120,7 @@ def views_of(results: list) -> Figures:
     builder = {"ape": _ape_view, "rpe": _rpe_view, "kitti": _kitti_view, "rel": _rel_view}[metric]
     views = [builder(res, info, label) for (res, info), label in zip(results, labels)]
     first = results[0][0]
-    from slameval.metrics.absolute import RELATION_TITLES
+    from slameval.metrics.motion import RELATION_TITLES
 
     if metric in ("ape", "rpe"):
         title = f"{metric.upper()} {RELATION_TITLES[first.relation]} ({first.unit})"

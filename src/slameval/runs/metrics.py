@@ -80,7 +80,7 @@ class MetricSpec:
 
 
 def _relations():
-    from slameval.metrics.absolute import RELATIONS
+    from slameval.metrics.motion import RELATIONS
 
     return RELATIONS
 
