@@ -192,7 +192,7 @@ def test_ape_through_bags_equals_evo(case_id, real, reference):
     ref = read_trajectory(bag, topic=ref_topic)
     est = read_trajectory(bag, topic=est_topic)
     method = "sim3" if "-s" in case["args"] else "se3"
-    res = ape(ref, est, relation="trans", align_method=method, sync=SyncOptions())
+    res = ape(ref, est, relation="trans", align=method, sync=SyncOptions())
     st = res.stats.to_dict()
     for k, v in case["stats"].items():
         assert st[k] == pytest.approx(v, rel=1e-9, abs=1e-12), k

@@ -245,10 +245,10 @@ def test_ape_of_converted_files_equals_ape_of_the_bag(real, tmp_path, capsys):
     bag = real("ROS_example.bag")
     for topic in ("groundtruth", "S-PTAM"):
         assert run_cli(["convert", bag, str(tmp_path / f"{topic}.tum"), "--topic", topic, "-q"], capsys)[0] == 0
-    a = ape(read_trajectory(bag, topic="groundtruth"), read_trajectory(bag, topic="S-PTAM"), align_method="sim3",
+    a = ape(read_trajectory(bag, topic="groundtruth"), read_trajectory(bag, topic="S-PTAM"), align="sim3",
             sync=SyncOptions())
     b = ape(read_trajectory(str(tmp_path / "groundtruth.tum")), read_trajectory(str(tmp_path / "S-PTAM.tum")),
-            align_method="sim3", sync=SyncOptions())
+            align="sim3", sync=SyncOptions())
     assert a.stats.to_dict() == b.stats.to_dict()
 
 

@@ -30,11 +30,11 @@ def _assert_stats(got, ref, rtol, keys=STATS):
 
 def _evo_case_kwargs(case):
     a = case["args"]
-    kw = {"align_method": "none", "relation": "trans", "sync": SyncOptions()}
+    kw = {"align": "none", "relation": "trans", "sync": SyncOptions()}
     if "--align_origin" in a:
-        kw["align_method"] = "origin"
+        kw["align"] = "origin"
     if "-a" in a:
-        kw["align_method"] = "sim3" if "-s" in a else "se3"
+        kw["align"] = "sim3" if "-s" in a else "se3"
     for i, k in enumerate(a):
         if k == "-r":
             kw["relation"] = {"full": "full", "angle_deg": "rot", "trans_part": "trans"}[a[i + 1]]
@@ -92,7 +92,7 @@ def test_tum_evaluate_ate(case_name, shared_data, reference):
     case = reference("tum")["cases"][case_name]
     ref = read_trajectory(str(shared_data.parent / case["groundtruth_file"]))
     est = read_trajectory(str(shared_data.parent / case["estimate_file"]))
-    res = ape(ref, est, align_method="se3", sync=SyncOptions(max_dt=0.02, one_to_one=True))
+    res = ape(ref, est, align="se3", sync=SyncOptions(max_dt=0.02, one_to_one=True))
     assert res.stats.n == case["ate"]["n_pairs"]
     _assert_stats(res.stats.to_dict(), case["ate"]["trans_m"], 1e-9)
 
@@ -108,15 +108,15 @@ def test_rpg_absolute_and_relative(key, method, first, real, reference):
     ref = read_trajectory(real("rpg_MH_04/stamped_groundtruth.txt"))
     est = read_trajectory(real("rpg_MH_04/stamped_traj_estimate0.txt"))
     sync = SyncOptions(max_dt=0.02, one_to_one=True)
-    t = ape(ref, est, align_method=method, align_first=first, sync=sync)
-    r = ape(ref, est, relation="rot", align_method=method, align_first=first, sync=sync)
+    t = ape(ref, est, align=method, align_first=first, sync=sync)
+    r = ape(ref, est, relation="rot", align=method, align_first=first, sync=sync)
     assert t.stats.n == r.stats.n == case["n_matches"]
     _assert_stats(t.stats.to_dict(), case["ate"]["trans_m"], 1e-9)
     _assert_stats(r.stats.to_dict(), case["ate"]["rot_deg"], 1e-9)
     assert _close(t.alignment.scale, case["alignment"]["scale"], 1e-12)
     for got_row, ref_row in zip(t.alignment.rotation.tolist(), case["alignment"]["R"]):
         assert all(abs(a - b) < 1e-9 for a, b in zip(got_row, ref_row))
-    res = rel(ref, est, align_method=method, align_first=first, sync=sync)
+    res = rel(ref, est, align=method, align_first=first, sync=sync)
     assert [x.length for x in res.lengths] == [float(k) for k in case["relative"]]
     names = {"trans": "trans", "trans_pct": "trans_perc", "rot": "rot", "rot_per_m": "rot_deg_per_m",
              "yaw": "yaw", "gravity": "gravity"}

@@ -55,15 +55,15 @@ def pair():
 @pytest.fixture(scope="module")
 def ape_result(pair):
     ref, est, _ = pair
-    return ape(ref, est, align_method="se3")
+    return ape(ref, est, align="se3")
 
 
 @pytest.fixture(scope="module")
 def ape_two(pair):
     ref, est, _ = pair
     _, est2, _ = make_pair(3000, seed=2, noise_m=0.03)
-    return [(ape(ref, est, align_method="se3"), {"path": "runs/a/est.txt"}),
-            (ape(ref, est2, align_method="se3"), {"path": "runs/b/orb.txt"})]
+    return [(ape(ref, est, align="se3"), {"path": "runs/a/est.txt"}),
+            (ape(ref, est2, align="se3"), {"path": "runs/b/orb.txt"})]
 
 
 # --------------------------------------------------------------------------- ape
@@ -179,7 +179,7 @@ def test_auto_mode_picks_the_plane_the_motion_spans():
 
 def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
     ref, est, _ = pair
-    res = rpe(ref, est, delta=2, delta_unit="m", align_method="se3")
+    res = rpe(ref, est, delta=2, delta_unit="m", align="se3")
     out = tmp_path / "rpe.png"
     fig = plot.plot_results([(res, {"path": "e.txt"})], str(out), x_axis="distance")
     assert png_size(out) == (1400, 800)
@@ -223,7 +223,7 @@ def test_rel_figure_on_real_data(tmp_path, real):
 
     ref = read_trajectory(real("fr2_desk_groundtruth.txt"))
     est = read_trajectory(real("fr2_desk_ORB.txt"))
-    res = rel(ref, est, align_method="se3")
+    res = rel(ref, est, align="se3")
     out = tmp_path / "rel.png"
     fig = plot.plot_results([(res, {"path": "fr2_desk_ORB.txt"})], str(out))
     assert png_size(out) == (1400, 800)
@@ -254,7 +254,7 @@ def test_decimation_keeps_extremes_and_changes_no_number():
 
 def test_100k_pose_figure_is_decimated_for_display_and_fast(tmp_path):
     ref, est, _ = make_pair(100_000, seed=3)
-    res = ape(ref, est, align_method="se3")
+    res = ape(ref, est, align="se3")
     plot.make_figure([(res, {"path": "warm.txt"})])  # import matplotlib and its fonts once
     best = np.inf
     for i in range(2):

@@ -67,8 +67,8 @@ def test_se3_ate_is_invariant_to_a_rigid_motion_of_the_estimate(seed, relation):
     rng = np.random.default_rng(seed)
     ref, est, _ = make_pair(300, seed=seed % 1000)
     moved = _moved(est, _rand_quat(rng), rng.uniform(-1e3, 1e3, size=3))
-    a = ape(ref, est, relation=relation, align_method="se3").stats
-    b = ape(ref, moved, relation=relation, align_method="se3").stats
+    a = ape(ref, est, relation=relation, align="se3").stats
+    b = ape(ref, moved, relation=relation, align="se3").stats
     assert a.n == b.n
     np.testing.assert_allclose([b.rmse, b.max, b.min], [a.rmse, a.max, a.min], rtol=1e-7, atol=1e-12)
 
@@ -212,13 +212,13 @@ def test_interpolation_does_not_bridge_long_gaps():
 
 def test_time_window_and_offset():
     ref, est, truth = make_pair(400, seed=9)
-    full = ape(ref, est, align_method="se3")
+    full = ape(ref, est, align="se3")
     t0 = ref.stamps_ns[0] / 1e9
-    win = ape(ref, est, align_method="se3", sync=SyncOptions(t_start=t0 + 5, t_end=t0 + 10))
+    win = ape(ref, est, align="se3", sync=SyncOptions(t_start=t0 + 5, t_end=t0 + 10))
     assert 0 < win.sync.n_matched < full.sync.n_matched
     assert np.all(win.ref.stamps_ns >= (t0 + 5) * 1e9 - 1) and np.all(win.ref.stamps_ns <= (t0 + 10) * 1e9 + 1)
     # the synthetic estimate is stamped late by truth.time_offset_s: the offset takes it back
-    fixed = ape(ref, est, sync=SyncOptions(offset=-truth.time_offset_s, max_dt=1e-6), align_method="se3")
+    fixed = ape(ref, est, sync=SyncOptions(offset=-truth.time_offset_s, max_dt=1e-6), align="se3")
     assert fixed.sync.n_matched == len(est) and fixed.sync.dt_max < 1e-6
 
 

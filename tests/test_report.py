@@ -189,7 +189,7 @@ def fr2(real, tmp_path_factory):
     out = tmp_path_factory.mktemp("fr2") / "report.html"
     gt, est = real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt")
     r = run_cli("ape", gt, est, "--align", "se3", "--json", "--report", out)
-    res = ape(read_trajectory(gt), read_trajectory(est), align_method="se3", sync=SyncOptions())
+    res = ape(read_trajectory(gt), read_trajectory(est), align="se3", sync=SyncOptions())
     return out, json.loads(r.stdout), res
 
 
@@ -223,7 +223,7 @@ def test_input_files_are_listed_with_their_sha256(fr2, real):
 
 def test_user_strings_are_escaped_in_the_html():
     ref, est, _ = make_pair(300)
-    res = ape(ref, est, align_method="se3")
+    res = ape(ref, est, align="se3")
     text = render_report([(res, {"path": XSS_FILE, "format": "tum", "n": len(est)})],
                          ref_info={"path": XSS_DIR + "/script>.txt", "format": "tum", "n": len(ref)},
                          argv=["ape", XSS_DIR + "/script>.txt", XSS_FILE])
@@ -246,7 +246,7 @@ def test_the_commands_own_json_can_be_given():
 def million(tmp_path_factory) -> Path:
     """The report of a 1M-pose estimate (against 1M reference poses)."""
     ref, est, _ = make_pair(1_000_000, ref_rate_hz=20.0)
-    res = ape(ref, est, align_method="se3")
+    res = ape(ref, est, align="se3")
     out = tmp_path_factory.mktemp("million") / "big.html"
     write_report([(res, {"path": "big.txt", "format": "tum", "n": len(est)})], str(out),
                  ref_info={"path": "gt.txt", "format": "tum", "n": len(ref)}, argv=["ape", "gt.txt", "big.txt"])

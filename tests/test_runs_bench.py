@@ -76,11 +76,11 @@ def test_bench_numbers_equal_direct_calls_on_real_data(tmp_path, real):
     res = run_bench(load_config(cfg), jobs=2, progress=False)
     got = {(o.algorithm, o.sequence, o.metric): o for o in res.outcomes}
     g, e = read_trajectory(gt), read_trajectory(orb)
-    a = ape(g, e, align_method="se3", sync=SyncOptions())
+    a = ape(g, e, align="se3", sync=SyncOptions())
     assert got[("orb", "fr2_desk", "ape")].values["rmse"] == a.stats.rmse
     assert got[("orb", "fr2_desk", "ape")].values["rmse_pct"] == a.rmse_pct
     np.testing.assert_array_equal(got[("orb", "fr2_desk", "ape")].errors, a.errors)
-    rot = ape(g, e, relation="rot", align_method="se3")
+    rot = ape(g, e, relation="rot", align="se3")
     assert got[("orb", "fr2_desk", "ape_rot")].values["rmse"] == rot.stats.rmse
     assert got[("orb", "fr2_desk", "rpe")].values == {**rpe(g, e, delta=1, delta_unit="m").stats.to_dict(),
                                                        "n_matched": a.sync.n_matched}
@@ -107,7 +107,7 @@ def test_multi_trial_statistics(synth):
     res = run_bench(load_config(synth_config(synth)), jobs=2, progress=False)
     assert len(res.outcomes) == 2 * 2 * 3 * 2 and res.n_failed == 0
     g = read_trajectory(str(synth / "gt_seqB.txt"))
-    direct = [ape(g, read_trajectory(str(synth / "bad" / f"seqB_{t}.txt")), align_method="se3") for t in range(3)]
+    direct = [ape(g, read_trajectory(str(synth / "bad" / f"seqB_{t}.txt")), align="se3") for t in range(3)]
     rmses = np.array([d.stats.rmse for d in direct])
     s = res.summary("bad", "seqB", "ape")
     assert (s.n_trials, s.n_ok) == (3, 3)
@@ -217,7 +217,7 @@ def res_rmse(root, alg: str) -> list[float]:
     out = []
     for s in ("seqA", "seqB"):
         g = read_trajectory(str(root / f"gt_{s}.txt"))
-        out += [ape(g, read_trajectory(str(root / alg / f"{s}_{t}.txt")), align_method="se3").stats.rmse
+        out += [ape(g, read_trajectory(str(root / alg / f"{s}_{t}.txt")), align="se3").stats.rmse
                 for t in range(3)]
     return out
 

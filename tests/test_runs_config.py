@@ -244,8 +244,8 @@ def test_rpg_tree_bench_numbers(tmp_path, real, capsys):
     got = {o.metric: o.values for o in res.outcomes}
     g, e = read_trajectory(str(d / "stamped_groundtruth.txt")), read_trajectory(str(d / "stamped_traj_estimate0.txt"))
     sync = SyncOptions(max_dt=0.02, one_to_one=True)
-    assert got["ape"]["rmse"] == ape(g, e, align_method="posyaw", sync=sync).stats.rmse
-    r = rel(g, e, align_method="posyaw", sync=sync)
+    assert got["ape"]["rmse"] == ape(g, e, align="posyaw", sync=sync).stats.rmse
+    r = rel(g, e, align="posyaw", sync=sync)
     assert got["rel"][f"{r.lengths[-1].length:g}m.trans_pct.mean"] == r.lengths[-1].stats["trans_pct"].mean
     assert main(["bench", "--rpg-tree", str(tmp_path), "--no-record", "-q", "--format", "csv"]) == 0
     assert "ape,ape,vio,MH_04,rmse,1,1," in capsys.readouterr().out

@@ -75,5 +75,5 @@ def test_scheduler_local_starts_its_own_cluster(tmp_path, real, capsys):
 
     data = json.loads(capsys.readouterr().out)
     direct = ape(read_trajectory(real("fr2_desk_groundtruth.txt")), read_trajectory(real("fr2_desk_ORB.txt")),
-                 align_method="se3")
+                 align="se3")
     assert data["runs"][0]["values"]["rmse"] == direct.stats.rmse and data["bench_id"] == 1

@@ -14,7 +14,7 @@ def test_rates_offset_and_world_frame_are_as_documented():
     assert len(est) == 2000 and len(ref) == 10001
     assert set(np.diff(ref.stamps_ns).tolist()) == {10_000_000}
     assert set(np.diff(est.stamps_ns).tolist()) == {50_000_000}
-    res = ape(ref, est, align_method="se3", sync=SyncOptions(offset=-truth.time_offset_s, max_dt=1e-6))
+    res = ape(ref, est, align="se3", sync=SyncOptions(offset=-truth.time_offset_s, max_dt=1e-6))
     assert res.sync.n_matched == 2000
     # the alignment undoes the random world transform (up to drift and noise)
     r_world = quat_to_matrix(truth.world_rotation_xyzw[None])[0]

@@ -64,7 +64,9 @@ def _command_of(argv: list[str]) -> str | None:
 
 def _format_warning(w: warnings.WarningMessage) -> str:
     if issubclass(w.category, SlamevalWarning):
-        return f"slameval: warning: {w.message}"
+        from slameval.cli.options import with_flags
+
+        return f"slameval: warning: {with_flags(str(w.message))}"
     return f"slameval: warning: {w.category.__name__}: {w.message}"
 
 
@@ -137,7 +139,9 @@ def _run(argv: list[str]) -> int:
         module = importlib.import_module(f".{args.command}", __name__)
         return int(module.run(args) or 0)
     except SlamevalError as e:
-        print(f"slameval: error: {e}", file=sys.stderr)
+        from slameval.cli.options import with_flags
+
+        print(f"slameval: error: {with_flags(str(e))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("slameval: error: interrupted", file=sys.stderr)

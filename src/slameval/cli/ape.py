@@ -7,23 +7,20 @@ import argparse
 import numpy as np
 
 from slameval.cli import common
+from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
-from slameval.metrics.absolute import ApeResult, ape
+from slameval.metrics.absolute import ApeOptions, ApeResult, ape
 from slameval.metrics.motion import RELATION_TITLES
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p)
+    common.add_per_estimate_arguments(p, ApeOptions)
 
 
 def run(args: argparse.Namespace) -> int:
-    return common.run_per_estimate(
-        args,
-        lambda ref, est, sync: ape(ref, est, relation=args.relation, align_method=args.align,
-                                   align_first=args.align_first, sync=sync),
-        save_errors, render,
-    )
+    options = options_from(ApeOptions, args)
+    return common.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync), save_errors, render)
 
 
 def save_errors(path: str, res: ApeResult) -> None:

@@ -6,24 +6,28 @@ import argparse
 import os
 import sys
 
+from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats import FORMATS, read_trajectory
 
 
-def add_per_estimate_arguments(p: argparse.ArgumentParser, relation: bool = True, align: str = "none") -> None:
-    """REF EST [EST ...] and the option groups of a per-estimate metric command."""
+def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type) -> None:
+    """REF EST [EST ...] and the option groups of a per-estimate metric command whose metric
+    options are the class ``options``."""
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
-    if relation:
-        from slameval.metrics.motion import RELATIONS
+    add_metric_arguments(p, options)
 
-        p.add_argument("--relation", choices=RELATIONS, default="trans",
-                       help="trans (m, default), rot (deg) or full (unitless)")
+
+def add_metric_arguments(p: argparse.ArgumentParser, options: type) -> None:
+    """The metric's own options (the class ``options``), and the input, association,
+    alignment and output groups."""
     add_input_options(p)
-    add_sync_options(p)
-    add_align_options(p, default=align)
+    groups = {name: p.add_argument_group(name) for name in ("association", "alignment")}
+    add_options(p, options, groups)
+    add_options(p, SyncOptions, groups)
     add_output_options(p)
 
 
@@ -55,32 +59,6 @@ def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> arg
     return g
 
 
-def add_sync_options(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("association")
-    g.add_argument("--sync", choices=("nearest", "interpolate"), default="nearest",
-                   help="nearest stamp (default) or the denser trajectory interpolated")
-    g.add_argument("--max-dt", type=float, default=0.01, metavar="S",
-                   help="largest stamp difference of a pair, seconds (default 0.01)")
-    g.add_argument("--offset", type=float, default=0.0, metavar="S",
-                   help="seconds added to the estimate's stamps (default 0)")
-    g.add_argument("--one-to-one", action="store_true",
-                   help="greedy one-to-one matching with strict |dt| < max-dt (TUM / rpg scripts)")
-    g.add_argument("--max-gap", type=float, metavar="S",
-                   help="with --sync interpolate: longest interval to bridge, seconds (default: any)")
-    g.add_argument("--t-start", type=float, metavar="S", help="ignore poses before this time (s)")
-    g.add_argument("--t-end", type=float, metavar="S", help="ignore poses after this time (s)")
-
-
-def add_align_options(p: argparse.ArgumentParser, default: str = "none") -> None:
-    from slameval.core.alignment import ALIGN_METHODS
-
-    g = p.add_argument_group("alignment")
-    g.add_argument("--align", choices=ALIGN_METHODS, default=default,
-                   help=f"how the estimate is aligned to the reference (default {default})")
-    g.add_argument("--align-first", type=int, metavar="N",
-                   help="estimate the alignment from the first N matched poses only")
-
-
 def add_output_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -95,10 +73,7 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
 
 
 def sync_options(args: argparse.Namespace) -> SyncOptions:
-    return SyncOptions(
-        method=args.sync, max_dt=args.max_dt, offset=args.offset, one_to_one=args.one_to_one,
-        max_gap=args.max_gap, t_start=args.t_start, t_end=args.t_end,
-    )
+    return options_from(SyncOptions, args)
 
 
 def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, dict]:

@@ -6,7 +6,6 @@ import argparse
 import os
 
 from slameval.cli import ape as ape_cli
-from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.formats import write_trajectory
 from slameval.metrics.absolute import ape
@@ -37,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
           f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a loop-closure jump at "
           f"{truth.jump_time_s:.0f} s, in a rotated world frame)")
     print(f"$ slameval ape {ref_path} {est_path} --align se3\n")
-    res = ape(ref, est, align_method="se3", sync=SyncOptions())
+    res = ape(ref, est, align="se3")
     ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}
     results = [(res, {"path": est_path, "format": "tum", "n": len(est)})]
     print(ape_cli.render(results, ref_info))

@@ -6,9 +6,10 @@ import argparse
 import os
 
 from slameval.cli import common
+from slameval.cli.options import options_from
 from slameval.core.errors import SlamevalError
 from slameval.formats.write import atomic_write
-from slameval.metrics.kitti import KITTI_LENGTHS, KITTI_STEP, KittiResult, kitti_odometry_pooled
+from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry_pooled
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -17,12 +18,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "(GT/[poses/]NN.txt and EST/[data/]NN.txt, paired by name)")
     p.add_argument("--pairs", nargs="+", metavar="FILE",
                    help="several sequences pooled as the devkit pools them: GT1 EST1 GT2 EST2 ...")
-    p.add_argument("--lengths", nargs="+", type=float, metavar="M",
-                   help="segment lengths in m (default the benchmark's 100 200 ... 800)")
-    p.add_argument("--step", type=int, default=KITTI_STEP, help="frames between segment starts (default 10)")
-    common.add_input_options(p)
-    common.add_sync_options(p)
-    common.add_output_options(p)
+    common.add_metric_arguments(p, KittiOptions)
 
 
 def _devkit_pairs(gt_dir: str, est_dir: str) -> list[tuple[str, str]]:
@@ -62,8 +58,7 @@ def run(args: argparse.Namespace) -> int:
         est, est_info = common.load(est_path, "est", args)
         loaded.append((ref, est))
         infos.append((ref_info, est_info))
-    res = kitti_odometry_pooled(loaded, lengths=args.lengths or KITTI_LENGTHS, step=args.step,
-                                sync=common.sync_options(args))
+    res = kitti_odometry_pooled(loaded, options_from(KittiOptions, args), sync=common.sync_options(args))
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
     obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])

@@ -6,23 +6,18 @@ import argparse
 
 from slameval.cli import common
 from slameval.cli.ape import describe_alignment
+from slameval.cli.options import options_from
 from slameval.formats.write import atomic_write
-from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelResult, rel
+from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--lengths", nargs="+", type=float, metavar="M",
-                   help="sub-trajectory lengths in m (default 10, 20, 30, 40, 50 %% of the reference path)")
-    common.add_per_estimate_arguments(p, relation=False, align="posyaw")
+    common.add_per_estimate_arguments(p, RelOptions)
 
 
 def run(args: argparse.Namespace) -> int:
-    return common.run_per_estimate(
-        args,
-        lambda ref, est, sync: rel(ref, est, lengths=args.lengths, align_method=args.align,
-                                   align_first=args.align_first, sync=sync),
-        save_errors, render,
-    )
+    options = options_from(RelOptions, args)
+    return common.run_per_estimate(args, lambda ref, est, sync: rel(ref, est, options, sync=sync), save_errors, render)
 
 
 def save_errors(path: str, res: RelResult) -> None:

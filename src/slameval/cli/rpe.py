@@ -6,35 +6,20 @@ import argparse
 
 from slameval.cli import common
 from slameval.cli.ape import describe_alignment
-from slameval.core.pairs import DELTA_UNITS
+from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
 from slameval.metrics.motion import RELATION_TITLES
-from slameval.metrics.relative import RpeResult, rpe
+from slameval.metrics.relative import RpeOptions, RpeResult, rpe
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--delta", type=float, default=1.0, help="pair distance (default 1)")
-    p.add_argument("--delta-unit", choices=DELTA_UNITS, default="frames",
-                   help="frames (default), m of travelled path, s, deg or rad of accumulated rotation")
-    p.add_argument("--all-pairs", action="store_true",
-                   help="every start pose, not a chain of consecutive pairs")
-    p.add_argument("--delta-tol", type=float, default=0.1,
-                   help="with --all-pairs: relative tolerance on the delta (default 0.1)")
-    p.add_argument("--pairs-from-ref", action="store_true",
-                   help="choose pairs along the reference instead of the estimate")
-    common.add_per_estimate_arguments(p)
+    common.add_per_estimate_arguments(p, RpeOptions)
 
 
 def run(args: argparse.Namespace) -> int:
-    return common.run_per_estimate(
-        args,
-        lambda ref, est, sync: rpe(
-            ref, est, delta=args.delta, delta_unit=args.delta_unit, relation=args.relation,
-            all_pairs=args.all_pairs, rel_tol=args.delta_tol, pairs_from_ref=args.pairs_from_ref,
-            align_method=args.align, align_first=args.align_first, sync=sync),
-        save_errors, render,
-    )
+    options = options_from(RpeOptions, args)
+    return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options, sync=sync), save_errors, render)
 
 
 def save_errors(path: str, res: RpeResult) -> None:

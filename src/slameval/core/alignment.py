@@ -13,10 +13,12 @@ the estimate (orientations -> R q), with the number of pose pairs it was estimat
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError, warn
+from slameval.core.options import check_options, option
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
 from slameval.core.trajectory import Trajectory
 
@@ -138,13 +140,33 @@ def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
                      est.positions[0].copy(), ref.positions[0].copy())
 
 
+def align_option(default: str = "none") -> Any:
+    """The ``align`` option of a metric (its default is the metric's)."""
+    return option(default, "how the estimate is aligned to the reference", choices=ALIGN_METHODS, group="alignment")
+
+
+def align_first_option() -> Any:
+    """The ``align_first`` option of a metric."""
+    return option(None, "estimate the alignment from the first N matched poses only", minimum=1, metavar="N",
+                  group="alignment")
+
+
+@dataclass(frozen=True)
+class AlignOptions:
+    """How the estimate is aligned: ``align`` the method, ``align_first`` the number of
+    matched poses the fit uses (all when None)."""
+
+    align: str = align_option()
+    align_first: int | None = align_first_option()
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
 def align(method: str, ref: Trajectory, est: Trajectory, first_n: int | None = None) -> Alignment:
     """The alignment ``method`` of matched ``est`` onto ``ref``, estimated from the first
     ``first_n`` pairs (all when None)."""
-    if method not in ALIGN_METHODS:
-        raise SlamevalError(f"unknown alignment {method!r}; choose one of {', '.join(ALIGN_METHODS)}")
-    if first_n is not None and first_n < 1:
-        raise SlamevalError(f"--align-first must be at least 1, got {first_n}")
+    AlignOptions(method, first_n)  # validates both
     if method == "none":
         return identity(len(ref))
     if method == "origin":

@@ -6,12 +6,12 @@ on sorted stamp arrays with ``searchsorted``; none scans pairs.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError, warn
+from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import interpolate_poses
 from slameval.core.timestamps import ns_to_float_seconds, seconds_to_ns
 from slameval.core.trajectory import Trajectory
@@ -139,37 +139,30 @@ def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | No
     return Trajectory(p, q, stamps_ns[keep], traj.name), keep
 
 
+SYNC_METHODS = ("nearest", "interpolate")
+
+
 @dataclass(frozen=True)
 class SyncOptions:
-    """How poses are paired: ``method`` 'nearest' or 'interpolate', ``max_dt`` and ``offset``
-    in seconds (the offset is added to the estimate's stamps), ``one_to_one`` for the TUM
-    script's greedy matching, ``max_gap`` (s) the longest interval interpolation may bridge,
-    ``t_start`` / ``t_end`` (s, reference clock) a window."""
+    """How poses are paired (times in seconds; the offset is added to the estimate's stamps)."""
 
-    method: str = "nearest"
-    max_dt: float = 0.01
-    offset: float = 0.0
-    one_to_one: bool = False
-    max_gap: float | None = None
-    t_start: float | None = None
-    t_end: float | None = None
+    method: str = option("nearest", "nearest stamp, or the denser trajectory interpolated", choices=SYNC_METHODS,
+                         flag="--sync", group="association")
+    max_dt: float = option(0.01, "largest stamp difference of a pair", minimum=0.0, maximum=MAX_SECONDS, unit="s",
+                           metavar="S", group="association")
+    offset: float = option(0.0, "seconds added to the estimate's stamps", minimum=-MAX_SECONDS, maximum=MAX_SECONDS,
+                           unit="s", metavar="S", group="association")
+    one_to_one: bool = option(False, "greedy one-to-one matching with strict |dt| < max_dt (TUM / rpg scripts)",
+                              group="association")
+    max_gap: float | None = option(None, "with interpolation: the longest interval to bridge (default: any)",
+                                   minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
+    t_start: float | None = option(None, "ignore poses before this time (reference clock)", minimum=-MAX_SECONDS,
+                                   maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
+    t_end: float | None = option(None, "ignore poses after this time (reference clock)", minimum=-MAX_SECONDS,
+                                 maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
 
     def __post_init__(self) -> None:
-        if self.method not in ("nearest", "interpolate"):
-            raise SlamevalError(f"unknown sync method {self.method!r}; use nearest or interpolate")
-        _check_seconds("--max-dt", self.max_dt, minimum=0.0)
-        _check_seconds("--offset", self.offset)
-        for name, value in (("--max-gap", self.max_gap), ("--t-start", self.t_start), ("--t-end", self.t_end)):
-            if value is not None:
-                _check_seconds(name, value, minimum=0.0 if name == "--max-gap" else None)
-
-
-def _check_seconds(name: str, value: float, minimum: float | None = None) -> None:
-    """A time option must be a finite number of seconds within int64 nanoseconds."""
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or abs(value) > 9.2e9:
-        raise SlamevalError(f"{name} must be a finite number of seconds (|value| < 9.2e9), got {value}")
-    if minimum is not None and value < minimum:
-        raise SlamevalError(f"{name} must be >= {minimum:g} s, got {value}")
+        check_options(self)
 
 
 @dataclass(frozen=True)
@@ -201,17 +194,16 @@ def synchronize(
             missing = est.name if ref.has_stamps else ref.name
             raise SlamevalError(
                 f"{missing or 'one trajectory'} has no timestamps and the other has; give its "
-                "times file (--ref-times / --est-times) or use two index-matched KITTI files"
+                "times file or use two index-matched KITTI files"
             )
         if len(ref) != len(est):
             raise SlamevalError(
                 f"KITTI files are matched by index but have {len(ref)} (reference) and "
-                f"{len(est)} (estimate) poses; the counts must be equal (or give --ref-times / "
-                "--est-times)"
+                f"{len(est)} (estimate) poses; the counts must be equal (or give their times files)"
             )
         if options != SyncOptions(max_dt=options.max_dt):
-            warn("poses without timestamps are matched by index: --offset, --sync interpolate, "
-                 "--one-to-one and --t-start/--t-end do not apply")
+            warn("poses without timestamps are matched by index: `offset`, `method` interpolate, "
+                 "`one_to_one`, `t_start` and `t_end` do not apply")
         return ref, est, SyncInfo("index", None, 0.0, len(ref), len(ref), len(est))
     offset_ns = seconds_to_ns(options.offset)
     max_dt_ns = seconds_to_ns(options.max_dt)
@@ -237,7 +229,7 @@ def synchronize(
             ref_m = ref_m.subset(keep)
         dt = dt[keep]
         if len(ref_m) == 0:
-            raise SlamevalError("no pose could be interpolated: every gap exceeds --max-gap")
+            raise SlamevalError("no pose could be interpolated: every gap exceeds `max_gap`")
     info = SyncInfo(
         method, options.max_dt, options.offset, len(ref_m), len(ref), len(est),
         float(dt.mean()), float(dt.max()),
@@ -255,7 +247,7 @@ def _window(ref: Trajectory, est: Trajectory, options: SyncOptions, offset_ns: i
     est_w = est.subset((es >= lo) & (es <= hi))
     if len(ref_w) == 0 or len(est_w) == 0:
         raise SlamevalError(
-            f"the window --t-start/--t-end leaves no pose of the "
+            f"the window `t_start` .. `t_end` leaves no pose of the "
             f"{'reference' if len(ref_w) == 0 else 'estimate'} ({_range(ref if len(ref_w) == 0 else est)})"
         )
     return ref_w, est_w
@@ -269,12 +261,12 @@ def _no_match_message(ref: Trajectory, est: Trajectory, options: SyncOptions) ->
     r0, r1 = ref.stamps_ns[0] / 1e9, ref.stamps_ns[-1] / 1e9
     e0, e1 = (est.stamps_ns[0] / 1e9 + options.offset), (est.stamps_ns[-1] / 1e9 + options.offset)
     msg = (
-        f"no pose pairs within --max-dt {options.max_dt} s: reference {r0:.6f} .. {r1:.6f} s, "
+        f"no pose pairs within `max_dt` {options.max_dt} s: reference {r0:.6f} .. {r1:.6f} s, "
         f"estimate {e0:.6f} .. {e1:.6f} s (offset {options.offset} s)"
     )
     big, small = max(abs(r0), abs(e0)), max(min(abs(r0), abs(e0)), 1e-300)
     if big / small > 1e5:
         return msg + "; one file's stamps look like nanoseconds or frame indices, the other's like seconds"
     if e1 < r0 or e0 > r1:
-        return msg + "; the time ranges do not overlap: different clocks? try --offset"
-    return msg + "; the ranges overlap but no stamps are close: try a larger --max-dt or --offset"
+        return msg + "; the time ranges do not overlap: different clocks? set `offset`"
+    return msg + "; the ranges overlap but no stamps are close: try a larger `max_dt`, or set `offset`"

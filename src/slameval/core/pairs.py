@@ -3,7 +3,7 @@ accumulated rotation — the pairs the relative metrics measure.
 
 Consecutive pairs form a chain from pose 0: j is the first pose after i whose accumulated
 delta since i reaches D, and j starts the next pair (evo's rule). With ``all_pairs`` every
-start pose gets the end pose whose delta is nearest to D, kept when within ``rel_tol * D``
+start pose gets the end pose whose delta is nearest to D, kept when within ``delta_tol * D``
 (for rotation: every j whose direct angle to i is within that tolerance, as evo).
 Everything is sorted-array work (cumulative sums, ``searchsorted``, pointer doubling); no
 Python loop runs per pose or per pair.
@@ -49,9 +49,9 @@ def accumulated(traj: Trajectory, unit: str) -> np.ndarray:
         return traj.distances()
     if unit == "s":
         if traj.stamps_ns is None:
-            raise SlamevalError("--delta-unit s needs timestamps; these poses have none (KITTI?)")
+            raise SlamevalError("`delta_unit` s needs timestamps; these poses have none (KITTI?)")
         return (traj.stamps_ns - traj.stamps_ns[0]) / 1e9
-    q = traj.require_orientations(f"--delta-unit {unit}")
+    q = traj.require_orientations(f"`delta_unit` {unit}")
     step = step_angles(q)
     if unit == "deg":
         step = np.degrees(step)
@@ -112,19 +112,14 @@ def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 10
 
 
 def pairs_by_delta(
-    traj: Trajectory, delta: float, unit: str = "frames", all_pairs: bool = False, rel_tol: float = 0.1
+    traj: Trajectory, delta: float, unit: str = "frames", all_pairs: bool = False, delta_tol: float = 0.1
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Index arrays (i, j) of the pose pairs ``delta`` ``unit`` apart along ``traj``."""
-    if unit not in DELTA_UNITS:
-        raise SlamevalError(f"unknown delta unit {unit!r}; choose one of {', '.join(DELTA_UNITS)}")
-    if not (delta > 0 and np.isfinite(delta)):
-        raise SlamevalError(f"--delta must be a positive finite number, got {delta}")
-    if not (rel_tol >= 0 and np.isfinite(rel_tol)):
-        raise SlamevalError(f"--delta-tol must be a finite number >= 0, got {rel_tol}")
+    """Index arrays (i, j) of the pose pairs ``delta`` ``unit`` apart along ``traj`` (``delta``
+    > 0 and ``unit`` one of DELTA_UNITS: the caller's options have checked them)."""
     n = len(traj)
     if unit == "frames":
         if delta != int(delta):
-            raise SlamevalError(f"a delta in frames must be a whole number, got {delta}")
+            raise SlamevalError(f"a `delta` in frames must be a whole number, got {delta}")
         d = int(delta)
         if all_pairs:
             i = np.arange(max(n - d, 0), dtype=np.int64)
@@ -134,12 +129,12 @@ def pairs_by_delta(
     if unit in ("deg", "rad"):
         limit = 180.0 if unit == "deg" else np.pi
         if delta > limit:
-            raise SlamevalError(f"a rotation delta must be at most {limit:g} {unit}, got {delta}")
+            raise SlamevalError(f"a rotation `delta` must be at most {limit:g} {unit}, got {delta}")
         if all_pairs:
             to_rad = np.radians if unit == "deg" else float
-            return angle_pairs(traj.require_orientations("--delta-unit " + unit),
-                               float(to_rad(delta)), float(to_rad(delta * rel_tol)))
+            return angle_pairs(traj.require_orientations(f"`delta_unit` {unit}"),
+                               float(to_rad(delta)), float(to_rad(delta * delta_tol)))
     acc = accumulated(traj, unit)
     if all_pairs:
-        return nearest_pairs(acc, delta, delta * rel_tol)
+        return nearest_pairs(acc, delta, delta * delta_tol)
     return consecutive_pairs(acc, delta)

@@ -111,7 +111,7 @@ class Trajectory:
         if self.orientations_xyzw is None:
             raise SlamevalError(
                 f"{why} needs orientations, but {self.name or 'this trajectory'} has positions "
-                "only (of the metrics, only ape --relation trans works on positions alone)"
+                "only (of the metrics, only ape with `relation` trans works on positions alone)"
             )
         return self.orientations_xyzw
 

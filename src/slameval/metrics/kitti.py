@@ -13,11 +13,13 @@ Units: t_err in % (100 m/m), r_err in deg/100 m (and deg/m). No alignment is app
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
+from slameval.core.options import check_options, option, with_fields
 from slameval.core.trajectory import Trajectory
 
 KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
@@ -103,6 +105,22 @@ class KittiResult:
             "sync": [s.to_dict() for s in self.syncs],
         }
 
+    def values(self) -> dict[str, float | int | None]:
+        """The flat values that bench tables, gates and the history read: the overall errors
+        and, per segment length with enough segments, ``<L>m.t_err_pct`` and
+        ``<L>m.r_err_deg_per_100m``."""
+        values: dict[str, float | int | None] = {
+            "t_err_pct": self.t_err_pct, "r_err_deg_per_100m": self.r_err_deg_per_100m, "n_segments": self.n_segments}
+        for g in self.lengths:
+            if g.t_err_pct is not None:
+                values[f"{g.key:g}m.t_err_pct"] = g.t_err_pct
+                values[f"{g.key:g}m.r_err_deg_per_100m"] = g.r_err_deg_per_100m
+        return values
+
+    def pooled_errors(self) -> np.ndarray:
+        """The individual errors pooled over trials: each segment's t_err in %."""
+        return 100.0 * np.asarray(self.segments.t_err, dtype=np.float64)
+
 
 def trajectory_distances_f32(positions: np.ndarray) -> np.ndarray:
     """The devkit's float32 travelled distance: d_i = d_{i-1} + sqrtf(dx*dx + dy*dy + dz*dz)
@@ -170,21 +188,29 @@ def _group(seg: Segments, values: np.ndarray, keys, tol: float) -> list[GroupErr
     return out
 
 
+@dataclass(frozen=True)
+class KittiOptions:
+    """The KITTI protocol: segment ``lengths`` (m) starting every ``step`` frames."""
+
+    lengths: tuple[float, ...] = option(KITTI_LENGTHS, "segment lengths in m", positive=True, metavar="M")
+    step: int = option(KITTI_STEP, "frames between segment starts", minimum=1, maximum=2**62, metavar="N")
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
 def kitti_odometry_pooled(
     pairs: list[tuple[Trajectory, Trajectory]],
+    options: KittiOptions = KittiOptions(),
     *,
-    lengths=KITTI_LENGTHS,
-    step: int = KITTI_STEP,
     sync: SyncOptions = SyncOptions(),
+    **changes: Any,
 ) -> KittiResult:
     """KITTI segment errors of several (ground truth, estimate) sequences pooled as the
     devkit pools them (segments concatenated in sequence order). Timestamped inputs are
     associated first as in :func:`slameval.ape`."""
-    lengths = tuple(float(x) for x in lengths)
-    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
-        raise SlamevalError(f"segment lengths must be positive finite numbers, got {list(lengths)}")
-    if step < 1:
-        raise SlamevalError(f"--step must be at least 1, got {step}")
+    o = with_fields(options, changes, "kitti_odometry")
+    lengths, step = o.lengths, o.step
     parts, syncs, refs, ests = [], [], [], []
     for k, (ref, est) in enumerate(pairs):
         ref_m, est_m, info = synchronize(ref, est, sync)
@@ -197,7 +223,7 @@ def kitti_odometry_pooled(
         longest = max(trajectory_distances_f32(r.positions)[-1] for r in refs)
         raise SlamevalError(
             f"no KITTI segment: the ground truth's path is {longest:.6g} m, shorter than the "
-            f"shortest segment length {min(lengths):g} m; use --lengths"
+            f"shortest segment length {min(lengths):g} m; use shorter `lengths`"
         )
     return KittiResult(
         t_err_pct=100.0 * _mean_f32(seg.t_err),
@@ -217,10 +243,10 @@ def kitti_odometry_pooled(
 def kitti_odometry(
     ref: Trajectory,
     est: Trajectory,
+    options: KittiOptions = KittiOptions(),
     *,
-    lengths=KITTI_LENGTHS,
-    step: int = KITTI_STEP,
     sync: SyncOptions = SyncOptions(),
+    **changes: Any,
 ) -> KittiResult:
     """KITTI odometry segment errors of one sequence (see :func:`kitti_odometry_pooled`)."""
-    return kitti_odometry_pooled([(ref, est)], lengths=lengths, step=step, sync=sync)
+    return kitti_odometry_pooled([(ref, est)], options, sync=sync, **changes)

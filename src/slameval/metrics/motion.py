@@ -6,14 +6,22 @@ angle of R_E (deg), ``full`` ||E - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |t_
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from slameval.core.options import option
 from slameval.core.rotations import matrix_to_quat, quat_angle
 from slameval.core.trajectory import Trajectory
 
 RELATIONS = ("trans", "rot", "full")
 UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
 RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose"}
+
+
+def relation_option() -> Any:
+    """The ``relation`` option of ape and rpe."""
+    return option("trans", "trans (m), rot (deg) or full (unitless)", choices=RELATIONS)
 
 
 def relative_motion_matrix(traj: Trajectory, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

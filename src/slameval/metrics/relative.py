@@ -9,17 +9,19 @@ angle of E (deg), ``full`` ||E - I||_F. Pairs come from the estimate (or the ref
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, align
+from slameval.core.alignment import Alignment, align, align_first_option, align_option
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
-from slameval.core.pairs import pairs_by_delta
+from slameval.core.options import check_options, option, with_fields
+from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.motion import RELATIONS, UNITS, relative_motion_matrix, rotation_error_matrix
+from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,14 @@ class RpeResult:
             "stats": self.stats.to_dict(),
         }
 
+    def values(self) -> dict[str, float | int | None]:
+        """The flat values that bench tables, gates and the history read."""
+        return {**self.stats.to_dict(), "n_matched": self.sync.n_matched}
+
+    def pooled_errors(self) -> np.ndarray:
+        """The individual errors pooled over trials (per pose pair)."""
+        return self.errors
+
 
 def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, relation: str) -> np.ndarray:
     """E = inv(dQ) dP for each pair; its translation norm, angle (deg) or ||E - I||_F.
@@ -80,45 +90,55 @@ def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, 
     return t if relation == "trans" else rotation_error_matrix(rr_t @ er, t, relation)
 
 
+@dataclass(frozen=True)
+class RpeOptions:
+    """Which pose pairs rpe measures, under which relation, after which alignment."""
+
+    delta: float = option(1.0, "pair distance, in delta_unit", positive=True, metavar="D")
+    delta_unit: str = option("frames", "frames, m of travelled path, s, deg or rad of accumulated rotation",
+                             choices=DELTA_UNITS)
+    relation: str = relation_option()
+    all_pairs: bool = option(False, "every start pose, not a chain of consecutive pairs")
+    delta_tol: float = option(0.1, "with all_pairs: relative tolerance on the delta", minimum=0.0, metavar="TOL")
+    pairs_from_ref: bool = option(False, "choose pairs along the reference instead of the estimate")
+    align: str = align_option()
+    align_first: int | None = align_first_option()
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
 def rpe(
     ref: Trajectory,
     est: Trajectory,
+    options: RpeOptions = RpeOptions(),
     *,
-    delta: float = 1.0,
-    delta_unit: str = "frames",
-    relation: str = "trans",
-    all_pairs: bool = False,
-    rel_tol: float = 0.1,
-    pairs_from_ref: bool = False,
-    align_method: str = "none",
-    align_first: int | None = None,
     sync: SyncOptions = SyncOptions(),
+    **changes: Any,
 ) -> RpeResult:
     """Relative pose error of ``est`` against ``ref`` over pairs ``delta`` ``delta_unit``
     apart (frames, m, s, deg, rad); the estimate is first associated and aligned as in
-    :func:`slameval.ape`."""
-    if relation not in RELATIONS:
-        raise SlamevalError(f"unknown relation {relation!r}; choose one of {', '.join(RELATIONS)}")
+    :func:`slameval.ape`. Options may also be given by name: ``rpe(ref, est, delta=1,
+    delta_unit="m")``."""
+    o = with_fields(options, changes, "rpe")
     ref.require_orientations("rpe")
     est.require_orientations("rpe")
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align(align_method, ref_m, est_m, align_first)
+    alignment = align(o.align, ref_m, est_m, o.align_first)
     est_a = alignment.apply(est_m)
-    i, j = pairs_by_delta(ref_m if pairs_from_ref else est_a, delta, delta_unit, all_pairs, rel_tol)
+    basis = ref_m if o.pairs_from_ref else est_a
+    i, j = pairs_by_delta(basis, o.delta, o.delta_unit, o.all_pairs, o.delta_tol)
     if len(i) == 0:
-        basis = ref_m if pairs_from_ref else est_a
         raise SlamevalError(
-            f"no pose pair is {delta} {delta_unit} apart: the {'reference' if pairs_from_ref else 'estimate'} "
-            f"spans {_extent(basis, delta_unit)} over {len(basis)} matched poses; use a smaller --delta"
+            f"no pose pair is {o.delta} {o.delta_unit} apart: the {'reference' if o.pairs_from_ref else 'estimate'} "
+            f"spans {_extent(basis, o.delta_unit)} over {len(basis)} matched poses; use a smaller `delta`"
         )
-    errors = pair_errors(ref_m, est_a, i, j, relation)
-    return RpeResult(relation, UNITS[relation], delta, delta_unit, all_pairs, alignment, info,
+    errors = pair_errors(ref_m, est_a, i, j, o.relation)
+    return RpeResult(o.relation, UNITS[o.relation], o.delta, o.delta_unit, o.all_pairs, alignment, info,
                      error_stats(errors), errors, i, j, ref_m, est_a)
 
 
 def _extent(traj: Trajectory, unit: str) -> str:
-    from slameval.core.pairs import accumulated
-
     if unit == "frames":
         return f"{len(traj)} frames"
     return f"{accumulated(traj, unit)[-1]:.6g} {unit}"

@@ -14,12 +14,14 @@ yaw |yaw(E)| and gravity sqrt(pitch^2 + roll^2) (deg) of E's z-y-x Euler angles.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, align
+from slameval.core.alignment import Alignment, align, align_first_option, align_option
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
+from slameval.core.options import check_options, option, with_fields
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
@@ -67,6 +69,22 @@ class RelResult:
             "units": ERROR_UNITS,
         }
 
+    def values(self) -> dict[str, float | int | None]:
+        """The flat values that bench tables, gates and the history read: ``<kind>.<stat>``
+        pooled over all lengths, ``<L>m.<kind>.<stat>`` per length, ``n_lengths``."""
+        values: dict[str, float | int | None] = {"n_lengths": len(self.lengths)}
+        for k in ERROR_KINDS:
+            pooled = error_stats(np.concatenate([x.errors[k] for x in self.lengths]))
+            values.update({f"{k}.{st}": v for st, v in pooled.to_dict().items()})
+        for x in self.lengths:
+            for k in ERROR_KINDS:
+                values.update({f"{x.length:g}m.{k}.{st}": v for st, v in x.stats[k].to_dict().items()})
+        return values
+
+    def pooled_errors(self) -> np.ndarray:
+        """The individual errors pooled over trials: each sub-trajectory's trans_pct."""
+        return np.concatenate([x.errors["trans_pct"] for x in self.lengths])
+
 
 def default_lengths(path_length: float, fractions=DEFAULT_FRACTIONS) -> list[float]:
     """rpg's lengths: fraction * path length, truncated (not rounded) to 2 decimals."""
@@ -104,29 +122,41 @@ def subtrajectory_errors(
     }
 
 
+@dataclass(frozen=True)
+class RelOptions:
+    """The sub-trajectory ``lengths`` (m; None: 10..50 % of the reference path) and the
+    alignment (only a sim3 scale enters the errors)."""
+
+    lengths: tuple[float, ...] | None = option(
+        None, "sub-trajectory lengths in m (default 10, 20, 30, 40, 50 % of the reference path)", positive=True,
+        metavar="M")
+    align: str = align_option("posyaw")
+    align_first: int | None = align_first_option()
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
 def rel(
     ref: Trajectory,
     est: Trajectory,
+    options: RelOptions = RelOptions(),
     *,
-    lengths: list[float] | None = None,
-    align_method: str = "posyaw",
-    align_first: int | None = None,
     sync: SyncOptions = SyncOptions(),
+    **changes: Any,
 ) -> RelResult:
     """Sub-trajectory relative errors of ``est`` against the whole reference ``ref``.
 
     ``lengths`` in metres; default 10..50 % of the reference's full path length. The
     alignment only contributes its scale (sim3) to the errors; the aligned estimate is kept
     for display."""
+    o = with_fields(options, changes, "rel")
     ref.require_orientations("rel")
     est.require_orientations("rel")
     full_length = ref.path_length()
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align(align_method, ref_m, est_m, align_first)
-    if lengths is None:
-        lengths = default_lengths(full_length)
-    if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
-        raise SlamevalError(f"sub-trajectory lengths must be positive finite numbers, got {list(lengths)}")
+    alignment = align(o.align, ref_m, est_m, o.align_first)
+    lengths = default_lengths(full_length) if o.lengths is None else list(o.lengths)
     acc = ref_m.distances()
     out = []
     for length in lengths:
@@ -138,6 +168,6 @@ def rel(
     if not out:
         raise SlamevalError(
             f"no sub-trajectory of lengths {', '.join(f'{x:g}' for x in lengths)} m: the matched "
-            f"reference path is {acc[-1]:.6g} m long; use shorter --lengths"
+            f"reference path is {acc[-1]:.6g} m long; use shorter `lengths`"
         )
     return RelResult(out, alignment, info, ref_m, alignment.apply(est_m), full_length)

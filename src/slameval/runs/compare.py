@@ -118,7 +118,7 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
 
 
 def _natural(s: str):
-    from slameval.runs.config import natural_key
+    from slameval.runs.patterns import natural_key
 
     return natural_key(s)
 

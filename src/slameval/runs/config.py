@@ -27,223 +27,25 @@ line (YAML) or key path (TOML). See the README's "Benchmarks" section for the fo
 
 from __future__ import annotations
 
-import glob
 import os
-import re
-from dataclasses import dataclass, field, replace
+from typing import Any
 
+from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
-from slameval.runs.gates import Gate, parse_gate
-from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec, available, check_option, option_schema
+from slameval.core.options import OptionError, check_value, option_fields, options_dict
+from slameval.metrics.registry import METRICS
+from slameval.runs.document import ConfigErrors, Doc, read_doc
+from slameval.runs.gates import parse_gate
+from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec
+from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, substitute
+from slameval.runs.plan import Algorithm, BenchConfig, Sequence, Task
+from slameval.runs.rpg_tree import RPG_SYNC, rpg_tasks, scan_rpg_tree
+
+__all__ = ["BenchConfig", "ConfigErrors", "load_config"]
 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels")
 SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", "drop_duplicates")
 ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "sync", "sequences", "drop_duplicates")
-SYNC_KEYS = ("method", "max_dt", "offset", "one_to_one", "max_gap", "t_start", "t_end")
-PLACEHOLDERS = ("sequence", "algorithm", "trial")
-_PLACEHOLDER_RE = re.compile(r"\{([^{}:]*)(?::([^{}]*))?\}")
-
-
-@dataclass(frozen=True)
-class Sequence:
-    name: str
-    groundtruth: str
-    label: str = ""
-    format: str | None = None
-    times: str | None = None
-    sync: dict = field(default_factory=dict)
-    drop_duplicates: bool = False
-
-
-@dataclass(frozen=True)
-class Algorithm:
-    name: str
-    estimate: str
-    label: str = ""
-    trials: object = "glob"
-    format: str | None = None
-    times: str | None = None
-    sync: dict = field(default_factory=dict)
-    sequences: tuple[str, ...] | None = None
-    drop_duplicates: bool = False
-
-
-@dataclass(frozen=True)
-class Task:
-    """One (algorithm, sequence, trial): its ``metrics`` run on one (reference, estimate)
-    pair. ``error`` set: the run fails without reading anything (no file for this trial)."""
-
-    algorithm: str
-    sequence: str
-    trial: str
-    ref: str
-    est: str | None
-    metrics: tuple[MetricSpec, ...]
-    sync: dict
-    ref_format: str | None = None
-    est_format: str | None = None
-    ref_times: str | None = None
-    est_times: str | None = None
-    ref_drop_duplicates: bool = False
-    est_drop_duplicates: bool = False
-    error: str | None = None
-
-
-@dataclass
-class BenchConfig:
-    path: str | None
-    title: str
-    sequences: list[Sequence]
-    algorithms: list[Algorithm]
-    metrics: list[MetricSpec]
-    tasks: list[Task]
-    sync: dict = field(default_factory=dict)
-    gates: list[Gate] = field(default_factory=list)
-    labels: dict = field(default_factory=dict)
-    source: str = "config"
-
-    @property
-    def n_runs(self) -> int:
-        return sum(len(t.metrics) for t in self.tasks)
-
-    def sequence_label(self, name: str) -> str:
-        for s in self.sequences:
-            if s.name == name:
-                return s.label or s.name
-        return name
-
-
-class ConfigErrors(SlamevalError):
-    """Several configuration errors at once; ``str()`` gives one per line, each after the
-    first led by ``slameval: error:`` as the command line prints the first."""
-
-    def __init__(self, errors: list[SlamevalError]):
-        errors = sorted(errors, key=lambda e: (e.path != errors[0].path, e.line is None, e.line or 0))
-        super().__init__(errors[0].message, errors[0].path, errors[0].line)
-        self.errors = errors
-
-    def __str__(self) -> str:
-        return "\nslameval: error: ".join(SlamevalError.__str__(e) for e in self.errors)
-
-
-# --------------------------------------------------------------------------------------
-# reading YAML / TOML with locations
-
-
-class Doc:
-    """A parsed config: plain ``data`` and where each key path was written."""
-
-    def __init__(self, data, path: str, lines: dict | None = None):
-        self.data = data
-        self.path = path
-        self.lines = lines if lines is not None else {}
-        self.errors: list[SlamevalError] = []
-
-    def line(self, keypath: tuple) -> int | None:
-        kp = tuple(keypath)
-        while kp:
-            if kp in self.lines:
-                return self.lines[kp]
-            kp = kp[:-1]
-        return None
-
-    def error(self, keypath: tuple, message: str) -> None:
-        where = dotted(keypath)
-        self.errors.append(SlamevalError(f"{where}: {message}" if where else message, self.path, self.line(keypath)))
-
-
-def dotted(keypath: tuple) -> str:
-    out = ""
-    for k in keypath:
-        out += f"[{k}]" if isinstance(k, int) else (("." if out else "") + str(k))
-    return out
-
-
-def read_doc(path: str) -> Doc:
-    """Parse a YAML (.yaml, .yml) or TOML (.toml) config, keeping YAML line numbers."""
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except FileNotFoundError:
-        raise SlamevalError("config file not found", path) from None
-    except OSError as e:
-        raise SlamevalError(f"cannot read the config: {e.strerror}", path) from None
-    ext = os.path.splitext(path)[1].lower()
-    if ext == ".toml":
-        return _read_toml(raw, path)
-    if ext not in (".yaml", ".yml"):
-        text = raw.decode("utf-8", "replace").lstrip()
-        if text.startswith("[") and "=" in text.splitlines()[0] + text:
-            try:
-                return _read_toml(raw, path)
-            except SlamevalError:
-                pass
-    return _read_yaml(raw, path)
-
-
-def _read_toml(raw: bytes, path: str) -> Doc:
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError:
-            raise SlamevalError("reading TOML on Python 3.10 needs tomli: pip install 'slameval[runs]'", path) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise SlamevalError("the config is not UTF-8 text", path) from None
-    except tomllib.TOMLDecodeError as e:
-        m = re.search(r"\(at line (\d+), column \d+\)", str(e))
-        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
-        raise SlamevalError(f"invalid TOML: {msg}", path, int(m.group(1)) if m else None) from None
-    return Doc(data, path)
-
-
-def _read_yaml(raw: bytes, path: str) -> Doc:
-    try:
-        import yaml
-    except ModuleNotFoundError:
-        raise SlamevalError("reading YAML configs needs PyYAML: pip install 'slameval[runs]'", path) from None
-    try:
-        text = raw.decode("utf-8")
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except UnicodeDecodeError:
-        raise SlamevalError("the config is not UTF-8 text", path) from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise SlamevalError(f"invalid YAML: {problem}", path, mark.line + 1 if mark else None) from None
-    if node is None:
-        return Doc({}, path)
-    lines: dict = {}
-    doc = Doc(None, path, lines)
-    loader = yaml.SafeLoader("")
-    doc.data = _construct(node, (), lines, loader, doc)  # duplicate keys: in doc.errors, reported with the rest
-    return doc
-
-
-def _construct(node, keypath: tuple, lines: dict, loader, doc: Doc):
-    import yaml
-
-    if isinstance(node, yaml.MappingNode):
-        out = {}
-        for k, v in node.value:
-            key = loader.construct_object(k, deep=True) if isinstance(k, yaml.ScalarNode) else str(k.value)
-            key = key if isinstance(key, (str, int, float, bool)) else str(key)
-            kp = keypath + (str(key),)
-            lines[kp] = k.start_mark.line + 1
-            if key in out:
-                doc.error(kp, f"duplicate key {key!r}")
-            out[key] = _construct(v, kp, lines, loader, doc)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        out = []
-        for i, item in enumerate(node.value):
-            lines[keypath + (i,)] = item.start_mark.line + 1
-            out.append(_construct(item, keypath + (i,), lines, loader, doc))
-        return out
-    return loader.construct_object(node, deep=True)
 
 
 # --------------------------------------------------------------------------------------
@@ -283,7 +85,7 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: list
         for key in ("sequences", "algorithms"):
             if key in data:
                 doc.error((key,), f"with --rpg-tree the {key} come from the results tree; remove this key")
-        rpg = _scan_rpg_tree(rpg_tree)
+        rpg = scan_rpg_tree(rpg_tree)
         sync = {**RPG_SYNC, **sync}
         sequences, algorithms = rpg["sequences"], rpg["algorithms"]
     else:
@@ -313,7 +115,7 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: list
         except SlamevalError as e:
             doc.errors.append(SlamevalError(f"--fail-if: {e.message}"))
     if rpg is not None:
-        tasks = _rpg_tasks(rpg, metrics, sync, use_eval_cfg="metrics" not in data)
+        tasks = rpg_tasks(rpg, metrics, sync, use_eval_cfg="metrics" not in data)
     else:
         tasks = _resolve(doc, sequences, algorithms, metrics, sync)
     if doc.errors:
@@ -343,36 +145,41 @@ def _labels(doc: Doc, raw) -> dict:
     return out
 
 
+def _options(doc: Doc, keypath: tuple, raw: dict, cls: type, kind: str | None = None,
+             skip: tuple[str, ...] = ()) -> dict | None:
+    """The options ``raw`` (a config mapping) of the options class ``cls`` (of the metric
+    ``kind``), each checked by its own field; None when any is wrong (each error is in
+    ``doc``). Keys in ``skip`` are the caller's."""
+    known = {o.name: o for o in option_fields(cls)}
+    out: dict[str, Any] = {}
+    ok = True
+    for k, v in raw.items():
+        if k in skip:
+            continue
+        kp = keypath + (str(k),)
+        if k not in known:
+            known_text = ", ".join(known)
+            doc.error(kp, f"unknown {kind} option {k!r}; known: {known_text}" if kind
+                      else f"unknown key {k!r}; known keys: {known_text}")
+            ok = False
+            continue
+        try:
+            value = check_value(known[k], v)
+        except OptionError as e:
+            doc.error(kp, e.reason)
+            ok = False
+            continue
+        out[k] = list(value) if isinstance(value, tuple) else value
+    return out if ok else None
+
+
 def _sync(doc: Doc, keypath: tuple, raw) -> dict:
     if raw is None:
         return {}
     if not isinstance(raw, dict):
-        doc.error(keypath, f"must be a mapping with keys {', '.join(SYNC_KEYS)}")
+        doc.error(keypath, f"must be a mapping with keys {', '.join(o.name for o in option_fields(SyncOptions))}")
         return {}
-    out = {}
-    for k, v in raw.items():
-        kp = keypath + (str(k),)
-        if k not in SYNC_KEYS:
-            doc.error(kp, f"unknown key {k!r}; known keys: {', '.join(SYNC_KEYS)}")
-        elif k == "method":
-            if v not in ("nearest", "interpolate"):
-                doc.error(kp, f"must be nearest or interpolate, got {v!r}")
-            else:
-                out[k] = v
-        elif k == "one_to_one":
-            if not isinstance(v, bool):
-                doc.error(kp, f"must be true or false, got {v!r}")
-            else:
-                out[k] = v
-        elif v is None and k in ("max_gap", "t_start", "t_end"):
-            out[k] = None
-        elif isinstance(v, bool) or not isinstance(v, (int, float)):
-            doc.error(kp, f"must be a number (seconds), got {v!r}")
-        elif k in ("max_dt", "max_gap") and v < 0:
-            doc.error(kp, f"must be >= 0, got {v!r}")
-        else:
-            out[k] = float(v)
-    return out
+    return _options(doc, keypath, raw, SyncOptions) or {}
 
 
 def _entries(doc: Doc, data: dict, key: str) -> list[tuple[str, object, tuple]]:
@@ -488,7 +295,7 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
             doc.error(kp + ("estimate",) if "estimate" in body else kp,
                       f"algorithm {name!r} needs estimate: a path pattern such as {name}/{{sequence}}_{{trial}}.txt")
             continue
-        bad = [m.group(1) for m in _PLACEHOLDER_RE.finditer(pattern) if m.group(1) not in PLACEHOLDERS]
+        bad = [m.group(1) for m in PLACEHOLDER_RE.finditer(pattern) if m.group(1) not in PLACEHOLDERS]
         if bad:
             doc.error(kp + ("estimate",), f"unknown placeholder {{{bad[0]}}}; use {{sequence}}, {{algorithm}}, "
                                           "{trial}")
@@ -536,9 +343,7 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
 
 
 def _defaults(kind: str, **overrides) -> dict:
-    opts = {k: v[1] for k, v in option_schema(kind).items()}
-    opts.update(overrides)
-    return opts
+    return options_dict(METRICS[kind].options(**overrides))
 
 
 def _metrics(doc: Doc, raw) -> list[MetricSpec]:
@@ -571,130 +376,37 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
             where = kp + ("type",) if "type" in body else kp
             doc.error(where, f"unknown metric {kind!r}; choose one of {', '.join(KINDS)} (or give type:)")
             continue
-        if not available(kind):
-            doc.error(kp, f"this slameval has no {kind} metric")
-            continue
         name = str(name or kind)
         if not NAME_RE.match(name):
             doc.error(kp, f"metric name {name!r}: use letters, digits, _ and -")
             continue
-        schema = option_schema(kind)
-        opts = _defaults(kind)
-        ok = True
-        for k, v in body.items():
-            if k == "type":
-                continue
-            if k not in schema:
-                doc.error(kp + (str(k),), f"unknown {kind} option {k!r}; known: {', '.join(schema)}")
-                ok = False
-                continue
-            value, why = check_option(kind, k, v)
-            if why:
-                doc.error(kp + (str(k),), why)
-                ok = False
-            else:
-                opts[k] = value
-        if not ok:
+        cls = METRICS[kind].options
+        deltas = body.get("delta") if kind == "rpe" else None
+        if not isinstance(deltas, list):
+            checked = _options(doc, kp, body, cls, kind, skip=("type",))
+            if checked is not None:
+                out.append(MetricSpec(name, kind, _defaults(kind, **checked)))
             continue
-        if kind == "rpe" and isinstance(opts["delta"], list):
-            unit = opts["delta_unit"]
-            for d in opts["delta"]:
-                out.append(MetricSpec(f"{name}_{d:g}{unit}".replace(".", "_"), kind, {**opts, "delta": d}))
-        else:
-            out.append(MetricSpec(name, kind, opts))
+        # several deltas: one rpe metric each, named rpe_1m, rpe_5m, ...
+        checked = _options(doc, kp, {k: v for k, v in body.items() if k != "delta"}, cls, kind, skip=("type",))
+        if not deltas:
+            doc.error(kp + ("delta",), "must be a number or a non-empty list of numbers")
+        delta_field = next(o for o in option_fields(cls) if o.name == "delta")
+        for i, d in enumerate(deltas):
+            try:
+                delta = check_value(delta_field, d)
+            except OptionError as e:
+                doc.error(kp + ("delta", i), e.reason)
+                continue
+            if checked is not None:
+                opts = _defaults(kind, **checked, delta=delta)
+                out.append(MetricSpec(f"{name}_{delta:g}{opts['delta_unit']}".replace(".", "_"), kind, opts))
     names = [m.name for m in out]
     for n in sorted({n for n in names if names.count(n) > 1}):
         doc.error(("metrics",), f"two metrics are named {n!r}: give them distinct names")
     if not out and not doc.errors:
         doc.error(("metrics",), "no metric given")
     return out
-
-
-# --------------------------------------------------------------------------------------
-# estimate patterns
-
-
-def substitute(pattern: str, values: dict, glob_escape: bool = True) -> str:
-    """``pattern`` with {sequence}/{algorithm}/{trial} (format specs allowed) replaced; a
-    value None leaves a ``*`` (glob)."""
-
-    def repl(m):
-        v = values.get(m.group(1))
-        if v is None:
-            return "*"
-        spec = m.group(2) or ""
-        try:
-            text = format(v, spec)
-        except (ValueError, TypeError):
-            text = str(v)
-        return glob.escape(text) if glob_escape else text
-
-    return _PLACEHOLDER_RE.sub(repl, pattern)
-
-
-def _trial_regex(pattern: str, values: dict) -> re.Pattern:
-    """A regex matching files of ``pattern`` with a named group for the {trial} text."""
-    out, pos, named = "", 0, False
-    for m in _PLACEHOLDER_RE.finditer(pattern):
-        out += _glob_to_regex(pattern[pos:m.start()])
-        if m.group(1) == "trial":
-            out += "(?P=trial)" if named else "(?P<trial>[^/]*?)"
-            named = True
-        else:
-            out += re.escape(str(values[m.group(1)]))
-        pos = m.end()
-    out += _glob_to_regex(pattern[pos:])
-    return re.compile(out + r"\Z")
-
-
-def _glob_to_regex(text: str) -> str:
-    out = ""
-    i = 0
-    while i < len(text):
-        c = text[i]
-        if c == "*":
-            out += "[^/]*"
-        elif c == "?":
-            out += "[^/]"
-        elif c == "[":
-            j = text.find("]", i + 1)
-            if j < 0:
-                out += re.escape(c)
-            else:
-                out += "[" + text[i + 1:j].replace("\\", "\\\\") + "]"
-                i = j
-        else:
-            out += re.escape(c)
-        i += 1
-    return out
-
-
-def natural_key(s: str):
-    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", s) if t]
-
-
-def _find_trials(alg: Algorithm, seq: Sequence) -> tuple[list[tuple[str, str]], str]:
-    """[(trial id, path)] of ``alg`` on ``seq`` found by glob, and the glob used."""
-    values = {"sequence": seq.name, "algorithm": alg.name}
-    pat = substitute(alg.estimate, {**values, "trial": None})
-    matches = sorted(p for p in glob.glob(pat) if os.path.isfile(p) or os.path.isdir(p))
-    if "{trial" in alg.estimate:
-        rx = _trial_regex(os.path.normpath(alg.estimate), values)
-        found = []
-        for p in matches:
-            m = rx.match(os.path.normpath(p))
-            found.append((m.group("trial") if m else os.path.basename(p), p))
-    elif len(matches) == 1 and not glob.has_magic(substitute(alg.estimate, values)):
-        found = [("0", matches[0])]
-    else:
-        stems = [os.path.splitext(os.path.basename(p))[0] for p in matches]
-        if len(set(stems)) == len(stems):
-            found = list(zip(stems, matches))
-        else:
-            common = os.path.commonpath(matches) if matches else ""
-            found = [(os.path.relpath(p, common), p) for p in matches]
-    found.sort(key=lambda tp: natural_key(tp[0]))
-    return found, pat
 
 
 def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], metrics: list[MetricSpec],
@@ -712,7 +424,7 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
                           ref_times=seq.times, ref_drop_duplicates=seq.drop_duplicates,
                           est_drop_duplicates=alg.drop_duplicates)
             if alg.trials == "glob":
-                found, pat = _find_trials(alg, seq)
+                found, pat = find_trials(alg.estimate, {"sequence": seq.name, "algorithm": alg.name})
                 tried.append(pat)
                 if not found:
                     mine.append(Task(alg.name, seq.name, "-", seq.groundtruth, None,
@@ -748,109 +460,3 @@ def _times(alg: Algorithm, seq: Sequence, trial) -> str | None:
     return substitute(alg.times, {"sequence": seq.name, "algorithm": alg.name, "trial": trial}, glob_escape=False)
 
 
-# --------------------------------------------------------------------------------------
-# rpg_trajectory_evaluation result trees
-
-RPG_GT = "stamped_groundtruth.txt"
-RPG_EST_RE = re.compile(r"^stamped_traj_estimate(\d*)\.txt$")
-# rpg's defaults: TUM-style greedy one-to-one association within 0.02 s; sim3 over all poses
-RPG_SYNC = {"max_dt": 0.02, "one_to_one": True}
-RPG_ALIGN = {"posyaw": "posyaw", "sim3": "sim3", "se3": "se3", "none": "none", "first_frame": "origin"}
-
-
-def _scan_rpg_tree(root: str) -> dict:
-    """The folders ``<platform>/<alg>/<platform>_<alg>_<dataset>/`` under ``root`` (also
-    accepted: ``root`` being a platform or an algorithm folder)."""
-    root = os.path.abspath(root)
-    if not os.path.isdir(root):
-        raise SlamevalError("--rpg-tree: folder not found", root)
-    folders = []
-    for depth in (3, 2, 1):
-        hits = sorted(glob.glob(os.path.join(glob.escape(root), *(["*"] * depth), RPG_GT)))
-        if hits:
-            folders = [os.path.dirname(h) for h in hits]
-            break
-    if not folders:
-        raise SlamevalError(
-            f"--rpg-tree: no {RPG_GT} under <platform>/<algorithm>/<platform>_<algorithm>_<dataset>/", root)
-    entries = []
-    for f in folders:
-        rel = os.path.relpath(f, root).split(os.sep)
-        alg_dir = os.path.dirname(f)
-        platform = os.path.basename(os.path.dirname(alg_dir)) if len(rel) >= 2 else ""
-        alg = os.path.basename(alg_dir)
-        leaf = os.path.basename(f)
-        prefix = f"{platform}_{alg}_"
-        if platform and leaf.startswith(prefix) and len(leaf) > len(prefix):
-            dataset = leaf[len(prefix):]
-        elif leaf.startswith(alg + "_") and len(leaf) > len(alg) + 1:
-            dataset = leaf[len(alg) + 1:]
-        else:
-            dataset = leaf
-        entries.append((platform, alg, dataset, f))
-    platforms = sorted({e[0] for e in entries})
-    seq_of = {}
-    for platform, _, dataset, _ in entries:
-        seq_of[(platform, dataset)] = dataset if len(platforms) == 1 else f"{platform}_{dataset}"
-    sequences, algorithms, seen_s, seen_a = [], [], set(), set()
-    for platform, alg, dataset, f in entries:
-        sname = seq_of[(platform, dataset)]
-        if sname not in seen_s:
-            seen_s.add(sname)
-            sequences.append(Sequence(sname, os.path.join(f, RPG_GT), dataset))
-        if alg not in seen_a:
-            seen_a.add(alg)
-            algorithms.append(Algorithm(alg, os.path.join(root, "**", "stamped_traj_estimate*.txt"), alg))
-    sequences.sort(key=lambda s: natural_key(s.name))
-    return {"root": root, "entries": entries, "seq_of": seq_of, "sequences": sequences, "algorithms": algorithms}
-
-
-def _eval_cfg(folder: str) -> dict:
-    """rpg's per-folder eval_cfg.yaml: {'align': ..., 'align_first': ...} or {}."""
-    p = os.path.join(folder, "eval_cfg.yaml")
-    if not os.path.exists(p):
-        return {}
-    try:
-        import yaml
-
-        with open(p, encoding="utf-8") as f:
-            cfg = yaml.safe_load(f) or {}
-    except Exception as e:  # a broken eval_cfg is that folder's failure, reported as such
-        raise SlamevalError(f"cannot read rpg's eval_cfg.yaml: {e}", p) from None
-    out = {}
-    if "align_type" in cfg:
-        if cfg["align_type"] not in RPG_ALIGN:
-            raise SlamevalError(f"unknown align_type {cfg['align_type']!r}", p)
-        out["align"] = RPG_ALIGN[cfg["align_type"]]
-    n = cfg.get("align_num_frames", -1)
-    if isinstance(n, int) and n > 0:
-        out["align_first"] = n
-    return out
-
-
-def _rpg_tasks(rpg: dict, metrics: list[MetricSpec], sync: dict, use_eval_cfg: bool) -> list[Task]:
-    tasks = []
-    for platform, alg, dataset, folder in rpg["entries"]:
-        sname = rpg["seq_of"][(platform, dataset)]
-        mets = tuple(metrics)
-        err = None
-        if use_eval_cfg:
-            try:
-                over = _eval_cfg(folder)
-            except SlamevalError as e:
-                over, err = {}, str(e)
-            mets = tuple(replace(m, options={**m.options, **over}) if "align" in m.options else m for m in metrics)
-        ests = []
-        for name in os.listdir(folder):
-            m = RPG_EST_RE.match(name)
-            if m:
-                ests.append((m.group(1) or "0", os.path.join(folder, name)))
-        ests.sort(key=lambda e: natural_key(e[0]))
-        gt = os.path.join(folder, RPG_GT)
-        common = dict(metrics=mets, sync=sync, ref_format="tum", est_format="tum")
-        if not ests:
-            tasks.append(Task(alg, sname, "-", gt, None, error=f"no stamped_traj_estimate*.txt in {folder}",
-                              **common))
-        for trial, path in ests:
-            tasks.append(Task(alg, sname, trial, gt, path, error=err, **common))
-    return tasks

@@ -1,7 +1,7 @@
 """Running a benchmark: every (algorithm, sequence, trial, metric), in a process pool, inline,
 or on a Dask distributed cluster, and the statistics over trials.
 
-The unit of work sent to a worker is a chunk of :class:`~slameval.runs.config.Task` (one
+The unit of work sent to a worker is a chunk of :class:`~slameval.runs.plan.Task` (one
 estimate file with all metrics); a worker keeps the ground truths it has read, so each is
 parsed once per worker. Every failure of a run (missing file, no matching stamps, a metric
 that cannot be computed) becomes a failed :class:`Outcome` with its reason; nothing stops the
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.runs.config import BenchConfig, Task
 from slameval.runs.metrics import MetricSpec, evaluate
+from slameval.runs.plan import BenchConfig, Task
 
 
 @dataclass
