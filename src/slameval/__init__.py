@@ -4,7 +4,7 @@ The Python API mirrors the command line: read trajectories, then one call per me
 a typed result with the statistics, the alignment and the association used.
 
 >>> from slameval import read_trajectory, ape, SyncOptions
->>> res = ape(read_trajectory("gt.txt"), read_trajectory("est.txt"), align_method="se3")
+>>> res = ape(read_trajectory("gt.txt"), read_trajectory("est.txt"), align="se3")
 >>> res.stats.rmse, res.alignment.method
 """
 

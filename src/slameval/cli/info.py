@@ -1,6 +1,6 @@
 """``slameval info FILE...``: what a trajectory file or recording holds, and what is wrong with it.
 
-For a text file: the statistics and checks of :mod:`slameval.inspect` on the poses as stored
+For a text file: the statistics and checks of :mod:`slameval.metrics.inspection` on the poses as stored
 (file order, quaternions unnormalised), so that what the readers would silently fix shows.
 For a bag or MCAP: its topics, the statistics of every pose topic (or of ``--topic``), and the
 TF tree; ``--topics`` lists the topics only.
