@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from slameval.cli import common
 from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
@@ -31,15 +29,6 @@ def save_errors(path: str, res: ApeResult) -> None:
     atomic_write(path, f"{col},ape_{res.relation}_{res.unit}\n" + "\n".join(rows) + "\n")
 
 
-def describe_alignment(res: ApeResult) -> str:
-    a = res.alignment
-    if a.method == "none":
-        return "alignment: none (poses compared as given)"
-    r = np.array2string(a.rotation, precision=6, suppress_small=True, separator=" ").replace("\n", "")
-    t = np.array2string(a.translation, precision=6, suppress_small=True, separator=" ")
-    return f"alignment: {a.method} ({a.title}) from {a.n_used} poses: R {r}  t {t} m  s {a.scale:.9g}"
-
-
 def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
     first = results[0][0]
     lines = [f"APE {RELATION_TITLES[first.relation]} ({first.unit}), {first.alignment.title}; "
@@ -52,7 +41,7 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
                     else f"{s.method} max-dt {s.max_dt} s offset {s.offset} s: {s.n_matched} pairs "
                          f"of {s.n_est} estimate poses")
         lines.append(f"{info['path']}: {sync_txt}{extra}")
-        lines.append("  " + describe_alignment(res))
+        lines.append("  " + common.describe_alignment(res.alignment))
         rows.append((info["path"], res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)

@@ -6,7 +6,10 @@ import argparse
 import os
 import sys
 
+import numpy as np
+
 from slameval.cli.options import add_options, options_from
+from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
@@ -91,7 +94,7 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
     )
     info = {"path": path, "format": fmt, "n": len(traj)}
     if topic or frames:
-        info["topic"] = topic if topic else "/tf:" + ".".join(frames)
+        info["topic"] = topic or "/tf:" + ".".join(frames or ())
     return traj, info
 
 
@@ -150,6 +153,15 @@ def emit_json(obj: dict) -> None:
     from slameval.core.stats import to_json_text
 
     sys.stdout.write(to_json_text(obj))  # built whole first: a failure prints nothing half-done
+
+
+def describe_alignment(a: Alignment) -> str:
+    """One line: the alignment's method, how many poses it used, R, t and s."""
+    if a.method == "none":
+        return "alignment: none (poses compared as given)"
+    r = np.array2string(a.rotation, precision=6, suppress_small=True, separator=" ").replace("\n", "")
+    t = np.array2string(a.translation, precision=6, suppress_small=True, separator=" ")
+    return f"alignment: {a.method} ({a.title}) from {a.n_used} poses: R {r}  t {t} m  s {a.scale:.9g}"
 
 
 def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:

@@ -72,14 +72,15 @@ def run(args: argparse.Namespace) -> int:
     if to == "kitti" and traj.has_stamps and not args.save_times:
         warn("KITTI pose files have no timestamps: the stamps are not written (--save-times FILE keeps them)",
              args.output)
+    stamps = traj.stamps_ns
     if args.save_times:
-        if not traj.has_stamps:
+        if stamps is None:
             raise SlamevalError("--save-times: the input has no timestamps", args.input)
         if not os.path.isdir(os.path.dirname(os.path.abspath(args.save_times))):
             raise SlamevalError("--save-times: cannot write: the folder does not exist", args.save_times)
     write_trajectory(args.output, traj, to)
-    if args.save_times:
-        atomic_write(args.save_times, "\n".join(ns_to_seconds_text(traj.stamps_ns)) + "\n")
+    if args.save_times and stamps is not None:
+        atomic_write(args.save_times, "\n".join(ns_to_seconds_text(stamps)) + "\n")
     summary = {"input": args.input, "input_format": fmt, "output": args.output, "format": to, "n": len(traj),
                "transform_left": left.matrix if left is not None else None,
                "transform_right": right.matrix if right is not None else None}

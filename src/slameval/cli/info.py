@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from slameval.cli import common
 from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import ns_to_seconds_text
@@ -115,7 +117,7 @@ def _base(path: str) -> str:
 
 
 def _stamp(ns: int | None) -> str:
-    return "-" if ns is None else ns_to_seconds_text([ns])[0] + " s"
+    return "-" if ns is None else ns_to_seconds_text(np.array([ns], dtype=np.int64))[0] + " s"
 
 
 def _g(x: float | None, unit: str = "", digits: int = 4) -> str:

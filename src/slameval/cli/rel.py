@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from slameval.cli import common
-from slameval.cli.ape import describe_alignment
 from slameval.cli.options import options_from
 from slameval.formats.write import atomic_write
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
@@ -37,7 +36,7 @@ def render(results: list[tuple[RelResult, dict]], ref_info: dict) -> str:
              f"(path {first.ref_path_length:.4g} m)"]
     for res, info in results:
         lines.append(f"{info['path']}: {res.sync.n_matched} matched poses; "
-                     f"{describe_alignment(res)} (only its scale enters these errors)")
+                     f"{common.describe_alignment(res.alignment)} (only its scale enters these errors)")
         lines.append(f"{'length m':>9} {'n':>6} {'trans m rmse':>12} {'median':>9} {'trans %':>8} "
                      f"{'rot deg':>8} {'deg/m':>8} {'yaw deg':>8} {'grav deg':>8}   (means unless said)")
         for x in res.lengths:

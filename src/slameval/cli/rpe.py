@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from slameval.cli import common
-from slameval.cli.ape import describe_alignment
 from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
@@ -45,7 +44,7 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
         lines.append(f"{info['path']}: {res.sync.n_matched} matched poses ({res.sync.method}), "
                      f"{len(res.errors)} pairs")
         if res.alignment.method != "none":
-            lines.append("  " + describe_alignment(res))
+            lines.append("  " + common.describe_alignment(res.alignment))
         rows.append((info["path"], res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)
