@@ -64,7 +64,7 @@ class Alignment:
             m = self.rotation @ traj.rotation_matrices
         return traj.with_poses(p, q, m)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "method": self.method,
             "rotation": self.rotation.tolist(),
@@ -130,9 +130,10 @@ def align_posyaw(est: np.ndarray, ref: np.ndarray) -> Alignment:
 def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
     """T = Q_0 P_0^-1 (rotation and translation), so the estimate's first pose lands on the
     reference's first pose; positions only: a translation."""
-    if ref.has_orientations and est.has_orientations:
-        rq = quat_to_matrix(ref.orientations_xyzw[:1])[0]
-        re = quat_to_matrix(est.orientations_xyzw[:1])[0]
+    ref_q, est_q = ref.orientations_xyzw, est.orientations_xyzw
+    if ref_q is not None and est_q is not None:
+        rq = quat_to_matrix(ref_q[:1])[0]
+        re = quat_to_matrix(est_q[:1])[0]
         rot = rq @ re.T
     else:
         rot = np.eye(3)

@@ -7,6 +7,7 @@ on sorted stamp arrays with ``searchsorted``; none scans pairs.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -112,14 +113,16 @@ def associate_one_to_one(
     return r[order], e[order]
 
 
-def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | None = None):
+def interpolate_at(
+    traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | None = None
+) -> tuple[Trajectory, np.ndarray]:
     """Poses of ``traj`` at ``stamps_ns``: linear in position, slerp in rotation.
 
     Stamps before the first or after the last pose take that end pose (never extrapolated).
     Returns (trajectory at the kept stamps, kept mask); a stamp whose bracketing poses are
-    more than ``max_gap_ns`` apart is not kept.
+    more than ``max_gap_ns`` apart is not kept. ``traj`` must have stamps.
     """
-    s = traj.stamps_ns
+    s = _stamps(traj)
     n = len(traj)
     if n < 2:
         raise SlamevalError(f"cannot interpolate {traj.name or 'a trajectory'}: it has {n} pose(s)")
@@ -178,7 +181,7 @@ class SyncInfo:
     dt_mean: float | None = None
     dt_max: float | None = None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
@@ -208,24 +211,25 @@ def synchronize(
     offset_ns = seconds_to_ns(options.offset)
     max_dt_ns = seconds_to_ns(options.max_dt)
     ref_w, est_w = _window(ref, est, options, offset_ns)
+    ref_s, est_s = _stamps(ref_w), _stamps(est_w)
     if options.one_to_one:
-        ri, ei = associate_one_to_one(ref_w.stamps_ns, est_w.stamps_ns, max_dt_ns, offset_ns)
+        ri, ei = associate_one_to_one(ref_s, est_s, max_dt_ns, offset_ns)
         method = "nearest-one-to-one"
     else:
-        ri, ei = associate_nearest(ref_w.stamps_ns, est_w.stamps_ns, max_dt_ns, offset_ns)
+        ri, ei = associate_nearest(ref_s, est_s, max_dt_ns, offset_ns)
         method = "nearest"
     if len(ri) == 0:
         raise SlamevalError(_no_match_message(ref_w, est_w, options))
-    dt = np.abs(est_w.stamps_ns[ei] + offset_ns - ref_w.stamps_ns[ri]) / 1e9
+    dt = np.abs(est_s[ei] + offset_ns - ref_s[ri]) / 1e9
     ref_m, est_m = ref_w.subset(ri), est_w.subset(ei)
     if options.method == "interpolate":
         method = "interpolate"
         max_gap_ns = None if options.max_gap is None else seconds_to_ns(options.max_gap)
         if len(ref_w) >= len(est_w):  # resample the denser reference at the estimate's stamps
-            ref_m, keep = interpolate_at(ref_w, est_m.stamps_ns + offset_ns, max_gap_ns)
+            ref_m, keep = interpolate_at(ref_w, _stamps(est_m) + offset_ns, max_gap_ns)
             est_m = est_m.subset(keep)
         else:
-            est_m, keep = interpolate_at(est_w, ref_m.stamps_ns - offset_ns, max_gap_ns)
+            est_m, keep = interpolate_at(est_w, _stamps(ref_m) - offset_ns, max_gap_ns)
             ref_m = ref_m.subset(keep)
         dt = dt[keep]
         if len(ref_m) == 0:
@@ -237,12 +241,20 @@ def synchronize(
     return ref_m, est_m, info
 
 
-def _window(ref: Trajectory, est: Trajectory, options: SyncOptions, offset_ns: int):
+def _stamps(traj: Trajectory) -> np.ndarray:
+    """The stamps of ``traj``, which has them (synchronize has checked; subsets and
+    interpolated trajectories keep them)."""
+    s = traj.stamps_ns
+    assert s is not None, "a trajectory without stamps"
+    return s
+
+
+def _window(ref: Trajectory, est: Trajectory, options: SyncOptions, offset_ns: int) -> tuple[Trajectory, Trajectory]:
     if options.t_start is None and options.t_end is None:
         return ref, est
     lo = -np.iinfo(np.int64).max if options.t_start is None else seconds_to_ns(options.t_start)
     hi = np.iinfo(np.int64).max if options.t_end is None else seconds_to_ns(options.t_end)
-    rs, es = ref.stamps_ns, est.stamps_ns + offset_ns
+    rs, es = _stamps(ref), _stamps(est) + offset_ns
     ref_w = ref.subset((rs >= lo) & (rs <= hi))
     est_w = est.subset((es >= lo) & (es <= hi))
     if len(ref_w) == 0 or len(est_w) == 0:
@@ -254,12 +266,14 @@ def _window(ref: Trajectory, est: Trajectory, options: SyncOptions, offset_ns: i
 
 
 def _range(t: Trajectory) -> str:
-    return f"{t.stamps_ns[0] / 1e9:.6f} .. {t.stamps_ns[-1] / 1e9:.6f} s"
+    s = _stamps(t)
+    return f"{s[0] / 1e9:.6f} .. {s[-1] / 1e9:.6f} s"
 
 
 def _no_match_message(ref: Trajectory, est: Trajectory, options: SyncOptions) -> str:
-    r0, r1 = ref.stamps_ns[0] / 1e9, ref.stamps_ns[-1] / 1e9
-    e0, e1 = (est.stamps_ns[0] / 1e9 + options.offset), (est.stamps_ns[-1] / 1e9 + options.offset)
+    rs, es = _stamps(ref), _stamps(est)
+    r0, r1 = rs[0] / 1e9, rs[-1] / 1e9
+    e0, e1 = (es[0] / 1e9 + options.offset), (es[-1] / 1e9 + options.offset)
     msg = (
         f"no pose pairs within `max_dt` {options.max_dt} s: reference {r0:.6f} .. {r1:.6f} s, "
         f"estimate {e0:.6f} .. {e1:.6f} s (offset {options.offset} s)"

@@ -19,12 +19,14 @@ import types
 import typing
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
-from functools import cache
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from slameval.core.errors import SlamevalError
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+T = TypeVar("T", bound="DataclassInstance")
 
 # int64 nanoseconds hold about +-9.22e9 s: a time option beyond that cannot be represented
 MAX_SECONDS = 9.2e9
@@ -76,9 +78,20 @@ class OptionField:
         return self.spec.flag or "--" + self.name.replace("_", "-")
 
 
-@cache
+# option_fields' cache, by class (functools.cache would type its argument as Hashable, which a
+# class is not to mypy, and would not check the argument's type at all)
+_FIELDS: dict[type, tuple[OptionField, ...]] = {}
+
+
 def option_fields(cls: type) -> tuple[OptionField, ...]:
-    """The options of the options class ``cls``, in declaration order."""
+    """The options of the options class ``cls``, in declaration order (computed once per class)."""
+    found = _FIELDS.get(cls)
+    if found is None:
+        found = _FIELDS[cls] = _option_fields(cls)
+    return found
+
+
+def _option_fields(cls: type) -> tuple[OptionField, ...]:
     hints = typing.get_type_hints(cls)
     return tuple(
         OptionField(f.name, hints[f.name], f.default, f.metadata["option"])
@@ -168,7 +181,7 @@ def with_fields(options: T, changes: Mapping[str, Any], what: str) -> T:
     unknown = [k for k in changes if k not in names]
     if unknown:
         raise SlamevalError(f"{what} has no option {unknown[0]!r}; its options: {', '.join(names)}")
-    return replace(options, **changes)  # type: ignore[type-var]  # options are dataclasses
+    return replace(options, **changes)
 
 
 def options_dict(options: object) -> dict[str, Any]:

@@ -48,9 +48,11 @@ def accumulated(traj: Trajectory, unit: str) -> np.ndarray:
     if unit == "m":
         return traj.distances()
     if unit == "s":
-        if traj.stamps_ns is None:
+        s = traj.stamps_ns
+        if s is None:
             raise SlamevalError("`delta_unit` s needs timestamps; these poses have none (KITTI?)")
-        return (traj.stamps_ns - traj.stamps_ns[0]) / 1e9
+        seconds: np.ndarray = (s - s[0]) / 1e9
+        return seconds
     q = traj.require_orientations(f"`delta_unit` {unit}")
     step = step_angles(q)
     if unit == "deg":
@@ -90,11 +92,12 @@ def nearest_pairs(
     return i[keep], j[keep]
 
 
-def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 1024):
+def angle_pairs(q: np.ndarray, delta_rad: float, tol_rad: float, block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """Every (i, j > i) whose direct rotation angle is within delta +- tol (evo's all-pairs
     rule for angles). Necessarily quadratic in time; memory stays linear in the pairs found."""
     n = len(q)
-    out_i, out_j = [], []
+    out_i: list[np.ndarray] = []
+    out_j: list[np.ndarray] = []
     for start in range(0, n - 1, block):
         rows = np.arange(start, min(start + block, n - 1))
         for j0 in range(start + 1, n, block):

@@ -14,12 +14,13 @@ QUAT_NORM_TOL = 1e-3
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """q / |q| row-wise."""
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    unit: np.ndarray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return unit
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
     """Inverse of a unit quaternion: (-x, -y, -z, w)."""
-    out = q.copy()
+    out: np.ndarray = q.copy()
     out[..., :3] *= -1.0
     return out
 
@@ -43,7 +44,8 @@ def quat_premultiply(r: np.ndarray, q: np.ndarray) -> np.ndarray:
     """r * q for one quaternion r (4,) and many q (N, 4): one (N, 4) @ (4, 4) product."""
     x, y, z, w = r
     left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
-    return q @ left.T
+    product: np.ndarray = q @ left.T
+    return product
 
 
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -51,7 +53,8 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u = q[..., :3]
     w = q[..., 3:4]
     t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    rotated: np.ndarray = v + w * t + np.cross(u, t)
+    return rotated
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -111,7 +114,8 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
 
 def quat_angle(q: np.ndarray) -> np.ndarray:
     """Rotation angle in radians, in [0, pi]: 2 atan2(|(x, y, z)|, |w|) (accurate near 0 and pi)."""
-    return 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
+    angle: np.ndarray = 2.0 * np.arctan2(np.linalg.norm(q[..., :3], axis=-1), np.abs(q[..., 3]))
+    return angle
 
 
 def relative_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -124,7 +128,8 @@ def relative_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     y = aw * by + ax * bz - ay * bw - az * bx
     z = aw * bz - ax * by + ay * bx - az * bw
     w = aw * bw + ax * bx + ay * by + az * bz
-    return 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), np.abs(w))
+    angle: np.ndarray = 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), np.abs(w))
+    return angle
 
 
 def step_angles(q: np.ndarray) -> np.ndarray:

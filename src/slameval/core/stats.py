@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,15 +22,15 @@ class ErrorStats:
     sse: float
     n: int
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def to_json_text(obj) -> str:
+def to_json_text(obj: Any) -> str:
     """``obj`` as JSON text (numpy scalars and arrays included; NaN refused, as JSON has none)."""
     import json
 
-    def default(o):
+    def default(o: object) -> Any:
         if isinstance(o, np.generic):
             return o.item()
         if isinstance(o, np.ndarray):

@@ -53,7 +53,7 @@ class Trajectory:
                 raise ValueError("rotation_matrices must have shape (N, 3, 3) beside orientations")
 
     def __len__(self) -> int:
-        return self.positions.shape[0]
+        return len(self.positions)
 
     @property
     def has_orientations(self) -> bool:
@@ -65,7 +65,8 @@ class Trajectory:
 
     def step_lengths(self) -> np.ndarray:
         """|p_{i+1} - p_i| (m), N - 1 values."""
-        return np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        lengths: np.ndarray = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        return lengths
 
     def distances(self) -> np.ndarray:
         """Travelled distance from the first pose to each pose (m), N values starting at 0."""
@@ -82,14 +83,14 @@ class Trajectory:
         itself when an index array takes every pose in order (its arrays are never written)."""
         if _is_every_index(index, len(self)):
             return self
-        by_number = isinstance(index, np.ndarray) and index.dtype.kind in "iu"
+        numbers = index if isinstance(index, np.ndarray) and index.dtype.kind in "iu" else None
 
-        def rows(a: np.ndarray | None) -> np.ndarray | None:
-            if a is None:
-                return None
-            return a.take(index, axis=0) if by_number else a[index]  # take: twice as fast for rows
-        return Trajectory(rows(self.positions), rows(self.orientations_xyzw), rows(self.stamps_ns), self.name,
-                          rows(self.rotation_matrices))
+        def rows(a: np.ndarray) -> np.ndarray:
+            return a[index] if numbers is None else a.take(numbers, axis=0)  # take: twice as fast for rows
+
+        q, s, m = self.orientations_xyzw, self.stamps_ns, self.rotation_matrices
+        return Trajectory(rows(self.positions), None if q is None else rows(q), None if s is None else rows(s),
+                          self.name, None if m is None else rows(m))
 
     def with_poses(
         self,
@@ -116,7 +117,7 @@ class Trajectory:
         return self.orientations_xyzw
 
 
-def _is_every_index(index, n: int) -> bool:
+def _is_every_index(index: np.ndarray | slice, n: int) -> bool:
     """``index`` is the int array 0, 1, ..., n - 1."""
     return (
         isinstance(index, np.ndarray)

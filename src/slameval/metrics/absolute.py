@@ -47,7 +47,7 @@ class ApeResult:
         """The estimate's stamps of the matched poses (None for index-matched KITTI files)."""
         return self.est_aligned.stamps_ns
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "metric": self.metric,
             "relation": self.relation,
@@ -72,13 +72,14 @@ class ApeResult:
 def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
     """Per-pose error of matched, aligned poses under ``relation`` (one of RELATIONS: trans m,
     rot deg, full)."""
-    dp = np.linalg.norm(est.positions - ref.positions, axis=1)
+    dp: np.ndarray = np.linalg.norm(est.positions - ref.positions, axis=1)
     if relation == "trans":
         return dp
     why = f"`relation` {relation}"
     if relation == "rot" and ref.rotation_matrices is None and est.rotation_matrices is None:
         # angle(q_ref^-1 q_est): the angle of inv(Q_i) P_i without building (N, 3, 3) matrices
-        return np.degrees(relative_angle(ref.require_orientations(why), est.require_orientations(why)))
+        angle: np.ndarray = np.degrees(relative_angle(ref.require_orientations(why), est.require_orientations(why)))
+        return angle
     re = np.swapaxes(ref.rotations(why), 1, 2) @ est.rotations(why)
     return rotation_error_matrix(re, dp, relation)
 

@@ -21,6 +21,7 @@ consecutive orientations. Without stamps, steps are compared with the usual step
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ class Finding:
     first_index: int | None = None
     first_stamp_ns: int | None = None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"count": self.count, "first_index": self.first_index, "first_stamp_ns": self.first_stamp_ns,
                 "first_stamp_s": None if self.first_stamp_ns is None else self.first_stamp_ns / 1e9}
 
@@ -63,7 +64,7 @@ class Jump:
     def unit(self) -> str:
         return "m" if self.kind == "translation" else "deg"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "index": self.index, "stamp_ns": self.stamp_ns,
                 "stamp_s": None if self.stamp_ns is None else self.stamp_ns / 1e9,
                 "size": self.size, "unit": self.unit, "dt_s": self.dt_s, "ratio": self.ratio}
@@ -108,9 +109,10 @@ class TrajectoryInfo:
 
     @property
     def extent(self) -> tuple[float, float, float]:
-        return tuple(float(b - a) for a, b in zip(self.bbox_min, self.bbox_max))  # type: ignore[return-value]
+        lo, hi = self.bbox_min, self.bbox_max
+        return (float(hi[0] - lo[0]), float(hi[1] - lo[1]), float(hi[2] - lo[2]))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         s = None if self.start_ns is None else self.start_ns / 1e9
         e = None if self.end_ns is None else self.end_ns / 1e9
         return {

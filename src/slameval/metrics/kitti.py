@@ -12,6 +12,7 @@ Units: t_err in % (100 m/m), r_err in deg/100 m (and deg/m). No alignment is app
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,7 +84,7 @@ class KittiResult:
     def est(self) -> Trajectory:
         return self.ests[0]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "metric": self.metric,
             "protocol": "kitti" if self.is_kitti_protocol else "custom (not the KITTI benchmark's)",
@@ -139,7 +140,8 @@ def _poses44(traj: Trajectory) -> np.ndarray:
 
 
 def sequence_segments(
-    ref: Trajectory, est: Trajectory, lengths=KITTI_LENGTHS, step: int = KITTI_STEP, sequence: int = 0
+    ref: Trajectory, est: Trajectory, lengths: Sequence[float] = KITTI_LENGTHS, step: int = KITTI_STEP,
+    sequence: int = 0,
 ) -> Segments:
     """The segment errors of one index-matched sequence, in the devkit's order."""
     if len(ref) != len(est):
@@ -175,7 +177,7 @@ def _mean_f32(x: np.ndarray) -> float:
     return float(np.cumsum(x, dtype=_F)[-1] / _F(len(x)))
 
 
-def _group(seg: Segments, values: np.ndarray, keys, tol: float) -> list[GroupError]:
+def _group(seg: Segments, values: np.ndarray, keys: Iterable[float], tol: float) -> list[GroupError]:
     out = []
     for k in keys:
         sel = np.abs(values - _F(k)) < tol

@@ -36,6 +36,8 @@ def rotation_error_matrix(re: np.ndarray, t_norm: np.ndarray, relation: str) -> 
     quaternion as evo's; 'full': ||E - I||_F of the pose (re, t), computed on the matrix
     itself (stored KITTI matrices need not be orthonormal)."""
     if relation == "rot":
-        return np.degrees(quat_angle(matrix_to_quat(re)))
+        angle: np.ndarray = np.degrees(quat_angle(matrix_to_quat(re)))
+        return angle
     d = re - np.eye(3)
-    return np.sqrt(np.einsum("nij,nij->n", d, d) + t_norm * t_norm)
+    norm: np.ndarray = np.sqrt(np.einsum("nij,nij->n", d, d) + t_norm * t_norm)
+    return norm

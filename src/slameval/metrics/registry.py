@@ -43,27 +43,27 @@ class MetricKind:
     compute: Callable[..., Any]
     result: type
     primary: str
-    pooled_unit: Callable[[dict], str]
+    pooled_unit: Callable[[dict[str, Any]], str]
     value_names: tuple[str, ...]
     value_pattern: str
-    unit_of: Callable[[str, dict], str]
+    unit_of: Callable[[str, dict[str, Any]], str]
 
     def knows(self, key: str) -> bool:
         """Whether ``key`` is a value this metric gives (per-length keys by their shape)."""
         return re.fullmatch(self.value_pattern, key) is not None
 
-    def unit(self, key: str, options: dict) -> str:
+    def unit(self, key: str, options: dict[str, Any]) -> str:
         """The unit of value ``key`` under ``options`` (a dict of this kind's options)."""
         if key in COUNT_KEYS or key.endswith(".n"):
             return ""
         return self.unit_of(key, options)
 
-    def evaluate(self, ref: Trajectory, est: Trajectory, options: dict, sync: SyncOptions) -> Any:
+    def evaluate(self, ref: Trajectory, est: Trajectory, options: dict[str, Any], sync: SyncOptions) -> Any:
         """The result of this metric on one pair, ``options`` given as a dict."""
         return self.compute(ref, est, self.options(**options), sync=sync)
 
 
-def _relation_unit(key: str, options: dict) -> str:
+def _relation_unit(key: str, options: dict[str, Any]) -> str:
     if key == "rmse_pct":
         return "%"
     if key == "path_length":
@@ -71,11 +71,11 @@ def _relation_unit(key: str, options: dict) -> str:
     return {**UNITS, "full": ""}[options["relation"]]
 
 
-def _kitti_unit(key: str, options: dict) -> str:
+def _kitti_unit(key: str, options: dict[str, Any]) -> str:
     return "%" if key.endswith("t_err_pct") else "deg/100m" if "r_err" in key else ""
 
 
-def _rel_unit(key: str, options: dict) -> str:
+def _rel_unit(key: str, options: dict[str, Any]) -> str:
     return next((ERROR_UNITS[p] for p in key.split(".") if p in ERROR_UNITS), "")
 
 

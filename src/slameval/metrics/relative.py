@@ -45,7 +45,7 @@ class RpeResult:
 
     metric = "rpe"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "metric": self.metric,
             "relation": self.relation,
@@ -80,9 +80,11 @@ def pair_errors(ref: Trajectory, est: Trajectory, i: np.ndarray, j: np.ndarray, 
         if relation == "trans":
             rt = quat_rotate(qr_i, ref.positions[j] - ref.positions[i])
             et = quat_rotate(qe_i, est.positions[j] - est.positions[i])
-            return np.linalg.norm(et - rt, axis=1)
+            t_err: np.ndarray = np.linalg.norm(et - rt, axis=1)
+            return t_err
         dq_ref, dq_est = quat_multiply(qr_i, qr[j]), quat_multiply(qe_i, qe[j])
-        return np.degrees(relative_angle(dq_ref, dq_est))
+        angle: np.ndarray = np.degrees(relative_angle(dq_ref, dq_est))
+        return angle
     rr, rt = relative_motion_matrix(ref, i, j)
     er, et = relative_motion_matrix(est, i, j)
     rr_t = np.swapaxes(rr, 1, 2)

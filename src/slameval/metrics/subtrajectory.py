@@ -13,6 +13,7 @@ yaw |yaw(E)| and gravity sqrt(pitch^2 + roll^2) (deg) of E's z-y-x Euler angles.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,7 +45,7 @@ class RelLength:
     errors: dict[str, np.ndarray]
     stats: dict[str, ErrorStats]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"length": self.length, "n": self.n, **{k: self.stats[k].to_dict() for k in ERROR_KINDS}}
 
 
@@ -59,7 +60,7 @@ class RelResult:
 
     metric = "rel"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "metric": self.metric,
             "lengths": [x.to_dict() for x in self.lengths],
@@ -86,7 +87,7 @@ class RelResult:
         return np.concatenate([x.errors["trans_pct"] for x in self.lengths])
 
 
-def default_lengths(path_length: float, fractions=DEFAULT_FRACTIONS) -> list[float]:
+def default_lengths(path_length: float, fractions: Iterable[float] = DEFAULT_FRACTIONS) -> list[float]:
     """rpg's lengths: fraction * path length, truncated (not rounded) to 2 decimals."""
     return [float(np.floor(f * path_length * 100.0) / 100.0) for f in fractions]
 
