@@ -1,2 +1,3 @@
-"""The output layer: the figures' view model, matplotlib figures, the HTML report, the shared
-HTML/text escaping and the progress display."""
+"""The output layer: the view model the figures and the report share (view), matplotlib figures
+(figures), the HTML report (report), HTML and plain-text markup (markup) and the progress
+display (progress)."""

@@ -18,236 +18,58 @@ needed and no window opens. Long inputs are decimated for display only (min / ma
 last of every bucket, so spikes and extremes survive); statistics, histograms and box plots are
 computed on every value.
 
-The view model (:func:`views_of`, :func:`decimate_indices`, :func:`x_values`) is shared with
-:mod:`slameval.report`.
+What is drawn (:func:`~slameval.output.view.views_of`) comes from :mod:`slameval.output.view`,
+which the HTML report shares; the panels of each metric kind are declared once, in
+:data:`PANELS`.
 """
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.output.view import (
+    MAX_DISPLAY_POINTS,
+    REL_ERRORS,
+    X_AXES,
+    Figures,
+    View,
+    best_plane,
+    box_summary,
+    common_t0,
+    decimate_indices,
+    histogram_edges,
+    views_of,
+    x_values,
+)
+from slameval.output.view import labels_for as labels_for  # the legend names, for callers of the figures
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.gridspec import GridSpec, SubplotSpec
+    from matplotlib.typing import LineStyleType
+
+    from slameval.metrics.kitti import GroupError
 
 FIGURE_FORMATS = ("png", "pdf", "svg")
 PLOT_MODES = ("xy", "xz", "yz", "xyz", "auto")  # auto: the plane the motion spans most (KITTI: xz)
-X_AXES = ("time", "distance", "index")
-MAX_DISPLAY_POINTS = 20_000  # beyond this a line is drawn from a decimated copy
 MAX_ERROR_VECTORS = 60
-MAX_FLIERS = 200
 FIGSIZE = (14.0, 8.0)
 DPI = 100
 CMAP = "viridis"
 AXES = {"x": 0, "y": 1, "z": 2}
-
-
-# --------------------------------------------------------------------------- view model
-
-
-@dataclass
-class View:
-    """What is drawn of one estimate, whatever the metric.
-
-    ``ref`` / ``est`` (N, 3) matched positions (the estimate aligned), ``values`` (N,) the
-    per-pose value the estimate is coloured by (None: no colouring), ``at`` (M,) the pose index
-    each error belongs to and ``errors`` (M,) the errors themselves (M may be 0)."""
-
-    label: str
-    info: dict
-    result: object
-    ref: np.ndarray
-    est: np.ndarray
-    stamps_ns: np.ndarray | None
-    values: np.ndarray | None
-    at: np.ndarray
-    errors: np.ndarray
-    _distances: np.ndarray | None = field(default=None, repr=False)
-
-    @property
-    def n(self) -> int:
-        return len(self.ref)
-
-    @property
-    def distances(self) -> np.ndarray:
-        """Travelled distance along the matched reference at each pose (m)."""
-        if self._distances is None:
-            d = np.zeros(self.n)
-            if self.n > 1:
-                np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1), out=d[1:])
-            self._distances = d
-        return self._distances
-
-
-@dataclass
-class Figures:
-    """Titles shared by every estimate of one command's results."""
-
-    metric: str
-    title: str  # e.g. "APE translation (m)"
-    unit: str
-    alignment: str  # e.g. "SE(3) Umeyama alignment"
-    colour_label: str  # what the estimate's colour shows
-    views: list[View]
-
-
-def labels_for(paths: list[str]) -> list[str]:
-    """Short legend names: the file names, or the whole paths where file names repeat."""
-    names = [os.path.basename(p) or p for p in paths]
-    if len(set(names)) == len(names):
-        return names
-    return [p if names.count(n) > 1 else n for p, n in zip(paths, names)]
-
-
-def _metric(result) -> str:
-    metric = getattr(result, "metric", None)
-    if metric not in ("ape", "rpe", "kitti", "rel"):
-        raise SlamevalError(f"cannot draw a result of kind {type(result).__name__} (metric {metric!r})")
-    return metric
-
-
-def views_of(results: list) -> Figures:
-    """The view model of ``results`` [(result, est_info), ...] (all of one metric)."""
-    if not results:
-        raise SlamevalError("nothing to draw: no result")
-    metrics = {_metric(r) for r, _ in results}
-    if len(metrics) != 1:
-        raise SlamevalError(f"cannot draw results of different metrics together: {sorted(metrics)}")
-    metric = metrics.pop()
-    labels = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
-    builder = {"ape": _ape_view, "rpe": _rpe_view, "kitti": _kitti_view, "rel": _rel_view}[metric]
-    views = [builder(res, info, label) for (res, info), label in zip(results, labels)]
-    first = results[0][0]
-    from slameval.metrics.motion import RELATION_TITLES
-
-    if metric in ("ape", "rpe"):
-        title = f"{metric.upper()} {RELATION_TITLES[first.relation]} ({first.unit})"
-        if metric == "rpe":
-            title += f", delta {first.delta:g} {first.delta_unit}"
-        return Figures(metric, title, first.unit, first.alignment.title, title, views)
-    if metric == "kitti":
-        proto = "" if first.is_kitti_protocol else " (custom segments)"
-        return Figures(metric, "KITTI odometry segment errors" + proto, "%", "no alignment (as the devkit)",
-                       "translation error of the segments starting here (%)", views)
-    return Figures(metric, "relative error over sub-trajectories (rpg)", "", first.alignment.title,
-                   "position difference after alignment (m)", views)
-
-
-def _ape_view(res, info: dict, label: str) -> View:
-    n = len(res.errors)
-    return View(label, info, res, res.ref.positions, res.est_aligned.positions, res.ref.stamps_ns,
-                res.errors, np.arange(n, dtype=np.int64), res.errors)
-
-
-def _rpe_view(res, info: dict, label: str) -> View:
-    order = np.argsort(res.first, kind="stable")
-    first, errors = res.first[order], res.errors[order]
-    # each pose takes the error of the last pair starting at or before it
-    k = np.searchsorted(first, np.arange(len(res.ref)), side="right") - 1
-    values = errors[np.maximum(k, 0)]
-    return View(label, info, res, res.ref.positions, res.est_aligned.positions, res.ref.stamps_ns,
-                values, first.astype(np.int64), errors)
-
-
-def _kitti_view(res, info: dict, label: str) -> View:
-    """The first (often only) sequence: its segments' translation error (%) at their first
-    frame; each pose is coloured by the mean error of the segments starting at or before it."""
-    ref, est = res.ref, res.est
-    seg = res.segments
-    mine = np.asarray(seg.sequence) == 0
-    first = np.asarray(seg.first_frame, dtype=np.int64)[mine]
-    t_pct = 100.0 * np.asarray(seg.t_err, dtype=np.float64)[mine]
-    order = np.argsort(first, kind="stable")
-    first, t_pct = first[order], t_pct[order]
-    n = min(len(ref), len(est))
-    values = None
-    if len(first):
-        starts, inv = np.unique(first, return_inverse=True)
-        mean = np.bincount(inv, weights=t_pct) / np.bincount(inv)
-        k = np.searchsorted(starts, np.arange(n), side="right") - 1
-        values = mean[np.maximum(k, 0)]
-    stamps = ref.stamps_ns[:n] if ref.stamps_ns is not None else None
-    return View(label, info, res, ref.positions[:n], est.positions[:n], stamps, values, first, t_pct)
-
-
-def _rel_view(res, info: dict, label: str) -> View:
-    ref, est = res.ref, res.est_aligned
-    diff = np.linalg.norm(est.positions - ref.positions, axis=1)
-    return View(label, info, res, ref.positions, est.positions, ref.stamps_ns, diff,
-                np.zeros(0, dtype=np.int64), np.zeros(0))
-
-
-def decimate_indices(values: np.ndarray | int, max_points: int = MAX_DISPLAY_POINTS) -> np.ndarray:
-    """Sorted indices of at most ~``max_points`` samples that draw like all of ``values``:
-    in each of ``max_points / 4`` consecutive buckets the first, last, smallest and largest
-    (an integer ``values`` gives evenly spaced indices of that many points). The first and last
-    index are always kept."""
-    if isinstance(values, (int, np.integer)):
-        n = int(values)
-        if n <= max_points:
-            return np.arange(n, dtype=np.int64)
-        return np.unique(np.linspace(0, n - 1, max_points).round().astype(np.int64))
-    v = np.asarray(values, dtype=np.float64)
-    n = len(v)
-    if n <= max_points:
-        return np.arange(n, dtype=np.int64)
-    buckets = max(max_points // 4, 1)
-    size = math.ceil(n / buckets)
-    buckets = math.ceil(n / size)
-    pad = buckets * size - n
-    lo = np.concatenate([v, np.full(pad, np.inf)]).reshape(buckets, size)
-    hi = np.concatenate([v, np.full(pad, -np.inf)]).reshape(buckets, size)
-    lo = np.where(np.isnan(lo), np.inf, lo)
-    hi = np.where(np.isnan(hi), -np.inf, hi)
-    base = np.arange(buckets, dtype=np.int64) * size
-    keep = np.concatenate([
-        base,
-        np.minimum(base + size - 1, n - 1),
-        base + np.argmin(lo, axis=1),
-        base + np.argmax(hi, axis=1),
-        [n - 1],
-    ])
-    return np.unique(np.minimum(keep, n - 1))
-
-
-def x_values(view: View, at: np.ndarray, x_axis: str, t0_ns: int | None = None) -> tuple[np.ndarray, str]:
-    """x of the errors located at poses ``at``: seconds since ``t0_ns`` (default: the view's
-    first stamp), metres travelled along the reference, or the pose index; and the axis label.
-    Without timestamps (KITTI) time falls back to the index."""
-    if x_axis not in X_AXES:
-        raise SlamevalError(f"unknown --plot-x {x_axis!r}; choose one of {', '.join(X_AXES)}")
-    if x_axis == "time" and view.stamps_ns is not None:
-        t0 = view.stamps_ns[0] if t0_ns is None else t0_ns
-        return (view.stamps_ns[at] - t0) / 1e9, "time (s)"
-    if x_axis == "distance":
-        return view.distances[at], "distance travelled (m)"
-    return at.astype(np.float64), "pose index" + (" (no timestamps)" if x_axis == "time" else "")
-
-
-def best_plane(points: np.ndarray) -> str:
-    """The projection (xy, xz or yz) in which ``points`` (N, 3) span the largest area; xy unless
-    another is 1.5 times larger (a car's camera frame, as KITTI's, moves in xz)."""
-    if len(points) == 0:
-        return "xy"
-    ext = points.max(axis=0) - points.min(axis=0)
-    best, area = "xy", ext[0] * ext[1]
-    for name, a, b in (("xz", 0, 2), ("yz", 1, 2)):
-        if ext[a] * ext[b] > 1.5 * area:
-            best, area = name, ext[a] * ext[b]
-    return best
-
-
-def common_t0(views: list[View]) -> int | None:
-    stamps = [v.stamps_ns[0] for v in views if v.stamps_ns is not None and v.n]
-    return int(min(stamps)) if stamps else None
+STAT_LINES: tuple[tuple[str, LineStyleType], ...] = (("rmse", "-"), ("median", "--"), ("mean", ":"))
 
 
 # --------------------------------------------------------------------------- drawing
 
 
-def _require_matplotlib():
+def _require_matplotlib() -> type[Figure]:
     try:
         import matplotlib  # noqa: F401
     except ImportError as e:  # pragma: no cover - depends on the installation
@@ -266,7 +88,7 @@ def figure_format(path: str) -> str:
 
 
 def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "time", dpi: int = DPI,
-                 quiet: bool = False):
+                 quiet: bool = False) -> Figure:
     """Draw ``results`` [(result, est_info), ...] into ``path`` (.png, .pdf, .svg); returns the
     matplotlib Figure (for tests). The file is written atomically."""
     import io
@@ -297,7 +119,7 @@ def _metadata(fmt: str) -> dict:
     return {"Creator": creator}
 
 
-def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time"):
+def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Figure:
     """The matplotlib Figure of ``results`` (not saved)."""
     if mode not in PLOT_MODES:
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(PLOT_MODES)}")
@@ -313,24 +135,21 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time"):
                                                         else figs.views[0].label))
     grid = fig.add_gridspec(2, 3, width_ratios=(1.35, 1, 1))
     _trajectory_panel(fig, grid[:, 0], figs, mode)
-    if figs.metric in ("ape", "rpe"):
-        _error_panel(fig.add_subplot(grid[0, 1:]), figs, x_axis)
-        if figs.metric == "ape":
-            sub = grid[1, 1:].subgridspec(2, 1, height_ratios=(1, 3))
-            box_ax = fig.add_subplot(sub[0])
-            hist_ax = fig.add_subplot(sub[1], sharex=box_ax)
-            _distribution_panel(hist_ax, box_ax, figs)
-        else:
-            sub = grid[1, 1].subgridspec(2, 1, height_ratios=(1, 3))
-            box_ax = fig.add_subplot(sub[0])
-            hist_ax = fig.add_subplot(sub[1], sharex=box_ax)
-            _distribution_panel(hist_ax, box_ax, figs)
-            _rpe_delta_panel(fig.add_subplot(grid[1, 2]), figs)
-    elif figs.metric == "kitti":
-        _kitti_panels(fig, grid, figs)
-    else:
-        _rel_panels(fig, grid, figs)
+    PANELS[figs.metric](fig, grid, figs, x_axis)
     return fig
+
+
+def _ape_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
+    """The error over x above, its distribution below."""
+    _error_panel(fig.add_subplot(grid[0, 1:]), figs, x_axis)
+    _distribution_panel(fig, grid[1, 1:], figs)
+
+
+def _rpe_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
+    """As ape, the distribution beside box plots against the delta."""
+    _error_panel(fig.add_subplot(grid[0, 1:]), figs, x_axis)
+    _distribution_panel(fig, grid[1, 1], figs)
+    _rpe_delta_panel(fig.add_subplot(grid[1, 2]), figs)
 
 
 def _colour(i: int, n: int) -> str:
@@ -341,16 +160,16 @@ def _project(p: np.ndarray, mode: str) -> list[np.ndarray]:
     return [p[:, AXES[c]] for c in mode]
 
 
-def _trajectory_panel(fig, spec, figs: Figures, mode: str) -> None:
+def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) -> None:
     from matplotlib.collections import LineCollection
 
     views = figs.views
     three_d = mode == "xyz"
-    ax = fig.add_subplot(spec, projection="3d" if three_d else None)
+    ax: Any = fig.add_subplot(spec, projection="3d" if three_d else None)  # Axes, or mpl_toolkits' Axes3D
     ax.set_label("trajectory")
     several = len(views) > 1
     ref_view = max(views, key=lambda v: v.n)
-    r_idx = decimate_indices(ref_view.n)
+    r_idx = decimate_indices(ref_view.n, MAX_DISPLAY_POINTS)
     ax.plot(*_project(ref_view.ref[r_idx], mode), color="0.45", linestyle="--", linewidth=1.0,
             label="reference", gid="ref", zorder=1)
     starts, ends = [ref_view.ref[0]], [ref_view.ref[-1]]
@@ -360,12 +179,12 @@ def _trajectory_panel(fig, spec, figs: Figures, mode: str) -> None:
             continue
         starts.append(view.est[0])
         ends.append(view.est[-1])
-        colour_by_error = not several and view.values is not None and view.n > 1
-        idx = decimate_indices(view.values if view.values is not None else view.n)
+        values = view.values
+        idx = decimate_indices(values if values is not None else view.n, MAX_DISPLAY_POINTS)
         pts = np.stack(_project(view.est[idx], mode), axis=1)
-        if colour_by_error:
-            segs = np.stack([pts[:-1], pts[1:]], axis=1)
-            vals = view.values[idx]
+        if not several and values is not None and view.n > 1:  # coloured by its error
+            segs = list(np.stack([pts[:-1], pts[1:]], axis=1))
+            vals = values[idx]
             seg_vals = np.maximum(vals[:-1], vals[1:])
             if three_d:
                 from mpl_toolkits.mplot3d.art3d import Line3DCollection
@@ -374,7 +193,7 @@ def _trajectory_panel(fig, spec, figs: Figures, mode: str) -> None:
             else:
                 lc = LineCollection(segs, cmap=CMAP, linewidths=1.6, zorder=2)
             lc.set_array(seg_vals)
-            lc.set_clim(float(np.min(view.values)), float(np.max(view.values)))
+            lc.set_clim(float(np.min(values)), float(np.max(values)))
             lc.set_gid(f"est:{i}")
             lc.set_label(view.label)
             (ax.add_collection3d(lc) if three_d else ax.add_collection(lc))
@@ -405,16 +224,13 @@ def _trajectory_panel(fig, spec, figs: Figures, mode: str) -> None:
     ax.set_xlabel(f"{mode[0]} (m)")
     ax.set_ylabel(f"{mode[1]} (m)")
     what = "estimate" if not several else "estimates"
-    note = ""
-    if figs.metric == "kitti" and len(getattr(views[0].result, "refs", [])) > 1:
-        note = f" (sequence 1 of {len(views[0].result.refs)})"
-    ax.set_title(f"trajectory ({mode}): {what} over the reference{note}", fontsize=10)
+    ax.set_title(f"trajectory ({mode}): {what} over the reference{figs.trajectory_note}", fontsize=10)
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
     ax.legend(loc="best", fontsize=8)
 
 
-def _error_vectors(ax, view: View, mode: str, three_d: bool) -> None:
+def _error_vectors(ax: Any, view: View, mode: str, three_d: bool) -> None:
     from matplotlib.collections import LineCollection
 
     n = view.n
@@ -423,7 +239,7 @@ def _error_vectors(ax, view: View, mode: str, three_d: bool) -> None:
     k = decimate_indices(n, MAX_ERROR_VECTORS)
     a = np.stack(_project(view.ref[k], mode), axis=1)
     b = np.stack(_project(view.est[k], mode), axis=1)
-    segs = np.stack([a, b], axis=1)
+    segs = list(np.stack([a, b], axis=1))
     if three_d:
         from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
@@ -435,23 +251,22 @@ def _error_vectors(ax, view: View, mode: str, three_d: bool) -> None:
     lc.set_gid("error-vectors")
 
 
-def _error_panel(ax, figs: Figures, x_axis: str) -> None:
+def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
     views = figs.views
     several = len(views) > 1
     t0 = common_t0(views)
     xlabel = ""
-    styles = (("rmse", "-"), ("median", "--"), ("mean", ":"))
     for i, view in enumerate(views):
         if not len(view.errors):
             continue
         colour = _colour(i, len(views))
-        idx = decimate_indices(view.errors)
+        idx = decimate_indices(view.errors, MAX_DISPLAY_POINTS)
         x, xlabel = x_values(view, view.at[idx], x_axis, t0)
         order = np.argsort(x, kind="stable")
         ax.plot(x[order], view.errors[idx][order], color=colour, linewidth=0.9,
                 label=view.label if several else figs.title.split(",")[0], gid=f"error:{i}")
         st = view.result.stats
-        for name, ls in styles:
+        for name, ls in STAT_LINES:
             value = getattr(st, name)
             ax.axhline(value, color="k" if not several else colour, linestyle=ls, linewidth=1.0, alpha=0.8,
                        label=f"{name} {value:.4g}" if not several else None, gid=f"{name}:{i}")
@@ -459,7 +274,7 @@ def _error_panel(ax, figs: Figures, x_axis: str) -> None:
         from matplotlib.lines import Line2D
 
         handles, labels = ax.get_legend_handles_labels()
-        for name, ls in styles:
+        for name, ls in STAT_LINES:
             handles.append(Line2D([], [], color="k", linestyle=ls))
             labels.append(name)
         ax.legend(handles, labels, fontsize=8, loc="upper left", ncols=2)
@@ -472,57 +287,42 @@ def _error_panel(ax, figs: Figures, x_axis: str) -> None:
     ax.grid(True, linewidth=0.4, alpha=0.5)
 
 
-def box_summary(values: np.ndarray) -> dict | None:
-    """Box-plot numbers of ``values``: quartiles (linear interpolation), whiskers at the last
-    values within 1.5 IQR of the box, mean, min, max, n and the outliers beyond the whiskers
-    (at most :data:`MAX_FLIERS` shown, always both extremes)."""
-    v = np.sort(np.asarray(values, dtype=np.float64))
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return None
-    q1, med, q3 = (float(x) for x in np.percentile(v, [25, 50, 75]))
-    iqr = q3 - q1
-    inside = v[(v >= q1 - 1.5 * iqr) & (v <= q3 + 1.5 * iqr)]
-    lo, hi = (float(inside[0]), float(inside[-1])) if inside.size else (q1, q3)
-    fliers = v[(v < lo) | (v > hi)]
-    if len(fliers) > MAX_FLIERS:
-        fliers = fliers[np.unique(np.linspace(0, len(fliers) - 1, MAX_FLIERS).round().astype(np.int64))]
-    return {"q1": q1, "median": med, "q3": q3, "lo": lo, "hi": hi, "mean": float(v.mean()), "min": float(v[0]),
-            "max": float(v[-1]), "n": int(v.size), "fliers": fliers.tolist()}
-
-
-def _box_stats(values: np.ndarray, label: str) -> dict:
-    """:func:`box_summary` in the form matplotlib's ``bxp`` draws (figure and report agree)."""
+def _box_stats(values: np.ndarray, label: str) -> dict | None:
+    """:func:`box_summary` in the form matplotlib's ``bxp`` draws (figure and report agree);
+    None without a finite value."""
     b = box_summary(values)
+    if b is None:
+        return None
     return {"label": label, "med": b["median"], "q1": b["q1"], "q3": b["q3"], "whislo": b["lo"],
             "whishi": b["hi"], "mean": b["mean"], "fliers": np.asarray(b["fliers"])}
 
 
-def _distribution_panel(hist_ax, box_ax, figs: Figures) -> None:
-    views = [v for v in figs.views if len(v.errors)]
-    several = len(figs.views) > 1
-    allv = np.concatenate([v.errors for v in views])
-    edges = histogram_edges(allv)
-    for i, view in enumerate(figs.views):
-        if not len(view.errors):
-            continue
+def _distribution_panel(fig: Figure, spec: SubplotSpec, figs: Figures) -> None:
+    """The histogram of the errors with their box plots above it, in ``spec``."""
+    sub = spec.subgridspec(2, 1, height_ratios=(1, 3))
+    box_ax = fig.add_subplot(sub[0])
+    hist_ax = fig.add_subplot(sub[1], sharex=box_ax)
+    n = len(figs.views)
+    drawn = [(i, v) for i, v in enumerate(figs.views) if len(v.errors)]
+    several = n > 1
+    edges = histogram_edges(np.concatenate([v.errors for _, v in drawn]))
+    for i, view in drawn:
         counts, _ = np.histogram(view.errors, bins=edges)
-        colour = _colour(i, len(figs.views))
         hist_ax.stairs(counts, edges, fill=not several, alpha=0.75 if not several else 1.0,
-                       color=colour, label=view.label, gid=f"hist:{i}")
+                       color=_colour(i, n), label=view.label, gid=f"hist:{i}")
     if not several:
-        st = views[0].result.stats
-        for name, ls in (("rmse", "-"), ("median", "--"), ("mean", ":")):
+        st = drawn[0][1].result.stats
+        for name, ls in STAT_LINES:
             hist_ax.axvline(getattr(st, name), color="k", linestyle=ls, linewidth=1.0, label=name)
     hist_ax.legend(fontsize=8)
     hist_ax.set_xlabel(f"error ({figs.unit})")
     hist_ax.set_ylabel("count")
     hist_ax.set_label("histogram")
-    stats = [_box_stats(v.errors, v.label) for v in views]
-    bp = box_ax.bxp(stats, widths=0.6, patch_artist=True, flierprops={"markersize": 2, "alpha": 0.5},
-                    **_horizontal())
-    for i, patch in enumerate(bp["boxes"]):
-        patch.set_facecolor(_colour(figs.views.index(views[i]), len(figs.views)))
+    boxes = [(i, b) for i, v in drawn if (b := _box_stats(v.errors, v.label)) is not None]
+    bp = box_ax.bxp([b for _, b in boxes], widths=0.6, patch_artist=True,
+                    flierprops={"markersize": 2, "alpha": 0.5}, **_horizontal())
+    for (i, _), patch in zip(boxes, bp["boxes"]):
+        patch.set_facecolor(_colour(i, n))
         patch.set_alpha(0.6)
     box_ax.set_label("box")
     box_ax.set_yticks([])
@@ -537,32 +337,17 @@ def _horizontal() -> dict:
     return {"orientation": "horizontal"} if (major, minor) >= (3, 10) else {"vert": False}
 
 
-def histogram_edges(values: np.ndarray, max_bins: int = 80) -> np.ndarray:
-    """Bin edges for a histogram of ``values``: numpy's 'auto' rule, at most ``max_bins``."""
-    v = np.asarray(values, dtype=np.float64)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return np.array([0.0, 1.0])
-    lo, hi = float(v.min()), float(v.max())
-    if hi <= lo:
-        return np.array([lo - 0.5, lo + 0.5]) if lo == 0 else np.array([lo * 0.99, lo * 1.01]) if lo > 0 \
-            else np.array([lo * 1.01, lo * 0.99])
-    edges = np.histogram_bin_edges(v, bins="auto")
-    if len(edges) - 1 > max_bins:
-        edges = np.linspace(lo, hi, max_bins + 1)
-    return edges
-
-
-def _grouped_boxes(ax, groups: list[tuple[str, list[tuple[int, np.ndarray]]]], n_views: int,
+def _grouped_boxes(ax: Axes, groups: list[tuple[str, list[tuple[int, np.ndarray]]]], n_views: int,
                    ylabel: str, title: str, xlabel: str) -> None:
     """Box plots: for each category (label, [(view index, values), ...]) one box per view."""
     width = 0.8 / max(n_views, 1)
     for c, (_, members) in enumerate(groups):
         for vi, values in members:
-            if len(values) == 0:
-                continue
             pos = c + (vi - (n_views - 1) / 2) * width
-            bp = ax.bxp([_box_stats(values, "")], positions=[pos], widths=width * 0.85, patch_artist=True,
+            box = _box_stats(values, "")
+            if box is None:
+                continue
+            bp = ax.bxp([box], positions=[pos], widths=width * 0.85, patch_artist=True,
                         flierprops={"markersize": 2, "alpha": 0.5}, manage_ticks=False)
             bp["boxes"][0].set_facecolor(_colour(vi, n_views))
             bp["boxes"][0].set_alpha(0.6)
@@ -574,7 +359,7 @@ def _grouped_boxes(ax, groups: list[tuple[str, list[tuple[int, np.ndarray]]]], n
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
 
 
-def _legend_patches(ax, figs: Figures) -> None:
+def _legend_patches(ax: Axes, figs: Figures) -> None:
     if len(figs.views) < 2:
         return
     from matplotlib.patches import Patch
@@ -583,8 +368,8 @@ def _legend_patches(ax, figs: Figures) -> None:
               [v.label for v in figs.views], fontsize=8)
 
 
-def _rpe_delta_panel(ax, figs: Figures) -> None:
-    by_delta: dict[str, list] = {}
+def _rpe_delta_panel(ax: Axes, figs: Figures) -> None:
+    by_delta: dict[str, list[tuple[int, np.ndarray]]] = {}
     for i, v in enumerate(figs.views):
         r = v.result
         by_delta.setdefault(f"{r.delta:g} {r.delta_unit}", []).append((i, v.errors))
@@ -594,14 +379,14 @@ def _rpe_delta_panel(ax, figs: Figures) -> None:
     _legend_patches(ax, figs)
 
 
-def _group_xy(groups, attr: str) -> tuple[np.ndarray, np.ndarray]:
+def _group_xy(groups: list[GroupError], attr: str) -> tuple[np.ndarray, np.ndarray]:
     """(keys, values) of KITTI per-length / per-speed groups; None (fewer than 3 segments) is NaN."""
     x = np.array([float(g.key) for g in groups])
     y = np.array([np.nan if getattr(g, attr) is None else float(getattr(g, attr)) for g in groups])
     return x, y
 
 
-def _kitti_panels(fig, grid, figs: Figures) -> None:
+def _kitti_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
     n = len(figs.views)
     ax_lt = fig.add_subplot(grid[0, 1])
     ax_lr = fig.add_subplot(grid[0, 2])
@@ -637,15 +422,7 @@ def _kitti_panels(fig, grid, figs: Figures) -> None:
     ax_bx.set_label("by-length")
 
 
-REL_ERRORS = (
-    ("trans_pct", "translation error (%)"),
-    ("rot_per_m", "rotation error (deg / m)"),
-    ("yaw", "yaw error (deg)"),
-    ("gravity", "gravity direction error (deg)"),
-)
-
-
-def _rel_panels(fig, grid, figs: Figures) -> None:
+def _rel_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
     n = len(figs.views)
     cells = (grid[0, 1], grid[0, 2], grid[1, 1], grid[1, 2])
     lengths = sorted({float(x.length) for v in figs.views for x in v.result.lengths})
@@ -664,3 +441,12 @@ def _rel_panels(fig, grid, figs: Figures) -> None:
         ax.set_label(f"by-length:{name}")
         if cell is cells[0]:
             _legend_patches(ax, figs)
+
+
+# the panels right of the trajectory, per metric kind: (figure, its 2 x 3 grid, views, x axis)
+PANELS: dict[str, Callable[[Figure, GridSpec, Figures, str], None]] = {
+    "ape": _ape_panels,
+    "rpe": _rpe_panels,
+    "kitti": _kitti_panels,
+    "rel": _rel_panels,
+}

@@ -32,7 +32,15 @@ from importlib import resources
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.output.figures import box_summary, common_t0, decimate_indices, histogram_edges, views_of, x_values
+from slameval.output.view import (
+    REL_ERRORS,
+    box_summary,
+    common_t0,
+    decimate_indices,
+    histogram_edges,
+    views_of,
+    x_values,
+)
 
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
@@ -219,8 +227,6 @@ def _groups(figs) -> list[dict]:
                         "ylabel": ylabel, "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
         return out
     if figs.metric == "rel":
-        from slameval.output.figures import REL_ERRORS
-
         lengths = sorted({float(x.length) for v in views for x in v.result.lengths})
         out = []
         for name, ylabel in REL_ERRORS:

@@ -1,0 +1,307 @@
+"""What the figures (:mod:`slameval.output.figures`) and the HTML report
+(:mod:`slameval.output.report`) show of a command's results: plain numpy and dataclasses, no
+matplotlib.
+
+:func:`views_of` turns ``[(result, est_info), ...]`` of one metric into :class:`Figures`: the
+shared titles and one :class:`View` per estimate (matched positions, the per-pose value the
+estimate is coloured by, the errors and the pose each belongs to). Each metric kind declares its
+view and titles once, in :data:`KINDS`. The helpers below are what both outputs compute alike:
+display decimation that keeps extremes (:func:`decimate_indices`), the error's x axis
+(:func:`x_values`), the projection plane, box-plot numbers and histogram bins (computed on every
+value, never on the decimated copy).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from slameval.core.errors import SlamevalError
+
+if TYPE_CHECKING:
+    from slameval.metrics.absolute import ApeResult
+    from slameval.metrics.kitti import KittiResult
+    from slameval.metrics.relative import RpeResult
+    from slameval.metrics.subtrajectory import RelResult
+
+X_AXES = ("time", "distance", "index")
+MAX_DISPLAY_POINTS = 20_000  # beyond this a line is drawn from a decimated copy
+MAX_FLIERS = 200
+
+REL_ERRORS = (
+    ("trans_pct", "translation error (%)"),
+    ("rot_per_m", "rotation error (deg / m)"),
+    ("yaw", "yaw error (deg)"),
+    ("gravity", "gravity direction error (deg)"),
+)
+
+
+@dataclass
+class View:
+    """What is drawn of one estimate, whatever the metric.
+
+    ``ref`` / ``est`` (N, 3) matched positions (the estimate aligned), ``values`` (N,) the
+    per-pose value the estimate is coloured by (None: no colouring), ``at`` (M,) the pose index
+    each error belongs to and ``errors`` (M,) the errors themselves (M may be 0). ``result`` is
+    the metric's result (ApeResult, RpeResult, KittiResult or RelResult)."""
+
+    label: str
+    info: dict
+    result: Any
+    ref: np.ndarray
+    est: np.ndarray
+    stamps_ns: np.ndarray | None
+    values: np.ndarray | None
+    at: np.ndarray
+    errors: np.ndarray
+    _distances: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def n(self) -> int:
+        return len(self.ref)
+
+    @property
+    def distances(self) -> np.ndarray:
+        """Travelled distance along the matched reference at each pose (m)."""
+        if self._distances is None:
+            d = np.zeros(self.n)
+            if self.n > 1:
+                np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1), out=d[1:])
+            self._distances = d
+        return self._distances
+
+
+@dataclass
+class Figures:
+    """Titles shared by every estimate of one command's results."""
+
+    metric: str
+    title: str  # e.g. "APE translation (m)"
+    unit: str
+    alignment: str  # e.g. "SE(3) Umeyama alignment"
+    colour_label: str  # what the estimate's colour shows
+    views: list[View]
+    trajectory_note: str = ""  # after the trajectory's title, e.g. " (sequence 1 of 3)"
+
+
+def labels_for(paths: list[str]) -> list[str]:
+    """Short legend names: the file names, or the whole paths where file names repeat."""
+    names = [os.path.basename(p) or p for p in paths]
+    if len(set(names)) == len(names):
+        return names
+    return [p if names.count(n) > 1 else n for p, n in zip(paths, names)]
+
+
+# --------------------------------------------------------------------------- the kinds
+
+
+def _ape_view(res: ApeResult, info: dict, label: str) -> View:
+    n = len(res.errors)
+    return View(label, info, res, res.ref.positions, res.est_aligned.positions, res.ref.stamps_ns,
+                res.errors, np.arange(n, dtype=np.int64), res.errors)
+
+
+def _rpe_view(res: RpeResult, info: dict, label: str) -> View:
+    order = np.argsort(res.first, kind="stable")
+    first, errors = res.first[order], res.errors[order]
+    # each pose takes the error of the last pair starting at or before it
+    k = np.searchsorted(first, np.arange(len(res.ref)), side="right") - 1
+    values = errors[np.maximum(k, 0)]
+    return View(label, info, res, res.ref.positions, res.est_aligned.positions, res.ref.stamps_ns,
+                values, first.astype(np.int64), errors)
+
+
+def _kitti_view(res: KittiResult, info: dict, label: str) -> View:
+    """The first (often only) sequence: its segments' translation error (%) at their first
+    frame; each pose is coloured by the mean error of the segments starting at or before it."""
+    ref, est = res.ref, res.est
+    seg = res.segments
+    mine = np.asarray(seg.sequence) == 0
+    first = np.asarray(seg.first_frame, dtype=np.int64)[mine]
+    t_pct = 100.0 * np.asarray(seg.t_err, dtype=np.float64)[mine]
+    order = np.argsort(first, kind="stable")
+    first, t_pct = first[order], t_pct[order]
+    n = min(len(ref), len(est))
+    values = None
+    if len(first):
+        starts, inv = np.unique(first, return_inverse=True)
+        mean = np.bincount(inv, weights=t_pct) / np.bincount(inv)
+        k = np.searchsorted(starts, np.arange(n), side="right") - 1
+        values = mean[np.maximum(k, 0)]
+    stamps = ref.stamps_ns[:n] if ref.stamps_ns is not None else None
+    return View(label, info, res, ref.positions[:n], est.positions[:n], stamps, values, first, t_pct)
+
+
+def _rel_view(res: RelResult, info: dict, label: str) -> View:
+    ref, est = res.ref, res.est_aligned
+    diff = np.linalg.norm(est.positions - ref.positions, axis=1)
+    return View(label, info, res, ref.positions, est.positions, ref.stamps_ns, diff,
+                np.zeros(0, dtype=np.int64), np.zeros(0))
+
+
+def _ape_titles(first: ApeResult | RpeResult, views: list[View], extra: str = "") -> Figures:
+    from slameval.metrics.motion import RELATION_TITLES
+
+    title = f"{first.metric.upper()} {RELATION_TITLES[first.relation]} ({first.unit})" + extra
+    return Figures(first.metric, title, first.unit, first.alignment.title, title, views)
+
+
+def _rpe_titles(first: RpeResult, views: list[View]) -> Figures:
+    return _ape_titles(first, views, f", delta {first.delta:g} {first.delta_unit}")
+
+
+def _kitti_titles(first: KittiResult, views: list[View]) -> Figures:
+    proto = "" if first.is_kitti_protocol else " (custom segments)"
+    note = f" (sequence 1 of {len(first.refs)})" if len(first.refs) > 1 else ""
+    return Figures("kitti", "KITTI odometry segment errors" + proto, "%", "no alignment (as the devkit)",
+                   "translation error of the segments starting here (%)", views, note)
+
+
+def _rel_titles(first: RelResult, views: list[View]) -> Figures:
+    return Figures("rel", "relative error over sub-trajectories (rpg)", "", first.alignment.title,
+                   "position difference after alignment (m)", views)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """How one metric kind is viewed: each estimate's :class:`View` and the shared titles
+    (made from the first result)."""
+
+    view: Callable[[Any, dict, str], View]
+    titles: Callable[[Any, list[View]], Figures]
+
+
+KINDS: dict[str, Kind] = {
+    "ape": Kind(_ape_view, _ape_titles),
+    "rpe": Kind(_rpe_view, _rpe_titles),
+    "kitti": Kind(_kitti_view, _kitti_titles),
+    "rel": Kind(_rel_view, _rel_titles),
+}
+
+
+def _metric(result: object) -> str:
+    metric = getattr(result, "metric", None)
+    if metric not in KINDS:
+        raise SlamevalError(f"cannot draw a result of kind {type(result).__name__} (metric {metric!r})")
+    return metric
+
+
+def views_of(results: list) -> Figures:
+    """The view model of ``results`` [(result, est_info), ...] (all of one metric)."""
+    if not results:
+        raise SlamevalError("nothing to draw: no result")
+    metrics = {_metric(r) for r, _ in results}
+    if len(metrics) != 1:
+        raise SlamevalError(f"cannot draw results of different metrics together: {sorted(metrics)}")
+    kind = KINDS[metrics.pop()]
+    labels = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
+    views = [kind.view(res, info, label) for (res, info), label in zip(results, labels)]
+    return kind.titles(results[0][0], views)
+
+
+# --------------------------------------------------------------------------- shared numbers
+
+
+def decimate_indices(values: np.ndarray | int, max_points: int = MAX_DISPLAY_POINTS) -> np.ndarray:
+    """Sorted indices of at most ~``max_points`` samples that draw like all of ``values``:
+    in each of ``max_points / 4`` consecutive buckets the first, last, smallest and largest
+    (an integer ``values`` gives evenly spaced indices of that many points). The first and last
+    index are always kept."""
+    if isinstance(values, (int, np.integer)):
+        n = int(values)
+        if n <= max_points:
+            return np.arange(n, dtype=np.int64)
+        return np.unique(np.linspace(0, n - 1, max_points).round().astype(np.int64))
+    v = np.asarray(values, dtype=np.float64)
+    n = len(v)
+    if n <= max_points:
+        return np.arange(n, dtype=np.int64)
+    buckets = max(max_points // 4, 1)
+    size = math.ceil(n / buckets)
+    buckets = math.ceil(n / size)
+    pad = buckets * size - n
+    lo = np.concatenate([v, np.full(pad, np.inf)]).reshape(buckets, size)
+    hi = np.concatenate([v, np.full(pad, -np.inf)]).reshape(buckets, size)
+    lo = np.where(np.isnan(lo), np.inf, lo)
+    hi = np.where(np.isnan(hi), -np.inf, hi)
+    base = np.arange(buckets, dtype=np.int64) * size
+    keep = np.concatenate([
+        base,
+        np.minimum(base + size - 1, n - 1),
+        base + np.argmin(lo, axis=1),
+        base + np.argmax(hi, axis=1),
+        [n - 1],
+    ])
+    return np.unique(np.minimum(keep, n - 1))
+
+
+def x_values(view: View, at: np.ndarray, x_axis: str, t0_ns: int | None = None) -> tuple[np.ndarray, str]:
+    """x of the errors located at poses ``at``: seconds since ``t0_ns`` (default: the view's
+    first stamp), metres travelled along the reference, or the pose index; and the axis label.
+    Without timestamps (KITTI) time falls back to the index."""
+    if x_axis not in X_AXES:
+        raise SlamevalError(f"unknown --plot-x {x_axis!r}; choose one of {', '.join(X_AXES)}")
+    if x_axis == "time" and view.stamps_ns is not None:
+        t0 = view.stamps_ns[0] if t0_ns is None else t0_ns
+        return (view.stamps_ns[at] - t0) / 1e9, "time (s)"
+    if x_axis == "distance":
+        return view.distances[at], "distance travelled (m)"
+    return at.astype(np.float64), "pose index" + (" (no timestamps)" if x_axis == "time" else "")
+
+
+def best_plane(points: np.ndarray) -> str:
+    """The projection (xy, xz or yz) in which ``points`` (N, 3) span the largest area; xy unless
+    another is 1.5 times larger (a car's camera frame, as KITTI's, moves in xz)."""
+    if len(points) == 0:
+        return "xy"
+    ext = points.max(axis=0) - points.min(axis=0)
+    best, area = "xy", ext[0] * ext[1]
+    for name, a, b in (("xz", 0, 2), ("yz", 1, 2)):
+        if ext[a] * ext[b] > 1.5 * area:
+            best, area = name, ext[a] * ext[b]
+    return best
+
+
+def common_t0(views: list[View]) -> int | None:
+    stamps = [v.stamps_ns[0] for v in views if v.stamps_ns is not None and v.n]
+    return int(min(stamps)) if stamps else None
+
+
+def box_summary(values: np.ndarray) -> dict | None:
+    """Box-plot numbers of ``values``: quartiles (linear interpolation), whiskers at the last
+    values within 1.5 IQR of the box, mean, min, max, n and the outliers beyond the whiskers
+    (at most :data:`MAX_FLIERS` shown, always both extremes)."""
+    v = np.sort(np.asarray(values, dtype=np.float64))
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    q1, med, q3 = (float(x) for x in np.percentile(v, [25, 50, 75]))
+    iqr = q3 - q1
+    inside = v[(v >= q1 - 1.5 * iqr) & (v <= q3 + 1.5 * iqr)]
+    lo, hi = (float(inside[0]), float(inside[-1])) if inside.size else (q1, q3)
+    fliers = v[(v < lo) | (v > hi)]
+    if len(fliers) > MAX_FLIERS:
+        fliers = fliers[np.unique(np.linspace(0, len(fliers) - 1, MAX_FLIERS).round().astype(np.int64))]
+    return {"q1": q1, "median": med, "q3": q3, "lo": lo, "hi": hi, "mean": float(v.mean()), "min": float(v[0]),
+            "max": float(v[-1]), "n": int(v.size), "fliers": fliers.tolist()}
+
+
+def histogram_edges(values: np.ndarray, max_bins: int = 80) -> np.ndarray:
+    """Bin edges for a histogram of ``values``: numpy's 'auto' rule, at most ``max_bins``."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return np.array([0.0, 1.0])
+    lo, hi = float(v.min()), float(v.max())
+    if hi <= lo:
+        return np.array([lo - 0.5, lo + 0.5]) if lo == 0 else np.array([lo * 0.99, lo * 1.01]) if lo > 0 \
+            else np.array([lo * 1.01, lo * 0.99])
+    edges = np.histogram_bin_edges(v, bins="auto")
+    if len(edges) - 1 > max_bins:
+        edges = np.linspace(lo, hi, max_bins + 1)
+    return edges
