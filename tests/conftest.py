@@ -1,6 +1,16 @@
-"""Shared fixtures: the reference data is read in place from $SLAMEVAL_DATA (default
-../shared/data beside the checkout). Outside CI a missing data folder skips the tests that
-need it; with CI=true it fails them."""
+"""Shared fixtures.
+
+Two kinds of input data:
+
+* the synthetic fixtures committed in tests/data (``synthetic``), made once by
+  tests/data/make_fixtures.py (slameval.synthetic) with evo 1.38.1's numbers beside them: the
+  suite runs on them everywhere;
+* the real reference data, read in place from $SLAMEVAL_DATA (default ../shared/data beside
+  the checkout) through ``shared_data``, ``real`` and ``reference``, for the tests of
+  slameval's numbers against the reference tools on real recordings. Outside CI a missing
+  data folder skips those tests (the run ends with one line saying how many and why); with
+  CI=true it fails them.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +21,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+FIXTURES = Path(__file__).resolve().parent / "data"
+MISSING = "reference data not found"
+MISSING_IN_CI = "reference data missing in CI"
+_missing_paths: set[str] = set()
 
 
 def _data_dir() -> Path:
@@ -19,9 +33,10 @@ def _data_dir() -> Path:
 
 def _require(path: Path) -> Path:
     if not path.exists():
+        _missing_paths.add(str(path))
         if os.environ.get("CI") == "true":
-            pytest.fail(f"reference data missing in CI: {path}")
-        pytest.skip(f"reference data not found: {path} (set SLAMEVAL_DATA)")
+            pytest.fail(f"{MISSING_IN_CI}: {path}")
+        pytest.skip(f"{MISSING}: {path} (set SLAMEVAL_DATA)")
     return path
 
 
@@ -41,3 +56,42 @@ def real(shared_data: Path):
 def reference(shared_data: Path):
     """reference('evo') -> the parsed ../shared/reference/evo_reference.json (etc.)."""
     return lambda tool: json.loads(_require(shared_data.parent / "reference" / f"{tool}_reference.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def synthetic():
+    """synthetic('tum_groundtruth.txt') -> the path of a committed fixture in tests/data."""
+
+    def path(name: str) -> str:
+        p = FIXTURES / name
+        assert p.exists(), f"{p} is missing: python tests/data/make_fixtures.py writes it"
+        return str(p)
+
+    return path
+
+
+def _reason(report) -> str:
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr or "")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """One line: how many tests the missing reference data skipped (or, in CI, failed), and why."""
+    skipped = [r for r in terminalreporter.stats.get("skipped", []) if MISSING in _reason(r)]
+    failed = [r for r in terminalreporter.stats.get("failed", []) + terminalreporter.stats.get("error", [])
+              if MISSING_IN_CI in _reason(r)]
+    data = _data_dir()
+    if not skipped and not failed:
+        state = "found" if data.exists() else "not found, but no test that ran needs it,"
+        terminalreporter.write_line(f"reference data {state} at {data}; no test skipped for missing data")
+        return
+    where = str(data) if not data.exists() else ", ".join(sorted(_missing_paths)[:3]) + (
+        f" and {len(_missing_paths) - 3} more" if len(_missing_paths) > 3 else "")
+    if failed:
+        terminalreporter.write_line(f"{len(failed)} tests failed: {MISSING_IN_CI} (CI=true) at {where}", red=True)
+    else:
+        terminalreporter.write_line(
+            f"{len(skipped)} tests skipped: {MISSING} at {where} (set SLAMEVAL_DATA; CI=true makes them fail)",
+            yellow=True)

@@ -8,7 +8,9 @@ loop-closure jump, and expressed in an arbitrary world frame (a random rigid tra
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -98,3 +100,331 @@ def make_pair(
         "synthetic estimate",
     )
     return ref, est, SyntheticTruth(time_offset_s, r_world, t_world, jump_time, jump)
+
+
+# --------------------------------------------------------------------------- test fixtures
+#
+# write_fixtures() writes the small files under tests/data that the test suite runs on when the
+# real reference data (../shared/data) is not there: one synthetic pair per input kind, in the
+# spellings real files use (TUM ground truth at 4 decimals, ORB-SLAM's 9 decimals, KITTI's %e
+# matrices, EuRoC's integer-nanosecond CSV, numpy's %.18e, a ROS 1 bag and an MCAP file).
+# tests/data/make_fixtures.py calls it once and then runs evo on the files; the files are
+# committed, so nothing needs to reproduce them bit for bit later.
+
+FIXTURE_FILES = (
+    "tum_groundtruth.txt", "tum_estimate.txt", "tum_estimate_drift.txt", "tum_keyframes_mono.txt",
+    "kitti_groundtruth.txt", "kitti_estimate.txt", "kitti_times.txt",
+    "euroc_groundtruth.csv", "euroc_estimate.txt",
+    "poses.bag", "poses.mcap",
+)
+BAG_CAMERA = (0.1, -0.05, 0.2, -0.5, 0.5, -0.5, 0.5)  # the bag's static base_link -> camera: x y z qx qy qz qw
+
+
+@dataclass(frozen=True)
+class Poses:
+    """Stamped poses with orientations, all three present (what the fixtures are made of)."""
+
+    stamps_ns: np.ndarray
+    positions: np.ndarray
+    quats_xyzw: np.ndarray
+
+    @classmethod
+    def of(cls, t: Trajectory) -> Poses:
+        if t.stamps_ns is None or t.orientations_xyzw is None:
+            raise ValueError("a fixture needs stamps and orientations")
+        return cls(t.stamps_ns, t.positions, t.orientations_xyzw)
+
+    def take(self, index: np.ndarray) -> Poses:
+        return Poses(self.stamps_ns[index], self.positions[index], self.quats_xyzw[index])
+
+    def distances(self) -> np.ndarray:
+        step = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        return np.concatenate([[0.0], np.cumsum(step)])
+
+
+@dataclass(frozen=True)
+class Fixtures:
+    """Every fixture as values, before it is written (see :func:`write_fixtures`)."""
+
+    tum_ref: Poses
+    tum_est: Poses
+    tum_drift: Poses
+    tum_mono: Poses
+    kitti_ref: np.ndarray  # (n, 4, 4)
+    kitti_est: np.ndarray
+    kitti_times: np.ndarray  # (n,) seconds
+    euroc_ref: Poses
+    euroc_est: Poses
+    bag_ref: Poses
+    bag_est: Poses
+    mcap_ref: Poses
+    mcap_est: Poses
+
+
+def _yaw_only_world(est: Poses, truth: SyntheticTruth, yaw: float, shift: list[float]) -> Poses:
+    """The estimate in a gravity-aligned world frame (rotated about z only), as a
+    visual-inertial system reports it, instead of make_pair's random world frame."""
+    n = len(est.stamps_ns)
+    inv = np.broadcast_to(truth.world_rotation_xyzw * np.array([-1.0, -1.0, -1.0, 1.0]), (n, 4))
+    p = quat_rotate(inv, est.positions - truth.world_translation)
+    q = quat_multiply(inv, est.quats_xyzw)
+    r = np.broadcast_to(np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]), (n, 4))
+    return Poses(est.stamps_ns, quat_rotate(r, p) + np.asarray(shift), quat_normalize(quat_multiply(r, q)))
+
+
+def _rows(stamps: list[str] | None, values: np.ndarray, fmt: str, sep: str = " ") -> str:
+    lines = [sep.join(r) for r in np.char.mod(fmt, values).tolist()]
+    if stamps is not None:
+        lines = [s + sep + r for s, r in zip(stamps, lines)]
+    return "\n".join(lines) + "\n"
+
+
+def _seconds(stamps_ns: np.ndarray, decimals: int) -> list[str]:
+    """The exact decimal seconds of integer nanoseconds, at ``decimals`` (they must be whole there)."""
+    sec, frac = np.divmod(stamps_ns.astype(np.int64), 10**9)
+    scale = 10 ** (9 - decimals)
+    if np.any(frac % scale):
+        raise ValueError(f"stamps are not whole at {decimals} decimals")
+    return [f"{s}.{f // scale:0{decimals}d}" for s, f in zip(sec.tolist(), frac.tolist())]
+
+
+def _tum(t: Poses, decimals: int, fmt: str, header: str = "") -> str:
+    return header + _rows(_seconds(t.stamps_ns, decimals), np.hstack([t.positions, t.quats_xyzw]), fmt)
+
+
+def _axis_rotations(axis: int, angle: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations by ``angle`` about the x (0), y (1) or z (2) axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m = np.zeros((len(angle), 3, 3))
+    m[:, axis, axis] = 1.0
+    m[:, i, i], m[:, i, j], m[:, j, i], m[:, j, j] = c, -s, s, c
+    return m
+
+
+def _kitti_path(n: int, step_m: float, rng: np.random.Generator) -> np.ndarray:
+    """(n, 4, 4) camera poses as the KITTI ground truth has them: x right, y down, z forward,
+    the first the identity; a drive of straights and turns on gently rolling ground."""
+    k = np.arange(n)
+    yaw_rate = np.zeros(n)
+    for start, turn in ((30, 90.0), (75, -60.0), (120, 120.0), (170, -90.0), (215, 45.0)):
+        yaw_rate += np.radians(turn) / 12 * ((k >= start) & (k < start + 12))
+    yaw = np.cumsum(yaw_rate) - yaw_rate[0]
+    pitch = 0.02 * np.sin(2 * np.pi * k / 90.0)
+    roll = 0.01 * np.sin(2 * np.pi * k / 50.0 + 1.0)
+    speed = step_m * (1 + 0.15 * np.sin(2 * np.pi * k / 70.0)) + rng.normal(scale=0.02, size=n)
+    forward = np.stack([np.sin(yaw) * np.cos(pitch), -np.sin(pitch), np.cos(yaw) * np.cos(pitch)], axis=1)
+    m = np.tile(np.eye(4), (n, 1, 1))
+    m[:, :3, :3] = _axis_rotations(1, yaw) @ _axis_rotations(0, pitch) @ _axis_rotations(2, roll)
+    m[1:, :3, 3] = np.cumsum(speed[:-1, None] * forward[:-1], axis=0)
+    m[0] = np.eye(4)
+    return m
+
+
+def _small_rotations(v: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations of rotation vectors ``v`` (n, 3) (Rodrigues)."""
+    th = np.maximum(np.linalg.norm(v, axis=-1), 1e-300)[:, None, None]
+    k = np.zeros((len(v), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    k = k - np.swapaxes(k, -1, -2)
+    return np.eye(3) + np.sin(th) / th * k + (1 - np.cos(th)) / th**2 * (k @ k)
+
+
+def make_kitti_pair(n: int = 260, step_m: float = 3.5, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(ground truth, estimate) as (n, 4, 4) pose matrices in KITTI's camera convention: a drive
+    of about ``n * step_m`` metres, and a stereo-odometry estimate of it that chains the true
+    frame-to-frame motions with a 0.4 % scale error, a small yaw bias and noise."""
+    rng = np.random.default_rng(seed)
+    gt = _kitti_path(n, step_m, rng)
+    motion = np.linalg.inv(gt[:-1]) @ gt[1:]
+    err = np.tile(np.eye(4), (n - 1, 1, 1))
+    err[:, :3, :3] = _small_rotations(rng.normal(scale=2e-4, size=(n - 1, 3)) + np.array([0.0, 3e-4, 0.0]))
+    est_motion = motion @ err
+    est_motion[:, :3, 3] = motion[:, :3, 3] * 1.004 + rng.normal(scale=0.01, size=(n - 1, 3))
+    est = np.tile(np.eye(4), (n, 1, 1))
+    for i in range(1, n):
+        est[i] = est[i - 1] @ est_motion[i - 1]
+    return gt, est
+
+
+def _euroc(t: Poses, rng: np.random.Generator) -> str:
+    """EuRoC state ground truth: ns stamp, p, q (w x y z), velocity, gyro and accelerometer biases."""
+    v = np.gradient(t.positions, axis=0) / np.median(np.diff(t.stamps_ns) / 1e9)
+    bw = np.array([-0.0022, 0.0207, 0.0758]) + np.cumsum(rng.normal(scale=1e-5, size=(len(v), 3)), axis=0)
+    ba = np.array([-0.0133, 0.1035, 0.0931]) + np.cumsum(rng.normal(scale=1e-5, size=(len(v), 3)), axis=0)
+    values = np.hstack([t.positions, t.quats_xyzw[:, [3, 0, 1, 2]], v, bw, ba])
+    header = ("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
+              "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+              "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+              "b_a_RS_S_z [m s^-2]\n")
+    return header + _rows([str(s) for s in t.stamps_ns.tolist()], values, "%.6f", sep=",")
+
+
+def fixture_poses() -> Fixtures:
+    """The fixtures' poses (deterministic: fixed seeds)."""
+    rng = np.random.default_rng(111)
+    # TUM: 20 Hz motion capture with a 1 s dropout; a 10 Hz SLAM estimate stamped 4 ms late with
+    # +-2 ms jitter; the same estimate with an added drift; monocular keyframes (scale 0.4)
+    ref_t, est_t, _ = make_pair(200, ref_rate_hz=20.0, est_rate_hz=10.0, seed=11)
+    ref = Poses.of(ref_t)
+    t_ref = (ref.stamps_ns - ref.stamps_ns[0]) / 1e9
+    ref = ref.take(np.flatnonzero(~((t_ref >= 8.0) & (t_ref < 9.0))))
+    est = Poses.of(est_t)
+    jitter_ns = 1000 * rng.integers(-2000, 2001, size=len(est.stamps_ns)).astype(np.int64)
+    est = Poses(est.stamps_ns + jitter_ns, est.positions, est.quats_xyzw)
+    drift_dir = np.array([0.3, 0.9, -0.3]) / np.linalg.norm([0.3, 0.9, -0.3])
+    drift = Poses(est.stamps_ns, est.positions + 0.03 * est.distances()[:, None] * drift_dir, est.quats_xyzw)
+    kf = est.take(np.arange(0, len(est.stamps_ns), 2))
+    mono = Poses(kf.stamps_ns, 0.4 * kf.positions, kf.quats_xyzw)
+    # KITTI: ~900 m of driving, matched by index, and a times file at about 10 Hz
+    kitti_ref, kitti_est = make_kitti_pair(260, 3.5, seed=13)
+    times = np.round((np.arange(260) * 0.1036 + rng.normal(scale=2e-4, size=260)) * 1e6) / 1e6
+    times[0] = 0.0
+    # EuRoC: 20 Hz state ground truth with irregular ns stamps; a gravity-aligned 10 Hz VIO
+    # estimate (its world frame yawed and shifted) stamped 1 ms late
+    eref_t, eest_t, etruth = make_pair(150, ref_rate_hz=20.0, est_rate_hz=10.0, time_offset_s=0.001, seed=12,
+                                       start_s=1_403_715_524.0)
+    eref = Poses.of(eref_t)
+    eref = Poses(eref.stamps_ns + rng.integers(-5000, 5001, size=len(eref.stamps_ns)).astype(np.int64),
+                 eref.positions, eref.quats_xyzw)
+    eest = _yaw_only_world(Poses.of(eest_t), etruth, yaw=2.1, shift=[0.8, -0.4, 0.1])
+    # ROS 1 bag: PoseStamped ground truth (10 Hz) and estimate (5 Hz); the estimate also as TF
+    # odom -> base_link, beside a static base_link -> camera
+    bref, best, _ = make_pair(60, ref_rate_hz=10.0, est_rate_hz=5.0, seed=14, start_s=1_600_000_000.0)
+    # MCAP: nav_msgs/Odometry at 5 Hz and a PoseWithCovarianceStamped localisation at 2.5 Hz
+    mref, mest, _ = make_pair(24, ref_rate_hz=5.0, est_rate_hz=2.5, time_offset_s=0.003, seed=15,
+                              start_s=1_650_000_000.0)
+    return Fixtures(ref, est, drift, mono, kitti_ref, kitti_est, times, eref, eest, Poses.of(bref),
+                    Poses.of(best), Poses.of(mref), Poses.of(mest))
+
+
+def write_fixtures(folder: str) -> list[str]:
+    """Write the test fixtures (FIXTURE_FILES) into ``folder``; returns their paths. The bag
+    and the MCAP file need the ``rosbags`` package."""
+    import os
+
+    fx = fixture_poses()
+    os.makedirs(folder, exist_ok=True)
+    paths: list[str] = []
+
+    def put(name: str, text: str) -> None:
+        path = os.path.join(folder, name)
+        with open(path, "w", newline="\n") as f:
+            f.write(text)
+        paths.append(path)
+
+    header = "# ground truth trajectory (slameval.synthetic)\n# timestamp tx ty tz qx qy qz qw\n"
+    put("tum_groundtruth.txt", _tum(fx.tum_ref, 4, "%.4f", header))
+    put("tum_estimate.txt", _tum(fx.tum_est, 6, "%.9f"))
+    put("tum_estimate_drift.txt", _tum(fx.tum_drift, 6, "%.9f"))
+    put("tum_keyframes_mono.txt", _tum(fx.tum_mono, 6, "%.7f"))
+    put("kitti_groundtruth.txt", _rows(None, fx.kitti_ref[:, :3].reshape(-1, 12), "%e"))
+    put("kitti_estimate.txt", _rows(None, fx.kitti_est[:, :3].reshape(-1, 12), "%.9f"))
+    put("kitti_times.txt", _rows(None, fx.kitti_times[:, None], "%e"))
+    put("euroc_groundtruth.csv", _euroc(fx.euroc_ref, np.random.default_rng(112)))
+    e = fx.euroc_est
+    put("euroc_estimate.txt", _rows(None, np.hstack([e.stamps_ns[:, None] / 1e9, e.positions, e.quats_xyzw]),
+                                    "%.18e"))
+    paths.append(_write_ros1_bag(os.path.join(folder, "poses.bag"), fx.bag_ref, fx.bag_est))
+    paths.append(_write_mcap(os.path.join(folder, "poses.mcap"), fx.mcap_ref, fx.mcap_est))
+    return paths
+
+
+# rosbags' message classes are built at run time: the helpers below are untyped to mypy.
+
+
+def _header(ts: Any, ns: int, frame: str) -> Any:
+    cls = ts.types["std_msgs/msg/Header"]
+    extra = {"seq": 0} if "seq" in cls.__dataclass_fields__ else {}
+    sec, nsec = divmod(int(ns), 10**9)
+    return cls(**extra, stamp=ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame)
+
+
+def _pose(ts: Any, p: list[float], q: list[float]) -> Any:
+    t = ts.types
+    return t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+                                       orientation=t["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
+
+
+def _transform(ts: Any, ns: int, parent: str, child: str, p: Sequence[float], q: Sequence[float]) -> Any:
+    t = ts.types
+    vec = t["geometry_msgs/msg/Vector3"](x=p[0], y=p[1], z=p[2])
+    rot = t["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3])
+    return t["geometry_msgs/msg/TransformStamped"](header=_header(ts, ns, parent), child_frame_id=child,
+                                                   transform=t["geometry_msgs/msg/Transform"](translation=vec,
+                                                                                              rotation=rot))
+
+
+def _each(t: Poses) -> Iterator[tuple[int, list[float], list[float]]]:
+    return zip(t.stamps_ns.tolist(), t.positions.tolist(), t.quats_xyzw.tolist())
+
+
+def _write_ros1_bag(path: str, ref: Poses, est: Poses) -> str:
+    """groundtruth and estimate (PoseStamped), /tf odom -> base_link (the estimate, recorded
+    2 ms after its stamp) and /tf_static base_link -> camera."""
+    import os
+
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    ts: Any = get_typestore(Stores.ROS1_NOETIC)
+    ts.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
+    pose_type, tf_type = "geometry_msgs/msg/PoseStamped", "tf2_msgs/msg/TFMessage"
+    msgs: list[tuple[int, str, bytes]] = []
+    for topic, traj, frame in (("groundtruth", ref, "world"), ("estimate", est, "map")):
+        for ns, p, q in _each(traj):
+            m = ts.types[pose_type](header=_header(ts, ns, frame), pose=_pose(ts, p, q))
+            msgs.append((ns, topic, ts.serialize_ros1(m, pose_type)))
+    for ns, p, q in _each(est):
+        m = ts.types[tf_type](transforms=[_transform(ts, ns, "odom", "base_link", p, q)])
+        msgs.append((ns + 2_000_000, "/tf", ts.serialize_ros1(m, tf_type)))
+    t0 = int(est.stamps_ns[0])
+    static = ts.types[tf_type](transforms=[_transform(ts, t0, "base_link", "camera", BAG_CAMERA[:3], BAG_CAMERA[3:])])
+    msgs.append((t0, "/tf_static", ts.serialize_ros1(static, tf_type)))
+    if os.path.exists(path):
+        os.unlink(path)
+    with Writer(path) as w:
+        conns = {topic: w.add_connection(topic, msgtype, typestore=ts) for topic, msgtype in (
+            ("groundtruth", pose_type), ("estimate", pose_type), ("/tf", tf_type), ("/tf_static", tf_type))}
+        for rec, topic, raw in sorted(msgs, key=lambda m: m[0]):
+            w.write(conns[topic], rec, raw)
+    return path
+
+
+def _write_mcap(path: str, ref: Poses, est: Poses) -> str:
+    """/odom (nav_msgs/Odometry, the reference) and /amcl_pose (PoseWithCovarianceStamped, the
+    estimate, published 30 ms after its stamp) in a bare ROS 2 .mcap file."""
+    import os
+    import shutil
+    import tempfile
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts: Any = get_typestore(Stores.LATEST)
+    t = ts.types
+    odom, amcl = "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseWithCovarianceStamped"
+    cov = np.zeros(36)
+    cov[[0, 7, 14, 21, 28, 35]] = [0.02, 0.02, 1e-6, 1e-6, 1e-6, 0.01]
+    speed = np.linalg.norm(np.gradient(ref.positions, axis=0), axis=1) / np.median(np.diff(ref.stamps_ns) / 1e9)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = os.path.join(tmp, "poses")
+        with Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+            c_odom = w.add_connection("/odom", odom, typestore=ts)
+            c_amcl = w.add_connection("/amcl_pose", amcl, typestore=ts)
+            msgs: list[tuple[int, Any, bytes]] = []
+            for (ns, p, q), v in zip(_each(ref), speed.tolist()):
+                twist = t["geometry_msgs/msg/Twist"](linear=t["geometry_msgs/msg/Vector3"](x=v, y=0.0, z=0.0),
+                                                     angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
+                m = t[odom](header=_header(ts, ns, "odom"), child_frame_id="base_link",
+                            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(ts, p, q), covariance=cov),
+                            twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov))
+                msgs.append((ns, c_odom, ts.serialize_cdr(m, odom)))
+            for ns, p, q in _each(est):
+                m = t[amcl](header=_header(ts, ns, "map"),
+                            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(ts, p, q), covariance=cov))
+                msgs.append((ns + 30_000_000, c_amcl, ts.serialize_cdr(m, amcl)))
+            for rec, conn, raw in sorted(msgs, key=lambda m: m[0]):
+                w.write(conn, rec, raw)
+        shutil.copyfile(os.path.join(bag, "poses.mcap"), path)
+    return path
