@@ -37,7 +37,7 @@ def _labels(d: dict) -> str:
 
 
 def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
-    from slameval.runs.tables import markdown_grid
+    from slameval.output.markup import markdown_grid
 
     if fmt == "json":
         json.dump(objs, sys.stdout, indent=1, allow_nan=False)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import base64
 import datetime
 import hashlib
-import html
 import json
 import math
 import os
@@ -32,6 +31,7 @@ from importlib import resources
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.output.markup import esc, header_cells, page
 from slameval.output.view import (
     REL_ERRORS,
     box_summary,
@@ -290,10 +290,6 @@ def sha256_of(path: str) -> str | None:
 # --------------------------------------------------------------------------- HTML
 
 
-def _esc(s) -> str:
-    return html.escape(str(s), quote=True)
-
-
 def _num(v) -> str:
     """Display text of a number: 6 significant digits (ints whole)."""
     if isinstance(v, (bool, np.bool_)):
@@ -318,11 +314,11 @@ def _cell(value, path: str | None = None, cls: str = "num") -> str:
     if value is None:
         return '<td class="none">—</td>'
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        return f"<td>{_esc(value)}</td>"
+        return f"<td>{esc(value)}</td>"
     attrs = f' class="{cls}"'
     if path is not None:
-        attrs += f' data-path="{_esc(path)}" data-value="{_esc(_exact(value))}" title="{_esc(_exact(value))}"'
-    return f"<td{attrs}>{_esc(_num(value))}</td>"
+        attrs += f' data-path="{esc(path)}" data-value="{esc(_exact(value))}" title="{esc(_exact(value))}"'
+    return f"<td{attrs}>{esc(_num(value))}</td>"
 
 
 def _prefix(i: int, n: int) -> str:
@@ -387,17 +383,10 @@ def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str
            "base-uri 'none'; form-action 'none'")
     now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
     command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
-    parts = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        f'<meta http-equiv="Content-Security-Policy" content="{csp}">',  # no user text in it
-        '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        '<link rel="icon" href="data:,">',
-        f"<title>{_esc(head_title)}</title>",
-        f"<style>{css}</style></head><body>",
-        f'<header><h1 id="title">{_esc(head_title)}</h1>',
-        f'<p class="sub">{_esc(figs.alignment)}; {n} estimate{"s" if n > 1 else ""}'
-        + (f"; reference {_esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>",
+    body = [
+        f'<header><h1 id="title">{esc(head_title)}</h1>',
+        f'<p class="sub">{esc(figs.alignment)}; {n} estimate{"s" if n > 1 else ""}'
+        + (f"; reference {esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>",
         "<main>",
         _summary_section(figs, results),
         '<section id="views"><h2>Views</h2>',
@@ -412,9 +401,8 @@ def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str
         f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
         f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
         f"<script>{js}</script>",
-        "</body></html>",
     ]
-    return "\n".join(parts) + "\n"
+    return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
 
 
 def _summary_section(figs, results) -> str:
@@ -430,10 +418,10 @@ def _summary_section(figs, results) -> str:
         if figs.metric == "rpe":
             extra = [("n_pairs", "pairs")]
         best = min(float(r.stats.rmse) for r, _ in results)
-        head = "".join(f"<th>{_esc(k)}</th>" for k in keys) + "".join(f"<th>{_esc(t)}</th>" for _, t in extra)
+        head = header_cells(keys) + header_cells(t for _, t in extra)
         if n > 1:
             head += "<th>rmse / best</th>"
-        out.append(f'<p class="what">{_esc(figs.title)}, {_esc(figs.alignment)}; values in {_esc(figs.unit)}</p>')
+        out.append(f'<p class="what">{esc(figs.title)}, {esc(figs.alignment)}; values in {esc(figs.unit)}</p>')
         out.append(f'<table id="stats" class="stats"><thead><tr><th>estimate</th>{head}</tr></thead><tbody>')
         for i, ((res, info), view) in enumerate(zip(results, figs.views)):
             d = res.to_dict()
@@ -444,8 +432,8 @@ def _summary_section(figs, results) -> str:
                 ratio = float(res.stats.rmse) / best if best > 0 else float("nan")
                 cells += f'<td class="num">{"best" if res.stats.rmse == best else f"x{ratio:.3f}"}</td>'
             mark = ' class="best"' if n > 1 and res.stats.rmse == best else ""
-            rows.append(f'<tr{mark} data-est="{i}"><th class="label" title="{_esc(info.get("path", ""))}">'
-                        f'{_esc(view.label)}</th>{cells}</tr>')
+            rows.append(f'<tr{mark} data-est="{i}"><th class="label" title="{esc(info.get("path", ""))}">'
+                        f'{esc(view.label)}</th>{cells}</tr>')
         out += rows
         out.append("</tbody></table>")
     if figs.metric == "kitti":
@@ -465,18 +453,18 @@ def _kitti_summary(results) -> str:
     for i, (res, info) in enumerate(results):
         d = _to_jsonable(res.to_dict())
         p = _prefix(i, n)
-        label = _esc(os.path.basename(str(info.get("path", ""))))
+        label = esc(os.path.basename(str(info.get("path", ""))))
         out.append(f'<tr data-est="{i}"><th class="label">{label}</th>'
                    + "".join(_cell(d.get(k), p + k) for k in ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
                                                               "n_segments", "n_sequences"))
-                   + f"<td>{_esc(d.get('protocol', ''))}</td></tr>")
+                   + f"<td>{esc(d.get('protocol', ''))}</td></tr>")
         for key, name, head in (("lengths", "length", "length (m)"), ("speeds", "speed", "speed (m/s)")):
             rows = "".join(
                 "<tr>" + "".join(_cell(g.get(c), f"{p}{key}[{k}].{c}") for c in (name, "t_err_pct",
                                                                                  "r_err_deg_per_100m", "n"))
                 + "</tr>" for k, g in enumerate(d.get(key, [])))
             groups.append(f'<table class="stats kitti-{key}"><caption>{label}: per {name}</caption>'
-                          f"<thead><tr><th>{_esc(head)}</th><th>translation error (%)</th>"
+                          f"<thead><tr><th>{esc(head)}</th><th>translation error (%)</th>"
                           f"<th>rotation error (deg / 100 m)</th><th>segments</th></tr></thead><tbody>{rows}"
                           "</tbody></table>")
     out.append("</tbody></table>")
@@ -493,14 +481,14 @@ REL_COLUMNS = (("trans", "rmse", "trans rmse (m)"), ("trans", "median", "trans m
 def _rel_summary(results, figs) -> str:
     n = len(results)
     out = ['<table id="rel" class="stats"><thead><tr><th>estimate</th><th>length (m)</th><th>n</th>']
-    out += [f"<th>{_esc(head)}</th>" for _, _, head in REL_COLUMNS]
+    out.append(header_cells(head for _, _, head in REL_COLUMNS))
     out.append("</tr></thead><tbody>")
     for i, ((res, _), view) in enumerate(zip(results, figs.views)):
         d = _to_jsonable(res.to_dict())
         p = _prefix(i, n)
         for k, x in enumerate(d["lengths"]):
             q = f"{p}lengths[{k}]."
-            row = (f'<tr data-est="{i}"><th class="label">{_esc(view.label)}</th>{_cell(x["length"], q + "length")}'
+            row = (f'<tr data-est="{i}"><th class="label">{esc(view.label)}</th>{_cell(x["length"], q + "length")}'
                    f'{_cell(x["n"], q + "n")}')
             row += "".join(_cell(x[kind][stat], f"{q}{kind}.{stat}") for kind, stat, _ in REL_COLUMNS)
             out.append(row + "</tr>")
@@ -517,9 +505,9 @@ def _inputs_section(ref_info, results, hashes) -> str:
         path = info.get("path")
         digest = hashes.get(path) if path is not None else None
         rows.append(
-            f"<tr><th>{_esc(role)}</th><td class=\"path\">{_esc(path)}</td><td>{_esc(info.get('format', ''))}</td>"
-            f"{_cell(info.get('n'))}<td>{_esc(info.get('topic', ''))}</td>"
-            f"<td class=\"hash\">{_esc(digest) if digest else '—'}</td></tr>"
+            f"<tr><th>{esc(role)}</th><td class=\"path\">{esc(path)}</td><td>{esc(info.get('format', ''))}</td>"
+            f"{_cell(info.get('n'))}<td>{esc(info.get('topic', ''))}</td>"
+            f"<td class=\"hash\">{esc(digest) if digest else '—'}</td></tr>"
         )
     return ('<section id="inputs"><h2>Inputs</h2><table class="kv"><thead><tr><th>role</th><th>file</th>'
             "<th>format</th><th>poses</th><th>topic</th><th>sha256</th></tr></thead><tbody>"
@@ -539,8 +527,8 @@ def _alignment_section(figs, results) -> str:
                       + "</tr>" for r in range(3))
         trans = "<tr>" + "".join(_cell(a["translation"][c], f"{p}translation[{c}]") for c in range(3)) + "</tr>"
         out.append(
-            f'<div class="card"><h3>{_esc(view.label)}</h3><table class="kv">'
-            f"<tr><th>method</th><td>{_esc(a['method'])} ({_esc(res.alignment.title)})</td></tr>"
+            f'<div class="card"><h3>{esc(view.label)}</h3><table class="kv">'
+            f"<tr><th>method</th><td>{esc(a['method'])} ({esc(res.alignment.title)})</td></tr>"
             f"<tr><th>poses used</th>{_cell(a['n_used'], p + 'n_used')}</tr>"
             f"<tr><th>scale s</th>{_cell(a['scale'], p + 'scale')}</tr></table>"
             f'<table class="matrix"><caption>rotation R</caption>{rot}</table>'
@@ -556,7 +544,7 @@ def _sync_section(results) -> str:
     heads = ("method", "max dt (s)", "offset (s)", "matched", "reference poses", "estimate poses",
              "mean |dt| (s)", "max |dt| (s)")
     out = ['<section id="sync"><h2>Association</h2><table class="stats"><thead><tr><th>estimate</th>'
-           + "".join(f"<th>{_esc(h)}</th>" for h in heads) + "</tr></thead><tbody>"]
+           + header_cells(heads) + "</tr></thead><tbody>"]
     labels = [os.path.basename(str(info.get("path", ""))) for _, info in results]
     for i, (res, _) in enumerate(results):
         d = _to_jsonable(res.to_dict())
@@ -569,7 +557,7 @@ def _sync_section(results) -> str:
             continue
         for q, (s, p) in enumerate(zip(syncs, paths)):
             name = labels[i] + (f" (sequence {q + 1})" if len(syncs) > 1 else "")
-            out.append(f'<tr><th class="label">{_esc(name)}</th>'
+            out.append(f'<tr><th class="label">{esc(name)}</th>'
                        + "".join(_cell(s.get(k), p + k) for k in keys) + "</tr>")
     out.append("</tbody></table></section>")
     return "\n".join(out)
@@ -579,19 +567,19 @@ def _reproduce_section(version: str, command: str, now: str, raw) -> str:
     numbers = []
     for path, value in _flatten(raw):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            numbers.append(f"<tr><td><code>{_esc(path)}</code></td>{_cell(value, path)}</tr>")
+            numbers.append(f"<tr><td><code>{esc(path)}</code></td>{_cell(value, path)}</tr>")
         else:
-            numbers.append(f"<tr><td><code>{_esc(path)}</code></td><td>{_esc(_num(value) if value is None else value)}"
+            numbers.append(f"<tr><td><code>{esc(path)}</code></td><td>{esc(_num(value) if value is None else value)}"
                            "</td></tr>")
     return (
         '<section id="reproduce"><h2>Reproduce</h2><table class="kv">'
-        f"<tr><th>command</th><td><code id=\"command\">{_esc(command)}</code></td></tr>"
-        f"<tr><th>slameval</th><td id=\"version\">{_esc(version)}</td></tr>"
-        f"<tr><th>Python / numpy</th><td>{_esc(platform.python_version())} / {_esc(np.__version__)}</td></tr>"
-        f"<tr><th>platform</th><td>{_esc(platform.platform())}</td></tr>"
-        f"<tr><th>written</th><td>{_esc(now)}</td></tr></table>"
+        f"<tr><th>command</th><td><code id=\"command\">{esc(command)}</code></td></tr>"
+        f"<tr><th>slameval</th><td id=\"version\">{esc(version)}</td></tr>"
+        f"<tr><th>Python / numpy</th><td>{esc(platform.python_version())} / {esc(np.__version__)}</td></tr>"
+        f"<tr><th>platform</th><td>{esc(platform.platform())}</td></tr>"
+        f"<tr><th>written</th><td>{esc(now)}</td></tr></table>"
         '<details id="numbers"><summary>every number of <code>--json</code></summary>'
         '<table class="kv numbers"><tbody>' + "".join(numbers) + "</tbody></table></details>"
         '<details id="raw"><summary>the <code>--json</code> output</summary><pre>'
-        + _esc(json.dumps(raw, indent=1)) + "</pre></details></section>"
+        + esc(json.dumps(raw, indent=1)) + "</pre></details></section>"
     )

@@ -124,7 +124,8 @@ def _natural(s: str):
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
-    from slameval.runs.tables import fmt, markdown_grid
+    from slameval.output.markup import markdown_grid
+    from slameval.runs.tables import fmt
 
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]
     for c in changes:

@@ -9,7 +9,6 @@ min..max as error bar. matplotlib is imported only here, without pyplot (no glob
 from __future__ import annotations
 
 import base64
-import html
 import io
 import os
 import time
@@ -18,6 +17,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.formats.write import atomic_write, safe_filename
+from slameval.output.markup import esc, html_table, page
 from slameval.runs.results import BenchResults
 
 DPI = 110
@@ -175,31 +175,16 @@ code{background:#f4f4f4;padding:0 .25em}table.text td,table.text th{text-align:l
 """
 
 
-def _esc(s) -> str:
-    return html.escape(str(s), quote=True)
-
-
 def _img(fig, alt: str) -> str:
     png = fig if isinstance(fig, bytes) else _png(fig)
-    return f'<img alt="{_esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
+    return f'<img alt="{esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
 
 
-def _html_table(header: list[str], rows: list[list[tuple[str, str]]], cls: str = "") -> str:
-    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
-    out = [(f'<table class="{cls}">' if cls else "<table>") + f"<thead><tr>{head}</tr></thead><tbody>"]
-    for row in rows:
-        out.append("<tr>" + "".join(f'<td class="{c}">{_esc(t)}</td>' if c else f"<td>{_esc(t)}</td>"
-                                    for t, c in row) + "</tr>")
-    out.append("</tbody></table>")
-    return "".join(out)
+CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 
-def page(title: str, body: str) -> str:
-    return ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
-            "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
-            "style-src 'unsafe-inline'\">"
-            f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\"><title>{_esc(title)}</title>"
-            f"<style>{CSS}</style></head><body>{body}</body></html>\n")
+def _page(title: str, body: list[str]) -> str:
+    return page(title, ["\n".join(body)], csp=CSP, css=CSS, sep="", viewport="width=device-width,initial-scale=1")
 
 
 def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
@@ -217,21 +202,21 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
         meta.append("labels " + ", ".join(f"{k}={v}" for k, v in results.labels.items()))
     if results.bench_id is not None:
         meta.append(f"history entry {results.bench_id}")
-    body = [f"<h1>{_esc(title)}</h1>", f"<p class=\"meta\">{_esc(' · '.join(meta))}</p>"]
+    body = [f"<h1>{esc(title)}</h1>", f"<p class=\"meta\">{esc(' · '.join(meta))}</p>"]
     if argv:
-        body.append(f"<p class=\"meta\"><code>slameval {_esc(' '.join(argv))}</code></p>")
+        body.append(f"<p class=\"meta\"><code>slameval {esc(' '.join(argv))}</code></p>")
     if results.checks:
         bad = results.failed_checks
         body.append("<h2>Regression gates</h2>")
         body.append(f"<p class=\"{'bad' if bad else ''}\">{len(results.checks) - len(bad)} of "
                     f"{len(results.checks)} checks passed</p>")
         if bad:
-            body.append(_html_table(["gate", "algorithm", "sequence", "trial", "why"],
+            body.append(html_table(["gate", "algorithm", "sequence", "trial", "why"],
                                     [[(c.gate.text, ""), (c.algorithm, ""), (c.sequence, ""), (c.trial, ""),
                                       (c.message, "failed")] for c in bad], "text"))
     for spec in results.metrics:
         key, rows = _grid(results, spec, stat, cell, digits)
-        body.append(f"<h2>{_esc(spec.name)}</h2><h3>{_esc(title_of(spec, key, cell, results))}</h3>")
+        body.append(f"<h2>{esc(spec.name)}</h2><h3>{esc(title_of(spec, key, cell, results))}</h3>")
         hrows = []
         for label, row in rows:
             cells = [(label, "")]
@@ -239,7 +224,7 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
                 cls = "failed" if text == "failed" else "best" if best else "partial" if partial else ""
                 cells.append((text, cls))
             hrows.append(cells)
-        body.append(_html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
+        body.append(html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
         pngs = pngs if pngs is not None else {}
         over = pngs.get(_overview_png(spec.name)) or overview_figure(results, spec.name, stat)
         body.append(_img(over, f"{spec.name} overview"))
@@ -249,10 +234,10 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
     failed = [o for o in results.outcomes if not o.ok]
     if failed:
         body.append("<h2>Failed runs</h2>")
-        body.append(_html_table(["algorithm", "sequence", "trial", "metric", "why it failed"],
+        body.append(html_table(["algorithm", "sequence", "trial", "metric", "why it failed"],
                                 [[(o.algorithm, ""), (o.sequence, ""), (o.trial, ""), (o.metric, ""),
                                   (o.error or "", "failed")] for o in failed], "text"))
-    return page(title, "\n".join(body))
+    return _page(title, body)
 
 
 def write_bench_report(results: BenchResults, path: str, **kw) -> None:
@@ -303,9 +288,9 @@ def write_trend_plot(rows: list[dict], metric: str, path: str) -> None:
 
 def trend_report_html(rows: list[dict], metric: str, table_rows: list[list[str]]) -> str:
     header, body_rows = table_rows[0], table_rows[1:]
-    body = [f"<h1>slameval history: {_esc(metric)}</h1>",
+    body = [f"<h1>slameval history: {esc(metric)}</h1>",
             f"<p class=\"meta\">{len({r['bench_id'] for r in rows})} entries, {len(rows)} points</p>",
             "<section><h2>Trend</h2>", _img(trend_figure(rows, metric), "trend") if rows else "<p>no data</p>",
-            _html_table(header, [[(c, "failed" if c == "failed" else "") for c in r] for r in body_rows], "text"),
+            html_table(header, [[(c, "failed" if c == "failed" else "") for c in r] for r in body_rows], "text"),
             "</section>"]
-    return page(f"slameval history {metric}", "\n".join(body))
+    return _page(f"slameval history {metric}", body)

@@ -157,7 +157,7 @@ def failed_table(checks: list[GateCheck]) -> str:
     for c in bad:
         rows.append([c.gate.text, c.algorithm, c.sequence, c.trial, "-" if c.value is None else f"{c.value:.6g}",
                      c.message])
-    from slameval.runs.tables import markdown_grid
+    from slameval.output.markup import markdown_grid
 
     return markdown_grid(rows)
 

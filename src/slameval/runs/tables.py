@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 
+from slameval.output.markup import markdown_grid, tex_escape
 from slameval.runs.metrics import STAT_KEYS, MetricSpec
 from slameval.runs.results import BenchResults
 from slameval.runs.runner import Summary
@@ -137,16 +138,6 @@ def title_of(spec: MetricSpec, key: str, cell: str, results: BenchResults | None
     return f"{spec.name}: {describe(spec, results)}; {key}" + (f" [{unit}]" if unit else "") + f", {how}"
 
 
-def markdown_grid(rows: list[list[str]]) -> str:
-    """Rows of cells (the first is the header) as an aligned Markdown table."""
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    lines = ["| " + " | ".join(c.ljust(w) for c, w in zip(rows[0], widths)) + " |",
-             "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
-    for r in rows[1:]:
-        lines.append("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
-    return "\n".join(lines)
-
-
 def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
     out = []
     if results.title:
@@ -166,14 +157,6 @@ def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", 
         grid += [[o.algorithm, o.sequence, o.trial, o.metric, o.error or ""] for o in failed]
         out.append("\n### Failed runs\n\n" + markdown_grid(grid))
     return "\n".join(out) + "\n"
-
-
-_LATEX_ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
-                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}"}
-
-
-def tex_escape(s: str) -> str:
-    return "".join(_LATEX_ESCAPES.get(c, c) for c in s)
 
 
 def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
