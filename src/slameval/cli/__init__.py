@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Warnings are held back and printed to stderr when the command
     succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-    from slameval.formats.text import keep_freed_memory
+    from slameval.cli.startup import keep_freed_memory
     from slameval.output.progress import is_quiet, set_quiet
 
     keep_freed_memory()

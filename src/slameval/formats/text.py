@@ -462,29 +462,6 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-_malloc_tuned = False
-
-
-def keep_freed_memory() -> None:
-    """Ask glibc's malloc to keep freed memory for reuse (trim threshold 64 MB, mmap threshold
-    32 MB) instead of returning it to the system after every chunk, which makes every chunk's
-    temporaries page-fault anew (a fifth of the parse time; more in virtual machines). Once per
-    process; elsewhere than glibc it does nothing. A process-wide setting, so the command line
-    makes it (for its own process), never the library on its own."""
-    global _malloc_tuned
-    if _malloc_tuned or not sys.platform.startswith("linux"):
-        return
-    _malloc_tuned = True
-    try:
-        import ctypes
-
-        mallopt = ctypes.CDLL(None).mallopt
-        mallopt(-1, 64 << 20)  # M_TRIM_THRESHOLD
-        mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD
-    except (OSError, AttributeError):
-        pass
-
-
 class _Rows:
     """The output rows in one array sized from the file size (pages of rows never written are
     never touched, so they cost no memory). Each chunk is given the rows of its lines and its
