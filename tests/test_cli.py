@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,80 +13,91 @@ import pytest
 from slameval.cli import main
 
 EXE = str(Path(sys.executable).with_name("slameval"))
+EVO = {c["id"]: c for c in json.loads((Path(__file__).parent / "data" / "expected_evo.json").read_text())["cases"]}
+REGRESSION = {c["id"]: c for c in
+              json.loads((Path(__file__).parent / "data" / "expected_regression.json").read_text())["cases"]}
 
 
 def run(*args, cwd=None):
     return subprocess.run([EXE, *args], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
-def test_ape_json_contract(real):
-    p = run("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--align", "se3", "--json", "-q")
+def test_ape_json_contract(synthetic):
+    p = run("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3", "--json", "-q")
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     assert out["metric"] == "ape" and out["relation"] == "trans" and out["unit"] == "m"
     assert set(out["alignment"]) >= {"method", "rotation", "translation", "scale", "n_used"}
-    assert out["alignment"]["method"] == "se3" and out["alignment"]["n_used"] == 2174
+    assert out["alignment"]["method"] == "se3" and out["alignment"]["n_used"] == EVO["tum_ape_se3"]["n_values"] == 190
     assert set(out["sync"]) >= {"method", "max_dt", "offset", "n_matched"}
     assert set(out["stats"]) == {"rmse", "mean", "median", "std", "min", "max", "sse", "n"}
-    assert abs(out["stats"]["rmse"] - 0.008118977562045396) < 1e-12
-    assert out["ref"]["n"] == 20957 and out["est"]["format"] == "tum"
+    assert out["stats"]["rmse"] == pytest.approx(EVO["tum_ape_se3"]["stats"]["rmse"], rel=1e-9)
+    assert out["ref"]["n"] == 381 and out["est"]["format"] == "tum"
     assert abs(out["rmse_pct"] - 100 * out["stats"]["rmse"] / out["path_length"]) < 1e-12
     assert p.stderr == ""
 
 
-def test_several_estimates_give_a_list(real):
-    p = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
-            real("freiburg1_xyz-rgbdslam_drift.txt"), "--align", "se3", "--json")
+def test_several_estimates_give_a_list(synthetic):
+    gt, ests = synthetic("tum_groundtruth.txt"), [synthetic("tum_estimate.txt"), synthetic("tum_estimate_drift.txt")]
+    p = run("ape", gt, *ests, "--align", "se3", "--json")
     res = json.loads(p.stdout)["results"]
-    assert [r["stats"]["rmse"] for r in res] == pytest.approx([0.013470088849733695, 0.013470118951368277], rel=1e-9)
-    table = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
-                real("freiburg1_xyz-rgbdslam_drift.txt"), "--align", "se3").stdout
-    assert "SE(3) Umeyama alignment" in table and table.count("rgbdslam") >= 4
+    assert [r["stats"]["rmse"] for r in res] == pytest.approx(
+        [EVO["tum_ape_se3"]["stats"]["rmse"], EVO["tum_drift_ape_se3"]["stats"]["rmse"]], rel=1e-9)
+    assert [r["est"]["path"] for r in res] == ests
+    table = run("ape", gt, *ests, "--align", "se3").stdout
+    assert "SE(3) Umeyama alignment" in table
+    assert table.count("tum_estimate.txt") == 2 and table.count("tum_estimate_drift.txt") == 2  # header and row
 
 
-def test_text_output_states_the_alignment(real):
-    out = run("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB_kf_mono.txt"), "--align", "sim3", "-q").stdout
-    assert "Sim(3) Umeyama alignment" in out and "from 118 poses" in out and " s 2.228" in out
+def test_text_output_states_the_alignment(synthetic):
+    out = run("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_keyframes_mono.txt"), "--align", "sim3",
+              "-q").stdout
+    assert "Sim(3) Umeyama alignment" in out and "from 95 poses" in out
+    scale = float(re.search(r" s (\d+\.\d+)", out).group(1))
+    assert scale == pytest.approx(EVO["tum_mono_ape_sim3"]["alignment"]["scale"], rel=1e-6)  # 1 / 0.4 with noise
 
 
-def test_save_errors(tmp_path, real):
+def test_save_errors(tmp_path, synthetic):
     f = tmp_path / "e.csv"
-    p = run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"), "--align", "se3",
+    p = run("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
             "--save-errors", str(f), "--json")
     lines = f.read_text().splitlines()
-    assert lines[0] == "stamp_s,ape_trans_m" and len(lines) == 786
+    assert lines[0] == "stamp_s,ape_trans_m" and len(lines) == 1 + 190
     errs = [float(x.split(",")[1]) for x in lines[1:]]
     assert max(errs) == json.loads(p.stdout)["stats"]["max"]
-    assert lines[1].split(",")[0] == "1305031102.160407000"  # the estimate's exact stamp
+    assert lines[1].split(",")[0] == "1700000000.103897000"  # the estimate's exact stamp
 
 
-def test_rpe_kitti_rel_json(real):
-    rp = json.loads(run("rpe", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--delta", "1",
+def test_rpe_kitti_rel_json(synthetic):
+    rp = json.loads(run("rpe", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--delta", "1",
                         "--delta-unit", "m", "--json", "-q").stdout)
-    assert rp["metric"] == "rpe" and rp["n_pairs"] == 19 and rp["delta_unit"] == "m"
-    k = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
-    assert k["metric"] == "kitti" and k["n_segments"] == 3283 and k["protocol"] == "kitti"
+    assert rp["metric"] == "rpe" and rp["n_pairs"] == EVO["tum_rpe_1m"]["n_values"] == 10 and rp["delta_unit"] == "m"
+    gt, est = synthetic("kitti_groundtruth.txt"), synthetic("kitti_estimate.txt")
+    k = json.loads(run("kitti", gt, est, "--json").stdout)
+    assert k["metric"] == "kitti" and k["n_segments"] == REGRESSION["kitti_default"]["n_segments"]
+    assert k["protocol"] == "kitti"
     assert [x["length"] for x in k["lengths"]] == [100.0 * i for i in range(1, 9)]
     assert abs(k["r_err_deg_per_m"] * 100 - k["r_err_deg_per_100m"]) < 1e-12
-    custom = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--lengths", "50",
-                            "--json").stdout)
-    assert custom["protocol"].startswith("custom")
-    r = json.loads(run("rel", real("rpg_MH_04/stamped_groundtruth.txt"), real("rpg_MH_04/stamped_traj_estimate0.txt"),
+    custom = json.loads(run("kitti", gt, est, "--lengths", "50", "--json").stdout)
+    assert custom["protocol"].startswith("custom") and [x["length"] for x in custom["lengths"]] == [50.0]
+    r = json.loads(run("rel", synthetic("euroc_groundtruth.csv"), synthetic("euroc_estimate.txt"),
                        "--max-dt", "0.02", "--one-to-one", "--json").stdout)
-    assert r["metric"] == "rel" and [x["n"] for x in r["lengths"]] == [1122, 1028, 916, 854, 716]
+    want = REGRESSION["rel_euroc_rpg"]["lengths"]
+    assert r["metric"] == "rel" and [x["n"] for x in r["lengths"]] == [x["n"] for x in want] and len(want) == 5
     assert set(r["lengths"][0]) == {"length", "n", "trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity"}
 
 
-def test_kitti_pairs_pool_as_the_devkit(tmp_path, real):
+def test_kitti_pairs_pool_as_the_devkit(tmp_path, synthetic):
     """Pooling concatenates the segments: the overall error is their mean, not a mean of the
     sequences' means (which differs when the sequences have different segment counts)."""
-    lines = open(real("KITTI_00_gt.txt")).read().splitlines(keepends=True)
-    est = open(real("KITTI_00_ORB.txt")).read().splitlines(keepends=True)
-    (tmp_path / "gt_b.txt").write_text("".join(lines[:1500]))
-    (tmp_path / "est_b.txt").write_text("".join(est[:1500]))
-    a = json.loads(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"), "--json").stdout)
+    gt_a, est_a = synthetic("kitti_groundtruth.txt"), synthetic("kitti_estimate.txt")
+    lines = open(gt_a).read().splitlines(keepends=True)
+    est = open(est_a).read().splitlines(keepends=True)
+    (tmp_path / "gt_b.txt").write_text("".join(lines[:150]))
+    (tmp_path / "est_b.txt").write_text("".join(est[:150]))
+    a = json.loads(run("kitti", gt_a, est_a, "--json").stdout)
     b = json.loads(run("kitti", str(tmp_path / "gt_b.txt"), str(tmp_path / "est_b.txt"), "--json").stdout)
-    both = json.loads(run("kitti", "--pairs", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
+    both = json.loads(run("kitti", "--pairs", gt_a, est_a,
                           str(tmp_path / "gt_b.txt"), str(tmp_path / "est_b.txt"), "--json").stdout)
     assert both["n_segments"] == a["n_segments"] + b["n_segments"] and a["n_segments"] != b["n_segments"]
     pooled = (a["t_err_pct"] * a["n_segments"] + b["t_err_pct"] * b["n_segments"]) / both["n_segments"]
@@ -93,9 +105,9 @@ def test_kitti_pairs_pool_as_the_devkit(tmp_path, real):
     assert abs(both["t_err_pct"] - (a["t_err_pct"] + b["t_err_pct"]) / 2) > 1e-3
     gt_dir, est_dir = tmp_path / "gt" / "poses", tmp_path / "res" / "data"
     gt_dir.mkdir(parents=True), est_dir.mkdir(parents=True)
-    for name, src in (("00.txt", real("KITTI_00_gt.txt")), ("01.txt", str(tmp_path / "gt_b.txt"))):
+    for name, src in (("00.txt", gt_a), ("01.txt", str(tmp_path / "gt_b.txt"))):
         (gt_dir / name).write_text(open(src).read())
-    (est_dir / "00.txt").write_text(open(real("KITTI_00_ORB.txt")).read())
+    (est_dir / "00.txt").write_text(open(est_a).read())
     assert "no estimate for 01.txt" in _one_error_line(run("kitti", str(tmp_path / "gt"), str(tmp_path / "res")))
     (est_dir / "01.txt").write_text((tmp_path / "est_b.txt").read_text())
     layout = json.loads(run("kitti", str(tmp_path / "gt"), str(tmp_path / "res"), "--json").stdout)
@@ -121,15 +133,15 @@ def _one_error_line(p):
         ("# nothing\n", "bad.txt: no data rows"),
     ],
 )
-def test_bad_files_end_with_one_line_and_status_2(tmp_path, real, content, expect):
+def test_bad_files_end_with_one_line_and_status_2(tmp_path, synthetic, content, expect):
     bad = tmp_path / "bad.txt"
     bad.write_text(content)
-    line = _one_error_line(run("ape", real("fr2_desk_groundtruth.txt"), str(bad)))
+    line = _one_error_line(run("ape", synthetic("tum_groundtruth.txt"), str(bad)))
     assert expect in line
 
 
-def test_user_mistakes_end_with_one_line(tmp_path, real):
-    gt = real("fr2_desk_groundtruth.txt")
+def test_user_mistakes_end_with_one_line(tmp_path, synthetic):
+    gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
     assert "no such file" in _one_error_line(run("ape", gt, str(tmp_path / "nope.txt")))
     assert "is a directory" in _one_error_line(run("ape", gt, str(tmp_path)))
     (tmp_path / "junk.bin").write_bytes(bytes(range(256)) * 8)
@@ -137,30 +149,30 @@ def test_user_mistakes_end_with_one_line(tmp_path, real):
     shifted = tmp_path / "late.txt"
     shifted.write_text("".join(f"{2e9 + i} 0 0 0 0 0 0 1\n" for i in range(5)))
     line = _one_error_line(run("ape", gt, str(shifted)))
-    assert "no pose pairs" in line and "reference 1311868163" in line
+    assert "no pose pairs" in line and "reference 1700000000" in line
+    kgt, kest = synthetic("kitti_groundtruth.txt"), synthetic("kitti_estimate.txt")
     short = tmp_path / "short.txt"
-    short.write_text(open(real("KITTI_00_ORB.txt")).read().split("\n", 1)[1])
-    assert "4541 (reference) and 4540 (estimate)" in _one_error_line(run("ape", real("KITTI_00_gt.txt"), str(short)))
-    assert "no KITTI segment" in _one_error_line(run("kitti", real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt"),
-                                                     "--lengths", "1e6"))
-    assert "no pose pair is 1000" in _one_error_line(run("rpe", gt, real("fr2_desk_ORB.txt"), "--delta", "1000",
+    short.write_text(open(kest).read().split("\n", 1)[1])
+    assert "260 (reference) and 259 (estimate)" in _one_error_line(run("ape", kgt, str(short)))
+    assert "no KITTI segment" in _one_error_line(run("kitti", kgt, kest, "--lengths", "1e6"))
+    assert "no pose pair is 1000" in _one_error_line(run("rpe", gt, est, "--delta", "1000",
                                                          "--delta-unit", "m", "-q"))
-    assert "--relation" in _one_error_line(run("ape", gt, real("fr2_desk_ORB.txt"), "--relation", "bogus"))
+    assert "--relation" in _one_error_line(run("ape", gt, est, "--relation", "bogus"))
     pos_only = tmp_path / "gnss.txt"
-    pos_only.write_text("".join(f"{1311868164.4 + 0.1 * i} {i} 0 0\n" for i in range(20)))
+    pos_only.write_text("".join(f"{1700000000.4 + 0.1 * i:.1f} {i} 0 0\n" for i in range(20)))
     assert "positions only" in _one_error_line(run("ape", gt, str(pos_only), "--relation", "rot"))
 
 
 @pytest.mark.parametrize("option", [["--max-dt", "nan"], ["--offset", "1e300"], ["--t-start", "inf"],
                                     ["--max-gap", "-1", "--sync", "interpolate"], ["--align-first", "-5"]])
-def test_bad_numeric_options(real, option):
-    gt, est = real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt")
+def test_bad_numeric_options(synthetic, option):
+    gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
     line = _one_error_line(run("ape", gt, est, *option))
     assert option[0] in line
 
 
-def test_bad_deltas_and_lengths(real):
-    gt, est = real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt")
+def test_bad_deltas_and_lengths(synthetic):
+    gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
     assert "--delta must be" in _one_error_line(run("rpe", gt, est, "--delta", "inf"))
     assert "--delta-tol" in _one_error_line(run("rpe", gt, est, "--delta", "1", "--delta-unit", "m", "--all-pairs",
                                                "--delta-tol", "nan"))
@@ -168,16 +180,16 @@ def test_bad_deltas_and_lengths(real):
     assert "--poses" in _one_error_line(run("demo", "/tmp", "--poses", "0"))
 
 
-def test_unwritable_output_stops_before_any_file(tmp_path, real):
+def test_unwritable_output_stops_before_any_file(tmp_path, synthetic):
     left = tmp_path / "left.csv"
-    line = _one_error_line(run("ape", real("freiburg1_xyz-groundtruth.txt"), real("freiburg1_xyz-rgbdslam.txt"),
+    line = _one_error_line(run("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"),
                                "--save-errors", str(left), "--report", str(tmp_path / "nodir" / "r.html")))
     assert "--report" in line and not left.exists()
 
 
-def test_failed_run_leaves_no_output_file(tmp_path, real):
+def test_failed_run_leaves_no_output_file(tmp_path, synthetic):
     out = tmp_path / "errors.csv"
-    _one_error_line(run("ape", real("fr2_desk_groundtruth.txt"), str(tmp_path / "missing.txt"),
+    _one_error_line(run("ape", synthetic("tum_groundtruth.txt"), str(tmp_path / "missing.txt"),
                         "--save-errors", str(out)))
     assert not out.exists() and list(tmp_path.iterdir()) == []
 

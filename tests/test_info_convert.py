@@ -138,50 +138,58 @@ def test_real_glitch_in_mh04_ground_truth(real):
     assert j.ratio > 10
 
 
-@pytest.mark.filterwarnings("ignore::slameval.SlamevalWarning")
-def test_real_duplicates_counted_as_numpy_does(real):
-    path = real("V102.txt")
+@pytest.mark.filterwarnings("ignore::slameval.SlamevalWarning")  # the reader's note on the repeated stamps
+def test_duplicates_counted_as_numpy_does(synthetic, tmp_path):
+    rows = open(synthetic("tum_estimate.txt")).read().splitlines()
+    for i in (40, 41, 120):  # three poses repeat the stamp before (two in a row), as V1_02's estimate has
+        rows[i] = rows[i - 1].split()[0] + " " + rows[i].split(" ", 1)[1]
+    path = tmp_path / "dup.txt"
+    path.write_text("\n".join(rows) + "\n")
     raw = np.loadtxt(path, comments="#")
-    r = inspect_trajectory(read_trajectory(path))
-    assert r.duplicates.count == int((np.diff(raw[:, 0]) == 0).sum()) > 0
-    assert r.n_poses == raw.shape[0]
+    r = inspect_trajectory(read_trajectory(str(path)))
+    assert r.duplicates.count == int((np.diff(raw[:, 0]) == 0).sum()) == 3
+    assert r.duplicates.first_index == 40
+    assert r.n_poses == raw.shape[0] == 200
 
 
 # ------------------------------------------------------------------------- info CLI
 
 
-def test_info_bag_json(real, capsys):
+def test_info_bag_json(synthetic, capsys):
     pytest.importorskip("rosbags")
-    code, out, _ = run_cli(["info", real("ROS_example.bag"), "--json"], capsys)
+    bag = synthetic("poses.bag")
+    code, out, _ = run_cli(["info", bag, "--json"], capsys)
     assert code == 0
     d = json.loads(out)
     assert d["format"] == "bag"
-    assert {t["name"]: t["count"] for t in d["topics"]} == {"groundtruth": 12765, "ORB-SLAM": 8362, "S-PTAM": 5439}
+    assert {t["name"]: (t["count"], t["reads"]) for t in d["topics"]} == {
+        "groundtruth": (121, "pose"), "estimate": (60, "pose"), "/tf": (60, "tf"), "/tf_static": (1, "tf")}
     got = {t["topic"]: t["info"] for t in d["trajectories"]}
-    assert {k: v["n_poses"] for k, v in got.items()} == {"groundtruth": 12765, "ORB-SLAM": 8362, "S-PTAM": 5439}
-    gt = read_trajectory(real("ROS_example.bag"), topic="groundtruth")
+    assert {k: v["n_poses"] for k, v in got.items()} == {"groundtruth": 121, "estimate": 60}
+    gt = read_trajectory(bag, topic="groundtruth")
     assert got["groundtruth"]["start_ns"] == gt.stamps_ns[0] and got["groundtruth"]["end_ns"] == gt.stamps_ns[-1]
     assert got["groundtruth"]["path_length_m"] == pytest.approx(gt.path_length(), rel=1e-12)
     assert got["groundtruth"]["ok"]
 
 
-def test_info_topics_only_and_tf_tree(real, capsys):
+def test_info_topics_only_and_tf_tree(synthetic, capsys):
     pytest.importorskip("rosbags")
-    code, out, _ = run_cli(["info", real("tf_example"), "--topics", "--json"], capsys)
+    code, out, _ = run_cli(["info", synthetic("poses.mcap"), "--topics", "--json"], capsys)
     d = json.loads(out)
     assert code == 0 and "trajectories" not in d
     assert [(t["name"], t["type"], t["count"]) for t in d["topics"]] == [
-        ("/tf", "tf2_msgs/msg/TFMessage", 517), ("/tf_static", "tf2_msgs/msg/TFMessage", 1)]
-    code, out, _ = run_cli(["info", real("tf_example.bag"), "--json"], capsys)
+        ("/amcl_pose", "geometry_msgs/msg/PoseWithCovarianceStamped", 24), ("/odom", "nav_msgs/msg/Odometry", 49)]
+    bag = synthetic("poses.bag")
+    code, out, _ = run_cli(["info", bag, "--json"], capsys)
     tf = json.loads(out)["tf"][0]
-    assert tf["frames"] == ["base_footprint", "base_link", "odom"]
+    assert tf["frames"] == ["base_link", "camera", "odom"]
     edges = {(e["parent"], e["child"]): (e["static"], e["count"]) for e in tf["edges"]}
-    assert edges == {("odom", "base_footprint"): (False, 517), ("base_footprint", "base_link"): (True, 1)}
-    code, out, _ = run_cli(["info", real("tf_example.bag")], capsys)
-    assert "odom\n    base_footprint  (517 transforms" in out.replace("  odom", "odom", 1)
-    code, out, _ = run_cli(["info", real("tf_example.bag"), "--topic", "/tf:odom.base_link", "--json"], capsys)
+    assert edges == {("odom", "base_link"): (False, 60), ("base_link", "camera"): (True, 1)}
+    code, out, _ = run_cli(["info", bag], capsys)
+    assert "odom\n    base_link  (60 transforms, 5 Hz)\n      camera  (static)" in out.replace("  odom", "odom", 1)
+    code, out, _ = run_cli(["info", bag, "--topic", "/tf:odom.camera", "--json"], capsys)
     t = json.loads(out)["trajectories"][0]
-    assert t["topic"] == "/tf:odom.base_link" and t["info"]["n_poses"] == 517
+    assert t["topic"] == "/tf:odom.camera" and t["info"]["n_poses"] == 60
 
 
 def test_info_text_checks_and_strict(tmp_path, capsys):
@@ -206,26 +214,28 @@ def test_info_text_checks_and_strict(tmp_path, capsys):
     assert [r["trajectories"][0]["info"]["ok"] for r in res] == [True, False]
 
 
-def test_info_euroc_sees_what_the_reader_normalises(real, capsys):
-    code, out, _ = run_cli(["info", real("V102_groundtruth.csv"), "--json"], capsys)
+def test_info_euroc_sees_what_the_reader_normalises(synthetic, capsys):
+    code, out, _ = run_cli(["info", synthetic("euroc_groundtruth.csv"), "--json"], capsys)
     info = json.loads(out)["trajectories"][0]["info"]
-    assert code == 0 and info["n_poses"] == 16702 and info["rate_hz"] == pytest.approx(200.0, rel=1e-4)
-    assert info["checks"]["non_unit_quaternions"]["max_norm_error"] < 1e-3
+    assert code == 0 and info["n_poses"] == 301 and info["rate_hz"] == pytest.approx(20.0, rel=1e-4)
+    checks = info["checks"]["non_unit_quaternions"]
+    assert checks["count"] == 0 and 1e-8 < checks["max_norm_error"] < 1e-5  # the file's 6-decimal quaternions
 
 
-def test_info_errors(real, capsys):
-    one_line_error(["info", real("fr2_desk_ORB.txt"), "--topic", "/x"], capsys, r"are for bags and MCAP files")
-    one_line_error(["info", real("fr2_desk_ORB.txt"), "--jump-factor", "0"], capsys, r"--jump-factor must be > 0")
+def test_info_errors(synthetic, capsys):
+    est = synthetic("tum_estimate.txt")
+    one_line_error(["info", est, "--topic", "/x"], capsys, r"are for bags and MCAP files")
+    one_line_error(["info", est, "--jump-factor", "0"], capsys, r"--jump-factor must be > 0")
 
 
 # ------------------------------------------------------------------------- convert
 
 
-def test_convert_bag_to_every_format_is_lossless(real, tmp_path, capsys):
+def test_convert_bag_to_every_format_is_lossless(synthetic, tmp_path, capsys):
     pytest.importorskip("rosbags")
     from slameval.formats.bag import read_bag_columns
 
-    bag = real("ROS_example.bag")
+    bag = synthetic("poses.bag")
     raw = read_bag_columns(bag, "bag", "groundtruth")
     for out, extra in (("gt.tum", []), ("gt.csv", []), ("gt.kitti", ["--save-times", str(tmp_path / "t.txt")])):
         code, _, err = run_cli(["convert", bag, str(tmp_path / out), "--topic", "groundtruth"] + extra, capsys)
@@ -240,24 +250,24 @@ def test_convert_bag_to_every_format_is_lossless(real, tmp_path, capsys):
     assert np.abs(kitti.orientations_xyzw - raw.quats_xyzw).max() < 1e-14  # KITTI stores matrices
 
 
-def test_ape_of_converted_files_equals_ape_of_the_bag(real, tmp_path, capsys):
+def test_ape_of_converted_files_equals_ape_of_the_bag(synthetic, tmp_path, capsys):
     pytest.importorskip("rosbags")
-    bag = real("ROS_example.bag")
-    for topic in ("groundtruth", "S-PTAM"):
+    bag = synthetic("poses.bag")
+    for topic in ("groundtruth", "estimate"):
         assert run_cli(["convert", bag, str(tmp_path / f"{topic}.tum"), "--topic", topic, "-q"], capsys)[0] == 0
-    a = ape(read_trajectory(bag, topic="groundtruth"), read_trajectory(bag, topic="S-PTAM"), align="sim3",
+    a = ape(read_trajectory(bag, topic="groundtruth"), read_trajectory(bag, topic="estimate"), align="sim3",
             sync=SyncOptions())
-    b = ape(read_trajectory(str(tmp_path / "groundtruth.tum")), read_trajectory(str(tmp_path / "S-PTAM.tum")),
+    b = ape(read_trajectory(str(tmp_path / "groundtruth.tum")), read_trajectory(str(tmp_path / "estimate.tum")),
             align="sim3", sync=SyncOptions())
     assert a.stats.to_dict() == b.stats.to_dict()
 
 
-def test_convert_tf_and_kitti_warning(real, tmp_path, capsys):
+def test_convert_tf_and_kitti_warning(synthetic, tmp_path, capsys):
     pytest.importorskip("rosbags")
     out = tmp_path / "tf.kitti"
-    code, stdout, err = run_cli(["convert", real("tf_example"), str(out), "--frames", "odom", "base_link"], capsys)
-    assert code == 0 and "KITTI pose files have no timestamps" in err and "517 poses as kitti" in stdout
-    assert len(out.read_text().splitlines()) == 517
+    code, stdout, err = run_cli(["convert", synthetic("poses.bag"), str(out), "--frames", "odom", "camera"], capsys)
+    assert code == 0 and "KITTI pose files have no timestamps" in err and "60 poses as kitti" in stdout
+    assert len(out.read_text().splitlines()) == 60
 
 
 def test_convert_positions_only(tmp_path, capsys):
@@ -338,8 +348,8 @@ def test_transform_trajectory_is_left_times_pose_times_right():
         transform_trajectory(Trajectory(t.positions), right=R)
 
 
-def test_convert_with_transforms_and_back(real, tmp_path, capsys):
-    src = real("V102_groundtruth.csv")
+def test_convert_with_transforms_and_back(synthetic, tmp_path, capsys):
+    src = synthetic("euroc_groundtruth.csv")
     left, right = tmp_path / "L.txt", tmp_path / "R.yaml"
     left.write_text("\n".join(" ".join(repr(float(x)) for x in row) for row in _m(L_POSE)[:3]))
     right.write_text("T_BS:\n  cols: 4\n  rows: 4\n  data: [" + _csv(_m(R_POSE).ravel()) + "]\n")
@@ -359,8 +369,8 @@ def test_convert_with_transforms_and_back(real, tmp_path, capsys):
     assert np.abs(to_matrices(again) - to_matrices(orig)).max() < 1e-12
 
 
-def test_convert_errors(real, tmp_path, capsys):
-    src = real("fr2_desk_ORB.txt")
+def test_convert_errors(synthetic, tmp_path, capsys):
+    src = synthetic("tum_estimate.txt")
     one_line_error(["convert", src, str(tmp_path / "o.txt"), "--transform-left", str(tmp_path / "none.txt")], capsys,
                    r"none\.txt: no such transform file")
     one_line_error(["convert", src, str(tmp_path / "o.txt"), "--transform-right", "1 2 3"], capsys,
