@@ -11,12 +11,18 @@ The command line is ``slameval bench``, ``slameval compare`` and ``slameval hist
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from functools import partial
+from typing import TYPE_CHECKING
 
 from slameval.runs.config import BenchConfig, ConfigErrors, load_config
 from slameval.runs.gates import Gate, GateCheck, evaluate_gates, parse_gate
 from slameval.runs.metrics import MetricSpec
 from slameval.runs.results import BenchResults
 from slameval.runs.runner import Outcome, Summary, execute, summarize
+
+if TYPE_CHECKING:
+    from slameval.runs.history import History
 
 
 def run_bench(
@@ -35,20 +41,22 @@ def run_bench(
     recorded in that history as it arrives (by this process only). Gates of the config are
     checked; the results hold everything the tables, figures and files need."""
     labels = {**config.labels, **(labels or {})}
-    history = bench_id = None
+    history: History | None = None
+    bench_id: int | None = None
+    record: Callable[[list[Outcome]], object] | None = None
     if db:
         from slameval.runs.history import History
 
         history = History(db)
         bench_id = history.start_bench(title=config.title, config=config.path, argv=argv, labels=labels,
                                        n_runs=config.n_runs)
+        record = partial(history.record, bench_id)
     t0 = time.perf_counter()
     try:
         outcomes = execute(config, jobs=jobs, scheduler=scheduler, progress=progress,
-                           scheduler_timeout=scheduler_timeout,
-                           on_outcomes=(lambda batch: history.record(bench_id, batch)) if history else None)
+                           scheduler_timeout=scheduler_timeout, on_outcomes=record)
         seconds = time.perf_counter() - t0
-        if history is not None:
+        if history is not None and bench_id is not None:
             history.finish_bench(bench_id, len(outcomes), sum(1 for o in outcomes if not o.ok))
     finally:
         if history is not None:

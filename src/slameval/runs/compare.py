@@ -34,10 +34,10 @@ class Change:
 
     @property
     def rel(self) -> float | None:
-        d = self.delta
-        if d is None or self.baseline == 0:
+        b, d = self.baseline, self.delta
+        if b is None or d is None or b == 0:
             return None
-        return d / abs(self.baseline)
+        return d / abs(b)
 
     @property
     def is_regression(self) -> bool:
@@ -78,7 +78,7 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
     """Per run and value: the change from ``baseline`` to ``current``; *worse* when the value
     grew by more than max(abs_tol, rel_tol * |baseline|)."""
 
-    def key(r):
+    def key(r: dict) -> tuple[str, str, str, str]:
         return (r["algorithm"], r["sequence"], str(r["trial"]), r["metric"])
 
     base = {key(r): r for r in baseline}
@@ -86,10 +86,12 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
     out: list[Change] = []
     for k in sorted(set(base) | set(cur), key=lambda k: (k[3], k[0], k[1], _natural(k[2]))):
         b, c = base.get(k), cur.get(k)
-        kind = (b or c)["kind"]
+        run = b or c
+        assert run is not None  # k is a key of base or of cur
+        kind = run["kind"]
         keys = list(values) if values else list(DEFAULT_VALUES.get(kind, ("rmse",)))
         if b is None:
-            out.append(Change(*k, "*", None, None, "added", c.get("error") or ""))
+            out.append(Change(*k, "*", None, None, "added", run.get("error") or ""))
             continue
         if c is None:
             out.append(Change(*k, "*", None, None, "missing", "the run is not in the current results"))
@@ -137,7 +139,7 @@ def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4
         rows.append([c.algorithm, c.sequence, c.trial, f"{c.metric}.{c.key}" if c.key != "*" else c.metric,
                      fmt(c.baseline, digits) if c.baseline is not None else "-",
                      fmt(c.current, digits) if c.current is not None else "-", delta, rel, flag, c.note])
-    counts = {}
+    counts: dict[str, int] = {}
     for c in changes:
         counts[c.status] = counts.get(c.status, 0) + 1
     summary = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))

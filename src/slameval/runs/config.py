@@ -28,6 +28,8 @@ line (YAML) or key path (TOML). See the README's "Benchmarks" section for the fo
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
+from functools import partial
 from typing import Any
 
 from slameval.core.associate import SyncOptions
@@ -52,7 +54,7 @@ ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "syn
 # validation
 
 
-def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: list[str] = ()) -> BenchConfig:
+def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iterable[str] = ()) -> BenchConfig:
     """Read, validate and resolve the benchmark config at ``path`` (or the rpg results tree
     ``rpg_tree``, or both: the tree's runs with the config's metrics, sync and gates).
     Raises :class:`ConfigErrors` listing every problem."""
@@ -185,7 +187,7 @@ def _sync(doc: Doc, keypath: tuple, raw) -> dict:
 def _entries(doc: Doc, data: dict, key: str) -> list[tuple[str, object, tuple]]:
     """(name, body, keypath) of a mapping {name: body} or a list [{name: ..., ...}]."""
     raw = data.get(key)
-    out = []
+    out: list[tuple[str, object, tuple]] = []
     if isinstance(raw, dict):
         for name, body in raw.items():
             out.append((str(name), body, (key, str(name))))
@@ -350,7 +352,7 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
     items: list[tuple[str | None, dict, tuple]] = []
     if isinstance(raw, dict):
         for name, body in raw.items():
-            kp = ("metrics", str(name))
+            kp: tuple[str | int, ...] = ("metrics", str(name))
             if body is None:
                 body = {}
             if not isinstance(body, dict):
@@ -420,26 +422,26 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
         tried = []
         for seq in seqs:
             merged = {**sync, **seq.sync, **alg.sync}
-            common = dict(metrics=tuple(metrics), sync=merged, ref_format=seq.format, est_format=alg.format,
-                          ref_times=seq.times, ref_drop_duplicates=seq.drop_duplicates,
-                          est_drop_duplicates=alg.drop_duplicates)
+            task = partial(Task, metrics=tuple(metrics), sync=merged, ref_format=seq.format, est_format=alg.format,
+                           ref_times=seq.times, ref_drop_duplicates=seq.drop_duplicates,
+                           est_drop_duplicates=alg.drop_duplicates)
             if alg.trials == "glob":
                 found, pat = find_trials(alg.estimate, {"sequence": seq.name, "algorithm": alg.name})
                 tried.append(pat)
                 if not found:
-                    mine.append(Task(alg.name, seq.name, "-", seq.groundtruth, None,
-                                     error=f"no estimate file matches {pat}", **common))
+                    mine.append(task(alg.name, seq.name, "-", seq.groundtruth, None,
+                                     error=f"no estimate file matches {pat}"))
                 for trial, path in found:
-                    mine.append(Task(alg.name, seq.name, trial, seq.groundtruth, path,
-                                     est_times=_times(alg, seq, trial), **common))
+                    mine.append(task(alg.name, seq.name, trial, seq.groundtruth, path,
+                                     est_times=_times(alg, seq, trial)))
             else:
                 for t in alg.trials:
                     path = substitute(alg.estimate, {"sequence": seq.name, "algorithm": alg.name, "trial": t},
                                       glob_escape=False)
                     tried.append(path)
                     err = None if os.path.exists(path) else f"missing file {path}"
-                    mine.append(Task(alg.name, seq.name, str(t), seq.groundtruth, path,
-                                     est_times=_times(alg, seq, t), error=err, **common))
+                    mine.append(task(alg.name, seq.name, str(t), seq.groundtruth, path,
+                                     est_times=_times(alg, seq, t), error=err))
         if seqs and all(t.error for t in mine):
             shown = "; ".join(tried[:3]) + (f"; ... ({len(tried)} tried)" if len(tried) > 3 else "")
             doc.error(kp, f"the pattern matches no file for any sequence (tried {shown})")

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 import re
+import sys
+from typing import Any
 
 from slameval.core.errors import SlamevalError
 
@@ -74,9 +76,9 @@ def read_doc(path: str) -> Doc:
 
 
 def _read_toml(raw: bytes, path: str) -> Doc:
-    try:
+    if sys.version_info >= (3, 11):
         import tomllib
-    except ModuleNotFoundError:  # Python 3.10
+    else:
         try:
             import tomli as tomllib
         except ModuleNotFoundError:
@@ -115,11 +117,11 @@ def _read_yaml(raw: bytes, path: str) -> Doc:
     return doc
 
 
-def _construct(node, keypath: tuple, lines: dict, loader, doc: Doc):
+def _construct(node: Any, keypath: tuple, lines: dict, loader: Any, doc: Doc) -> Any:
     import yaml
 
     if isinstance(node, yaml.MappingNode):
-        out = {}
+        out: dict[Any, Any] = {}
         for k, v in node.value:
             key = loader.construct_object(k, deep=True) if isinstance(k, yaml.ScalarNode) else str(k.value)
             key = key if isinstance(key, (str, int, float, bool)) else str(key)
@@ -130,9 +132,9 @@ def _construct(node, keypath: tuple, lines: dict, loader, doc: Doc):
             out[key] = _construct(v, kp, lines, loader, doc)
         return out
     if isinstance(node, yaml.SequenceNode):
-        out = []
+        items: list[Any] = []
         for i, item in enumerate(node.value):
             lines[keypath + (i,)] = item.start_mark.line + 1
-            out.append(_construct(item, keypath + (i,), lines, loader, doc))
-        return out
+            items.append(_construct(item, keypath + (i,), lines, loader, doc))
+        return items
     return loader.construct_object(node, deep=True)

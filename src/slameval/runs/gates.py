@@ -18,7 +18,9 @@ from __future__ import annotations
 import fnmatch
 import operator
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +28,7 @@ from slameval.core.errors import SlamevalError
 from slameval.runs.metrics import MetricSpec, known_value, value_names
 
 OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
-AGGS = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}
+AGGS: dict[str, Callable[[np.ndarray], Any]] = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}
 _GATE_RE = re.compile(
     r"^\s*(?:(?P<scope>[^:]+?)\s*:)?\s*(?:(?P<agg>mean|median|min|max)\s*\(\s*)?"
     r"(?P<metric>[A-Za-z_][A-Za-z0-9_\-]*)\.(?P<key>[A-Za-z0-9_.]+?)\s*(?(agg)\))\s*"

@@ -146,7 +146,9 @@ class History:
                 (time.time(), title, config, json.dumps(argv or []), json.dumps(labels or {}, sort_keys=True),
                  __version__, socket.gethostname(), n_runs),
             )
-            return int(cur.lastrowid)
+            bench_id = cur.lastrowid
+            assert bench_id is not None  # an INSERT sets it
+            return bench_id
 
     def finish_bench(self, bench_id: int, n_runs: int, n_failed: int) -> None:
         with self.transaction():

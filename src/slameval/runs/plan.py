@@ -26,7 +26,7 @@ class Algorithm:
     name: str
     estimate: str
     label: str = ""
-    trials: object = "glob"
+    trials: str | list[int | str] = "glob"  # "glob" or the trial ids
     format: str | None = None
     times: str | None = None
     sync: dict = field(default_factory=dict)

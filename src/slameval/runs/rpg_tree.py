@@ -8,6 +8,8 @@ import glob
 import os
 import re
 from dataclasses import replace
+from functools import partial
+from typing import Any
 
 from slameval.core.errors import SlamevalError
 from slameval.runs.metrics import MetricSpec
@@ -80,7 +82,7 @@ def _eval_cfg(folder: str) -> dict:
             cfg = yaml.safe_load(f) or {}
     except Exception as e:  # a broken eval_cfg is that folder's failure, reported as such
         raise SlamevalError(f"cannot read rpg's eval_cfg.yaml: {e}", p) from None
-    out = {}
+    out: dict[str, Any] = {}
     if "align_type" in cfg:
         if cfg["align_type"] not in RPG_ALIGN:
             raise SlamevalError(f"unknown align_type {cfg['align_type']!r}", p)
@@ -110,10 +112,9 @@ def rpg_tasks(rpg: dict, metrics: list[MetricSpec], sync: dict, use_eval_cfg: bo
                 ests.append((m.group(1) or "0", os.path.join(folder, name)))
         ests.sort(key=lambda e: natural_key(e[0]))
         gt = os.path.join(folder, RPG_GT)
-        common = dict(metrics=mets, sync=sync, ref_format="tum", est_format="tum")
+        task = partial(Task, metrics=mets, sync=sync, ref_format="tum", est_format="tum")
         if not ests:
-            tasks.append(Task(alg, sname, "-", gt, None, error=f"no stamped_traj_estimate*.txt in {folder}",
-                              **common))
+            tasks.append(task(alg, sname, "-", gt, None, error=f"no stamped_traj_estimate*.txt in {folder}"))
         for trial, path in ests:
-            tasks.append(Task(alg, sname, trial, gt, path, error=err, **common))
+            tasks.append(task(alg, sname, trial, gt, path, error=err))
     return tasks

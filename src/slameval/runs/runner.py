@@ -120,6 +120,7 @@ def evaluate_task(task: Task) -> list[Outcome]:
         return [outcome(s, status="failed", error=task.error) for s in task.metrics]
     t0 = time.perf_counter()
     try:
+        assert task.est is not None, "a task without an error has its estimate"
         ref, ref_sha, ref_warn = _read(task.ref, task.ref_format, task.ref_times, task.ref_drop_duplicates, True)
         est, est_sha, est_warn = _read(task.est, task.est_format, task.est_times, task.est_drop_duplicates, False)
     except Exception as e:  # noqa: BLE001 - reported as this run's failure
@@ -272,7 +273,7 @@ def read_options(task: Task) -> dict:
 
 
 def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None = None,
-            on_outcomes: Callable[[list[Outcome]], None] | None = None,
+            on_outcomes: Callable[[list[Outcome]], object] | None = None,
             progress: bool = True, scheduler_timeout: float = 15.0) -> list[Outcome]:
     """Every run of ``config``; ``on_outcomes`` sees each batch as it arrives (the history
     writes them there). Outcomes are returned in the config's task order."""
@@ -343,12 +344,14 @@ def summarize(outcomes: list[Outcome]) -> list[Summary]:
     for (alg, seq, metric), group in groups.items():
         ok = [o for o in group if o.ok]
         trials = {}
-        if ok:
-            keys = [k for k, v in ok[0].values.items() if isinstance(v, (int, float)) and v is not None]
+        ok_values = [o.values for o in ok if o.values is not None]  # every ok outcome has its values
+        if ok_values:
+            keys = [k for k, v in ok_values[0].items() if isinstance(v, (int, float)) and v is not None]
             for k in keys:
-                vals = [o.values.get(k) for o in ok]
-                if all(isinstance(v, (int, float)) for v in vals):
-                    trials[k] = trial_stats(vals)
+                vals = [d.get(k) for d in ok_values]
+                nums = [v for v in vals if isinstance(v, (int, float))]
+                if len(nums) == len(vals):
+                    trials[k] = trial_stats(nums)
         pooled = None
         arrays = [o.errors for o in ok if o.errors is not None and len(o.errors)]
         if arrays:

@@ -35,7 +35,8 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
     which can differ per folder of an rpg tree)."""
     o = dict(spec.options)
     if results is not None and "align" in o:
-        used = sorted({r.options.get("align") for r in results.outcomes if r.metric == spec.name and r.ok} - {None})
+        aligns = {r.options.get("align") for r in results.outcomes if r.metric == spec.name and r.ok}
+        used = sorted(a for a in aligns if a is not None)
         if used:
             o["align"] = "/".join(used)
     if spec.kind == "ape":
@@ -120,8 +121,9 @@ def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, 
             s = cells[(alg, seq)]
             v = cell_value(s, key, cell)
             text = cell_text(s, key, cell, digits, latex)
-            partial = s is not None and 0 < s.n_ok < s.n_trials
-            if partial:
+            partial = False
+            if s is not None and 0 < s.n_ok < s.n_trials:
+                partial = True
                 text += f" ({s.n_ok}/{s.n_trials} ok)"
             row.append((text, v is not None and len([1 for a, _ in results.algorithms
                                                      if cell_value(cells[(a, seq)], key, cell) is not None]) > 1
