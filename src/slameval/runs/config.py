@@ -314,6 +314,7 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
                 trials = "glob"
             elif "{trial" not in pattern:
                 doc.error(kp + ("trials",), "trials are given but the estimate pattern has no {trial} placeholder")
+                trials = "glob"
             elif isinstance(trials, int):
                 trials = list(range(trials))
         seqs = body.get("sequences")
