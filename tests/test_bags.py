@@ -23,6 +23,9 @@ from slameval import SlamevalError, SyncOptions, ape, read_trajectory  # noqa: E
 from slameval.cli import main  # noqa: E402
 from slameval.formats import bag as bagmod  # noqa: E402
 from slameval.formats.bag import list_topics, open_bag, read_bag_columns, read_tf_tree  # noqa: E402
+from slameval.synthetic import BAG_CAMERA  # noqa: E402
+
+EVO = {c["id"]: c for c in json.loads((Path(__file__).parent / "data" / "expected_evo.json").read_text())["cases"]}
 
 TS1 = get_typestore(Stores.ROS1_NOETIC)
 TS1.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
@@ -199,10 +202,10 @@ def test_ape_through_bags_equals_evo(case_id, real, reference):
     assert st["n"] == case["n_values"]
 
 
-def test_ape_cli_through_bag_with_or_without_slash(real, reference, capsys):
-    case = next(c for c in reference("evo")["cases"] if c["id"] == "bag_orb_ape_se3")
-    bag = real("ROS_example.bag")
-    for ref_topic, est_topic in (("groundtruth", "ORB-SLAM"), ("/groundtruth", "/ORB-SLAM")):
+def test_ape_cli_through_bag_with_or_without_slash(synthetic, capsys):
+    case = EVO["bag_ape_se3"]
+    bag = synthetic("poses.bag")
+    for ref_topic, est_topic in (("groundtruth", "estimate"), ("/groundtruth", "/estimate")):
         code, out, _ = run_cli(["ape", bag, bag, "--ref-topic", ref_topic, "--est-topic", est_topic,
                                 "--align", "se3", "--json"], capsys)
         assert code == 0
@@ -211,22 +214,21 @@ def test_ape_cli_through_bag_with_or_without_slash(real, reference, capsys):
         assert got["stats"]["n"] == case["n_values"]
 
 
-def test_real_topics_and_counts(real):
-    topics = {t.name: (t.msgtype, t.count, t.kind) for t in list_topics(real("ROS_example.bag"), "bag")}
-    assert topics == {"groundtruth": (POSE, 12765, "pose"), "ORB-SLAM": (POSE, 8362, "pose"),
-                      "S-PTAM": (POSE, 5439, "pose")}
-    topics = {t.name: (t.msgtype, t.count) for t in list_topics(real("nav2_turtlebot.mcap"), "mcap")}
-    assert topics["/odom"] == (ODOM, 2639)
-    assert topics["/amcl_pose"] == (POSE_COV, 135)
-    assert len(read_trajectory(real("nav2_turtlebot.mcap"), topic="/odom")) == 2639
+def test_topics_and_counts(synthetic):
+    topics = {t.name: (t.msgtype, t.count, t.kind) for t in list_topics(synthetic("poses.bag"), "bag")}
+    assert topics == {"groundtruth": (POSE, 121, "pose"), "estimate": (POSE, 60, "pose"), "/tf": (TF, 60, "tf"),
+                      "/tf_static": (TF, 1, "tf")}
+    topics = {t.name: (t.msgtype, t.count, t.kind) for t in list_topics(synthetic("poses.mcap"), "mcap")}
+    assert topics == {"/odom": (ODOM, 49, "pose"), "/amcl_pose": (POSE_COV, 24, "pose")}
+    assert len(read_trajectory(synthetic("poses.mcap"), topic="/odom")) == 49
 
 
 @pytest.mark.parametrize("name,fmt,topic", [
-    ("ROS_example.bag", "bag", "groundtruth"), ("ROS_example.bag", "bag", "S-PTAM"),
-    ("nav2_turtlebot.mcap", "mcap", "/odom"), ("nav2_turtlebot.mcap", "mcap", "/amcl_pose"),
+    ("poses.bag", "bag", "groundtruth"), ("poses.bag", "bag", "estimate"),
+    ("poses.mcap", "mcap", "/odom"), ("poses.mcap", "mcap", "/amcl_pose"),
 ])
-def test_bulk_decoder_equals_rosbags_deserializer(name, fmt, topic, real):
-    path = real(name)
+def test_bulk_decoder_equals_rosbags_deserializer(name, fmt, topic, synthetic):
+    path = synthetic(name)
     cols = read_bag_columns(path, fmt, topic)
     stamps, values, record = [], [], []
     with open_bag(path, fmt) as r:
@@ -243,6 +245,28 @@ def test_bulk_decoder_equals_rosbags_deserializer(name, fmt, topic, real):
     assert np.array_equal(cols.positions, v[:, :3]) and np.array_equal(cols.quats_xyzw, v[:, 3:])
     rec = read_bag_columns(path, fmt, topic, use_record_time=True)
     assert np.array_equal(rec.stamps_ns, np.array(record, dtype=np.int64))
+
+
+# ------------------------------------------------------------------------- TF, the fixture bag
+
+
+def test_tf_of_the_fixture_bag_composed_by_hand(synthetic):
+    """poses.bag carries its estimate also as TF odom -> base_link, beside a static
+    base_link -> camera: the TF chains are the pose topic, and it times the camera offset."""
+    bag = synthetic("poses.bag")
+    est = read_trajectory(bag, topic="estimate")
+    base = read_trajectory(bag, topic="/tf:odom.base_link")
+    assert np.array_equal(base.stamps_ns, est.stamps_ns) and np.array_equal(base.positions, est.positions)
+    assert np.abs(base.orientations_xyzw - est.orientations_xyzw).max() < 1e-15
+    cam = read_trajectory(bag, frames=("odom", "camera"))
+    fixed = matrix(BAG_CAMERA[:3], BAG_CAMERA[3:])
+    assert np.array_equal(cam.stamps_ns, est.stamps_ns)
+    for i in range(len(est)):
+        same_pose(matrix(est.positions[i], est.orientations_xyzw[i]) @ fixed, cam.positions[i],
+                  cam.orientations_xyzw[i])
+    back = read_trajectory(bag, topic="/tf:camera.odom")
+    same_pose(np.linalg.inv(matrix(est.positions[7], est.orientations_xyzw[7]) @ fixed), back.positions[7],
+              back.orientations_xyzw[7])
 
 
 # ------------------------------------------------------------------------- TF, real recordings
@@ -385,12 +409,12 @@ def test_compressed_ros2_bags(mode, tmp_path):
     assert np.array_equal(traj.stamps_ns, stamps) and np.array_equal(traj.positions, pos)
 
 
-def test_mcap_index_reader_matches_rosbags(real):
-    path = real("nav2_turtlebot.mcap")
+def test_mcap_index_reader_matches_rosbags(synthetic):
+    path = synthetic("poses.mcap")
     with open_bag(path, "mcap") as r:
         kind, files = bagmod._storage_files(r)
         assert kind == "mcap"
-        for topic in ("/odom", "/tf", "/amcl_pose"):
+        for topic in ("/odom", "/amcl_pose"):
             fast = bagmod._mcap_read(files, topic)
             conns = [c for c in r.connections if c.topic == topic]
             raws = [(t, raw) for _, t, raw in r.messages(connections=conns)]
@@ -614,9 +638,9 @@ def test_missing_rosbags_says_the_pip_command(monkeypatch, tmp_path):
         read_trajectory(str(tmp_path / "a.bag"), topic="/pose")
 
 
-def test_rosbags_is_imported_only_for_bags(real):
+def test_rosbags_is_imported_only_for_bags(synthetic):
     code = ("import sys; from slameval.cli import main; "
-            f"main(['ape', {real('fr2_desk_groundtruth.txt')!r}, {real('fr2_desk_ORB.txt')!r}, '--json']); "
+            f"main(['ape', {synthetic('tum_groundtruth.txt')!r}, {synthetic('tum_estimate.txt')!r}, '--json']); "
             "sys.stderr.write(str('rosbags' in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.stderr.strip().endswith("False"), p.stderr
