@@ -395,20 +395,20 @@ def test_the_head_alone_scans_as_the_whole_file(tmp_path):
 
 @pytest.mark.parametrize(
     "name, columns, stamps, ns_digits",
-    [
-        ("fr2_desk_groundtruth.txt", (8, 4), True, tx.NS_DIGITS),
-        ("fr2_desk_ORB.txt", (8, 4), True, tx.NS_DIGITS),
-        ("freiburg1_xyz-rgbdslam.txt", (8, 4), True, tx.NS_DIGITS),
-        ("V102.txt", (8, 4), True, tx.NS_DIGITS),
-        ("V102_groundtruth.csv", (8, 11, 14, 17), True, 1),
-        ("KITTI_00_gt.txt", (12,), False, tx.NS_DIGITS),
-        ("KITTI_00_ORB.txt", (12,), False, tx.NS_DIGITS),
-        ("KITTI_00_gt_times.txt", (1,), True, tx.NS_DIGITS),
-        ("georeferenced.tum", (8, 4), True, tx.NS_DIGITS),
+    [  # the fixtures are written in the spellings of the real files: TUM's 4 decimals and comment
+        # lines, ORB-SLAM's 9 decimals, numpy's %.18e, EuRoC's integer ns CSV, KITTI's %e and %.9f
+        ("tum_groundtruth.txt", (8, 4), True, tx.NS_DIGITS),
+        ("tum_estimate.txt", (8, 4), True, tx.NS_DIGITS),
+        ("tum_keyframes_mono.txt", (8, 4), True, tx.NS_DIGITS),
+        ("euroc_estimate.txt", (8, 4), True, tx.NS_DIGITS),
+        ("euroc_groundtruth.csv", (8, 11, 14, 17), True, 1),
+        ("kitti_groundtruth.txt", (12,), False, tx.NS_DIGITS),
+        ("kitti_estimate.txt", (12,), False, tx.NS_DIGITS),
+        ("kitti_times.txt", (1,), True, tx.NS_DIGITS),
     ],
 )
-def test_pyarrow_reads_the_real_files_bit_identically(real, name, columns, stamps, ns_digits):
-    path = real(name)
+def test_pyarrow_reads_the_fixture_files_bit_identically(synthetic, name, columns, stamps, ns_digits):
+    path = synthetic(name)
     arrow = _arrow(path, columns, stamps, ns_digits)
     assert arrow is not None, "pyarrow's reader declined"
     _same(arrow, tx._read_table_loadtxt(path, columns, stamps, "TUM", ns_digits))

@@ -7,7 +7,6 @@ import io
 import struct
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -194,14 +193,14 @@ def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
     assert "RPE translation (m), delta 2 m" in fig.get_suptitle()
 
 
-def test_kitti_figure_on_real_data(tmp_path, real):
+def test_kitti_figure(tmp_path, synthetic):
     from slameval.metrics.kitti import kitti_odometry
 
-    gt = read_trajectory(real("KITTI_00_gt.txt"))
-    est = read_trajectory(real("KITTI_00_ORB.txt"))
+    gt = read_trajectory(synthetic("kitti_groundtruth.txt"))
+    est = read_trajectory(synthetic("kitti_estimate.txt"))
     res = kitti_odometry(gt, est)
     out = tmp_path / "kitti.png"
-    fig = plot.plot_results([(res, {"path": "KITTI_00_ORB.txt"})], str(out), mode="auto")
+    fig = plot.plot_results([(res, {"path": "kitti_estimate.txt"})], str(out), mode="auto")
     assert png_size(out) == (1400, 800) and out.stat().st_size > 30_000
     traj = axes_by_label(fig, "trajectory")
     assert traj.get_ylabel() == "z (m)", "KITTI's camera frame drives in x-z"
@@ -218,14 +217,14 @@ def test_kitti_figure_on_real_data(tmp_path, real):
     assert len(box.patches) == 8
 
 
-def test_rel_figure_on_real_data(tmp_path, real):
+def test_rel_figure(tmp_path, synthetic):
     from slameval.metrics.subtrajectory import rel
 
-    ref = read_trajectory(real("fr2_desk_groundtruth.txt"))
-    est = read_trajectory(real("fr2_desk_ORB.txt"))
+    ref = read_trajectory(synthetic("tum_groundtruth.txt"))
+    est = read_trajectory(synthetic("tum_estimate.txt"))
     res = rel(ref, est, align="se3")
     out = tmp_path / "rel.png"
-    fig = plot.plot_results([(res, {"path": "fr2_desk_ORB.txt"})], str(out))
+    fig = plot.plot_results([(res, {"path": "tum_estimate.txt"})], str(out))
     assert png_size(out) == (1400, 800)
     traj = axes_by_label(fig, "trajectory")
     assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
@@ -235,7 +234,7 @@ def test_rel_figure_on_real_data(tmp_path, real):
         assert [t.get_text() for t in ax.get_xticklabels()] == [f"{x.length:g}" for x in res.lengths]
 
 
-# --------------------------------------------------------------------------- decimation and speed
+# --------------------------------------------------------------------------- decimation
 
 
 def test_decimation_keeps_extremes_and_changes_no_number():
@@ -252,16 +251,13 @@ def test_decimation_keeps_extremes_and_changes_no_number():
     assert len(plot.decimate_indices(v[:500])) == 500
 
 
-def test_100k_pose_figure_is_decimated_for_display_and_fast(tmp_path):
+def test_100k_pose_figure_is_decimated_for_display(tmp_path):
+    # its speed is measured by the speed scripts (perf/), not asserted here
     ref, est, _ = make_pair(100_000, seed=3)
     res = ape(ref, est, align="se3")
-    plot.make_figure([(res, {"path": "warm.txt"})])  # import matplotlib and its fonts once
-    best = np.inf
-    for i in range(2):
-        t = time.perf_counter()
-        fig = plot.plot_results([(res, {"path": "e.txt"})], str(tmp_path / f"big{i}.png"))
-        best = min(best, time.perf_counter() - t)
-    assert best < 2.0, f"100k-pose figure took {best:.2f} s"
+    out = tmp_path / "big.png"
+    fig = plot.plot_results([(res, {"path": "e.txt"})], str(out))
+    assert png_size(out) == (int(plot.FIGSIZE[0] * plot.DPI), int(plot.FIGSIZE[1] * plot.DPI))
     traj = axes_by_label(fig, "trajectory")
     (lc,) = by_gid(traj, LineCollection, "est:0")
     assert len(lc.get_segments()) <= plot.MAX_DISPLAY_POINTS
@@ -294,19 +290,19 @@ def run_cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, cwd=cwd)
 
 
-def test_cli_plot_on_real_data(tmp_path, real):
-    out = tmp_path / "fr2.png"
-    r = run_cli("ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "--align", "se3",
+def test_cli_plot(tmp_path, synthetic):
+    out = tmp_path / "tum.png"
+    r = run_cli("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
                 "--plot", out, "--plot-x", "distance", "-q")
     assert r.returncode == 0, r.stderr
     assert png_size(out) == (1400, 800)
     assert r.stderr == "", "no progress output when stderr is not a terminal"
 
 
-def test_matplotlib_is_imported_only_for_a_figure(tmp_path, real):
+def test_matplotlib_is_imported_only_for_a_figure(tmp_path, synthetic):
     code = ("import sys; from slameval.cli import main; main(sys.argv[1:]); "
             "print('MPL', 'matplotlib' in sys.modules, file=sys.stderr)")
-    args = ["ape", real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt"), "-q"]
+    args = ["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "-q"]
     r = subprocess.run([sys.executable, "-c", code, *args, "--report", str(tmp_path / "r.html")],
                        capture_output=True, text=True)
     assert "MPL False" in r.stderr, r.stderr
