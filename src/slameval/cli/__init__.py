@@ -7,13 +7,13 @@ module of this package with ``add_parser(subparsers)`` and ``run(args) -> int``.
 from __future__ import annotations
 
 import argparse
-import gc
 import importlib
 import os
 import sys
 import warnings
 from typing import NoReturn
 
+from slameval.cli.startup import exit_now, settle_process
 from slameval.core.errors import SlamevalError, SlamevalWarning
 
 COMMANDS = {
@@ -71,43 +71,17 @@ def _format_warning(w: warnings.WarningMessage) -> str:
 
 
 def entry() -> NoReturn:
-    """The console script: :func:`main`, its output flushed, then an immediate exit. The
-    interpreter's teardown (freeing every module and array, ~15 ms) is skipped; commands
-    close their files, pools and databases themselves before they return.
-
-    OpenBLAS gets one thread unless the user chose otherwise: the threads it starts when numpy
-    is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
-    command does matrix work large enough to gain from them. (numpy is not imported yet:
-    ``import slameval`` is lazy.)
-
-    The cyclic garbage collector is off: in a short command it would only re-scan the
-    objects of numpy's and our imports again and again (~6 ms of a 0.1 s run); arrays are
-    freed by reference counting. ``bench``, which runs long, turns it back on."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    gc.disable()
-    status = main()
-    try:
-        sys.stdout.flush()
-    except BrokenPipeError:
-        pass
-    except OSError as e:  # a full disk under "> file": the output is incomplete
-        print(f"slameval: error: cannot write the output: {e.strerror}", file=sys.stderr)
-        status = 2
-    try:
-        sys.stderr.flush()
-    except OSError:
-        pass
-    os._exit(status)
+    """The console script: the process settled (:mod:`slameval.cli.startup`), :func:`main`,
+    then its output flushed and an immediate exit."""
+    settle_process()
+    exit_now(main())
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Warnings are held back and printed to stderr when the command
     succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-    from slameval.cli.startup import keep_freed_memory
     from slameval.output.progress import is_quiet, set_quiet
-
-    keep_freed_memory()
 
     was_quiet = is_quiet()
     with warnings.catch_warnings(record=True) as caught:
