@@ -56,15 +56,15 @@ def synth_config(root, extra: str = "", metrics: str = "ape: {align: se3}\nrpe: 
     return str(path)
 
 
-def test_bench_numbers_equal_direct_calls_on_real_data(tmp_path, real):
-    gt, orb = real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB.txt")
-    kgt, korb = real("KITTI_00_gt.txt"), real("KITTI_00_ORB.txt")
+def test_bench_numbers_equal_direct_calls(tmp_path, synthetic):
+    gt, orb = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
+    kgt, korb = synthetic("kitti_groundtruth.txt"), synthetic("kitti_estimate.txt")
     cfg = write(tmp_path / "b.yaml", f"""
         sequences:
-          fr2_desk: {gt}
+          tum: {gt}
           kitti00: {{groundtruth: {kgt}, format: kitti}}
         algorithms:
-          orb: {{estimate: "{os.path.dirname(orb)}/{{sequence}}_ORB.txt"}}
+          orb: {{estimate: "{os.path.dirname(orb)}/{{sequence}}_estimate.txt"}}
           orbk: {{estimate: {korb}, format: kitti, sequences: [kitti00]}}
         metrics:
           ape: {{align: se3}}
@@ -77,29 +77,29 @@ def test_bench_numbers_equal_direct_calls_on_real_data(tmp_path, real):
     got = {(o.algorithm, o.sequence, o.metric): o for o in res.outcomes}
     g, e = read_trajectory(gt), read_trajectory(orb)
     a = ape(g, e, align="se3", sync=SyncOptions())
-    assert got[("orb", "fr2_desk", "ape")].values["rmse"] == a.stats.rmse
-    assert got[("orb", "fr2_desk", "ape")].values["rmse_pct"] == a.rmse_pct
-    np.testing.assert_array_equal(got[("orb", "fr2_desk", "ape")].errors, a.errors)
+    assert got[("orb", "tum", "ape")].values["rmse"] == a.stats.rmse
+    assert got[("orb", "tum", "ape")].values["rmse_pct"] == a.rmse_pct
+    np.testing.assert_array_equal(got[("orb", "tum", "ape")].errors, a.errors)
     rot = ape(g, e, relation="rot", align="se3")
-    assert got[("orb", "fr2_desk", "ape_rot")].values["rmse"] == rot.stats.rmse
-    assert got[("orb", "fr2_desk", "rpe")].values == {**rpe(g, e, delta=1, delta_unit="m").stats.to_dict(),
+    assert got[("orb", "tum", "ape_rot")].values["rmse"] == rot.stats.rmse
+    assert got[("orb", "tum", "rpe")].values == {**rpe(g, e, delta=1, delta_unit="m").stats.to_dict(),
                                                        "n_matched": a.sync.n_matched}
     r = rel(g, e)
-    assert got[("orb", "fr2_desk", "rel")].values["trans_pct.mean"] == pytest.approx(
+    assert got[("orb", "tum", "rel")].values["trans_pct.mean"] == pytest.approx(
         np.mean(np.concatenate([x.errors["trans_pct"] for x in r.lengths])), rel=1e-15)
     length0 = r.lengths[0]
-    assert got[("orb", "fr2_desk", "rel")].values[f"{length0.length:g}m.trans.median"] == length0.stats["trans"].median
-    # the ORB estimate of fr2_desk is too short for KITTI's 100 m segments: a failed run, not a crash
-    assert got[("orb", "fr2_desk", "kitti")].status == "failed"
-    assert "no KITTI segment" in got[("orb", "fr2_desk", "kitti")].error
+    assert got[("orb", "tum", "rel")].values[f"{length0.length:g}m.trans.median"] == length0.stats["trans"].median
+    # the TUM estimate (10 m) is too short for KITTI's 100 m segments: a failed run, not a crash
+    assert got[("orb", "tum", "kitti")].status == "failed"
+    assert "no KITTI segment" in got[("orb", "tum", "kitti")].error
     k = kitti_odometry(read_trajectory(kgt, "kitti"), read_trajectory(korb, "kitti"))
     kv = got[("orbk", "kitti00", "kitti")].values
     assert (kv["t_err_pct"], kv["r_err_deg_per_100m"], kv["n_segments"]) == (k.t_err_pct, k.r_err_deg_per_100m,
                                                                             k.n_segments)
-    # orb's pattern on kitti00 names kitti00_ORB.txt, which does not exist: failed, once per metric
+    # orb's pattern on kitti00 names kitti00_estimate.txt, which does not exist: failed, once per metric
     assert all(not got[("orb", "kitti00", m)].ok for m in ("ape", "rpe", "kitti"))
-    assert res.n_failed == 1 + 5 + 0  # fr2_desk kitti, and the 5 metrics of orb on kitti00
-    s = res.summary("orb", "fr2_desk", "ape")
+    assert res.n_failed == 1 + 5 + 0  # tum kitti, and the 5 metrics of orb on kitti00
+    s = res.summary("orb", "tum", "ape")
     assert s.n_ok == s.n_trials == 1 and s.trials["rmse"]["mean"] == a.stats.rmse
 
 

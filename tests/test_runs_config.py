@@ -20,14 +20,16 @@ def write(path, text: str) -> str:
 
 
 @pytest.fixture
-def fr2(real):
-    return {"gt": real("fr2_desk_groundtruth.txt"), "orb": real("fr2_desk_ORB.txt"),
-            "kf": real("fr2_desk_ORB_kf_mono.txt")}
+def fr2(synthetic):
+    """A ground truth, an estimate and monocular keyframes (the TUM fixtures; the name is the
+    sequence the configs call them)."""
+    return {"gt": synthetic("tum_groundtruth.txt"), "orb": synthetic("tum_estimate.txt"),
+            "kf": synthetic("tum_keyframes_mono.txt")}
 
 
 @pytest.fixture
 def trial_dir(tmp_path, fr2):
-    """orb/fr2_desk/run_{0,1,2}.txt as symlinks to the shared estimates (nothing copied)."""
+    """orb/fr2_desk/run_{0,1,2}.txt as symlinks to the fixture estimates (nothing copied)."""
     d = tmp_path / "orb" / "fr2_desk"
     d.mkdir(parents=True)
     for i, src in enumerate((fr2["orb"], fr2["kf"], fr2["orb"])):
@@ -206,14 +208,13 @@ def test_gate_parsing_and_scopes():
     assert [c.passed for c in checks] == [True, True, False] and "boom" in checks[2].message
 
 
-def test_rpg_tree_is_read_as_it_is(tmp_path, real):
-    src = os.path.dirname(real("rpg_MH_04/stamped_groundtruth.txt"))
+def test_rpg_tree_is_read_as_it_is(tmp_path, synthetic):
     for alg, n_est in (("vio", 2), ("okvis", 0)):
         d = tmp_path / "laptop" / alg / f"laptop_{alg}_MH_04"
         d.mkdir(parents=True)
-        os.symlink(os.path.join(src, "stamped_groundtruth.txt"), d / "stamped_groundtruth.txt")
+        os.symlink(synthetic("tum_groundtruth.txt"), d / "stamped_groundtruth.txt")
         for k in range(n_est):
-            os.symlink(os.path.join(src, "stamped_traj_estimate0.txt"), d / f"stamped_traj_estimate{k}.txt")
+            os.symlink(synthetic("tum_estimate.txt"), d / f"stamped_traj_estimate{k}.txt")
     (tmp_path / "laptop" / "vio" / "laptop_vio_MH_04" / "eval_cfg.yaml").write_text(
         "align_type: posyaw\nalign_num_frames: -1\n")
     c = load_config(None, rpg_tree=str(tmp_path))
@@ -229,12 +230,12 @@ def test_rpg_tree_is_read_as_it_is(tmp_path, real):
     assert {m.options["align"] for m in okvis[0].metrics} == {"sim3"}  # rpg's default without eval_cfg.yaml
 
 
-def test_rpg_tree_bench_numbers(tmp_path, real, capsys):
-    src = os.path.dirname(real("rpg_MH_04/stamped_groundtruth.txt"))
+def test_rpg_tree_bench_numbers(tmp_path, synthetic, capsys):
     d = tmp_path / "laptop" / "vio" / "laptop_vio_MH_04"
     d.mkdir(parents=True)
-    for name in ("stamped_groundtruth.txt", "stamped_traj_estimate0.txt"):
-        os.symlink(os.path.join(src, name), d / name)
+    for name, src in (("stamped_groundtruth.txt", "tum_groundtruth.txt"), ("stamped_traj_estimate0.txt",
+                                                                         "tum_estimate.txt")):
+        os.symlink(synthetic(src), d / name)
     (d / "eval_cfg.yaml").write_text("align_type: posyaw\nalign_num_frames: -1\n")
     from slameval import SyncOptions, ape, read_trajectory
     from slameval.metrics.subtrajectory import rel

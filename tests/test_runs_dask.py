@@ -22,7 +22,7 @@ def cluster():
         yield c
 
 
-def test_dask_gives_the_pool_numbers_and_the_coordinator_records(tmp_path, real, cluster, capsys):
+def test_dask_gives_the_pool_numbers_and_the_coordinator_records(tmp_path, synthetic, cluster, capsys):
     d = tmp_path / "est"
     d.mkdir()
     for t in range(5):
@@ -31,9 +31,9 @@ def test_dask_gives_the_pool_numbers_and_the_coordinator_records(tmp_path, real,
     write_trajectory(str(tmp_path / "gt_syn.txt"), ref, "tum")
     cfg = tmp_path / "b.yaml"
     cfg.write_text(
-        f"sequences:\n  syn: gt_syn.txt\n  fr2_desk: {real('fr2_desk_groundtruth.txt')}\n"
+        f"sequences:\n  syn: gt_syn.txt\n  fr2_desk: {synthetic('tum_groundtruth.txt')}\n"
         "algorithms:\n  a: {estimate: 'est/{sequence}_{trial}.txt'}\n"
-        f"  orb: {{estimate: {real('fr2_desk_ORB.txt')}, sequences: [fr2_desk]}}\n"
+        f"  orb: {{estimate: {synthetic('tum_estimate.txt')}, sequences: [fr2_desk]}}\n"
         "metrics: {ape: {align: se3}, rpe: {delta: 1, delta_unit: m}}\n")
     config = load_config(str(cfg))
     pool = run_bench(config, jobs=2, progress=False)
@@ -52,10 +52,10 @@ def test_dask_gives_the_pool_numbers_and_the_coordinator_records(tmp_path, real,
     assert "1 of 1 checks failed" in capsys.readouterr().out
 
 
-def test_unreachable_scheduler_is_a_one_line_error(tmp_path, real, capsys):
+def test_unreachable_scheduler_is_a_one_line_error(tmp_path, synthetic, capsys):
     cfg = tmp_path / "b.yaml"
-    cfg.write_text(f"sequences: {{s: {real('fr2_desk_groundtruth.txt')}}}\n"
-                   f"algorithms: {{orb: {real('fr2_desk_ORB.txt')}}}\nmetrics: [ape]\n")
+    cfg.write_text(f"sequences: {{s: {synthetic('tum_groundtruth.txt')}}}\n"
+                   f"algorithms: {{orb: {synthetic('tum_estimate.txt')}}}\nmetrics: [ape]\n")
     assert main(["bench", str(cfg), "-q", "--no-record", "--scheduler", "tcp://127.0.0.1:9",
                  "--scheduler-timeout", "1"]) == 2
     err = capsys.readouterr().err
@@ -63,10 +63,10 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path, real, capsys):
         len(err.strip().splitlines()) == 1
 
 
-def test_scheduler_local_starts_its_own_cluster(tmp_path, real, capsys):
+def test_scheduler_local_starts_its_own_cluster(tmp_path, synthetic, capsys):
     cfg = tmp_path / "b.yaml"
-    cfg.write_text(f"sequences: {{s: {real('fr2_desk_groundtruth.txt')}}}\n"
-                   f"algorithms: {{orb: {real('fr2_desk_ORB.txt')}}}\nmetrics: {{ape: {{align: se3}}}}\n")
+    cfg.write_text(f"sequences: {{s: {synthetic('tum_groundtruth.txt')}}}\n"
+                   f"algorithms: {{orb: {synthetic('tum_estimate.txt')}}}\nmetrics: {{ape: {{align: se3}}}}\n")
     assert main(["bench", str(cfg), "-q", "--db", str(tmp_path / "l.db"), "--scheduler", "local:2",
                  "--format", "json"]) == 0
     import json
@@ -74,6 +74,6 @@ def test_scheduler_local_starts_its_own_cluster(tmp_path, real, capsys):
     from slameval import ape, read_trajectory
 
     data = json.loads(capsys.readouterr().out)
-    direct = ape(read_trajectory(real("fr2_desk_groundtruth.txt")), read_trajectory(real("fr2_desk_ORB.txt")),
+    direct = ape(read_trajectory(synthetic("tum_groundtruth.txt")), read_trajectory(synthetic("tum_estimate.txt")),
                  align="se3")
     assert data["runs"][0]["values"]["rmse"] == direct.stats.rmse and data["bench_id"] == 1

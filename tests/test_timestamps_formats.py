@@ -78,22 +78,23 @@ def test_kitti_round_trip_exactly(tmp_path_factory, n, seed):
     assert np.array_equal(first.rotation_matrices, second.rotation_matrices)
 
 
-def test_real_files_are_detected_and_read(real):
-    assert detect_format(real("fr2_desk_groundtruth.txt")) == "tum"
-    assert detect_format(real("KITTI_00_gt.txt")) == "kitti"
-    assert detect_format(real("V102_groundtruth.csv")) == "euroc"
-    v = read_trajectory(real("V102_groundtruth.csv"))
-    assert len(v) == 16702 and v.stamps_ns[0] == 1403715524907143168
-    # EuRoC stores w first: 0.161996,0.789985,-0.205376,0.554528 -> x y z w
-    np.testing.assert_allclose(v.orientations_xyzw[0], np.array([0.789985, -0.205376, 0.554528, 0.161996])
-                               / np.linalg.norm([0.161996, 0.789985, -0.205376, 0.554528]))
-    k = read_trajectory(real("KITTI_00_gt.txt"))
-    assert k.stamps_ns is None and len(k) == 4541
+def test_fixture_files_are_detected_and_read(synthetic):
+    assert detect_format(synthetic("tum_groundtruth.txt")) == "tum"
+    assert detect_format(synthetic("kitti_groundtruth.txt")) == "kitti"
+    assert detect_format(synthetic("euroc_groundtruth.csv")) == "euroc"
+    v = read_trajectory(synthetic("euroc_groundtruth.csv"))
+    assert len(v) == 301 and v.stamps_ns[0] == 1403715523999998387
+    # EuRoC stores w first: 0.920848,0.011624,0.004919,0.389718 -> x y z w
+    np.testing.assert_allclose(v.orientations_xyzw[0], np.array([0.011624, 0.004919, 0.389718, 0.920848])
+                               / np.linalg.norm([0.920848, 0.011624, 0.004919, 0.389718]))
+    k = read_trajectory(synthetic("kitti_groundtruth.txt"))
+    assert k.stamps_ns is None and len(k) == 260
     assert np.abs(np.linalg.det(k.rotation_matrices) - 1).max() < 1e-5
-    kt = read_trajectory(real("KITTI_00_gt.txt"), times_path=real("KITTI_00_gt_times.txt"))
-    assert kt.stamps_ns[1] == 103735900
-    rpg = read_trajectory(real("rpg_MH_04/stamped_groundtruth.txt"))
-    assert rpg.stamps_ns[0] == 1403638128940097094
+    kt = read_trajectory(synthetic("kitti_groundtruth.txt"), times_path=synthetic("kitti_times.txt"))
+    assert kt.stamps_ns[1] == 103756000
+    tum = read_trajectory(synthetic("tum_groundtruth.txt"))  # two comment lines first
+    assert len(tum) == 381 and tum.stamps_ns[0] == 1700000000 * 10**9
+    assert tum.stamps_ns[1] - tum.stamps_ns[0] == 50_000_000
 
 
 def test_positions_only_tum(tmp_path):
