@@ -43,6 +43,10 @@ from slameval.output.view import (
     common_t0,
     decimate_indices,
     histogram_edges,
+    segment_errors,
+    segment_lengths,
+    sub_errors,
+    sub_lengths,
     views_of,
     x_values,
 )
@@ -409,14 +413,8 @@ def _kitti_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> No
     for ax in (ax_lt, ax_lr, ax_st):
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.legend(fontsize=8)
-    lengths = sorted({float(x) for v in figs.views for x in np.unique(v.result.segments.length)})
-    groups = []
-    for length in lengths:
-        members = []
-        for i, v in enumerate(figs.views):
-            seg = v.result.segments
-            members.append((i, 100.0 * np.asarray(seg.t_err, dtype=np.float64)[np.asarray(seg.length) == length]))
-        groups.append((f"{length:g}", members))
+    groups = [(f"{length:g}", [(i, segment_errors(v, length)) for i, v in enumerate(figs.views)])
+              for length in segment_lengths(figs.views)]
     _grouped_boxes(ax_bx, groups, n, "translation error (%)", "segment translation errors per length",
                    "segment length (m)")
     ax_bx.set_label("by-length")
@@ -425,16 +423,12 @@ def _kitti_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> No
 def _rel_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
     n = len(figs.views)
     cells = (grid[0, 1], grid[0, 2], grid[1, 1], grid[1, 2])
-    lengths = sorted({float(x.length) for v in figs.views for x in v.result.lengths})
+    lengths = sub_lengths(figs.views)
     for (name, ylabel), cell in zip(REL_ERRORS, cells):
         ax = fig.add_subplot(cell)
         groups = []
         for length in lengths:
-            members = []
-            for i, v in enumerate(figs.views):
-                for x in v.result.lengths:
-                    if float(x.length) == length and name in x.errors:
-                        members.append((i, np.asarray(x.errors[name], dtype=np.float64)))
+            members = [(i, e) for i, v in enumerate(figs.views) if (e := sub_errors(v, length, name)) is not None]
             groups.append((f"{length:g}", members))
         _grouped_boxes(ax, groups, n, ylabel, ylabel.split(" (")[0] + " per sub-trajectory length",
                        "sub-trajectory length (m)")

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterable, Iterator
-from typing import IO, TypeVar
+from collections.abc import Iterable, Iterator, Sized
+from typing import IO, Any, TypeVar
 
 T = TypeVar("T")
 
@@ -67,7 +67,7 @@ class Progress:
     def __enter__(self) -> Progress:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def update(self, n: float = 1) -> None:
@@ -118,18 +118,18 @@ class Progress:
 
 
 def iterate(
-    items: Iterable[T], label: str = "", enabled: bool = True, total: int | None = None, **kwargs
+    items: Iterable[T], label: str = "", enabled: bool = True, total: int | None = None, **kwargs: Any
 ) -> Iterator[T]:
     """Yield ``items``, advancing a :class:`Progress` by one each (``total`` defaults to len)."""
-    if total is None and hasattr(items, "__len__"):
-        total = len(items)  # type: ignore[arg-type]
+    if total is None and isinstance(items, Sized):
+        total = len(items)
     with Progress(total, label, enabled, **kwargs) as bar:
         for item in items:
             yield item
             bar.update(1)
 
 
-def _isatty(stream) -> bool:
+def _isatty(stream: IO[str]) -> bool:
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):

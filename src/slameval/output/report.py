@@ -26,7 +26,10 @@ import math
 import os
 import platform
 import shlex
+from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import resources
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,13 +37,21 @@ from slameval.core.errors import SlamevalError
 from slameval.output.markup import esc, header_cells, page
 from slameval.output.view import (
     REL_ERRORS,
+    Figures,
     box_summary,
     common_t0,
     decimate_indices,
     histogram_edges,
+    segment_errors,
+    segment_lengths,
+    sub_errors,
+    sub_lengths,
     views_of,
     x_values,
 )
+
+if TYPE_CHECKING:
+    from slameval.output.progress import Progress
 
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
@@ -115,15 +126,16 @@ def _stamps(stamps_ns: np.ndarray | None, idx: np.ndarray) -> dict | None:
     return {"sec": _b64(sec.astype(np.float64), "<f8"), "ns": _b64(frac.astype(np.int32), "<i4")}
 
 
-def _payload(figs) -> dict:
+def _payload(figs: Figures) -> dict:
+    kind = KINDS[figs.metric]
     views = figs.views
     with_ref = max(views, key=lambda v: v.n)
     origin = with_ref.ref[0] if with_ref.n else np.zeros(3)
     t0 = common_t0(views)
     estimates = []
     for view in views:
-        has_vals = view.values is not None and view.n > 0
-        idx = decimate_indices(view.values if has_vals else view.n, TRAJECTORY_POINTS)
+        values = view.values if view.n > 0 else None
+        idx = decimate_indices(values if values is not None else view.n, TRAJECTORY_POINTS)
         vec = decimate_indices(view.n, ERROR_VECTORS)
         e = {
             "label": view.label,
@@ -131,15 +143,15 @@ def _payload(figs) -> dict:
             "idx": _b64(idx, "<i4"),
             "ref": _b64(view.ref[idx] - origin, "<f4"),
             "est": _b64(view.est[idx] - origin, "<f4"),
-            "val": _b64(view.values[idx], "<f8") if has_vals else None,
-            "vmin": float(np.min(view.values)) if has_vals else None,
-            "vmax": float(np.max(view.values)) if has_vals else None,
+            "val": _b64(values[idx], "<f8") if values is not None else None,
+            "vmin": float(np.min(values)) if values is not None else None,
+            "vmax": float(np.max(values)) if values is not None else None,
             "stamps": _stamps(view.stamps_ns, idx),
             "vec": _b64(np.concatenate([view.ref[vec], view.est[vec]], axis=1) - np.tile(origin, 2), "<f4"),
             "start": (view.est[0] - origin).tolist() if view.n else None,
             "end": (view.est[-1] - origin).tolist() if view.n else None,
         }
-        if figs.metric in ("ape", "rpe") and len(view.errors):
+        if kind.series and len(view.errors):
             k = decimate_indices(view.errors, SERIES_POINTS)
             at = view.at[k]
             e["series"] = {
@@ -158,37 +170,24 @@ def _payload(figs) -> dict:
         "unit": figs.unit,
         "alignment": figs.alignment,
         "colourLabel": figs.colour_label,
-        "valueLabel": _value_label(figs),
+        "valueLabel": kind.value_label(figs),
         "origin": [float(x) for x in origin],
         "refLabel": "reference",
         "refStart": (with_ref.ref[0] - origin).tolist() if with_ref.n else None,
         "refEnd": (with_ref.ref[-1] - origin).tolist() if with_ref.n else None,
         "estimates": estimates,
         "hasStamps": any(v.stamps_ns is not None for v in views),
-        "histogram": _histogram(figs),
-        "groups": _groups(figs),
-        "curves": _curves(figs),
+        "histogram": _histogram(figs, kind),
+        "groups": kind.groups(figs) if kind.groups else [],
+        "curves": kind.curves(figs) if kind.curves else [],
     }
     return out
 
 
-def _value_label(figs) -> str:
-    if figs.metric == "ape":
-        return figs.title.split(",")[0]
-    if figs.metric == "rpe":
-        return "error of the pair starting here (" + figs.unit + ")"
-    return figs.colour_label
-
-
-def _histogram(figs) -> dict | None:
-    if figs.metric == "kitti":
-        values = [100.0 * np.asarray(v.result.segments.t_err, dtype=np.float64) for v in figs.views]
-        xlabel = "segment translation error (%)"
-    elif figs.metric in ("ape", "rpe"):
-        values = [np.asarray(v.errors, dtype=np.float64) for v in figs.views]
-        xlabel = f"{figs.title.split(',')[0]}"
-    else:
+def _histogram(figs: Figures, kind: ReportKind) -> dict | None:
+    if kind.histogram is None:
         return None
+    values, xlabel = kind.histogram(figs)
     nonempty = [v for v in values if len(v)]
     if not nonempty:
         return None
@@ -201,54 +200,61 @@ def _histogram(figs) -> dict | None:
     }
 
 
-def _groups(figs) -> list[dict]:
-    """Box plots against a category (delta, segment length)."""
+def _short_title(figs: Figures) -> str:
+    return figs.title.split(",")[0]
+
+
+def _error_values(figs: Figures) -> tuple[list[np.ndarray], str]:
+    return [np.asarray(v.errors, dtype=np.float64) for v in figs.views], _short_title(figs)
+
+
+def _segment_values(figs: Figures) -> tuple[list[np.ndarray], str]:
+    return ([100.0 * np.asarray(v.result.segments.t_err, dtype=np.float64) for v in figs.views],
+            "segment translation error (%)")
+
+
+def _delta_groups(figs: Figures) -> list[dict]:
+    """Box plots against the delta."""
     views = figs.views
-    if figs.metric == "rpe":
-        cats: dict[str, list] = {}
-        for i, v in enumerate(views):
-            cats.setdefault(f"{v.result.delta:g} {v.result.delta_unit}", [None] * len(views))[i] = box_summary(v.errors)
-        return [{"title": f"{figs.title.split(',')[0]} against delta", "xlabel": "delta",
-                 "ylabel": f"error ({figs.unit})", "categories": list(cats), "boxes": list(cats.values())}]
-    if figs.metric == "kitti":
-        lengths = sorted({float(x) for v in views for x in np.unique(v.result.segments.length)})
-        out = []
-        for key, scale, ylabel in (("t_err", 100.0, "translation error (%)"),
-                                   ("r_err", 180.0 / math.pi * 100.0, "rotation error (deg / 100 m)")):
-            boxes = []
-            for length in lengths:
-                row = []
-                for v in views:
-                    seg = v.result.segments
-                    sel = np.asarray(seg.length, dtype=np.float64) == length
-                    row.append(box_summary(scale * np.asarray(getattr(seg, key), dtype=np.float64)[sel]))
-                boxes.append(row)
-            out.append({"title": f"segment {ylabel.split(' (')[0]} per length", "xlabel": "segment length (m)",
-                        "ylabel": ylabel, "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
-        return out
-    if figs.metric == "rel":
-        lengths = sorted({float(x.length) for v in views for x in v.result.lengths})
-        out = []
-        for name, ylabel in REL_ERRORS:
-            boxes = []
-            for length in lengths:
-                row = []
-                for v in views:
-                    found = [x for x in v.result.lengths if float(x.length) == length and name in x.errors]
-                    row.append(box_summary(found[0].errors[name]) if found else None)
-                boxes.append(row)
-            out.append({"title": f"{ylabel.split(' (')[0]} per sub-trajectory length",
-                        "xlabel": "sub-trajectory length (m)", "ylabel": ylabel,
-                        "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
-        return out
-    return []
+    cats: dict[str, list[dict | None]] = {}
+    for i, v in enumerate(views):
+        cats.setdefault(f"{v.result.delta:g} {v.result.delta_unit}", [None] * len(views))[i] = box_summary(v.errors)
+    return [{"title": f"{_short_title(figs)} against delta", "xlabel": "delta",
+             "ylabel": f"error ({figs.unit})", "categories": list(cats), "boxes": list(cats.values())}]
 
 
-def _curves(figs) -> list[dict]:
-    if figs.metric != "kitti":
-        return []
+def _segment_groups(figs: Figures) -> list[dict]:
+    """Box plots of the segment errors against the segment length."""
+    lengths = segment_lengths(figs.views)
+    out = []
+    for key, scale, ylabel in (("t_err", 100.0, "translation error (%)"),
+                               ("r_err", 180.0 / math.pi * 100.0, "rotation error (deg / 100 m)")):
+        boxes = [[box_summary(segment_errors(v, length, key, scale)) for v in figs.views] for length in lengths]
+        out.append({"title": f"segment {ylabel.split(' (')[0]} per length", "xlabel": "segment length (m)",
+                    "ylabel": ylabel, "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
+    return out
 
-    def series(groups_of, attr):
+
+def _rel_groups(figs: Figures) -> list[dict]:
+    """Box plots of each error kind against the sub-trajectory length."""
+    lengths = sub_lengths(figs.views)
+    out = []
+    for name, ylabel in REL_ERRORS:
+        boxes = []
+        for length in lengths:
+            row = []
+            for v in figs.views:
+                errors = sub_errors(v, length, name)
+                row.append(box_summary(errors) if errors is not None else None)
+            boxes.append(row)
+        out.append({"title": f"{ylabel.split(' (')[0]} per sub-trajectory length",
+                    "xlabel": "sub-trajectory length (m)", "ylabel": ylabel,
+                    "categories": [f"{x:g}" for x in lengths], "boxes": boxes})
+    return out
+
+
+def _kitti_curves(figs: Figures) -> list[dict]:
+    def series(groups_of: Callable[[Any], list], attr: str) -> list[dict]:
         out = []
         for i, v in enumerate(figs.views):
             kept = [g for g in groups_of(v.result) if getattr(g, attr) is not None]
@@ -267,7 +273,7 @@ def _curves(figs) -> list[dict]:
     ]
 
 
-def _hashes(ref_info: dict | None, results: list, bar) -> dict[str, str | None]:
+def _hashes(ref_info: dict | None, results: list, bar: Progress) -> dict[str, str | None]:
     paths = ([ref_info.get("path")] if ref_info else []) + [info.get("path") for _, info in results]
     out: dict[str, str | None] = {}
     for p in paths:
@@ -290,7 +296,7 @@ def sha256_of(path: str) -> str | None:
 # --------------------------------------------------------------------------- HTML
 
 
-def _num(v) -> str:
+def _num(v: Any) -> str:
     """Display text of a number: 6 significant digits (ints whole)."""
     if isinstance(v, (bool, np.bool_)):
         return str(bool(v)).lower()
@@ -304,13 +310,13 @@ def _num(v) -> str:
     return f"{f:.6g}"
 
 
-def _exact(v) -> str:
+def _exact(v: Any) -> str:
     if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
         return str(int(v))
     return repr(float(v))
 
 
-def _cell(value, path: str | None = None, cls: str = "num") -> str:
+def _cell(value: Any, path: str | None = None, cls: str = "num") -> str:
     if value is None:
         return '<td class="none">—</td>'
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -325,7 +331,7 @@ def _prefix(i: int, n: int) -> str:
     return f"results[{i}]." if n > 1 else ""
 
 
-def _to_jsonable(o):
+def _to_jsonable(o: Any) -> Any:
     if isinstance(o, dict):
         return {str(k): _to_jsonable(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
@@ -339,7 +345,7 @@ def _to_jsonable(o):
     return o
 
 
-def _flatten(o, path: str = "") -> list[tuple[str, object]]:
+def _flatten(o: Any, path: str = "") -> list[tuple[str, object]]:
     """(JSON path, number) for every number of ``o``; long lists of numbers stay whole."""
     out: list[tuple[str, object]] = []
     if isinstance(o, dict):
@@ -358,21 +364,22 @@ def _flatten(o, path: str = "") -> list[tuple[str, object]]:
     return out
 
 
-def _script_json(obj) -> str:
+def _script_json(obj: Any) -> str:
     text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
     return (text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
             .replace("\u2028", "\\u2028").replace("\u2029", "\\u2029"))
 
 
 def _asset(name: str) -> str:
-    return resources.files("slameval.output").joinpath("assets", name).read_text(encoding="utf-8")
+    return resources.files("slameval.output").joinpath("assets").joinpath(name).read_text(encoding="utf-8")
 
 
 def _csp_hash(text: str) -> str:
     return "'sha256-" + base64.b64encode(hashlib.sha256(text.encode("utf-8")).digest()).decode("ascii") + "'"
 
 
-def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str:
+def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[str] | None, title: str | None,
+              hashes: dict[str, str | None], payload: dict, raw: Any) -> str:
     from slameval import __version__
 
     js = _asset("report.js")
@@ -405,18 +412,15 @@ def _document(figs, results, ref_info, argv, title, hashes, payload, raw) -> str
     return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
 
 
-def _summary_section(figs, results) -> str:
+def _summary_section(figs: Figures, results: list) -> str:
+    kind = KINDS[figs.metric]
     n = len(results)
     rows = []
     has_stats = all(hasattr(r, "stats") and hasattr(r.stats, "to_dict") for r, _ in results)
     out = ['<section id="summary"><h2>Summary</h2>']
     if has_stats:
-        keys = [k for k in STAT_KEYS]
-        extra = []
-        if figs.metric == "ape" and any(getattr(r, "rmse_pct", None) is not None for r, _ in results):
-            extra = [("path_length", "path (m)"), ("rmse_pct", "rmse % of path")]
-        if figs.metric == "rpe":
-            extra = [("n_pairs", "pairs")]
+        keys = list(STAT_KEYS)
+        extra = kind.columns(results) if kind.columns else []
         best = min(float(r.stats.rmse) for r, _ in results)
         head = header_cells(keys) + header_cells(t for _, t in extra)
         if n > 1:
@@ -436,15 +440,24 @@ def _summary_section(figs, results) -> str:
                         f'{esc(view.label)}</th>{cells}</tr>')
         out += rows
         out.append("</tbody></table>")
-    if figs.metric == "kitti":
-        out.append(_kitti_summary(results))
-    if figs.metric == "rel":
-        out.append(_rel_summary(results, figs))
+    if kind.summary:
+        out.append(kind.summary(figs, results))
     out.append("</section>")
     return "\n".join(out)
 
 
-def _kitti_summary(results) -> str:
+def _ape_columns(results: list) -> list[tuple[str, str]]:
+    """The statistics table's further columns: (key of the result's JSON, heading)."""
+    if any(r.rmse_pct is not None for r, _ in results):
+        return [("path_length", "path (m)"), ("rmse_pct", "rmse % of path")]
+    return []
+
+
+def _rpe_columns(results: list) -> list[tuple[str, str]]:
+    return [("n_pairs", "pairs")]
+
+
+def _kitti_summary(figs: Figures, results: list) -> str:
     n = len(results)
     out = ['<table id="kitti" class="stats"><thead><tr><th>estimate</th><th>translation error (%)</th>'
            "<th>rotation error (deg / 100 m)</th><th>rotation error (deg / m)</th><th>segments</th>"
@@ -478,7 +491,7 @@ REL_COLUMNS = (("trans", "rmse", "trans rmse (m)"), ("trans", "median", "trans m
                ("gravity", "mean", "gravity mean (deg)"))
 
 
-def _rel_summary(results, figs) -> str:
+def _rel_summary(figs: Figures, results: list) -> str:
     n = len(results)
     out = ['<table id="rel" class="stats"><thead><tr><th>estimate</th><th>length (m)</th><th>n</th>']
     out.append(header_cells(head for _, _, head in REL_COLUMNS))
@@ -497,7 +510,30 @@ def _rel_summary(results, figs) -> str:
     return "".join(out)
 
 
-def _inputs_section(ref_info, results, hashes) -> str:
+@dataclass(frozen=True)
+class ReportKind:
+    """What the report shows of one metric kind besides what it shows of every kind."""
+
+    value_label: Callable[[Figures], str]  # what the value a pose is coloured by and hovered with is
+    series: bool = False  # the error over time / distance / index, with its statistics
+    histogram: Callable[[Figures], tuple[list[np.ndarray], str]] | None = None  # values per estimate, x label
+    groups: Callable[[Figures], list[dict]] | None = None  # box plots against a category
+    curves: Callable[[Figures], list[dict]] | None = None
+    columns: Callable[[list], list[tuple[str, str]]] | None = None  # of the statistics table
+    summary: Callable[[Figures, list], str] | None = None  # the kind's own tables in the summary
+
+
+KINDS: dict[str, ReportKind] = {
+    "ape": ReportKind(_short_title, series=True, histogram=_error_values, columns=_ape_columns),
+    "rpe": ReportKind(lambda figs: f"error of the pair starting here ({figs.unit})", series=True,
+                histogram=_error_values, groups=_delta_groups, columns=_rpe_columns),
+    "kitti": ReportKind(lambda figs: figs.colour_label, histogram=_segment_values, groups=_segment_groups,
+                  curves=_kitti_curves, summary=_kitti_summary),
+    "rel": ReportKind(lambda figs: figs.colour_label, groups=_rel_groups, summary=_rel_summary),
+}
+
+
+def _inputs_section(ref_info: dict | None, results: list, hashes: dict[str, str | None]) -> str:
     rows = []
     entries = ([("reference", ref_info)] if ref_info else []) + [
         (f"estimate {i + 1}" if len(results) > 1 else "estimate", info) for i, (_, info) in enumerate(results)]
@@ -514,7 +550,7 @@ def _inputs_section(ref_info, results, hashes) -> str:
             + "".join(rows) + "</tbody></table></section>")
 
 
-def _alignment_section(figs, results) -> str:
+def _alignment_section(figs: Figures, results: list) -> str:
     if not all(hasattr(r, "alignment") for r, _ in results):
         return ""
     n = len(results)
@@ -538,7 +574,7 @@ def _alignment_section(figs, results) -> str:
     return "\n".join(out)
 
 
-def _sync_section(results) -> str:
+def _sync_section(results: list) -> str:
     n = len(results)
     keys = ("method", "max_dt", "offset", "n_matched", "n_ref", "n_est", "dt_mean", "dt_max")
     heads = ("method", "max dt (s)", "offset (s)", "matched", "reference poses", "estimate poses",
@@ -563,7 +599,7 @@ def _sync_section(results) -> str:
     return "\n".join(out)
 
 
-def _reproduce_section(version: str, command: str, now: str, raw) -> str:
+def _reproduce_section(version: str, command: str, now: str, raw: Any) -> str:
     numbers = []
     for path, value in _flatten(raw):
         if isinstance(value, (int, float)) and not isinstance(value, bool):

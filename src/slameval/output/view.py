@@ -168,7 +168,7 @@ def _rel_titles(first: RelResult, views: list[View]) -> Figures:
 
 
 @dataclass(frozen=True)
-class Kind:
+class ViewKind:
     """How one metric kind is viewed: each estimate's :class:`View` and the shared titles
     (made from the first result)."""
 
@@ -176,11 +176,11 @@ class Kind:
     titles: Callable[[Any, list[View]], Figures]
 
 
-KINDS: dict[str, Kind] = {
-    "ape": Kind(_ape_view, _ape_titles),
-    "rpe": Kind(_rpe_view, _rpe_titles),
-    "kitti": Kind(_kitti_view, _kitti_titles),
-    "rel": Kind(_rel_view, _rel_titles),
+KINDS: dict[str, ViewKind] = {
+    "ape": ViewKind(_ape_view, _ape_titles),
+    "rpe": ViewKind(_rpe_view, _rpe_titles),
+    "kitti": ViewKind(_kitti_view, _kitti_titles),
+    "rel": ViewKind(_rel_view, _rel_titles),
 }
 
 
@@ -265,6 +265,30 @@ def best_plane(points: np.ndarray) -> str:
         if ext[a] * ext[b] > 1.5 * area:
             best, area = name, ext[a] * ext[b]
     return best
+
+
+def segment_lengths(views: list[View]) -> list[float]:
+    """The segment lengths (m) of KITTI views, sorted."""
+    return sorted({float(x) for v in views for x in np.unique(v.result.segments.length)})
+
+
+def segment_errors(view: View, length: float, key: str = "t_err", scale: float = 100.0) -> np.ndarray:
+    """The errors of a KITTI view's segments of ``length`` (all sequences): ``key`` t_err (m/m)
+    or r_err (rad/m) times ``scale`` (default: t_err in %)."""
+    seg = view.result.segments
+    return scale * np.asarray(getattr(seg, key), dtype=np.float64)[np.asarray(seg.length, dtype=np.float64) == length]
+
+
+def sub_lengths(views: list[View]) -> list[float]:
+    """The sub-trajectory lengths (m) of rel views, sorted."""
+    return sorted({float(x.length) for v in views for x in v.result.lengths})
+
+
+def sub_errors(view: View, length: float, name: str) -> np.ndarray | None:
+    """A rel view's errors ``name`` (one of :data:`REL_ERRORS`) of its sub-trajectories of
+    ``length``; None where it has none of that length."""
+    found = [x for x in view.result.lengths if float(x.length) == length and name in x.errors]
+    return np.asarray(found[0].errors[name], dtype=np.float64) if found else None
 
 
 def common_t0(views: list[View]) -> int | None:

@@ -12,6 +12,7 @@ import base64
 import io
 import os
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,10 +21,13 @@ from slameval.formats.write import atomic_write, safe_filename
 from slameval.output.markup import esc, html_table, page
 from slameval.runs.results import BenchResults
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 DPI = 110
 
 
-def _figure(size):
+def _figure(size: tuple[float, float]) -> Figure:
     try:
         from matplotlib.figure import Figure
     except ImportError:
@@ -31,7 +35,7 @@ def _figure(size):
     return Figure(figsize=size, layout="constrained")
 
 
-def _png(fig) -> bytes:
+def _png(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": "slameval"})
     return buf.getvalue()
@@ -45,14 +49,14 @@ def _overview_png(metric: str) -> str:
     return f"{safe_filename(metric)}_overview.png"
 
 
-def _colours(n: int) -> list:
+def _colours(n: int) -> list[tuple[float, float, float, float]]:
     from matplotlib import colormaps
 
     cmap = colormaps["tab10" if n <= 10 else "tab20"]
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def box_figure(results: BenchResults, metric: str, sequence: str):
+def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
     spec = next(m for m in results.metrics if m.name == metric)
     fig = _figure((max(4.0, 1.1 * len(results.algorithms) + 2), 4.0))
     ax = fig.add_subplot()
@@ -90,7 +94,7 @@ def results_label(results: BenchResults, sequence: str) -> str:
     return sequence
 
 
-def overview_figure(results: BenchResults, metric: str, stat: str | None = None):
+def overview_figure(results: BenchResults, metric: str, stat: str | None = None) -> Figure:
     from slameval.runs.tables import default_stat
 
     spec = next(m for m in results.metrics if m.name == metric)
@@ -130,7 +134,7 @@ def overview_figure(results: BenchResults, metric: str, stat: str | None = None)
     return fig
 
 
-def figures(results: BenchResults, stat: str | None = None) -> list[tuple[str, object]]:
+def figures(results: BenchResults, stat: str | None = None) -> list[tuple[str, Figure]]:
     """[(file name, Figure)] of the whole benchmark."""
     out = []
     for spec in results.metrics:
@@ -175,7 +179,7 @@ code{background:#f4f4f4;padding:0 .25em}table.text td,table.text th{text-align:l
 """
 
 
-def _img(fig, alt: str) -> str:
+def _img(fig: Figure | bytes, alt: str) -> str:
     png = fig if isinstance(fig, bytes) else _png(fig)
     return f'<img alt="{esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
 
@@ -240,7 +244,7 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
     return _page(title, body)
 
 
-def write_bench_report(results: BenchResults, path: str, **kw) -> None:
+def write_bench_report(results: BenchResults, path: str, **kw: Any) -> None:
     atomic_write(path, bench_report_html(results, **kw))
 
 
@@ -248,7 +252,7 @@ def write_bench_report(results: BenchResults, path: str, **kw) -> None:
 # history trend
 
 
-def trend_figure(rows: list[dict], metric: str):
+def trend_figure(rows: list[dict], metric: str) -> Figure:
     fig = _figure((7.5, 4.0))
     ax = fig.add_subplot()
     series: dict[tuple, list[dict]] = {}
