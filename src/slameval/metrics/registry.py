@@ -22,7 +22,7 @@ from typing import Any
 from slameval.core.associate import SyncOptions
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
-from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry
+from slameval.metrics.kitti import KITTI_LENGTHS, KittiOptions, KittiResult, kitti_odometry
 from slameval.metrics.motion import UNITS
 from slameval.metrics.relative import RpeOptions, RpeResult, rpe
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
@@ -34,19 +34,27 @@ COUNT_KEYS = ("n", "n_matched", "n_segments", "n_lengths")
 @dataclass(frozen=True)
 class MetricKind:
     """One metric kind: ``options`` (its options class), ``compute(ref, est, options, sync)``,
-    ``result`` (its result type), ``primary`` (the value a table shows by default, whose
-    individual errors are pooled), ``value_names`` (for help and messages), ``value_pattern``
-    (a regex every value name it gives matches) and ``unit_of(key, options)``."""
+    ``result`` (its result type), ``primary`` (the value a table shows by default),
+    ``value_names`` (for help and messages), ``value_pattern`` (a regex every value name it
+    gives matches), ``unit_of(key, options)``; its individual errors (``pooled``: what they
+    are, ``pooled_stat`` the statistic a table shows of them, ``pooled_unit(options)``);
+    ``compared`` (the values ``compare`` checks by default, lower is better), ``title`` and
+    ``describe(options)`` (a short text of the metric and its options)."""
 
     name: str
     options: type
     compute: Callable[..., Any]
     result: type
     primary: str
-    pooled_unit: Callable[[dict[str, Any]], str]
     value_names: tuple[str, ...]
     value_pattern: str
     unit_of: Callable[[str, dict[str, Any]], str]
+    pooled: str
+    pooled_stat: str
+    pooled_unit: Callable[[dict[str, Any]], str]
+    compared: tuple[str, ...]
+    title: str
+    describe: Callable[[dict[str, Any]], str]
 
     def knows(self, key: str) -> bool:
         """Whether ``key`` is a value this metric gives (per-length keys by their shape)."""
@@ -79,24 +87,57 @@ def _rel_unit(key: str, options: dict[str, Any]) -> str:
     return next((ERROR_UNITS[p] for p in key.split(".") if p in ERROR_UNITS), "")
 
 
+def _lengths(lengths: list[float] | None, default: str) -> str:
+    return default if lengths is None else ", ".join(f"{x:g}" for x in lengths) + " m"
+
+
+def _describe_ape(o: dict[str, Any]) -> str:
+    extra = f", first {o['align_first']} poses" if o.get("align_first") else ""
+    return f"APE {o['relation']}, align {o['align']}{extra}"
+
+
+def _describe_rpe(o: dict[str, Any]) -> str:
+    return (f"RPE {o['relation']}, delta {o['delta']:g} {o['delta_unit']}"
+            + (", all pairs" if o["all_pairs"] else "") + (f", align {o['align']}" if o["align"] != "none" else ""))
+
+
+def _describe_kitti(o: dict[str, Any]) -> str:
+    lengths = None if tuple(o["lengths"]) == KITTI_LENGTHS else o["lengths"]
+    return f"KITTI odometry, segments {_lengths(lengths, '100..800 m')}, step {o['step']}"
+
+
+def _describe_rel(o: dict[str, Any]) -> str:
+    lengths = _lengths(o["lengths"], "10..50 % of the path")
+    return f"relative error (rpg), sub-trajectories {lengths}, align {o['align']}"
+
+
 _STATS = "|".join(STAT_KEYS)
 _REL = "|".join(ERROR_KINDS)
 
 METRICS: dict[str, MetricKind] = {
     "ape": MetricKind(
-        "ape", ApeOptions, ape, ApeResult, "rmse", lambda o: _relation_unit("rmse", o),
-        (*STAT_KEYS, "rmse_pct", "path_length", "n_matched"), rf"{_STATS}|rmse_pct|path_length|n_matched",
-        _relation_unit),
+        name="ape", options=ApeOptions, compute=ape, result=ApeResult, primary="rmse",
+        value_names=(*STAT_KEYS, "rmse_pct", "path_length", "n_matched"),
+        value_pattern=rf"{_STATS}|rmse_pct|path_length|n_matched", unit_of=_relation_unit,
+        pooled="all trials' errors pooled", pooled_stat="rmse", pooled_unit=lambda o: _relation_unit("rmse", o),
+        compared=("rmse", "rmse_pct"), title="APE", describe=_describe_ape),
     "rpe": MetricKind(
-        "rpe", RpeOptions, rpe, RpeResult, "rmse", lambda o: _relation_unit("rmse", o),
-        (*STAT_KEYS, "n_matched"), rf"{_STATS}|n_matched", _relation_unit),
+        name="rpe", options=RpeOptions, compute=rpe, result=RpeResult, primary="rmse",
+        value_names=(*STAT_KEYS, "n_matched"), value_pattern=rf"{_STATS}|n_matched", unit_of=_relation_unit,
+        pooled="all trials' errors pooled", pooled_stat="rmse", pooled_unit=lambda o: _relation_unit("rmse", o),
+        compared=("rmse",), title="RPE", describe=_describe_rpe),
     "kitti": MetricKind(
-        "kitti", KittiOptions, kitti_odometry, KittiResult, "t_err_pct", lambda o: "%",
-        ("t_err_pct", "r_err_deg_per_100m", "n_segments", "<L>m.t_err_pct", "<L>m.r_err_deg_per_100m"),
-        r"t_err_pct|r_err_deg_per_100m|n_segments|[0-9.]+m\.(t_err_pct|r_err_deg_per_100m)", _kitti_unit),
+        name="kitti", options=KittiOptions, compute=kitti_odometry, result=KittiResult, primary="t_err_pct",
+        value_names=("t_err_pct", "r_err_deg_per_100m", "n_segments", "<L>m.t_err_pct", "<L>m.r_err_deg_per_100m"),
+        value_pattern=r"t_err_pct|r_err_deg_per_100m|n_segments|[0-9.]+m\.(t_err_pct|r_err_deg_per_100m)",
+        unit_of=_kitti_unit, pooled="all trials' segment t_err pooled", pooled_stat="mean",
+        pooled_unit=lambda o: "%", compared=("t_err_pct", "r_err_deg_per_100m"), title="KITTI t_err",
+        describe=_describe_kitti),
     "rel": MetricKind(
-        "rel", RelOptions, rel, RelResult, "trans_pct.mean", lambda o: "%",
-        ("<kind>.<stat>", "<L>m.<kind>.<stat>", "n_lengths"), rf"n_lengths|([0-9.]+m\.)?({_REL})\.({_STATS})",
-        _rel_unit),
+        name="rel", options=RelOptions, compute=rel, result=RelResult, primary="trans_pct.mean",
+        value_names=("<kind>.<stat>", "<L>m.<kind>.<stat>", "n_lengths"),
+        value_pattern=rf"n_lengths|([0-9.]+m\.)?({_REL})\.({_STATS})", unit_of=_rel_unit,
+        pooled="all trials' sub-trajectory trans_pct pooled", pooled_stat="mean", pooled_unit=lambda o: "%",
+        compared=("trans_pct.mean", "rot_per_m.mean"), title="relative trans error", describe=_describe_rel),
 }
 KINDS = tuple(METRICS)

@@ -7,11 +7,8 @@ import os
 from dataclasses import dataclass
 
 from slameval.core.errors import SlamevalError
+from slameval.metrics.registry import METRICS
 from slameval.runs.results import FORMAT_TAG
-
-# the values compared by default for each metric kind (all: lower is better)
-DEFAULT_VALUES = {"ape": ("rmse", "rmse_pct"), "rpe": ("rmse",), "kitti": ("t_err_pct", "r_err_deg_per_100m"),
-                  "rel": ("trans_pct.mean", "rot_per_m.mean")}
 
 
 @dataclass(frozen=True)
@@ -89,7 +86,7 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
         run = b or c
         assert run is not None  # k is a key of base or of cur
         kind = run["kind"]
-        keys = list(values) if values else list(DEFAULT_VALUES.get(kind, ("rmse",)))
+        keys = list(values) if values else list(METRICS[kind].compared if kind in METRICS else ("rmse",))
         if b is None:
             out.append(Change(*k, "*", None, None, "added", run.get("error") or ""))
             continue

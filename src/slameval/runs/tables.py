@@ -39,17 +39,7 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
         used = sorted(a for a in aligns if a is not None)
         if used:
             o["align"] = "/".join(used)
-    if spec.kind == "ape":
-        extra = f", first {o['align_first']} poses" if o.get("align_first") else ""
-        return f"APE {o['relation']}, align {o['align']}{extra}"
-    if spec.kind == "rpe":
-        return (f"RPE {o['relation']}, delta {o['delta']:g} {o['delta_unit']}"
-                + (", all pairs" if o["all_pairs"] else "") + (f", align {o['align']}" if o["align"] != "none" else ""))
-    if spec.kind == "kitti":
-        lengths = "100..800 m" if o["lengths"] is None else ", ".join(f"{x:g}" for x in o["lengths"]) + " m"
-        return f"KITTI odometry, segments {lengths}, step {o['step']}"
-    lengths = "10..50 % of the path" if o["lengths"] is None else ", ".join(f"{x:g}" for x in o["lengths"]) + " m"
-    return f"relative error (rpg), sub-trajectories {lengths}, align {o['align']}"
+    return spec.metric.describe(o)
 
 
 def default_stat(spec: MetricSpec, stat: str | None, cell: str = "rpg") -> str:
@@ -60,7 +50,7 @@ def default_stat(spec: MetricSpec, stat: str | None, cell: str = "rpg") -> str:
     if cell == "pooled":
         if stat in STAT_KEYS:
             return stat
-        return "rmse" if spec.kind in ("ape", "rpe") else "mean"
+        return spec.metric.pooled_stat
     if stat and known_value(spec, stat):
         return stat
     return spec.primary
@@ -134,9 +124,7 @@ def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, 
 
 def title_of(spec: MetricSpec, key: str, cell: str, results: BenchResults | None = None) -> str:
     unit = spec.unit(key) if cell != "pooled" else "" if key == "n" else spec.pooled_unit()
-    pooled = {"ape": "all trials' errors pooled", "rpe": "all trials' errors pooled",
-              "kitti": "all trials' segment t_err pooled", "rel": "all trials' sub-trajectory trans_pct pooled"}
-    how = {"rpg": "mean, median (min - max) over trials", "pooled": pooled[spec.kind]}.get(cell, f"{cell} over trials")
+    how = {"rpg": "mean, median (min - max) over trials", "pooled": spec.metric.pooled}.get(cell, f"{cell} over trials")
     return f"{spec.name}: {describe(spec, results)}; {key}" + (f" [{unit}]" if unit else "") + f", {how}"
 
 
