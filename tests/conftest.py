@@ -6,7 +6,7 @@ Two kinds of input data:
   tests/data/make_fixtures.py (slameval.synthetic) with evo 1.38.1's numbers beside them: the
   suite runs on them everywhere;
 * the real reference data, read in place from $SLAMEVAL_DATA (default ../shared/data beside
-  the checkout) through ``shared_data``, ``real`` and ``reference``, for the tests of
+  the checkout) through ``shared_data``, ``real``, ``reference`` and ``shared``, for the tests of
   slameval's numbers against the reference tools on real recordings. Outside CI a missing
   data folder skips those tests (the run ends with one line saying how many and why); with
   CI=true it fails them.
@@ -59,6 +59,12 @@ def reference(shared_data: Path):
 
 
 @pytest.fixture(scope="session")
+def shared(shared_data: Path):
+    """shared('tools/check_parity.py') -> a path under ../shared, failing in CI when missing."""
+    return lambda relative: str(_require(shared_data.parent / relative))
+
+
+@pytest.fixture(scope="session")
 def synthetic():
     """synthetic('tum_groundtruth.txt') -> the path of a committed fixture in tests/data."""
 
@@ -77,8 +83,11 @@ def _reason(report) -> str:
     return str(longrepr or "")
 
 
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
-    """One line: how many tests the missing reference data skipped (or, in CI, failed), and why."""
+    """One line after the other summaries (the short summary of -rs included), just before the
+    final counts: how many tests the missing reference data skipped (in CI: failed), and why."""
+    yield
     skipped = [r for r in terminalreporter.stats.get("skipped", []) if MISSING in _reason(r)]
     failed = [r for r in terminalreporter.stats.get("failed", []) + terminalreporter.stats.get("error", [])
               if MISSING_IN_CI in _reason(r)]
@@ -90,7 +99,8 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     where = str(data) if not data.exists() else ", ".join(sorted(_missing_paths)[:3]) + (
         f" and {len(_missing_paths) - 3} more" if len(_missing_paths) > 3 else "")
     if failed:
-        terminalreporter.write_line(f"{len(failed)} tests failed: {MISSING_IN_CI} (CI=true) at {where}", red=True)
+        terminalreporter.write_line(f"{len(failed)} tests did not run: {MISSING_IN_CI} (CI=true) at {where}",
+                                    red=True)
     else:
         terminalreporter.write_line(
             f"{len(skipped)} tests skipped: {MISSING} at {where} (set SLAMEVAL_DATA; CI=true makes them fail)",

@@ -76,9 +76,9 @@ def test_evo_cases_through_the_api(case, real, reference):
     assert got["n"] == case["n_values"]
 
 
-def test_check_parity_script_all_ok(shared_data):
+def test_check_parity_script_all_ok(shared_data, shared):
     """The shared acceptance script, run against the installed command line."""
-    script = shared_data.parent / "tools" / "check_parity.py"
+    script = shared("tools/check_parity.py")
     exe = Path(sys.executable).with_name("slameval")
     out = subprocess.run([sys.executable, str(script), "--cmd", str(exe), "--fmt", "tum,kitti,euroc"],
                          cwd=shared_data / "real", capture_output=True, text=True, timeout=600)
