@@ -80,8 +80,7 @@ def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
             ax.annotate(note, (i + 1, 0.98), xycoords=("data", "axes fraction"), ha="center", va="top",
                         fontsize=8, color="firebrick")
     unit = spec.pooled_unit()
-    what = {"ape": "APE", "rpe": "RPE", "kitti": "KITTI t_err", "rel": "relative trans error"}[spec.kind]
-    ax.set_ylabel(f"{what}" + (f" [{unit}]" if unit else ""))
+    ax.set_ylabel(spec.metric.title + (f" [{unit}]" if unit else ""))
     ax.set_title(f"{metric} on {results_label(results, sequence)} (trials pooled)")
     ax.grid(axis="y", alpha=0.3)
     return fig
