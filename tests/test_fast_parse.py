@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from slameval import SlamevalError
 from slameval.core.timestamps import parse_seconds_ns
 from slameval.formats import text as tx
-from slameval.formats.text_arrow import read_table_arrow
+from slameval.formats.text.arrow import read_table_arrow
 
 
 def _whole(columns, stamps):
@@ -434,7 +434,7 @@ def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
 def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch, settled):
     """Pieces cut at line ends, from the mapped file or read into the two buffers, rows beyond
     the size estimate, and a bad line in a late piece (declined: numpy names it)."""
-    import slameval.formats.text_arrow as ta
+    import slameval.formats.text.arrow as ta
 
     monkeypatch.setattr(ta, "PIECE_BYTES", 50_000)
     monkeypatch.setattr(ta, "SETTLED_S", -1e9 if settled else 1e9)
@@ -473,7 +473,7 @@ def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monk
     import threading
     import weakref
 
-    import slameval.formats.text_arrow as ta
+    import slameval.formats.text.arrow as ta
 
     monkeypatch.setattr(ta, "PIECE_BYTES", 20_000)
     monkeypatch.setattr(ta, "SETTLED_S", -1e9 if settled else 1e9)

@@ -5,7 +5,7 @@ fields on every line, no comment after the first data line, numbers as pyarrow a
 ``np.loadtxt`` both read them. Floats are rounded correctly by both, so the values are
 bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nanoseconds), or
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
-None: the numpy reader in :mod:`.text` then reads the file and names the bad line.
+None: the numpy reader in :mod:`slameval.formats.text` then reads the file and names the bad line.
 
 The file is mapped (or, when it may still be being written, read into three reused buffers)
 in pieces of ``PIECE_BYTES`` cut at line ends; each piece is parsed by one call on every core,
@@ -24,14 +24,14 @@ import time
 
 import numpy as np
 
-from slameval.formats.text import Layouts, Table, _data_start, _looks_binary, _read_start, _split, scan_head
+from slameval.formats.text.scan import Layouts, Table, data_start, looks_binary, read_start, scan_head, split
 
 PIECE_BYTES = 16 << 20
 _BOM = b"\xef\xbb\xbf"
 
 
 def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits: int) -> Table | None:
-    """The table as :func:`.text.read_table` gives it, or None when the numpy reader must read it."""
+    """The table as :func:`slameval.formats.text.read_table` gives it, or None when the numpy reader must read it."""
     try:
         import pyarrow as pa
         import pyarrow.csv as pc
@@ -40,18 +40,18 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     try:
         size = os.path.getsize(path)
         with open(path, "rb") as f:
-            head_bytes = _read_start(f)
+            head_bytes = read_start(f)
     except OSError:
         return None
-    if b"\x00" in head_bytes[:65536] or _looks_binary(head_bytes[:4096]) or head_bytes.startswith(_BOM):
+    if b"\x00" in head_bytes[:65536] or looks_binary(head_bytes[:4096]) or head_bytes.startswith(_BOM):
         return None
     head = scan_head(head_bytes)
-    start = _data_start(head_bytes)
+    start = data_start(head_bytes)
     if head.first_data is None or start is None:
         return None
     first = head.first_data
     comma = b"," in first
-    fields = _split(first, "," if comma else None)
+    fields = split(first, "," if comma else None)
     ncols = len(fields)
     # only lines exactly like "f0 f1 ... fn": one separator byte between fields, none around
     if ncols not in layouts or first != (b"," if comma else b" ").join(fields):

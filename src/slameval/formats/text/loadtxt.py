@@ -1,0 +1,102 @@
+"""The reference reader of numeric text tables: ``np.loadtxt`` on the whole file, the stamps by
+parse_seconds_ns, and for a bad file a line-by-line diagnosis that names the first bad line
+(``FILE:LINE: what is wrong``). The faster readers decline to it, and hand it every error."""
+
+from __future__ import annotations
+
+import io
+from typing import NoReturn
+
+import numpy as np
+
+from slameval.core.errors import SlamevalError
+from slameval.core.timestamps import parse_seconds_ns
+from slameval.formats.text.scan import (
+    NS_DIGITS,
+    Parsed,
+    data_line_numbers,
+    is_comment_or_blank,
+    is_header,
+    read_bytes,
+    scan_head,
+    split,
+)
+
+
+def read_table_loadtxt(
+    path: str, columns: tuple[int, ...], stamp_column: bool, what: str, ns_digits: int = NS_DIGITS
+) -> Parsed:
+    data = read_bytes(path)
+    head = scan_head(data)
+    if head.first_data is None:
+        raise SlamevalError(f"no data rows (empty or comments only): not a {what} file", path)
+    delimiter = "," if b"," in head.first_data else None
+    if len(split(head.first_data, delimiter)) not in columns:
+        _diagnose(path, data, columns, delimiter, what)
+    options = dict(comments=("#", "%"), delimiter=delimiter, skiprows=head.skiprows, encoding="utf-8")
+    try:
+        values = np.loadtxt(io.BytesIO(data), dtype=np.float64, ndmin=2, **options)
+    except ValueError:
+        _diagnose(path, data, columns, delimiter, what)
+    if values.shape[1] not in columns:
+        _diagnose(path, data, columns, delimiter, what)
+    finite = np.isfinite(values)
+    if not finite.all():
+        row = int(np.argmin(finite.all(axis=1)))
+        raise SlamevalError(
+            f"column {int(np.argmin(finite[row])) + 1} is not a finite number (NaN or inf)",
+            path,
+            data_line_numbers(path)[row],
+        )
+    stamps = None
+    if stamp_column:
+        tokens = np.loadtxt(io.BytesIO(data), dtype="S40", usecols=0, ndmin=1, **options)
+        stamps = stamps_from_tokens(np.atleast_1d(tokens), path, ns_digits)
+    return Parsed(path, values, stamps, head.header, delimiter)
+
+
+def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS) -> np.ndarray:
+    """Timestamp tokens -> int64 ns: integer nanoseconds (EuRoC) or decimal seconds."""
+    integral = np.char.isdigit(np.char.lstrip(tokens, b"-"))
+    if integral.all() and tokens.size and len(tokens[0].lstrip(b"-")) >= ns_digits:
+        try:
+            return tokens.astype(np.int64)
+        except OverflowError:
+            limit = np.iinfo(np.int64)
+            row = next(i for i, t in enumerate(tokens.tolist()) if not limit.min <= int(t) <= limit.max)
+            line = data_line_numbers(path)[row]
+            raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is beyond int64 "
+                                "nanoseconds (+-9.2e18 ns, the year 2262)", path, line) from None
+    ns, ok = parse_seconds_ns(tokens)
+    if not ok.all():
+        row = int(np.argmin(ok))
+        line = data_line_numbers(path)[row]
+        raise SlamevalError(f"timestamp {tokens[row].decode(errors='replace')!r} is not a number of seconds "
+                            "within +-9.2e9 s (int64 nanoseconds)", path, line)
+    return ns
+
+
+def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str | None, what: str) -> NoReturn:
+    """Walk the lines and raise for the first malformed one."""
+    expected = " or ".join(str(c) for c in columns)
+    ncols_first = None
+    for i, line in enumerate(data.splitlines(), start=1):
+        if is_comment_or_blank(line) or (ncols_first is None and is_header(line)):
+            continue
+        tokens = split(line, delimiter)
+        if len(tokens) not in columns or (ncols_first is not None and len(tokens) != ncols_first):
+            raise SlamevalError(
+                f"{len(tokens)} columns, a {what} row has {expected}"
+                + (f" (earlier rows have {ncols_first})" if ncols_first and ncols_first != len(tokens) else "")
+                + "; check the format (--ref-format / --est-format)",
+                path,
+                i,
+            )
+        ncols_first = ncols_first or len(tokens)
+        for j, tok in enumerate(tokens, start=1):
+            try:
+                float(tok)
+            except ValueError:
+                shown = tok.decode("utf-8", "replace")[:40]
+                raise SlamevalError(f"column {j}: {shown!r} is not a number", path, i) from None
+    raise SlamevalError(f"cannot parse as a {what} file", path)
