@@ -169,12 +169,14 @@ def test_rel_regression(case, in_data, capsys):
             assert not bad, (g["length"], kind, bad)
 
 
-def test_kitti_times_change_nothing_when_both_share_them():
+def test_kitti_times_change_nothing_when_both_share_them(in_data, capsys):
     """The same times file for both sides pairs the poses as the index does."""
-    by_id = {c["id"]: c for c in REGRESSION["cases"]}
-    a, b = by_id["kitti_default"], by_id["kitti_with_times"]
-    assert {k: a[k] for k in ("t_err_pct", "r_err_deg_per_100m", "n_segments", "lengths")} == \
-        {k: b[k] for k in ("t_err_pct", "r_err_deg_per_100m", "n_segments", "lengths")}
+    by_index = run_json(["kitti", "kitti_groundtruth.txt", "kitti_estimate.txt", "--json"], capsys)
+    by_time = run_json(["kitti", "kitti_groundtruth.txt", "kitti_estimate.txt", "--ref-times", "kitti_times.txt",
+                        "--est-times", "kitti_times.txt", "--json"], capsys)
+    assert by_time["sync"][0]["method"] != by_index["sync"][0]["method"] == "index"
+    keys = ("t_err_pct", "r_err_deg_per_100m", "n_segments", "lengths", "speeds")
+    assert {k: by_time[k] for k in keys} == {k: by_index[k] for k in keys}
 
 
 def test_regression_values_are_marked_as_such():

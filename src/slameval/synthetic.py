@@ -4,6 +4,10 @@
 with a yawing, gently pitching body) at a high rate, and an estimate of it as a SLAM system
 would report it: at a lower rate, with a clock offset, white noise, a slow drift, one
 loop-closure jump, and expressed in an arbitrary world frame (a random rigid transform).
+
+:func:`write_fixtures` writes the small files the test suite runs on (tests/data: TUM, KITTI
+with a times file, EuRoC, a ROS 1 bag and an MCAP file), made once and committed with evo's
+numbers on them (tests/data/make_fixtures.py).
 """
 
 from __future__ import annotations
