@@ -23,7 +23,10 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from slameval.formats import read_trajectory  # noqa: E402
 from slameval.output import figures as plot  # noqa: E402
-from slameval.output import progress  # noqa: E402
+from slameval.output import (
+    progress,  # noqa: E402
+    view,  # noqa: E402
+)
 
 pytestmark = pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
 
@@ -137,7 +140,7 @@ def test_several_estimates_one_figure_one_colour_each_legend_by_name(tmp_path, a
 
 
 def test_same_file_names_are_told_apart_by_path():
-    assert plot.labels_for(["a/est.txt", "b/est.txt", "c/x.txt"]) == ["a/est.txt", "b/est.txt", "x.txt"]
+    assert view.labels_for(["a/est.txt", "b/est.txt", "c/x.txt"]) == ["a/est.txt", "b/est.txt", "x.txt"]
 
 
 def test_3d_mode_pdf(tmp_path, ape_result):

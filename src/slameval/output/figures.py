@@ -50,7 +50,6 @@ from slameval.output.view import (
     views_of,
     x_values,
 )
-from slameval.output.view import labels_for as labels_for  # the legend names, for callers of the figures
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
