@@ -23,10 +23,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from slameval.formats import read_trajectory  # noqa: E402
 from slameval.output import figures as plot  # noqa: E402
-from slameval.output import (
-    progress,  # noqa: E402
-    view,  # noqa: E402
-)
+from slameval.output import progress, view  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
 
