@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import io
 import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
@@ -31,6 +33,9 @@ from slameval.formats.text.scan import (
     scan_head,
     split,
 )
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future, ThreadPoolExecutor
 
 # files this large go to pyarrow's CSV reader first: below, importing it (~35 ms) costs more than it saves
 ARROW_MIN_BYTES = 4 << 20
@@ -83,6 +88,10 @@ class _Bail(Exception):
     """The fast reader cannot give the loadtxt path's result for this file."""
 
 
+# a chunk the fast parser declined, and its rows of the output: np.loadtxt reads it
+_Declined = tuple[bytes, np.ndarray]
+
+
 def _read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int = NS_DIGITS) -> Parsed | None:
     """The table, or None when the loadtxt path must read this file (as for every error)."""
     try:
@@ -96,7 +105,7 @@ def _read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digit
         return None
 
 
-def _read_chunks(f, path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> Parsed | None:
+def _read_chunks(f: BinaryIO, path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> Parsed | None:
     first = f.read(_CHUNK)
     if b"\x00" in first[:65536] or looks_binary(first[:4096]):
         return None
@@ -151,7 +160,7 @@ class _Rows:
         self.lines = 0  # lines handed out
         self.spans: list[tuple[int, int]] = []  # (offset, rows written) per chunk, in order
 
-    def slot(self, lines: int, wait) -> np.ndarray:
+    def slot(self, lines: int, wait: Callable[[], None]) -> np.ndarray:
         if self.lines + lines > self.out.shape[0]:
             wait()  # no worker may still be writing into the old array
             grown = np.empty((max(2 * self.out.shape[0], self.lines + lines), self.out.shape[1]))
@@ -171,14 +180,15 @@ class _Rows:
         return self.out[:n]
 
 
-def _parse_all(f, text, more, ncols, comma, stamps, pool, workers, rows: _Rows) -> list[Chunk]:
+def _parse_all(f: BinaryIO, text: bytes, more: bool, ncols: int, comma: bool, stamps: bool,
+               pool: ThreadPoolExecutor | None, workers: int, rows: _Rows) -> list[Chunk]:
     """Parse ``text`` and the rest of ``f`` chunk by chunk; the rows go to ``rows``, the chunks
     (with their stamps) are returned in order."""
     pad = bytes(PAD)
-    pending: list = []
+    pending: list[tuple[Future[Chunk | _Declined], int]] = []
     out: list[Chunk] = []
 
-    def collect(res, index):
+    def collect(res: Chunk | _Declined, index: int) -> None:
         if isinstance(res, tuple):  # declined by the fast parser: np.loadtxt reads it
             buf, view = res
             res = _chunk_loadtxt(buf, ncols, comma, stamps)
@@ -187,11 +197,11 @@ def _parse_all(f, text, more, ncols, comma, stamps, pool, workers, rows: _Rows) 
             view[: res.values.shape[0]] = res.values
         n = res.values.shape[0]
         rows.spans[index] = (rows.spans[index][0], n)
-        res.values = None
+        del res.values  # the rows are in ``rows``: the chunk's copy goes
         if n:
             out.append(res)
 
-    def drain():
+    def drain() -> None:
         while pending:
             fut, index = pending.pop(0)
             collect(fut.result(), index)
@@ -233,7 +243,7 @@ def _chunk_loadtxt(buf: bytes, ncols: int, comma: bool, stamps: bool) -> Chunk:
     import warnings
 
     text = buf[PAD:-PAD]
-    options = dict(comments=("#", "%"), delimiter="," if comma else None, encoding="utf-8")
+    options: dict[str, Any] = dict(comments=("#", "%"), delimiter="," if comma else None, encoding="utf-8")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # comments only: no data
         values = np.loadtxt(io.BytesIO(text), dtype=np.float64, ndmin=2, **options)
@@ -259,7 +269,7 @@ def _join_stamps(chunks: list[Chunk], ns_digits: int) -> np.ndarray:
     return np.concatenate([c.ns for c in chunks])
 
 
-def _chunk_fast(buf: bytes, ncols: int, comma: bool, stamps: bool, view: np.ndarray):
+def _chunk_fast(buf: bytes, ncols: int, comma: bool, stamps: bool, view: np.ndarray) -> Chunk | _Declined:
     """Parse one padded chunk into ``view`` (its rows of the output); (buf, view) when
     np.loadtxt must read it instead."""
     try:

@@ -21,13 +21,20 @@ import mmap
 import os
 import threading
 import time
+from collections.abc import Callable, Generator, Iterator
+from io import BufferedReader
+from typing import TYPE_CHECKING, Any, BinaryIO, TypeVar
 
 import numpy as np
 
 from slameval.formats.text.scan import Layouts, Table, data_start, looks_binary, read_start, scan_head, split
 
+if TYPE_CHECKING:
+    import pyarrow as pa
+
 PIECE_BYTES = 16 << 20
 _BOM = b"\xef\xbb\xbf"
+_T = TypeVar("_T")
 
 
 def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits: int) -> Table | None:
@@ -81,7 +88,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
             source = _Mapped(f, start, size) if _settled(f) else _Read(f, start, size)
             pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
 
-            def parse():
+            def parse() -> tuple[mmap.mmap, int, int, pa.Table] | None:
                 got = next(pieces, None)
                 if got is None:
                     return None
@@ -107,7 +114,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
 
 
-def _plain(buf, lo: int, hi: int, integer_ns: bool) -> bool:
+def _plain(buf: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
     """Nothing in the piece ``buf[lo:hi]`` that pyarrow would read where the numpy reader
     declines or fails: a byte-order mark (pyarrow drops it at the start of every buffer), a
     carriage return that is not part of a CRLF (pyarrow ends a line there), hexadecimal
@@ -127,7 +134,7 @@ def _plain(buf, lo: int, hi: int, integer_ns: bool) -> bool:
 SETTLED_S = 10.0
 
 
-def _settled(f) -> bool:
+def _settled(f: BinaryIO) -> bool:
     return time.time() - os.fstat(f.fileno()).st_mtime > SETTLED_S
 
 
@@ -140,12 +147,12 @@ class _Mapped:
     ``pieces`` gives (map, lo, hi). Parsing straight from the page cache fills no buffer;
     ``done`` drops a parsed piece's pages from this process (they stay in the page cache)."""
 
-    def __init__(self, f, start: int, size: int):
+    def __init__(self, f: BinaryIO, start: int, size: int):
         self.map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
         self.pieces = self._pieces(start, size)
         self._dropped = 0
 
-    def _pieces(self, lo: int, size: int):
+    def _pieces(self, lo: int, size: int) -> Iterator[tuple[mmap.mmap, int, int]]:
         while lo < size:
             cut = self.map.find(b"\n", min(lo + PIECE_BYTES, size) - 1)
             hi = size if cut < 0 else cut + 1
@@ -172,13 +179,13 @@ class _Read:
     again only once its table (which holds copies) is gone. A file shortened while it is read
     just ends sooner."""
 
-    def __init__(self, f, start: int, size: int):
+    def __init__(self, f: BufferedReader, start: int, size: int):
         f.seek(start)
         cap = min(PIECE_BYTES, size - start) + (1 << 16)
         self.pieces = self._pieces(f, cap, [_buffer(cap) for _ in range(3)])
 
     @staticmethod
-    def _pieces(f, cap: int, bufs: list):
+    def _pieces(f: BufferedReader, cap: int, bufs: list[mmap.mmap]) -> Iterator[tuple[mmap.mmap, int, int]]:
         carry = b""
         for k in itertools.count():
             buf = bufs[k % len(bufs)]
@@ -212,7 +219,7 @@ def _buffer(size: int) -> mmap.mmap:
     return buf
 
 
-def _ahead(job):
+def _ahead(job: Callable[[], _T | None]) -> Generator[_T, None, None]:
     """The results of ``job()`` called again and again until it gives None, each call made on a
     helper thread while the caller works on the result before: reading, parsing and copying
     overlap (they release the GIL), so Arrow's threads are never idle waiting for the rest.
@@ -230,12 +237,12 @@ def _ahead(job):
 class _Ahead:
     """One ``job()`` on a helper thread."""
 
-    def __init__(self, job):
+    def __init__(self, job: Callable[[], object]):
         self._out: list = []
         self._thread = threading.Thread(target=self._run, args=(job,), daemon=True)
         self._thread.start()
 
-    def _run(self, job) -> None:
+    def _run(self, job: Callable[[], object]) -> None:
         try:
             self._out.append((True, job()))
         except BaseException as e:  # handed to the caller's thread by result()
@@ -244,7 +251,7 @@ class _Ahead:
     def wait(self) -> None:
         self._thread.join()
 
-    def result(self):
+    def result(self) -> Any:
         self.wait()
         ok, value = self._out.pop()
         if ok:
@@ -273,7 +280,7 @@ class _Output:
         if self.stamps is not None:
             self.stamps = _grown(self.stamps, self.rows, self.capacity)
 
-    def take(self, piece, integer_ns: bool) -> bool:
+    def take(self, piece: pa.Table, integer_ns: bool) -> bool:
         """Copy a parsed piece in; False when it holds what the numpy reader must judge."""
         ncols = piece.num_columns
         if any(piece.column(i).null_count for i in range(ncols)):

@@ -6,10 +6,14 @@ extended precision); None where it cannot decide and ``np.loadtxt`` must read th
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slameval.core.timestamps import parse_seconds_ns
+
+if TYPE_CHECKING:
+    import re
 
 # ---------------------------------------------------------------------------------------------
 # The vectorised reader.
@@ -46,7 +50,7 @@ _MUL1, _MUL2, _MUL3 = _U64(10 * 256 + 1), _U64(100 * 65536 + 1), _U64(10000 * 2*
 _SH8, _SH16, _SH32 = _U64(8), _U64(16), _U64(32)
 _TWO53 = _U64(1 << 53)
 _I64_MAX = (1 << 63) - 1
-_NUMBER = None  # the regex of a decimal number that loadtxt and float() both take
+_NUMBER: re.Pattern[bytes] | None = None  # the regex of a decimal number that loadtxt and float() both take
 _tables_cache: dict = {}
 
 
@@ -97,7 +101,7 @@ class Chunk:
 
     __slots__ = ("values", "ns", "ns_ok", "ints", "integral", "first_len")
 
-    def __init__(self, values: np.ndarray | None):
+    def __init__(self, values: np.ndarray):
         self.values = values
         self.ns: np.ndarray | None = None  # first column as decimal seconds -> ns
         self.ns_ok = True  # every one of them ok for parse_seconds_ns
@@ -120,7 +124,7 @@ def stamps_of_tokens(chunk: Chunk, tokens: np.ndarray) -> None:
     chunk.ns_ok = bool(ok.all())
 
 
-def _tokens(b: np.ndarray, lo: int, hi: int, ncols: int, comma: bool):
+def _tokens(b: np.ndarray, lo: int, hi: int, ncols: int, comma: bool) -> tuple[np.ndarray, np.ndarray] | None:
     """(start, end) byte offsets of every field in row-major order, or None."""
     region = b[lo:hi]
     sep = region <= 32
@@ -140,7 +144,9 @@ def _tokens(b: np.ndarray, lo: int, hi: int, ncols: int, comma: bool):
     return _tokens_general(b, lo, seps, sb, ncols, comma)
 
 
-def _tokens_general(b, lo, seps, sb, ncols, comma):
+def _tokens_general(
+    b: np.ndarray, lo: int, seps: np.ndarray, sb: np.ndarray, ncols: int, comma: bool
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Fields when separators are not one byte each (CRLF, tabs, runs of blanks, blank lines)."""
     allowed = (sb == 32) | (sb == 9) | (sb == 10) | (sb == 13)
     if comma:
@@ -315,7 +321,7 @@ def fast_values(buf: bytes, ncols: int, comma: bool, stamps: bool) -> Chunk | No
     return chunk
 
 
-def _python_floats(buf: bytes, s, e, idx, values) -> bool:
+def _python_floats(buf: bytes, s: np.ndarray, e: np.ndarray, idx: np.ndarray, values: np.ndarray) -> bool:
     """Fields the fast paths do not cover, by Python's float() (correctly rounded, as
     loadtxt); False when one is not a plain decimal number (loadtxt must judge it)."""
     global _NUMBER
@@ -334,7 +340,8 @@ def _python_floats(buf: bytes, s, e, idx, values) -> bool:
     return True
 
 
-def _fast_stamps(chunk: Chunk, m, power, neg, integral, t: dict) -> None:
+def _fast_stamps(chunk: Chunk, m: np.ndarray, power: np.ndarray, neg: np.ndarray, integral: np.ndarray,
+                 t: dict) -> None:
     """Exact ns of the first column from its exact M and power of ten, as parse_seconds_ns
     computes them (digits past 1 ns dropped, the 10th decimal rounded half up); and the
     integers themselves when all are integers."""
@@ -393,7 +400,9 @@ def _swar(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def _exponents(buf: bytes, b: np.ndarray, xs: np.ndarray, ends: np.ndarray, t: dict):
+def _exponents(
+    buf: bytes, b: np.ndarray, xs: np.ndarray, ends: np.ndarray, t: dict
+) -> tuple[np.ndarray, np.ndarray] | None:
     """(exponent, digit count) of each marker ``xs`` in fields ending at ``ends``, or None."""
     if xs.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)

@@ -5,7 +5,7 @@ parse_seconds_ns, and for a bad file a line-by-line diagnosis that names the fir
 from __future__ import annotations
 
 import io
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -33,7 +33,7 @@ def read_table_loadtxt(
     delimiter = "," if b"," in head.first_data else None
     if len(split(head.first_data, delimiter)) not in columns:
         _diagnose(path, data, columns, delimiter, what)
-    options = dict(comments=("#", "%"), delimiter=delimiter, skiprows=head.skiprows, encoding="utf-8")
+    options: dict[str, Any] = dict(comments=("#", "%"), delimiter=delimiter, skiprows=head.skiprows, encoding="utf-8")
     try:
         values = np.loadtxt(io.BytesIO(data), dtype=np.float64, ndmin=2, **options)
     except ValueError:

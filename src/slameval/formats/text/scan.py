@@ -5,7 +5,8 @@ gives. What the loadtxt, numpy and pyarrow readers share, and nothing of any one
 from __future__ import annotations
 
 import os
-from typing import NamedTuple
+from collections.abc import Iterator
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
@@ -70,7 +71,7 @@ def read_bytes(path: str, head_only: bool = False) -> bytes:
     return data
 
 
-def read_start(f, size: int = 1 << 16) -> bytes:
+def read_start(f: BinaryIO, size: int = 1 << 16) -> bytes:
     data = f.read(size)
     while len(data) >= size and data_start(data) is None:
         more = f.read(len(data))
@@ -154,7 +155,7 @@ def _next_data_line(data: bytes, start: int) -> bytes | None:
     return None
 
 
-def _lines(data: bytes):
+def _lines(data: bytes) -> Iterator[bytes]:
     """Lines of ``data`` lazily, without splitting the whole file."""
     start = 0
     while start < len(data):
