@@ -262,7 +262,7 @@ def _resolve_topic(reader, path: str, topic: str) -> str:
     raise SlamevalError(f"no topic {topic!r}; {_topics_text(reader)}", path)
 
 
-def _tf_request(topic: str | None, frames: tuple[str, str] | None) -> tuple[str, str | None, str | None] | None:
+def _tf_request(topic: str | None, frames: tuple[str, str] | None) -> tuple[str, str, str | None] | None:
     """(tf topic, parent or None, child or None, 'rest' for a PARENT.CHILD to split) or None."""
     if frames is not None:
         tf_topic = topic if topic else "/tf"
@@ -558,11 +558,11 @@ def _tf_tree(reader, path: str, topics: dict, tf_topic: str, use_record_time: bo
                 items = parse(raw)
             except (ValueError, struct.error, UnicodeDecodeError):
                 items = _tf_slow(reader, path, raw, msgtype, topic, i + 1)
-            for parent, child, stamp, vals in items:
+            for parent, child, stamp, transform in items:
                 parents.append(parent)
                 children.append(child)
                 stamps.append(int(rec[i]) if use_record_time else stamp)
-                values.append(vals)
+                values.append(transform)
                 static.append(is_static)
                 messages.append(i + 1)
     vals = np.array(values, dtype=np.float64).reshape(-1, 7)
@@ -586,7 +586,7 @@ def _split_frames(rest: str, tree: TfTree, path: str) -> tuple[str, str]:
     return rest[:dots[0]], rest[dots[0] + 1:]  # the tree names the missing frame
 
 
-def _read_tf(reader, path: str, topics: dict, tf_topic: str, parent: str | None, child: str | None,
+def _read_tf(reader, path: str, topics: dict, tf_topic: str, parent: str, child: str | None,
              use_record_time: bool) -> BagColumns:
     name = _resolve_topic(reader, path, tf_topic)
     if topics[name].msgtype not in TF_TYPES:
@@ -776,7 +776,7 @@ def _decompress(data: bytes, compression: str, size: int) -> bytes:
         return data
     if compression == "zstd":
         try:
-            from compression import zstd  # Python >= 3.14
+            from compression import zstd  # type: ignore[import-not-found]  # Python >= 3.14; mypy checks 3.10
         except ImportError:
             from backports import zstd
         return zstd.decompress(data)

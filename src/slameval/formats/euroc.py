@@ -11,12 +11,12 @@ import numpy as np
 
 from slameval.core.trajectory import Trajectory
 from slameval.formats.checks import checked_trajectory
-from slameval.formats.text import read_table
+from slameval.formats.text import Layouts, read_table
 from slameval.formats.write import atomic_write, format_rows
 
 EUROC_COLUMNS = (8, 11, 14, 17)
 # positions 1-3, the quaternion stored w first (4-7) kept as x y z w; the other columns checked only
-EUROC_LAYOUTS = {n: ((1, 2, 3), (5, 6, 7, 4)) for n in EUROC_COLUMNS}
+EUROC_LAYOUTS: Layouts = {n: ((1, 2, 3), (5, 6, 7, 4)) for n in EUROC_COLUMNS}
 
 
 def read_euroc(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:

@@ -51,6 +51,7 @@ def read_kitti(
 def read_times(path: str) -> np.ndarray:
     """A KITTI times file (seconds, one a line) -> int64 ns."""
     table = read_table(path, {1: ()}, stamp_column=True, what="times")
+    assert table.stamps_ns is not None  # a stamp column gives them
     return table.stamps_ns
 
 

@@ -66,6 +66,7 @@ class Edge:
         span = (s[i1] - s[i0]).astype(np.float64)
         alpha = np.where(span > 0, (t_ns - s[i0]).astype(np.float64) / np.where(span > 0, span, 1.0), 0.0)
         trans, rot = interpolate_poses(self.translations, self.rotations_xyzw, i0, i1, alpha)
+        assert rot is not None  # rotations given: rotations interpolated
         return trans, rot, valid
 
 

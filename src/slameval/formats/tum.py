@@ -10,11 +10,11 @@ import numpy as np
 
 from slameval.core.trajectory import Trajectory
 from slameval.formats.checks import checked_trajectory
-from slameval.formats.text import read_table
+from slameval.formats.text import Layouts, read_table
 from slameval.formats.write import atomic_write, format_rows
 
 # stamp, then positions 1-3 and the quaternion 4-7 (x y z w); 4 columns: positions only
-TUM_LAYOUTS = {8: ((1, 2, 3), (4, 5, 6, 7)), 4: ((1, 2, 3),)}
+TUM_LAYOUTS: Layouts = {8: ((1, 2, 3), (4, 5, 6, 7)), 4: ((1, 2, 3),)}
 
 
 def read_tum(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False) -> Trajectory:
@@ -27,5 +27,5 @@ def read_tum(path: str, name: str = "", drop_duplicates: bool = False, as_stored
 def write_tum(path: str, traj: Trajectory) -> None:
     """Write ``stamp x y z qx qy qz qw`` with exact stamps and round-trip float precision."""
     stamps = traj.stamps_ns if traj.stamps_ns is not None else np.arange(len(traj), dtype=np.int64) * 10**9
-    cols = [traj.positions] + ([traj.orientations_xyzw] if traj.has_orientations else [])
+    cols = [traj.positions] + ([traj.orientations_xyzw] if traj.orientations_xyzw is not None else [])
     atomic_write(path, format_rows(np.hstack(cols), stamps))
