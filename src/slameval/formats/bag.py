@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,6 +34,12 @@ from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats.checks import checked_trajectory
 from slameval.formats.tf import TfTree, build_tree, frame_name
+
+if TYPE_CHECKING:
+    import mmap
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys.store import Typestore
 
 INSTALL_HINT = "pip install 'slameval[bag]'  (or: pip install rosbags)"
 
@@ -167,7 +174,7 @@ def read_tf_tree(path: str, fmt: str, tf_topic: str = "/tf", use_record_time: bo
 # ---------------------------------------------------------------------------------- opening
 
 
-def _rosbags():
+def _rosbags() -> type[AnyReader]:
     try:
         from rosbags.highlevel import AnyReader
     except ImportError:
@@ -211,7 +218,7 @@ def _unreadable(path: str, fmt: str, err: BaseException, line: int | None = None
 
 
 @contextmanager
-def open_bag(path: str, fmt: str) -> Iterator:
+def open_bag(path: str, fmt: str) -> Iterator[AnyReader]:
     """An open rosbags AnyReader; any failure of the container becomes a SlamevalError."""
     any_reader = _rosbags()
     p = _bag_path(path, fmt)
@@ -249,12 +256,12 @@ def _show_type(msgtype: str | None) -> str:
     return (msgtype or "?").replace("/msg/", "/")
 
 
-def _topics_text(reader) -> str:
+def _topics_text(reader: AnyReader) -> str:
     items = [f"{n} ({_show_type(i.msgtype)}, {i.msgcount})" for n, i in sorted(reader.topics.items())]
     return "topics: " + (", ".join(items) if items else "(none)")
 
 
-def _resolve_topic(reader, path: str, topic: str) -> str:
+def _resolve_topic(reader: AnyReader, path: str, topic: str) -> str:
     topics = reader.topics
     for cand in (topic, "/" + topic.lstrip("/"), topic.lstrip("/")):
         if cand in topics:
@@ -278,7 +285,7 @@ def _tf_request(topic: str | None, frames: tuple[str, str] | None) -> tuple[str,
 # ---------------------------------------------------------------------------------- pose topics
 
 
-def _standard_store(is2: bool):
+def _standard_store(is2: bool) -> Typestore:
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.LATEST if is2 else Stores.ROS1_NOETIC)
@@ -290,7 +297,7 @@ def _standard_store(is2: bool):
     return store
 
 
-def _standard_definition(reader, msgtype: str) -> bool:
+def _standard_definition(reader: AnyReader, msgtype: str) -> bool:
     """Whether the recording defines ``msgtype`` as ROS does (then the bulk decoder applies)."""
     try:
         std = _standard_store(reader.is2)
@@ -326,7 +333,7 @@ class _Messages:
                          np.array(rec, dtype=np.int64))
 
 
-def _collect(reader, path: str, topic: str) -> tuple[list, _Messages]:
+def _collect(reader: AnyReader, path: str, topic: str) -> tuple[list, _Messages]:
     """(connections, messages) of ``topic`` in record order: straight from the chunks of an
     indexed MCAP file or from the sqlite3 tables of a ROS 2 bag when possible, else (ROS 1,
     compressed or unindexed storage) through rosbags' reader."""
@@ -353,7 +360,7 @@ def _collect(reader, path: str, topic: str) -> tuple[list, _Messages]:
     return conns, _Messages.from_list(raws, rec)
 
 
-def _read_pose_topic(reader, path: str, topic: str, msgtype: str, use_record_time: bool) -> BagColumns:
+def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use_record_time: bool) -> BagColumns:
     layout = POSE_TYPES[msgtype]
     conns, msgs = _collect(reader, path, topic)
     n, rec = len(msgs), msgs.rec
@@ -396,7 +403,7 @@ def _finite(values: np.ndarray, path: str, topic: str) -> np.ndarray:
     return values
 
 
-def _deserialize(reader, path: str, raw: bytes, msgtype: str, topic: str, number: int):
+def _deserialize(reader: AnyReader, path: str, raw: bytes, msgtype: str, topic: str, number: int) -> Any:
     try:
         return reader.deserialize(raw, msgtype)
     except Exception as e:
@@ -405,12 +412,12 @@ def _deserialize(reader, path: str, raw: bytes, msgtype: str, topic: str, number
                             f"corrupt? ({detail})", path, number) from None
 
 
-def _stamp_of(msg) -> int:
+def _stamp_of(msg: Any) -> int:
     s = msg.header.stamp
     return int(s.sec) * 1_000_000_000 + int(s.nanosec)
 
 
-def _values_of(msg, layout: _Layout) -> list[float]:
+def _values_of(msg: Any, layout: _Layout) -> list[float]:
     obj = msg
     for f in layout.fields:
         obj = getattr(obj, f)
@@ -517,7 +524,9 @@ def _tf_cdr(raw: bytes) -> list[tuple[str, str, int, tuple]]:
     return out
 
 
-def _tf_slow(reader, path: str, raw: bytes, msgtype: str, topic: str, number: int):
+def _tf_slow(
+    reader: AnyReader, path: str, raw: bytes, msgtype: str, topic: str, number: int
+) -> list[tuple[str, str, int, tuple]]:
     msg = _deserialize(reader, path, raw, msgtype, topic, number)
     out = []
     for tr in msg.transforms:
@@ -533,7 +542,7 @@ def _static_topic(topics: dict, tf_topic: str) -> str | None:
     return None
 
 
-def _tf_tree(reader, path: str, topics: dict, tf_topic: str, use_record_time: bool) -> TfTree:
+def _tf_tree(reader: AnyReader, path: str, topics: dict, tf_topic: str, use_record_time: bool) -> TfTree:
     parents: list[str] = []
     children: list[str] = []
     stamps: list[int] = []
@@ -586,7 +595,7 @@ def _split_frames(rest: str, tree: TfTree, path: str) -> tuple[str, str]:
     return rest[:dots[0]], rest[dots[0] + 1:]  # the tree names the missing frame
 
 
-def _read_tf(reader, path: str, topics: dict, tf_topic: str, parent: str, child: str | None,
+def _read_tf(reader: AnyReader, path: str, topics: dict, tf_topic: str, parent: str, child: str | None,
              use_record_time: bool) -> BagColumns:
     name = _resolve_topic(reader, path, tf_topic)
     if topics[name].msgtype not in TF_TYPES:
@@ -607,12 +616,12 @@ def _read_tf(reader, path: str, topics: dict, tf_topic: str, parent: str, child:
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
-def _storage_files(reader) -> tuple[str, list[Path]] | None:
+def _storage_files(reader: AnyReader) -> tuple[str, list[Path]] | None:
     """('mcap' or 'sqlite3', the uncompressed storage files) behind an open ROS 2 reader, or
     None (ROS 1, per-file or per-message compression, anything unexpected)."""
     if not reader.is2 or len(reader.paths) != 1:
         return None
-    p = Path(reader.paths[0])
+    p = Path(str(reader.paths[0]))  # the Path open_bag gave (rosbags types it as a protocol)
     kinds = {".mcap": "mcap", ".db3": "sqlite3"}
     if p.is_file():
         return (kinds[p.suffix], [p]) if p.suffix in kinds else None
@@ -685,7 +694,7 @@ def _mcap_read(files: list[Path], topic: str) -> _Messages | None:
     return _Messages(np.concatenate([p[0] for p in parts]), st[order], ln[order], tm[order])
 
 
-def _mcap_file(data, topic: str) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] | None:
+def _mcap_file(data: mmap.mmap, topic: str) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] | None:
     """[(message bytes, starts, lengths, log times), ...] per chunk holding ``topic``, from
     the MCAP file mapped as ``data``; None when the file is not indexed that way.
 
