@@ -1,4 +1,4 @@
-"""The vectorised text reader (formats/text.py) against numpy's loadtxt path, bit for bit.
+"""The vectorised text reader (formats/text/: chunked.py with fastfloat.py) against numpy's loadtxt path, bit for bit.
 
 Every file is read twice: by ``read_table`` (the fast reader, falling back per chunk or per
 file) and by ``_read_table_loadtxt`` (np.loadtxt plus parse_seconds_ns, the reference); the
@@ -16,7 +16,9 @@ from hypothesis import strategies as st
 from slameval import SlamevalError
 from slameval.core.timestamps import parse_seconds_ns
 from slameval.formats import text as tx
+from slameval.formats.text import chunked
 from slameval.formats.text.arrow import read_table_arrow
+from slameval.formats.text.loadtxt import read_table_loadtxt
 
 
 def _whole(columns, stamps):
@@ -26,7 +28,7 @@ def _whole(columns, stamps):
 
 def _both(path, columns=(8, 4), stamps=True, what="TUM"):
     fast = tx.read_table(str(path), _whole(columns, stamps), stamps, what)
-    ref = tx._read_table_loadtxt(str(path), columns, stamps, what)
+    ref = read_table_loadtxt(str(path), columns, stamps, what)
     return fast, ref
 
 
@@ -59,12 +61,12 @@ def _arrow(path, columns=(8, 4), stamps=True, ns_digits=tx.NS_DIGITS):
 def _read_fast_only(path, columns, stamps):
     """_read_fast, and how many chunks it left to np.loadtxt."""
     declined = []
-    original = tx._chunk_loadtxt
-    tx._chunk_loadtxt = lambda *a: declined.append(1) or original(*a)
+    original = chunked._chunk_loadtxt
+    chunked._chunk_loadtxt = lambda *a: declined.append(1) or original(*a)
     try:
-        return tx._read_fast(str(path), columns, stamps), len(declined)
+        return chunked.read_fast(str(path), columns, stamps), len(declined)
     finally:
-        tx._chunk_loadtxt = original
+        chunked._chunk_loadtxt = original
 
 
 def _check(tmp_path, text: bytes | str, columns=(8, 4), stamps=True, fast_expected=True, name="t.txt",
@@ -299,9 +301,9 @@ def test_exact_nanosecond_stamps(tmp_path):
 
 
 def test_many_chunks_threads_and_mixed_chunks(tmp_path, monkeypatch):
-    monkeypatch.setattr(tx, "_CHUNK", 4096)
-    monkeypatch.setattr(tx, "_THREADS_FROM", 4 * 4096)
-    monkeypatch.setattr(tx, "_cores", lambda: 2)  # worker threads, even on one CPU
+    monkeypatch.setattr(chunked, "_CHUNK", 4096)
+    monkeypatch.setattr(chunked, "_THREADS_FROM", 4 * 4096)
+    monkeypatch.setattr(chunked, "_cores", lambda: 2)  # worker threads, even on one CPU
     rng = np.random.default_rng(5)
     n = 4000
     tokens = _random_tokens(rng, 7 * n)
@@ -345,7 +347,7 @@ def test_errors_are_those_of_the_loadtxt_path(tmp_path, text):
     path = tmp_path / "bad.txt"
     path.write_text(text)
     errors = []
-    for read in (tx.read_table, tx._read_table_loadtxt):
+    for read in (tx.read_table, read_table_loadtxt):
         try:
             table = read(str(path), _whole((8, 4), True) if read is tx.read_table else (8, 4), True, "TUM")
             stamps = None if table.stamps_ns is None else table.stamps_ns.tobytes()
@@ -358,7 +360,7 @@ def test_errors_are_those_of_the_loadtxt_path(tmp_path, text):
 
 
 def test_bad_stamps_are_errors_of_the_loadtxt_path(tmp_path, monkeypatch):
-    monkeypatch.setattr(tx, "_CHUNK", 256)
+    monkeypatch.setattr(chunked, "_CHUNK", 256)
     path = tmp_path / "s.txt"
     lines = [f"{1700000000 + i}.5 1 2 3" for i in range(100)]
     lines[60] = "1e99 1 2 3"
@@ -366,7 +368,7 @@ def test_bad_stamps_are_errors_of_the_loadtxt_path(tmp_path, monkeypatch):
     with pytest.raises(SlamevalError) as fast:
         tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
     with pytest.raises(SlamevalError) as ref:
-        tx._read_table_loadtxt(str(path), (8, 4), True, "TUM")
+        read_table_loadtxt(str(path), (8, 4), True, "TUM")
     assert str(fast.value) == str(ref.value) and ":61:" in str(fast.value)
 
 
@@ -411,7 +413,7 @@ def test_pyarrow_reads_the_fixture_files_bit_identically(synthetic, name, column
     path = synthetic(name)
     arrow = _arrow(path, columns, stamps, ns_digits)
     assert arrow is not None, "pyarrow's reader declined"
-    _same(arrow, tx._read_table_loadtxt(path, columns, stamps, "TUM", ns_digits))
+    _same(arrow, read_table_loadtxt(path, columns, stamps, "TUM", ns_digits))
 
 
 def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
@@ -421,10 +423,10 @@ def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
     path.write_text("# big\n" + "\n".join(rows) + "\n")
     called = []
     monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size)
-    monkeypatch.setattr(tx, "_read_fast", lambda *a: called.append("numpy"))
+    monkeypatch.setattr(tx, "read_fast", lambda *a: called.append("numpy"))
     table = tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
     assert called == [], "read by pyarrow"
-    _same(table, tx._read_table_loadtxt(str(path), (8, 4), True, "TUM"))
+    _same(table, read_table_loadtxt(str(path), (8, 4), True, "TUM"))
     monkeypatch.setattr(tx, "ARROW_MIN_BYTES", path.stat().st_size + 1)
     tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
     assert called == ["numpy"], "smaller files go to the numpy reader"
