@@ -426,7 +426,7 @@ def test_mcap_index_reader_matches_rosbags(synthetic):
 def test_all_zero_header_stamps_suggest_record_time(tmp_path):
     msgs = [(10**9 * (i + 1), make_msg(TS2, POSE, 0, [i, 0, 0, 0, 0, 0, 1])) for i in range(5)]
     path = write_bag(tmp_path / "rec", "mcapfile", {"/pose": (POSE, msgs)})
-    with pytest.raises(SlamevalError, match="use-record-time"):
+    with pytest.raises(SlamevalError, match="`use_record_time`"):
         read_trajectory(path, topic="/pose")
     traj = read_trajectory(path, topic="/pose", use_record_time=True)
     assert traj.stamps_ns.tolist() == [10**9 * (i + 1) for i in range(5)]
@@ -628,7 +628,7 @@ def test_several_pose_topics_need_a_topic(tmp_path, capsys):
     stamps, pos, q = random_poses(3)
     a = [(int(s), make_msg(TS2, POSE, int(s), list(p) + list(r))) for s, p, r in zip(stamps, pos, q)]
     path = write_bag(tmp_path / "rec", "mcapfile", {"/a": (POSE, a), "/b": (POSE, a)})
-    _one_line_error(["ape", path, path], capsys, r"several pose topics: name one with --ref-topic")
+    _one_line_error(["ape", path, path], capsys, r"several pose topics: name one \(--ref-topic / --est-topic\)")
 
 
 def test_missing_rosbags_says_the_pip_command(monkeypatch, tmp_path):

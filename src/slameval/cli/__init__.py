@@ -62,11 +62,11 @@ def _command_of(argv: list[str]) -> str | None:
     return None
 
 
-def _format_warning(w: warnings.WarningMessage) -> str:
+def _format_warning(w: warnings.WarningMessage, command: str | None) -> str:
     if issubclass(w.category, SlamevalWarning):
         from slameval.cli.options import with_flags
 
-        return f"slameval: warning: {with_flags(str(w.message))}"
+        return f"slameval: warning: {with_flags(str(w.message), command)}"
     return f"slameval: warning: {w.category.__name__}: {w.message}"
 
 
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if status in (0, 1):
         seen = set()
         for w in caught:
-            text = _format_warning(w)
+            text = _format_warning(w, _command_of(argv))
             if text not in seen:
                 seen.add(text)
                 print(text, file=sys.stderr)
@@ -115,7 +115,7 @@ def _run(argv: list[str]) -> int:
     except SlamevalError as e:
         from slameval.cli.options import with_flags
 
-        print(f"slameval: error: {with_flags(str(e))}", file=sys.stderr)
+        print(f"slameval: error: {with_flags(str(e), _command_of(argv))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("slameval: error: interrupted", file=sys.stderr)

@@ -52,18 +52,30 @@ def options_from(cls: type[T], args: argparse.Namespace) -> T:
     return cls(**{opt.name: getattr(args, opt.name) for opt in option_fields(cls)})
 
 
-def field_flags() -> dict[str, str]:
-    """Every option field's name -> its flag, over the sync, alignment and metric options."""
+# the reading parameters (of read_trajectory, transform_trajectory) as the commands spell them:
+# per role for the REF EST commands, plain for the one-input commands (info, convert)
+_READ_FLAGS = {"drop_duplicates": "--drop-duplicates", "use_record_time": "--use-record-time",
+               "left": "--transform-left", "right": "--transform-right"}
+_ROLE_FLAGS = {"fmt": "--ref-format / --est-format", "topic": "--ref-topic / --est-topic",
+               "frames": "--ref-frames / --est-frames", "times_path": "--ref-times / --est-times"}
+_SINGLE_FLAGS = {"fmt": "--format", "topic": "--topic", "frames": "--frames", "times_path": "--times"}
+SINGLE_INPUT_COMMANDS = ("info", "convert")
+
+
+def field_flags(command: str | None = None) -> dict[str, str]:
+    """Every option field's name -> its flag, over the sync, alignment and metric options and
+    the reading parameters (as ``command`` spells them)."""
     from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
     from slameval.metrics.registry import METRICS
 
-    return dict(flags(SyncOptions, AlignOptions, *(m.options for m in METRICS.values())))
+    names = dict(flags(SyncOptions, AlignOptions, *(m.options for m in METRICS.values())))
+    return {**names, **_READ_FLAGS, **(_SINGLE_FLAGS if command in SINGLE_INPUT_COMMANDS else _ROLE_FLAGS)}
 
 
-def with_flags(message: str) -> str:
-    """``message`` with each backquoted option field name said as its flag."""
+def with_flags(message: str, command: str | None = None) -> str:
+    """``message`` with each backquoted option field name said as the flag of ``command``."""
     if "`" not in message:
         return message
-    names = field_flags()
+    names = field_flags(command)
     return _FIELD_RE.sub(lambda m: names.get(m.group(1), m.group(0)), message)

@@ -46,16 +46,16 @@ def detect_format(path: str) -> str:
     if comma and n in (8, 11, 14, 17) and (ns_stamps or n > 8):
         if n == 8:
             warn("no header names the columns: read as EuRoC (ns stamps, then x y z, qw qx qy qz); "
-                 "if the quaternion is x y z w give --ref-format/--est-format tum", path)
+                 "if the quaternion is x y z w give `fmt` tum", path)
         return "euroc"
     if n in (4, 8):
         if comma and n == 8:
             warn("no header names the columns: read as TUM (stamp, x y z, qx qy qz qw); if the "
-                 "quaternion is w x y z give --ref-format/--est-format euroc", path)
+                 "quaternion is w x y z give `fmt` euroc", path)
         return "tum"
     raise SlamevalError(
         f"cannot tell the format from a first row of {n} numbers (TUM has 8 or 4, KITTI 12, "
-        "EuRoC CSV 8 to 17, comma-separated); give --ref-format / --est-format",
+        "EuRoC CSV 8 to 17, comma-separated); give `fmt`",
         path,
     )
 

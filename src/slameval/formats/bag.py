@@ -139,16 +139,15 @@ def read_bag_columns(
             readable = [t for t, info in topics.items() if info.msgtype in POSE_TYPES and info.msgcount]
             if len(readable) != 1:
                 raise SlamevalError(
-                    f"{'several' if readable else 'no'} pose topics: name one with --ref-topic / "
-                    f"--est-topic (--topic for info and convert); {_topics_text(reader)}", path)
+                    f"{'several' if readable else 'no'} pose topics: name one (`topic`); {_topics_text(reader)}", path)
             topic = readable[0]
         name = _resolve_topic(reader, path, topic)
         msgtype = topics[name].msgtype
         if msgtype in TF_TYPES:
             tree = _tf_tree(reader, path, topics, name, use_record_time)
             raise SlamevalError(
-                f"{name} is a TF topic: give the frames as {name}:PARENT.CHILD or with --ref-frames / "
-                f"--est-frames PARENT CHILD; frames: {', '.join(tree.frames) or '(none)'}", path)
+                f"{name} is a TF topic: give the frames as {name}:PARENT.CHILD or as `frames` PARENT CHILD; "
+                f"frames: {', '.join(tree.frames) or '(none)'}", path)
         if msgtype not in POSE_TYPES:
             raise SlamevalError(
                 f"topic {name} has type {_show_type(msgtype)}, which slameval does not read; it reads "
@@ -388,7 +387,7 @@ def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use
         stamps = rec
     elif n > 1 and not stamps.any():
         raise SlamevalError(f"every header stamp of topic {topic} is 0 (the publisher did not stamp its messages); "
-                            "use --use-record-time to stamp them by record time", path)
+                            "use `use_record_time` to stamp them by record time", path)
     values = _finite(values, path, topic)
     quats = values[:, 3:7].copy() if layout.n_values == 7 else None
     return BagColumns(np.ascontiguousarray(values[:, :3]), quats, stamps, np.arange(1, n + 1), topic, msgtype,

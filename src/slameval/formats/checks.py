@@ -67,7 +67,7 @@ def checked_trajectory(
         dup = np.concatenate([[False], step == 0])
         if dup.any():
             first = int(np.argmax(dup))
-            action = "dropped" if drop_duplicates else "kept (--drop-duplicates drops them)"
+            action = "dropped" if drop_duplicates else "kept (`drop_duplicates` drops them)"
             warn(f"{int(dup.sum())} pose(s) repeat the timestamp before; {action}", path, line_of(first))
             if drop_duplicates:
                 keep = ~dup

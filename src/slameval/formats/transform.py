@@ -126,7 +126,7 @@ def transform_trajectory(traj: Trajectory, left: Transform | None = None, right:
     q = traj.orientations_xyzw
     if right is not None:
         if q is None:
-            raise SlamevalError(f"a body-frame transform (--transform-right) needs orientations, but "
+            raise SlamevalError(f"a body-frame transform (`right`) needs orientations, but "
                                 f"{traj.name or 'the trajectory'} has positions only")
         pos = pos + quat_rotate(q, np.broadcast_to(right.translation, pos.shape))
         q = quat_multiply(q, right.rotation_xyzw[None])
