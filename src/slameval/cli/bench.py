@@ -67,12 +67,6 @@ def output_format(path: str) -> str:
     return EXTENSIONS[ext]
 
 
-def _check_writable(path: str, what: str) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d):
-        raise SlamevalError(f"{what}: cannot write: the folder does not exist", path)
-
-
 def run(args: argparse.Namespace) -> int:
     from slameval.output.progress import is_quiet, set_quiet
 
@@ -91,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from slameval.formats.write import check_folder
     from slameval.runs import load_config, run_bench
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.tables import render
@@ -100,12 +95,12 @@ def _run(args: argparse.Namespace) -> int:
     labels = parse_labels(args.label)
     formats = [(p, output_format(p)) for p in args.output]
     for p, _ in formats:
-        _check_writable(p, "-o")
+        check_folder(p, "-o")
     for p, what in ((args.junit, "--junit"), (args.report, "--report")):
         if p:
-            _check_writable(p, what)
+            check_folder(p, what)
     if args.record:
-        _check_writable(args.db, "--db")
+        check_folder(args.db, "--db")
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if)  # validates all, before any work
     if args.stat:
         from slameval.runs.metrics import STAT_KEYS, known_value, value_names

@@ -11,7 +11,6 @@ import numpy as np
 from slameval.cli.options import add_options, options_from
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
-from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats import FORMATS, read_trajectory
 
@@ -101,10 +100,12 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse, before any work, output files that could not be written, so that a failure
     leaves no output behind (each file itself is written atomically)."""
+    from slameval.formats.write import check_folder
+
     for option in ("save_errors", "plot", "report"):
         path = getattr(args, option, None)
-        if path and not os.path.isdir(os.path.dirname(os.path.abspath(path))):
-            raise SlamevalError(f"--{option.replace('_', '-')}: cannot write: the folder does not exist", path)
+        if path:
+            check_folder(path, f"--{option.replace('_', '-')}")
     if getattr(args, "plot", None):
         from slameval.output.figures import figure_format  # light: matplotlib is imported only to draw
 

@@ -17,7 +17,7 @@ from slameval.core.errors import SlamevalError, warn
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import detect_format, read_trajectory, write_trajectory
 from slameval.formats.transform import read_transform, transform_trajectory
-from slameval.formats.write import atomic_write
+from slameval.formats.write import atomic_write, check_folder
 
 OUT_FORMATS = ("tum", "kitti", "euroc")
 
@@ -76,8 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.save_times:
         if stamps is None:
             raise SlamevalError("--save-times: the input has no timestamps", args.input)
-        if not os.path.isdir(os.path.dirname(os.path.abspath(args.save_times))):
-            raise SlamevalError("--save-times: cannot write: the folder does not exist", args.save_times)
+        check_folder(args.save_times, "--save-times")
     write_trajectory(args.output, traj, to)
     if args.save_times and stamps is not None:
         atomic_write(args.save_times, "\n".join(ns_to_seconds_text(stamps)) + "\n")

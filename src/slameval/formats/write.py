@@ -27,12 +27,20 @@ def safe_filename(s: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.\-]+", "_", s).strip("_") or "x"
 
 
+def check_folder(path: str, what: str = "") -> str:
+    """The folder an output ``path`` goes to; an error (naming the output ``what``) when it
+    does not exist."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise SlamevalError(f"{what}: cannot write: the folder does not exist" if what
+                            else "cannot write: the folder does not exist", path)
+    return directory
+
+
 def atomic_write(path: str, text: str | bytes) -> None:
     """Write to a temporary file beside ``path`` and rename it over, so readers never see a
     partial file and a failure leaves nothing behind."""
-    directory = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(directory):
-        raise SlamevalError("cannot write: the folder does not exist", path)
+    directory = check_folder(path)
     import tempfile  # ~4 ms to import: only when writing
 
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=".slameval-", suffix=".tmp")

@@ -69,13 +69,11 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 
     ``argv`` is the command line shown for reproduction; ``json_obj`` the command's ``--json``
     object when it is more than :func:`json_object` rebuilds (e.g. pooled KITTI sequences)."""
-    from slameval.formats.write import atomic_write
+    from slameval.formats.write import atomic_write, check_folder
 
     if not path:
         raise SlamevalError("--report needs a file name")
-    directory = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(directory):
-        raise SlamevalError("--report: cannot write: the folder does not exist", path)
+    check_folder(path, "the report")
     atomic_write(path, render_report(results, ref_info=ref_info, argv=argv, title=title, quiet=quiet,
                                      json_obj=json_obj))
 

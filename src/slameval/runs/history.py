@@ -88,9 +88,9 @@ class History:
         self.path = path
         if not create and not os.path.exists(path):
             raise SlamevalError("no history database here (record one with slameval bench --db PATH)", path)
-        directory = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(directory):
-            raise SlamevalError("cannot create the history: the folder does not exist", path)
+        from slameval.formats.write import check_folder
+
+        check_folder(path, "the history")
         try:
             self.db = sqlite3.connect(path, timeout=timeout, isolation_level=None)
             self._init(timeout)
