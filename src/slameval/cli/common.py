@@ -11,6 +11,7 @@ import numpy as np
 from slameval.cli.options import add_options, options_from
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
+from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats import FORMATS, read_trajectory
 
@@ -97,19 +98,42 @@ def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, di
     return traj, info
 
 
-def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse, before any work, output files that could not be written, so that a failure
-    leaves no output behind (each file itself is written atomically)."""
-    from slameval.formats.write import check_folder
+def metric_inputs(args: argparse.Namespace, pairs: list[tuple[str, str]]) -> list[tuple[str, str | None]]:
+    """The inputs of a metric command, (name, path), for :func:`check_outputs`: each
+    reference and estimate of ``pairs`` and the times files."""
+    named: list[tuple[str, str | None]] = []
+    for ref, est in pairs:
+        named += [("REF", ref), ("EST", est)]
+    return named + [("--ref-times", args.ref_times), ("--est-times", args.est_times)]
 
-    for option in ("save_errors", "plot", "report"):
-        path = getattr(args, option, None)
-        if path:
-            check_folder(path, f"--{option.replace('_', '-')}")
+
+def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]],
+                  estimates: list[str] | None = None) -> bool:
+    """Refuse, before anything is read, outputs that could not be written or would replace an
+    input or each other (:func:`slameval.formats.write.check_paths`), so that a failure leaves
+    no output behind (each file itself is written atomically). ``estimates``: the estimate
+    paths when --save-errors writes one file per estimate. Returns whether an output is the
+    standard output (--save-errors -, --report -): the text table then goes to stderr."""
+    from slameval.formats.write import check_paths, is_stream
+
+    outputs: list[tuple[str, str | None]] = []
+    save = getattr(args, "save_errors", None)
+    if save is not None:
+        if estimates and len(estimates) > 1:
+            if is_stream(save):
+                raise SlamevalError(f"--save-errors writes one file per estimate ({len(estimates)} estimates); "
+                                    "give a file name, not a stream", save)
+            outputs += [("--save-errors", errors_path(save, i, len(estimates), e)) for i, e in enumerate(estimates)]
+        else:
+            outputs.append(("--save-errors", save))
+    outputs += [("--plot", getattr(args, "plot", None)), ("--report", getattr(args, "report", None)),
+                ("--json", "-" if getattr(args, "json", False) else None)]
+    to_stdout = check_paths(inputs, outputs, stdout_ok=("--save-errors", "--report", "--json"))
     if getattr(args, "plot", None):
         from slameval.output.figures import figure_format  # light: matplotlib is imported only to draw
 
         figure_format(args.plot)
+    return to_stdout
 
 
 def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
@@ -117,7 +141,7 @@ def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) ->
     estimate, then --save-errors, --plot / --report, and --json or the text table."""
     from slameval.output.progress import iterate
 
-    check_outputs(args)
+    to_stdout = check_outputs(args, metric_inputs(args, [(args.ref, e) for e in args.est]), args.est)
     ref, ref_info = load(args.ref, "ref", args)
     sync = sync_options(args)
     results = []
@@ -133,7 +157,7 @@ def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) ->
     if args.json:
         emit_json(obj)
     else:
-        print(render(results, ref_info))
+        print(render(results, ref_info), file=sys.stderr if to_stdout else sys.stdout)
     return 0
 
 

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from slameval.cli import common
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import detect_format, read_trajectory, write_trajectory
 from slameval.formats.transform import read_transform, transform_trajectory
-from slameval.formats.write import atomic_write, check_folder
+from slameval.formats.write import atomic_write, check_paths, is_stdout
 
 OUT_FORMATS = ("tum", "kitti", "euroc")
 
@@ -51,12 +52,17 @@ def output_format(path: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    fmt = args.format or detect_format(args.input)
     to = args.to or output_format(args.output)
     if args.save_times and to != "kitti":
         raise SlamevalError(f"--save-times is for --to kitti (a {to} file keeps its stamps)")
     if (args.invert_left and not args.transform_left) or (args.invert_right and not args.transform_right):
         raise SlamevalError("--invert-left / --invert-right need --transform-left / --transform-right")
+    to_stdout = check_paths(  # before anything is read: no output replaces an input or another output
+        [("IN", args.input), ("--times", args.times), ("--transform-left", args.transform_left),
+         ("--transform-right", args.transform_right)],
+        [("OUT", args.output), ("--save-times", args.save_times), ("--json", "-" if args.json else None)],
+        stdout_ok=("OUT", "--save-times", "--json"))
+    fmt = args.format or detect_format(args.input)
     left = read_transform(args.transform_left) if args.transform_left else None
     right = read_transform(args.transform_right) if args.transform_right else None
     left = left.inverse() if left is not None and args.invert_left else left
@@ -76,7 +82,6 @@ def run(args: argparse.Namespace) -> int:
     if args.save_times:
         if stamps is None:
             raise SlamevalError("--save-times: the input has no timestamps", args.input)
-        check_folder(args.save_times, "--save-times")
     write_trajectory(args.output, traj, to)
     if args.save_times and stamps is not None:
         atomic_write(args.save_times, "\n".join(ns_to_seconds_text(stamps)) + "\n")
@@ -87,5 +92,6 @@ def run(args: argparse.Namespace) -> int:
         common.emit_json(summary)
     elif not args.quiet:
         what = " (transformed)" if left is not None or right is not None else ""
-        print(f"wrote {args.output}: {len(traj)} poses as {to}{what}")
+        where = "the standard output" if is_stdout(args.output) else args.output
+        print(f"wrote {where}: {len(traj)} poses as {to}{what}", file=sys.stderr if to_stdout else sys.stdout)
     return 0

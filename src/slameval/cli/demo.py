@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from slameval.cli import ape as ape_cli
 from slameval.core.errors import SlamevalError
@@ -22,29 +23,40 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from slameval.formats.write import check_paths, is_stdout
+
     if args.poses < 10:
         raise SlamevalError(f"--poses must be at least 10, got {args.poses}")
     if os.path.exists(args.dir) and not os.path.isdir(args.dir):
         raise SlamevalError("exists and is not a folder; give another DIR", args.dir)
-    os.makedirs(args.dir, exist_ok=True)
-    ref, est, truth = make_pair(args.poses, seed=args.seed)
     ref_path = os.path.join(args.dir, "groundtruth.txt")
     est_path = os.path.join(args.dir, "estimate.txt")
+    new = () if os.path.isdir(args.dir) else (args.dir,)
+    to_stdout = check_paths([], [("DIR", ref_path), ("DIR", est_path), ("--report", args.report)],
+                            stdout_ok=("--report",), new_folders=new)
+    if new:
+        try:
+            os.makedirs(args.dir)
+        except OSError as e:
+            raise SlamevalError(f"DIR: cannot make the folder: {e.strerror}", args.dir) from None
+    out = sys.stderr if to_stdout else sys.stdout
+    ref, est, truth = make_pair(args.poses, seed=args.seed)
     write_trajectory(ref_path, ref, "tum")
     write_trajectory(est_path, est, "tum")
     print(f"wrote {ref_path} ({len(ref)} poses, 100 Hz) and {est_path} ({len(est)} poses, 20 Hz: "
           f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a loop-closure jump at "
-          f"{truth.jump_time_s:.0f} s, in a rotated world frame)")
-    print(f"$ slameval ape {ref_path} {est_path} --align se3\n")
+          f"{truth.jump_time_s:.0f} s, in a rotated world frame)", file=out)
+    print(f"$ slameval ape {ref_path} {est_path} --align se3\n", file=out)
     res = ape(ref, est, align="se3")
     ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}
     results = [(res, {"path": est_path, "format": "tum", "n": len(est)})]
-    print(ape_cli.render(results, ref_info))
+    print(ape_cli.render(results, ref_info), file=out)
     if args.report:
         from slameval.output.report import write_report
 
         # the report records the equivalent ape command, which reproduces its numbers
         write_report(results, args.report, ref_info=ref_info,
                      argv=["ape", ref_path, est_path, "--align", "se3", "--report", args.report], quiet=args.quiet)
-        print(f"\nwrote the report {args.report}")
+        print(f"\nwrote the report {'to the standard output' if is_stdout(args.report) else args.report}",
+              file=out)
     return 0

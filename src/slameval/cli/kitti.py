@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from slameval.cli import common
 from slameval.cli.options import options_from
@@ -50,8 +51,8 @@ def input_pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    common.check_outputs(args)
-    paths = input_pairs(args)
+    paths = input_pairs(args)  # lists the folders of the devkit's layout; reads no file
+    to_stdout = common.check_outputs(args, common.metric_inputs(args, paths))
     loaded, infos = [], []
     for ref_path, est_path in paths:
         ref, ref_info = common.load(ref_path, "ref", args)
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         common.emit_json(obj)
     else:
-        print(render(res, infos))
+        print(render(res, infos), file=sys.stderr if to_stdout else sys.stdout)
     return 0
 
 

@@ -96,11 +96,11 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
     matplotlib Figure (for tests). The file is written atomically."""
     import io
 
-    from slameval.formats.write import atomic_write, check_folder
+    from slameval.formats.write import atomic_write, check_output
     from slameval.output.progress import Progress
 
     fmt = figure_format(path)
-    check_folder(path, "the figure")
+    check_output(path, "the figure")  # before the work of drawing it
     with Progress(2, f"drawing {os.path.basename(path)}", not quiet) as bar:
         fig = make_figure(results, mode=mode, x_axis=x_axis)
         bar.update(1)

@@ -69,11 +69,11 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 
     ``argv`` is the command line shown for reproduction; ``json_obj`` the command's ``--json``
     object when it is more than :func:`json_object` rebuilds (e.g. pooled KITTI sequences)."""
-    from slameval.formats.write import atomic_write, check_folder
+    from slameval.formats.write import atomic_write, check_output
 
     if not path:
         raise SlamevalError("--report needs a file name")
-    check_folder(path, "the report")
+    check_output(path, "the report")  # before the work of rendering it
     atomic_write(path, render_report(results, ref_info=ref_info, argv=argv, title=title, quiet=quiet,
                                      json_obj=json_obj))
 
