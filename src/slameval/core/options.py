@@ -126,17 +126,17 @@ def check_value(opt: OptionField, value: Any) -> Any:
     kind = base_type(opt.type)
     if kind is tuple:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)) or not value:
-            raise OptionError(opt.name, f"must be a non-empty list of numbers, got {value!r}")
+            raise OptionError(opt.name, f"must be a non-empty list of numbers, got {_got(value)}")
         return tuple(_number(opt, x, float) for x in value)
     if kind is bool:
         if not isinstance(value, bool):
-            raise OptionError(opt.name, f"must be true or false, got {value!r}")
+            raise OptionError(opt.name, f"must be true or false, got {_got(value)}")
         return value
     if kind is str:
         if not isinstance(value, str):
-            raise OptionError(opt.name, f"must be a string, got {value!r}")
+            raise OptionError(opt.name, f"must be a string, got {_got(value)}")
         if spec.choices is not None and value not in spec.choices:
-            raise OptionError(opt.name, f"must be one of {', '.join(spec.choices)}, got {value!r}")
+            raise OptionError(opt.name, f"must be one of {', '.join(spec.choices)}, got {_got(value)}")
         return value
     return _number(opt, value, kind)
 
@@ -147,23 +147,48 @@ def _number(opt: OptionField, value: Any, kind: type) -> Any:
     in_unit = f" ({spec.unit})" if spec.unit else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         what = "a whole number" if kind is int else "a number"
-        raise OptionError(opt.name, f"must be {what}{in_unit}, got {value!r}")
+        raise OptionError(opt.name, f"must be {what}{in_unit}, got {_got(value)}")
     if kind is int and not isinstance(value, int):
         if not (math.isfinite(value) and value == int(value)):
-            raise OptionError(opt.name, f"must be a whole number, got {value!r}")
+            raise OptionError(opt.name, f"must be a whole number, got {_got(value)}")
         value = int(value)
     given = value
     if kind is float:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an int beyond float64
+            value = math.inf
         if not math.isfinite(value):
-            raise OptionError(opt.name, f"must be a finite number{in_unit}, got {given!r}")
+            raise OptionError(opt.name, f"must be a finite number{in_unit}, got {_got(given)}")
     if spec.positive and not value > 0:
-        raise OptionError(opt.name, f"must be positive, got {given!r}")
+        raise OptionError(opt.name, f"must be positive, got {_got(given)}")
     if spec.minimum is not None and value < spec.minimum:
-        raise OptionError(opt.name, f"must be at least {spec.minimum:g}{unit}, got {given!r}")
+        raise OptionError(opt.name, f"must be at least {_bound(spec.minimum, kind)}{unit}, got {_got(given)}")
     if spec.maximum is not None and value > spec.maximum:
-        raise OptionError(opt.name, f"must be at most {spec.maximum:g}{unit}, got {given!r}")
+        raise OptionError(opt.name, f"must be at most {_bound(spec.maximum, kind)}{unit}, got {_got(given)}")
     return value
+
+
+def _got(value: Any, limit: int = 40) -> str:
+    """``value`` as a message shows it: its repr, cut short (a huge int has no repr past
+    Python's digit limit, a long list or string would fill the screen)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"a number of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except ValueError:  # a huge int inside a list
+        return f"a {type(value).__name__}"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _bound(bound: float, kind: type) -> str:
+    """A bound as a message shows it: a whole number in full for an int option (2**62, not
+    4.61169e+18), else in %g."""
+    if isinstance(bound, int):
+        return str(bound)
+    if kind is int and bound.is_integer():
+        return str(int(bound))
+    return f"{bound:g}"
 
 
 def check_options(obj: object) -> None:
