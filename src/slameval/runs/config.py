@@ -43,7 +43,11 @@ from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, su
 from slameval.runs.plan import Algorithm, BenchConfig, Sequence, Task
 from slameval.runs.rpg_tree import RPG_SYNC, rpg_tasks, scan_rpg_tree
 
-__all__ = ["BenchConfig", "ConfigErrors", "load_config"]
+__all__ = ["MAX_RUNS", "BenchConfig", "ConfigErrors", "load_config"]
+
+MAX_RUNS = 100_000
+"""Most runs (trials x sequences x metrics, over the algorithms) a benchmark may make unless
+``load_config(max_runs=...)`` (``slameval bench --max-runs N``) allows more."""
 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels")
 SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", "drop_duplicates")
@@ -54,12 +58,17 @@ ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "syn
 # validation
 
 
-def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iterable[str] = ()) -> BenchConfig:
+def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iterable[str] = (),
+                max_runs: int = MAX_RUNS) -> BenchConfig:
     """Read, validate and resolve the benchmark config at ``path`` (or the rpg results tree
     ``rpg_tree``, or both: the tree's runs with the config's metrics, sync and gates).
-    Raises :class:`ConfigErrors` listing every problem."""
+    Raises :class:`ConfigErrors` listing every problem. A benchmark of more than
+    ``max_runs`` runs is refused, before any file is looked for when the config says how
+    many trials there are."""
     if path is None and rpg_tree is None:
         raise SlamevalError("give a config file or --rpg-tree DIR")
+    if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
+        raise SlamevalError(f"max_runs must be a whole number >= 1, got {max_runs!r}")
     doc = read_doc(path) if path is not None else Doc({}, "<command line>")
     data = doc.data
     if not isinstance(data, dict):
@@ -119,7 +128,12 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iter
     if rpg is not None:
         tasks = rpg_tasks(rpg, metrics, sync, use_eval_cfg="metrics" not in data)
     else:
+        _check_planned_runs(doc, sequences, algorithms, metrics, max_runs)  # before any file is looked for
         tasks = _resolve(doc, sequences, algorithms, metrics, sync)
+    n_runs = sum(len(t.metrics) for t in tasks)
+    if n_runs > max_runs:
+        doc.errors.append(SlamevalError(f"the benchmark has {n_runs} runs, more than the limit of {max_runs}"
+                                        f"{_RAISE_LIMIT}", doc.path))
     if doc.errors:
         raise ConfigErrors(doc.errors)
     if not tasks:
@@ -316,7 +330,7 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
                 doc.error(kp + ("trials",), "trials are given but the estimate pattern has no {trial} placeholder")
                 trials = "glob"
             elif isinstance(trials, int):
-                trials = list(range(trials))
+                trials = range(trials)  # not a list: counted against max_runs before it is walked
         seqs = body.get("sequences")
         if seqs is not None:
             if not isinstance(seqs, list) or not all(isinstance(s, str) for s in seqs):
@@ -410,6 +424,34 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
     if not out and not doc.errors:
         doc.error(("metrics",), "no metric given")
     return out
+
+
+_RAISE_LIMIT = " (slameval bench --max-runs N, or load_config(max_runs=N), allows more)"
+
+
+def _check_planned_runs(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm],
+                        metrics: list[MetricSpec], max_runs: int) -> None:
+    """Refuse at once (raise :class:`ConfigErrors` with what was found so far) a benchmark
+    whose trials x sequences x metrics exceed ``max_runs``, counting one trial for a globbed
+    pattern: nothing has been looked for on disk yet."""
+    planned = []
+    for ai, alg in enumerate(algorithms):
+        n_seqs = len(alg.sequences) if alg.sequences else len(sequences)
+        n_trials = 1 if alg.trials == "glob" else len(alg.trials)
+        planned.append((n_trials * n_seqs * max(len(metrics), 1), ai, alg))
+    total = sum(n for n, _, _ in planned)
+    if total <= max_runs:
+        return
+    n, ai, alg = max(planned, key=lambda p: p[0])
+    kp = _algo_keypath(doc, alg.name, ai)[:-1]
+    raw = doc.data.get("algorithms")
+    body = raw[ai] if isinstance(raw, list) else raw.get(alg.name) if isinstance(raw, dict) else None
+    if isinstance(body, dict) and "trials" in body:
+        kp += ("trials",)
+    here = f"; {n} of them here" if len(planned) > 1 else ""
+    doc.error(kp, f"the benchmark would make {total} runs (trials x sequences x metrics{here}), more than the "
+                  f"limit of {max_runs}{_RAISE_LIMIT}")
+    raise ConfigErrors(doc.errors)
 
 
 def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], metrics: list[MetricSpec],

@@ -26,7 +26,7 @@ class Algorithm:
     name: str
     estimate: str
     label: str = ""
-    trials: str | list[int | str] = "glob"  # "glob" or the trial ids
+    trials: str | list[int | str] | range = "glob"  # "glob" or the trial ids (range(N) for N trials)
     format: str | None = None
     times: str | None = None
     sync: dict = field(default_factory=dict)
