@@ -16,6 +16,7 @@ A run that failed (missing file, no matches) fails every gate that concerns it.
 from __future__ import annotations
 
 import fnmatch
+import math
 import operator
 import re
 from collections.abc import Callable
@@ -92,7 +93,11 @@ def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
     if scope:
         algorithm, _, sequence = scope.rpartition("/") if "/" in scope else ("*", "", scope)
         algorithm, sequence = algorithm.strip() or "*", sequence.strip() or "*"
-    gate = Gate(text.strip(), m["metric"], m["key"], m["op"], float(m["num"]), m["agg"], algorithm, sequence)
+    threshold = float(m["num"])
+    if not math.isfinite(threshold):
+        shown = m["num"] if len(m["num"]) <= 20 else m["num"][:17] + "..."
+        raise SlamevalError(f"the gate {text[:60]!r}: the threshold must be a finite number, got {shown}")
+    gate = Gate(text.strip(), m["metric"], m["key"], m["op"], threshold, m["agg"], algorithm, sequence)
     if metrics is not None:
         matching = [s for s in metrics if gate.metric in (s.name, s.kind)]
         if not matching:
@@ -167,7 +172,7 @@ def failed_table(checks: list[GateCheck]) -> str:
 def junit_xml(checks: list[GateCheck], runs: list[dict], suite: str = "slameval bench", seconds: float = 0.0) -> str:
     """JUnit XML: one test case per (run, gate); without gates one per run (failed runs are
     errors). Runs concerned by no gate are still listed, as passed (or errored) runs."""
-    from xml.sax.saxutils import quoteattr
+    from slameval.output.markup import xml_attr as quoteattr
 
     cases = []
     gated = set()

@@ -20,7 +20,8 @@ from __future__ import annotations
 import csv
 import io
 
-from slameval.output.markup import markdown_grid, tex_escape
+from slameval.core.errors import SlamevalError
+from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
 from slameval.runs.metrics import STAT_KEYS, MetricSpec
 from slameval.runs.results import BenchResults
 from slameval.runs.runner import Summary
@@ -131,13 +132,13 @@ def title_of(spec: MetricSpec, key: str, cell: str, results: BenchResults | None
 def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
     out = []
     if results.title:
-        out.append(f"## {results.title}\n")
+        out.append(f"## {md_text(results.title)}\n")
     for spec in results.metrics:
         key, rows = _grid(results, spec, stat, cell, digits)
         grid = [["algorithm"] + [lab or name for name, lab in results.sequences]]
         for label, row in rows:
             grid.append([label] + [f"**{t}**" if b else t for t, b, _ in row])
-        out.append(f"### {title_of(spec, key, cell, results)}\n\n{markdown_grid(grid)}\n")
+        out.append(f"### {md_text(title_of(spec, key, cell, results))}\n\n{markdown_grid(grid)}\n")
     n = len(results.outcomes)
     out.append(f"{n} runs, {n - results.n_failed} ok, {results.n_failed} failed"
                + (f", in {results.seconds:.1f} s" if results.seconds else "") + ".")
@@ -174,7 +175,8 @@ def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", dig
 
 def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
     """Long format: one row per (metric, algorithm, sequence) with the trial statistics of
-    the shown value, the pooled statistics and whether the cell is the column's best."""
+    the shown value, the pooled statistics and whether the cell is the column's best. Text
+    cells that a spreadsheet would take for a formula get a leading ``'``; numbers stay."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["metric", "kind", "algorithm", "sequence", "value", "n_trials", "n_ok", "mean", "median", "min",
@@ -189,10 +191,10 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 t = s.trials.get(key) or {}
                 p = s.pooled or {}
                 fails = "; ".join(f"{f['trial']}: {f['error']}" for f in s.failures)
-                w.writerow([spec.name, spec.kind, alg, seq, key, s.n_trials, s.n_ok] +
+                w.writerow([csv_text(x) for x in (spec.name, spec.kind, alg, seq, key)] + [s.n_trials, s.n_ok] +
                            [_num(t.get(k)) for k in ("mean", "median", "min", "max", "std")] +
                            [_num(p.get(k)) for k in ("rmse", "mean", "median", "n")] +
-                           [int(is_best), fails])
+                           [int(is_best), csv_text(fails)])
     return buf.getvalue()
 
 
@@ -200,7 +202,17 @@ def _num(v) -> str:
     return "" if v is None else repr(v) if isinstance(v, float) else str(v)
 
 
+MAX_DIGITS = 17  # a float64 never needs more significant digits
+
+
+def check_digits(digits: int, what: str = "digits") -> None:
+    """Significant digits of the tables: 1..17; SlamevalError naming ``what`` otherwise."""
+    if isinstance(digits, bool) or not isinstance(digits, int) or not 1 <= digits <= MAX_DIGITS:
+        raise SlamevalError(f"{what} must be 1..{MAX_DIGITS} (significant digits), got {digits!r}")
+
+
 def render(results: BenchResults, fmt_name: str, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
+    check_digits(digits)
     if fmt_name == "md":
         return markdown(results, stat, cell, digits)
     if fmt_name == "csv":
