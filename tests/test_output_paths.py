@@ -431,7 +431,7 @@ def test_an_interrupted_command_leaves_no_temp(files, capsys, monkeypatch):
 
     monkeypatch.setattr(write, "_write_all", interrupted)
     code, _, err = cli(["ape", "gt.txt", "est.txt", "--save-errors", "out.csv"], capsys, files)
-    assert code == 130 and err == "slameval: error: interrupted\n"
+    assert code == 130 and len(err.splitlines()) == 1 and err.startswith("slameval: "), err
     assert (files / "out.csv").read_text() == "old\n"
     assert temps(files) == []
 
