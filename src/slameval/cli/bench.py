@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import gc
+import math
 import os
+import re
 import sys
 
 from slameval.core.errors import SlamevalError
@@ -20,6 +22,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="run on the Dask cluster at tcp://HOST:PORT (or 'local' / 'local:N' for a LocalCluster)")
     g.add_argument("--scheduler-timeout", type=float, default=15.0, metavar="S",
                    help="seconds to wait for the scheduler to answer (default 15)")
+    g.add_argument("--max-runs", type=int, metavar="N",
+                   help="refuse a benchmark of more runs than this (trials x sequences x metrics; default 100000)")
     g = p.add_argument_group("tables")
     g.add_argument("--format", choices=("md", "csv", "latex", "json"), default="md",
                    help="what is printed on stdout (default md)")
@@ -29,7 +33,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     g.add_argument("--stat", metavar="VALUE", help="value shown (default: rmse, kitti t_err_pct, rel trans_pct.mean)")
     g.add_argument("--cell", choices=("rpg", "mean", "median", "min", "max", "std", "pooled"), default="rpg",
                    help="cell over trials: rpg 'mean, median (min - max)' (default), one statistic, or pooled errors")
-    g.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits (default 4)")
+    g.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     g.add_argument("--plot", metavar="DIR", help="write box plots and overview figures (PNG) into DIR")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report of the benchmark")
     g = p.add_argument_group("regression gates")
@@ -45,6 +49,43 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     g.add_argument("--label", action="append", default=[], metavar="KEY=VALUE",
                    help="free label of this history entry, e.g. commit=abc123; repeatable")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or warnings")
+
+
+def check_digits(digits: int) -> None:
+    """``--digits`` of bench, compare and history: 1..17 significant digits."""
+    from slameval.runs.tables import check_digits as check
+
+    check(digits, "--digits")
+
+
+def check_count(flag: str, n: int | None, minimum: int = 1) -> None:
+    """A count flag (``--jobs``, ``--limit``, ...) is at least ``minimum`` when given."""
+    if n is not None and n < minimum:
+        raise SlamevalError(f"{flag} must be at least {minimum}, got {n}")
+
+
+def check_amount(flag: str, x: float, positive: bool = False) -> None:
+    """A number flag is finite and >= 0 (> 0 when ``positive``)."""
+    if not math.isfinite(x) or x < 0 or (positive and x == 0):
+        raise SlamevalError(f"{flag} must be a finite number {'> 0' if positive else '>= 0'}, got {x}")
+
+
+# what iter_dask (runs.runner) gives Dask: [PROTOCOL://]HOST:PORT (IPv6 hosts in brackets)
+_ADDRESS_RE = re.compile(r"(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]@]+):(?P<port>\d{1,5})")
+
+
+def check_scheduler(address: str | None) -> None:
+    """``--scheduler``: local, local:N (N >= 1), inproc://... or [PROTOCOL://]HOST:PORT."""
+    if address is None or address == "local" or address.startswith("inproc://"):
+        return
+    if address.startswith("local:"):
+        n = address[len("local:"):]
+        if not n.isdigit() or int(n) < 1:
+            raise SlamevalError(f"--scheduler local:N takes a number of workers >= 1, got {address!r}")
+        return
+    m = _ADDRESS_RE.fullmatch(address)
+    if not m or not 0 < int(m["port"]) < 65536:
+        raise SlamevalError(f"--scheduler takes tcp://HOST:PORT (or HOST:PORT), local or local:N, got {address!r}")
 
 
 def parse_labels(items: list[str]) -> dict:
@@ -90,8 +131,11 @@ def _run(args: argparse.Namespace) -> int:
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.tables import render
 
-    if args.jobs is not None and args.jobs < 1:
-        raise SlamevalError(f"--jobs must be at least 1, got {args.jobs}")
+    check_count("--jobs", args.jobs)
+    check_count("--max-runs", args.max_runs)
+    check_amount("--scheduler-timeout", args.scheduler_timeout, positive=True)
+    check_scheduler(args.scheduler)
+    check_digits(args.digits)
     labels = parse_labels(args.label)
     formats = [(p, output_format(p)) for p in args.output]
     for p, _ in formats:
@@ -101,7 +145,8 @@ def _run(args: argparse.Namespace) -> int:
             check_folder(p, what)
     if args.record:
         check_folder(args.db, "--db")
-    config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if)  # validates all, before any work
+    more = {} if args.max_runs is None else {"max_runs": args.max_runs}
+    config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work
     if args.stat:
         from slameval.runs.metrics import STAT_KEYS, known_value, value_names
 

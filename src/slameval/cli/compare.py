@@ -27,16 +27,23 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--fail-on-worse", action="store_true",
                    help="exit 1 when a run got worse, newly failed or is missing")
-    p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits (default 4)")
+    p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from slameval.cli.bench import check_amount, check_digits
     from slameval.runs.compare import compare, load_runs, render
 
-    if args.rel_tol < 0 or args.abs_tol < 0:
-        raise SlamevalError("--rel-tol and --abs-tol must be >= 0")
+    check_amount("--rel-tol", args.rel_tol)
+    check_amount("--abs-tol", args.abs_tol)
+    check_digits(args.digits)
     base_name, base = load_runs(args.baseline, args.db)
     cur_name, cur = load_runs(args.current, args.db)
+    known = {k for r in base + cur if isinstance(r.get("values"), dict) for k in r["values"]}
+    unknown = [v for v in args.value if v not in known]
+    if unknown and known:
+        raise SlamevalError(f"--value {unknown[0]}: no run of either results has that value; they have "
+                            f"{', '.join(sorted(known))}")
     changes = compare(base, cur, args.value or None, args.rel_tol, args.abs_tol)
     regressions = [c for c in changes if c.is_regression]
     if args.json:

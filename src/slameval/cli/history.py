@@ -25,7 +25,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("md", "csv", "json"), default="md", help="stdout format (default md)")
     p.add_argument("--plot", metavar="FILE", help="draw the trend into FILE (.png, .svg or .pdf)")
     p.add_argument("--report", metavar="FILE.html", help="write the trend as an HTML report section")
-    p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits (default 4)")
+    p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
 
 
 def _when(t: float | None) -> str:
@@ -37,25 +37,27 @@ def _labels(d: dict) -> str:
 
 
 def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
-    from slameval.output.markup import markdown_grid
+    from slameval.output.markup import csv_text, markdown_grid
 
     if fmt == "json":
         json.dump(objs, sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
     elif fmt == "csv":
         buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(rows)
+        csv.writer(buf, lineterminator="\n").writerows([csv_text(c) for c in r] for r in rows)
         sys.stdout.write(buf.getvalue())
     else:
         sys.stdout.write((markdown_grid(rows) if len(rows) > 1 else "(no entries)") + "\n")
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.cli.bench import parse_labels
+    from slameval.cli.bench import check_count, check_digits, parse_labels
     from slameval.formats.write import atomic_write
     from slameval.runs.history import History
     from slameval.runs.tables import fmt
 
+    check_digits(args.digits)
+    check_count("--limit", args.limit)
     labels = parse_labels(args.label)
     with History(args.db, create=False) as h:
         if args.list:
@@ -68,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
         points = h.trend(args.metric, args.algorithm, args.sequence, labels)
     if not points and args.format == "md":
         raise SlamevalError(f"the history has no {args.metric} for these filters", args.db)
+    if any(p["n_trials"] > p["n_failed"] for p in points) and not any(p["n"] for p in points):
+        name, _, key = args.metric.partition(".")
+        raise SlamevalError(f"--metric {args.metric}: no recorded {name} result has a number for {key!r}", args.db)
     rows = [["entry", "time", "labels", "algorithm", "sequence", "metric", "trials", args.metric.split(".", 1)[1],
              "min", "max"]]
     for p in points:
