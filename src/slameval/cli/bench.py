@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from slameval.formats.write import check_folder
+    from slameval.formats.write import check_paths
     from slameval.runs import load_config, run_bench
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.tables import render
@@ -138,15 +138,13 @@ def _run(args: argparse.Namespace) -> int:
     check_digits(args.digits)
     labels = parse_labels(args.label)
     formats = [(p, output_format(p)) for p in args.output]
-    for p, _ in formats:
-        check_folder(p, "-o")
-    for p, what in ((args.junit, "--junit"), (args.report, "--report")):
-        if p:
-            check_folder(p, what)
-    if args.record:
-        check_folder(args.db, "--db")
+    outputs = [("-o", p) for p in args.output] + [
+        ("--junit", args.junit), ("--report", args.report), ("--db", args.db if args.record else None)]
+    check_paths([("CONFIG", args.config), ("--rpg-tree", args.rpg_tree)], outputs)
     more = {} if args.max_runs is None else {"max_runs": args.max_runs}
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work
+    trajectories = {p for task in config.tasks for p in (task.ref, task.est, task.ref_times, task.est_times) if p}
+    check_paths([("a trajectory of the config", p) for p in sorted(trajectories)], outputs)
     if args.stat:
         from slameval.runs.metrics import STAT_KEYS, known_value, value_names
 

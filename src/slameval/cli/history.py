@@ -52,12 +52,13 @@ def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.cli.bench import check_count, check_digits, parse_labels
-    from slameval.formats.write import atomic_write
+    from slameval.formats.write import atomic_write, check_paths
     from slameval.runs.history import History
     from slameval.runs.tables import fmt
 
     check_digits(args.digits)
     check_count("--limit", args.limit)
+    check_paths([("--db", args.db)], [("--plot", args.plot), ("--report", args.report)])
     labels = parse_labels(args.label)
     with History(args.db, create=False) as h:
         if args.list:
