@@ -143,8 +143,9 @@ def _run(args: argparse.Namespace) -> int:
     check_paths([("CONFIG", args.config), ("--rpg-tree", args.rpg_tree)], outputs)
     more = {} if args.max_runs is None else {"max_runs": args.max_runs}
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work
-    trajectories = {p for task in config.tasks for p in (task.ref, task.est, task.ref_times, task.est_times) if p}
-    check_paths([("a trajectory of the config", p) for p in sorted(trajectories)], outputs)
+    named = {(role, path) for task in config.tasks for role, path in (
+        ("REF", task.ref), ("EST", task.est), ("times", task.ref_times), ("times", task.est_times)) if path}
+    check_paths(sorted(named), outputs)  # nor any file the config names
     if args.stat:
         from slameval.runs.metrics import STAT_KEYS, known_value, value_names
 
