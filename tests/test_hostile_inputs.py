@@ -374,3 +374,13 @@ def test_junit_xml_is_well_formed_whatever_the_text():
     assert case is not None and case.get("classname") == "a\u202e.s\ufffd.0"
     error = case.find("error")
     assert error is not None and error.get("message") == "bad \ufffd byte <&>"
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+    ('{"format": ' + "9" * 5000 + "}", "an integer of 5000 digits"),
+])
+def test_compare_refuses_results_files_that_are_bombs(tmp_path, capsys, text, message):
+    path = write(tmp_path / "bomb.json", text)
+    assert main(["compare", path, path]) == 2
+    assert error_of(capsys) == f"slameval: error: {path}: not a slameval bench results file: {message}\n"

@@ -46,17 +46,30 @@ class Change:
                 "relative_change": self.rel, "status": self.status, "note": self.note}
 
 
+MAX_INT_DIGITS = 30  # a results file's integers are counts: more digits than this is not one
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"an integer of {len(text)} digits")
+    return int(text)
+
+
 def load_runs(ref: str, db: str | None) -> tuple[str, list[dict]]:
     """(description, runs) of a results file (``slameval bench -o FILE.json``) or a history
     entry (``@ID``, ``@-1`` the latest, ``@-2`` the one before)."""
     if os.path.isfile(ref) and not ref.startswith("@"):
         try:
             with open(ref, encoding="utf-8") as f:
-                data = json.load(f)
+                data = json.load(f, parse_int=_bounded_int)
         except (OSError, UnicodeDecodeError) as e:
             raise SlamevalError(f"cannot read: {e}", ref) from None
         except json.JSONDecodeError as e:
             raise SlamevalError(f"not a JSON results file: {e.msg}", ref, e.lineno) from None
+        except RecursionError:
+            raise SlamevalError("not a slameval bench results file: nested too deeply", ref) from None
+        except ValueError as e:  # a number beyond _bounded_int's digits
+            raise SlamevalError(f"not a slameval bench results file: {e}", ref) from None
         if not isinstance(data, dict) or data.get("format") != FORMAT_TAG or not isinstance(data.get("runs"), list):
             raise SlamevalError("not a slameval bench results file (write one with slameval bench -o FILE.json)", ref)
         return ref, data["runs"]
