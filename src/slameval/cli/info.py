@@ -17,6 +17,7 @@ from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.core.trajectory import Trajectory
 from slameval.formats import BAG_FORMATS, detect_format, read_trajectory
+from slameval.formats.checks import checked_trajectory
 from slameval.metrics.inspection import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
 
 FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "ROS 1 bag", "bag2": "ROS 2 bag",
@@ -79,7 +80,9 @@ def describe(path: str, args: argparse.Namespace) -> dict:
     out["trajectories"] = []
     for topic, fr in wanted:
         cols = read_bag_columns(path, fmt, topic, fr, args.use_record_time)
-        traj = Trajectory(cols.positions, cols.quats_xyzw, cols.stamps_ns, f"{_base(path)}:{cols.topic}")
+        # as stored, but values beyond what the statistics can hold are refused, as for text files
+        traj = checked_trajectory(cols.positions, cols.quats_xyzw, cols.stamps_ns, path, lambda row: row + 1,
+                                  f"{_base(path)}:{cols.topic}", as_stored=True)
         out["trajectories"].append({"topic": cols.topic, "type": cols.msgtype, "frame_id": cols.frame_id,
                                     "child_frame_id": cols.child_frame_id, "info": _inspect(traj, args).to_dict()})
     if not (args.topic or frames):

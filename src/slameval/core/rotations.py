@@ -12,10 +12,50 @@ import numpy as np
 QUAT_NORM_TOL = 1e-3
 
 
+# |q| below this, its square is below the smallest normal float64 (precision lost), and
+# components beyond ~1.3e154 overflow their squares to inf: such rows are scaled first
+_SQUARE_SAFE = float(np.sqrt(np.finfo(np.float64).tiny))
+
+
+def quat_norm(q: np.ndarray) -> np.ndarray:
+    """|q| row-wise: ``np.linalg.norm(q, axis=-1)`` to the last bit where the squared norm is a
+    normal float64, and where it overflows or underflows, computed on the components divided
+    by the largest |component| first, so that huge or tiny quaternions get their true norm
+    (inf only where the norm itself is beyond float64, above ~1.8e308)."""
+    with np.errstate(over="ignore", under="ignore"):  # such rows are computed again below
+        norm: np.ndarray = np.linalg.norm(q, axis=-1)
+    bad = _unsafe(norm)
+    if bad.any():
+        norm = np.array(norm, dtype=np.float64)  # the norm of one quaternion is a scalar
+        scale = np.abs(q[bad]).max(axis=-1)
+        with np.errstate(all="ignore"):  # zero rows: 0 / 0, and their norm stays 0
+            scaled = q[bad] / scale[..., None]
+            norm[bad] = np.where(scale > 0, scale * np.linalg.norm(scaled, axis=-1), scale)
+    return norm
+
+
 def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """q / |q| row-wise."""
-    unit: np.ndarray = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    """q / |q| row-wise; rows whose squared norm overflows or underflows (components beyond
+    ~1e154, or all below ~1e-154) are divided by their largest |component| first, so they
+    give their unit quaternion, not zeros; every other row keeps ``q / np.linalg.norm(q)``'s
+    bits. A zero row gives NaN."""
+    with np.errstate(over="ignore", under="ignore"):
+        norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    bad = _unsafe(norm[..., 0])
+    if not bad.any():
+        unit: np.ndarray = q / norm
+        return unit
+    with np.errstate(all="ignore"):  # the rows divided by 0 or inf here are computed again
+        unit = q / norm
+        scaled = q[bad] / np.abs(q[bad]).max(axis=-1, keepdims=True)
+        unit[bad] = scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
     return unit
+
+
+def _unsafe(norm: np.ndarray) -> np.ndarray:
+    """Where a norm computed from squares is not to be trusted (NaN included)."""
+    ok: np.ndarray = (norm >= _SQUARE_SAFE) & (norm < np.inf)
+    return ~ok
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -171,7 +211,8 @@ def orthonormalize(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Nearest rotation matrices (polar decomposition U V^T) and each input's distance from one.
 
     Returns ``(rotations, deviation)`` where deviation = max |M^T M - I| per matrix, and
-    det(M) <= 0 gives deviation = inf (a reflection or a singular matrix is no rotation).
+    det(M) <= 0 gives deviation = inf (a reflection or a singular matrix is no rotation), as
+    does a matrix so large (~1e154) that M^T M overflows.
     """
     u, _, vt = np.linalg.svd(m)
     r = u @ vt
@@ -180,9 +221,11 @@ def orthonormalize(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if np.any(flip):
         u[flip, :, 2] *= -1.0
         r[flip] = u[flip] @ vt[flip]
-    gram = np.swapaxes(m, -1, -2) @ m - np.eye(3)
-    deviation = np.abs(gram).max(axis=(-1, -2))
-    deviation = np.where(np.linalg.det(m) <= 0, np.inf, deviation)
+    with np.errstate(over="ignore", invalid="ignore"):  # such matrices get deviation inf below
+        gram = np.swapaxes(m, -1, -2) @ m - np.eye(3)
+        deviation = np.abs(gram).max(axis=(-1, -2))
+        bad = ~(np.linalg.det(m) > 0) | ~(deviation < np.inf)  # NaN too
+    deviation = np.where(bad, np.inf, deviation)
     return r, deviation
 
 

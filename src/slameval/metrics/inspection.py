@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.rotations import QUAT_NORM_TOL, quat_normalize, step_angles
+from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles
 from slameval.core.trajectory import Trajectory
 
 JUMP_FACTOR = 10.0
@@ -158,7 +158,8 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
             order = np.argsort(stamps, kind="stable")
     non_unit, max_norm_err = Finding(0), None
     if q is not None and n:
-        err = np.abs(np.linalg.norm(q, axis=1) - 1.0)
+        norm = quat_norm(q)  # huge components: their true norm, not inf (the readers refuse one beyond float64)
+        err = np.abs(norm - 1.0)
         max_norm_err = float(err.max())
         off = np.flatnonzero(err > QUAT_NORM_TOL)
         if off.size:
@@ -191,7 +192,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
                           float(steps[i]), None if dt is None else float(dt[i]), ratio))
     usual_ang = None
     if q is not None and n > 1:
-        qs = quat_normalize(np.where(np.linalg.norm(q, axis=1, keepdims=True) > 0, q[order], [0.0, 0.0, 0.0, 1.0]))
+        qs = quat_normalize(np.where(norm[order, None] > 0, q[order], [0.0, 0.0, 0.0, 1.0]))
         angles = np.degrees(step_angles(qs))
         usual_ang, jr = _jumps(angles, dt, median_dt, jump_factor)
         for i, ratio in jr:
