@@ -432,18 +432,15 @@ def test_large_files_go_to_pyarrow(tmp_path, monkeypatch):
     assert called == ["numpy"], "smaller files go to the numpy reader"
 
 
-@pytest.mark.parametrize("settled", [True, False], ids=["mapped", "read"])
-def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch, settled):
-    """Pieces cut at line ends, from the mapped file or read into the two buffers, rows beyond
-    the size estimate, and a bad line in a late piece (declined: numpy names it)."""
+def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch):
+    """Pieces cut at line ends, read into the three buffers, rows beyond the size estimate,
+    and a bad line in a late piece (declined: numpy names it)."""
     import slameval.formats.text.arrow as ta
 
     monkeypatch.setattr(ta, "PIECE_BYTES", 50_000)
-    monkeypatch.setattr(ta, "SETTLED_S", -1e9 if settled else 1e9)
     sources = []
-    for name in ("_Mapped", "_Read"):
-        cls = getattr(ta, name)
-        monkeypatch.setattr(ta, name, lambda *a, cls=cls: sources.append(cls.__name__) or cls(*a))
+    real_read = ta._Read
+    monkeypatch.setattr(ta, "_Read", lambda *a: sources.append("_Read") or real_read(*a))
     rng = np.random.default_rng(8)
     long_rows = [f"{1700000000 + i}.123456789 " + " ".join(map(repr, rng.normal(size=7).tolist())) for i in range(2000)]
     short_rows = [f"{1800000000 + i} 1 2 3 4 5 6 7" for i in range(30000)]
@@ -457,7 +454,7 @@ def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch, settled):
     assert _arrow(path) is None
     with pytest.raises(SlamevalError, match=":31001:"):
         tx.read_table(str(path), _whole((8, 4), True), True, "TUM")
-    assert set(sources) == {"_Mapped" if settled else "_Read"}
+    assert set(sources) == {"_Read"}
     # a line longer than a piece and its 64 KiB look-ahead: declined, and the numpy reader names it
     lines = text.splitlines()
     lines[100] = lines[100].split()[0] + " 1" * 40_000
@@ -469,8 +466,7 @@ def test_pyarrow_pieces_and_growth(tmp_path, monkeypatch, settled):
 
 
 
-@pytest.mark.parametrize("settled", [True, False], ids=["mapped", "read"])
-def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monkeypatch, settled):
+def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monkeypatch):
     import gc
     import threading
     import weakref
@@ -478,7 +474,6 @@ def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monk
     import slameval.formats.text.arrow as ta
 
     monkeypatch.setattr(ta, "PIECE_BYTES", 20_000)
-    monkeypatch.setattr(ta, "SETTLED_S", -1e9 if settled else 1e9)
     outputs = []
     real_output = ta._Output
     monkeypatch.setattr(ta, "_Output", lambda *a: outputs.append(o := real_output(*a)) or o)

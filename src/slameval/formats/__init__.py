@@ -13,6 +13,7 @@ from slameval.core.trajectory import Trajectory
 from slameval.formats.euroc import read_euroc, write_euroc
 from slameval.formats.kitti import read_kitti, write_kitti
 from slameval.formats.text import read_bytes, scan_head
+from slameval.formats.text.source import local_path
 from slameval.formats.tum import read_tum, write_tum
 
 TEXT_FORMATS = ("tum", "kitti", "euroc")
@@ -22,7 +23,10 @@ FORMATS = TEXT_FORMATS + BAG_FORMATS
 
 def detect_format(path: str) -> str:
     """The format of ``path`` from its extension and content: 'tum', 'kitti', 'euroc' for text
-    files, 'bag' (ROS 1), 'bag2' (a ROS 2 bag folder or its .db3) or 'mcap'."""
+    files, 'bag' (ROS 1), 'bag2' (a ROS 2 bag folder or its .db3) or 'mcap'. At most the
+    first HEAD_BYTES (1 MiB) of a file are read, and binary data is refused from its first
+    64 KiB. A stream (a pipe, a FIFO, ``-`` for standard input) is read to its end once, into
+    a temporary file that the reader then reads (:mod:`slameval.formats.text.source`)."""
     ext = os.path.splitext(path)[1].lower()
     if os.path.isdir(path):
         if os.path.exists(os.path.join(path, "metadata.yaml")):
@@ -127,7 +131,7 @@ def file_sha256(path: str) -> str:
                 h.update(os.path.relpath(p, path).encode() + b"\0")
                 h.update(bytes.fromhex(file_sha256(p)))
         return h.hexdigest()
-    with open(path, "rb") as f:
+    with open(local_path(path), "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()

@@ -18,6 +18,7 @@ import numpy as np
 from slameval.formats.text.chunked import read_fast
 from slameval.formats.text.loadtxt import read_table_loadtxt, stamps_from_tokens
 from slameval.formats.text.scan import NS_DIGITS, Head, Layouts, Table, read_bytes, scan_head
+from slameval.formats.text.source import local_path, unchanged
 
 # files this large go to pyarrow's CSV reader first: below, importing it (~35 ms) costs more than it saves
 ARROW_MIN_BYTES = 4 << 20
@@ -35,7 +36,16 @@ def read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_di
     declines to the vectorised numpy reader (:func:`.chunked.read_fast`); anything that one does not
     handle, and every error, to numpy's ``loadtxt`` and the line-by-line diagnosis. All three
     give bit-identical numbers.
+
+    A stream (a pipe, a FIFO, ``-``) is read once into a temporary file (:mod:`.source`). A
+    file whose size, modification time or inode differ after the reading from before it was
+    written while it was read: an error, ``FILE: changed while reading``, whatever was read.
     """
+    with unchanged(path):
+        return _read_table(path, layouts, stamp_column, what, ns_digits)
+
+
+def _read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_digits: int) -> Table:
     if _size(path) >= ARROW_MIN_BYTES:
         from slameval.formats.text.arrow import read_table_arrow
 
@@ -53,7 +63,7 @@ def read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_di
 
 def _size(path: str) -> int:
     try:
-        return os.path.getsize(path)
+        return os.path.getsize(local_path(path))
     except OSError:
         return 0
 

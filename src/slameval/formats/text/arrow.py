@@ -7,11 +7,13 @@ bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nano
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
 None: the numpy reader in :mod:`slameval.formats.text` then reads the file and names the bad line.
 
-The file is mapped (or, when it may still be being written, read into three reused buffers)
-in pieces of ``PIECE_BYTES`` cut at line ends; each piece is parsed by one call on every core,
-the next one on a helper thread while this one is checked and copied into the column groups
-the format keeps, then freed: memory holds the output and two parsed pieces, never a whole
-Arrow table beside it.
+The file is read into three reused buffers in pieces of ``PIECE_BYTES`` cut at line ends;
+each piece is parsed by one call on every core, the next one on a helper thread while this
+one is checked and copied into the column groups the format keeps, then freed: memory holds
+the output and two parsed pieces, never a whole Arrow table beside it. The file is not
+mapped: a mapped file shortened while it is parsed kills the process (SIGBUS) when its lost
+pages are touched, and nothing can prevent that; a file read into buffers just ends sooner,
+and :func:`slameval.formats.text.read_table` sees that it changed.
 """
 
 from __future__ import annotations
@@ -20,14 +22,14 @@ import itertools
 import mmap
 import os
 import threading
-import time
 from collections.abc import Callable, Generator, Iterator
 from io import BufferedReader
-from typing import TYPE_CHECKING, Any, BinaryIO, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from slameval.formats.text.scan import Layouts, Table, data_start, looks_binary, read_start, scan_head, split
+from slameval.formats.text.scan import Layouts, Table, binary_head, data_start, read_start, scan_head, split
+from slameval.formats.text.source import local_path
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -44,13 +46,14 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         import pyarrow.csv as pc
     except ImportError:
         return None
+    real = local_path(path)
     try:
-        size = os.path.getsize(path)
-        with open(path, "rb") as f:
+        size = os.path.getsize(real)
+        with open(real, "rb") as f:
             head_bytes = read_start(f)
     except OSError:
         return None
-    if b"\x00" in head_bytes[:65536] or looks_binary(head_bytes[:4096]) or head_bytes.startswith(_BOM):
+    if binary_head(head_bytes) or head_bytes.startswith(_BOM):
         return None
     head = scan_head(head_bytes)
     start = data_start(head_bytes)
@@ -84,8 +87,8 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
     try:
-        with open(path, "rb") as f:
-            source = _Mapped(f, start, size) if _settled(f) else _Read(f, start, size)
+        with open(real, "rb") as f:
+            source = _Read(f, start, size)
             pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
 
             def parse() -> tuple[mmap.mmap, int, int, pa.Table] | None:
@@ -101,11 +104,9 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
                     if not _plain(buf, lo, hi, integer_ns) or not out.take(piece, integer_ns):
                         return None
                     del piece
-                    source.done(lo, hi)
             finally:
                 parsed.close()  # waits for the parse (which may be inside next(pieces)) ...
                 pieces.close()  # ... then for the read it started, before the file closes
-                source.close()
     except (pa.ArrowException, OSError, ValueError, _LongLine):  # every Arrow error: numpy judges
         return None
     if out.rows == 0:
@@ -128,48 +129,8 @@ def _plain(buf: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
     return not (integer_ns and (buf.find(b"x", lo, hi) >= 0 or buf.find(b"X", lo, hi) >= 0))
 
 
-# A file is mapped only when it has not changed for this long: a file shortened while it is
-# mapped kills the process (SIGBUS) when its lost pages are touched, so one that may still be
-# being written (a running estimator's output) is read instead, which is ~20 ms slower at 80 MB.
-SETTLED_S = 10.0
-
-
-def _settled(f: BinaryIO) -> bool:
-    return time.time() - os.fstat(f.fileno()).st_mtime > SETTLED_S
-
-
 class _LongLine(Exception):
     """A line longer than a piece: the numpy reader judges such a file."""
-
-
-class _Mapped:
-    """The file from ``start`` mapped, in pieces of about PIECE_BYTES that end at line ends:
-    ``pieces`` gives (map, lo, hi). Parsing straight from the page cache fills no buffer;
-    ``done`` drops a parsed piece's pages from this process (they stay in the page cache)."""
-
-    def __init__(self, f: BinaryIO, start: int, size: int):
-        self.map = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
-        self.pieces = self._pieces(start, size)
-        self._dropped = 0
-
-    def _pieces(self, lo: int, size: int) -> Iterator[tuple[mmap.mmap, int, int]]:
-        while lo < size:
-            cut = self.map.find(b"\n", min(lo + PIECE_BYTES, size) - 1)
-            hi = size if cut < 0 else cut + 1
-            yield self.map, lo, hi
-            lo = hi
-
-    def done(self, lo: int, hi: int) -> None:
-        end = hi - hi % mmap.PAGESIZE
-        if end > self._dropped and hasattr(self.map, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
-            self.map.madvise(mmap.MADV_DONTNEED, self._dropped, end - self._dropped)
-            self._dropped = end
-
-    def close(self) -> None:
-        try:
-            self.map.close()
-        except BufferError:  # Arrow's threads still hold a piece: unmapped once they let go
-            pass
 
 
 class _Read:
@@ -203,12 +164,6 @@ class _Read:
                 raise _LongLine
             carry = buf[cut:n]
             yield buf, 0, cut
-
-    def done(self, lo: int, hi: int) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
 
 def _buffer(size: int) -> mmap.mmap:

@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 import numpy as np
 
 from slameval.formats.text.fastfloat import PAD, Chunk, fast_values, stamps_of_tokens
-from slameval.formats.text.scan import NS_DIGITS, Parsed, data_start, looks_binary, scan_head, split
+from slameval.formats.text.scan import NS_DIGITS, Parsed, binary_head, data_start, scan_head, split
+from slameval.formats.text.source import local_path
 
 if TYPE_CHECKING:
     from concurrent.futures import Future, ThreadPoolExecutor
@@ -33,7 +34,7 @@ _Declined = tuple[bytes, np.ndarray]
 def read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int = NS_DIGITS) -> Parsed | None:
     """The table, or None when the loadtxt path must read this file (as for every error)."""
     try:
-        f = open(path, "rb")
+        f = open(local_path(path), "rb")
     except OSError:
         return None
     try:
@@ -45,7 +46,7 @@ def read_fast(path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits
 
 def _read_chunks(f: BinaryIO, path: str, columns: tuple[int, ...], stamp_column: bool, ns_digits: int) -> Parsed | None:
     first = f.read(_CHUNK)
-    if b"\x00" in first[:65536] or looks_binary(first[:4096]):
+    if binary_head(first):
         return None
     more = len(first) == _CHUNK
     scan = first if more else first + b"\n"

@@ -16,7 +16,7 @@ from slameval.formats.text.scan import (
     Parsed,
     data_line_numbers,
     is_comment_or_blank,
-    is_header,
+    is_number,
     read_bytes,
     scan_head,
     split,
@@ -27,19 +27,23 @@ def read_table_loadtxt(
     path: str, columns: tuple[int, ...], stamp_column: bool, what: str, ns_digits: int = NS_DIGITS
 ) -> Parsed:
     data = read_bytes(path)
+    if b"\r" in data and data.count(b"\r") != data.count(b"\r\n"):
+        # a lone CR ends a line (old Mac files; splitlines numbers the lines so), which loadtxt
+        # refuses as "an embedded newline": as LF, the lines and their numbers stay the same
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     head = scan_head(data)
     if head.first_data is None:
         raise SlamevalError(f"no data rows (empty or comments only): not a {what} file", path)
     delimiter = "," if b"," in head.first_data else None
     if len(split(head.first_data, delimiter)) not in columns:
-        _diagnose(path, data, columns, delimiter, what)
+        _diagnose(path, data, columns, delimiter, what, head.skiprows)
     options: dict[str, Any] = dict(comments=("#", "%"), delimiter=delimiter, skiprows=head.skiprows, encoding="utf-8")
     try:
         values = np.loadtxt(io.BytesIO(data), dtype=np.float64, ndmin=2, **options)
     except ValueError:
-        _diagnose(path, data, columns, delimiter, what)
+        _diagnose(path, data, columns, delimiter, what, head.skiprows)
     if values.shape[1] not in columns:
-        _diagnose(path, data, columns, delimiter, what)
+        _diagnose(path, data, columns, delimiter, what, head.skiprows)
     finite = np.isfinite(values)
     if not finite.all():
         row = int(np.argmin(finite.all(axis=1)))
@@ -76,14 +80,27 @@ def stamps_from_tokens(tokens: np.ndarray, path: str, ns_digits: int = NS_DIGITS
     return ns
 
 
-def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str | None, what: str) -> NoReturn:
-    """Walk the lines and raise for the first malformed one."""
+def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str | None, what: str,
+              skiprows: int) -> NoReturn:
+    """Walk the lines as loadtxt does (``skiprows`` first: comments and the column-name line)
+    and raise for the first malformed one."""
     expected = " or ".join(str(c) for c in columns)
     ncols_first = None
     for i, line in enumerate(data.splitlines(), start=1):
-        if is_comment_or_blank(line) or (ncols_first is None and is_header(line)):
+        if i <= skiprows:
+            continue
+        if is_comment_or_blank(line):
+            if delimiter == "," and line[:1].isspace():  # loadtxt strips no blanks around a delimiter
+                raise SlamevalError("blanks alone on a line (or before a comment): in a comma-separated file "
+                                    "that is a row of one empty field; remove them", path, i)
             continue
         tokens = split(line, delimiter)
+        if delimiter == ",":
+            fields = [t.strip() for t in line.strip().split(b",")]
+            if b"" in fields:  # split() drops trailing commas; loadtxt reads an empty field there
+                j = fields.index(b"")
+                why = "a comma at the end of the line" if j == len(fields) - 1 else "two commas in a row"
+                raise SlamevalError(f"column {j + 1} is empty ({why}): a {what} row has {expected} numbers", path, i)
         if len(tokens) not in columns or (ncols_first is not None and len(tokens) != ncols_first):
             raise SlamevalError(
                 f"{len(tokens)} columns, a {what} row has {expected}"
@@ -94,9 +111,7 @@ def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str |
             )
         ncols_first = ncols_first or len(tokens)
         for j, tok in enumerate(tokens, start=1):
-            try:
-                float(tok)
-            except ValueError:
+            if not is_number(tok):
                 shown = tok.decode("utf-8", "replace")[:40]
-                raise SlamevalError(f"column {j}: {shown!r} is not a number", path, i) from None
+                raise SlamevalError(f"column {j}: {shown!r} is not a number", path, i)
     raise SlamevalError(f"cannot parse as a {what} file", path)

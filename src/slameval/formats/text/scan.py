@@ -5,12 +5,17 @@ gives. What the loadtxt, numpy and pyarrow readers share, and nothing of any one
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.text.source import FIRST_BYTES, local_path
+
+# format detection and every reader's first look read at most this much of a file: the first
+# data line must start and end within it
+HEAD_BYTES = 1 << 20
 
 # integer stamps with this many digits or more are nanoseconds (1e12 ns is 16 min; 1e12 s is
 # 31,700 years), shorter ones seconds; EuRoC files pass 1: their integer stamps are always ns
@@ -53,32 +58,51 @@ class Parsed:
 
 
 def read_bytes(path: str, head_only: bool = False) -> bytes:
-    """The file's bytes, or a SlamevalError saying why it cannot be read as a text table.
+    """The file's bytes, or a SlamevalError saying why it cannot be read as a text table:
+    binary data is refused from its first 64 KiB, before the rest is read.
 
     ``head_only``: just the start, at least 64 KiB and as much more as it takes to hold the
-    first data line, so that ``scan_head`` sees the same (format detection of large files)."""
+    first data line, so that ``scan_head`` sees the same (format detection of large files),
+    but never more than HEAD_BYTES: a file with no complete data line in them is refused."""
     if os.path.isdir(path):
         raise SlamevalError("is a directory, not a trajectory file", path)
     try:
-        with open(path, "rb") as f:
-            data = read_start(f) if head_only else f.read()
+        with open(local_path(path), "rb") as f:
+            data = f.read(FIRST_BYTES)
+            if binary_head(data):
+                raise SlamevalError("binary data, not a text trajectory file (wrong file or format?)", path)
+            if not head_only:
+                f.seek(0)  # (a regular file: local_path copies a stream into one)
+                return f.read()
+            data = read_start(f, data)
+            if len(data) >= HEAD_BYTES and data_start(data) is None and f.read(1):
+                raise SlamevalError(f"no complete data line in the first {HEAD_BYTES >> 20} MiB: not a text "
+                                    "trajectory file (or one whose first line is that long)", path)
+            return data
     except FileNotFoundError:
         raise SlamevalError("no such file", path) from None
     except OSError as e:
         raise SlamevalError(f"cannot read: {e.strerror}", path) from None
-    if b"\x00" in data[:65536] or looks_binary(data[:4096]):
-        raise SlamevalError("binary data, not a text trajectory file (wrong file or format?)", path)
-    return data
 
 
-def read_start(f: BinaryIO, size: int = 1 << 16) -> bytes:
-    data = f.read(size)
-    while len(data) >= size and data_start(data) is None:
-        more = f.read(len(data))
+def read_start(f: BinaryIO, data: bytes | None = None) -> bytes:
+    """The start of ``f`` (``data``: what was read of it already): at least 64 KiB, and as much
+    more as it takes to hold the first data line, up to HEAD_BYTES; binary data is not read
+    beyond its first 64 KiB."""
+    data = f.read(FIRST_BYTES) if data is None else data
+    if binary_head(data):
+        return data
+    while FIRST_BYTES <= len(data) < HEAD_BYTES and data_start(data) is None:
+        more = f.read(min(len(data), HEAD_BYTES - len(data)))
         if not more:
             break
         data += more
     return data
+
+
+def binary_head(data: bytes) -> bool:
+    """Whether the start of a file is binary data: a zero byte in its first 64 KiB, or no UTF-8."""
+    return b"\x00" in data[:FIRST_BYTES] or looks_binary(data[:4096])
 
 
 def looks_binary(head: bytes) -> bool:
@@ -101,24 +125,39 @@ def split(line: bytes, delimiter: str | None) -> list[bytes]:
 
 
 def data_line_numbers(path: str) -> list[int]:
-    with open(path, "rb") as f:
-        lines = f.read().splitlines()
-    out: list[int] = []
+    """The 1-based line number of every data row (a lone CR ends a line, as LF and CRLF do)."""
+    with open(local_path(path), "rb") as f:
+        return [i for i, _ in data_lines(f.read().splitlines())]
+
+
+def data_lines(lines: Iterable[bytes]) -> Iterator[tuple[int, bytes]]:
+    """(1-based line number, line) of the data lines of ``lines``: neither comments nor blank,
+    nor the one column-name line that may come before them (what ``scan_head``'s skiprows skips)."""
+    first = True
     for i, line in enumerate(lines, start=1):
-        if is_comment_or_blank(line) or (not out and is_header(line)):
+        if is_comment_or_blank(line):
             continue
-        out.append(i)
-    return out
+        if first:
+            first = False
+            if is_header(line):
+                continue
+        yield i, line
 
 
 def is_header(line: bytes) -> bool:
     """A line of column names (``timestamp,x,y,z``): no token of it is a number."""
-    for token in line.replace(b",", b" ").split():
-        try:
-            float(token)
-            return False
-        except ValueError:
-            pass
+    return not any(is_number(token) for token in line.replace(b",", b" ").split())
+
+
+def is_number(token: bytes) -> bool:
+    """Whether ``np.loadtxt`` reads ``token`` as a float: what float() takes but for underscores
+    (float() reads ``1_0`` as 10, loadtxt refuses it)."""
+    if b"_" in token:
+        return False
+    try:
+        float(token)
+    except ValueError:
+        return False
     return True
 
 
@@ -156,28 +195,39 @@ def _next_data_line(data: bytes, start: int) -> bytes | None:
 
 
 def _lines(data: bytes) -> Iterator[bytes]:
-    """Lines of ``data`` lazily, without splitting the whole file."""
-    start = 0
+    """Lines of ``data`` lazily, without splitting the whole file; LF, CRLF and a lone CR end a
+    line (as ``bytes.splitlines``, which numbers the lines of errors)."""
+    for start, end, _ in _line_spans(data):
+        yield data[start:end]
+
+
+def _line_spans(data: bytes) -> Iterator[tuple[int, int, int]]:
+    """(start, end, start of the next line) of each line of ``data``, lazily; the last line may
+    have no line end (end == its next start == len)."""
+    start, lf = 0, data.find(b"\n")
     while start < len(data):
-        end = data.find(b"\n", start)
-        end = len(data) if end < 0 else end
-        yield data[start:end].rstrip(b"\r")
-        start = end + 1
+        if 0 <= lf < start:
+            lf = data.find(b"\n", start)  # each LF is searched for once: no LF left is -1 for good
+        cr = data.find(b"\r", start, len(data) if lf < 0 else lf)
+        if cr >= 0:
+            end, after = cr, cr + 2 if cr + 1 == lf else cr + 1
+        else:
+            end = after = len(data) if lf < 0 else lf
+            after += lf >= 0
+        yield start, end, after
+        start = after
 
 
 def data_start(data: bytes) -> int | None:
     """Offset in ``data`` of the line scan_head takes for the first data line (after leading
     comments, blank lines and one column-name line), or None when it is not all there."""
-    start = 0
     seen_header = False
-    while start < len(data):
-        end = data.find(b"\n", start)
-        if end < 0:
-            return None
-        line = data[start:end].rstrip(b"\r")
+    for start, end, after in _line_spans(data):
+        if after == len(data) and (end == after or after - end == 1 and data[end] == 13):
+            return None  # no line end, or a CR at the end that may be half of a CRLF
+        line = data[start:end]
         if is_comment_or_blank(line) or (not seen_header and is_header(line)):
             seen_header = seen_header or not is_comment_or_blank(line)
-            start = end + 1
             continue
         return start
     return None
