@@ -21,23 +21,23 @@ layout falls back to rosbags' full deserializer. Error locations ``FILE:N`` give
 
 from __future__ import annotations
 
+import os
 import struct
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO, overload
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats.checks import checked_trajectory
+from slameval.formats.text.source import unchanged
 from slameval.formats.tf import TfTree, build_tree, frame_name
 
 if TYPE_CHECKING:
-    import mmap
-
     from rosbags.highlevel import AnyReader
     from rosbags.typesys.store import Typestore
 
@@ -129,8 +129,9 @@ def read_bag_columns(
     frames: tuple[str, str] | None = None,
     use_record_time: bool = False,
 ) -> BagColumns:
-    """The raw poses of a topic or TF frame pair; see :func:`read_bag`."""
-    with open_bag(path, fmt) as reader:
+    """The raw poses of a topic or TF frame pair; see :func:`read_bag`. A recording that
+    changes while it is read is an error (``changed while reading``)."""
+    with unchanged(path), open_bag(path, fmt) as reader:
         topics = reader.topics
         tf_request = _tf_request(topic, frames)
         if tf_request is not None:
@@ -672,15 +673,14 @@ def _le(buf: np.ndarray, pos: np.ndarray, nbytes: int) -> np.ndarray:
 def _mcap_read(files: list[Path], topic: str) -> _Messages | None:
     """The messages of ``topic`` from indexed, chunked MCAP files, found through the chunk and
     message indexes of the summary section and gathered with numpy; None when a file lacks
-    those indexes (then rosbags scans it). Memory: the file is mapped, one chunk is
-    decompressed at a time, and only the topic's message bytes are kept."""
-    import mmap
-
+    those indexes (then rosbags scans it). Memory: the summary and one chunk at a time are
+    read (by offset, not mapped: a mapped file shortened while it is read kills the process),
+    one chunk is decompressed at a time, and only the topic's message bytes are kept."""
     parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     base = 0
     for path in files:
-        with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
-            got = _mcap_file(data, topic)
+        with open(path, "rb") as f:
+            got = _mcap_file(_ByOffset(f), topic)
         if got is None:
             return None
         for buf, st, ln, tm in got:
@@ -693,9 +693,40 @@ def _mcap_read(files: list[Path], topic: str) -> _Messages | None:
     return _Messages(np.concatenate([p[0] for p in parts]), st[order], ln[order], tm[order])
 
 
-def _mcap_file(data: mmap.mmap, topic: str) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] | None:
+class _ByOffset:
+    """A file's bytes by offset (``data[i]``, ``data[a:b]``, ``len``), each read when asked for
+    (os.pread): a file shortened meanwhile gives short reads, which the checks of
+    :func:`_mcap_file` decline, never a signal."""
+
+    def __init__(self, f: BinaryIO):
+        self.fd = f.fileno()
+        self.size = os.fstat(self.fd).st_size
+
+    def __len__(self) -> int:
+        return self.size
+
+    @overload
+    def __getitem__(self, key: int) -> int: ...
+
+    @overload
+    def __getitem__(self, key: slice) -> bytes: ...
+
+    def __getitem__(self, key: int | slice) -> int | bytes:
+        if isinstance(key, slice):
+            start, stop, _ = key.indices(self.size)
+            return os.pread(self.fd, max(stop - start, 0), start)
+        got = os.pread(self.fd, 1, key + self.size if key < 0 else key)
+        if not got:
+            raise IndexError(key)
+        return got[0]
+
+    def unpack(self, fmt: str, offset: int) -> tuple[Any, ...]:
+        return struct.unpack(fmt, self[offset:offset + struct.calcsize(fmt)])
+
+
+def _mcap_file(data: _ByOffset, topic: str) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] | None:
     """[(message bytes, starts, lengths, log times), ...] per chunk holding ``topic``, from
-    the MCAP file mapped as ``data``; None when the file is not indexed that way.
+    the MCAP file ``data``; None when the file is not indexed that way.
 
     Records: opcode u8, length u64, body. Footer (0x02): summary_start u64, ...; in the
     summary, Channel (0x04): id u16, schema u16, topic string, ...; ChunkIndex (0x08): start and
@@ -712,50 +743,51 @@ def _mcap_file(data: mmap.mmap, topic: str) -> list[tuple[np.ndarray, np.ndarray
     footer = size - 8 - 29
     if data[footer] != 0x02:
         return None
-    summary_start, summary_offset_start = struct.unpack_from("<QQ", data, footer + 9)
+    summary_start, summary_offset_start = data.unpack("<QQ", footer + 9)
     if summary_start == 0:
         return None
-    end = summary_offset_start or footer
+    summary = data[summary_start:summary_offset_start or footer]  # read at once: many small records
     channels: set[int] = set()
-    chunks: list[tuple[int, dict[int, int]]] = []
-    pos = summary_start
-    while pos < end:
-        op, ln = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+    chunks: list[tuple[int, int, dict[int, int]]] = []
+    pos = 0
+    while pos < len(summary):
+        op, ln = summary[pos], struct.unpack_from("<Q", summary, pos + 1)[0]
         body = pos + 9
         if op == 0x04:
-            cid, _, tlen = struct.unpack_from("<HHI", data, body)
-            if data[body + 8:body + 8 + tlen].decode() == topic:
+            cid, _, tlen = struct.unpack_from("<HHI", summary, body)
+            if summary[body + 8:body + 8 + tlen].decode() == topic:
                 channels.add(cid)
         elif op == 0x08:
-            c_start, _, mlen = struct.unpack_from("<QQI", data, body + 16)
-            chunks.append((c_start, dict(struct.iter_unpack("<HQ", data[body + 36:body + 36 + mlen]))))
+            c_start, c_len, mlen = struct.unpack_from("<QQI", summary, body + 16)
+            chunks.append((c_start, c_len, dict(struct.iter_unpack("<HQ", summary[body + 36:body + 36 + mlen]))))
         pos = body + ln
     if not chunks and channels:
         return None  # messages outside chunks: not indexed this way
     out = []
-    for c_start, entries in sorted(chunks):
+    for c_start, c_len, entries in sorted(chunks):
         if not entries:
             return None  # a chunk without message indexes
         ours = sorted(channels & entries.keys())
         if not ours:
             continue
-        body = c_start + 9
-        if data[c_start] != 0x06:
+        record = memoryview(data[c_start:c_start + 9 + c_len])  # the chunk record, in one read
+        if len(record) != 9 + c_len or record[0] != 0x06:
             return None
-        usize, crc, clen = struct.unpack_from("<QII", data, body + 16)
-        compression = data[body + 32:body + 32 + clen].decode()
-        (rlen,) = struct.unpack_from("<Q", data, body + 32 + clen)
-        rstart = body + 40 + clen
-        records = _decompress(data[rstart:rstart + rlen], compression, usize)
+        usize, crc, clen = struct.unpack_from("<QII", record, 9 + 16)
+        compression = bytes(record[9 + 32:9 + 32 + clen]).decode()
+        (rlen,) = struct.unpack_from("<Q", record, 9 + 32 + clen)
+        rstart = 9 + 40 + clen
+        records = _decompress(record[rstart:rstart + rlen], compression, usize)
         if len(records) != usize or (crc and zlib.crc32(records) != crc):
             return None
         chunk = np.frombuffer(records, dtype=np.uint8)
         offs = []
         for cid in ours:
             mi = entries[cid]
-            if data[mi] != 0x07:
+            head = data[mi:mi + 15]  # opcode, record length, channel, byte length of the pairs
+            if len(head) != 15 or head[0] != 0x07:
                 return None
-            (n_bytes,) = struct.unpack_from("<I", data, mi + 11)
+            (n_bytes,) = struct.unpack_from("<I", head, 11)
             pairs = np.frombuffer(data[mi + 15:mi + 15 + n_bytes], dtype="<u8").reshape(-1, 2)
             offs.append(pairs[:, 1].astype(np.int64))
         off = np.sort(np.concatenate(offs))
@@ -779,7 +811,7 @@ def _mcap_file(data: mmap.mmap, topic: str) -> list[tuple[np.ndarray, np.ndarray
     return out
 
 
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
+def _decompress(data: memoryview, compression: str, size: int) -> bytes | memoryview:
     if compression == "":
         return data
     if compression == "zstd":
