@@ -1,20 +1,27 @@
 """The ``slameval`` command line: subcommands, one-line errors, exit status.
 
-Exit status: 0 success, 1 a regression gate failed, 2 bad input or usage. Each subcommand is a
-module of this package with ``add_parser(subparsers)`` and ``run(args) -> int``.
+Exit status: 0 success, 1 a regression gate failed, 2 bad input or usage (and an output that
+cannot be written), 3 an internal error, 128 + N ended by signal N (130 Ctrl-C, 143 SIGTERM,
+129 SIGHUP; see :mod:`slameval.cli.startup`). Each subcommand is a module of this package with
+``add_parser(subparsers)`` and ``run(args) -> int``.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import os
-import sys
-import warnings
-from typing import NoReturn
+from slameval.cli import startup
 
-from slameval.cli.startup import exit_now, settle_process
-from slameval.core.errors import SlamevalError, SlamevalWarning
+# the console script: a signal from here on ends it with one line, the imports below included
+if startup.is_console_script():
+    startup.handle_signals()
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+import warnings  # noqa: E402
+from typing import NoReturn  # noqa: E402
+
+from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -71,15 +78,15 @@ def _format_warning(w: warnings.WarningMessage, command: str | None) -> str:
 
 
 def entry() -> NoReturn:
-    """The console script: the process settled (:mod:`slameval.cli.startup`), :func:`main`,
-    then its output flushed and an immediate exit."""
-    settle_process()
-    exit_now(main())
+    """The console script: the process settled (:mod:`slameval.cli.startup`: the signals, the
+    standard streams...), :func:`main`, then its output flushed and an immediate exit."""
+    startup.settle_process()
+    startup.exit_now(main())
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command. Warnings are held back and printed to stderr when the command
-    succeeds; a failing command prints its one error line only."""
+    """Run one command; its exit status (see the module). Warnings are held back and printed
+    to stderr when the command succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
     from slameval.output.progress import is_quiet, set_quiet
 
@@ -104,33 +111,76 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(argv: list[str]) -> int:
+    startup.arm()  # a signal now raises, so that the command's cleanup runs
     try:
         parser = build_parser(_command_of(argv))
         args = parser.parse_args(argv)
         if not args.command:
             parser.print_help()
-            return 2
-        module = importlib.import_module(f".{args.command}", __name__)
-        return int(module.run(args) or 0)
-    except SlamevalError as e:
+            status = 2
+        else:
+            module = importlib.import_module(f".{args.command}", __name__)
+            status = int(module.run(args) or 0)
+    except BaseException as e:
+        startup.disarm()  # a signal while the failure is told: exit at once
+        return _failure(e, argv)
+    finally:
+        startup.disarm()
+    return _unless_caught(status)
+
+
+def _unless_caught(status: int) -> int:
+    """``status``, unless a signal came or the output failed and some code caught the
+    exception and went on (argparse's help catches a failed write): the command was still
+    ended by the signal, its output is still incomplete."""
+    if startup.received():
+        print(startup.signal_line(startup.received()), file=sys.stderr)
+        return 128 + startup.received()
+    failure = startup.output_failure()
+    if failure is not None:
+        _cannot_write(failure)
+        return 2
+    return status
+
+
+def _cannot_write(e: OSError) -> None:
+    print(f"slameval: error: cannot write the output: {e.strerror}", file=sys.stderr)
+
+
+def _failure(e: BaseException, argv: list[str]) -> int:
+    """The one line and the exit status of a command that raised ``e``."""
+    signum = startup.received()
+    if signum:  # whatever the signal's exception became on its way (an ImportError inside numpy...)
+        print(startup.signal_line(signum), file=sys.stderr)
+        return 128 + signum
+    if isinstance(e, SlamevalError):
         from slameval.cli.options import with_flags
 
         print(f"slameval: error: {with_flags(str(e), _command_of(argv))}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    if isinstance(e, BrokenPipeError):  # | head: the reader has what it wanted
+        return 0
+    if isinstance(e, startup.OutputError):
+        _cannot_write(e)
+        return 2
+    if isinstance(e, KeyboardInterrupt):  # in-process, the handlers not installed
         print("slameval: error: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        return 0
-    except Exception as e:  # a bug: still one line, the traceback on request
-        if os.environ.get("SLAMEVAL_DEBUG"):
-            raise
-        print(
-            f"slameval: error: internal error {type(e).__name__}: {e} "
-            "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)",
-            file=sys.stderr,
-        )
-        return 3
+    if isinstance(e, startup.Terminated):
+        print(startup.signal_line(e.signum), file=sys.stderr)
+        return 128 + e.signum
+    if not isinstance(e, Exception):  # SystemExit of --help and --version: their status ...
+        if startup.output_failure() is not None:  # ... unless what they printed was lost
+            return _unless_caught(2)
+        raise e
+    if os.environ.get("SLAMEVAL_DEBUG"):
+        raise e
+    print(
+        f"slameval: error: internal error {type(e).__name__}: {e} "
+        "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)",
+        file=sys.stderr,
+    )
+    return 3
 
 
 if __name__ == "__main__":

@@ -1,13 +1,37 @@
 """Process-level start-up settings of the command line: what the console script sets for its
 own process before a command runs (never the library on its own): one OpenBLAS thread, no
-cyclic garbage collector, malloc's thresholds; and its immediate exit."""
+cyclic garbage collector, malloc's thresholds, the standard streams, the signals; and its
+immediate exit.
+
+Signals (:func:`handle_signals`): SIGINT, SIGTERM and SIGHUP end a command with exit status
+128 + N and one line on stderr (``slameval: error: interrupted``, ``... terminated by
+SIGTERM``), never a traceback and never swallowed. Until a command runs (the imports, the
+parser) and once it has returned, there is nothing to clean up and the process exits at
+once; while it runs, the signal is raised in the main thread (KeyboardInterrupt for SIGINT,
+:class:`Terminated` for the others) so that every ``finally`` and ``except BaseException``
+(temporary files, the history database, the worker processes) cleans up. A second signal
+during that cleanup exits at once. Whatever exception the first one turns into on its way
+(an import inside numpy reports it as an ImportError), and even if some code catches it and
+carries on, the command's status is the signal's.
+
+The standard output (:func:`settle_streams`): a closed or failing one (``>&-``, ``>
+/dev/full``) is :class:`OutputError`, which the command line reports as ``slameval: error:
+cannot write the output: ...`` with exit 2; a closed pipe (``| head``) stays a quiet end.
+"""
 
 from __future__ import annotations
 
+import _signal  # type: ignore[import-not-found]  # what ``signal`` wraps, without its ~0.7 ms of enums
+import errno
 import gc
 import os
 import sys
-from typing import NoReturn
+from typing import Any, NoReturn
+
+SIGINT: int = _signal.SIGINT
+SIGTERM: int = _signal.SIGTERM
+SIGHUP: int | None = getattr(_signal, "SIGHUP", None)
+_NAMES = {SIGINT: "SIGINT", SIGTERM: "SIGTERM", SIGHUP: "SIGHUP"}
 
 
 def settle_process() -> None:
@@ -21,17 +45,232 @@ def settle_process() -> None:
     objects of numpy's and our imports again and again (~6 ms of a 0.1 s run); arrays are
     freed by reference counting. ``bench``, which runs long, turns it back on.
 
-    malloc keeps freed memory for reuse (:func:`keep_freed_memory`)."""
+    malloc keeps freed memory for reuse (:func:`keep_freed_memory`). The signals end the
+    command with one line (:func:`handle_signals`); the standard streams are checked
+    (:func:`settle_streams`)."""
+    handle_signals()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     gc.disable()
+    settle_streams()
     keep_freed_memory()
+
+
+# --------------------------------------------------------------------------------------
+# signals
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP, raised in the main thread while a command runs (as SIGINT is a
+    KeyboardInterrupt), so that its cleanup runs; not an Exception, so nothing that handles
+    errors takes it for one."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+    def __str__(self) -> str:
+        return f"terminated by {signal_name(self.signum)}"
+
+
+_installed = False
+_raising = False  # while a command runs: the signal is raised; else the process exits at once
+_received = 0  # the first of SIGINT / SIGTERM / SIGHUP this process got (0: none)
+
+
+def signal_name(signum: int) -> str:
+    return _NAMES.get(signum) or f"signal {signum}"
+
+
+def signal_line(signum: int) -> str:
+    """The one line a command ended by ``signum`` prints."""
+    return "slameval: error: " + ("interrupted" if signum == SIGINT else f"terminated by {signal_name(signum)}")
+
+
+def received() -> int:
+    """The signal that ended (or is ending) this command, 0 when none came; always 0 unless
+    :func:`handle_signals` installed the handlers (the console script, not the library)."""
+    return _received
+
+
+def handle_signals() -> None:
+    """Install the handlers of SIGINT, SIGTERM and SIGHUP, leaving alone a signal the parent
+    process set to be ignored (``nohup``; SIGINT of a background job). Once per process, from
+    the main thread; the handlers start in the exit-at-once mode (:func:`arm` raises)."""
+    global _installed
+    if _installed:
+        return
+    _installed = True
+    for signum in (SIGINT, SIGTERM, SIGHUP):
+        if signum is None:
+            continue
+        try:
+            if _signal.getsignal(signum) in (_signal.SIG_DFL, _signal.default_int_handler):
+                _signal.signal(signum, _on_signal)
+        except (OSError, ValueError):  # not the main thread, or a signal this system lacks
+            pass
+
+
+def arm() -> None:
+    """A command starts: from now on a signal is raised in the main thread."""
+    global _raising
+    _raising = True
+
+
+def disarm() -> None:
+    """The command ended (or is reporting its failure): a signal exits at once."""
+    global _raising
+    _raising = False
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    global _received
+    first = not _received
+    if first:
+        _received = signum
+    if first and _raising:
+        if signum == SIGINT:
+            raise KeyboardInterrupt
+        raise Terminated(signum)
+    exit_signalled()
+
+
+def exit_signalled() -> NoReturn:
+    """Print the line of the signal received and exit at once with 128 + N."""
+    try:
+        os.write(2, (signal_line(_received) + "\n").encode())
+    except OSError:
+        pass
+    os._exit(128 + _received)
+
+
+# --------------------------------------------------------------------------------------
+# the standard streams
+
+
+class OutputError(OSError):
+    """The standard output cannot be written (closed, a full disk, an I/O error): what the
+    command printed is incomplete. A closed pipe is BrokenPipeError, not this."""
+
+
+_output_failure: OutputError | None = None
+
+
+def output_failure() -> OutputError | None:
+    """The failure to write the standard output, if there was one (also when the code that
+    wrote caught it: argparse's ``--help`` does)."""
+    return _output_failure
+
+
+class _Output:
+    """``sys.stdout`` (or its ``buffer``) with every failure to write raised as
+    :class:`OutputError`; ``stream`` None: file descriptor 1 was closed. Everything else is
+    the stream's own."""
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+        self._buffer: _Output | None = None
+
+    def write(self, data: Any) -> int:
+        if self._stream is None:
+            _failed(errno.EBADF, "the standard output is closed")
+        try:
+            return self._stream.write(data)
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            _failed(e.errno, e.strerror or str(e))
+
+    def writelines(self, lines: Any) -> None:
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        if self._stream is None or _output_failure is not None:
+            return  # nothing to flush, or the failure is known already
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            _failed(e.errno, e.strerror or str(e))
+
+    @property
+    def buffer(self) -> _Output:
+        if self._buffer is None:
+            self._buffer = _Output(None if self._stream is None else self._stream.buffer)
+        return self._buffer
+
+    def isatty(self) -> bool:
+        return self._stream is not None and self._stream.isatty()
+
+    def fileno(self) -> int:
+        if self._stream is None:
+            raise OSError(errno.EBADF, "the standard output is closed")
+        return self._stream.fileno()
+
+    def __getattr__(self, name: str) -> Any:
+        if self._stream is None:
+            raise AttributeError(name)
+        return getattr(self._stream, name)
+
+
+def _failed(code: int | None, message: str) -> NoReturn:
+    global _output_failure
+    _output_failure = OutputError(code, message)
+    raise _output_failure
+
+
+class _Discard:
+    """``sys.stderr`` when file descriptor 2 was closed: the messages have nowhere to go (and
+    ``print(file=None)`` would put them on stdout)."""
+
+    def write(self, data: Any) -> int:
+        return len(data)
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def settle_streams() -> None:
+    """``sys.stdout`` as :class:`_Output`; a closed descriptor 0, 1 or 2 is opened on the null
+    device first, so that no file the command opens takes its number (output meant for the
+    terminal would go into it)."""
+    for fd, name in ((0, "stdin"), (1, "stdout"), (2, "stderr")):
+        if getattr(sys, name) is None:
+            _reserve(fd)
+    setattr(sys, "stdout", _Output(sys.stdout))  # noqa: B010 - not the declared type TextIO
+    if sys.stderr is None:
+        setattr(sys, "stderr", _Discard())  # noqa: B010
+
+
+def _reserve(fd: int) -> None:
+    try:
+        os.fstat(fd)
+        return  # taken since
+    except OSError:
+        pass
+    try:
+        null = os.open(os.devnull, os.O_RDWR)
+    except OSError:
+        return
+    if null != fd:
+        os.dup2(null, fd)
+        os.close(null)
+
+
+# --------------------------------------------------------------------------------------
+# the exit
 
 
 def exit_now(status: int) -> NoReturn:
     """Flush the output and exit at once with ``status``: the interpreter's teardown (freeing
     every module and array, ~15 ms) is skipped; commands close their files, pools and
     databases themselves before they return. A full disk under ``> file`` makes the output
-    incomplete: exit 2 with a line saying so."""
+    incomplete: exit 2 with a line saying so (unless the command already said it)."""
+    disarm()  # a signal from now on exits at once, with its status
     try:
         sys.stdout.flush()
     except BrokenPipeError:
@@ -44,6 +283,7 @@ def exit_now(status: int) -> NoReturn:
     except OSError:
         pass
     os._exit(status)
+
 
 _malloc_tuned = False
 
@@ -66,3 +306,19 @@ def keep_freed_memory() -> None:
         mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD
     except (OSError, AttributeError):
         pass
+
+
+def is_console_script() -> bool:
+    """Whether this process is the ``slameval`` console script: its ``__main__`` is the script
+    file (``.../bin/slameval``; on Windows ``slameval.exe``'s ``__main__.py``), which imports
+    :mod:`slameval.cli` for ``entry``. Then the signals are handled from that import on,
+    before the rest of the command line's imports. Not in a process that multiprocessing
+    spawns (its ``__main__`` is ``-c``, though it runs the script again)."""
+    path = getattr(sys.modules.get("__main__"), "__file__", None) or ""
+    name = os.path.basename(path)
+    if name == "__main__.py":
+        name = os.path.basename(os.path.dirname(path))
+    for suffix in ("-script.pyw", "-script.py", ".exe"):
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+    return name == "slameval"
