@@ -13,12 +13,15 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import re
 import sys
 import time
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -190,14 +193,20 @@ def _pool_context():
     return mp.get_context("spawn")
 
 
-def iter_pool(chunks: list[list[Task]], jobs: int) -> Iterator[list[Outcome]]:
+def iter_pool(chunks: list[list[Task]], jobs: int) -> Generator[list[Outcome], None, None]:
+    """The outcomes of ``chunks`` as they come, from a pool of ``jobs`` worker processes
+    (inline for one job or one chunk). The workers die with this process however it ends
+    (:func:`pool_worker_start`), and are stopped at once when the iteration stops early (an
+    exception, Ctrl-C, SIGTERM, the generator closed). The pool's processes are children of
+    the thread that iterates first: iterate it from one thread."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     if jobs <= 1 or len(chunks) <= 1:
         for c in chunks:
             yield evaluate_chunk(c)
         return
-    with ProcessPoolExecutor(max_workers=min(jobs, len(chunks)), mp_context=_pool_context()) as ex:
+    with ProcessPoolExecutor(max_workers=min(jobs, len(chunks)), mp_context=_pool_context(),
+                             initializer=pool_worker_start, initargs=(os.getpid(),)) as ex:
         futures = {ex.submit(evaluate_chunk, c): c for c in chunks}
         try:
             for fut in as_completed(futures):
@@ -206,34 +215,118 @@ def iter_pool(chunks: list[list[Task]], jobs: int) -> Iterator[list[Outcome]]:
                 except Exception as e:  # noqa: BLE001 - a worker died: its runs failed, not the others
                     yield _chunk_failed(futures[fut], f"worker failed: {type(e).__name__}: {e}")
         except BaseException:
-            for f in futures:
-                f.cancel()
+            _stop_pool(ex)
             raise
 
 
-def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -> Iterator[list[Outcome]]:
-    """Run the chunks on the Dask cluster at ``scheduler`` (tcp://HOST:PORT, or ``local`` /
-    ``local:N`` for a LocalCluster of N worker processes on this machine)."""
+def _stop_pool(ex) -> None:
+    """Stop a pool now: its queued chunks cancelled, its workers killed (they only read and
+    compute: nothing of theirs needs cleaning up), instead of waiting for the chunks they run.
+    (Its futures are left to the executor to cancel: one cancelled here while it sees its
+    workers die is an InvalidStateError traceback from its thread in Python 3.11.)"""
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        try:
+            proc.kill()
+        except (OSError, ValueError, AttributeError):  # already gone, or closed
+            pass
+
+
+# --------------------------------------------------------------------------------------
+# worker processes die with the coordinator
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+_WATCH_S = 0.2  # how often the portable fallback looks at the parent
+
+
+def pool_worker_start(coordinator: int) -> None:
+    """The initializer of every pool worker: Ctrl-C is left to the coordinator (which stops
+    its workers; a worker interrupted while it waits for work would print a traceback),
+    SIGTERM and SIGHUP end it the default way, and it dies with its parent
+    (:func:`die_with_parent`)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    die_with_parent(coordinator)
+
+
+def die_with_parent(coordinator: int | None = None) -> None:
+    """Make this process die with its parent, whatever it is doing then: on Linux the kernel
+    kills it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``); elsewhere, or when that fails, a daemon
+    thread looks every 0.2 s whether the parent is still the one that started it. A parent
+    that is already gone (it died before this ran), or a ``coordinator`` (the process that
+    made the pool, the parent or, with a fork server, the grandparent) that is gone, ends it
+    at once."""
+    parent = os.getppid()
+    if not _kernel_kills_orphan():
+        import threading
+
+        threading.Thread(target=_watch_parent, args=(parent,), name="slameval-parent-watch", daemon=True).start()
+    if os.getppid() != parent or (coordinator is not None and not _alive(coordinator)):
+        os._exit(1)
+
+
+def _kernel_kills_orphan() -> bool:
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(_WATCH_S)
+    os._exit(1)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's: it exists
+        return True
+    return True
+
+
+def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -> Generator[list[Outcome], None, None]:
+    """Run the chunks on the Dask cluster at ``scheduler`` (tcp://HOST:PORT or HOST:PORT, or
+    ``local`` / ``local:N`` for a LocalCluster of N worker processes on this machine; see
+    :func:`check_scheduler`). A TCP address is first checked to be a Dask scheduler
+    (:func:`probe_scheduler`), within ``timeout`` seconds."""
+    where = check_scheduler(scheduler)
+    timeout = check_timeout(timeout)
     try:
         from distributed import Client, as_completed
     except ModuleNotFoundError:
         raise SlamevalError("--scheduler needs Dask distributed: pip install 'slameval[dask]'") from None
-    cluster = None
+    cluster: Any = None
+    client: Any = None
     try:
-        if scheduler == "local" or scheduler.startswith("local:"):
-            try:
-                n = int(scheduler.split(":", 1)[1]) if ":" in scheduler else (os.cpu_count() or 1)
-            except ValueError:
-                raise SlamevalError(f"--scheduler local:N takes a number of workers, got {scheduler!r}") from None
-            cluster = local_cluster(n)
+        if isinstance(where, int):
+            cluster = local_cluster(where)
             client = Client(cluster)
         else:
+            if where is not None:
+                probe_scheduler(*where, address=scheduler, timeout=timeout)
             try:
                 client = Client(scheduler, timeout=f"{timeout}s")
             except (OSError, TimeoutError) as e:
                 raise SlamevalError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+            except Exception as e:  # noqa: BLE001 - whatever else the connection met: said, not a traceback
+                raise SlamevalError(f"cannot connect to the Dask scheduler at {scheduler}: "
+                                    f"{type(e).__name__}: {e}") from None
         with client:
-            futures = client.map(evaluate_chunk, chunks, pure=False)
+            futures: Any = client.map(evaluate_chunk, chunks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
             for fut in as_completed(futures):
                 try:
@@ -244,20 +337,269 @@ def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -
     finally:
         if cluster is not None:
             cluster.close()
+            # its workers' queues freed now, even when an exception (whose traceback holds this
+            # frame) ends the process: each unlinks its semaphores (else multiprocessing's
+            # resource tracker removes them after this process and says so on stderr)
+            cluster = client = futures = None
+            import gc
+
+            gc.collect()
+
+
+# [PROTOCOL://]HOST:PORT, the host a name, an IPv4 address or an IPv6 one in brackets
+_ADDRESS_RE = re.compile(r"(?:(?P<protocol>[a-z][a-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]@]+)"
+                         r":(?P<port>\d{1,5})")
+MAX_TIMEOUT_S = 86400.0
+
+
+def check_scheduler(scheduler: str) -> int | tuple[str, int] | None:
+    """What ``scheduler`` names: the number of workers of a LocalCluster (``local``: one per
+    core, ``local:N``: N >= 1), (host, port) of a TCP scheduler (``tcp://HOST:PORT`` or
+    ``HOST:PORT``), None for another Dask protocol (``tls://HOST:PORT``, ``inproc://...``),
+    which Dask checks itself. Anything else is a SlamevalError."""
+    if scheduler == "local":
+        return os.cpu_count() or 1
+    if scheduler.startswith("local:"):
+        n = scheduler[len("local:"):]
+        if not n.isdigit() or int(n) < 1:
+            raise SlamevalError(f"--scheduler local:N takes a number of workers >= 1, got {scheduler!r}")
+        return int(n)
+    if scheduler.startswith("inproc://"):
+        return None
+    m = _ADDRESS_RE.fullmatch(scheduler)
+    if not m or not 0 < int(m["port"]) < 65536:
+        raise SlamevalError(f"--scheduler takes tcp://HOST:PORT (or HOST:PORT), local or local:N, got {scheduler!r}")
+    if m["protocol"] not in (None, "tcp"):
+        return None
+    return m["host"].strip("[]"), int(m["port"])
+
+
+def check_timeout(timeout: float) -> float:
+    """``timeout`` (seconds) as a float: finite, > 0 and at most a day."""
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
+            or timeout <= 0:
+        raise SlamevalError(f"--scheduler-timeout must be a finite number > 0, got {timeout}")
+    if timeout > MAX_TIMEOUT_S:
+        raise SlamevalError(f"--scheduler-timeout must be at most {MAX_TIMEOUT_S:g} s (a day), got {timeout:g}")
+    return float(timeout)
+
+
+def probe_scheduler(host: str, port: int, *, address: str, timeout: float) -> None:
+    """Check within ``timeout`` seconds that a Dask scheduler listens at ``host:port``: it
+    accepts a connection and sends its handshake at once (before reading anything), one small
+    message of Dask's TCP framing. Otherwise a SlamevalError: ``cannot reach`` (no such host,
+    refused, no connection in time) or ``not a Dask scheduler`` (an HTTP server, garbage,
+    silence, a closed connection), instead of what Dask makes of it (a wait past its
+    timeout, an allocation of exabytes)."""
+    import socket
+
+    deadline = time.monotonic() + timeout
+    sock = None
+    reason = f"no connection within {timeout:g} s"
+    for family, kind, proto, _, sockaddr in _resolve(host, port, address, deadline):
+        s = socket.socket(family, kind, proto)
+        try:
+            s.settimeout(max(deadline - time.monotonic(), 1e-3))
+            s.connect(sockaddr)
+        except TimeoutError:
+            s.close()
+            break
+        except OSError as e:
+            s.close()
+            reason = (e.strerror or str(e)).lower()
+            continue
+        sock = s
+        break
+    if sock is None:
+        raise SlamevalError(f"cannot reach the Dask scheduler at {address}: {reason}")
+    with sock:
+        try:
+            sock.sendall(_HANDSHAKE)  # as Dask's client does: a server of another protocol answers it at once
+        except OSError:
+            pass  # what it sends (or not) tells
+        problem = _handshake_problem(sock, deadline, timeout)
+    if problem:
+        raise SlamevalError(f"{address} is not a Dask scheduler: {problem}")
+
+
+def _resolve(host: str, port: int, address: str, deadline: float) -> list:
+    """getaddrinfo of ``host`` by ``deadline`` (it cannot time out itself: it runs on a daemon thread)."""
+    import socket
+    import threading
+
+    got: list = []
+
+    def run() -> None:
+        try:
+            got.append(socket.getaddrinfo(host, port, type=socket.SOCK_STREAM))
+        except (OSError, UnicodeError) as e:
+            got.append(e)
+
+    t = threading.Thread(target=run, name="slameval-resolve", daemon=True)
+    t.start()
+    t.join(max(deadline - time.monotonic(), 0))
+    if not got:
+        raise SlamevalError(f"cannot reach the Dask scheduler at {address}: the name {host} did not resolve in time")
+    if isinstance(got[0], BaseException):
+        e = got[0]
+        raise SlamevalError(f"cannot reach the Dask scheduler at {address}: cannot resolve {host}: "
+                            f"{getattr(e, 'strerror', None) or e}")
+    return got[0]
+
+
+_HANDSHAKE_MAX = 1 << 16  # a scheduler's handshake is ~60 bytes
+
+
+def _dask_message(fields: dict[str, object]) -> bytes:
+    """``fields`` (str keys; None, small int and tuple-of-small-int values) as one message of
+    Dask's TCP framing: its length, one frame (count, length) and the frame, a msgpack map."""
+    import struct
+
+    def packed(v: object) -> bytes:
+        if v is None:
+            return b"\xc0"
+        if isinstance(v, int) and 0 <= v < 128:
+            return bytes([v])
+        if isinstance(v, tuple) and len(v) < 16:
+            return bytes([0x90 | len(v)]) + b"".join(packed(x) for x in v)
+        raise ValueError(v)
+
+    frame = bytes([0x80 | len(fields)]) + b"".join(
+        bytes([0xA0 | len(k)]) + k.encode() + packed(v) for k, v in fields.items())
+    body = struct.pack("QQ", 1, len(frame)) + frame
+    return struct.pack("Q", len(body)) + body
+
+
+# what Dask's client sends first (distributed.comm.core.Comm.handshake_info)
+_HANDSHAKE = _dask_message({"compression": None, "python": tuple(sys.version_info[:3]), "pickle-protocol": 5})
+
+
+def _handshake_problem(sock, deadline: float, timeout: float) -> str | None:
+    """What is wrong with what the peer sent first, None when it is a Dask handshake: the
+    8-byte length of the message, then the number of frames, their lengths and the frames,
+    the first one a msgpack map (``{"compression": ..., "python": ..., "pickle-protocol": ...}``)."""
+    import struct
+
+    head, late = _recv(sock, 8, deadline)
+    if not head:
+        return f"it sent nothing within {timeout:g} s" if late else "it closed the connection"
+    if len(head) < 8:
+        return f"it sent {_shown(head)}, then " + ("nothing more" if late else "closed the connection")
+    (n,) = struct.unpack("Q", head)
+    if not 16 < n <= _HANDSHAKE_MAX:
+        return f"it answered {_shown(head + _recv(sock, 56, min(deadline, time.monotonic() + 0.2))[0])}"
+    body, _ = _recv(sock, n, deadline)
+    if len(body) < n:
+        return f"its first message was cut short ({_shown(head + body)})"
+    first = b""
+    try:
+        (nframes,) = struct.unpack_from("Q", body)
+        if 0 < nframes <= 64:
+            lengths = struct.unpack_from(f"{nframes}Q", body, 8)
+            if 8 + 8 * nframes + sum(lengths) == n:
+                first = body[8 + 8 * nframes:][: lengths[0]]
+    except struct.error:
+        pass
+    if not first or not (0x80 <= first[0] <= 0x8F or first[0] in (0xDE, 0xDF)):  # a msgpack map
+        return f"it answered {_shown(head + body)}"
+    return None
+
+
+def _recv(sock, n: int, deadline: float) -> tuple[bytes, bool]:
+    """Up to ``n`` bytes, fewer when the peer closes (or resets) the connection or
+    ``deadline`` comes first; and whether it came (the peer was still silent then)."""
+    out = b""
+    while len(out) < n:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return out, True
+        sock.settimeout(left)
+        try:
+            got = sock.recv(n - len(out))
+        except TimeoutError:
+            return out, True
+        except OSError:
+            return out, False
+        if not got:
+            return out, False
+        out += got
+    return out, False
+
+
+def _shown(data: bytes) -> str:
+    """The start of what a peer sent, as text when it is text (``HTTP/1.1 400 Bad Request``)."""
+    line = data.split(b"\n", 1)[0].strip()
+    if line and all(32 <= b < 127 for b in line):
+        return repr(line[:60].decode("ascii"))
+    return f"bytes that are not Dask's handshake ({data[:16].hex(' ')}{' ...' if len(data) > 16 else ''})"
 
 
 def local_cluster(n_workers: int):
-    """A Dask LocalCluster of ``n_workers`` single-threaded worker processes on loopback,
-    without Dask's default MALLOC_TRIM_THRESHOLD_=65536 for workers: with it glibc maps and
-    unmaps every array above 128 KiB, which makes the metrics ~1.5 times slower."""
+    """A Dask LocalCluster of ``n_workers`` single-threaded worker processes on loopback.
+
+    * Without Dask's default MALLOC_TRIM_THRESHOLD_=65536 for workers: with it glibc maps and
+      unmaps every array above 128 KiB, which makes the metrics ~1.5 times slower.
+    * Its processes die with this one (Dask's nanny holds a pipe they watch) and leave Ctrl-C
+      to it (:func:`dask_setup`): this process closes the cluster.
+    * Dask's own log lines below errors are not printed (a closed cluster's cancelled tasks,
+      restarted workers): a failed run says what failed in its outcome.
+    """
+    import logging
+
     import dask
     from distributed import LocalCluster
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
     env.pop("MALLOC_TRIM_THRESHOLD_", None)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
-        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                            dashboard_address=None)
+    cluster = None
+    try:
+        with _signals_held(), dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
+    except BaseException as e:
+        if cluster is not None:  # a signal held back while it started: closed, then the signal goes on
+            cluster.close()
+        if isinstance(e, (OSError, RuntimeError, TimeoutError)):
+            raise SlamevalError(f"cannot start a local Dask cluster of {n_workers} workers: {e}") from None
+        raise
+    return cluster
+
+
+@contextmanager
+def _signals_held():
+    """SIGINT, SIGTERM and SIGHUP held back meanwhile (their Python handlers, in the main
+    thread), then the first one that came raised as its handler does: a cluster interrupted
+    half started would not be closed (its processes die, but the semaphores of its queues are
+    left to multiprocessing's resource tracker, which complains on stderr)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+    saved = {}
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None and callable(signal.getsignal(signum)):  # SIG_DFL and SIG_IGN stay as they are
+            saved[signum] = signal.signal(signum, lambda n, _frame: came.append(n))
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+        if came:
+            signal.raise_signal(came[0])  # its handler raises (KeyboardInterrupt...) here
+
+
+def dask_setup(worker) -> None:
+    """Run by each worker of :func:`local_cluster` as it starts (this module is its Dask
+    preload): Ctrl-C at the terminal, which reaches the whole process group, is left to the
+    coordinator, instead of a KeyboardInterrupt traceback from every worker. (A worker still
+    importing Dask when the Ctrl-C comes has not got here yet.)"""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _chunk_failed(chunk: list[Task], message: str) -> list[Outcome]:
@@ -276,9 +618,13 @@ def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None 
             on_outcomes: Callable[[list[Outcome]], object] | None = None,
             progress: bool = True, scheduler_timeout: float = 15.0) -> list[Outcome]:
     """Every run of ``config``; ``on_outcomes`` sees each batch as it arrives (the history
-    writes them there). Outcomes are returned in the config's task order."""
+    writes them there). Outcomes are returned in the config's task order. ``scheduler`` and
+    ``scheduler_timeout`` are checked first (:func:`check_scheduler`, :func:`check_timeout`)."""
     from slameval.output.progress import Progress
 
+    if scheduler is not None:
+        check_scheduler(scheduler)
+        check_timeout(scheduler_timeout)
     jobs = jobs or os.cpu_count() or 1
     workers = jobs if scheduler is None else 8
     chunks = chunked(config.tasks, workers)
@@ -286,13 +632,17 @@ def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None 
     done: list[Outcome] = []
     n_failed = 0
     total = config.n_runs
-    with Progress(total, "bench", enabled=progress, delay=0.5) as bar:
-        for batch in source:
-            done.extend(batch)
-            n_failed += sum(1 for o in batch if not o.ok)
-            if on_outcomes is not None:
-                on_outcomes(batch)
-            bar.set(len(done), label=f"bench {len(done)}/{total} runs" + (f", {n_failed} failed" if n_failed else ""))
+    try:
+        with Progress(total, "bench", enabled=progress, delay=0.5) as bar:
+            for batch in source:
+                done.extend(batch)
+                n_failed += sum(1 for o in batch if not o.ok)
+                if on_outcomes is not None:
+                    on_outcomes(batch)
+                bar.set(len(done),
+                        label=f"bench {len(done)}/{total} runs" + (f", {n_failed} failed" if n_failed else ""))
+    finally:
+        source.close()  # stopped early (an error, Ctrl-C, SIGTERM): the workers are stopped now
     order = {}
     for i, t in enumerate(config.tasks):
         for s in t.metrics:
