@@ -209,6 +209,21 @@ def test_a_signal_to_bench_stops_its_workers_with_one_line(many_runs, tmp_path, 
     assert wait_for(lambda: not any(alive(k) for k in kids), 2.0, every=0.02)
 
 
+@pytest.mark.parametrize("sig, after", [("SIGINT", 0.0), ("SIGINT", 0.3), ("SIGHUP", 0.3)])
+def test_a_signal_to_the_process_group_of_bench_is_one_line(many_runs, sig, after):
+    """Ctrl-C at the terminal (or a closed terminal's SIGHUP) reaches bench and its workers:
+    the workers, started or starting, say nothing; bench says its one line."""
+    p = started("bench", "bench.yaml", "-q", "--no-record", "-j", "2", cwd=many_runs, start_new_session=True)
+    assert wait_for(lambda: len(descendants(p.pid)) >= 1, 20, every=0.001)
+    time.sleep(after)
+    kids = descendants(p.pid)
+    os.killpg(p.pid, getattr(signal, sig))
+    status, err = ended(p)
+    assert (status, err) == (128 + getattr(signal, sig),
+                             [INTERRUPTED if sig == "SIGINT" else f"slameval: error: terminated by {sig}"])
+    assert wait_for(lambda: not any(alive(k) for k in kids), 2.0, every=0.02)
+
+
 # --------------------------------------------------------------------------------------
 # F9, F8: signals are one line and their exit status, whenever they come
 

@@ -106,8 +106,22 @@ def handle_signals() -> None:
         try:
             if _signal.getsignal(signum) in (_signal.SIG_DFL, _signal.default_int_handler):
                 _signal.signal(signum, _on_signal)
+                _handled.append(signum)
         except (OSError, ValueError):  # not the main thread, or a signal this system lacks
             pass
+    if hasattr(os, "register_at_fork"):
+        os.register_at_fork(after_in_child=_forked)
+
+
+_handled: list[int] = []
+
+
+def _forked() -> None:
+    """In a child forked from the command (a pool worker, whose initializer does the same
+    later): Ctrl-C is the parent's to handle, SIGTERM and SIGHUP end it the default way,
+    instead of this module's handlers (a traceback from the child, or its own line)."""
+    for signum in _handled:
+        _signal.signal(signum, _signal.SIG_IGN if signum == SIGINT else _signal.SIG_DFL)
 
 
 def arm() -> None:
