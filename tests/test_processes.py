@@ -300,6 +300,35 @@ def test_a_signal_swallowed_by_the_code_still_ends_the_command(synthetic):
     assert (r.returncode, r.stderr.splitlines()) == (130, [INTERRUPTED])
 
 
+def test_a_signal_raised_where_python_can_only_print_it_is_raised_again(synthetic):
+    """The handler's KeyboardInterrupt raised in a ``__del__`` (or a weakref callback of the
+    import system, as in ~1 of 150 Ctrl-C during the imports) is not printed as "Exception
+    ignored" and lost: the signal comes again and ends the command where its code runs."""
+    script = textwrap.dedent(f"""
+        import os, signal, sys, time
+        from slameval.cli import info, main, startup
+        startup.handle_signals()
+
+        class Finalized:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)  # the handler raises in here, where nothing can catch it
+
+        def run(args):
+            Finalized()
+            time.sleep(5)  # the signal again: KeyboardInterrupt here
+            print("not interrupted")
+            return 0
+
+        info.run = run
+        sys.exit(main(["info", {synthetic("tum_estimate.txt")!r}]))
+    """)
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-c", script], env=_env(), capture_output=True, text=True, timeout=TIMEOUT)
+    assert (r.returncode, r.stderr.splitlines(), r.stdout) == (130, [INTERRUPTED], "")
+    assert time.monotonic() - t0 < 4.5  # it did not sleep its 5 s
+
+
 # --------------------------------------------------------------------------------------
 # F15: a closed or full standard output
 

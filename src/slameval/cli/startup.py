@@ -26,7 +26,10 @@ import errno
 import gc
 import os
 import sys
-from typing import Any, NoReturn
+
+TYPE_CHECKING = False  # typing (~2 ms) is imported by numpy later: not before the signals are handled
+if TYPE_CHECKING:
+    from typing import Any, NoReturn
 
 SIGINT: int = _signal.SIGINT
 SIGTERM: int = _signal.SIGTERM
@@ -111,6 +114,7 @@ def handle_signals() -> None:
             pass
     if hasattr(os, "register_at_fork"):
         os.register_at_fork(after_in_child=_forked)
+    sys.unraisablehook = _unraisable
 
 
 _handled: list[int] = []
@@ -136,11 +140,34 @@ def disarm() -> None:
     _raising = False
 
 
+_resent = 0  # the signal sent again by _unraisable, not handled yet
+_lost = 0  # how many times it was lost so (bounded: no endless loop)
+
+
+def _unraisable(unraisable: Any) -> None:
+    """``sys.unraisablehook``: the signal's exception raised where it cannot propagate (a
+    weakref callback of the import system, a ``__del__``) is not printed as "Exception
+    ignored" but the signal sent again, to be raised where the command's code runs."""
+    global _resent, _lost
+    if _received and isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)) and _lost < 100:
+        _lost += 1
+        _resent += 1
+        import _thread  # builtin: nothing read from a file inside the import system
+
+        _thread.start_new_thread(os.kill, (os.getpid(), _received))
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def _on_signal(signum: int, frame: Any) -> None:
-    global _received
-    first = not _received
-    if first:
-        _received = signum
+    global _received, _resent
+    if _resent and signum == _received:
+        _resent -= 1
+        first = True
+    else:
+        first = not _received
+        if first:
+            _received = signum
     if first and _raising:
         if signum == SIGINT:
             raise KeyboardInterrupt
