@@ -28,8 +28,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from slameval.formats.text.scan import Layouts, Table, binary_head, data_start, read_start, scan_head, split
-from slameval.formats.text.source import local_path
+from slameval.formats.text.scan import Layouts, Table, data_start, read_start, scan_head, split
+from slameval.formats.text.source import binary_head, local_path
 
 if TYPE_CHECKING:
     import pyarrow as pa

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 import numpy as np
 
 from slameval.formats.text.fastfloat import PAD, Chunk, fast_values, stamps_of_tokens
-from slameval.formats.text.scan import NS_DIGITS, Parsed, binary_head, data_start, scan_head, split
-from slameval.formats.text.source import local_path
+from slameval.formats.text.scan import NS_DIGITS, Parsed, data_start, scan_head, split
+from slameval.formats.text.source import binary_head, local_path
 
 if TYPE_CHECKING:
     from concurrent.futures import Future, ThreadPoolExecutor

@@ -11,7 +11,7 @@ from typing import BinaryIO, NamedTuple
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.formats.text.source import FIRST_BYTES, local_path
+from slameval.formats.text.source import FIRST_BYTES, binary_head, local_path
 
 # format detection and every reader's first look read at most this much of a file: the first
 # data line must start and end within it
@@ -98,19 +98,6 @@ def read_start(f: BinaryIO, data: bytes | None = None) -> bytes:
             break
         data += more
     return data
-
-
-def binary_head(data: bytes) -> bool:
-    """Whether the start of a file is binary data: a zero byte in its first 64 KiB, or no UTF-8."""
-    return b"\x00" in data[:FIRST_BYTES] or looks_binary(data[:4096])
-
-
-def looks_binary(head: bytes) -> bool:
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as e:
-        return e.start < len(head) - 4  # a multi-byte char cut at the end is fine
-    return False
 
 
 def is_comment_or_blank(line: bytes) -> bool:

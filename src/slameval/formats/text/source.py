@@ -23,6 +23,19 @@ _spooled: dict[str, str] = {}
 _keep: list[IO[bytes]] = []  # the temporary files (open: an unnamed one lives as long as its descriptor)
 
 
+def binary_head(data: bytes) -> bool:
+    """Whether the start of a file is binary data: a zero byte in its first 64 KiB, or no UTF-8."""
+    return b"\x00" in data[:FIRST_BYTES] or looks_binary(data[:4096])
+
+
+def looks_binary(head: bytes) -> bool:
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return e.start < len(head) - 4  # a multi-byte char cut at the end is fine
+    return False
+
+
 def local_path(path: str) -> str:
     """The path to open for ``path``: itself for a regular file or a folder (and for one that
     does not exist: its open says so); for a stream, a regular file with all the stream gave,
@@ -46,7 +59,6 @@ def _spool(path: str) -> str:
     import shutil
     import tempfile
 
-    from slameval.formats.text.scan import binary_head  # scan imports this module
 
     try:
         if path == "-":
