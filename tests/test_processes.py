@@ -186,6 +186,23 @@ def test_kill_9_of_bench_kills_its_workers_at_once_too(many_runs):
         p.kill()
 
 
+def test_kill_9_of_a_process_whose_pool_has_a_fork_server_kills_its_workers(many_runs):
+    """With another thread running the pool forks its workers from a fork server, which lives
+    as long as they do: they watch the process that made the pool themselves."""
+    script = textwrap.dedent(f"""
+        import threading, time
+        from slameval.runs import load_config, run_bench
+        threading.Thread(target=time.sleep, args=(60,), daemon=True).start()  # a thread: a fork server
+        run_bench(load_config({str(many_runs / "bench.yaml")!r}), jobs=2, progress=False)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], env=_env(), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        _kill_9_leaves_nothing(p, 3, ready=0.5)  # the fork server and two workers (and a resource tracker)
+    finally:
+        p.kill()
+
+
 def test_kill_9_of_bench_kills_its_dask_local_cluster(many_runs):
     pytest.importorskip("distributed")
     p = start("bench", "bench.yaml", "-q", "--no-record", "--scheduler", "local:2", cwd=many_runs)

@@ -254,17 +254,22 @@ def pool_worker_start(coordinator: int) -> None:
 
 
 def die_with_parent(coordinator: int | None = None) -> None:
-    """Make this process die with its parent, whatever it is doing then: on Linux the kernel
-    kills it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``); elsewhere, or when that fails, a daemon
-    thread looks every 0.2 s whether the parent is still the one that started it. A parent
-    that is already gone (it died before this ran), or a ``coordinator`` (the process that
-    made the pool, the parent or, with a fork server, the grandparent) that is gone, ends it
-    at once."""
+    """Make this process die with its parent, and with ``coordinator`` (the process that
+    made the pool) when that is not its parent, whatever it is doing then.
+
+    * The parent: on Linux the kernel kills it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``);
+      elsewhere, or when that fails, a daemon thread looks every 0.2 s whether the parent is
+      still the one that started it.
+    * A coordinator that is not the parent (a fork server's worker: the fork server lives as
+      long as its workers hold the coordinator's pipe, so it never dies first): a daemon
+      thread waits for the coordinator's end (on a pidfd, at once, where there is one; else
+      looking every 0.2 s).
+    * One that is already gone (it died before this ran) ends this process at once."""
     parent = os.getppid()
     if not _kernel_kills_orphan():
-        import threading
-
-        threading.Thread(target=_watch_parent, args=(parent,), name="slameval-parent-watch", daemon=True).start()
+        _watch(lambda: os.getppid() == parent)
+    if coordinator is not None and coordinator != parent:
+        _watch_process(coordinator)
     if os.getppid() != parent or (coordinator is not None and not _alive(coordinator)):
         os._exit(1)
 
@@ -282,10 +287,36 @@ def _kernel_kills_orphan() -> bool:
         return False
 
 
-def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(_WATCH_S)
-    os._exit(1)
+def _watch(still: Callable[[], bool]) -> None:
+    """A daemon thread that ends this process once ``still()`` is false (looked at every 0.2 s)."""
+    import threading
+
+    def run() -> None:
+        while still():
+            time.sleep(_WATCH_S)
+        os._exit(1)
+
+    threading.Thread(target=run, name="slameval-parent-watch", daemon=True).start()
+
+
+def _watch_process(pid: int) -> None:
+    """End this process when process ``pid`` ends: its pidfd becomes readable then (also while
+    it is a zombie not yet reaped); without pidfds, :func:`_alive` every 0.2 s."""
+    import threading
+
+    try:
+        fd = os.pidfd_open(pid)  # Linux 5.3+
+    except (AttributeError, OSError):
+        _watch(lambda: _alive(pid))
+        return
+
+    def run() -> None:
+        import select
+
+        select.select([fd], [], [])
+        os._exit(1)
+
+    threading.Thread(target=run, name="slameval-coordinator-watch", daemon=True).start()
 
 
 def _alive(pid: int) -> bool:
