@@ -6,7 +6,6 @@ import argparse
 import gc
 import math
 import os
-import re
 import sys
 
 from slameval.core.errors import SlamevalError
@@ -64,28 +63,10 @@ def check_count(flag: str, n: int | None, minimum: int = 1) -> None:
         raise SlamevalError(f"{flag} must be at least {minimum}, got {n}")
 
 
-def check_amount(flag: str, x: float, positive: bool = False) -> None:
-    """A number flag is finite and >= 0 (> 0 when ``positive``)."""
-    if not math.isfinite(x) or x < 0 or (positive and x == 0):
-        raise SlamevalError(f"{flag} must be a finite number {'> 0' if positive else '>= 0'}, got {x}")
-
-
-# what iter_dask (runs.runner) gives Dask: [PROTOCOL://]HOST:PORT (IPv6 hosts in brackets)
-_ADDRESS_RE = re.compile(r"(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]@]+):(?P<port>\d{1,5})")
-
-
-def check_scheduler(address: str | None) -> None:
-    """``--scheduler``: local, local:N (N >= 1), inproc://... or [PROTOCOL://]HOST:PORT."""
-    if address is None or address == "local" or address.startswith("inproc://"):
-        return
-    if address.startswith("local:"):
-        n = address[len("local:"):]
-        if not n.isdigit() or int(n) < 1:
-            raise SlamevalError(f"--scheduler local:N takes a number of workers >= 1, got {address!r}")
-        return
-    m = _ADDRESS_RE.fullmatch(address)
-    if not m or not 0 < int(m["port"]) < 65536:
-        raise SlamevalError(f"--scheduler takes tcp://HOST:PORT (or HOST:PORT), local or local:N, got {address!r}")
+def check_amount(flag: str, x: float) -> None:
+    """A number flag is finite and >= 0."""
+    if not math.isfinite(x) or x < 0:
+        raise SlamevalError(f"{flag} must be a finite number >= 0, got {x}")
 
 
 def parse_labels(items: list[str]) -> dict:
@@ -129,12 +110,14 @@ def _run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
     from slameval.runs import load_config, run_bench
     from slameval.runs.gates import failed_table, junit_xml
+    from slameval.runs.runner import check_scheduler, check_timeout
     from slameval.runs.tables import render
 
     check_count("--jobs", args.jobs)
     check_count("--max-runs", args.max_runs)
-    check_amount("--scheduler-timeout", args.scheduler_timeout, positive=True)
-    check_scheduler(args.scheduler)
+    check_timeout(args.scheduler_timeout)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     check_digits(args.digits)
     labels = parse_labels(args.label)
     formats = [(p, output_format(p)) for p in args.output]
