@@ -152,6 +152,13 @@ def _shown(s: str, n: int = 40) -> str:
 # TOML
 
 
+def _utf8(raw: bytes, path: str) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SlamevalError("the config is not UTF-8 text", path) from None
+
+
 def _read_toml(raw: bytes, path: str) -> Doc:
     if sys.version_info >= (3, 11):
         import tomllib
@@ -160,10 +167,7 @@ def _read_toml(raw: bytes, path: str) -> Doc:
             import tomli as tomllib
         except ModuleNotFoundError:
             raise SlamevalError("reading TOML on Python 3.10 needs tomli: pip install 'slameval[runs]'", path) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise SlamevalError("the config is not UTF-8 text", path) from None
+    text = _utf8(raw, path)
     _scan_toml(text, path)
     try:
         data = tomllib.loads(text)
@@ -244,10 +248,7 @@ def _read_yaml(raw: bytes, path: str) -> Doc:
         import yaml
     except ModuleNotFoundError:
         raise SlamevalError("reading YAML configs needs PyYAML: pip install 'slameval[runs]'", path) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise SlamevalError("the config is not UTF-8 text", path) from None
+    text = _utf8(raw, path)
     loader = _loader_class()(text, path)
     try:
         node = loader.get_single_node()
