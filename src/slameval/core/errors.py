@@ -32,3 +32,27 @@ class SlamevalWarning(UserWarning):
 def warn(message: str, path: str | None = None, line: int | None = None) -> None:
     """Issue a :class:`SlamevalWarning` located at ``path:line`` when given."""
     warnings.warn(str(SlamevalError(message, path, line)), SlamevalWarning, stacklevel=3)
+
+
+class ResultWarning:
+    """A warning attached to a result (not raised): ``code`` names its kind
+    (``alignment_degenerate``, ``low_coverage``, ...), ``message`` says it in one line, and
+    ``numbers`` holds the measured values behind it. JSON: ``{"code", "message", **numbers}``.
+    A plain class, as OptionSpec: defining a dataclass costs ~1 ms of every start."""
+
+    __slots__ = ("code", "message", "numbers")
+
+    def __init__(self, code: str, message: str, **numbers: float | int | str | list | None):
+        self.code = code
+        self.message = message
+        self.numbers = numbers
+
+    def __repr__(self) -> str:
+        return f"ResultWarning({self.code!r}, {self.message!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, ResultWarning) and (self.code, self.message, self.numbers)
+                == (other.code, other.message, other.numbers))
+
+    def to_dict(self) -> dict:
+        return {"code": self.code, "message": self.message, **self.numbers}
