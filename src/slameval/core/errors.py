@@ -7,6 +7,7 @@ it concerns, so the command line can print ``slameval: error: FILE:LINE: message
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 
 class SlamevalError(ValueError):
@@ -42,7 +43,7 @@ class ResultWarning:
 
     __slots__ = ("code", "message", "numbers")
 
-    def __init__(self, code: str, message: str, **numbers: float | int | str | list | None):
+    def __init__(self, code: str, message: str, **numbers: Any):
         self.code = code
         self.message = message
         self.numbers = numbers
@@ -54,5 +55,5 @@ class ResultWarning:
         return (isinstance(other, ResultWarning) and (self.code, self.message, self.numbers)
                 == (other.code, other.message, other.numbers))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"code": self.code, "message": self.message, **self.numbers}
