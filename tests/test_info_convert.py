@@ -11,7 +11,7 @@ import pytest
 
 from slameval import SlamevalError, SyncOptions, Trajectory, ape, read_trajectory
 from slameval.cli import main
-from slameval.core.rotations import quat_to_matrix, yaw_quat
+from slameval.core.rotations import axis_quat, quat_to_matrix
 from slameval.formats.transform import parse_transform, read_transform, transform_trajectory
 from slameval.metrics.inspection import inspect_trajectory
 
@@ -36,7 +36,7 @@ def line(n=1001, rate=100.0, speed=1.0):
     t = (stamps - stamps[0]) / 1e9
     pos = np.zeros((n, 3))
     pos[:, 0] = speed * t
-    return Trajectory(pos, yaw_quat(0.1 * t), stamps, "line")
+    return Trajectory(pos, axis_quat(2, 0.1 * t), stamps, "line")
 
 
 def to_matrices(traj: Trajectory) -> np.ndarray:
@@ -68,7 +68,7 @@ def test_gap_jump_and_rotation_jump_are_found_with_their_stamps():
     t = line()
     pos, q, st = t.positions.copy(), t.orientations_xyzw.copy(), t.stamps_ns.copy()
     pos[500:, 1] += 0.8  # 0.8 m sideways in 10 ms: 80x the usual 1 m/s
-    q[700:] = yaw_quat(0.1 * (st[700:] - st[0]) / 1e9 + np.pi / 2)  # a quarter turn in 10 ms
+    q[700:] = axis_quat(2, 0.1 * (st[700:] - st[0]) / 1e9 + np.pi / 2)  # a quarter turn in 10 ms
     st[900:] += 5 * 10**9  # a 5 s gap: no jump (the step is normal for its interval)
     r = inspect_trajectory(Trajectory(pos, q, st, "x"))
     assert not r.ok and r.n_jumps == 2

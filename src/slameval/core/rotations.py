@@ -46,7 +46,7 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
         unit: np.ndarray = q / norm
         return unit
     with np.errstate(all="ignore"):  # the rows divided by 0 or inf here are computed again
-        unit = q / norm
+        unit = np.asarray(q / norm)
         scaled = q[bad] / np.abs(q[bad]).max(axis=-1, keepdims=True)
         unit[bad] = scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
     return unit
@@ -229,10 +229,26 @@ def orthonormalize(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return r, deviation
 
 
-def yaw_quat(theta: np.ndarray | float) -> np.ndarray:
-    """Quaternion of a rotation by theta (rad) about z."""
-    theta = np.asarray(theta, dtype=np.float64)
-    out = np.zeros(theta.shape + (4,))
-    out[..., 2] = np.sin(theta / 2)
-    out[..., 3] = np.cos(theta / 2)
+def euler_sxyz(m: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad), shape (N, 3), of rotation matrices (N, 3, 3) in the static-axes
+    x-y-z convention, R = Rz(yaw) Ry(pitch) Rx(roll):
+    roll = atan2(R21, R22), pitch = atan2(-R20, hypot(R00, R10)), yaw = atan2(R10, R00).
+    At gimbal lock (hypot(R00, R10) ~ 0) yaw is 0 and roll = atan2(-R12, R11)."""
+    m = np.asarray(m, dtype=np.float64)
+    cy = np.hypot(m[:, 0, 0], m[:, 1, 0])
+    locked = cy < 4 * np.finfo(np.float64).eps
+    out = np.empty((len(m), 3))
+    out[:, 0] = np.where(locked, np.arctan2(-m[:, 1, 2], m[:, 1, 1]), np.arctan2(m[:, 2, 1], m[:, 2, 2]))
+    out[:, 1] = np.arctan2(-m[:, 2, 0], cy)
+    out[:, 2] = np.where(locked, 0.0, np.arctan2(m[:, 1, 0], m[:, 0, 0]))
+    return out
+
+
+def axis_quat(axis: int, angle: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) of rotations by ``angle`` (rad) about the coordinate axis ``axis``
+    (0 x, 1 y, 2 z)."""
+    angle = np.asarray(angle, dtype=np.float64)
+    out = np.zeros(angle.shape + (4,))
+    out[..., axis] = np.sin(angle / 2)
+    out[..., 3] = np.cos(angle / 2)
     return out
