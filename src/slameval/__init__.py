@@ -30,12 +30,13 @@ _EXPORTS = {
     "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
     "ErrorStats": "core.stats", "error_stats": "core.stats",
     "Trajectory": "core.trajectory",
+    "SavedResult": "runs.saved", "load_result": "runs.saved", "save_result": "runs.saved",
 }
 __all__ = [
-    "Alignment", "ApeResult", "ErrorStats", "KittiResult", "RelResult", "RpeResult", "SlamevalError",
-    "SlamevalWarning", "SyncInfo", "SyncOptions", "Trajectory", "align", "ape", "associate_nearest",
+    "Alignment", "ApeResult", "ErrorStats", "KittiResult", "RelResult", "RpeResult", "SavedResult",
+    "SlamevalError", "SlamevalWarning", "SyncInfo", "SyncOptions", "Trajectory", "align", "ape", "associate_nearest",
     "associate_one_to_one", "detect_format", "error_stats", "kitti_odometry", "kitti_odometry_pooled",
-    "read_trajectory", "rel", "rpe", "synchronize", "write_trajectory",
+    "load_result", "read_trajectory", "rel", "rpe", "save_result", "synchronize", "write_trajectory",
 ]
 
 if TYPE_CHECKING:
@@ -48,6 +49,7 @@ if TYPE_CHECKING:
     from slameval.metrics.kitti import KittiResult, kitti_odometry, kitti_odometry_pooled
     from slameval.metrics.relative import RpeResult, rpe
     from slameval.metrics.subtrajectory import RelResult, rel
+    from slameval.runs.saved import SavedResult, load_result, save_result
 
 
 def __getattr__(name: str):
