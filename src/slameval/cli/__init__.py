@@ -23,7 +23,7 @@ import warnings  # noqa: E402
 from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
 
 if startup.TYPE_CHECKING:
-    from typing import NoReturn
+    from typing import Any, NoReturn
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -39,7 +39,25 @@ COMMANDS = {
 }
 
 
+class _StoreOnce(argparse.Action):
+    """argparse's plain store, except that a single-valued option given twice is an error
+    (argparse would keep the last value and drop the others silently)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        given = namespace.__dict__.setdefault("_given_options", set())
+        if option_string is not None and self.dest in given:
+            parser.error(f"{option_string} was given twice; it takes one value")
+        given.add(self.dest)
+        setattr(namespace, self.dest, values)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.register("action", None, _StoreOnce)
+        self.register("action", "store", _StoreOnce)
+
     def error(self, message: str):  # one line, exit 2, like every other error
         raise SlamevalError(f"{message} (see: {self.prog} --help)")
 
