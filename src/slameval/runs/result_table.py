@@ -1,0 +1,261 @@
+"""The table of saved results (``slameval table``, evo_res's job) and its figure.
+
+One row per result file, in the order given: ``label, metric, errors, unit, rmse, mean,
+median, std, min, max, n`` (the statistics of the file's individual errors: per pose for ape,
+per pair for rpe, per segment t_err in % for kitti, per sub-trajectory trans_pct for rel), then
+``rmse_ci`` (when a result has the RMSE's interval), ``coverage_pct`` (when a result knows its
+coverage), ``warnings`` (how many the result carries; listed below the Markdown table) and
+``reference`` (its file name).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from slameval.core.errors import SlamevalError
+from slameval.output.markup import csv_text, markdown_grid, tex_escape
+from slameval.runs.saved import SavedResult
+from slameval.runs.tables import fmt
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+FORMATS = ("md", "csv", "latex", "json")
+STAT_COLUMNS = ("rmse", "mean", "median", "std", "min", "max", "n")
+GAP_FACTOR = 5.0  # a curve is broken where consecutive stamps are further apart than this x the median period
+
+
+def labels_of(results: list[SavedResult], labels: list[str]) -> list[str]:
+    """The row labels: ``labels`` (one per result, else SlamevalError) or each file's own
+    label, followed by the file's name where two rows of one metric would read the same."""
+    if labels:
+        if len(labels) != len(results):
+            raise SlamevalError(f"--label given {len(labels)} times for {len(results)} results: give one per result, "
+                                "in order, or none")
+        return list(labels)
+    own = [(r.label, r.kind) for r in results]
+    return [f"{r.label} ({os.path.basename(r.path)})" if own.count(key) > 1 else r.label
+            for key, r in zip(own, results)]
+
+
+def _setup(r: SavedResult) -> str:
+    """A short text of what the result measured and how."""
+    res = r.result
+    align = res.get("alignment", {}).get("method") if isinstance(res.get("alignment"), dict) else None
+    if r.kind == "ape":
+        text = f"{res.get('relation')}"
+    elif r.kind == "rpe":
+        text = f"{res.get('relation')}, delta {res.get('delta')} {res.get('delta_unit')}"
+    elif r.kind == "kitti":
+        return f"segment t_err, {res.get('protocol', '')}".rstrip(", ")
+    else:
+        text = "sub-trajectory trans_pct"
+    return text + (f", align {align}" if align else "")
+
+
+def table_rows(results: list[SavedResult], labels: list[str]) -> list[dict[str, Any]]:
+    """One dict per result: the table's columns with their exact values, plus ``file`` and
+    the ``warnings`` themselves (``n_warnings`` their count)."""
+    rows = []
+    for r, label in zip(results, labels_of(results, labels)):
+        ref = r.ref_path
+        rows.append({
+            "label": label, "metric": r.kind, "errors": _setup(r), "unit": r.unit,
+            **{k: r.stats.get(k) for k in STAT_COLUMNS},
+            "rmse_ci": list(r.rmse_ci) if r.rmse_ci is not None else None,
+            "coverage_pct": r.coverage_pct,
+            "n_warnings": len(r.warnings), "warnings": r.warnings,
+            "reference": os.path.basename(ref) if ref else None, "file": r.path,
+        })
+    return rows
+
+
+def _columns(rows: list[dict[str, Any]]) -> list[str]:
+    cols = ["label", "metric", "errors", "unit", *STAT_COLUMNS]
+    if any(r["rmse_ci"] is not None for r in rows):
+        cols.insert(cols.index("rmse") + 1, "rmse_ci")
+    if any(r["coverage_pct"] is not None for r in rows):
+        cols.append("coverage_pct")
+    return cols + ["warnings", "reference"]
+
+
+def _text(row: dict[str, Any], col: str, digits: int) -> str:
+    v = row["n_warnings"] if col == "warnings" else row[col]
+    if col == "rmse_ci":
+        return "-" if v is None else f"{fmt(v[0], digits)} .. {fmt(v[1], digits)}"
+    if col == "warnings":
+        return str(v) if v else ""
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return fmt(v, digits)
+    return str(v)
+
+
+def markdown(rows: list[dict[str, Any]], digits: int = 4) -> str:
+    """The Markdown table, and below it each result's warnings."""
+    cols = _columns(rows)
+    grid = [cols] + [[_text(r, c, digits) for c in cols] for r in rows]
+    out = [markdown_grid(grid)]
+    notes = [f"- {r['label']}: {w.get('code', 'warning')}: {w.get('message', '')}" for r in rows for w in r["warnings"]]
+    if notes:
+        out.append("\nwarnings:\n" + "\n".join(notes))
+    return "\n".join(out) + "\n"
+
+
+def _num(v: Any) -> str:
+    return "" if v is None else repr(v) if isinstance(v, float) else str(v)
+
+
+def to_csv(rows: list[dict[str, Any]]) -> str:
+    """Every column with exact numbers (``rmse_ci`` as ``rmse_ci_lo`` and ``rmse_ci_hi``);
+    text cells that a spreadsheet would take for a formula get a leading ``'``."""
+    cols = _columns(rows)
+    head = [c for col in cols for c in (("rmse_ci_lo", "rmse_ci_hi") if col == "rmse_ci" else
+                                        ("n_warnings",) if col == "warnings" else (col,))]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(head)
+    for r in rows:
+        cells = []
+        for c in head:
+            if c in ("rmse_ci_lo", "rmse_ci_hi"):
+                ci = r["rmse_ci"]
+                cells.append("" if ci is None else _num(ci[c == "rmse_ci_hi"]))
+            elif isinstance(r[c], str):
+                cells.append(csv_text(r[c]))
+            else:
+                cells.append(_num(r[c]))
+        w.writerow(cells)
+    return buf.getvalue()
+
+
+def latex(rows: list[dict[str, Any]], digits: int = 4) -> str:
+    """A booktabs table (needs \\usepackage{booktabs}); nothing is compiled."""
+    cols = [c for c in _columns(rows) if c != "reference"]
+    body = [" & ".join(tex_escape(_text(r, c, digits)) for c in cols) + r" \\" for r in rows]
+    return "\n".join(["% slameval table; needs \\usepackage{booktabs}", r"\begin{table}[t]", r"\centering",
+                      rf"\begin{{tabular}}{{{'l' * 4 + 'r' * (len(cols) - 4)}}}", r"\toprule",
+                      " & ".join(tex_escape(c) for c in cols) + r" \\", r"\midrule", *body, r"\bottomrule",
+                      r"\end{tabular}", r"\end{table}", ""])
+
+
+def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None = None, digits: int = 4) -> str:
+    """The table of ``results`` as ``fmt_name`` (md, csv, latex or json)."""
+    from slameval.runs.tables import check_digits
+
+    check_digits(digits, "--digits")
+    rows = table_rows(results, labels or [])
+    if fmt_name == "md":
+        return markdown(rows, digits)
+    if fmt_name == "csv":
+        return to_csv(rows)
+    if fmt_name == "latex":
+        return latex(rows, digits)
+    if fmt_name == "json":
+        return json.dumps({"results": rows}, indent=1, allow_nan=False) + "\n"
+    raise ValueError(fmt_name)
+
+
+# --------------------------------------------------------------------------- the figure
+
+
+def curve_x(r: SavedResult) -> tuple[np.ndarray, str]:
+    """The x of a result's error curve: seconds since its first stamp, else the error's index."""
+    if r.stamps_ns is not None and len(r.stamps_ns):
+        return (r.stamps_ns - r.stamps_ns.min()) / 1e9, "time since the first pose (s)"
+    return np.arange(len(r.errors), dtype=np.float64), "index"
+
+
+def broken_at_gaps(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) sorted by x with a NaN point inserted in every gap longer than
+    :data:`GAP_FACTOR` x the median step, so that a line is not drawn across it."""
+    order = np.argsort(x, kind="stable")
+    x, y = x[order], y[order]
+    if len(x) < 3:
+        return x, y
+    step = np.diff(x)
+    median = float(np.median(step))
+    gaps = np.flatnonzero(step > GAP_FACTOR * median) + 1 if median > 0 else np.zeros(0, dtype=np.int64)
+    return np.insert(x, gaps, np.nan), np.insert(y, gaps, np.nan)
+
+
+def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
+    """One row of panels per error unit: the errors over time (or index), their box plots
+    side by side, and their histograms."""
+    from slameval.output.figures import _require_matplotlib
+    from slameval.output.view import box_summary, decimate_indices, histogram_edges
+
+    Figure = _require_matplotlib()
+    names = labels_of(results, labels)
+    units: dict[tuple[str, str], list[int]] = {}
+    for i, r in enumerate(results):
+        units.setdefault((r.kind, r.unit), []).append(i)
+    fig = Figure(figsize=(15.0, 4.2 * len(units)), layout="constrained")
+    grid = fig.add_gridspec(len(units), 3, width_ratios=(1.6, 1, 1))
+    for row, ((kind, unit), members) in enumerate(units.items()):
+        curve: Axes = fig.add_subplot(grid[row, 0])
+        boxes: Axes = fig.add_subplot(grid[row, 1])
+        hist: Axes = fig.add_subplot(grid[row, 2])
+        ylabel = f"{kind} error" + (f" ({unit})" if unit else "")
+        drawn = [i for i in members if len(results[i].errors)]
+        xlabel = "index"
+        for i in drawn:
+            r = results[i]
+            x, xlabel = curve_x(r)
+            idx = decimate_indices(r.errors)
+            cx, cy = broken_at_gaps(x[idx], r.errors[idx])
+            curve.plot(cx, cy, color=f"C{i % 10}", linewidth=0.9, label=names[i])
+        curve.set_xlabel(xlabel)
+        curve.set_ylabel(ylabel)
+        curve.set_title(f"{kind} error over {xlabel.split(' (')[0]}", fontsize=10)
+        curve.grid(True, linewidth=0.4, alpha=0.5)
+        if drawn:
+            curve.legend(fontsize=8)
+        stats = []
+        for i in drawn:
+            b = box_summary(results[i].errors)
+            if b is not None:
+                stats.append((i, {"label": names[i], "med": b["median"], "q1": b["q1"], "q3": b["q3"],
+                                  "whislo": b["lo"], "whishi": b["hi"], "mean": b["mean"],
+                                  "fliers": np.asarray(b["fliers"])}))
+        if stats:
+            bp = boxes.bxp([s for _, s in stats], widths=0.6, patch_artist=True,
+                           flierprops={"markersize": 2, "alpha": 0.5})
+            for (i, _), patch in zip(stats, bp["boxes"]):
+                patch.set_facecolor(f"C{i % 10}")
+                patch.set_alpha(0.6)
+            if len(stats) > 3:
+                boxes.tick_params(axis="x", labelrotation=30)
+        boxes.set_ylabel(ylabel)
+        boxes.set_title(f"{kind} error distribution", fontsize=10)
+        boxes.grid(True, axis="y", linewidth=0.4, alpha=0.5)
+        if drawn:
+            edges = histogram_edges(np.concatenate([results[i].errors for i in drawn]))
+            for i in drawn:
+                counts, _ = np.histogram(results[i].errors, bins=edges)
+                hist.stairs(counts, edges, color=f"C{i % 10}", label=names[i], fill=len(drawn) == 1, alpha=0.8)
+            hist.legend(fontsize=8)
+        hist.set_xlabel(ylabel)
+        hist.set_ylabel("count")
+        hist.set_title(f"{kind} error histogram", fontsize=10)
+    return fig
+
+
+def write_table_figure(results: list[SavedResult], labels: list[str], path: str) -> None:
+    """:func:`table_figure` into ``path`` (.png, .pdf or .svg), written atomically."""
+    from slameval.formats.write import atomic_write
+    from slameval.output.figures import _metadata, figure_format
+
+    ext = figure_format(path)
+    fig = table_figure(results, labels)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=ext, dpi=100, metadata=_metadata(ext))
+    atomic_write(path, buf.getvalue())

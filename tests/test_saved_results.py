@@ -1,0 +1,181 @@
+"""Saved result files (slameval.save_result / load_result) and ``slameval table``: the round trip
+of every metric kind keeps the numbers bit for bit, a file of another format, version or kind
+is exit 2 with one line, and the table shows the files' own statistics."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import slameval
+from slameval import ape, kitti_odometry, read_trajectory, rel, rpe
+from slameval.cli import main
+from slameval.core.stats import error_stats
+
+DATA = Path(__file__).resolve().parent / "data"
+GT = str(DATA / "tum_groundtruth.txt")
+EST = str(DATA / "tum_estimate.txt")
+DRIFT = str(DATA / "tum_estimate_drift.txt")
+
+
+def info(path: str, traj) -> dict:
+    return {"path": path, "format": "tum", "n": len(traj)}
+
+
+def save(tmp_path, name: str, res, ref_path: str, est_path: str, ref, est, **kw) -> str:
+    out = str(tmp_path / name)
+    slameval.save_result(out, res, ref_info=info(ref_path, ref), est_info=info(est_path, est),
+                         argv=["cmd", ref_path, est_path], **kw)
+    return out
+
+
+def sha256(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def tum():
+    return read_trajectory(GT), read_trajectory(EST), read_trajectory(DRIFT)
+
+
+def test_ape_round_trip_keeps_every_number(tmp_path, tum):
+    ref, est, _ = tum
+    res = ape(ref, est, align="se3")
+    path = save(tmp_path, "ape.json", res, GT, EST, ref, est)
+    s = slameval.load_result(path)
+    assert isinstance(s, slameval.SavedResult)
+    assert (s.kind, s.label, s.argv) == ("ape", "tum_estimate.txt", ["cmd", GT, EST])
+    assert s.stats == res.stats.to_dict()
+    assert np.array_equal(s.errors, res.errors) and s.errors.dtype == np.float64
+    assert res.stamps_ns is not None and np.array_equal(s.stamps_ns, res.stamps_ns)
+    assert s.stamps_s is not None and np.allclose(s.stamps_s, res.stamps_ns / 1e9, rtol=0, atol=1e-6)
+    assert s.values == json.loads(json.dumps(res.values()))
+    assert s.inputs[0]["ref"]["sha256"] == sha256(GT) and s.inputs[0]["est"]["sha256"] == sha256(EST)
+    raw = json.loads(Path(path).read_text())
+    assert (raw["format"], raw["version"], raw["kind"]) == ("slameval-result", 1, "ape")
+    # what --json prints for the same result
+    assert raw["result"] == json.loads(json.dumps(dict(res.to_dict(), ref=info(GT, ref), est=info(EST, est))))
+
+
+def test_rpe_and_rel_round_trip(tmp_path, tum):
+    ref, est, _ = tum
+    r = rpe(ref, est, delta=1, delta_unit="m")
+    s = slameval.load_result(save(tmp_path, "rpe.json", r, GT, EST, ref, est, label="mine"))
+    assert s.label == "mine" and s.stats == r.stats.to_dict() and np.array_equal(s.errors, r.errors)
+    assert np.array_equal(s.stamps_ns, r.est_aligned.stamps_ns[r.first])
+    assert s.raw["errors"]["columns"]["end_stamps_ns"] == r.est_aligned.stamps_ns[r.second].tolist()
+    x = rel(ref, est)
+    s = slameval.load_result(save(tmp_path, "rel.json", x, GT, EST, ref, est))
+    assert np.array_equal(s.errors, x.pooled_errors()) and s.unit == "%"
+    assert s.stats == error_stats(x.pooled_errors()).to_dict()
+    assert s.values["trans_pct.mean"] == x.values()["trans_pct.mean"]
+    assert len(s.stamps_ns) == len(s.errors) == sum(length.n for length in x.lengths)
+
+
+def test_kitti_round_trip_with_and_without_stamps(tmp_path):
+    gt, est = str(DATA / "kitti_groundtruth.txt"), str(DATA / "kitti_estimate.txt")
+    times = str(DATA / "kitti_times.txt")
+    ref, e = read_trajectory(gt), read_trajectory(est)
+    res = kitti_odometry(ref, e)
+    s = slameval.load_result(save(tmp_path, "k.json", res, gt, est, ref, e))
+    assert s.stamps_ns is None and s.values["t_err_pct"] == res.t_err_pct
+    assert np.array_equal(s.errors, 100.0 * res.segments.t_err.astype(np.float64))
+    cols = s.raw["errors"]["columns"]
+    assert cols["first_frame"] == res.segments.first_frame.tolist()
+    ref_t, e_t = read_trajectory(gt, times_path=times), read_trajectory(est, times_path=times)
+    res_t = kitti_odometry(ref_t, e_t)
+    s_t = slameval.load_result(save(tmp_path, "kt.json", res_t, gt, est, ref_t, e_t))
+    assert np.array_equal(s_t.stamps_ns, e_t.stamps_ns[res_t.segments.first_frame])
+
+
+@pytest.fixture()
+def saved_pair(tmp_path, tum):
+    ref, est, drift = tum
+    a = save(tmp_path, "a.json", ape(ref, est, align="se3"), GT, EST, ref, est)
+    b = save(tmp_path, "b.json", ape(ref, drift, align="se3"), GT, DRIFT, ref, drift)
+    return a, b
+
+
+def test_table_markdown_and_csv_show_the_files_statistics(saved_pair, capsys):
+    a, b = saved_pair
+    assert main(["table", a, b, "--format", "csv"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert [r["label"] for r in rows] == ["tum_estimate.txt", "tum_estimate_drift.txt"]
+    for row, path in zip(rows, (a, b)):
+        s = slameval.load_result(path)
+        assert float(row["rmse"]) == s.stats["rmse"] and int(row["n"]) == s.stats["n"]
+        assert row["metric"] == "ape" and row["unit"] == "m"
+    assert main(["table", a, b, "--label", "ORB", "--label", "drifting", "--digits", "3"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("| label") and "rmse" in out[0]
+    assert out[2].startswith("| ORB ") and f"{slameval.load_result(a).stats['rmse']:.3g}" in out[2]
+    assert out[3].startswith("| drifting ")
+
+
+def test_table_json_and_latex(saved_pair, capsys):
+    a, b = saved_pair
+    assert main(["table", a, b, "--format", "json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["results"]
+    assert rows[1]["rmse"] == slameval.load_result(b).stats["rmse"] and rows[1]["n_warnings"] == 0
+    assert main(["table", a, "--format", "latex", "--label", "a_b"]) == 0
+    tex = capsys.readouterr().out
+    assert r"\toprule" in tex and r"a\_b & ape" in tex
+
+
+def test_table_plot(saved_pair, tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    a, b = saved_pair
+    out = tmp_path / "t.png"
+    assert main(["table", a, b, "--plot", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_label_count_mismatch_is_exit_2(saved_pair, capsys):
+    a, b = saved_pair
+    assert main(["table", a, b, "--label", "only-one"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err == "slameval: error: --label given 1 times for 2 results: give one per result, in order, " \
+                           "or none\n"
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda d: d.update(version=2), "version 2 is newer than this slameval reads (version 1); update slameval"),
+    (lambda d: d.update(kind="nees"), "not a slameval result file (kind 'nees' is not one of ape, rpe, kitti, rel)"),
+    (lambda d: d.update(format="slameval-bench-results"),
+     "not a slameval result file (it is a bench results file: slameval compare reads it)"),
+    (lambda d: d.update(version="1"), "not a slameval result file (version '1' is not a version number)"),
+    (lambda d: d["errors"].update(values=[1.0, "x"]), "not a slameval result file (errors.values must be a list "
+                                                      "of numbers)"),
+    (lambda d: d["errors"].update(stamps_ns=[1, 2]), "not a slameval result file (errors.stamps_ns has 2 stamps "
+                                                     "for 190 errors)"),
+    (lambda d: d.pop("inputs"), "not a slameval result file (inputs must be a JSON list)"),
+])
+def test_files_of_another_version_or_kind_are_refused(saved_pair, tmp_path, capsys, change, message):
+    data = json.loads(Path(saved_pair[0]).read_text())
+    change(data)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(slameval.SlamevalError) as e:
+        slameval.load_result(str(bad))
+    assert str(e.value) == f"{bad}: {message}"
+    assert main(["table", str(bad)]) == 2
+    assert capsys.readouterr().err == f"slameval: error: {bad}: {message}\n"
+
+
+def test_a_file_that_is_not_a_result(tmp_path, capsys):
+    other = tmp_path / "x.json"
+    other.write_text(json.dumps({"metric": "ape", "stats": {}}))
+    assert main(["table", str(other)]) == 2
+    assert capsys.readouterr().err == (f"slameval: error: {other}: not a slameval result file (write one with "
+                                       "slameval ape|rpe|kitti|rel --save-results FILE.json)\n")
+    text = tmp_path / "t.json"
+    text.write_text("{oops")
+    assert main(["table", str(text)]) == 2
+    assert capsys.readouterr().err.startswith(f"slameval: error: {text}:1: not a JSON results file")
