@@ -4,6 +4,13 @@ A :class:`Trajectory` holds N poses as plain arrays: positions (N, 3) in metres,
 orientations as unit quaternions (N, 4) in (x, y, z, w) order, and optional timestamps as
 int64 nanoseconds. A pose maps body coordinates to world coordinates:
 ``p_world = R(q) p_body + position``.
+
+Optional per-pose covariances (N, 3, 3), as the estimator reported them:
+``position_cov`` (m^2) of the position in the world frame of the positions, and
+``orientation_cov`` (rad^2) of the rotation in the body frame, R_true = R Exp(d) with
+d ~ N(0, orientation_cov) (ov_eval's convention; the readers turn ROS's fixed-axes,
+parent-frame covariance into it). They stay as read when poses are moved (``with_poses``,
+an alignment): :func:`slameval.core.nees.nees` rotates them by the alignment.
 """
 
 from __future__ import annotations
@@ -24,13 +31,18 @@ class Trajectory:
     ``rotation_matrices`` (N, 3, 3) keeps the rotation matrices exactly as a file stored them
     (KITTI prints 7 digits, so they are a little off orthonormal); ``orientations_xyzw`` is then
     their nearest rotation. Error metrics compose the stored matrices, as evo and the KITTI
-    devkit do, so that their numbers are reproduced."""
+    devkit do, so that their numbers are reproduced.
+
+    ``position_cov`` and ``orientation_cov`` (N, 3, 3) or None: see the module docstring;
+    every selection of poses (``subset``) takes their rows, ``with_poses`` keeps them."""
 
     positions: np.ndarray
     orientations_xyzw: np.ndarray | None = None
     stamps_ns: np.ndarray | None = None
     name: str = ""
     rotation_matrices: np.ndarray | None = None
+    position_cov: np.ndarray | None = None
+    orientation_cov: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -51,6 +63,15 @@ class Trajectory:
         if self.rotation_matrices is not None:
             if self.orientations_xyzw is None or np.shape(self.rotation_matrices) != (n, 3, 3):
                 raise ValueError("rotation_matrices must have shape (N, 3, 3) beside orientations")
+        for attr in ("position_cov", "orientation_cov"):
+            cov = getattr(self, attr)
+            if cov is not None:
+                c = np.ascontiguousarray(cov, dtype=np.float64)
+                if c.shape != (n, 3, 3):
+                    raise ValueError(f"{attr} must have shape ({n}, 3, 3), got {c.shape}")
+                object.__setattr__(self, attr, c)
+        if self.orientation_cov is not None and self.orientations_xyzw is None:
+            raise ValueError("orientation_cov needs orientations")
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -62,6 +83,11 @@ class Trajectory:
     @property
     def has_stamps(self) -> bool:
         return self.stamps_ns is not None
+
+    @property
+    def has_covariances(self) -> bool:
+        """Whether a position or an orientation covariance is known for each pose."""
+        return self.position_cov is not None or self.orientation_cov is not None
 
     def step_lengths(self) -> np.ndarray:
         """|p_{i+1} - p_i| (m), N - 1 values."""
@@ -88,9 +114,11 @@ class Trajectory:
         def rows(a: np.ndarray) -> np.ndarray:
             return a[index] if numbers is None else a.take(numbers, axis=0)  # take: twice as fast for rows
 
-        q, s, m = self.orientations_xyzw, self.stamps_ns, self.rotation_matrices
-        return Trajectory(rows(self.positions), None if q is None else rows(q), None if s is None else rows(s),
-                          self.name, None if m is None else rows(m))
+        def rows_of(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else rows(a)
+
+        return Trajectory(rows(self.positions), rows_of(self.orientations_xyzw), rows_of(self.stamps_ns), self.name,
+                          rows_of(self.rotation_matrices), rows_of(self.position_cov), rows_of(self.orientation_cov))
 
     def with_poses(
         self,
@@ -98,8 +126,10 @@ class Trajectory:
         orientations_xyzw: np.ndarray | None,
         rotation_matrices: np.ndarray | None = None,
     ) -> Trajectory:
-        """The same stamps and name with other poses."""
-        return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name, rotation_matrices)
+        """The same stamps, name and covariances (as they are: see the module docstring) with
+        other poses."""
+        return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name, rotation_matrices,
+                          self.position_cov, self.orientation_cov if orientations_xyzw is not None else None)
 
     def rotations(self, why: str = "this metric") -> np.ndarray:
         """Rotation matrices (N, 3, 3): as stored in the file when it stored matrices."""

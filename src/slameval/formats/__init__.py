@@ -1,7 +1,8 @@
 """Trajectory files: reading with format detection, and writing.
 
 ``read_trajectory(path)`` detects TUM, KITTI and EuRoC from the extension and the content;
-``fmt=`` overrides the detection.
+``fmt=`` overrides the detection. Its reading options that commands and bench configs set are
+declared once, in :class:`slameval.formats.options.ReadOptions`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from slameval.core.errors import SlamevalError, warn
 from slameval.core.trajectory import Trajectory
 from slameval.formats.euroc import read_euroc, write_euroc
 from slameval.formats.kitti import read_kitti, write_kitti
+from slameval.formats.options import DUPLICATES, ReadOptions, duplicates_mode
 from slameval.formats.text import read_bytes, scan_head
 from slameval.formats.text.source import local_path
 from slameval.formats.tum import read_tum, write_tum
@@ -52,13 +54,14 @@ def detect_format(path: str) -> str:
             warn("no header names the columns: read as EuRoC (ns stamps, then x y z, qw qx qy qz); "
                  "if the quaternion is x y z w give `fmt` tum", path)
         return "euroc"
-    if n in (4, 8):
+    if n in (4, 8, 20):  # 20: ov_eval's TUM rows with covariances
         if comma and n == 8:
             warn("no header names the columns: read as TUM (stamp, x y z, qx qy qz qw); if the "
                  "quaternion is w x y z give `fmt` euroc", path)
         return "tum"
     raise SlamevalError(
-        f"cannot tell the format from a first row of {n} numbers (TUM has 8 or 4, KITTI 12, "
+        f"cannot tell the format from a first row of {n} numbers (TUM has 8 or 4, or 20 with "
+        "covariances, KITTI 12, "
         "EuRoC CSV 8 to 17, comma-separated); give `fmt`",
         path,
     )
@@ -84,29 +87,38 @@ def read_trajectory(
     frames: tuple[str, str] | None = None,
     use_record_time: bool = False,
     as_stored: bool = False,
+    *,
+    duplicates: str | None = None,
+    ignore_covariances: bool = False,
 ) -> Trajectory:
     """Read a trajectory file; ``fmt`` is one of FORMATS or None to detect.
 
-    ``times_path``: a KITTI times file; ``drop_duplicates``: keep only the first pose of a
-    repeated stamp (default: keep all, as evo). For bags and MCAP: ``topic`` (or ``/tf`` with
+    ``times_path``: a KITTI times file. ``duplicates``: of poses that repeat a stamp, 'keep'
+    all (the default, as evo), the 'first' (``drop_duplicates=True`` is this) or the 'last' (as
+    the TUM benchmark scripts). For bags and MCAP: ``topic`` (or ``/tf`` with
     ``frames=(parent, child)``) and ``use_record_time`` instead of header stamps.
     ``as_stored``: text files' poses as stored, without sorting, dropping or normalising.
+
+    Covariances are read from ov_eval's 20-column TUM rows and from PoseWithCovarianceStamped
+    and Odometry messages (see :class:`slameval.core.trajectory.Trajectory` for their frames),
+    unless ``ignore_covariances``.
     """
+    duplicates = duplicates_mode(duplicates, drop_duplicates)
     fmt = fmt or detect_format(path)
     name = os.path.basename(path.rstrip("/")) if name is None else name
     if fmt in BAG_FORMATS:
         from slameval.formats.bag import read_bag  # lazy: the bag readers are an optional extra
 
         return read_bag(path, fmt, topic, frames=frames, use_record_time=use_record_time,
-                        name=name, drop_duplicates=drop_duplicates)
+                        name=name, duplicates=duplicates, covariances=not ignore_covariances)
     if topic is not None or frames is not None:
         raise SlamevalError(f"a topic was given but this is a {fmt} file, not a bag or MCAP", path)
     if fmt == "tum":
-        return read_tum(path, name, drop_duplicates, as_stored)
+        return read_tum(path, name, as_stored=as_stored, duplicates=duplicates, covariances=not ignore_covariances)
     if fmt == "kitti":
-        return read_kitti(path, name, times_path, drop_duplicates, as_stored)
+        return read_kitti(path, name, times_path, as_stored=as_stored, duplicates=duplicates)
     if fmt == "euroc":
-        return read_euroc(path, name, drop_duplicates, as_stored)
+        return read_euroc(path, name, as_stored=as_stored, duplicates=duplicates)
     raise SlamevalError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
 
 
@@ -137,5 +149,5 @@ def file_sha256(path: str) -> str:
     return h.hexdigest()
 
 
-__all__ = ["BAG_FORMATS", "FORMATS", "TEXT_FORMATS", "detect_format", "file_sha256", "read_trajectory",
-           "write_trajectory"]
+__all__ = ["BAG_FORMATS", "DUPLICATES", "FORMATS", "TEXT_FORMATS", "ReadOptions", "detect_format", "file_sha256",
+           "read_trajectory", "write_trajectory"]

@@ -5,6 +5,10 @@ imported only when a bag is read. Message types read:
 
 - geometry_msgs/PoseStamped, PoseWithCovarianceStamped, TransformStamped, nav_msgs/Odometry:
   position and orientation; geometry_msgs/PointStamped: position only;
+- the pose covariance of PoseWithCovarianceStamped and Odometry (ROS's 6x6 row-major: x y z,
+  then rotations about the fixed X Y Z axes of the parent frame, header.frame_id): its position
+  block in the parent frame, its rotation block turned into the body frame the Trajectory holds
+  (C_body = R^T C_parent R); the cross terms are not kept; all zeros (ROS: unknown) is none;
 - TF (tf2_msgs/TFMessage on ``/tf`` and ``/tf_static``): the pose of a child frame in a parent
   frame composed along the TF tree (see :mod:`slameval.formats.tf`), asked for as the topic
   ``/tf:PARENT.CHILD`` or with ``frames=(PARENT, CHILD)``.
@@ -47,19 +51,21 @@ INSTALL_HINT = "pip install 'slameval[bag]'  (or: pip install rosbags)"
 @dataclass(frozen=True)
 class _Layout:
     """A stamped message after its std_msgs/Header: an optional child_frame_id string, then
-    ``n_values`` float64 (x y z [qx qy qz qw]) and ``tail`` more bytes (covariances, twist)."""
+    ``n_values`` float64 (x y z [qx qy qz qw]), the 36 float64 of a pose covariance when
+    ``covariance``, and ``tail`` more bytes (twist)."""
 
     child_string: bool
     n_values: int
     tail: int
     fields: tuple[str, ...]  # attribute path to the pose (or point) in the deserialized message
+    covariance: bool = False
 
 
 POSE_TYPES: dict[str, _Layout] = {
     "geometry_msgs/msg/PoseStamped": _Layout(False, 7, 0, ("pose",)),
-    "geometry_msgs/msg/PoseWithCovarianceStamped": _Layout(False, 7, 36 * 8, ("pose", "pose")),
+    "geometry_msgs/msg/PoseWithCovarianceStamped": _Layout(False, 7, 0, ("pose", "pose"), True),
     "geometry_msgs/msg/TransformStamped": _Layout(True, 7, 0, ("transform",)),
-    "nav_msgs/msg/Odometry": _Layout(True, 7, (36 + 6 + 36) * 8, ("pose", "pose")),
+    "nav_msgs/msg/Odometry": _Layout(True, 7, (6 + 36) * 8, ("pose", "pose"), True),
     "geometry_msgs/msg/PointStamped": _Layout(False, 3, 0, ("point",)),
 }
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
@@ -88,7 +94,8 @@ class TopicSummary:
 @dataclass(frozen=True)
 class BagColumns:
     """The poses of one topic as read, before the checks of :func:`checked_trajectory`
-    (message order, quaternions as stored): ``messages`` (N,) 1-based message numbers."""
+    (message order, quaternions as stored): ``messages`` (N,) 1-based message numbers,
+    ``covariance`` (N, 6, 6) the pose covariances as stored (None for types without)."""
 
     positions: np.ndarray
     quats_xyzw: np.ndarray | None
@@ -98,6 +105,7 @@ class BagColumns:
     msgtype: str
     frame_id: str
     child_frame_id: str
+    covariance: np.ndarray | None = None
 
 
 # ---------------------------------------------------------------------------------- public API
@@ -111,14 +119,21 @@ def read_bag(
     use_record_time: bool = False,
     name: str = "",
     drop_duplicates: bool = False,
+    *,
+    duplicates: str | None = None,
+    covariances: bool = True,
 ) -> Trajectory:
-    """The trajectory of ``topic`` (or of the TF ``frames``) in a 'bag', 'bag2' or 'mcap'."""
+    """The trajectory of ``topic`` (or of the TF ``frames``) in a 'bag', 'bag2' or 'mcap'; with
+    the pose covariances of the messages that carry them unless not ``covariances``."""
     cols = read_bag_columns(path, fmt, topic, frames, use_record_time)
     if name == Path(path.rstrip("/")).name:  # the default name: say which topic
         name = f"{name}:{cols.topic}"
+    cov = cols.covariance if covariances else None
     return checked_trajectory(
         cols.positions, cols.quats_xyzw, cols.stamps_ns, path,
-        lambda row: int(cols.messages[row]), name, drop_duplicates,
+        lambda row: int(cols.messages[row]), name, drop_duplicates, duplicates=duplicates,
+        position_cov=None if cov is None else cov[:, :3, :3], orientation_cov=None if cov is None else cov[:, 3:, 3:],
+        orientation_cov_frame="world",
     )
 
 
@@ -370,10 +385,11 @@ def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use
         raise SlamevalError(f"topic {topic} mixes message types: {', '.join(sorted({c.msgtype for c in conns}))}",
                             path)
     cdr = bool(reader.is2)
+    width = layout.n_values + 36 * layout.covariance  # the pose (or point), then its covariance
     if _standard_definition(reader, msgtype):
         stamps, values, ok = _decode_fixed(msgs, layout, cdr)
     else:
-        stamps, values, ok = np.zeros(n, np.int64), np.zeros((n, layout.n_values)), np.zeros(n, bool)
+        stamps, values, ok = np.zeros(n, np.int64), np.zeros((n, width)), np.zeros(n, bool)
     for i in np.flatnonzero(~ok).tolist():  # anything the bulk decoder did not take
         msg = _deserialize(reader, path, msgs.raw(i), msgtype, topic, i + 1)
         try:
@@ -389,10 +405,11 @@ def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use
     elif n > 1 and not stamps.any():
         raise SlamevalError(f"every header stamp of topic {topic} is 0 (the publisher did not stamp its messages); "
                             "use `use_record_time` to stamp them by record time", path)
-    values = _finite(values, path, topic)
+    cov = values[:, 7:].reshape(n, 6, 6) if layout.covariance else None  # checked by checked_trajectory
+    values = _finite(values[:, :layout.n_values], path, topic)
     quats = values[:, 3:7].copy() if layout.n_values == 7 else None
     return BagColumns(np.ascontiguousarray(values[:, :3]), quats, stamps, np.arange(1, n + 1), topic, msgtype,
-                      frame_id, child)
+                      frame_id, child, cov)
 
 
 def _finite(values: np.ndarray, path: str, topic: str) -> np.ndarray:
@@ -418,6 +435,7 @@ def _stamp_of(msg: Any) -> int:
 
 
 def _values_of(msg: Any, layout: _Layout) -> list[float]:
+    """x y z [qx qy qz qw] [the 36 of the pose covariance] of a deserialized message."""
     obj = msg
     for f in layout.fields:
         obj = getattr(obj, f)
@@ -425,7 +443,8 @@ def _values_of(msg: Any, layout: _Layout) -> list[float]:
         return [obj.x, obj.y, obj.z]
     p = obj.translation if hasattr(obj, "translation") else obj.position
     q = obj.rotation if hasattr(obj, "rotation") else obj.orientation
-    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+    cov = [float(x) for x in msg.pose.covariance] if layout.covariance else []
+    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w, *cov]
 
 
 def _decode_fixed(msgs: _Messages, layout: _Layout, cdr: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -433,13 +452,14 @@ def _decode_fixed(msgs: _Messages, layout: _Layout, cdr: bool) -> tuple[np.ndarr
     values (N, k), ok (N,)); rows not ok (another layout, big-endian CDR, damaged) are left to
     the full deserializer.
 
-    ROS 1: seq u32, sec u32, nsec u32, frame_id (u32 length + bytes) [, child_frame_id], values.
+    ROS 1: seq u32, sec u32, nsec u32, frame_id (u32 length + bytes) [, child_frame_id], values
+    (with a covariance: its 36 float64 follow the pose's 7).
     CDR: a 4-byte encapsulation header (00 01 = little endian), then sec i32, nanosec u32,
     frame_id (u32 length with the NUL + bytes), [4-aligned child_frame_id], 8-aligned values;
     alignment counts from the end of the encapsulation header.
     """
     n = len(msgs)
-    k = layout.n_values
+    k = layout.n_values + 36 * layout.covariance
     width = 8 * k
     buf, starts, lengths = msgs.buf, msgs.starts, msgs.lengths
     ends = starts + lengths

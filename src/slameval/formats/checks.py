@@ -10,8 +10,12 @@ Defined behaviour (documented in the README):
   stamps) overflows; these errors hold for ``as_stored`` too;
 - stamps that are not increasing are sorted (stable) with a warning;
 - poses that repeat the stamp of the pose before are kept in file order with a warning (this
-  is what evo does, so its numbers are reproduced); with ``drop_duplicates`` only the first
-  pose of each stamp is kept.
+  is what evo does, so its numbers are reproduced); with ``duplicates`` first (or
+  ``drop_duplicates``) only the first pose of each stamp is kept, with last only the last (what
+  the TUM benchmark scripts' dict of stamps keeps);
+- covariances (position, orientation: (N, 3, 3)) must be finite and symmetric positive
+  semi-definite to within COVARIANCE_TOL of their largest value; a block that is 0 in every
+  pose is unknown (ROS's convention) and dropped.
 """
 
 from __future__ import annotations
@@ -21,8 +25,9 @@ from collections.abc import Callable
 import numpy as np
 
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize
+from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, quat_to_matrix
 from slameval.core.trajectory import Trajectory
+from slameval.formats.options import duplicates_mode
 
 MAX_COORDINATE_M = 1e10  # 67 astronomical units: anything farther is a misread column
 
@@ -37,11 +42,23 @@ def checked_trajectory(
     drop_duplicates: bool = False,
     rotation_matrices: np.ndarray | None = None,
     as_stored: bool = False,
+    *,
+    duplicates: str | None = None,
+    position_cov: np.ndarray | None = None,
+    orientation_cov: np.ndarray | None = None,
+    orientation_cov_frame: str = "body",
 ) -> Trajectory:
     """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
     ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI).
     ``as_stored``: no fix-ups (``slameval info`` reports what they would fix), only the errors
-    of values beyond what the numbers derived from them can hold."""
+    of values beyond what the numbers derived from them can hold.
+
+    ``duplicates`` (keep, first, last; ``drop_duplicates`` is first): which poses of a repeated
+    stamp are kept. ``position_cov`` / ``orientation_cov`` (N, 3, 3): checked by
+    :func:`checked_covariances`; ``orientation_cov_frame`` 'world' (ROS: rotations about the fixed
+    axes of the parent frame) is turned into the body frame the Trajectory holds,
+    C_body = R^T C_world R."""
+    mode = duplicates_mode(duplicates, drop_duplicates)
     if len(positions) and max(positions.max(), -positions.min()) > MAX_COORDINATE_M:
         row = int(np.argmax((np.abs(positions) > MAX_COORDINATE_M).any(axis=1)))
         raise SlamevalError(
@@ -56,13 +73,20 @@ def checked_trajectory(
         high2 = float(norm2.max())
         if not high2 < np.inf:
             _check_huge(quats_xyzw, norm2, path, line_of)
+    position_cov = checked_covariances(position_cov, "position", path, line_of)
+    orientation_cov = checked_covariances(orientation_cov if quats_xyzw is not None else None, "orientation", path,
+                                          line_of)
     if as_stored:
-        return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
+        return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov)
     if quats_xyzw is not None and norm2 is not None:
         # sqrt is monotonic: the extremes of |q|^2 give the worst norm without a (N,) pass more
         low, high = np.sqrt(norm2.min()), np.sqrt(high2)
         if low < 1e-6 or max(high - 1.0, 1.0 - low) > 1e-15:
             quats_xyzw = _normalised(quats_xyzw, np.sqrt(norm2), path, line_of)
+    if orientation_cov is not None and quats_xyzw is not None and orientation_cov_frame == "world":
+        r = quat_to_matrix(quats_xyzw) if rotation_matrices is None else rotation_matrices
+        orientation_cov = np.swapaxes(r, 1, 2) @ orientation_cov @ r
+    rows = [positions, quats_xyzw, rotation_matrices, position_cov, orientation_cov]
     # strictly increasing stamps (the usual case) need nothing more
     if stamps_ns is not None and stamps_ns.size > 1 and (step := np.diff(stamps_ns)).min() <= 0:
         if (step < 0).any():
@@ -73,22 +97,55 @@ def checked_trajectory(
                 line_of(first),
             )
             order = np.argsort(stamps_ns, kind="stable")
-            positions, stamps_ns = positions[order], stamps_ns[order]
-            quats_xyzw = None if quats_xyzw is None else quats_xyzw[order]
-            rotation_matrices = None if rotation_matrices is None else rotation_matrices[order]
+            stamps_ns = stamps_ns[order]
+            rows = [None if a is None else a[order] for a in rows]
             step = np.diff(stamps_ns)
             line_of = _sorted_lines(line_of, order)
-        dup = np.concatenate([[False], step == 0])
-        if dup.any():
-            first = int(np.argmax(dup))
-            action = "dropped" if drop_duplicates else "kept (`drop_duplicates` drops them)"
-            warn(f"{int(dup.sum())} pose(s) repeat the timestamp before; {action}", path, line_of(first))
-            if drop_duplicates:
-                keep = ~dup
-                positions, stamps_ns = positions[keep], stamps_ns[keep]
-                quats_xyzw = None if quats_xyzw is None else quats_xyzw[keep]
-                rotation_matrices = None if rotation_matrices is None else rotation_matrices[keep]
-    return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices)
+        same = step == 0  # pose i + 1 repeats the stamp of pose i (equal stamps in file order)
+        if same.any():
+            first = int(np.argmax(same)) + 1
+            action = {"keep": "kept (`duplicates` first or last keeps one of each stamp)",
+                      "first": "dropped, the first pose of each stamp kept",
+                      "last": "dropped, the last pose of each stamp kept (as the TUM scripts)"}[mode]
+            warn(f"{int(same.sum())} pose(s) repeat the timestamp before; {action}", path, line_of(first))
+            if mode != "keep":
+                keep = np.concatenate([[True], ~same]) if mode == "first" else np.concatenate([~same, [True]])
+                stamps_ns = stamps_ns[keep]
+                rows = [None if a is None else a[keep] for a in rows]
+    kept, quats_xyzw, rotation_matrices, position_cov, orientation_cov = rows
+    assert kept is not None  # the positions (typed Optional by the list)
+    return Trajectory(kept, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov)
+
+
+# a covariance may be off symmetric and below zero by this much of its largest value (rounding)
+COVARIANCE_TOL = 1e-6
+
+
+def checked_covariances(
+    cov: np.ndarray | None, what: str, path: str, line_of: Callable[[int], int]
+) -> np.ndarray | None:
+    """``cov`` (N, 3, 3) made exactly symmetric, or an error at the first one that is not a
+    covariance: a value not finite, or not symmetric positive semi-definite to within
+    COVARIANCE_TOL of its largest absolute value. None when every value is 0 (ROS's "unknown")."""
+    if cov is None or not cov.size or not cov.any():
+        return None
+    finite = np.isfinite(cov).all(axis=(1, 2))
+    if not finite.all():
+        raise SlamevalError(f"the {what} covariance has a value that is not finite (NaN or inf): fix the "
+                            "estimator's output, or read without covariances (`ignore_covariances`)",
+                            path, line_of(int(np.argmin(finite))))
+    scale = np.abs(cov).max(axis=(1, 2))
+    asym = np.abs(cov - np.swapaxes(cov, 1, 2)).max(axis=(1, 2)) > COVARIANCE_TOL * scale
+    sym = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    low = np.linalg.eigvalsh(sym)[:, 0]
+    bad = asym | (low < -COVARIANCE_TOL * scale)
+    if bad.any():
+        row = int(np.argmax(bad))
+        why = "not symmetric" if asym[row] else f"not positive semi-definite (eigenvalue {low[row]:.3g})"
+        raise SlamevalError(f"the {what} covariance {cov[row].tolist()} is {why}: not a covariance; fix the "
+                            "estimator's output, or read without covariances (`ignore_covariances`)",
+                            path, line_of(row))
+    return sym
 
 
 def _normalised(quats_xyzw: np.ndarray, norm: np.ndarray, path: str, line_of: Callable[[int], int]) -> np.ndarray:

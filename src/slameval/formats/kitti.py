@@ -20,7 +20,8 @@ ROTATION_TOL = 1e-2
 
 
 def read_kitti(
-    path: str, name: str = "", times_path: str | None = None, drop_duplicates: bool = False, as_stored: bool = False
+    path: str, name: str = "", times_path: str | None = None, drop_duplicates: bool = False, as_stored: bool = False,
+    *, duplicates: str | None = None,
 ) -> Trajectory:
     table = read_table(path, {12: (tuple(range(12)),)}, stamp_column=False, what="KITTI")
     m = table.groups[0].reshape(-1, 3, 4)
@@ -44,7 +45,7 @@ def read_kitti(
             )
     return checked_trajectory(
         m[:, :, 3].copy(), matrix_to_quat(rot), stamps, path, table.line_of, name, drop_duplicates,
-        rotation_matrices=np.ascontiguousarray(m[:, :, :3]), as_stored=as_stored,
+        rotation_matrices=np.ascontiguousarray(m[:, :, :3]), as_stored=as_stored, duplicates=duplicates,
     )
 
 
