@@ -179,3 +179,85 @@ def test_a_file_that_is_not_a_result(tmp_path, capsys):
     text.write_text("{oops")
     assert main(["table", str(text)]) == 2
     assert capsys.readouterr().err.startswith(f"slameval: error: {text}:1: not a JSON results file")
+
+
+# --------------------------------------------------------------------------- compare
+
+
+def with_interval(path: str, out: Path, lo: float, hi: float) -> str:
+    data = json.loads(Path(path).read_text())
+    data["values"].update(rmse_ci_lo=lo, rmse_ci_hi=hi)
+    out.write_text(json.dumps(data))
+    return str(out)
+
+
+def test_compare_two_saved_results(saved_pair, capsys):
+    a, b = saved_pair
+    assert main(["compare", a, b, "--json", "--fail-on-worse"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    rmse = next(c for c in out["changes"] if c["value"] == "rmse")
+    assert rmse["baseline"] == slameval.load_result(a).stats["rmse"]
+    assert rmse["current"] == slameval.load_result(b).stats["rmse"] and rmse["status"] == "worse"
+    assert main(["compare", a, a, "--fail-on-worse"]) == 0
+    assert "same inputs" in capsys.readouterr().out
+
+
+def test_compare_refuses_mixed_inputs(saved_pair, tmp_path, tum, capsys):
+    a, _ = saved_pair
+    ref, est, _ = tum
+    r = save(tmp_path, "rpe.json", rpe(ref, est, delta=1, delta_unit="m"), GT, EST, ref, est)
+    assert main(["compare", a, r]) == 2
+    assert capsys.readouterr().err == ("slameval: error: the baseline is a saved ape result, the current a saved rpe "
+                                       "result: compare results of one metric\n")
+    bench = tmp_path / "bench.json"
+    bench.write_text(json.dumps({"format": "slameval-bench-results", "runs": []}))
+    assert main(["compare", str(bench), a]) == 2
+    assert "two bench results or two saved results" in capsys.readouterr().err
+
+
+def test_significant_worse_needs_intervals_apart(saved_pair, tmp_path, capsys):
+    a, b = saved_pair
+    rmse_a, rmse_b = slameval.load_result(a).stats["rmse"], slameval.load_result(b).stats["rmse"]
+    apart_a = with_interval(a, tmp_path / "ia.json", rmse_a * 0.9, rmse_a * 1.1)
+    apart_b = with_interval(b, tmp_path / "ib.json", rmse_b * 0.9, rmse_b * 1.1)
+    assert main(["compare", apart_a, apart_b, "--significant", "--fail-on-worse", "--json"]) == 1
+    changes = {c["value"]: c for c in json.loads(capsys.readouterr().out)["changes"]}
+    assert changes["rmse"]["status"] == "worse"
+    assert changes["rmse"]["baseline_ci"] == [rmse_a * 0.9, rmse_a * 1.1]
+    assert changes["rmse_pct"]["status"] == "untested"  # grew, but has no interval: not a regression by itself
+    # the current's interval reaches down into the baseline's: not significant
+    wide_b = with_interval(b, tmp_path / "wb.json", rmse_a, rmse_b * 1.1)
+    assert main(["compare", apart_a, wide_b, "--significant", "--fail-on-worse"]) == 0
+    text = capsys.readouterr().out
+    assert "the intervals overlap" in text and f"± {(rmse_b * 1.1 - rmse_a) / 2:.2g}" in text
+    # without --significant the same pair is worse
+    assert main(["compare", apart_a, wide_b, "--fail-on-worse"]) == 1
+    capsys.readouterr()
+
+
+def test_significant_without_any_interval_is_exit_2(saved_pair, capsys):
+    a, b = saved_pair
+    assert main(["compare", a, b, "--significant", "--fail-on-worse"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err == ("slameval: error: --significant: no compared value has a confidence interval in both "
+                            "results (evaluate with --ci LEVEL, e.g. ape --ci 95)\n")
+
+
+def test_significant_on_bench_runs():
+    from slameval.runs.compare import compare
+
+    def run(rmse, lo=None, hi=None, trial="0"):
+        values = {"rmse": rmse, "rmse_pct": rmse}
+        if lo is not None:
+            values.update(rmse_ci_lo=lo, rmse_ci_hi=hi)
+        return {"algorithm": "a", "sequence": "s", "trial": trial, "metric": "ape", "kind": "ape", "status": "ok",
+                "error": None, "values": values, "options": {}, "sync": {}}
+
+    base = [run(1.0, 0.9, 1.1, "0"), run(1.0, 0.9, 1.1, "1"), run(1.0, None, None, "2")]
+    cur = [run(1.5, 1.2, 1.8, "0"), run(1.5, 1.05, 1.9, "1"), run(1.5, 1.4, 1.6, "2")]
+    got = {(c.trial, c.key): c.status for c in compare(base, cur, ["rmse"], significant=True)}
+    assert got == {("0", "rmse"): "worse", ("1", "rmse"): "same", ("2", "rmse"): "untested"}
+    assert all(c.status == "worse" for c in compare(base, cur, ["rmse"]))
+    better = {c.trial: c.status for c in compare(cur, base, ["rmse"], significant=True)}
+    assert better == {"0": "better", "1": "same", "2": "untested"}

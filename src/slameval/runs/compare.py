@@ -1,14 +1,21 @@
-"""Comparing two benchmark results (results files or history entries) run by run."""
+"""Comparing two benchmark results (results files or history entries) run by run, or two
+saved results (``--save-results``) with each other.
+
+A value is *worse* when it grew by more than max(abs_tol, rel_tol * |baseline|). With
+``significant``, a value that has a confidence interval in both results (``rmse`` with
+``rmse_ci_lo`` / ``rmse_ci_hi``, from ``--ci``) is worse (better) only when, beyond that, the
+two intervals do not overlap; a value without intervals cannot be tested that way: its change
+is ``untested`` instead of worse or better (never a regression)."""
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 
 from slameval.core.errors import SlamevalError
 from slameval.metrics.registry import METRICS
 from slameval.runs.results import FORMAT_TAG
+from slameval.runs.saved import SavedResult, is_saved_result, parse_result, read_json
 
 
 @dataclass(frozen=True)
@@ -20,8 +27,10 @@ class Change:
     key: str
     baseline: float | None
     current: float | None
-    status: str  # worse, better, same, failed (newly), fixed, missing, added, both failed
+    status: str  # worse, better, same, untested, failed (newly), fixed, missing, added, both failed
     note: str = ""
+    baseline_ci: tuple[float, float] | None = None
+    current_ci: tuple[float, float] | None = None
 
     @property
     def delta(self) -> float | None:
@@ -43,50 +52,73 @@ class Change:
     def to_dict(self) -> dict:
         return {"algorithm": self.algorithm, "sequence": self.sequence, "trial": self.trial, "metric": self.metric,
                 "value": self.key, "baseline": self.baseline, "current": self.current, "change": self.delta,
-                "relative_change": self.rel, "status": self.status, "note": self.note}
+                "relative_change": self.rel, "status": self.status, "note": self.note,
+                "baseline_ci": None if self.baseline_ci is None else list(self.baseline_ci),
+                "current_ci": None if self.current_ci is None else list(self.current_ci)}
 
 
-MAX_INT_DIGITS = 30  # a results file's integers are counts: more digits than this is not one
+def interval(values: dict, key: str) -> tuple[float, float] | None:
+    """The confidence interval (lo, hi) of value ``key`` (``KEY_ci_lo``, ``KEY_ci_hi``), if any."""
+    lo, hi = values.get(f"{key}_ci_lo"), values.get(f"{key}_ci_hi")
+    if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
+        return float(lo), float(hi)
+    return None
 
 
-def _bounded_int(text: str) -> int:
-    if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise ValueError(f"an integer of {len(text)} digits")
-    return int(text)
+SAVED_RUN = ("-", "-", "-")  # the (algorithm, sequence, trial) of a saved result compared with another
 
 
-def load_runs(ref: str, db: str | None) -> tuple[str, list[dict]]:
-    """(description, runs) of a results file (``slameval bench -o FILE.json``) or a history
-    entry (``@ID``, ``@-1`` the latest, ``@-2`` the one before)."""
+def saved_run(result: SavedResult) -> dict:
+    """A saved result as a run of the shape :func:`compare` reads (one run per file, keyed
+    by its kind, so that two saved results compare with each other)."""
+    res = result.result
+    keys = ("relation", "delta", "delta_unit", "all_pairs", "segment_lengths", "step")
+    options: dict[str, object] = {k: res[k] for k in keys if k in res}
+    if isinstance(res.get("alignment"), dict):
+        options["align"] = res["alignment"].get("method")
+    sync = res.get("sync")
+    sync_options = {k: sync.get(k) for k in ("method", "max_dt", "offset")} if isinstance(sync, dict) else {}
+    algorithm, sequence, trial = SAVED_RUN
+    return {"algorithm": algorithm, "sequence": sequence, "trial": trial, "metric": result.kind, "kind": result.kind,
+            "status": "ok", "error": None, "values": result.values, "options": options, "sync": sync_options,
+            "ref_sha256": result.input_sha256("ref"), "est_sha256": result.input_sha256("est")}
+
+
+def load_source(ref: str, db: str | None) -> tuple[str, list[dict], str]:
+    """(description, runs, what) of a results file (``slameval bench -o FILE.json``), a saved
+    result (``--save-results FILE.json``, one run) or a history entry (``@ID``, ``@-1`` the
+    latest, ``@-2`` the one before); ``what`` is "bench" or "result"."""
     if os.path.isfile(ref) and not ref.startswith("@"):
-        try:
-            with open(ref, encoding="utf-8") as f:
-                data = json.load(f, parse_int=_bounded_int)
-        except (OSError, UnicodeDecodeError) as e:
-            raise SlamevalError(f"cannot read: {e}", ref) from None
-        except json.JSONDecodeError as e:
-            raise SlamevalError(f"not a JSON results file: {e.msg}", ref, e.lineno) from None
-        except RecursionError:
-            raise SlamevalError("not a slameval bench results file: nested too deeply", ref) from None
-        except ValueError as e:  # a number beyond _bounded_int's digits
-            raise SlamevalError(f"not a slameval bench results file: {e}", ref) from None
+        data = read_json(ref, "slameval bench results file")
+        if is_saved_result(data):
+            saved = parse_result(data, ref)
+            where = f" on {os.path.basename(saved.ref_path)}" if saved.ref_path else ""
+            return f"{ref} ({saved.kind} of {saved.label}{where})", [saved_run(saved)], "result"
         if not isinstance(data, dict) or data.get("format") != FORMAT_TAG or not isinstance(data.get("runs"), list):
-            raise SlamevalError("not a slameval bench results file (write one with slameval bench -o FILE.json)", ref)
-        return ref, data["runs"]
+            raise SlamevalError("not a slameval bench results file (write one with slameval bench -o FILE.json, "
+                                "or a result with ape|rpe|kitti|rel --save-results FILE.json)", ref)
+        return ref, data["runs"], "bench"
     if ref.startswith("@") or ref.lstrip("-").isdigit():
         from slameval.runs.history import History
 
         path = db or "slameval.db"
         with History(path, create=False) as h:
             bench_id = h.resolve(ref)
-            return f"{path} entry {bench_id}", h.bench_runs(bench_id)
+            return f"{path} entry {bench_id}", h.bench_runs(bench_id), "bench"
     raise SlamevalError("no such results file (or give a history entry as @ID, @-1 for the latest)", ref)
 
 
+def load_runs(ref: str, db: str | None) -> tuple[str, list[dict]]:
+    """(description, runs) of :func:`load_source`."""
+    name, runs, _ = load_source(ref, db)
+    return name, runs
+
+
 def compare(baseline: list[dict], current: list[dict], values: list[str] | None = None, rel_tol: float = 0.05,
-            abs_tol: float = 0.0) -> list[Change]:
+            abs_tol: float = 0.0, significant: bool = False) -> list[Change]:
     """Per run and value: the change from ``baseline`` to ``current``; *worse* when the value
-    grew by more than max(abs_tol, rel_tol * |baseline|)."""
+    grew by more than max(abs_tol, rel_tol * |baseline|) and, with ``significant``, the two
+    confidence intervals do not overlap (see the module)."""
 
     def key(r: dict) -> tuple[str, str, str, str]:
         return (r["algorithm"], r["sequence"], str(r["trial"]), r["metric"])
@@ -117,7 +149,8 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
         note = ""
         if (b.get("options"), b.get("sync")) != (c.get("options"), c.get("sync")):
             note = "options differ"
-        elif b.get("est_sha256") == c.get("est_sha256") and b.get("ref_sha256") == c.get("ref_sha256"):
+        elif b.get("est_sha256") is not None and (b.get("est_sha256"), b.get("ref_sha256")) == (
+                c.get("est_sha256"), c.get("ref_sha256")):
             note = "same inputs"
         for v in keys:
             bv, cv = b["values"].get(v), c["values"].get(v)
@@ -125,8 +158,20 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
                 continue
             limit = max(abs_tol, rel_tol * abs(bv))
             status = "worse" if cv - bv > limit else "better" if bv - cv > limit else "same"
-            out.append(Change(*k, v, float(bv), float(cv), status, note))
+            b_ci, c_ci = interval(b["values"], v), interval(c["values"], v)
+            why = note
+            if significant and status != "same":
+                if b_ci is None or c_ci is None:
+                    side = "baseline" if b_ci is None else "current"
+                    status, why = "untested", _joined(note, f"no {v} interval in the {side}")
+                elif c_ci[0] <= b_ci[1] and b_ci[0] <= c_ci[1]:
+                    status, why = "same", _joined(note, "the intervals overlap")
+            out.append(Change(*k, v, float(bv), float(cv), status, why, b_ci, c_ci))
     return out
+
+
+def _joined(*notes: str) -> str:
+    return "; ".join(n for n in notes if n)
 
 
 def _natural(s: str):
@@ -137,7 +182,7 @@ def _natural(s: str):
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
     from slameval.output.markup import markdown_grid
-    from slameval.runs.tables import fmt
+    from slameval.runs.tables import plus_minus
 
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]
     for c in changes:
@@ -147,8 +192,9 @@ def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4
         delta = "" if c.delta is None else f"{c.delta:+.{digits}g}"
         flag = c.status.upper() if c.is_regression else c.status
         rows.append([c.algorithm, c.sequence, c.trial, f"{c.metric}.{c.key}" if c.key != "*" else c.metric,
-                     fmt(c.baseline, digits) if c.baseline is not None else "-",
-                     fmt(c.current, digits) if c.current is not None else "-", delta, rel, flag, c.note])
+                     plus_minus(c.baseline, c.baseline_ci, digits) if c.baseline is not None else "-",
+                     plus_minus(c.current, c.current_ci, digits) if c.current is not None else "-", delta, rel, flag,
+                     c.note])
     counts: dict[str, int] = {}
     for c in changes:
         counts[c.status] = counts.get(c.status, 0) + 1

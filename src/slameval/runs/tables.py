@@ -77,6 +77,14 @@ def fmt(v: float | None, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
+def plus_minus(v: float | None, ci: tuple[float, float] | list[float] | None, digits: int = 4) -> str:
+    """``v`` and, with an interval ``ci`` (lo, hi), its half-width (hi - lo) / 2 to two
+    digits fewer: ``0.1234 ± 0.0051`` (LaTeX tables write the sign as ``$\\pm$``)."""
+    if ci is None or v is None:
+        return fmt(v, digits)
+    return f"{fmt(v, digits)} ± {fmt((ci[1] - ci[0]) / 2.0, max(1, digits - 2))}"
+
+
 def cell_text(summary: Summary | None, key: str, cell: str, digits: int, latex: bool = False) -> str:
     if summary is None:
         return "n/a"
