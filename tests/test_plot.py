@@ -72,7 +72,8 @@ def test_ape_png_has_its_pixel_size_and_the_expected_artists(tmp_path, ape_resul
     out = tmp_path / "ape.png"
     fig = plot.plot_results([(ape_result, {"path": "data/est.txt"})], str(out))
     assert out.stat().st_size > 20_000
-    assert png_size(out) == (int(plot.FIGSIZE[0] * plot.DPI), int(plot.FIGSIZE[1] * plot.DPI))
+    w, h = plot.figure_size("ape")
+    assert png_size(out) == (int(w * plot.DPI), int(h * plot.DPI)) == (1400, 1200)
 
     traj = axes_by_label(fig, "trajectory")
     assert len(by_gid(traj, Line2D, "ref")) == 1
@@ -183,7 +184,16 @@ def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
     fig = plot.plot_results([(res, {"path": "e.txt"})], str(out), x_axis="distance")
     assert png_size(out) == (1400, 800)
     traj = axes_by_label(fig, "trajectory")
-    assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
+    # the relative errors sit on the reference at each pair's start; no line joins the two frames
+    (dots,) = [c for c in traj.collections if c.get_gid() == "est:0"]
+    assert dots.colorbar is not None
+    first = np.sort(res.first)
+    np.testing.assert_allclose(dots.get_offsets(), res.ref.positions[first][:, :2])
+    np.testing.assert_array_equal(np.sort(dots.get_array()), np.sort(res.errors))
+    assert by_gid(traj, LineCollection, "error-vectors") == []
+    (start,), (end,) = by_gid(traj, Line2D, "start"), by_gid(traj, Line2D, "end")
+    assert len(start.get_xdata()) == 1 and len(end.get_xdata()) == 1, "one start and one end marker"
+    assert start.get_xdata()[0] == res.ref.positions[0, 0]
     err = axes_by_label(fig, "errors")
     (curve,) = by_gid(err, Line2D, "error:0")
     assert len(curve.get_ydata()) == len(res.errors)
@@ -257,7 +267,7 @@ def test_100k_pose_figure_is_decimated_for_display(tmp_path):
     res = ape(ref, est, align="se3")
     out = tmp_path / "big.png"
     fig = plot.plot_results([(res, {"path": "e.txt"})], str(out))
-    assert png_size(out) == (int(plot.FIGSIZE[0] * plot.DPI), int(plot.FIGSIZE[1] * plot.DPI))
+    assert png_size(out) == (1400, 1200)
     traj = axes_by_label(fig, "trajectory")
     (lc,) = by_gid(traj, LineCollection, "est:0")
     assert len(lc.get_segments()) <= plot.MAX_DISPLAY_POINTS
@@ -295,7 +305,7 @@ def test_cli_plot(tmp_path, synthetic):
     r = run_cli("ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
                 "--plot", out, "--plot-x", "distance", "-q")
     assert r.returncode == 0, r.stderr
-    assert png_size(out) == (1400, 800)
+    assert png_size(out) == (1400, 1200)
     assert r.stderr == "", "no progress output when stderr is not a terminal"
 
 
@@ -356,3 +366,87 @@ def test_progress_iterate_and_unknown_total():
     bar.set(1234, label="lines read")
     assert "lines read 1234" in bar.line()
     bar.close()
+
+
+# --------------------------------------------------------------------------- plots that tell the truth
+
+
+def _with_gap(traj, lo: int, hi: int):
+    keep = np.ones(len(traj), dtype=bool)
+    keep[lo:hi] = False
+    return traj.subset(keep)
+
+
+def test_lines_break_at_gaps_longer_than_5_median_periods(pair):
+    ref, est, _ = pair  # estimate at 20 Hz: a 10 s hole is 200 periods
+    res = ape(ref, _with_gap(est, 1000, 1200), align="se3")
+    stamps = res.ref.stamps_ns
+    hole = int(np.argmax(np.diff(stamps)))
+    fig = plot.make_figure([(res, {"path": "e.txt"})])
+    (curve,) = by_gid(axes_by_label(fig, "errors"), Line2D, "error:0")
+    y, x = np.asarray(curve.get_ydata()), np.asarray(curve.get_xdata())
+    assert np.isnan(y).sum() == 1, "one break, at the one gap"
+    k = int(np.flatnonzero(np.isnan(y))[0])
+    t = (stamps - stamps[0]) / 1e9
+    assert x[k - 1] == t[hole] and x[k + 1] == t[hole + 1]
+    np.testing.assert_array_equal(y[np.isfinite(y)], res.errors)
+    traj = axes_by_label(fig, "trajectory")
+    (ref_line,) = by_gid(traj, Line2D, "ref")
+    assert np.isnan(ref_line.get_xdata()).sum() == 1
+    (lc,) = by_gid(traj, LineCollection, "est:0")
+    assert len(lc.get_segments()) == res.ref.positions.shape[0] - 2, "no segment across the gap"
+    for name in ("x", "roll"):
+        (part,) = by_gid(axes_by_label(fig, "breakdown-position" if name == "x" else "breakdown-rotation"),
+                         Line2D, f"{name}:0")
+        assert np.isnan(part.get_ydata()).sum() == 1
+
+
+def test_a_short_irregularity_is_no_gap():
+    stamps = np.cumsum(np.r_[0, np.full(50, 100), 400, np.full(50, 100)]).astype(np.int64)
+    assert view.gap_starts(stamps).tolist() == []  # 4 periods
+    stamps[51:] += 200  # 6 periods
+    assert view.gap_starts(stamps).tolist() == [51]
+
+
+def test_utm_coordinates_are_shown_from_a_stated_origin_without_offset_text(pair):
+    from slameval.core.trajectory import Trajectory
+
+    ref, est, _ = pair
+    shift = np.array([458_073.4, 5_429_380.2, 162.9])
+    moved = [Trajectory(t.positions + shift, t.orientations_xyzw, t.stamps_ns) for t in (ref, est)]
+    res = ape(*moved, align="se3")
+    origin = view.display_origin(res.ref.positions)
+    extent = np.ptp(res.ref.positions, axis=0).max()
+    assert 1 < extent <= 10
+    assert origin.tolist() == [458_070.0, 5_429_380.0, 160.0]  # the first pose rounded down to 10 m
+    fig = plot.make_figure([(res, {"path": "geo.tum"})])
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    traj = axes_by_label(fig, "trajectory")
+    assert traj.get_xlabel() == "x \u2212 458070 (m)" and traj.get_ylabel() == "y \u2212 5429380 (m)"
+    assert traj.xaxis.get_offset_text().get_text() == "" and traj.yaxis.get_offset_text().get_text() == ""
+    (ref_line,) = by_gid(traj, Line2D, "ref")
+    assert np.nanmin(ref_line.get_xdata()) == pytest.approx(res.ref.positions[:, 0].min() - 458_070.0)
+    # small coordinates stay absolute, as the files give them
+    assert view.display_origin(ref.positions).tolist() == [0.0, 0.0, 0.0]
+    assert view.origin_note(np.zeros(3)) == "absolute coordinates (m)"
+
+
+def test_breakdown_of_a_known_error():
+    from slameval.core.rotations import axis_quat, quat_multiply
+    from slameval.core.trajectory import Trajectory
+
+    ref, _, _ = make_pair(400, seed=4)
+    yaw = np.radians(2.0)
+    q = quat_multiply(ref.orientations_xyzw, np.tile(axis_quat(2, np.array(yaw)), (len(ref), 1)))
+    est = Trajectory(ref.positions + [0.1, -0.2, 0.3], q, ref.stamps_ns)
+    res = ape(ref, est)
+    parts = view.error_breakdown(res.ref, res.est_aligned)
+    np.testing.assert_allclose([parts[k].mean() for k in "xyz"], [0.1, -0.2, 0.3], atol=1e-9)
+    np.testing.assert_allclose(parts["yaw"], 2.0, atol=1e-9)  # R_ref^T R_est = Rz(2 deg)
+    np.testing.assert_allclose(parts["roll"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(parts["pitch"], 0.0, atol=1e-9)
+    fig = plot.make_figure([(res, {"path": "e.txt"})])
+    (yaw_line,) = by_gid(axes_by_label(fig, "breakdown-rotation"), Line2D, "yaw:0")
+    np.testing.assert_allclose(yaw_line.get_ydata(), 2.0, atol=1e-9)

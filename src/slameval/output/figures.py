@@ -38,16 +38,22 @@ from slameval.output.view import (
     X_AXES,
     Figures,
     View,
+    axis_label,
     best_plane,
     box_summary,
+    breaks_of,
     common_t0,
     decimate_indices,
+    display_origin,
+    error_breakdown,
     histogram_edges,
+    keep_run_ends,
     segment_errors,
     segment_lengths,
     sub_errors,
     sub_lengths,
     views_of,
+    with_breaks,
     x_values,
 )
 
@@ -67,6 +73,7 @@ DPI = 100
 CMAP = "viridis"
 AXES = {"x": 0, "y": 1, "z": 2}
 STAT_LINES: tuple[tuple[str, LineStyleType], ...] = (("rmse", "-"), ("median", "--"), ("mean", ":"))
+ROWS = {"ape": 3}  # rows of the figure's grid where not 2
 
 
 # --------------------------------------------------------------------------- drawing
@@ -130,20 +137,30 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Fig
     figs = views_of(results)
     if mode == "auto":
         mode = best_plane(max(figs.views, key=lambda v: v.n).ref)
-    fig = Figure(figsize=FIGSIZE, layout="constrained")
+    rows = ROWS.get(figs.metric, 2)
+    fig = Figure(figsize=figure_size(figs.metric), layout="constrained")
     several = len(figs.views) > 1
     fig.suptitle(f"{figs.title}, {figs.alignment}: " + (f"{len(figs.views)} estimates" if several
                                                         else figs.views[0].label))
-    grid = fig.add_gridspec(2, 3, width_ratios=(1.35, 1, 1))
-    _trajectory_panel(fig, grid[:, 0], figs, mode)
+    grid = fig.add_gridspec(rows, 3, width_ratios=(1.35, 1, 1))
+    _trajectory_panel(fig, grid[:2, 0], figs, mode)
     PANELS[figs.metric](fig, grid, figs, x_axis)
     return fig
 
 
+def figure_size(metric: str) -> tuple[float, float]:
+    """The figure's size (inches) for a metric kind: :data:`FIGSIZE`, taller by a third row
+    where the kind has one (ape: the error's breakdown)."""
+    rows = ROWS.get(metric, 2)
+    return (FIGSIZE[0], FIGSIZE[1] * rows / 2)
+
+
 def _ape_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
-    """The error over x above, its distribution below."""
+    """The error over x above, its distribution below, the error's breakdown in the third row
+    (position per axis under the trajectory, roll / pitch / yaw beside it)."""
     _error_panel(fig.add_subplot(grid[0, 1:]), figs, x_axis)
     _distribution_panel(fig, grid[1, 1:], figs)
+    _breakdown_panels(fig, grid[2, 0], grid[2, 1:], figs, x_axis)
 
 
 def _rpe_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
@@ -161,6 +178,13 @@ def _project(p: np.ndarray, mode: str) -> list[np.ndarray]:
     return [p[:, AXES[c]] for c in mode]
 
 
+def _line(view: View, points: np.ndarray, values: np.ndarray | None, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Display indices of a line through ``points`` of ``view`` (decimated by ``values`` or
+    evenly, every gap's two ends kept) and the positions in them where the line breaks."""
+    idx = keep_run_ends(decimate_indices(values if values is not None else len(points), max_points), view.runs)
+    return idx, breaks_of(idx, view.runs)
+
+
 def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) -> None:
     from matplotlib.collections import LineCollection
 
@@ -170,23 +194,29 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
     ax.set_label("trajectory")
     several = len(views) > 1
     ref_view = max(views, key=lambda v: v.n)
-    r_idx = decimate_indices(ref_view.n, MAX_DISPLAY_POINTS)
-    ax.plot(*_project(ref_view.ref[r_idx], mode), color="0.45", linestyle="--", linewidth=1.0,
-            label="reference", gid="ref", zorder=1)
+    origin = display_origin(ref_view.ref)
+    r_idx, r_breaks = _line(ref_view, ref_view.ref, None, MAX_DISPLAY_POINTS)
+    ax.plot(*_project(with_breaks(ref_view.ref[r_idx] - origin, r_breaks), mode), color="0.45", linestyle="--",
+            linewidth=1.0, label="reference", gid="ref", zorder=1)
     starts, ends = [ref_view.ref[0]], [ref_view.ref[-1]]
     mappable = None
     for i, view in enumerate(views):
         if view.n == 0:
             continue
+        if view.on_path:
+            mappable = _errors_on_path(ax, view, i, several, origin, mode, three_d) or mappable
+            continue
         starts.append(view.est[0])
         ends.append(view.est[-1])
         values = view.values
-        idx = decimate_indices(values if values is not None else view.n, MAX_DISPLAY_POINTS)
-        pts = np.stack(_project(view.est[idx], mode), axis=1)
+        idx, breaks = _line(view, view.est, values, MAX_DISPLAY_POINTS)
+        pts = np.stack(_project(view.est[idx] - origin, mode), axis=1)
         if not several and values is not None and view.n > 1:  # coloured by its error
-            segs = list(np.stack([pts[:-1], pts[1:]], axis=1))
+            whole = np.ones(len(idx) - 1, dtype=bool)
+            whole[breaks - 1] = False  # no segment across a gap
+            segs = list(np.stack([pts[:-1], pts[1:]], axis=1)[whole])
             vals = values[idx]
-            seg_vals = np.maximum(vals[:-1], vals[1:])
+            seg_vals = np.maximum(vals[:-1], vals[1:])[whole]
             if three_d:
                 from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
@@ -200,14 +230,16 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
             (ax.add_collection3d(lc) if three_d else ax.add_collection(lc))
             mappable = lc
         else:
-            ax.plot(*pts.T, color=_colour(i, len(views)), linewidth=1.3, label=view.label, gid=f"est:{i}", zorder=2)
-        _error_vectors(ax, view, mode, three_d)
-    st, en = np.array(starts), np.array(ends)
+            ax.plot(*with_breaks(pts, breaks).T, color=_colour(i, len(views)), linewidth=1.3, label=view.label,
+                    gid=f"est:{i}", zorder=2)
+        if view.vectors:
+            _error_vectors(ax, view, mode, three_d, origin)
+    st, en = np.array(starts) - origin, np.array(ends) - origin
     ax.plot(*_project(st, mode), linestyle="none", marker="o", markersize=7, markerfacecolor="tab:green",
             markeredgecolor="k", label="start", gid="start", zorder=4)
     ax.plot(*_project(en, mode), linestyle="none", marker="s", markersize=7, markerfacecolor="tab:red",
             markeredgecolor="k", label="end", gid="end", zorder=4)
-    allp = np.concatenate([ref_view.ref] + [v.est for v in views if v.n])
+    allp = np.concatenate([ref_view.ref] + [v.est for v in views if v.n and not v.on_path]) - origin
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     if three_d:
         half = max(float((hi - lo).max()) / 2, 1e-9)
@@ -216,30 +248,52 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
         ax.set_ylim(mid[1] - half, mid[1] + half)
         ax.set_zlim(mid[2] - half, mid[2] + half)
         ax.set_box_aspect((1, 1, 1))
-        ax.set_zlabel("z (m)")
+        ax.set_zlabel(axis_label("z", origin))
+        ax.ticklabel_format(useOffset=False)
     else:
         ax.margins(0.03)
         ax.autoscale_view()
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.set_xlabel(f"{mode[0]} (m)")
-    ax.set_ylabel(f"{mode[1]} (m)")
-    what = "estimate" if not several else "estimates"
-    ax.set_title(f"trajectory ({mode}): {what} over the reference{figs.trajectory_note}", fontsize=10)
+        ax.ticklabel_format(useOffset=False, style="plain")
+    ax.set_xlabel(axis_label(mode[0], origin))
+    ax.set_ylabel(axis_label(mode[1], origin))
+    if all(v.on_path for v in views):
+        what = f"{figs.title.split(',')[0]} at each pair's start on the reference"
+    else:
+        what = ("estimate" if not several else "estimates") + " over the reference"
+    ax.set_title(f"trajectory ({mode}): {what}{figs.trajectory_note}", fontsize=10)
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
     ax.legend(loc="best", fontsize=8)
 
 
-def _error_vectors(ax: Any, view: View, mode: str, three_d: bool) -> None:
+def _errors_on_path(ax: Any, view: View, i: int, several: bool, origin: np.ndarray, mode: str,
+                    three_d: bool) -> Any:
+    """The view's errors as dots on the reference at their poses (rpe: each pair's start),
+    coloured by the error for one estimate (returned, for the colorbar), else in the estimate's
+    colour."""
+    k = decimate_indices(view.errors, MAX_DISPLAY_POINTS)
+    pts = _project(view.ref[view.at[k]] - origin, mode)
+    kw: dict[str, Any] = {"s": 6, "zorder": 3, "label": view.label, "linewidths": 0}
+    if several:
+        sc = ax.scatter(*pts, color=_colour(i, 2), **kw)
+    else:
+        sc = ax.scatter(*pts, c=view.errors[k], cmap=CMAP, vmin=float(np.min(view.errors)),
+                        vmax=float(np.max(view.errors)), **kw)
+    sc.set_gid(f"est:{i}")
+    return None if several else sc
+
+
+def _error_vectors(ax: Any, view: View, mode: str, three_d: bool, origin: np.ndarray) -> None:
     from matplotlib.collections import LineCollection
 
     n = view.n
     if n < 2:
         return
     k = decimate_indices(n, MAX_ERROR_VECTORS)
-    a = np.stack(_project(view.ref[k], mode), axis=1)
-    b = np.stack(_project(view.est[k], mode), axis=1)
+    a = np.stack(_project(view.ref[k] - origin, mode), axis=1)
+    b = np.stack(_project(view.est[k] - origin, mode), axis=1)
     segs = list(np.stack([a, b], axis=1))
     if three_d:
         from mpl_toolkits.mplot3d.art3d import Line3DCollection
@@ -261,11 +315,10 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
         if not len(view.errors):
             continue
         colour = _colour(i, len(views))
-        idx = decimate_indices(view.errors, MAX_DISPLAY_POINTS)
-        x, xlabel = x_values(view, view.at[idx], x_axis, t0)
-        order = np.argsort(x, kind="stable")
-        ax.plot(x[order], view.errors[idx][order], color=colour, linewidth=0.9,
+        x, y, xlabel = _series(view, view.errors, x_axis, t0)
+        ax.plot(x, y, color=colour, linewidth=0.9,
                 label=view.label if several else figs.title.split(",")[0], gid=f"error:{i}")
+        _isolated(ax, x, y, colour, f"error-isolated:{i}")
         st = view.result.stats
         for name, ls in STAT_LINES:
             value = getattr(st, name)
@@ -286,6 +339,62 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
     ax.set_title(f"{figs.title} over {xlabel.split(' (')[0]}", fontsize=10)
     ax.set_label("errors")
     ax.grid(True, linewidth=0.4, alpha=0.5)
+
+
+def _series(view: View, values: np.ndarray, x_axis: str, t0: int | None) -> tuple[np.ndarray, np.ndarray, str]:
+    """(x, y, x label) of ``values`` located at the view's poses ``at``, decimated, in x
+    order, with a NaN before each gap in the stamps (the line breaks there)."""
+    runs = view.runs[view.at]
+    idx = keep_run_ends(decimate_indices(values, MAX_DISPLAY_POINTS), runs)
+    x, xlabel = x_values(view, view.at[idx], x_axis, t0)
+    order = np.argsort(x, kind="stable")
+    idx, x = idx[order], x[order]
+    breaks = breaks_of(idx, runs)
+    return with_breaks(x, breaks), with_breaks(values[idx], breaks), xlabel
+
+
+def _isolated(ax: Axes, x: np.ndarray, y: np.ndarray, colour: str, gid: str) -> None:
+    """Dots for the points of a broken line (:func:`_series`) that stand alone between two
+    gaps, which a line alone would not show."""
+    ok = np.isfinite(y)
+    alone = ok & ~np.concatenate([[False], ok[:-1]]) & ~np.concatenate([ok[1:], [False]])
+    if alone.any():
+        ax.plot(x[alone], y[alone], linestyle="none", marker="o", markersize=2.5, color=colour, gid=gid)
+
+
+def _breakdown_panels(fig: Figure, position: SubplotSpec, rotation: SubplotSpec, figs: Figures,
+                      x_axis: str) -> None:
+    """The error's components over x: x, y, z of the position error (m, reference frame) and
+    roll, pitch, yaw of the rotation error (deg), from :func:`error_breakdown`."""
+    views = figs.views
+    several = len(views) > 1
+    t0 = common_t0(views)
+    parts = [error_breakdown(v.result.ref, v.result.est_aligned) for v in views]
+    styles: tuple[LineStyleType, ...] = ("-", "--", ":")
+    for spec, names, unit, label, what in (
+            (position, ("x", "y", "z"), "m", "breakdown-position", "position error per axis (reference frame)"),
+            (rotation, ("roll", "pitch", "yaw"), "deg", "breakdown-rotation", "rotation error: roll, pitch, yaw")):
+        ax = fig.add_subplot(spec)
+        ax.set_label(label)
+        xlabel = ""
+        for i, (view, part) in enumerate(zip(views, parts)):
+            for c, name in enumerate(names):
+                if name not in part:
+                    continue
+                x, y, xlabel = _series(view, part[name], x_axis, t0)
+                colour = _colour(i, len(views)) if several else ("tab:red", "tab:green", "tab:blue")[c]
+                ax.plot(x, y, color=colour, linestyle=styles[c] if several else "-", linewidth=0.8,
+                        label=f"{view.label} {name}" if several else name, gid=f"{name}:{i}")
+                _isolated(ax, x, y, colour, f"{name}-isolated:{i}")
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no orientations", ha="center", va="center", transform=ax.transAxes)
+        else:
+            ax.legend(fontsize=8, loc="upper left", ncols=3)
+        ax.axhline(0.0, color="k", linewidth=0.6)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(f"error ({unit})")
+        ax.set_title(f"{what} over {xlabel.split(' (')[0]}" if xlabel else what, fontsize=10)
+        ax.grid(True, linewidth=0.4, alpha=0.5)
 
 
 def _box_stats(values: np.ndarray, label: str) -> dict | None:

@@ -30,6 +30,8 @@ if TYPE_CHECKING:
     from slameval.metrics.subtrajectory import RelResult
 
 X_AXES = ("time", "distance", "index")
+GAP_FACTOR = 5.0  # a line breaks where consecutive stamps are further apart than this x the median period
+SMALL_COORDINATE = 1e4  # m: coordinates up to this are shown as they are (float32 keeps ~1 mm there)
 MAX_DISPLAY_POINTS = 20_000  # beyond this a line is drawn from a decimated copy
 MAX_FLIERS = 200
 
@@ -48,7 +50,11 @@ class View:
     ``ref`` / ``est`` (N, 3) matched positions (the estimate aligned), ``values`` (N,) the
     per-pose value the estimate is coloured by (None: no colouring), ``at`` (M,) the pose index
     each error belongs to and ``errors`` (M,) the errors themselves (M may be 0). ``result`` is
-    the metric's result (ApeResult, RpeResult, KittiResult or RelResult)."""
+    the metric's result (ApeResult, RpeResult, KittiResult or RelResult).
+
+    ``on_path``: the errors are drawn as dots on the reference at their poses ``at`` and the
+    estimate is not drawn (rpe: a relative error belongs to the pair's start, and the
+    estimate's frame is not the reference's); ``vectors``: error vectors join matched poses."""
 
     label: str
     info: dict
@@ -59,7 +65,10 @@ class View:
     values: np.ndarray | None
     at: np.ndarray
     errors: np.ndarray
+    on_path: bool = False
+    vectors: bool = True
     _distances: np.ndarray | None = field(default=None, repr=False)
+    _runs: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n(self) -> int:
@@ -74,6 +83,16 @@ class View:
                 np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1), out=d[1:])
             self._distances = d
         return self._distances
+
+    @property
+    def runs(self) -> np.ndarray:
+        """The run each pose belongs to (N,) int: a new run starts after each gap in the stamps
+        (:func:`gap_starts`); all 0 without stamps."""
+        if self._runs is None:
+            r = np.zeros(self.n, dtype=np.int64)
+            r[gap_starts(self.stamps_ns)] = 1
+            self._runs = np.cumsum(r)
+        return self._runs
 
 
 @dataclass
@@ -113,7 +132,7 @@ def _rpe_view(res: RpeResult, info: dict, label: str) -> View:
     k = np.searchsorted(first, np.arange(len(res.ref)), side="right") - 1
     values = errors[np.maximum(k, 0)]
     return View(label, info, res, res.ref.positions, res.est_aligned.positions, res.ref.stamps_ns,
-                values, first.astype(np.int64), errors)
+                values, first.astype(np.int64), errors, on_path=True, vectors=False)
 
 
 def _kitti_view(res: KittiResult, info: dict, label: str) -> View:
@@ -254,6 +273,91 @@ def x_values(view: View, at: np.ndarray, x_axis: str, t0_ns: int | None = None) 
     return at.astype(np.float64), "pose index" + (" (no timestamps)" if x_axis == "time" else "")
 
 
+def gap_starts(stamps_ns: np.ndarray | None, factor: float = GAP_FACTOR) -> np.ndarray:
+    """Indices i >= 1 where a line must break: ``stamps[i] - stamps[i-1]`` longer than
+    ``factor`` x the median of the positive periods (no stamps, or fewer than 3: none)."""
+    if stamps_ns is None or len(stamps_ns) < 3:
+        return np.zeros(0, dtype=np.int64)
+    dt = np.diff(stamps_ns)
+    positive = dt[dt > 0]
+    if positive.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(dt > factor * float(np.median(positive))) + 1
+
+
+def keep_run_ends(idx: np.ndarray, runs: np.ndarray) -> np.ndarray:
+    """Display indices ``idx`` with the last pose before and the first pose after every run
+    boundary of ``runs`` added, so a decimated line still ends and restarts at each gap."""
+    edges = np.flatnonzero(np.diff(runs)) + 1
+    if edges.size == 0:
+        return idx
+    return np.union1d(idx, np.concatenate([edges - 1, edges]))
+
+
+def breaks_of(idx: np.ndarray, runs: np.ndarray) -> np.ndarray:
+    """Positions k (>= 1) in the display indices ``idx`` where a new run starts (the line from
+    ``idx[k-1]`` to ``idx[k]`` crosses a gap and is not drawn)."""
+    if len(idx) < 2:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(np.diff(runs[idx]) != 0) + 1
+
+
+def with_breaks(values: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """``values`` (M,) or (M, d) as floats with a NaN row inserted before each of ``breaks``,
+    so a plotted line breaks there."""
+    v = np.asarray(values, dtype=np.float64)
+    return np.insert(v, breaks, np.nan, axis=0) if len(breaks) else v
+
+
+def display_origin(points: np.ndarray) -> np.ndarray:
+    """What is subtracted from positions (N, 3) before they are shown: nothing (zeros) while
+    every coordinate is within :data:`SMALL_COORDINATE` m and the path spans more than a
+    thousandth of its distance from the origin; else the first point rounded down to a
+    multiple of the power of ten at or above the largest extent (UTM: e.g. (458000, 5429000,
+    0)), so ticks stay short and exact, and the origin is stated beside them."""
+    p = np.asarray(points, dtype=np.float64)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) == 0:
+        return np.zeros(3)
+    far = float(np.abs(p).max())
+    extent = float((p.max(axis=0) - p.min(axis=0)).max())
+    if far <= SMALL_COORDINATE and far <= 1e3 * max(extent, 1e-3):
+        return np.zeros(3)
+    step = 10.0 ** math.ceil(math.log10(max(extent, 1e-3)))
+    return np.floor(p[0] / step) * step
+
+
+def axis_label(axis: str, origin: np.ndarray) -> str:
+    """The label of coordinate ``axis`` (x, y or z) shown relative to ``origin``: ``x (m)`` or
+    ``x - 458000 (m)``."""
+    o = float(origin["xyz".index(axis)])
+    return f"{axis} (m)" if o == 0 else f"{axis} \u2212 {o:.15g} (m)"
+
+
+def origin_note(origin: np.ndarray) -> str:
+    """One line saying which coordinates are shown."""
+    if not np.any(origin):
+        return "absolute coordinates (m)"
+    return "coordinates relative to the origin (" + ", ".join(f"{float(o):.15g}" for o in origin) + ") m"
+
+
+def error_breakdown(ref: Any, est: Any) -> dict[str, np.ndarray]:
+    """Per-pose error components of matched trajectories ``ref`` / aligned ``est``:
+    ``x``, ``y``, ``z`` (m), the position error p_est - p_ref in the reference's world frame;
+    with orientations, ``roll``, ``pitch``, ``yaw`` (deg), the static x-y-z Euler angles
+    (:func:`~slameval.core.rotations.euler_sxyz`) of the rotation error R_ref^T R_est (in the
+    reference's body frame; angles in (-180, 180])."""
+    from slameval.core.rotations import euler_sxyz
+
+    d = est.positions - ref.positions
+    out = {"x": d[:, 0], "y": d[:, 1], "z": d[:, 2]}
+    if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
+        r_err = np.swapaxes(ref.rotations(), -1, -2) @ est.rotations()
+        rpy = np.degrees(euler_sxyz(r_err))
+        out.update(roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2])
+    return out
+
+
 def best_plane(points: np.ndarray) -> str:
     """The projection (xy, xz or yz) in which ``points`` (N, 3) span the largest area; xy unless
     another is 1.5 times larger (a car's camera frame, as KITTI's, moves in xz)."""
@@ -322,6 +426,8 @@ def histogram_edges(values: np.ndarray, max_bins: int = 80) -> np.ndarray:
     if v.size == 0:
         return np.array([0.0, 1.0])
     lo, hi = float(v.min()), float(v.max())
+    if hi - lo <= 1e-9 * max(abs(lo), abs(hi)):  # equal up to rounding: one bin around the value
+        hi = lo
     if hi <= lo:
         return np.array([lo - 0.5, lo + 0.5]) if lo == 0 else np.array([lo * 0.99, lo * 1.01]) if lo > 0 \
             else np.array([lo * 1.01, lo * 0.99])
