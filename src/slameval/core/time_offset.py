@@ -1,0 +1,490 @@
+"""The constant time offset between an estimate's clock and the reference's.
+
+Convention (as ``SyncOptions.offset`` / ``--offset``): the offset ``d`` (s) is ADDED to the
+estimate's stamps, so the estimate's pose stamped t is the reference's pose at t + d. An
+estimate stamped 4 ms late has d = -0.004.
+
+:func:`estimate_time_offset` works in three steps, all vectorised:
+
+1. **Coarse**, independent of the unknown world frame, alignment and scale: the motion
+   profiles speed |dp/dt| and (when both have orientations) angular rate angle(q_i^-1 q_i+1)/dt,
+   each resampled to a uniform grid of the sparser trajectory's median period h, smoothed
+   over 5 h, normalised per overlap and cross-correlated (FFT) over the lags within
+   ``offset`` +- ``offset_range``; the peak (mean of the profiles' Pearson correlations) is
+   located to a fraction of h by a parabola through its neighbours.
+2. **Refined** to a few microseconds by a bounded 1-D search (a 9-point scan of c +- 2 h, then
+   golden sections) minimising the aligned RMSE of the motion over LAG_S: the displacements
+   p(t + LAG_S) - p(t) of the reference (linearly interpolated at the shifted stamps of the
+   sparser trajectory) against the estimate's, the estimate's aligned by ``align`` (Umeyama
+   via :func:`slameval.core.alignment.align` on the displacement vectors). This is the ATE of
+   the motion rather than of the poses, because a slow drift of the estimate biases the
+   offset that minimises the plain aligned ATE (by ~19 ms on the demo's run, whose estimate
+   drifts 0.5 % of the distance), while it hardly enters a 1 s displacement. Pairs whose
+   displacement residual exceeds TRIM_FACTOR x the median residual (a loop-closure jump, which
+   spoils the LAG_S window around it) are left out, once at the coarse value and again at the
+   refined one. The pairs are fixed for the whole search (each stamp stays inside the
+   interpolated trajectory and off its gaps for every offset tried), so the objective is
+   continuous. With more than MAX_PAIRS pairs an evenly strided subsample of them is used.
+3. **95 % interval** d* +- t_19 sqrt(V) / H (a sandwich, batch-means estimate): H the second
+   difference of the refinement's sum of squares at d*, V the variance of the sum of the
+   per-pair score d|r_i|^2/dd estimated from its sums over 20 contiguous blocks (so that
+   correlated errors, such as drift, widen the interval as they should), t_19 = 2.093.
+
+The returned :class:`TimeOffset` also holds the plain aligned ATE RMSE (positions,
+interpolated association) at the estimated offset and at the start offset.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from slameval.core.alignment import ALIGN_METHODS, align, align_option
+from slameval.core.associate import SyncOptions, interpolate_at
+from slameval.core.errors import SlamevalError, warn
+from slameval.core.options import MAX_SECONDS, check_options, option
+from slameval.core.rotations import step_angles
+from slameval.core.timestamps import seconds_to_ns
+from slameval.core.trajectory import Trajectory
+
+LAG_S = 1.0  # the motion window of the refinement (s)
+TRIM_FACTOR = 5.0  # residuals beyond this many medians are left out of the refinement
+MAX_PAIRS = 10_000  # the refinement subsamples beyond this many displacement pairs
+MIN_POSES = 20  # the fewest poses of the sparser trajectory in the overlap
+N_BLOCKS = 20  # blocks of the batch-means variance
+T_975_19 = 2.093  # Student t, 97.5 % quantile, 19 degrees of freedom (N_BLOCKS - 1)
+SMOOTH_STEPS = 5  # the coarse profiles' box filter, in grid steps
+MAX_RECENTRES = 3  # brackets moved to a minimum found at their end
+OFFSET_ALIGN_METHODS = tuple(m for m in ALIGN_METHODS if m != "origin")
+
+
+def estimate_offset_option() -> Any:
+    """The ``estimate_offset`` option of a metric."""
+    return option(False, "estimate the constant offset to add to the estimate's stamps, then use it",
+                  group="association")
+
+
+def offset_range_option() -> Any:
+    """The ``offset_range`` option: the half-width of the offset search."""
+    return option(1.0, "with the offset estimate: search the given offset +- S", positive=True, maximum=MAX_SECONDS,
+                  unit="s", metavar="S", group="association")
+
+
+@dataclass(frozen=True)
+class OffsetOptions:
+    """How the time offset is estimated: ``offset_range`` (s) around the start offset, and the
+    ``align`` method fitted to the motion."""
+
+    offset_range: float = offset_range_option()
+    align: str = align_option("se3")
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
+@dataclass(frozen=True)
+class TimeOffset:
+    """The estimated offset (s, added to the estimate's stamps) and how it was found.
+
+    ``ci95_s`` its 95 % interval; ``coarse_s`` the motion-profile correlation's value and
+    ``correlation`` its peak (a mean Pearson correlation, 1 at best); ``n_used`` the
+    displacement pairs of the refinement (``stride`` > 1: every stride-th of them);
+    ``lag_s`` their window; ``rmse_m`` / ``rmse_start_m`` the aligned ATE RMSE (m) at the
+    estimate and at ``start_s`` (the offset given, the centre of the search +- ``range_s``).
+    ``applied`` is False as estimated; a caller that then evaluates with it returns
+    ``dataclasses.replace(offset, applied=True)``."""
+
+    estimated_s: float
+    ci95_s: tuple[float, float]
+    n_used: int
+    coarse_s: float
+    rmse_m: float
+    rmse_start_m: float
+    start_s: float
+    range_s: float
+    correlation: float
+    lag_s: float
+    stride: int
+    align: str
+    applied: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "estimated_s": self.estimated_s, "ci95_s": list(self.ci95_s), "applied": self.applied,
+            "coarse_s": self.coarse_s, "correlation": self.correlation, "n_used": self.n_used,
+            "stride": self.stride, "lag_s": self.lag_s, "align": self.align, "rmse_m": self.rmse_m,
+            "rmse_start_m": self.rmse_start_m, "start_s": self.start_s, "range_s": self.range_s,
+        }
+
+
+def estimate_time_offset(
+    ref: Trajectory,
+    est: Trajectory,
+    *,
+    range_s: float = 1.0,
+    align: str = "se3",
+    sync: SyncOptions | None = None,
+) -> TimeOffset:
+    """The constant offset to add to ``est``'s stamps, searched within ``sync.offset`` +-
+    ``range_s`` (see the module for the method). Of ``sync``: ``offset`` (the start),
+    ``t_start`` / ``t_end`` (crop the reference), ``max_gap`` (the longest reference
+    interval interpolated across; default max(2 ``max_dt``, 3 median periods)); the
+    association is always interpolation. ``align``: any method but origin."""
+    sync = SyncOptions() if sync is None else sync
+    OffsetOptions(range_s, align)  # validates both
+    if align == "origin":
+        raise SlamevalError("`align` origin cannot be fitted to the motion for the offset estimate: "
+                            f"give one of {', '.join(OFFSET_ALIGN_METHODS)}")
+    if sync.one_to_one:
+        warn("`one_to_one` does not apply to the offset estimate, which interpolates")
+    ref_w = _crop(ref, sync)
+    ref_ns, est_ns = _stamps(ref_w, "reference"), _stamps(est, "estimate")
+    base = int(ref_ns[0])
+    t_ref = (ref_ns - base) / 1e9
+    t_est = (est_ns - base) / 1e9
+    lo, hi = sync.offset - range_s, sync.offset + range_s
+    _check_overlap(t_ref, t_est, lo, hi)
+    if ref_w.path_length() == 0.0 or est.path_length() == 0.0:
+        raise SlamevalError(f"no motion to correlate: the {'reference' if ref_w.path_length() == 0.0 else 'estimate'} "
+                            "does not move, so the time offset is not observable; set `offset` by hand, or give a "
+                            "moving part of the run (`t_start`, `t_end`)")
+    ref_dense = len(ref_w) >= len(est)
+    sparse_t = t_est if ref_dense else t_ref
+    h = _median_period(sparse_t)
+    if range_s > 4 * h:
+        coarse, correlation = _coarse_offset(ref_w, est, t_ref, t_est, h, lo, hi)
+    else:  # the range is within the refinement's reach
+        coarse, correlation = sync.offset, float("nan")
+    d_star = coarse
+    for _ in range(MAX_RECENTRES + 1):  # recentred while the minimum is at a bracket's end inside the range
+        a, b = max(lo, d_star - 2 * h), min(hi, d_star + 2 * h)
+        fit = _MotionFit(ref_w, est, t_ref, t_est, ref_dense, a, b, align, sync)
+        fit.trim(d_star)
+        scan = np.linspace(a, b, 9)
+        best = int(np.argmin([fit.sse(d) for d in scan]))
+        d_star = _brent(fit.sse, scan[max(best - 1, 0)], scan[min(best + 1, 8)])
+        if fit.trim(d_star):
+            d_star = _brent(fit.sse, max(a, d_star - h / 8), min(b, d_star + h / 8))
+        edge = 1e-3 * (b - a)
+        at_a, at_b = d_star - a < edge, b - d_star < edge
+        if (at_a and a <= lo) or (at_b and b >= hi):
+            raise SlamevalError(
+                f"the best time offset found, {d_star:+.4f} s, is at the end of the search {lo:+.4f} .. "
+                f"{hi:+.4f} s: the offset may lie beyond it; give a larger `offset_range` (or an `offset` near it)"
+            )
+        if not (at_a or at_b):
+            break
+    else:
+        raise SlamevalError(f"the motion fit has no minimum near the motion profiles' offset {coarse:+.4f} s "
+                            "(the motion is ambiguous?): give a smaller `offset_range` around a known `offset`")
+    half = fit.half_interval(d_star)
+    return TimeOffset(
+        float(d_star), (float(d_star - half), float(d_star + half)), fit.n_used, float(coarse),
+        fit.ate_rmse(d_star), fit.ate_rmse(sync.offset), float(sync.offset), float(range_s), correlation,
+        fit.lag, fit.stride, align,
+    )
+
+
+def _stamps(traj: Trajectory, role: str) -> np.ndarray:
+    if traj.stamps_ns is None:
+        raise SlamevalError(f"the time offset needs timestamps, and the {role} ({traj.name or 'a trajectory'}) "
+                            "has none: give its times file")
+    if len(traj) < MIN_POSES:
+        raise SlamevalError(f"the time offset needs at least {MIN_POSES} poses in the {role}, it has {len(traj)}")
+    return traj.stamps_ns
+
+
+def _crop(ref: Trajectory, sync: SyncOptions) -> Trajectory:
+    """The reference within ``t_start`` .. ``t_end`` (its clock)."""
+    if ref.stamps_ns is None or (sync.t_start is None and sync.t_end is None):
+        return ref
+    s = ref.stamps_ns
+    keep = np.ones(len(s), dtype=bool)
+    if sync.t_start is not None:
+        keep &= s >= seconds_to_ns(sync.t_start)
+    if sync.t_end is not None:
+        keep &= s <= seconds_to_ns(sync.t_end)
+    return ref.subset(np.flatnonzero(keep))
+
+
+def _median_period(t: np.ndarray) -> float:
+    dt = np.diff(t)
+    dt = dt[dt > 0]
+    if len(dt) == 0:
+        raise SlamevalError("the time offset needs distinct stamps: all the stamps are equal")
+    return float(np.median(dt))
+
+
+def _check_overlap(t_ref: np.ndarray, t_est: np.ndarray, lo: float, hi: float) -> None:
+    """The estimate shifted by the best offset in [lo, hi] must overlap the reference over
+    at least 2 LAG_S and MIN_POSES poses of each."""
+    r0, r1, e0, e1 = t_ref[0], t_ref[-1], t_est[0], t_est[-1]
+    d = float(np.clip((r0 + r1 - e0 - e1) / 2, lo, hi))  # the centred shift, the largest overlap
+    start, end = max(r0, e0 + d), min(r1, e1 + d)
+    n_ref = int(np.count_nonzero((t_ref >= start) & (t_ref <= end)))
+    n_est = int(np.count_nonzero((t_est + d >= start) & (t_est + d <= end)))
+    if end - start < 2 * LAG_S or min(n_ref, n_est) < MIN_POSES:
+        what = f"{max(end - start, 0.0):.3g} s" if end > start else "no time"
+        raise SlamevalError(
+            f"within the offset search {lo:+.6g} .. {hi:+.6g} s the estimate ({e0:.3f} .. {e1:.3f} s) and the "
+            f"reference ({r0:.3f} .. {r1:.3f} s, times from the reference's start) overlap over {what} at best "
+            f"(at least {2 * LAG_S:g} s with {MIN_POSES} poses of each are needed): give a larger "
+            "`offset_range`, or an `offset` that brings them together"
+        )
+
+
+def _profiles(traj: Trajectory, t: np.ndarray, grid: np.ndarray, rotations: bool) -> list[np.ndarray]:
+    """The motion profiles of ``traj`` (stamps ``t`` s) on ``grid``: speed and, with
+    ``rotations``, angular rate, each from consecutive poses at their midpoint stamps, linearly
+    resampled and box-filtered over SMOOTH_STEPS grid steps."""
+    dt = np.diff(t)
+    ok = dt > 0
+    mid = (t[:-1] + t[1:])[ok] / 2
+    rates = [traj.step_lengths()[ok] / dt[ok]]
+    if rotations and traj.orientations_xyzw is not None:
+        rates.append(step_angles(traj.orientations_xyzw)[ok] / dt[ok])
+    box = np.ones(SMOOTH_STEPS) / SMOOTH_STEPS
+    return [np.convolve(np.interp(grid, mid, r), box, mode="same") for r in rates]
+
+
+def _coarse_offset(ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: np.ndarray, h: float,
+                   lo: float, hi: float) -> tuple[float, float]:
+    """The offset in [lo, hi] that best correlates the motion profiles, and the correlation.
+
+    Both profiles lie on the lattice k h (k an integer, seconds from the reference's start,
+    the estimate's on its own clock): estimate node k meeting reference node k + L means an
+    offset L h. For each lag the Pearson correlation over the overlapping nodes comes from
+    FFT cross-correlation sums and cumulative sums (means and variances per overlap)."""
+    kr = np.arange(np.ceil(t_ref[0] / h), np.floor(t_ref[-1] / h) + 1)
+    ke = np.arange(np.ceil(t_est[0] / h), np.floor(t_est[-1] / h) + 1)
+    rotations = ref.orientations_xyzw is not None and est.orientations_xyzw is not None
+    xs = _profiles(ref, t_ref, kr * h, rotations)
+    ys = _profiles(est, t_est, ke * h, rotations)
+    lags = np.arange(np.ceil(lo / h), np.floor(hi / h) + 1).astype(np.int64)
+    if len(lags) < 3:
+        return (lo + hi) / 2, float("nan")
+    # est node j (lattice ke[0] + j) meets ref node i = j + shift, shift = ke[0] - kr[0] + L
+    shift = (int(ke[0] - kr[0]) + lags).astype(np.int64)
+    nx, ny = len(kr), len(ke)
+    j0 = np.maximum(0, -shift)
+    j1 = np.minimum(ny, nx - shift)  # exclusive
+    count = np.maximum(j1 - j0, 0)
+    min_count = max(int(2 * LAG_S / h), MIN_POSES)
+    valid = count >= min_count
+    if not valid.any():
+        raise SlamevalError("within `offset_range` the motion profiles never overlap enough to compare; "
+                            "give a larger `offset_range`, or an `offset` that brings them together")
+    total = np.zeros(len(lags))
+    moving = False
+    for x, y in zip(xs, ys):
+        r, still = _pearson_by_lag(x, y, shift, j0, j1, count)
+        total += r
+        moving |= not still
+    if not moving:
+        raise SlamevalError("no motion to correlate: the speed and angular rate are constant over the "
+                            "overlap, so the time offset is not observable; check the inputs or set `offset` "
+                            "and a small `offset_range`")
+    score = np.where(valid, total / len(xs), -np.inf)
+    i = int(np.argmax(score))
+    frac = 0.0
+    if 0 < i < len(lags) - 1 and np.isfinite(score[i - 1]) and np.isfinite(score[i + 1]):
+        den = score[i - 1] - 2 * score[i] + score[i + 1]
+        if den < 0:
+            frac = float(np.clip(0.5 * (score[i - 1] - score[i + 1]) / den, -0.5, 0.5))
+    return float(np.clip((lags[i] + frac) * h, lo, hi)), float(score[i])
+
+
+def _pearson_by_lag(x: np.ndarray, y: np.ndarray, shift: np.ndarray, j0: np.ndarray, j1: np.ndarray,
+                    count: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Pearson correlation of y[j0:j1] with x[j0 + shift : j1 + shift] for each lag; and whether
+    both profiles are (nearly) constant throughout."""
+    xm, ym = x - x.mean(), y - y.mean()
+    still = bool(x.std() <= 1e-9 * (abs(x.mean()) + 1e-12) or y.std() <= 1e-9 * (abs(y.mean()) + 1e-12))
+    nx, ny = len(x), len(y)
+    size = 1 << int(np.ceil(np.log2(nx + ny)))
+    # cross[s] = sum_j x[j + s] y[j], s = -(ny - 1) .. nx - 1, at index s mod size
+    cross = np.fft.irfft(np.fft.rfft(xm, size) * np.conj(np.fft.rfft(ym, size)), size)
+    sxy = cross[np.mod(shift, size)]
+    cx, cx2 = _cumsum0(xm), _cumsum0(xm * xm)
+    cy, cy2 = _cumsum0(ym), _cumsum0(ym * ym)
+    i0, i1 = np.clip(j0 + shift, 0, nx), np.clip(j1 + shift, 0, nx)
+    j0c, j1c = np.clip(j0, 0, ny), np.clip(j1, 0, ny)
+    n = np.maximum(count, 1)
+    sx, sx2 = cx[i1] - cx[i0], cx2[i1] - cx2[i0]
+    sy, sy2 = cy[j1c] - cy[j0c], cy2[j1c] - cy2[j0c]
+    cov = sxy - sx * sy / n
+    var = (sx2 - sx * sx / n) * (sy2 - sy * sy / n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.where((count > 1) & (var > 0), cov / np.sqrt(np.maximum(var, 1e-300)), 0.0)
+    return r, still
+
+
+def _cumsum0(v: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(v) + 1)
+    np.cumsum(v, out=out[1:])
+    return out
+
+
+def _brent(f: Callable[[float], float], a: float, b: float, tol: float = 1e-5) -> float:
+    """The minimum of ``f`` on [a, b] to ``tol`` (s) by Brent's method: parabolic steps through
+    the three best points while they shrink the bracket fast enough, golden sections else."""
+    golden = (3 - 5**0.5) / 2
+    x = w = v = a + golden * (b - a)
+    fx = fw = fv = f(x)
+    step = last = 0.0  # the step taken, the one before
+    while abs(x - (a + b) / 2) > 2 * tol - (b - a) / 2:
+        mid = (a + b) / 2
+        parabolic = False
+        if abs(last) > tol:
+            r = (x - w) * (fx - fv)
+            q = (x - v) * (fx - fw)
+            p = (x - v) * q - (x - w) * r
+            q = 2 * (q - r)
+            if q > 0:
+                p = -p
+            q = abs(q)
+            if abs(p) < abs(0.5 * q * last) and q * (a - x) < p < q * (b - x):
+                last, step = step, p / q
+                parabolic = True
+                if x + step - a < 2 * tol or b - (x + step) < 2 * tol:
+                    step = tol if x < mid else -tol
+        if not parabolic:
+            last = (b - x) if x < mid else (a - x)
+            step = golden * last
+        u = x + (step if abs(step) >= tol else (tol if step > 0 else -tol))
+        fu = f(u)
+        if fu <= fx:
+            if u < x:
+                b = x
+            else:
+                a = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v in (x, w):
+                v, fv = u, fu
+    return x
+
+
+class _MotionFit:
+    """The refinement's objective: the aligned sum of squares of the displacement pairs
+    (i, j) of the sparser trajectory, j the first pose LAG_S or more after i (and at most
+    2 LAG_S), the denser trajectory interpolated at the shifted stamps. The pairs are those
+    whose stamps stay inside the denser trajectory and off its gaps for every offset in
+    [a, b]."""
+
+    def __init__(self, ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: np.ndarray, ref_dense: bool,
+                 a: float, b: float, method: str, sync: SyncOptions):
+        self.method = method
+        self.ref_dense = ref_dense
+        dense, sparse = (ref, est) if ref_dense else (est, ref)
+        t_dense, t_sparse = (t_ref, t_est) if ref_dense else (t_est, t_ref)
+        sign = 1.0 if ref_dense else -1.0  # the dense trajectory is read at t_sparse + sign d
+        lo_shift, hi_shift = min(sign * a, sign * b), max(sign * a, sign * b)
+        assert dense.stamps_ns is not None and sparse.stamps_ns is not None
+        self.dense = Trajectory(dense.positions, None, dense.stamps_ns)
+        self.sparse_ns = sparse.stamps_ns
+        self.sign = sign
+        gaps = np.diff(t_dense)
+        limit = sync.max_gap if sync.max_gap is not None else max(2 * sync.max_dt, 3 * float(np.median(gaps)))
+        big = np.flatnonzero(gaps > limit)
+        x0, x1 = t_sparse + lo_shift, t_sparse + hi_shift  # where each stamp is read, over [a, b]
+        across = np.searchsorted(t_dense[big], x1, side="left") - np.searchsorted(t_dense[big + 1], x0, side="right")
+        usable = (x0 > t_dense[0]) & (x1 < t_dense[-1]) & (across <= 0)
+        self.usable = np.flatnonzero(usable)
+        if len(self.usable) < MIN_POSES:
+            raise SlamevalError(
+                f"only {len(self.usable)} poses of the {'estimate' if ref_dense else 'reference'} fall inside the "
+                f"other trajectory (off its gaps > {limit:.3g} s) for the offsets {a:+.4f} .. {b:+.4f} s; "
+                f"at least {MIN_POSES} are needed: check the inputs, `max_gap` or `offset_range`"
+            )
+        tu = t_sparse[self.usable]
+        lag = min(LAG_S, (tu[-1] - tu[0]) / 4)
+        self.lag = float(lag)
+        j = np.searchsorted(tu, tu + lag, side="left")
+        ok = j < len(tu)
+        ok[ok] &= tu[j[ok]] - tu[ok] <= 2 * lag
+        i = np.flatnonzero(ok)
+        self.stride = max(1, -(-len(i) // MAX_PAIRS))
+        i = i[:: self.stride]
+        # the refinement reads the dense trajectory at the pairs' poses only
+        self.read = np.unique(np.concatenate([i, j[i]]))
+        self.pairs_all = (np.searchsorted(self.read, i), np.searchsorted(self.read, j[i]))
+        self.pairs = self.pairs_all
+        if len(i) < MIN_POSES:
+            raise SlamevalError(f"too few poses {lag:.3g} s apart in the overlap ({len(i)}) for the offset estimate; "
+                                f"at least {MIN_POSES} are needed")
+        self.sparse_positions = sparse.positions[self.usable]
+        self.dense_period = float(np.median(gaps))
+
+    @property
+    def n_used(self) -> int:
+        return len(self.pairs[0])
+
+    def _read(self, d: float, index: np.ndarray) -> np.ndarray:
+        """The dense trajectory's positions at the usable sparse stamps ``index`` shifted by d."""
+        at = self.sparse_ns[self.usable[index]] + int(round(self.sign * d * 1e9))
+        moved, _ = interpolate_at(self.dense, at)
+        return moved.positions
+
+    def _residuals(self, d: float, fixed: Any = None) -> tuple[np.ndarray, Any]:
+        """Displacement residuals (reference - aligned estimate) of the current pairs at d, and
+        the alignment (``fixed``: that alignment instead of a new fit)."""
+        i, j = self.pairs
+        dense, sparse = self._read(d, self.read), self.sparse_positions[self.read]
+        dd, ds = dense[j] - dense[i], sparse[j] - sparse[i]
+        d_ref, d_est = (dd, ds) if self.ref_dense else (ds, dd)
+        if fixed is None:
+            fixed = align(self.method, Trajectory(d_ref), Trajectory(d_est))
+        res: np.ndarray = d_ref - fixed.apply(Trajectory(d_est)).positions
+        return res, fixed
+
+    def sse(self, d: float) -> float:
+        res, _ = self._residuals(d)
+        return float(np.einsum("ij,ij->", res, res))
+
+    def trim(self, d: float) -> bool:
+        """Keep the pairs (of all) whose residual at d is within TRIM_FACTOR medians; whether
+        that changed the pairs."""
+        before = self.pairs
+        self.pairs = self.pairs_all
+        res, _ = self._residuals(d)
+        norm = np.linalg.norm(res, axis=1)
+        keep = norm <= TRIM_FACTOR * np.median(norm)
+        if np.count_nonzero(keep) >= MIN_POSES:
+            self.pairs = (self.pairs_all[0][keep], self.pairs_all[1][keep])
+        return len(before[0]) != len(self.pairs[0]) or not np.array_equal(before[0], self.pairs[0])
+
+    def half_interval(self, d: float) -> float:
+        """Half the 95 % interval at the minimum d (see the module: sandwich, batch means)."""
+        step = max(1e-4, self.dense_period)  # a second difference over the interpolation's kinks
+        s0, sp, sm = self.sse(d), self.sse(d + step), self.sse(d - step)
+        curvature = (sp + sm - 2 * s0) / step**2
+        if not curvature > 0:
+            raise SlamevalError("the time offset is not observable: the fit does not change with the offset "
+                                "(no motion in the overlap?)")
+        _, fit = self._residuals(d)
+        delta = 1e-5
+        rp, _ = self._residuals(d + delta, fit)
+        rm, _ = self._residuals(d - delta, fit)
+        score = (np.einsum("ij,ij->i", rp, rp) - np.einsum("ij,ij->i", rm, rm)) / (2 * delta)
+        blocks = np.array([b.sum() for b in np.array_split(score, N_BLOCKS)])
+        var = N_BLOCKS / (N_BLOCKS - 1) * float(np.sum((blocks - blocks.mean()) ** 2))
+        return float(T_975_19 * np.sqrt(var) / curvature)
+
+    def ate_rmse(self, d: float) -> float:
+        """The aligned ATE RMSE (m) at offset d over the poses the refinement reads (all the
+        usable ones unless subsampled)."""
+        dense, sparse = self._read(d, self.read), self.sparse_positions[self.read]
+        p_ref, p_est = (dense, sparse) if self.ref_dense else (sparse, dense)
+        fit = align(self.method, Trajectory(p_ref), Trajectory(p_est))
+        res = p_ref - fit.apply(Trajectory(p_est)).positions
+        return float(np.sqrt(np.mean(np.einsum("ij,ij->i", res, res))))
