@@ -36,7 +36,7 @@ from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.options import OptionError, check_value, option_fields, options_dict
 from slameval.metrics.registry import METRICS
-from slameval.runs.document import ConfigErrors, Doc, read_doc
+from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
 from slameval.runs.gates import parse_gate
 from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec
 from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, substitute
@@ -387,6 +387,7 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
         doc.error(("metrics",), "must be a mapping {ape: {...}, rpe: {...}} or a list of {type: ...}")
         return []
     out: list[MetricSpec] = []
+    written: list[tuple] = []  # the key path each metric of out was written at
     for name, body, kp in items:
         kind = body.get("type", name)
         if kind not in KINDS:
@@ -403,6 +404,7 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
             checked = _options(doc, kp, body, cls, kind, skip=("type",))
             if checked is not None:
                 out.append(MetricSpec(name, kind, _defaults(kind, **checked)))
+                written.append(kp)
             continue
         # several deltas: one rpe metric each, named rpe_1m, rpe_5m, ...
         checked = _options(doc, kp, {k: v for k, v in body.items() if k != "delta"}, cls, kind, skip=("type",))
@@ -418,9 +420,16 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
             if checked is not None:
                 opts = _defaults(kind, **checked, delta=delta)
                 out.append(MetricSpec(f"{name}_{delta:g}{opts['delta_unit']}".replace(".", "_"), kind, opts))
-    names = [m.name for m in out]
-    for n in sorted({n for n in names if names.count(n) > 1}):
-        doc.error(("metrics",), f"two metrics are named {n!r}: give them distinct names")
+                written.append(kp + ("delta", i))
+    first: dict[str, tuple] = {}
+    for spec, kp in zip(out, written):
+        if spec.name not in first:
+            first[spec.name] = kp
+            continue
+        line = doc.line(first[spec.name])
+        doc.error(kp, f"a second metric named {spec.name!r} (the first is {dotted(first[spec.name])}"
+                      + (f", line {line}" if line is not None else "") + "): give each metric its own name, "
+                      "as gates and the history know metrics by name")
     if not out and not doc.errors:
         doc.error(("metrics",), "no metric given")
     return out

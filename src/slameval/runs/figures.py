@@ -214,9 +214,9 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
         body.append(f"<p class=\"{'bad' if bad else ''}\">{len(results.checks) - len(bad)} of "
                     f"{len(results.checks)} checks passed</p>")
         if bad:
-            body.append(html_table(["gate", "algorithm", "sequence", "trial", "why"],
-                                    [[(c.gate.text, ""), (c.algorithm, ""), (c.sequence, ""), (c.trial, ""),
-                                      (c.message, "failed")] for c in bad], "text"))
+            body.append(html_table(["gate", "metric", "algorithm", "sequence", "trial", "why"],
+                                    [[(c.gate.text, ""), (c.metric, ""), (c.algorithm, ""), (c.sequence, ""),
+                                      (c.trial, ""), (c.message, "failed")] for c in bad], "text"))
     for spec in results.metrics:
         key, rows = _grid(results, spec, stat, cell, digits)
         body.append(f"<h2>{esc(spec.name)}</h2><h3>{esc(title_of(spec, key, cell, results))}</h3>")
@@ -260,12 +260,12 @@ def trend_figure(rows: list[dict], metric: str) -> Figure:
     entries = sorted({r["bench_id"] for r in rows})
     pos = {b: i for i, b in enumerate(entries)}
     colours = _colours(len(series))
-    for (alg, seq, _), pts, c in zip(series.keys(), series.values(), colours):
+    for (alg, seq, name), pts, c in zip(series.keys(), series.values(), colours):
         x = [pos[p["bench_id"]] for p in pts if p["mean"] is not None]
         y = [p["mean"] for p in pts if p["mean"] is not None]
         lo = [p["mean"] - p["min"] for p in pts if p["mean"] is not None]
         hi = [p["max"] - p["mean"] for p in pts if p["mean"] is not None]
-        ax.errorbar(x, y, yerr=[lo, hi], marker="o", ms=4, capsize=2, color=c, label=f"{alg} / {seq}")
+        ax.errorbar(x, y, yerr=[lo, hi], marker="o", ms=4, capsize=2, color=c, label=f"{alg} / {seq}: {name}")
         bad = [pos[p["bench_id"]] for p in pts if p["mean"] is None]
         if bad:
             ax.plot(bad, [0] * len(bad), "x", color=c)

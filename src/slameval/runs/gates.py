@@ -2,8 +2,10 @@
 
 A gate is ``[SCOPE:] [AGG(]METRIC.VALUE[)] OP NUMBER``:
 
-- ``METRIC`` a metric's name or kind (``ape``, ``rpe``, ``kitti``, ``rel`` or a name from the
-  config); ``VALUE`` one of its values (``rmse``, ``rmse_pct``, ``t_err_pct``, ...);
+- ``METRIC`` a metric's configured name (``ape``, ``ape_sim3``, ``rpe_1m``...: ``ape`` names the
+  metric called ``ape``, never ``ape_sim3``); a kind (``ape``, ``rpe``, ``kitti``, ``rel``) that no
+  metric is named after stands for the one metric of that kind, and is an error when there are
+  several; ``VALUE`` one of its values (``rmse``, ``rmse_pct``, ``t_err_pct``, ...);
 - ``OP`` one of ``>``, ``>=``, ``<``, ``<=``: the gate *fails* when the comparison holds;
 - ``SCOPE`` (optional) ``SEQUENCE`` or ``ALGORITHM/SEQUENCE``, shell patterns
   (``fr2_*: ape.rmse > 0.05``); without it the gate applies to every run;
@@ -19,7 +21,7 @@ import fnmatch
 import math
 import operator
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,9 +54,17 @@ class Gate:
     def label(self) -> str:
         return f"{self.metric}.{self.key}" if not self.agg else f"{self.agg}({self.metric}.{self.key})"
 
-    def concerns(self, spec_name: str, spec_kind: str, algorithm: str, sequence: str) -> bool:
-        return (self.metric in (spec_name, spec_kind) and fnmatch.fnmatchcase(algorithm, self.algorithm)
-                and fnmatch.fnmatchcase(sequence, self.sequence))
+    def metric_names(self, metrics: Iterable[tuple[str, str]]) -> list[str]:
+        """The names, among ``metrics`` (name, kind), of the metrics this gate is about: the
+        one named :attr:`metric`; else, when :attr:`metric` is a kind, the metrics of that kind
+        (the caller refuses several, see :func:`parse_gate`)."""
+        known = dict(metrics)
+        if self.metric in known:
+            return [self.metric]
+        return sorted(name for name, kind in known.items() if kind == self.metric)
+
+    def in_scope(self, algorithm: str, sequence: str) -> bool:
+        return fnmatch.fnmatchcase(algorithm, self.algorithm) and fnmatch.fnmatchcase(sequence, self.sequence)
 
     def fails(self, value: float) -> bool:
         return bool(OPS[self.op](value, self.threshold))
@@ -99,10 +109,14 @@ def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
         raise SlamevalError(f"the gate {text[:60]!r}: the threshold must be a finite number, got {shown}")
     gate = Gate(text.strip(), m["metric"], m["key"], m["op"], threshold, m["agg"], algorithm, sequence)
     if metrics is not None:
-        matching = [s for s in metrics if gate.metric in (s.name, s.kind)]
+        names = gate.metric_names((s.name, s.kind) for s in metrics)
+        matching = [s for s in metrics if s.name in names]
         if not matching:
-            names = sorted({s.name for s in metrics} | {s.kind for s in metrics})
-            raise SlamevalError(f"the gate {text!r} names no metric of this benchmark; it has {', '.join(names)}")
+            raise SlamevalError(f"the gate {text!r} names no metric of this benchmark; it has "
+                                f"{', '.join(s.name for s in metrics)}")
+        if len(matching) > 1:
+            raise SlamevalError(f"the gate {text!r}: no metric is named {gate.metric!r} and {len(matching)} are of "
+                                f"that kind ({', '.join(names)}); name one, e.g. {names[0]}.{gate.key}")
         if not any(known_value(s, gate.key) for s in matching):
             raise SlamevalError(
                 f"the gate {text!r}: {gate.metric} has no value {gate.key!r}; it has "
@@ -114,8 +128,11 @@ def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
 def evaluate_gates(gates: list[Gate], runs: list[dict]) -> list[GateCheck]:
     """Every gate against every run (dicts of runner.Outcome.to_dict shape) it concerns."""
     checks: list[GateCheck] = []
+    metrics = {(r["metric"], r["kind"]) for r in runs}
     for gate in gates:
-        mine = [r for r in runs if gate.concerns(r["metric"], r["kind"], r["algorithm"], r["sequence"])]
+        names = gate.metric_names(metrics)
+        names = names if len(names) == 1 else []  # a kind of several metrics names none of them
+        mine = [r for r in runs if r["metric"] in names and gate.in_scope(r["algorithm"], r["sequence"])]
         if gate.agg is None:
             for r in mine:
                 checks.append(_check_one(gate, r))
@@ -160,10 +177,10 @@ def failed_table(checks: list[GateCheck]) -> str:
     bad = [c for c in checks if not c.passed]
     if not bad:
         return ""
-    rows = [["gate", "algorithm", "sequence", "trial", "value", "why"]]
+    rows = [["gate", "metric", "algorithm", "sequence", "trial", "value", "why"]]
     for c in bad:
-        rows.append([c.gate.text, c.algorithm, c.sequence, c.trial, "-" if c.value is None else f"{c.value:.6g}",
-                     c.message])
+        rows.append([c.gate.text, c.metric, c.algorithm, c.sequence, c.trial,
+                     "-" if c.value is None else f"{c.value:.6g}", c.message])
     from slameval.output.markup import markdown_grid
 
     return markdown_grid(rows)

@@ -246,14 +246,17 @@ class History:
     def trend(self, metric: str = "ape.rmse", algorithm: str | None = None, sequence: str | None = None,
               labels: dict | None = None) -> list[dict]:
         """One row per (entry, algorithm, sequence, metric name): the value ``METRIC.KEY`` over
-        the entry's trials (mean, min, max, n), oldest entry first."""
+        the entry's trials (mean, min, max, n), oldest entry first. ``METRIC`` is a metric's
+        name (``ape`` is the metric named ape, not ``ape_sim3``); a kind that no recorded metric
+        is named after stands for the one metric of that kind, an error when there are several."""
         name, _, key = metric.partition(".")
         if not name or not key:
             raise SlamevalError(f"--metric takes METRIC.VALUE such as ape.rmse, got {metric!r}")
+        name = self.metric_name(name, key)
         sql = ("SELECT b.id, b.created, b.labels, br.algorithm, br.sequence, br.metric, r.stats "
                "FROM bench_runs br JOIN benches b ON b.id = br.bench_id "
-               "LEFT JOIN results r ON r.id = br.result_id WHERE (br.metric = ? OR br.kind = ?)")
-        args: list = [name, name]
+               "LEFT JOIN results r ON r.id = br.result_id WHERE br.metric = ?")
+        args: list = [name]
         if algorithm:
             sql += " AND br.algorithm GLOB ?"
             args.append(algorithm)
@@ -283,6 +286,20 @@ class History:
                      max=max(vals) if vals else None, n=len(vals))
             out.append(g)
         return out
+
+
+    def metric_name(self, name: str, key: str = "VALUE") -> str:
+        """The recorded metric ``name`` refers to: itself when some run has that name, else the
+        one metric of kind ``name``; SlamevalError when several metrics are of that kind."""
+        if self.db.execute("SELECT 1 FROM bench_runs WHERE metric = ? LIMIT 1", (name,)).fetchone():
+            return name
+        of_kind = [r[0] for r in self.db.execute(
+            "SELECT DISTINCT metric FROM bench_runs WHERE kind = ? ORDER BY metric", (name,))]
+        if len(of_kind) > 1:
+            raise SlamevalError(f"--metric {name}.{key}: no recorded metric is named {name!r} and {len(of_kind)} "
+                                f"are of that kind ({', '.join(of_kind)}); name one, e.g. --metric "
+                                f"{of_kind[0]}.{key}", self.path)
+        return of_kind[0] if of_kind else name
 
 
 class _Transaction:
