@@ -92,18 +92,101 @@ def make_pair(
     p = p + rng.normal(scale=noise_m, size=p.shape)
     dq = np.concatenate([rng.normal(scale=noise_rad / 2, size=(n_est, 3)), np.ones((n_est, 1))], axis=1)
     q = quat_normalize(quat_multiply(q, dq))
+    r_world, t_world, p, q = _in_random_world(p, q, rng)
+    est = Trajectory(p, q, t_est_true_ns + int(round(time_offset_s * 1e9)), "synthetic estimate")
+    return ref, est, SyntheticTruth(time_offset_s, r_world, t_world, jump_time, jump)
+
+
+def _in_random_world(p: np.ndarray, q: np.ndarray, rng: np.random.Generator
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rotation xyzw, translation, positions, orientations): the poses in a world frame rotated
+    about a random axis by up to 180 deg and shifted by up to 10 m per axis."""
     axis = rng.normal(size=3)
     angle = rng.uniform(0, np.pi)
     r_world = np.concatenate([np.sin(angle / 2) * axis / np.linalg.norm(axis), [np.cos(angle / 2)]])
     t_world = rng.uniform(-10, 10, size=3)
-    rb = np.broadcast_to(r_world, (n_est, 4))
-    est = Trajectory(
-        quat_rotate(rb, p) + t_world,
-        quat_normalize(quat_multiply(rb, q)),
-        t_est_true_ns + int(round(time_offset_s * 1e9)),
-        "synthetic estimate",
-    )
-    return ref, est, SyntheticTruth(time_offset_s, r_world, t_world, jump_time, jump)
+    rb = np.broadcast_to(r_world, (len(p), 4))
+    return r_world, t_world, quat_rotate(rb, p) + t_world, quat_normalize(quat_multiply(rb, q))
+
+
+RUN_KINDS = ("drift", "jump", "jumps", "noise")
+
+
+@dataclass(frozen=True)
+class RunTruth:
+    """What :func:`make_run` injected: the ``kind``; each jump's estimate stamp (s, the first pose
+    that has it), its size (m); the drift (m per m travelled) and the white noise (m per axis);
+    the world frame the estimate is expressed in."""
+
+    kind: str
+    jump_stamps_s: tuple[float, ...]
+    jump_sizes_m: tuple[float, ...]
+    drift_m_per_m: float
+    noise_m: float
+    world_rotation_xyzw: np.ndarray
+    world_translation: np.ndarray
+
+
+def make_run(
+    kind: str,
+    n: int = 2000,
+    *,
+    seed: int = 0,
+    ref_rate_hz: float = 100.0,
+    est_rate_hz: float = 20.0,
+    time_offset_s: float = 0.004,
+    noise_m: float | None = None,
+    noise_rad: float = 0.002,
+    drift_m_per_m: float = 0.01,
+    jump_m: tuple[float, float] = (0.1, 0.3),
+    start_s: float = 1_700_000_000.0,
+) -> tuple[Trajectory, Trajectory, RunTruth]:
+    """(ground truth, estimate, truth) of a run with one kind of error, on make_pair's path:
+
+    - ``drift``: the error grows by ``drift_m_per_m`` of the distance travelled, in a fixed direction;
+    - ``jump``: one jump of a random size in ``jump_m`` and direction, between 25 % and 75 % of the run;
+    - ``jumps``: two such jumps, one in 15-45 % of the run, one in 55-85 %;
+    - ``noise``: white noise only.
+
+    Every kind has white position noise of ``noise_m`` per axis (default 3 mm; 2 cm for
+    ``noise``) and orientation noise, is stamped ``time_offset_s`` late and expressed in a
+    random world frame. ``n`` estimate poses at ``est_rate_hz``, the reference at ``ref_rate_hz``."""
+    if kind not in RUN_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(RUN_KINDS)}, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    sigma = (0.02 if kind == "noise" else 0.003) if noise_m is None else noise_m
+    duration = n / est_rate_hz
+    start_ns = int(round(start_s * 1e9))
+    n_ref = int(round(duration * ref_rate_hz)) + 1
+    ref_ns = start_ns + np.round(np.arange(n_ref) * (1e9 / ref_rate_hz)).astype(np.int64)
+    p_ref, q_ref = _ground_truth_at((ref_ns - start_ns) / 1e9)
+    ref = Trajectory(p_ref, q_ref, ref_ns, f"synthetic ground truth ({kind})")
+    true_ns = start_ns + np.round((1 + np.arange(n)) * (1e9 / est_rate_hz)).astype(np.int64)
+    est_ns = true_ns + int(round(time_offset_s * 1e9))
+    t = (true_ns - start_ns) / 1e9
+    p, q = _ground_truth_at(t)
+    drift = drift_m_per_m if kind == "drift" else 0.0
+    if drift:
+        step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        dist = np.concatenate([[0.0], np.cumsum(step)])
+        direction = rng.normal(size=3)
+        p = p + drift * dist[:, None] * (direction / np.linalg.norm(direction))
+    spans = {"jump": [(0.25, 0.75)], "jumps": [(0.15, 0.45), (0.55, 0.85)]}.get(kind, [])
+    stamps: list[float] = []
+    sizes: list[float] = []
+    for lo, hi in spans:
+        at = int(np.searchsorted(t, rng.uniform(lo, hi) * duration, side="right"))
+        size = float(rng.uniform(*jump_m))
+        direction = rng.normal(size=3)
+        p[at:] += size * direction / np.linalg.norm(direction)
+        stamps.append(float(est_ns[at] - start_ns) / 1e9 + start_s)
+        sizes.append(size)
+    p = p + rng.normal(scale=sigma, size=p.shape)
+    dq = np.concatenate([rng.normal(scale=noise_rad / 2, size=(n, 3)), np.ones((n, 1))], axis=1)
+    q = quat_normalize(quat_multiply(q, dq))
+    r_world, t_world, p, q = _in_random_world(p, q, rng)
+    est = Trajectory(p, q, est_ns, f"synthetic estimate ({kind})")
+    return ref, est, RunTruth(kind, tuple(stamps), tuple(sizes), drift, sigma, r_world, t_world)
 
 
 # --------------------------------------------------------------------------- test fixtures
