@@ -13,6 +13,7 @@ from slameval.core.alignment import align
 from slameval.core.associate import associate_nearest, associate_one_to_one, synchronize
 from slameval.core.pairs import chain, pairs_by_delta
 from slameval.core.rotations import (
+    axis_quat,
     matrix_to_quat,
     quat_angle,
     quat_conjugate,
@@ -20,7 +21,6 @@ from slameval.core.rotations import (
     quat_rotate,
     quat_to_matrix,
     relative_angle,
-    yaw_quat,
 )
 from slameval.synthetic import make_pair
 
@@ -48,7 +48,7 @@ def _cloud(rng, n=50):
 def test_alignment_recovers_a_known_transform(seed, method):
     rng = np.random.default_rng(seed)
     ref = _cloud(rng)
-    r = yaw_quat(rng.uniform(-np.pi, np.pi)) if method == "posyaw" else _rand_quat(rng)
+    r = axis_quat(2, rng.uniform(-np.pi, np.pi)) if method == "posyaw" else _rand_quat(rng)
     s = rng.uniform(0.2, 5.0) if method == "sim3" else 1.0
     t = rng.uniform(-100, 100, size=3)
     # est = T^-1 ref, so aligning est onto ref must find (s, R, t)
@@ -229,8 +229,8 @@ def test_alignment_needs_enough_distinct_poses():
     with pytest.raises(SlamevalError, match="at least 3"):
         align("sim3", t.subset(slice(0, 2)), t.subset(slice(0, 2)))
     line = Trajectory(np.outer(np.arange(5.0), [1, 0, 0]), None, np.arange(5, dtype=np.int64))
-    with pytest.warns(UserWarning, match="collinear"):
-        align("se3", line, line)
+    degenerate = align("se3", line, line).warnings  # a result warning now, not a Python warning
+    assert [w.code for w in degenerate] == ["alignment_degenerate"] and "on a line" in degenerate[0].message
 
 
 @given(st.lists(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False), min_size=1, max_size=60))

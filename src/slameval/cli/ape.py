@@ -13,12 +13,15 @@ from slameval.metrics.motion import RELATION_TITLES
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, ApeOptions)
+    common.add_per_estimate_arguments(p, ApeOptions, checks=True)
 
 
 def run(args: argparse.Namespace) -> int:
+    from slameval.metrics.checks import ResultChecks
+
     options = options_from(ApeOptions, args)
-    return common.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync), save_errors, render)
+    return common.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync), save_errors, render,
+                                   options_from(ResultChecks, args))
 
 
 def save_errors(path: str, res: ApeResult) -> None:
@@ -40,8 +43,9 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
         sync_txt = (f"{s.method}, {s.n_matched} pairs" if s.method == "index"
                     else f"{s.method} max-dt {s.max_dt} s offset {s.offset} s: {s.n_matched} pairs "
                          f"of {s.n_est} estimate poses")
-        lines.append(f"{info['path']}: {sync_txt}{extra}")
-        lines.append("  " + common.describe_alignment(res.alignment))
+        lines.append(f"{info['path']}: {sync_txt}{extra}{common.describe_coverage(res)}")
+        lines += common.warning_lines(res)
+        lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
         rows.append((info["path"], res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)

@@ -5,23 +5,32 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from slameval.cli.options import add_options, options_from
+from slameval.cli.options import add_options, options_from, with_flags
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats import FORMATS, read_trajectory
 
+if TYPE_CHECKING:
+    from slameval.metrics.checks import ResultChecks
 
-def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type) -> None:
+
+def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks: bool = False) -> None:
     """REF EST [EST ...] and the option groups of a per-estimate metric command whose metric
-    options are the class ``options``."""
+    options are the class ``options``; with ``checks``, the result checks too
+    (:class:`~slameval.metrics.checks.ResultChecks`: --fail-on-warning, --min-coverage)."""
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
     add_metric_arguments(p, options)
+    if checks:
+        from slameval.metrics.checks import ResultChecks
+
+        add_options(p, ResultChecks, {"checks": p.add_argument_group("checks")})
 
 
 def add_metric_arguments(p: argparse.ArgumentParser, options: type) -> None:
@@ -136,9 +145,12 @@ def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]]
     return to_stdout
 
 
-def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) -> int:
+def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render, checks: ResultChecks | None = None
+                     ) -> int:
     """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
-    estimate, then --save-errors, --plot / --report, and --json or the text table."""
+    estimate, then --save-errors, --plot / --report, and --json or the text table; then the
+    result ``checks`` (a warning with --fail-on-warning: exit 2 with its line; a coverage below
+    --min-coverage: exit 1 with one line)."""
     from slameval.output.progress import iterate
 
     to_stdout = check_outputs(args, metric_inputs(args, [(args.ref, e) for e in args.est]), args.est)
@@ -158,7 +170,25 @@ def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render) ->
         emit_json(obj)
     else:
         print(render(results, ref_info), file=sys.stderr if to_stdout else sys.stdout)
-    return 0
+    return apply_checks(checks, [(info["path"], res) for res, info in results], args.command)
+
+
+def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], command: str | None) -> int:
+    """The exit status of ``checks`` on ``results`` [(label, result)]: 0 when they pass; a
+    failed --fail-on-warning raises its error (exit 2, one line); a failed gate prints its
+    line and gives 1."""
+    if checks is None:
+        return 0
+    from slameval.metrics.checks import GATE_STATUS, check_results
+
+    failed = check_results(results, checks)
+    if failed is None:
+        return 0
+    status, line = failed
+    if status != GATE_STATUS:
+        raise SlamevalError(line)
+    print(f"slameval: {with_flags(line, command)}", file=sys.stderr)
+    return status
 
 
 def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict) -> None:
@@ -187,6 +217,56 @@ def describe_alignment(a: Alignment) -> str:
     r = np.array2string(a.rotation, precision=6, suppress_small=True, separator=" ").replace("\n", "")
     t = np.array2string(a.translation, precision=6, suppress_small=True, separator=" ")
     return f"alignment: {a.method} ({a.title}) from {a.n_used} poses: R {r}  t {t} m  s {a.scale:.9g}"
+
+
+def describe_fit(a: Alignment) -> list[str]:
+    """Lines on how the alignment was fitted, when it was not plain least squares over every
+    matched pose: its window and its robust kernel (both say that the errors still cover every
+    matched pose)."""
+    lines = []
+    w = a.window
+    if w is not None and not w.is_all:
+        chosen = []
+        if w.t_start is not None or w.t_end is not None:
+            lo = "start" if w.t_start is None else f"{w.t_start:g} s"
+            hi = "end" if w.t_end is None else f"{w.t_end:g} s"
+            chosen.append(f"{lo} .. {hi} from the reference's first stamp")
+        if w.skip is not None:
+            chosen.append(f"the first {w.skip:g} s of the matched poses skipped")
+        if w.first is not None:
+            chosen.append(f"the first {w.first} poses" + (" of those" if chosen or w.masked else ""))
+        if w.masked:
+            chosen.append("a mask")
+        span = f", spanning {w.start_s:.6g} .. {w.end_s:.6g} s" if w.start_s is not None else ""
+        lines.append(f"alignment window: {', '.join(chosen) or 'all'}: {w.n_used} of the {w.n_matched} matched "
+                     f"poses{span}; the errors cover all {w.n_matched}")
+    rb = a.robust
+    if rb is not None:
+        low = rb.downweighted_runs()
+        where = ""
+        if low:
+            shown = ", ".join(f"{r['first']}" if r["first"] == r["last"] else f"{r['first']}..{r['last']}"
+                              for r in low[:5])
+            where = f" (matched poses {shown}{', ...' if len(low) > 5 else ''})"
+        lines.append(f"robust fit: {rb.kernel} kernel (k {rb.tuning:g}), residual scale {rb.scale_m:.4g} m "
+                     f"({'from the MAD' if rb.scale_from == 'mad' else 'given'}), {rb.iterations} iterations"
+                     f"{'' if rb.converged else ' (not converged)'}: {100 * rb.frac_weight_below_0_5:.3g} % of "
+                     f"the fit's poses weighted below 0.5{where}; the statistics cover all matched poses")
+    return lines
+
+
+def describe_coverage(res: Any) -> str:
+    """``; coverage 94.1 % of the reference's time, 2 gaps`` for a result with a coverage."""
+    c = getattr(res, "coverage", None)
+    if c is None or c.percent is None:
+        return ""
+    gaps = len(c.gaps)
+    return f"; coverage {c.percent:.1f} % of the reference's time, {gaps} gap{'' if gaps == 1 else 's'}"
+
+
+def warning_lines(res: Any) -> list[str]:
+    """An indented ``warning: ...`` line per warning of ``res``."""
+    return [f"  warning: {w.message}" for w in getattr(res, "warnings", ())]
 
 
 def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:

@@ -67,9 +67,10 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     the reading parameters (as ``command`` spells them)."""
     from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
+    from slameval.metrics.checks import ResultChecks
     from slameval.metrics.registry import METRICS
 
-    names = dict(flags(SyncOptions, AlignOptions, *(m.options for m in METRICS.values())))
+    names = dict(flags(SyncOptions, AlignOptions, ResultChecks, *(m.options for m in METRICS.values())))
     return {**names, **_READ_FLAGS, **(_SINGLE_FLAGS if command in SINGLE_INPUT_COMMANDS else _ROLE_FLAGS)}
 
 

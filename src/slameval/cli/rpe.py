@@ -13,12 +13,15 @@ from slameval.metrics.relative import RpeOptions, RpeResult, rpe
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, RpeOptions)
+    common.add_per_estimate_arguments(p, RpeOptions, checks=True)
 
 
 def run(args: argparse.Namespace) -> int:
+    from slameval.metrics.checks import ResultChecks
+
     options = options_from(RpeOptions, args)
-    return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options, sync=sync), save_errors, render)
+    return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options, sync=sync), save_errors, render,
+                                   options_from(ResultChecks, args))
 
 
 def save_errors(path: str, res: RpeResult) -> None:
@@ -42,9 +45,10 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
     rows = []
     for res, info in results:
         lines.append(f"{info['path']}: {res.sync.n_matched} matched poses ({res.sync.method}), "
-                     f"{len(res.errors)} pairs")
+                     f"{len(res.errors)} pairs{common.describe_coverage(res)}")
+        lines += common.warning_lines(res)
         if res.alignment.method != "none":
-            lines.append("  " + common.describe_alignment(res.alignment))
+            lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
         rows.append((info["path"], res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)

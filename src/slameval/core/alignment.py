@@ -8,6 +8,17 @@ the estimate (orientations -> R q), with the number of pose pairs it was estimat
 - ``scale``: only the Sim(3) scale of Umeyama's solution, p -> s p (evo's ``-s`` alone).
 - ``se3`` / ``sim3``: Umeyama (1991) least squares, with the reflection fix.
 - ``posyaw``: rotation about z (gravity) and translation, 4 DoF, as rpg_trajectory_evaluation.
+
+Beyond evo (all off by default, so evo's numbers are unchanged):
+
+- a window: the fit uses only the matched poses within ``align_t_start`` .. ``align_t_end``
+  (seconds from the reference's first stamp as read, before any ``t_start`` / ``t_end`` crop),
+  from ``align_skip`` seconds after the first matched pose on, then the first ``align_first``
+  of them; the errors are still measured on all matched poses;
+- a robust kernel (``robust`` huber or cauchy): iteratively reweighted least squares around the
+  weighted fit (:func:`fit_robust`);
+- the fit's conditioning (:class:`Conditioning`) and, when the poses leave the rotation or the
+  scale undetermined within the noise, an ``alignment_degenerate`` :class:`ResultWarning`.
 """
 
 from __future__ import annotations
@@ -17,9 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.errors import SlamevalError, warn
-from slameval.core.options import check_options, option
+from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
+from slameval.core.stats import median
+from slameval.core.timestamps import seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 ALIGN_METHODS = ("none", "origin", "scale", "se3", "sim3", "posyaw")
@@ -31,12 +44,165 @@ METHOD_TITLES = {
     "sim3": "Sim(3) Umeyama alignment",
     "posyaw": "position + yaw alignment",
 }
+FITTED_METHODS = ("scale", "se3", "sim3", "posyaw")
+MIN_PAIRS = {"scale": 3, "se3": 3, "sim3": 3, "posyaw": 2}
+
+ROBUST_KERNELS = ("none", "huber", "cauchy")
+# tuning constants in units of the residual scale (95 % efficiency under Gaussian noise)
+ROBUST_TUNING = {"huber": 1.345, "cauchy": 2.3849}
+MAD_TO_SIGMA = 1.4826
+ROBUST_MAX_ITERATIONS = 50
+ROBUST_WEIGHT_TOL = 1e-6
+DOWNWEIGHTED = 0.5  # a pose whose final weight is below this is reported as down-weighted
+
+# A fit is degenerate when its poses lie closer (RMS) to a rotation axis than DEGENERACY_FACTOR
+# times the fit's residual noise, or span less than that about their centroid for the scale:
+# a turn of 1 / DEGENERACY_FACTOR rad (29 deg), or a scale change of 50 %, would then only
+# double the fit's mean squared residual.
+DEGENERACY_FACTOR = 2.0
+SLACK_LIMIT_DEG = float(np.degrees(1.0 / DEGENERACY_FACTOR))
+# the resolution of float64 coordinates, relative to their magnitude: the noise of an exact fit
+FLOAT_RESOLUTION = 1e-12
+
+
+@dataclass(frozen=True)
+class Conditioning:
+    """How well the fit's poses determine it.
+
+    ``singular_values_m``: the singular values of the centred reference positions the fit used,
+    divided by sqrt(n) (sigma_k, the RMS extent along each principal axis, in m); with robust
+    weights, of the weighted positions. ``extent_m`` = sqrt(sum sigma_k^2), their RMS distance
+    from the centroid. ``residual_rms_m``: the fit's RMS residual |ref_i - (s R est_i + t)|
+    (weighted likewise); ``noise_m`` the same, at least the float resolution of the coordinates.
+    ``rotation_slack_deg``: for each principal axis (posyaw: for z only), the turn about it that
+    doubles the fit's mean squared residual, noise / d_k with d_k the RMS distance of the
+    positions from that axis (sqrt(extent^2 - sigma_k^2); posyaw: the horizontal extent),
+    capped at 180 deg. ``extent_to_noise`` = extent_m / noise_m: a relative scale change of
+    1 / extent_to_noise doubles the mean squared residual."""
+
+    singular_values_m: tuple[float, float, float]
+    extent_m: float
+    residual_rms_m: float
+    noise_m: float
+    rotation_slack_deg: tuple[float, ...]
+    axis_distance_m: tuple[float, ...]
+
+    @property
+    def sv_ratios(self) -> tuple[float, float]:
+        """sigma_2 / sigma_1 and sigma_3 / sigma_1 (0 when all positions are equal)."""
+        s1, s2, s3 = self.singular_values_m
+        return (s2 / s1, s3 / s1) if s1 > 0 else (0.0, 0.0)
+
+    @property
+    def extent_to_noise(self) -> float:
+        return self.extent_m / self.noise_m
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "singular_values_m": list(self.singular_values_m),
+            "sv_ratios": list(self.sv_ratios),
+            "extent_m": self.extent_m,
+            "residual_rms_m": self.residual_rms_m,
+            "noise_m": self.noise_m,
+            "axis_distance_m": list(self.axis_distance_m),
+            "rotation_slack_deg": list(self.rotation_slack_deg),
+            "extent_to_noise": self.extent_to_noise,
+        }
+
+
+@dataclass(frozen=True)
+class RobustSummary:
+    """What the robust fit did: ``kernel`` and its ``tuning`` constant k, the residual scale c
+    (m; ``scale_from`` "mad": 1.4826 median_i |r_i|, the MAD of the residual norms about their
+    ideal zero, else "given"), the ``iterations`` and whether the weights ``converged``; the final
+    ``weights`` of the fit's poses and their indices into the matched poses, ``used_index``.
+    Weights: Huber min(1, k c / |r|), Cauchy 1 / (1 + (|r| / (k c))^2)."""
+
+    kernel: str
+    tuning: float
+    scale_m: float
+    scale_from: str
+    iterations: int
+    converged: bool
+    weights: np.ndarray = field(repr=False)
+    used_index: np.ndarray = field(repr=False)
+    used_stamps_s: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def frac_weight_below_0_5(self) -> float:
+        return float(np.mean(self.weights < DOWNWEIGHTED))
+
+    @property
+    def downweighted_index(self) -> np.ndarray:
+        """Indices (into the matched poses) of the poses whose final weight is below 0.5."""
+        index: np.ndarray = self.used_index[self.weights < DOWNWEIGHTED]
+        return index
+
+    def downweighted_runs(self) -> list[dict[str, Any]]:
+        """The down-weighted poses as runs of consecutive fit poses: ``first``, ``last``
+        (indices into the matched poses) and, with stamps, ``start_s`` / ``end_s`` (seconds
+        from the reference's first stamp)."""
+        low = self.weights < DOWNWEIGHTED
+        edges = np.diff(np.concatenate([[False], low, [False]]).astype(np.int8))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        runs = []
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            run: dict[str, Any] = {"first": int(self.used_index[a]), "last": int(self.used_index[b])}
+            if self.used_stamps_s is not None:
+                run.update(start_s=float(self.used_stamps_s[a]), end_s=float(self.used_stamps_s[b]))
+            runs.append(run)
+        return runs
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kernel": self.kernel,
+            "tuning": self.tuning,
+            "scale_m": self.scale_m,
+            "scale_from": self.scale_from,
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "frac_weight_below_0_5": self.frac_weight_below_0_5,
+            "n_downweighted": int(np.count_nonzero(self.weights < DOWNWEIGHTED)),
+            "downweighted": self.downweighted_runs(),
+        }
+
+
+@dataclass(frozen=True)
+class AlignWindow:
+    """Which matched poses the fit used: the options that chose them (``t_start`` / ``t_end``
+    in seconds from the reference's first stamp as read, ``skip`` seconds after the first
+    matched pose, ``first`` the first N of those), ``n_used`` of ``n_matched``, and the span of
+    the used poses (``start_s`` .. ``end_s``, seconds from the reference's first stamp; None
+    without stamps)."""
+
+    t_start: float | None
+    t_end: float | None
+    skip: float | None
+    first: int | None
+    masked: bool
+    n_used: int
+    n_matched: int
+    start_s: float | None
+    end_s: float | None
+
+    @property
+    def is_all(self) -> bool:
+        """Whether the fit used every matched pose."""
+        return self.n_used == self.n_matched
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"t_start": self.t_start, "t_end": self.t_end, "skip": self.skip, "first": self.first,
+                "masked": self.masked, "n_used": self.n_used, "n_matched": self.n_matched,
+                "start_s": self.start_s, "end_s": self.end_s}
 
 
 @dataclass(frozen=True)
 class Alignment:
     """p -> s R p + t applied to the estimate. Applied as ``s R (p - pivot_est) + pivot_ref``
-    (the same map) so that large coordinates (UTM) lose no precision."""
+    (the same map) so that large coordinates (UTM) lose no precision. ``conditioning``,
+    ``robust`` and ``window`` describe the fit (None for none and origin, ``robust`` None
+    without a kernel); ``warnings`` holds an ``alignment_degenerate`` warning when the fit's
+    poses leave it undetermined."""
 
     method: str
     rotation: np.ndarray
@@ -45,10 +211,20 @@ class Alignment:
     n_used: int
     pivot_est: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
     pivot_ref: np.ndarray | None = field(default=None, repr=False)
+    conditioning: Conditioning | None = None
+    robust: RobustSummary | None = None
+    window: AlignWindow | None = None
+    warnings: tuple[ResultWarning, ...] = ()
 
     @property
     def title(self) -> str:
         return METHOD_TITLES[self.method]
+
+    @property
+    def scale_warnings(self) -> tuple[ResultWarning, ...]:
+        """The warnings about an undetermined scale (what matters to relative errors, which a
+        rigid alignment does not change)."""
+        return tuple(w for w in self.warnings if w.numbers.get("undetermined") == "scale")
 
     def apply(self, traj: Trajectory) -> Trajectory:
         """The estimate moved by this alignment."""
@@ -71,6 +247,9 @@ class Alignment:
             "translation": self.translation.tolist(),
             "scale": self.scale,
             "n_used": self.n_used,
+            "window": None if self.window is None else self.window.to_dict(),
+            "robust": None if self.robust is None else self.robust.to_dict(),
+            "conditioning": None if self.conditioning is None else self.conditioning.to_dict(),
         }
 
 
@@ -78,52 +257,78 @@ def identity(n_used: int = 0) -> Alignment:
     return Alignment("none", np.eye(3), np.zeros(3), 1.0, n_used)
 
 
-def align_umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool) -> Alignment:
-    """Umeyama's closed form: argmin over (s, R, t) of sum |ref_i - (s R est_i + t)|^2.
+def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None
+             ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(R, s, mu_est, mu_ref) of the (weighted) Umeyama fit; see :func:`align_umeyama`."""
+    n = len(est)
+    method = "sim3" if with_scale else "se3"
+    if weights is None:
+        mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
+        de, dr = est - mu_e, ref - mu_r
+        var_e = float(np.mean(np.einsum("ij,ij->i", de, de)))
+        cov = dr.T @ de / n
+    else:
+        w = weights / weights.sum()
+        mu_e, mu_r = w @ est, w @ ref
+        de, dr = est - mu_e, ref - mu_r
+        var_e = float(w @ np.einsum("ij,ij->i", de, de))
+        cov = (dr * w[:, None]).T @ de
+    if var_e == 0.0:
+        raise SlamevalError(f"{method} alignment is undefined: all {n} estimate positions are equal")
+    u, d, vt = np.linalg.svd(cov)
+    s_diag = np.ones(3)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        s_diag[2] = -1.0
+    rot = (u * s_diag) @ vt
+    scale = float((d * s_diag).sum() / var_e) if with_scale else 1.0
+    return rot, scale, mu_e, mu_r
 
-    cov = (1/n) sum (ref_i - mu_ref)(est_i - mu_est)^T = U D V^T,
-    R = U S V^T with S = diag(1, 1, sign(det U det V)), s = tr(D S) / var(est), t = mu_ref - s R mu_est.
+
+def align_umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None = None
+                  ) -> Alignment:
+    """Umeyama's closed form: argmin over (s, R, t) of sum w_i |ref_i - (s R est_i + t)|^2
+    (w_i = 1 without ``weights``).
+
+    With W_i = w_i / sum w: mu = sum W_i x_i, cov = sum W_i (ref_i - mu_ref)(est_i - mu_est)^T
+    = U D V^T, R = U S V^T with S = diag(1, 1, sign(det U det V)), s = tr(D S) / var(est)
+    (var = sum W_i |est_i - mu_est|^2), t = mu_ref - s R mu_est.
     """
     n = len(est)
     method = "sim3" if with_scale else "se3"
     if n < 3:
         raise SlamevalError(f"{method} alignment needs at least 3 matched poses, got {n}")
-    mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
-    de, dr = est - mu_e, ref - mu_r
-    var_e = float(np.mean(np.einsum("ij,ij->i", de, de)))
-    if var_e == 0.0:
-        raise SlamevalError(f"{method} alignment is undefined: all {n} estimate positions are equal")
-    cov = dr.T @ de / n
-    u, d, vt = np.linalg.svd(cov)
-    s_diag = np.ones(3)
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:
-        s_diag[2] = -1.0
-    if d[1] <= 1e-12 * d[0]:
-        warn(
-            f"{method} alignment: the {n} positions are (nearly) collinear, so the rotation "
-            "about their line is not determined by the data"
-        )
-    rot = (u * s_diag) @ vt
-    scale = float((d * s_diag).sum() / var_e) if with_scale else 1.0
-    t = mu_r - scale * rot @ mu_e
-    return Alignment(method, rot, t, scale, n, mu_e, mu_r)
+    rot, scale, mu_e, mu_r = _umeyama(est, ref, with_scale, weights)
+    return Alignment(method, rot, mu_r - scale * rot @ mu_e, scale, n, mu_e, mu_r)
 
 
-def align_posyaw(est: np.ndarray, ref: np.ndarray) -> Alignment:
-    """Rotation about z plus translation (no scale), least squares over the positions:
-    theta = atan2(sum(de_x dr_y - de_y dr_x), sum(de_x dr_x + de_y dr_y)) on centred positions."""
-    n = len(est)
-    if n < 2:
-        raise SlamevalError(f"posyaw alignment needs at least 2 matched poses, got {n}")
-    mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
+def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
+            ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(R, 1, mu_est, mu_ref) of the (weighted) position + yaw fit; see :func:`align_posyaw`."""
+    if weights is None:
+        mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
+        w: np.ndarray | float = 1.0
+    else:
+        w = weights / weights.sum()
+        mu_e, mu_r = w @ est, w @ ref
     de, dr = est - mu_e, ref - mu_r
-    a = float(np.sum(de[:, 0] * dr[:, 1] - de[:, 1] * dr[:, 0]))
-    b = float(np.sum(de[:, 0] * dr[:, 0] + de[:, 1] * dr[:, 1]))
+    a = float(np.sum(w * (de[:, 0] * dr[:, 1] - de[:, 1] * dr[:, 0])))
+    b = float(np.sum(w * (de[:, 0] * dr[:, 0] + de[:, 1] * dr[:, 1])))
     if a == 0.0 and b == 0.0:
         raise SlamevalError("posyaw alignment is undefined: no horizontal motion in the matched poses")
     theta = np.arctan2(a, b)
     c, s = np.cos(theta), np.sin(theta)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return rot, 1.0, mu_e, mu_r
+
+
+def align_posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None = None) -> Alignment:
+    """Rotation about z plus translation (no scale), (weighted) least squares over the positions:
+    theta = atan2(sum w (de_x dr_y - de_y dr_x), sum w (de_x dr_x + de_y dr_y)) on centred
+    positions (weighted centroids with ``weights``)."""
+    n = len(est)
+    if n < 2:
+        raise SlamevalError(f"posyaw alignment needs at least 2 matched poses, got {n}")
+    rot, _, mu_e, mu_r = _posyaw(est, ref, weights)
     return Alignment("posyaw", rot, mu_r - rot @ mu_e, 1.0, n, mu_e, mu_r)
 
 
@@ -141,6 +346,116 @@ def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
                      est.positions[0].copy(), ref.positions[0].copy())
 
 
+def _fit(method: str, est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
+         ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    if method == "posyaw":
+        return _posyaw(est, ref, weights)
+    return _umeyama(est, ref, method in ("sim3", "scale"), weights)
+
+
+def _residual_norms(fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], est: np.ndarray, ref: np.ndarray
+                    ) -> np.ndarray:
+    """|ref_i - (s R (est_i - mu_est) + mu_ref)| of a fit (R, s, mu_est, mu_ref)."""
+    rot, scale, mu_e, mu_r = fit
+    d = (est - mu_e) @ (scale * rot).T + (mu_r - ref)
+    norms: np.ndarray = np.sqrt(np.einsum("ij,ij->i", d, d))
+    return norms
+
+
+def kernel_weights(kernel: str, u: np.ndarray) -> np.ndarray:
+    """IRLS weights of residuals ``u`` = |r| / c: Huber min(1, k / u), Cauchy 1 / (1 + (u / k)^2)."""
+    k = ROBUST_TUNING[kernel]
+    if kernel == "huber":
+        w: np.ndarray = np.minimum(1.0, k / np.maximum(u, 1e-300))
+        return w
+    cauchy: np.ndarray = 1.0 / (1.0 + (u / k) ** 2)
+    return cauchy
+
+
+def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale_m: float | None
+               ) -> tuple[tuple[np.ndarray, float, np.ndarray, np.ndarray], np.ndarray, float, int, bool]:
+    """Iteratively reweighted least squares: from the plain fit, weights from the residual norms
+    of the current fit (:func:`kernel_weights`, c = ``scale_m`` or 1.4826 median |r_i|), the
+    weighted fit again, until no weight changes by more than 1e-6 (at most 50 fits).
+    Returns (fit, weights, c, iterations, converged)."""
+    fit = _fit(method, est, ref, None)
+    floor = FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max()), 1e-300)
+    weights = np.ones(len(est))
+    c = scale_m or 0.0
+    for iteration in range(1, ROBUST_MAX_ITERATIONS + 1):
+        r = _residual_norms(fit, est, ref)
+        c = scale_m if scale_m is not None else max(MAD_TO_SIGMA * median(r), floor)
+        new = kernel_weights(kernel, r / c)
+        change = float(np.abs(new - weights).max())
+        weights = new
+        if change < ROBUST_WEIGHT_TOL:
+            return fit, weights, c, iteration, True
+        fit = _fit(method, est, ref, weights)
+    return fit, weights, c, ROBUST_MAX_ITERATIONS, False
+
+
+def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray],
+                 weights: np.ndarray | None = None) -> Conditioning:
+    """The :class:`Conditioning` of ``fit`` (R, s, mu_est, mu_ref) on the positions it used."""
+    n = len(ref)
+    w = np.full(n, 1.0 / n) if weights is None else weights / weights.sum()
+    mu = w @ ref
+    dr = ref - mu
+    sv = np.linalg.svd(dr * np.sqrt(w)[:, None], compute_uv=False)
+    extent = float(np.sqrt(np.sum(sv**2)))
+    r = _residual_norms(fit, est, ref)
+    residual = float(np.sqrt(w @ (r * r)))
+    floor = FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max() * fit[1]), 1e-300)
+    noise = max(residual, floor)
+    if method == "posyaw":
+        dist = np.array([np.sqrt(w @ (dr[:, 0] ** 2 + dr[:, 1] ** 2))])
+    else:
+        dist = np.sqrt(np.maximum(extent**2 - sv**2, 0.0))
+    with np.errstate(divide="ignore"):
+        slack = np.minimum(np.degrees(noise / dist), 180.0)
+    return Conditioning((float(sv[0]), float(sv[1]), float(sv[2])), extent, residual, noise,
+                        tuple(float(x) for x in slack), tuple(float(x) for x in dist))
+
+
+def degeneracy_warnings(method: str, c: Conditioning, n: int) -> tuple[ResultWarning, ...]:
+    """``alignment_degenerate`` warnings of a fit of ``method`` on ``n`` poses with conditioning
+    ``c``: the rotation is undetermined about an axis when the positions lie closer to it (RMS)
+    than twice the noise (its rotation slack exceeds 28.6 deg); the scale (sim3, scale) when
+    the positions span less than twice the noise about their centroid."""
+    out = []
+    eps = c.residual_rms_m
+    common = {"method": method, "n_used": n, "sv_ratios": list(c.sv_ratios), "extent_m": c.extent_m,
+              "residual_rms_m": eps}
+    limit = DEGENERACY_FACTOR * c.noise_m
+    if method != "scale" and c.axis_distance_m[0] < limit:
+        slack = max(c.rotation_slack_deg)
+        turn = "any turn" if slack >= 180.0 else f"a turn of {slack:.3g} deg"
+        if method == "posyaw":
+            what = (f"the horizontal extent of its {n} reference positions ({c.axis_distance_m[0]:.3g} m RMS) is "
+                    f"within twice the fit's residual ({eps:.3g} m RMS), so the yaw is undetermined")
+        elif c.axis_distance_m[1] < limit:
+            what = (f"its {n} reference positions span only {c.extent_m:.3g} m (RMS about their centroid), "
+                    f"within twice the fit's residual ({eps:.3g} m RMS), so the rotation is undetermined")
+        else:
+            what = (f"its {n} reference positions lie on a line within the noise ({c.axis_distance_m[0]:.3g} m RMS "
+                    f"off it, the fit's residual {eps:.3g} m RMS), so the rotation about that line is undetermined")
+        out.append(ResultWarning(
+            "alignment_degenerate",
+            f"{method} alignment is degenerate: {what} ({turn} would only double the mean squared residual); "
+            "fit on more poses or a wider window",
+            undetermined="rotation", **common, axis_distance_m=c.axis_distance_m[0], rotation_slack_deg=slack,
+            limit_deg=SLACK_LIMIT_DEG))
+    if method in ("sim3", "scale") and c.extent_m < limit:
+        out.append(ResultWarning(
+            "alignment_degenerate",
+            f"{method} alignment is degenerate: its {n} reference positions span only {c.extent_m:.3g} m (RMS about "
+            f"their centroid), within twice the fit's residual ({eps:.3g} m RMS), so the scale is undetermined "
+            f"(a change of {100.0 / c.extent_to_noise:.3g} % would only double the mean squared residual); "
+            "fit on more poses or a wider window",
+            undetermined="scale", **common, extent_to_noise=c.extent_to_noise, limit=DEGENERACY_FACTOR))
+    return tuple(out)
+
+
 def align_option(default: str = "none") -> Any:
     """The ``align`` option of a metric (its default is the metric's)."""
     return option(default, "how the estimate is aligned to the reference", choices=ALIGN_METHODS, group="alignment")
@@ -148,35 +463,197 @@ def align_option(default: str = "none") -> Any:
 
 def align_first_option() -> Any:
     """The ``align_first`` option of a metric."""
-    return option(None, "estimate the alignment from the first N matched poses only", minimum=1, metavar="N",
+    return option(None, "estimate the alignment from the first N matched poses only (of the window)", minimum=1,
+                  metavar="N", group="alignment")
+
+
+def robust_option() -> Any:
+    """The ``robust`` option of a metric: the IRLS kernel of the alignment."""
+    return option("none", "robust kernel of the alignment fit (IRLS); the errors still cover every matched pose",
+                  choices=ROBUST_KERNELS, group="alignment")
+
+
+def robust_scale_option() -> Any:
+    """The ``robust_scale`` option of a metric: the kernel's residual scale."""
+    return option(None, "the robust kernel's residual scale (default: 1.4826 x the median residual norm)",
+                  positive=True, maximum=1e12, unit="m", metavar="M", group="alignment")
+
+
+def align_t_start_option() -> Any:
+    """The ``align_t_start`` option: seconds from the reference's first stamp as read."""
+    return option(None, "fit the alignment to poses from S seconds after the reference's first stamp (as read, "
+                  "before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S",
                   group="alignment")
+
+
+def align_t_end_option() -> Any:
+    """The ``align_t_end`` option: seconds from the reference's first stamp as read."""
+    return option(None, "fit the alignment to poses up to S seconds after the reference's first stamp (as read, "
+                  "before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S",
+                  group="alignment")
+
+
+def align_skip_option() -> Any:
+    """The ``align_skip`` option: a bootstrap period left out of the fit."""
+    return option(None, "leave the first S seconds of the matched poses (a bootstrap) out of the alignment fit",
+                  minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S", group="alignment")
+
+
+ALIGN_FIELDS = ("align", "align_first", "robust", "robust_scale", "align_t_start", "align_t_end", "align_skip")
+_WINDOW_FIELDS = ("align_t_start", "align_t_end", "align_skip")
+
+
+def check_align_options(o: Any) -> None:
+    """The checks across the alignment fields of an options object ``o`` (which declares
+    them with the helpers above): a window that ends after it starts, and a kernel, scale or
+    window only for a method that is fitted."""
+    start, end = getattr(o, "align_t_start", None), getattr(o, "align_t_end", None)
+    if start is not None and end is not None and end <= start:
+        raise SlamevalError(f"`align_t_end` ({end:g} s) must be after `align_t_start` ({start:g} s)")
+    robust = getattr(o, "robust", "none")
+    if getattr(o, "robust_scale", None) is not None and robust == "none":
+        raise SlamevalError("`robust_scale` is the scale of a robust kernel: give `robust` huber or cauchy too")
+    if o.align not in FITTED_METHODS:
+        used = [f"`{f}`" for f in ("robust", *_WINDOW_FIELDS)
+                if getattr(o, f, None) not in (None, "none")]
+        if used:
+            raise SlamevalError(f"{' and '.join(used)} shape the alignment fit, but `align` {o.align} fits nothing; "
+                                f"use `align` {', '.join(FITTED_METHODS)}")
 
 
 @dataclass(frozen=True)
 class AlignOptions:
     """How the estimate is aligned: ``align`` the method, ``align_first`` the number of
-    matched poses the fit uses (all when None)."""
+    matched poses (of the window) the fit uses (all when None), ``robust`` its kernel and
+    ``robust_scale`` the kernel's residual scale (m), and the window of the fit:
+    ``align_t_start`` / ``align_t_end`` in seconds from the reference's first stamp as read
+    (before any ``t_start`` / ``t_end`` crop), ``align_skip`` seconds after the first matched
+    pose left out (a bootstrap)."""
 
     align: str = align_option()
     align_first: int | None = align_first_option()
+    robust: str = robust_option()
+    robust_scale: float | None = robust_scale_option()
+    align_t_start: float | None = align_t_start_option()
+    align_t_end: float | None = align_t_end_option()
+    align_skip: float | None = align_skip_option()
 
     def __post_init__(self) -> None:
         check_options(self)
+        check_align_options(self)
 
 
-def align(method: str, ref: Trajectory, est: Trajectory, first_n: int | None = None) -> Alignment:
-    """The alignment ``method`` of matched ``est`` onto ``ref``, estimated from the first
-    ``first_n`` pairs (all when None)."""
-    AlignOptions(method, first_n)  # validates both
+def _fit_index(method: str, ref: Trajectory, o: AlignOptions, mask: np.ndarray | None,
+               time_origin_ns: int | None) -> tuple[np.ndarray | None, AlignWindow]:
+    """The indices of the matched pairs the fit uses (None: the first n, a slice) and the window."""
+    n = len(ref)
+    windowed = any(getattr(o, f) is not None for f in _WINDOW_FIELDS)
+    stamps = ref.stamps_ns
+    origin = None
+    if stamps is not None and n:
+        origin = int(stamps[0]) if time_origin_ns is None else int(time_origin_ns)
+    if windowed and stamps is None:
+        named = " and ".join(f"`{f}`" for f in _WINDOW_FIELDS if getattr(o, f) is not None)
+        raise SlamevalError(f"{named} need timestamps, but the poses are matched by index (KITTI files without "
+                            "times files); give the times files or use `align_first`")
+    index: np.ndarray | None = None
+    if windowed or mask is not None:
+        keep = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if keep.shape != (n,):
+            raise SlamevalError(f"the alignment mask has shape {keep.shape}, the matched poses are {n}")
+        if windowed and stamps is not None and origin is not None:
+            rel = stamps - origin
+            if o.align_t_start is not None:
+                keep = keep & (rel >= seconds_to_ns(o.align_t_start))
+            if o.align_t_end is not None:
+                keep = keep & (rel <= seconds_to_ns(o.align_t_end))
+            if o.align_skip is not None:
+                keep = keep & (stamps >= stamps[0] + seconds_to_ns(o.align_skip))
+        index = np.flatnonzero(keep)
+        if o.align_first is not None:
+            index = index[: o.align_first]
+        n_used = len(index)
+    else:
+        n_used = n if o.align_first is None else min(o.align_first, n)
+    if (windowed or mask is not None) and n_used < MIN_PAIRS[method]:
+        raise SlamevalError(_window_message(o, mask is not None, n_used, n, method, ref, origin))
+    span: tuple[float | None, float | None] = (None, None)
+    if stamps is not None and origin is not None and n_used:
+        a, b = (index[0], index[-1]) if index is not None else (0, n_used - 1)
+        span = ((int(stamps[a]) - origin) / 1e9, (int(stamps[b]) - origin) / 1e9)
+    window = AlignWindow(o.align_t_start, o.align_t_end, o.align_skip, o.align_first, mask is not None, n_used, n,
+                         *span)
+    return index, window
+
+
+def _window_message(o: AlignOptions, masked: bool, n_used: int, n: int, method: str, ref: Trajectory,
+                    origin: int | None) -> str:
+    named = [f"`{f}` {getattr(o, f):g} s" for f in _WINDOW_FIELDS if getattr(o, f) is not None]
+    if o.align_first is not None:
+        named.append(f"`align_first` {o.align_first}")
+    if masked:
+        named.append("the mask")
+    span = ""
+    if ref.stamps_ns is not None and origin is not None and n:
+        span = (f" (the matched poses span {(int(ref.stamps_ns[0]) - origin) / 1e9:.6g} .. "
+                f"{(int(ref.stamps_ns[-1]) - origin) / 1e9:.6g} s from the reference's first stamp)")
+    return (f"the alignment window ({', '.join(named)}) leaves {n_used} of the {n} matched poses{span}; "
+            f"{method} alignment needs at least {MIN_PAIRS[method]}")
+
+
+def align(method: str, ref: Trajectory, est: Trajectory, first_n: int | None = None, *, robust: str = "none",
+          robust_scale: float | None = None, t_start: float | None = None, t_end: float | None = None,
+          skip: float | None = None, mask: np.ndarray | None = None, time_origin_ns: int | None = None) -> Alignment:
+    """The alignment ``method`` of matched ``est`` onto ``ref``.
+
+    The fit uses the matched pairs within ``t_start`` .. ``t_end`` (seconds from
+    ``time_origin_ns``, the reference's first stamp as read; default: the first matched
+    reference stamp), from ``skip`` seconds after the first matched pose on, where ``mask``
+    (boolean, one per pair) holds, and of those the first ``first_n`` (all when None).
+    ``robust`` huber or cauchy fits by IRLS (:func:`fit_robust`) with the residual scale
+    ``robust_scale`` (m; default from the MAD). The result carries the fit's conditioning and
+    its ``alignment_degenerate`` warnings."""
+    o = AlignOptions(method, first_n, robust, robust_scale, t_start, t_end, skip)  # validates all
+    return align_with(o, ref, est, mask=mask, time_origin_ns=time_origin_ns)
+
+
+def align_with(options: Any, ref: Trajectory, est: Trajectory, *, mask: np.ndarray | None = None,
+               time_origin_ns: int | None = None) -> Alignment:
+    """:func:`align` with the alignment fields of an options object (AlignOptions, ApeOptions,
+    RpeOptions...: the fields it lacks take their defaults)."""
+    o = options if isinstance(options, AlignOptions) else AlignOptions(
+        **{f: getattr(options, f) for f in ALIGN_FIELDS if hasattr(options, f)})
+    method = o.align
     if method == "none":
         return identity(len(ref))
     if method == "origin":
         return align_origin(ref, est)
-    n = len(ref) if first_n is None else min(first_n, len(ref))
-    e, r = est.positions[:n], ref.positions[:n]
-    if method == "posyaw":
-        return align_posyaw(e, r)
-    found = align_umeyama(e, r, with_scale=method in ("sim3", "scale"))
+    index, window = _fit_index(method, ref, o, mask, time_origin_ns)
+    if index is None:
+        e, r = est.positions[: window.n_used], ref.positions[: window.n_used]
+    else:
+        e, r = est.positions[index], ref.positions[index]
+    n = len(e)
+    if n < MIN_PAIRS[method]:
+        raise SlamevalError(f"{'sim3' if method == 'scale' else method} alignment needs at least "
+                            f"{MIN_PAIRS[method]} matched poses, got {n}")
+    summary = None
+    weights = None
+    if o.robust == "none":
+        fit = _fit(method, e, r, None)
+    else:
+        fit, weights, c, iterations, converged = fit_robust(method, e, r, o.robust, o.robust_scale)
+        used = np.arange(n) if index is None else index
+        stamps_s = None
+        if ref.stamps_ns is not None:
+            origin = int(ref.stamps_ns[0]) if time_origin_ns is None else int(time_origin_ns)
+            stamps_s = (ref.stamps_ns[used] - origin) / 1e9
+        summary = RobustSummary(o.robust, ROBUST_TUNING[o.robust], c, "mad" if o.robust_scale is None else "given",
+                                iterations, converged, weights, used, stamps_s)
+    rot, scale, mu_e, mu_r = fit
+    cond = conditioning(method, e, r, fit, weights)
+    warnings = degeneracy_warnings(method, cond, n)
     if method == "scale":
-        return Alignment("scale", np.eye(3), np.zeros(3), found.scale, n)
-    return found
+        return Alignment("scale", np.eye(3), np.zeros(3), scale, n, conditioning=cond, robust=summary, window=window,
+                         warnings=warnings)
+    return Alignment(method, rot, mu_r - scale * rot @ mu_e, scale, n, mu_e, mu_r, cond, summary, window, warnings)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
-from slameval.core.errors import SlamevalError
+from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import check_options, option, with_fields
 from slameval.core.trajectory import Trajectory
 
@@ -58,6 +58,9 @@ class GroupError:
 
 @dataclass(frozen=True)
 class KittiResult:
+    """The devkit's figures; ``warnings`` those that apply (none so far: no alignment is
+    fitted and index association pairs every frame)."""
+
     t_err_pct: float
     r_err_deg_per_100m: float
     n_segments: int
@@ -69,6 +72,7 @@ class KittiResult:
     syncs: list[SyncInfo] = field(default_factory=list)
     refs: list[Trajectory] = field(default_factory=list)
     ests: list[Trajectory] = field(default_factory=list)
+    warnings: tuple[ResultWarning, ...] = ()
 
     metric = "kitti"
 
@@ -104,6 +108,7 @@ class KittiResult:
                 for g in self.speeds
             ],
             "sync": [s.to_dict() for s in self.syncs],
+            "warnings": [w.to_dict() for w in self.warnings],
         }
 
     def values(self) -> dict[str, float | int | None]:

@@ -4,6 +4,10 @@ For a pair (i, j) of matched poses, with reference Q and (aligned) estimate P:
 E = inv(inv(Q_i) Q_j) inv(P_i) P_j (evo's convention); ``trans`` |t(E)| (m), ``rot`` the
 angle of E (deg), ``full`` ||E - I||_F. Pairs come from the estimate (or the reference with
 ``pairs_from_ref``), see :mod:`slameval.pairs`.
+
+A rigid alignment leaves these errors unchanged (only a sim3 scale enters them), so of the
+alignment's warnings a result keeps those about an undetermined scale. Each result says how
+much of the reference the matched estimate covers (:mod:`slameval.core.coverage`).
 """
 
 from __future__ import annotations
@@ -13,21 +17,35 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, align, align_first_option, align_option
+from slameval.core.alignment import (
+    Alignment,
+    align_first_option,
+    align_option,
+    align_skip_option,
+    align_t_end_option,
+    align_t_start_option,
+    align_with,
+    check_align_options,
+    robust_option,
+    robust_scale_option,
+)
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
-from slameval.core.errors import SlamevalError
+from slameval.core.coverage import Coverage, trajectory_coverage
+from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import check_options, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.absolute import first_stamp
 from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
 
 
 @dataclass(frozen=True)
 class RpeResult:
     """Errors of the pose pairs (``first``, ``second``: indices into the matched ``ref`` /
-    ``est_aligned``), their statistics, and what was done to get them."""
+    ``est_aligned``), their statistics, and what was done to get them; ``warnings`` those that
+    apply (empty when none do), ``coverage`` how much of the reference the matched poses cover."""
 
     relation: str
     unit: str
@@ -42,6 +60,8 @@ class RpeResult:
     second: np.ndarray
     ref: Trajectory
     est_aligned: Trajectory
+    warnings: tuple[ResultWarning, ...] = ()
+    coverage: Coverage | None = None
 
     metric = "rpe"
 
@@ -57,11 +77,16 @@ class RpeResult:
             "alignment": self.alignment.to_dict(),
             "sync": self.sync.to_dict(),
             "stats": self.stats.to_dict(),
+            "warnings": [w.to_dict() for w in self.warnings],
+            "coverage": None if self.coverage is None else self.coverage.to_dict(),
         }
 
     def values(self) -> dict[str, float | int | None]:
-        """The flat values that bench tables, gates and the history read."""
-        return {**self.stats.to_dict(), "n_matched": self.sync.n_matched}
+        """The flat values that bench tables, gates and the history read (``coverage_pct``:
+        100 x the coverage's ref_time_fraction)."""
+        return {**self.stats.to_dict(), "n_matched": self.sync.n_matched,
+                "coverage_pct": None if self.coverage is None else self.coverage.percent,
+                "n_warnings": len(self.warnings)}
 
     def pooled_errors(self) -> np.ndarray:
         """The individual errors pooled over trials (per pose pair)."""
@@ -105,9 +130,15 @@ class RpeOptions:
     pairs_from_ref: bool = option(False, "choose pairs along the reference instead of the estimate")
     align: str = align_option()
     align_first: int | None = align_first_option()
+    robust: str = robust_option()
+    robust_scale: float | None = robust_scale_option()
+    align_t_start: float | None = align_t_start_option()
+    align_t_end: float | None = align_t_end_option()
+    align_skip: float | None = align_skip_option()
 
     def __post_init__(self) -> None:
         check_options(self)
+        check_align_options(self)
 
 
 def rpe(
@@ -126,7 +157,7 @@ def rpe(
     ref.require_orientations("rpe")
     est.require_orientations("rpe")
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align(o.align, ref_m, est_m, o.align_first)
+    alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
     basis = ref_m if o.pairs_from_ref else est_a
     i, j = pairs_by_delta(basis, o.delta, o.delta_unit, o.all_pairs, o.delta_tol)
@@ -137,7 +168,8 @@ def rpe(
         )
     errors = pair_errors(ref_m, est_a, i, j, o.relation)
     return RpeResult(o.relation, UNITS[o.relation], o.delta, o.delta_unit, o.all_pairs, alignment, info,
-                     error_stats(errors), errors, i, j, ref_m, est_a)
+                     error_stats(errors), errors, i, j, ref_m, est_a, alignment.scale_warnings,
+                     trajectory_coverage(ref, est, ref_m, sync))
 
 
 def _extent(traj: Trajectory, unit: str) -> str:

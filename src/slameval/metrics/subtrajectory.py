@@ -21,7 +21,7 @@ import numpy as np
 
 from slameval.core.alignment import Alignment, align, align_first_option, align_option
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
-from slameval.core.errors import SlamevalError
+from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import check_options, option, with_fields
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
@@ -51,12 +51,16 @@ class RelLength:
 
 @dataclass(frozen=True)
 class RelResult:
+    """The errors per sub-trajectory length; ``warnings`` those that apply (of the alignment's,
+    those about an undetermined scale: only the scale enters these errors)."""
+
     lengths: list[RelLength]
     alignment: Alignment
     sync: SyncInfo
     ref: Trajectory
     est_aligned: Trajectory
     ref_path_length: float
+    warnings: tuple[ResultWarning, ...] = ()
 
     metric = "rel"
 
@@ -68,6 +72,7 @@ class RelResult:
             "sync": self.sync.to_dict(),
             "ref_path_length": self.ref_path_length,
             "units": ERROR_UNITS,
+            "warnings": [w.to_dict() for w in self.warnings],
         }
 
     def values(self) -> dict[str, float | int | None]:
@@ -171,4 +176,4 @@ def rel(
             f"no sub-trajectory of lengths {', '.join(f'{x:g}' for x in lengths)} m: the matched "
             f"reference path is {acc[-1]:.6g} m long; use shorter `lengths`"
         )
-    return RelResult(out, alignment, info, ref_m, alignment.apply(est_m), full_length)
+    return RelResult(out, alignment, info, ref_m, alignment.apply(est_m), full_length, alignment.scale_warnings)

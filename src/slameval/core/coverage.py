@@ -1,0 +1,142 @@
+"""How much of the reference a matched estimate covers.
+
+The matched poses (in the reference's clock) form segments, broken where two consecutive
+matched poses are more than ``max(10 x the median period, 1 s)`` apart, the period being the
+sparser trajectory's (the estimate's, unless the reference is sparser: matched poses can be no
+denser than either). The longer of the two, so that neither a keyframe estimate's sparsity nor
+the jitter of a fast one counts as lost tracking. Then:
+
+- ``ref_time_fraction``: the part of the reference's time span inside the segments;
+- ``ref_path_fraction``: the part of the reference's path length inside the segments;
+- ``gaps``: the stretches of the reference's span outside every segment that are longer than
+  the break limit (before the first and after the last matched pose included), in seconds
+  from the reference's first stamp as read.
+
+The reference's span is its poses within the ``t_start`` / ``t_end`` crop of the association
+when there is one. Index-matched trajectories (KITTI files without times) are measured the same
+way on frame indices (a break: more than 10 frames), so ``gaps`` then hold frame indices; index
+association pairs every pose, so there are none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from slameval.core.associate import SyncOptions
+from slameval.core.stats import median
+from slameval.core.timestamps import seconds_to_ns
+from slameval.core.trajectory import Trajectory
+
+BREAK_PERIODS = 10.0
+BREAK_MIN_S = 1.0
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """``n_ref`` / ``n_est`` poses of the reference / estimate (within the crop), ``n_matched``
+    pairs, the fractions of the reference's time span and path inside the matched segments
+    (None when the reference has no span or no path), the ``gaps`` [(start, end)] in seconds from
+    the reference's first stamp (frame indices when ``basis`` is "index"), and the break limit."""
+
+    n_ref: int
+    n_est: int
+    n_matched: int
+    ref_time_fraction: float | None
+    ref_path_fraction: float | None
+    gaps: tuple[tuple[float, float], ...]
+    break_limit: float
+    basis: str = "time"
+
+    @property
+    def percent(self) -> float | None:
+        """100 x ``ref_time_fraction`` (None when that is)."""
+        return None if self.ref_time_fraction is None else 100.0 * self.ref_time_fraction
+
+    def to_dict(self) -> dict[str, Any]:
+        key = "s" if self.basis == "time" else "index"
+        return {
+            "n_ref": self.n_ref,
+            "n_est": self.n_est,
+            "n_matched": self.n_matched,
+            "ref_time_fraction": self.ref_time_fraction,
+            "ref_path_fraction": self.ref_path_fraction,
+            "gaps": [{f"start_{key}": a, f"end_{key}": b} for a, b in self.gaps],
+            "break_limit": self.break_limit,
+            "basis": self.basis,
+        }
+
+
+def _median_period(stamps: np.ndarray) -> float:
+    d = np.diff(np.sort(stamps))
+    d = d[d > 0]
+    return median(d) if d.size else 0.0
+
+
+def measure_coverage(
+    ref_stamps: np.ndarray,
+    ref_positions: np.ndarray,
+    est_stamps: np.ndarray,
+    matched_stamps: np.ndarray,
+    origin: float,
+    min_break: float = BREAK_MIN_S,
+    basis: str = "time",
+) -> Coverage:
+    """The :class:`Coverage` of ``matched_stamps`` (the matched pairs' reference-clock stamps)
+    over the reference (``ref_stamps`` with ``ref_positions``) and the estimate's stamps
+    ``est_stamps`` (in the reference's clock), all float64 in the same unit (seconds, or frame
+    indices with ``min_break`` 0 and ``basis`` "index"); ``origin`` is the reference's first stamp
+    as read, from which ``gaps`` are counted. Stamps need not be sorted."""
+    order = np.argsort(ref_stamps, kind="stable")
+    rs, rp = ref_stamps[order], ref_positions[order]
+    m = np.sort(matched_stamps)
+    period = max(_median_period(est_stamps), _median_period(rs))
+    limit = max(BREAK_PERIODS * period, min_break)
+    n_ref, n_est, n_matched = len(rs), len(est_stamps), len(m)
+    if n_matched == 0 or n_ref == 0:
+        return Coverage(n_ref, n_est, n_matched, 0.0, 0.0, (), limit, basis)
+    breaks = np.flatnonzero(np.diff(m) > limit)
+    seg_start = np.concatenate([m[:1], m[breaks + 1]])
+    seg_end = np.concatenate([m[breaks], m[-1:]])
+    r0, r1 = float(rs[0]), float(rs[-1])
+    seg_start, seg_end = np.clip(seg_start, r0, r1), np.clip(seg_end, r0, r1)
+    span = r1 - r0
+    time_fraction = float(np.sum(seg_end - seg_start) / span) if span > 0 else None
+    dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(rp, axis=0), axis=1))])
+    path = float(dist[-1])
+    path_fraction = None
+    if path > 0:
+        covered = np.interp(seg_end, rs, dist) - np.interp(seg_start, rs, dist)
+        path_fraction = float(min(np.sum(covered) / path, 1.0))
+    holes_start = np.concatenate([[r0], seg_end])
+    holes_end = np.concatenate([seg_start, [r1]])
+    long_ = (holes_end - holes_start) > limit
+    gaps = tuple((float(a - origin), float(b - origin)) for a, b in zip(holes_start[long_], holes_end[long_]))
+    return Coverage(n_ref, n_est, n_matched, time_fraction, path_fraction, gaps, limit, basis)
+
+
+def trajectory_coverage(ref: Trajectory, est: Trajectory, matched_ref: Trajectory,
+                        sync: SyncOptions = SyncOptions()) -> Coverage:
+    """The :class:`Coverage` of the matched reference poses ``matched_ref`` (what
+    :func:`~slameval.core.associate.synchronize` returned for ``ref`` and ``est`` under
+    ``sync``) over ``ref`` as read, within ``sync``'s ``t_start`` / ``t_end`` crop."""
+    if ref.stamps_ns is None or est.stamps_ns is None or matched_ref.stamps_ns is None:
+        # index-matched: the frame indices stand for the stamps (every pose is paired)
+        ref_i = np.arange(len(ref), dtype=np.float64)
+        return measure_coverage(ref_i, ref.positions, np.arange(len(est), dtype=np.float64),
+                                np.arange(len(matched_ref), dtype=np.float64), 0.0, 0.0, "index")
+    origin_ns = int(ref.stamps_ns.min())
+    rs = ref.stamps_ns - origin_ns
+    es = est.stamps_ns + (seconds_to_ns(sync.offset) - origin_ns)
+    ref_keep = slice(None)
+    est_keep = slice(None)
+    if sync.t_start is not None or sync.t_end is not None:
+        big = int(np.iinfo(np.int64).max)
+        lo = -big if sync.t_start is None else max(seconds_to_ns(sync.t_start) - origin_ns, -big)
+        hi = big if sync.t_end is None else min(seconds_to_ns(sync.t_end) - origin_ns, big)
+        ref_keep = (rs >= lo) & (rs <= hi)
+        est_keep = (es >= lo) & (es <= hi)
+    return measure_coverage(rs[ref_keep] / 1e9, ref.positions[ref_keep], es[est_keep] / 1e9,
+                            (matched_ref.stamps_ns - origin_ns) / 1e9, 0.0)
