@@ -261,3 +261,15 @@ def test_significant_on_bench_runs():
     assert all(c.status == "worse" for c in compare(base, cur, ["rmse"]))
     better = {c.trial: c.status for c in compare(cur, base, ["rmse"], significant=True)}
     assert better == {"0": "better", "1": "same", "2": "untested"}
+
+
+def test_table_curve_breaks_at_the_reference_dropout(saved_pair):
+    from slameval.runs.result_table import curve
+
+    s = slameval.load_result(saved_pair[0])
+    x, y, label = curve(s)
+    gaps = np.flatnonzero(np.isnan(y))
+    assert label == "time since the first pose (s)" and len(gaps) == 1 and np.isnan(x[gaps[0]])
+    # the fixture's reference drops out for 1 s at 8 s: the line stops before it and restarts after it
+    assert x[gaps[0] - 1] < 8.0 < x[gaps[0] + 1] and x[gaps[0] + 1] - x[gaps[0] - 1] > 0.5
+    assert np.array_equal(y[~np.isnan(y)], s.errors[np.argsort(s.stamps_ns, kind="stable")])

@@ -29,7 +29,6 @@ if TYPE_CHECKING:
 
 FORMATS = ("md", "csv", "latex", "json")
 STAT_COLUMNS = ("rmse", "mean", "median", "std", "min", "max", "n")
-GAP_FACTOR = 5.0  # a curve is broken where consecutive stamps are further apart than this x the median period
 
 
 def labels_of(results: list[SavedResult], labels: list[str]) -> list[str]:
@@ -167,31 +166,33 @@ def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None =
 # --------------------------------------------------------------------------- the figure
 
 
-def curve_x(r: SavedResult) -> tuple[np.ndarray, str]:
-    """The x of a result's error curve: seconds since its first stamp, else the error's index."""
+def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
+    """(x, y, x label) of a result's error curve, decimated for display: seconds since its
+    first stamp (else the error's index), in stamp order, with a NaN where the stamps have a
+    gap (:func:`slameval.output.view.gap_starts`), so the line is not drawn across it."""
+    from slameval.output.view import breaks_of, decimate_indices, gap_starts, keep_run_ends, with_breaks
+
+    runs = np.zeros(len(r.errors), dtype=np.int64)
     if r.stamps_ns is not None and len(r.stamps_ns):
-        return (r.stamps_ns - r.stamps_ns.min()) / 1e9, "time since the first pose (s)"
-    return np.arange(len(r.errors), dtype=np.float64), "index"
-
-
-def broken_at_gaps(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) sorted by x with a NaN point inserted in every gap longer than
-    :data:`GAP_FACTOR` x the median step, so that a line is not drawn across it."""
-    order = np.argsort(x, kind="stable")
-    x, y = x[order], y[order]
-    if len(x) < 3:
-        return x, y
-    step = np.diff(x)
-    median = float(np.median(step))
-    gaps = np.flatnonzero(step > GAP_FACTOR * median) + 1 if median > 0 else np.zeros(0, dtype=np.int64)
-    return np.insert(x, gaps, np.nan), np.insert(y, gaps, np.nan)
+        order = np.argsort(r.stamps_ns, kind="stable")
+        stamps = r.stamps_ns[order]
+        x, label = (stamps - stamps[0]) / 1e9, "time since the first pose (s)"
+        runs[gap_starts(stamps)] = 1
+        runs = np.cumsum(runs)
+    else:
+        order = np.arange(len(r.errors))
+        x, label = order.astype(np.float64), "index"
+    y = r.errors[order]
+    idx = keep_run_ends(decimate_indices(y), runs)
+    breaks = breaks_of(idx, runs)
+    return with_breaks(x[idx], breaks), with_breaks(y[idx], breaks), label
 
 
 def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     """One row of panels per error unit: the errors over time (or index), their box plots
     side by side, and their histograms."""
     from slameval.output.figures import _require_matplotlib
-    from slameval.output.view import box_summary, decimate_indices, histogram_edges
+    from slameval.output.view import box_summary, histogram_edges
 
     Figure = _require_matplotlib()
     names = labels_of(results, labels)
@@ -201,24 +202,21 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     fig = Figure(figsize=(15.0, 4.2 * len(units)), layout="constrained")
     grid = fig.add_gridspec(len(units), 3, width_ratios=(1.6, 1, 1))
     for row, ((kind, unit), members) in enumerate(units.items()):
-        curve: Axes = fig.add_subplot(grid[row, 0])
+        curves: Axes = fig.add_subplot(grid[row, 0])
         boxes: Axes = fig.add_subplot(grid[row, 1])
         hist: Axes = fig.add_subplot(grid[row, 2])
         ylabel = f"{kind} error" + (f" ({unit})" if unit else "")
         drawn = [i for i in members if len(results[i].errors)]
         xlabel = "index"
         for i in drawn:
-            r = results[i]
-            x, xlabel = curve_x(r)
-            idx = decimate_indices(r.errors)
-            cx, cy = broken_at_gaps(x[idx], r.errors[idx])
-            curve.plot(cx, cy, color=f"C{i % 10}", linewidth=0.9, label=names[i])
-        curve.set_xlabel(xlabel)
-        curve.set_ylabel(ylabel)
-        curve.set_title(f"{kind} error over {xlabel.split(' (')[0]}", fontsize=10)
-        curve.grid(True, linewidth=0.4, alpha=0.5)
+            cx, cy, xlabel = curve(results[i])
+            curves.plot(cx, cy, color=f"C{i % 10}", linewidth=0.9, label=names[i])
+        curves.set_xlabel(xlabel)
+        curves.set_ylabel(ylabel)
+        curves.set_title(f"{kind} error over {xlabel.split(' (')[0]}", fontsize=10)
+        curves.grid(True, linewidth=0.4, alpha=0.5)
         if drawn:
-            curve.legend(fontsize=8)
+            curves.legend(fontsize=8)
         stats = []
         for i in drawn:
             b = box_summary(results[i].errors)
