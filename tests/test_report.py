@@ -420,3 +420,113 @@ def test_demo_writes_its_report(tmp_path, open_page):
     p = open_page(out)
     p.check_clean()
     assert "slameval ape " in p.page.inner_text("#command")
+
+
+# --------------------------------------------------------------------------- plots that tell the truth
+
+
+def _pixels_of(page, panel: str, x: float, colour: tuple[int, int, int]) -> int:
+    """How many pixels of the main canvas of ``panel`` in the plot column at data x ``x`` have
+    ``colour`` (give or take 40 per channel)."""
+    return page.evaluate("""([panel, x, colour]) => {
+        const plot = window.slameval.plots[panel], c = plot.canvas, d = plot.dpr;
+        const px = Math.round(plot.X(x) * d), top = Math.round(plot.m.t * d), h = Math.round(plot.ph * d);
+        const data = c.getContext('2d').getImageData(px - 1, top, 3, h).data;
+        let n = 0;
+        for (let i = 0; i < data.length; i += 4) {
+          if (Math.abs(data[i] - colour[0]) < 40 && Math.abs(data[i + 1] - colour[1]) < 40 &&
+              Math.abs(data[i + 2] - colour[2]) < 40 && data[i + 3] > 200) n++;
+        }
+        return n;
+    }""", [panel, x, list(colour)])
+
+
+@pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
+def test_report_breaks_lines_at_the_fr2_desk_gap(real, tmp_path, open_page):
+    ref, est = read_trajectory(real("fr2_desk_groundtruth.txt")), read_trajectory(real("fr2_desk_ORB.txt"))
+    res = ape(ref, est, align="se3")
+    t = (res.ref.stamps_ns - res.ref.stamps_ns[0]) / 1e9
+    hole = int(np.argmax(np.diff(t)))
+    assert t[hole + 1] - t[hole] > 12  # the ground truth's gap, 31 -> 45 s after the first match
+    out = tmp_path / "fr2.html"
+    write_report([(res, {"path": "fr2_desk_ORB.txt"})], str(out), quiet=True)
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    page.locator("#panel-errors").scroll_into_view_if_needed()
+    assert page.inner_text("#origin-note") == "absolute coordinates (m)"
+    p.check_clean()  # before reading pixels back (Chromium warns about repeated readbacks)
+    blue = (0x1F, 0x77, 0xB4)
+    middle = (t[hole] + t[hole + 1]) / 2
+    assert _pixels_of(page, "errors", middle, blue) == 0, "no line across the gap"
+    assert _pixels_of(page, "errors", t[hole + 200], blue) > 0, "the curve is drawn where there are errors"
+
+
+def test_report_axes_say_what_origin_they_show(real, tmp_path, open_page):
+    from slameval.core.trajectory import Trajectory
+
+    # V102: small coordinates stay absolute, so the HTML's start reads as the PNG's (0.5, 2.1)
+    v102 = ape(read_trajectory(real("V102_groundtruth.csv")), read_trajectory(real("V102.txt")), align="se3")
+    out = tmp_path / "v102.html"
+    write_report([(v102, {"path": "V102.txt"})], str(out), quiet=True)
+    p = open_page(out)
+    page = p.page
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    labels = page.evaluate("[window.slameval.plots.trajectory.o.xlabel, window.slameval.plots.trajectory.o.ylabel]")
+    assert labels == ["x (m)", "y (m)"]
+    assert page.inner_text("#origin-note") == "absolute coordinates (m)"
+    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
+        pt = window.slameval.trajectoryPoint(0, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    np.testing.assert_allclose(start, v102.est_aligned.positions[0, :2], atol=1e-5)
+    assert abs(start[0] - 0.5) < 0.1 and abs(start[1] - 2.1) < 0.1
+    p.check_clean()
+
+    # UTM (georeferenced.tum, ~5.4e6 m): shown from a stated rounded origin
+    geo = read_trajectory(real("georeferenced.tum"))
+    rng = np.random.default_rng(0)
+    noisy = Trajectory(geo.positions + rng.normal(0, 0.05, geo.positions.shape), geo.orientations_xyzw,
+                       geo.stamps_ns)
+    res = ape(geo, noisy, align="se3")
+    out = tmp_path / "geo.html"
+    write_report([(res, {"path": "georeferenced.tum"})], str(out), quiet=True)
+    p = open_page(out)
+    page = p.page
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    labels = page.evaluate("[window.slameval.plots.trajectory.o.xlabel, window.slameval.plots.trajectory.o.ylabel]")
+    assert labels == ["x \u2212 458000 (m)", "y \u2212 5429000 (m)"]
+    assert page.inner_text("#origin-note") == "coordinates relative to the origin (458000, 5429000, 0) m"
+    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
+        pt = window.slameval.trajectoryPoint(0, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    np.testing.assert_allclose(np.add(start, [458000, 5429000]), res.est_aligned.positions[0, :2], atol=0.05)
+    page.click("#panel-trajectory .seg button[data-value='xz']")
+    assert page.evaluate("window.slameval.plots.trajectory.o.ylabel") == "z (m)"  # 163 m: short enough
+    p.check_clean()
+
+
+def test_rpe_report_shows_errors_at_pair_starts_on_the_reference(synthetic, tmp_path, open_page):
+    from slameval.metrics.relative import rpe
+
+    ref, est = read_trajectory(synthetic("tum_groundtruth.txt")), read_trajectory(synthetic("tum_estimate.txt"))
+    res = rpe(ref, est, delta=1, delta_unit="m")
+    out = tmp_path / "rpe.html"
+    write_report([(res, {"path": "est.txt"})], str(out), quiet=True)
+    text = out.read_text()
+    data = json.loads(re.search(r'id="slameval-data">(.*?)</script>', text).group(1))
+    (e,) = data["estimates"]
+    assert e["dots"] is True and e["vec"] is None, "no error vectors between unaligned frames"
+    assert e["start"] is None and e["end"] is None, "only the reference's start and end are marked"
+    at = np.frombuffer(base64.b64decode(e["idx"]), "<i4")
+    np.testing.assert_array_equal(at, np.sort(res.first))
+    dots = np.frombuffer(base64.b64decode(e["est"]), "<f4").reshape(-1, 3)
+    np.testing.assert_allclose(dots, res.ref.positions[at], atol=1e-4)
+    p = open_page(out)
+    page = p.page
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    assert "at each pair's start on the reference" in page.inner_text("#panel-trajectory h3")
+    pt = page.evaluate("window.slameval.trajectoryPoint(0, 5)")
+    tip = p.hover(pt["x"], pt["y"])
+    order = np.argsort(res.first, kind="stable")
+    j = int(np.searchsorted(res.first[order], int(tip["index"])))
+    assert res.first[order][j] == int(tip["index"]), "a dot is at a pair's start"
+    assert float(tip["value"]) == res.errors[order][j], "and shows that pair's error"
+    p.check_clean()

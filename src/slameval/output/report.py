@@ -38,10 +38,16 @@ from slameval.output.markup import esc, header_cells, page
 from slameval.output.view import (
     REL_ERRORS,
     Figures,
+    View,
+    axis_label,
     box_summary,
+    breaks_of,
     common_t0,
     decimate_indices,
+    display_origin,
     histogram_edges,
+    keep_run_ends,
+    origin_note,
     segment_errors,
     segment_lengths,
     sub_errors,
@@ -124,33 +130,55 @@ def _stamps(stamps_ns: np.ndarray | None, idx: np.ndarray) -> dict | None:
     return {"sec": _b64(sec.astype(np.float64), "<f8"), "ns": _b64(frac.astype(np.int32), "<i4")}
 
 
+def _breaks(breaks: np.ndarray) -> str | None:
+    return _b64(breaks, "<i4") if len(breaks) else None
+
+
+def _trajectory_data(view: View, origin: np.ndarray) -> dict:
+    """What the trajectory panel draws of one estimate: the display indices ``idx`` into its
+    matched poses with the reference and estimate there (minus ``origin``), the value each is
+    coloured by, where the line breaks (``breaks``: positions in ``idx`` after a gap), the
+    error vectors and the start and end. An rpe view (``dots``) gives its errors on the
+    reference at each pair's start instead of an estimate."""
+    if view.on_path:
+        idx = decimate_indices(view.errors, TRAJECTORY_POINTS)
+        at = view.at[idx]
+        return {"dots": True, "idx": _b64(at, "<i4"), "ref": _b64(view.ref[at] - origin, "<f4"),
+                "est": _b64(view.ref[at] - origin, "<f4"), "val": _b64(view.errors[idx], "<f8"),
+                "vmin": float(np.min(view.errors)), "vmax": float(np.max(view.errors)),
+                "stamps": _stamps(view.stamps_ns, at), "breaks": None, "vec": None, "start": None, "end": None}
+    values = view.values if view.n > 0 else None
+    idx = keep_run_ends(decimate_indices(values if values is not None else view.n, TRAJECTORY_POINTS), view.runs)
+    vec = decimate_indices(view.n, ERROR_VECTORS)
+    return {
+        "dots": False,
+        "idx": _b64(idx, "<i4"),
+        "ref": _b64(view.ref[idx] - origin, "<f4"),
+        "est": _b64(view.est[idx] - origin, "<f4"),
+        "val": _b64(values[idx], "<f8") if values is not None else None,
+        "vmin": float(np.min(values)) if values is not None else None,
+        "vmax": float(np.max(values)) if values is not None else None,
+        "stamps": _stamps(view.stamps_ns, idx),
+        "breaks": _breaks(breaks_of(idx, view.runs)),
+        "vec": _b64(np.concatenate([view.ref[vec], view.est[vec]], axis=1) - np.tile(origin, 2), "<f4")
+        if view.vectors else None,
+        "start": (view.est[0] - origin).tolist() if view.n else None,
+        "end": (view.est[-1] - origin).tolist() if view.n else None,
+    }
+
+
 def _payload(figs: Figures) -> dict:
     kind = KINDS[figs.metric]
     views = figs.views
     with_ref = max(views, key=lambda v: v.n)
-    origin = with_ref.ref[0] if with_ref.n else np.zeros(3)
+    origin = display_origin(with_ref.ref)
     t0 = common_t0(views)
     estimates = []
     for view in views:
-        values = view.values if view.n > 0 else None
-        idx = decimate_indices(values if values is not None else view.n, TRAJECTORY_POINTS)
-        vec = decimate_indices(view.n, ERROR_VECTORS)
-        e = {
-            "label": view.label,
-            "n": int(view.n),
-            "idx": _b64(idx, "<i4"),
-            "ref": _b64(view.ref[idx] - origin, "<f4"),
-            "est": _b64(view.est[idx] - origin, "<f4"),
-            "val": _b64(values[idx], "<f8") if values is not None else None,
-            "vmin": float(np.min(values)) if values is not None else None,
-            "vmax": float(np.max(values)) if values is not None else None,
-            "stamps": _stamps(view.stamps_ns, idx),
-            "vec": _b64(np.concatenate([view.ref[vec], view.est[vec]], axis=1) - np.tile(origin, 2), "<f4"),
-            "start": (view.est[0] - origin).tolist() if view.n else None,
-            "end": (view.est[-1] - origin).tolist() if view.n else None,
-        }
+        e = {"label": view.label, "n": int(view.n), **_trajectory_data(view, origin)}
         if kind.series and len(view.errors):
-            k = decimate_indices(view.errors, SERIES_POINTS)
+            runs = view.runs[view.at]
+            k = keep_run_ends(decimate_indices(view.errors, SERIES_POINTS), runs)
             at = view.at[k]
             e["series"] = {
                 "n": int(len(view.errors)),
@@ -159,9 +187,11 @@ def _payload(figs: Figures) -> dict:
                 "t": _b64(x_values(view, at, "time", t0)[0], "<f8") if view.stamps_ns is not None else None,
                 "d": _b64(view.distances[at], "<f8"),
                 "stamps": _stamps(view.stamps_ns, at),
+                "breaks": _breaks(breaks_of(k, runs)),
             }
             e["stats"] = view.result.stats.to_dict()
         estimates.append(e)
+    ref_idx = keep_run_ends(decimate_indices(with_ref.n, TRAJECTORY_POINTS), with_ref.runs)
     out = {
         "metric": figs.metric,
         "title": figs.title,
@@ -170,7 +200,11 @@ def _payload(figs: Figures) -> dict:
         "colourLabel": figs.colour_label,
         "valueLabel": kind.value_label(figs),
         "origin": [float(x) for x in origin],
+        "originNote": origin_note(origin),
+        "axisLabels": {a: axis_label(a, origin) for a in "xyz"},
         "refLabel": "reference",
+        "refLine": _b64(with_ref.ref[ref_idx] - origin, "<f4"),
+        "refBreaks": _breaks(breaks_of(ref_idx, with_ref.runs)),
         "refStart": (with_ref.ref[0] - origin).tolist() if with_ref.n else None,
         "refEnd": (with_ref.ref[-1] - origin).tolist() if with_ref.n else None,
         "estimates": estimates,

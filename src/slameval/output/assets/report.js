@@ -59,6 +59,13 @@
     return String(st.sec[j]) + "." + ns;
   }
 
+  function breakSet(s) {
+    // positions k where a line restarts after a gap (no segment from k - 1 to k)
+    var out = {}, a = dec(s, Int32Array);
+    if (a) for (var i = 0; i < a.length; i++) out[a[i]] = true;
+    return out;
+  }
+
   function decodeStamps(s) {
     return s ? { sec: dec(s.sec, Float64Array), ns: dec(s.ns, Int32Array) } : null;
   }
@@ -348,23 +355,28 @@
       label: e.label, n: e.n, idx: dec(e.idx, Int32Array), ref: dec(e.ref, Float32Array),
       est: dec(e.est, Float32Array), val: dec(e.val, Float64Array), vmin: e.vmin, vmax: e.vmax,
       stamps: decodeStamps(e.stamps), vec: dec(e.vec, Float32Array), start: e.start, end: e.end,
-      stats: e.stats || null,
+      stats: e.stats || null, dots: !!e.dots, breaks: breakSet(e.breaks),
       series: e.series ? {
         n: e.series.n, at: dec(e.series.at, Int32Array), err: dec(e.series.err, Float64Array),
         t: dec(e.series.t, Float64Array), d: dec(e.series.d, Float64Array),
-        stamps: decodeStamps(e.series.stamps)
+        stamps: decodeStamps(e.series.stamps), breaks: breakSet(e.series.breaks)
       } : null
     };
   });
 
   function trajectoryPanel() {
-    var P = panel("trajectory", "Trajectory: estimate" + (E.length > 1 ? "s" : "") + " over the reference", true);
+    var onPath = E.every(function (e) { return e.dots; });
+    var P = panel("trajectory", onPath ? "Trajectory: " + D.title.split(",")[0] + " at each pair's start on the reference"
+                  : "Trajectory: estimate" + (E.length > 1 ? "s" : "") + " over the reference", true);
     var byValue = E.length === 1 && E[0].val !== null;
-    var refE = E.reduce(function (a, b) { return b.n > a.n ? b : a; }, E[0]);
+    var REF = dec(D.refLine, Float32Array), REFBREAKS = breakSet(D.refBreaks);
+    var note = el("p", "hint", D.originNote);
+    note.id = "origin-note";
+    P.box.insertBefore(note, P.host);
     var proj = (function () {  // start with the plane the motion spans most (KITTI: xz)
       var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
-      for (var k = 0; k < refE.ref.length; k++) {
-        var c = k % 3, v = refE.ref[k];
+      for (var k = 0; k < REF.length; k++) {
+        var c = k % 3, v = REF[k];
         if (v < lo[c]) lo[c] = v; if (v > hi[c]) hi[c] = v;
       }
       var ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]], best = "xy", area = -1;
@@ -378,8 +390,8 @@
     var vmin = Math.min.apply(null, withVal.map(function (e) { return e.vmin; }));
     var vmax = Math.max.apply(null, withVal.map(function (e) { return e.vmax; }));
     var bar = null;
-    buttons(P.tools, ["xy", "xz", "yz"], proj, function (n) { proj = n; plot.o.xlabel = n[0] + " (m)";
-      plot.o.ylabel = n[1] + " (m)"; plot.home(bounds()); });
+    buttons(P.tools, ["xy", "xz", "yz"], proj, function (n) { proj = n; plot.o.xlabel = D.axisLabels[n[0]];
+      plot.o.ylabel = D.axisLabels[n[1]]; plot.home(bounds()); });
     if (withVal.length) {
       buttons(P.tools, ["by value", "by estimate"], byValue ? "by value" : "by estimate", function (n) {
         byValue = n === "by value"; bar.hidden = !byValue; plot.render();
@@ -411,14 +423,22 @@
       return [x0, x1, y0, y1];
     }
 
-    function polyline(c, p, arr) {
+    function polyline(c, p, arr, breaks) {
       var a = AX[proj[0]], b = AX[proj[1]], n = arr.length / 3;
       c.beginPath();
       for (var k = 0; k < n; k++) {
         var x = p.X(arr[3 * k + a]), y = p.Y(arr[3 * k + b]);
-        if (k === 0) c.moveTo(x, y); else c.lineTo(x, y);
+        if (k === 0 || breaks[k]) c.moveTo(x, y); else c.lineTo(x, y);
       }
       c.stroke();
+    }
+
+    function dots(c, p, e, ei) {
+      var a = AX[proj[0]], b = AX[proj[1]], span = vmax - vmin || 1;
+      for (var j = 0; j < e.idx.length; j++) {
+        c.fillStyle = byValue ? cmap((e.val[j] - vmin) / span) : colourOf(ei);
+        c.beginPath(); c.arc(p.X(e.est[3 * j + a]), p.Y(e.est[3 * j + b]), 2, 0, 2 * Math.PI); c.fill();
+      }
     }
 
     function marker(c, p, pt, shape, fill) {
@@ -433,22 +453,25 @@
       var a = AX[proj[0]], b = AX[proj[1]];
       c.lineJoin = "round";
       c.setLineDash([5, 4]); c.strokeStyle = "#777"; c.lineWidth = 1.2;
-      polyline(c, p, refE.ref);
+      polyline(c, p, REF, REFBREAKS);
       c.setLineDash([]);
       E.forEach(function (e, ei) {
-        // error vectors joining matched poses (thinned)
-        c.strokeStyle = "rgba(214,39,40,0.55)"; c.lineWidth = 0.8;
-        c.beginPath();
-        for (var k = 0; k < e.vec.length; k += 6) {
-          c.moveTo(p.X(e.vec[k + a]), p.Y(e.vec[k + b]));
-          c.lineTo(p.X(e.vec[k + 3 + a]), p.Y(e.vec[k + 3 + b]));
+        if (e.dots) { dots(c, p, e, ei); return; }
+        if (e.vec) {  // error vectors joining matched poses (thinned)
+          c.strokeStyle = "rgba(214,39,40,0.55)"; c.lineWidth = 0.8;
+          c.beginPath();
+          for (var k = 0; k < e.vec.length; k += 6) {
+            c.moveTo(p.X(e.vec[k + a]), p.Y(e.vec[k + b]));
+            c.lineTo(p.X(e.vec[k + 3 + a]), p.Y(e.vec[k + 3 + b]));
+          }
+          c.stroke();
         }
-        c.stroke();
         c.lineWidth = 1.8;
         if (byValue && e.val) {
           var bins = 48, paths = [], span = vmax - vmin || 1, n = e.idx.length;
           for (var q = 0; q < bins; q++) paths.push([]);
           for (var j = 0; j + 1 < n; j++) {
+            if (e.breaks[j + 1]) continue;  // no segment across a gap
             var v = Math.max(e.val[j], e.val[j + 1]);
             var bi = Math.min(bins - 1, Math.max(0, Math.floor((v - vmin) / span * bins)));
             paths[bi].push(j);
@@ -468,7 +491,7 @@
           }
         } else {
           c.strokeStyle = colourOf(ei);
-          polyline(c, p, e.est);
+          polyline(c, p, e.est, e.breaks);
         }
       });
       marker(c, p, D.refStart, "o", "#2ca02c");
@@ -496,8 +519,8 @@
       };
     }
 
-    var plot = new Plot(P.host, { equal: true, xlabel: proj[0] + " (m)", ylabel: proj[1] + " (m)", draw: draw,
-                                  hover: hover });
+    var plot = new Plot(P.host, { equal: true, xlabel: D.axisLabels[proj[0]], ylabel: D.axisLabels[proj[1]],
+                                  draw: draw, hover: hover });
     plot.home(bounds());
     api.plots.trajectory = plot;
     api.trajectoryPoint = function (ei, j) {
@@ -541,13 +564,18 @@
     function draw(c, p) {
       E.forEach(function (e, ei) {
         if (!e.series) return;
-        var x = xs(e.series), y = e.series.err, col = colourOf(ei);
-        c.strokeStyle = col; c.lineWidth = 1; c.lineJoin = "round";
+        var x = xs(e.series), y = e.series.err, col = colourOf(ei), br = e.series.breaks;
+        c.strokeStyle = col; c.fillStyle = col; c.lineWidth = 1; c.lineJoin = "round";
         c.beginPath();
         for (var k = 0; k < y.length; k++) {
-          if (k === 0) c.moveTo(p.X(x[k]), p.Y(y[k])); else c.lineTo(p.X(x[k]), p.Y(y[k]));
+          if (k === 0 || br[k]) c.moveTo(p.X(x[k]), p.Y(y[k])); else c.lineTo(p.X(x[k]), p.Y(y[k]));
         }
         c.stroke();
+        for (k = 0; k < y.length; k++) {  // a point alone between two gaps: a dot, which no line shows
+          if ((k === 0 || br[k]) && (k + 1 === y.length || br[k + 1])) {
+            c.beginPath(); c.arc(p.X(x[k]), p.Y(y[k]), 2, 0, 2 * Math.PI); c.fill();
+          }
+        }
         if (!e.stats) return;
         [["rmse", []], ["median", [6, 4]], ["mean", [2, 3]]].forEach(function (s) {
           var yy = Math.round(p.Y(e.stats[s[0]])) + 0.5;
