@@ -8,30 +8,37 @@ estimate stamped 4 ms late has d = -0.004.
 
 1. **Coarse**, independent of the unknown world frame, alignment and scale: the motion
    profiles speed |dp/dt| and (when both have orientations) angular rate angle(q_i^-1 q_i+1)/dt,
-   each resampled to a uniform grid of the sparser trajectory's median period h, smoothed
-   over 5 h, normalised per overlap and cross-correlated (FFT) over the lags within
-   ``offset`` +- ``offset_range``; the peak (mean of the profiles' Pearson correlations) is
-   located to a fraction of h by a parabola through its neighbours.
-2. **Refined** to a few microseconds by a bounded 1-D search (a 9-point scan of c +- 2 h, then
-   golden sections) minimising the aligned RMSE of the motion over LAG_S: the displacements
-   p(t + LAG_S) - p(t) of the reference (linearly interpolated at the shifted stamps of the
-   sparser trajectory) against the estimate's, the estimate's aligned by ``align`` (Umeyama
-   via :func:`slameval.core.alignment.align` on the displacement vectors). This is the ATE of
-   the motion rather than of the poses, because a slow drift of the estimate biases the
-   offset that minimises the plain aligned ATE (by ~19 ms on the demo's run, whose estimate
-   drifts 0.5 % of the distance), while it hardly enters a 1 s displacement. Pairs whose
-   displacement residual exceeds TRIM_FACTOR x the median residual (a loop-closure jump, which
-   spoils the LAG_S window around it) are left out, once at the coarse value and again at the
-   refined one. The pairs are fixed for the whole search (each stamp stays inside the
-   interpolated trajectory and off its gaps for every offset tried), so the objective is
-   continuous. With more than MAX_PAIRS pairs an evenly strided subsample of them is used.
-3. **95 % interval** d* +- t_19 sqrt(V) / H (a sandwich, batch-means estimate): H the second
-   difference of the refinement's sum of squares at d*, V the variance of the sum of the
-   per-pair score d|r_i|^2/dd estimated from its sums over 20 contiguous blocks (so that
-   correlated errors, such as drift, widen the interval as they should), t_19 = 2.093.
+   from consecutive poses at their midpoint stamps, resampled to a uniform grid of step h (the
+   larger median period of the two), box-filtered over SMOOTH_STEPS h and cross-correlated
+   (FFT, Pearson per overlap) over the lags within ``offset`` +- ``offset_range``; the peak
+   (the mean of the profiles' correlations) is located to a fraction of h by a parabola
+   through its neighbours. Skipped when the range is within 4 h.
+2. **Refined** to 10 us by a bounded 1-D search (a 9-point scan of c +- 2 h, then Brent's
+   method between the best point's neighbours; recentred up to MAX_RECENTRES times when the
+   minimum is at the end of that bracket) minimising the aligned sum of squares of the motion
+   over LAG_S: the displacements p(t_j) - p(t_i) (t_j the first estimate stamp LAG_S or more
+   after t_i) of the reference, linearly interpolated at the estimate's stamps + d, against
+   the estimate's, these aligned by ``align`` (via :func:`slameval.core.alignment.align` on the
+   displacement vectors). The motion rather than the poses, because a slow drift of the
+   estimate biases the offset that minimises the plain aligned ATE (by ~19 ms on the demo's
+   run, whose estimate drifts 0.5 % of the distance) while it hardly enters a 1 s
+   displacement; the price is less information when the velocity barely changes within
+   LAG_S (a wide interval then says so). Pairs whose residual exceeds TRIM_FACTOR x the
+   median residual (a loop-closure jump spoils the LAG_S window around it) are left out, at
+   the coarse value and again at the refined one. The pairs are fixed for the whole bracket
+   (each stamp stays inside the reference and off its gaps for every offset tried), so the
+   objective is continuous. With more than MAX_PAIRS pairs an evenly strided subsample of
+   them is used (``stride``).
+3. **95 % interval** d* +- t_19 sqrt(V) / H, a sandwich (batch-means) estimate: H the second
+   difference of the refinement's sum of squares at d* (over one reference period), V the
+   variance of the sum of the per-pair scores d|r_i|^2/dd (the alignment held) estimated from
+   its sums over N_BLOCKS contiguous blocks, so that correlated errors widen the interval;
+   t_19 = 2.093. It covers the statistical uncertainty, not a bias from errors that follow
+   the motion itself (on make_pair's runs, whose drift follows the travelled distance, ~0.3
+   to 0.8 ms).
 
 The returned :class:`TimeOffset` also holds the plain aligned ATE RMSE (positions,
-interpolated association) at the estimated offset and at the start offset.
+interpolated reference) at the estimated offset and at the start offset, over the same poses.
 """
 
 from __future__ import annotations
@@ -131,8 +138,11 @@ def estimate_time_offset(
     """The constant offset to add to ``est``'s stamps, searched within ``sync.offset`` +-
     ``range_s`` (see the module for the method). Of ``sync``: ``offset`` (the start),
     ``t_start`` / ``t_end`` (crop the reference), ``max_gap`` (the longest reference
-    interval interpolated across; default max(2 ``max_dt``, 3 median periods)); the
-    association is always interpolation. ``align``: any method but origin."""
+    interval interpolated across; default max(2 ``max_dt``, 3 of its median periods)); the
+    reference is always interpolated at the estimate's stamps, whatever ``method`` says.
+    ``align``: any method but origin (fitted to displacements, which it would not move).
+    Raises :class:`SlamevalError` when the runs do not overlap within the range, have too
+    few poses, or do not move."""
     sync = SyncOptions() if sync is None else sync
     OffsetOptions(range_s, align)  # validates both
     if align == "origin":
@@ -151,9 +161,7 @@ def estimate_time_offset(
         raise SlamevalError(f"no motion to correlate: the {'reference' if ref_w.path_length() == 0.0 else 'estimate'} "
                             "does not move, so the time offset is not observable; set `offset` by hand, or give a "
                             "moving part of the run (`t_start`, `t_end`)")
-    ref_dense = len(ref_w) >= len(est)
-    sparse_t = t_est if ref_dense else t_ref
-    h = _median_period(sparse_t)
+    h = max(_median_period(t_ref), _median_period(t_est))
     if range_s > 4 * h:
         coarse, correlation = _coarse_offset(ref_w, est, t_ref, t_est, h, lo, hi)
     else:  # the range is within the refinement's reach
@@ -161,7 +169,7 @@ def estimate_time_offset(
     d_star = coarse
     for _ in range(MAX_RECENTRES + 1):  # recentred while the minimum is at a bracket's end inside the range
         a, b = max(lo, d_star - 2 * h), min(hi, d_star + 2 * h)
-        fit = _MotionFit(ref_w, est, t_ref, t_est, ref_dense, a, b, align, sync)
+        fit = _MotionFit(ref_w, est, t_ref, t_est, a, b, align, sync)
         fit.trim(d_star)
         scan = np.linspace(a, b, 9)
         best = int(np.argmin([fit.sse(d) for d in scan]))
@@ -375,38 +383,33 @@ def _brent(f: Callable[[float], float], a: float, b: float, tol: float = 1e-5) -
 
 
 class _MotionFit:
-    """The refinement's objective: the aligned sum of squares of the displacement pairs
-    (i, j) of the sparser trajectory, j the first pose LAG_S or more after i (and at most
-    2 LAG_S), the denser trajectory interpolated at the shifted stamps. The pairs are those
-    whose stamps stay inside the denser trajectory and off its gaps for every offset in
-    [a, b]."""
+    """The refinement's objective: the aligned sum of squares of the displacement pairs (i, j)
+    of the estimate, j the first pose LAG_S or more after i (and at most 2 LAG_S), against the
+    reference's, read at the shifted stamps by linear interpolation. The reference is always
+    the one interpolated, whichever is denser: interpolating a noisy estimate would mix its
+    noise by an amount that varies with the offset (least at half-way between its poses), a
+    bias. The pairs are those whose stamps stay inside the reference and off its gaps for
+    every offset in [a, b]."""
 
-    def __init__(self, ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: np.ndarray, ref_dense: bool,
+    def __init__(self, ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: np.ndarray,
                  a: float, b: float, method: str, sync: SyncOptions):
         self.method = method
-        self.ref_dense = ref_dense
-        dense, sparse = (ref, est) if ref_dense else (est, ref)
-        t_dense, t_sparse = (t_ref, t_est) if ref_dense else (t_est, t_ref)
-        sign = 1.0 if ref_dense else -1.0  # the dense trajectory is read at t_sparse + sign d
-        lo_shift, hi_shift = min(sign * a, sign * b), max(sign * a, sign * b)
-        assert dense.stamps_ns is not None and sparse.stamps_ns is not None
-        self.dense = Trajectory(dense.positions, None, dense.stamps_ns)
-        self.sparse_ns = sparse.stamps_ns
-        self.sign = sign
-        gaps = np.diff(t_dense)
-        limit = sync.max_gap if sync.max_gap is not None else max(2 * sync.max_dt, 3 * float(np.median(gaps)))
+        assert ref.stamps_ns is not None and est.stamps_ns is not None
+        self.ref = Trajectory(ref.positions, None, ref.stamps_ns)
+        gaps = np.diff(t_ref)
+        self.ref_period = float(np.median(gaps))
+        limit = sync.max_gap if sync.max_gap is not None else max(2 * sync.max_dt, 3 * self.ref_period)
         big = np.flatnonzero(gaps > limit)
-        x0, x1 = t_sparse + lo_shift, t_sparse + hi_shift  # where each stamp is read, over [a, b]
-        across = np.searchsorted(t_dense[big], x1, side="left") - np.searchsorted(t_dense[big + 1], x0, side="right")
-        usable = (x0 > t_dense[0]) & (x1 < t_dense[-1]) & (across <= 0)
-        self.usable = np.flatnonzero(usable)
+        x0, x1 = t_est + a, t_est + b  # where each estimate stamp is read, over [a, b]
+        across = np.searchsorted(t_ref[big], x1, side="left") - np.searchsorted(t_ref[big + 1], x0, side="right")
+        self.usable = np.flatnonzero((x0 > t_ref[0]) & (x1 < t_ref[-1]) & (across <= 0))
         if len(self.usable) < MIN_POSES:
             raise SlamevalError(
-                f"only {len(self.usable)} poses of the {'estimate' if ref_dense else 'reference'} fall inside the "
-                f"other trajectory (off its gaps > {limit:.3g} s) for the offsets {a:+.4f} .. {b:+.4f} s; "
-                f"at least {MIN_POSES} are needed: check the inputs, `max_gap` or `offset_range`"
+                f"only {len(self.usable)} estimate poses fall inside the reference (off its gaps > {limit:.3g} s) "
+                f"for the offsets {a:+.4f} .. {b:+.4f} s; at least {MIN_POSES} are needed: check the inputs, "
+                "`max_gap`, or give a larger `offset_range`"
             )
-        tu = t_sparse[self.usable]
+        tu = t_est[self.usable]
         lag = min(LAG_S, (tu[-1] - tu[0]) / 4)
         self.lag = float(lag)
         j = np.searchsorted(tu, tu + lag, side="left")
@@ -415,33 +418,32 @@ class _MotionFit:
         i = np.flatnonzero(ok)
         self.stride = max(1, -(-len(i) // MAX_PAIRS))
         i = i[:: self.stride]
-        # the refinement reads the dense trajectory at the pairs' poses only
+        if len(i) < MIN_POSES:
+            raise SlamevalError(f"too few estimate poses {lag:.3g} s apart in the overlap ({len(i)}) for the offset "
+                                f"estimate, at least {MIN_POSES} are needed: give a larger `offset_range` if the "
+                                "runs barely overlap")
+        # the refinement reads the reference at the pairs' poses only
         self.read = np.unique(np.concatenate([i, j[i]]))
+        self.read_ns = est.stamps_ns[self.usable[self.read]]
+        self.est_positions = est.positions[self.usable[self.read]]
         self.pairs_all = (np.searchsorted(self.read, i), np.searchsorted(self.read, j[i]))
         self.pairs = self.pairs_all
-        if len(i) < MIN_POSES:
-            raise SlamevalError(f"too few poses {lag:.3g} s apart in the overlap ({len(i)}) for the offset estimate; "
-                                f"at least {MIN_POSES} are needed")
-        self.sparse_positions = sparse.positions[self.usable]
-        self.dense_period = float(np.median(gaps))
 
     @property
     def n_used(self) -> int:
         return len(self.pairs[0])
 
-    def _read(self, d: float, index: np.ndarray) -> np.ndarray:
-        """The dense trajectory's positions at the usable sparse stamps ``index`` shifted by d."""
-        at = self.sparse_ns[self.usable[index]] + int(round(self.sign * d * 1e9))
-        moved, _ = interpolate_at(self.dense, at)
+    def _read(self, d: float) -> np.ndarray:
+        """The reference's positions at the read estimate stamps + d."""
+        moved, _ = interpolate_at(self.ref, self.read_ns + int(round(d * 1e9)))
         return moved.positions
 
     def _residuals(self, d: float, fixed: Any = None) -> tuple[np.ndarray, Any]:
         """Displacement residuals (reference - aligned estimate) of the current pairs at d, and
         the alignment (``fixed``: that alignment instead of a new fit)."""
         i, j = self.pairs
-        dense, sparse = self._read(d, self.read), self.sparse_positions[self.read]
-        dd, ds = dense[j] - dense[i], sparse[j] - sparse[i]
-        d_ref, d_est = (dd, ds) if self.ref_dense else (ds, dd)
+        p_ref = self._read(d)
+        d_ref, d_est = p_ref[j] - p_ref[i], self.est_positions[j] - self.est_positions[i]
         if fixed is None:
             fixed = align(self.method, Trajectory(d_ref), Trajectory(d_est))
         res: np.ndarray = d_ref - fixed.apply(Trajectory(d_est)).positions
@@ -465,7 +467,7 @@ class _MotionFit:
 
     def half_interval(self, d: float) -> float:
         """Half the 95 % interval at the minimum d (see the module: sandwich, batch means)."""
-        step = max(1e-4, self.dense_period)  # a second difference over the interpolation's kinks
+        step = max(1e-4, self.ref_period)  # a second difference over the interpolation's kinks
         s0, sp, sm = self.sse(d), self.sse(d + step), self.sse(d - step)
         curvature = (sp + sm - 2 * s0) / step**2
         if not curvature > 0:
@@ -481,10 +483,8 @@ class _MotionFit:
         return float(T_975_19 * np.sqrt(var) / curvature)
 
     def ate_rmse(self, d: float) -> float:
-        """The aligned ATE RMSE (m) at offset d over the poses the refinement reads (all the
-        usable ones unless subsampled)."""
-        dense, sparse = self._read(d, self.read), self.sparse_positions[self.read]
-        p_ref, p_est = (dense, sparse) if self.ref_dense else (sparse, dense)
-        fit = align(self.method, Trajectory(p_ref), Trajectory(p_est))
-        res = p_ref - fit.apply(Trajectory(p_est)).positions
+        """The aligned ATE RMSE (m) at offset d over the estimate poses the refinement reads
+        (all the usable ones unless subsampled)."""
+        p_ref, p_est = Trajectory(self._read(d)), Trajectory(self.est_positions)
+        res = p_ref.positions - align(self.method, p_ref, p_est).apply(p_est).positions
         return float(np.sqrt(np.mean(np.einsum("ij,ij->i", res, res))))
