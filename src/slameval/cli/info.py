@@ -195,6 +195,17 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
         if jm["count"] > len(jm["listed"]):
             problems.append(f"    ... {jm['count'] - len(jm['listed'])} more (--json lists the first "
                             f"{len(jm['listed'])})")
+    mj = c.get("motion_jumps", {"count": 0, "listed": []})
+    if mj["count"]:
+        problems.append(f"{mj['count']} motion jump(s): the position departs from its own motion (beyond "
+                        f"{mj['threshold']:g} robust sigmas of the step residual and {mj['min_steps']:g}x the "
+                        "usual step):")
+        for j in mj["listed"]:
+            at = f" at {_stamp(j['stamp_ns'])}" if j["stamp_ns"] is not None else ""
+            problems.append(f"    pose #{j['index'] + 1}{at}: {_g(j['size_m'])} m ({j['sigmas']:.3g} sigma)")
+        if mj["count"] > len(mj["listed"]):
+            problems.append(f"    ... {mj['count'] - len(mj['listed'])} more (--json lists the first "
+                            f"{len(mj['listed'])})")
     if not d["has_orientations"]:
         done = "stamps increasing and unique, no jumps" if d["has_stamps"] else "no jumps"
     else:

@@ -42,7 +42,7 @@ from slameval.core.stats import median
 from slameval.core.timestamps import ns_to_float_seconds
 from slameval.core.trajectory import Trajectory
 
-JUMP_THRESHOLD = 8.0  # robust standard deviations of the per-step residual
+JUMP_THRESHOLD = 7.0  # robust standard deviations of the per-step residual
 MERGE_STEPS = 2  # flagged steps this close make one event
 TREND_WINDOW_S = 1.0  # the per-step trend: the other steps within +-0.5 s ...
 TREND_WINDOW_STEPS = 20  # ... or within +-10 steps without stamps

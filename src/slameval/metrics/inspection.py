@@ -16,6 +16,13 @@ it is longer than ``jump_factor`` (default 10) times what that speed covers in
 max(dt_i, median dt): the floor at the median interval keeps the jitter of stamps that come
 close together from looking like speed. The same rule applies to the rotation angle between
 consecutive orientations. Without stamps, steps are compared with the usual step.
+
+A motion jump is the same trajectory's motion departing from itself, found by the detector of
+the ape diagnosis (:func:`slameval.metrics.diagnosis.motion_outliers`) on its own positions: a
+step whose residual after the local velocity (over +-0.5 s, times the step's interval) is
+beyond JUMP_THRESHOLD robust standard deviations, and whose size is at least
+MOTION_JUMP_STEPS times the usual step (the 90th percentile of the step lengths), so that the
+ordinary accelerations of a smooth, finely sampled path are not taken for jumps.
 """
 
 from __future__ import annotations
@@ -27,8 +34,10 @@ import numpy as np
 
 from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.diagnosis import JUMP_THRESHOLD, motion_outliers
 
 JUMP_FACTOR = 10.0
+MOTION_JUMP_STEPS = 2.0
 USUAL_PERCENTILE = 90.0
 MAX_LISTED = 20
 
@@ -71,6 +80,23 @@ class Jump:
 
 
 @dataclass(frozen=True)
+class MotionJump:
+    """A departure of the trajectory from its own motion at pose ``index`` (file order; the first
+    pose after it): ``size_m`` the largest displacement from the local trend (m), ``sigmas`` the
+    step's residual in robust standard deviations."""
+
+    index: int
+    stamp_ns: int | None
+    size_m: float
+    sigmas: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "stamp_ns": self.stamp_ns,
+                "stamp_s": None if self.stamp_ns is None else self.stamp_ns / 1e9,
+                "size_m": self.size_m, "sigmas": self.sigmas}
+
+
+@dataclass(frozen=True)
 class TrajectoryInfo:
     """Statistics and checks of one trajectory (see the module docstring). Times in seconds
     unless ``_ns``; ``usual_speed`` in m/s (m per pose without stamps) and
@@ -100,12 +126,14 @@ class TrajectoryInfo:
     jump_factor: float
     n_jumps: int
     jumps: tuple[Jump, ...]
+    n_motion_jumps: int = 0
+    motion_jumps: tuple[MotionJump, ...] = ()
 
     @property
     def ok(self) -> bool:
         """No check found anything."""
         return not (self.not_increasing.count or self.duplicates.count or self.non_unit_quaternions.count
-                    or self.n_jumps)
+                    or self.n_jumps or self.n_motion_jumps)
 
     @property
     def extent(self) -> tuple[float, float, float]:
@@ -137,6 +165,8 @@ class TrajectoryInfo:
                 "jumps": {"count": self.n_jumps, "factor": self.jump_factor, "usual_speed": self.usual_speed,
                           "usual_angular_speed": self.usual_angular_speed,
                           "listed": [j.to_dict() for j in self.jumps]},
+                "motion_jumps": {"count": self.n_motion_jumps, "threshold": JUMP_THRESHOLD,
+                                 "min_steps": MOTION_JUMP_STEPS, "listed": [j.to_dict() for j in self.motion_jumps]},
             },
         }
 
@@ -199,6 +229,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
             jumps.append(Jump("rotation", int(order[i + 1]), None if st is None else int(st[i + 1]),
                               float(angles[i]), None if dt is None else float(dt[i]), ratio))
     jumps.sort(key=lambda j: (j.stamp_ns if j.stamp_ns is not None else j.index, j.kind))
+    motion = _motion_jumps(pos, st, order, steps)
     return TrajectoryInfo(
         name=traj.name, n_poses=n, has_orientations=q is not None, has_stamps=stamps is not None,
         start_ns=start, end_ns=end, duration_s=duration, rate_hz=rate, median_dt_s=median_dt,
@@ -208,7 +239,25 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
         not_increasing=not_increasing, duplicates=duplicates, non_unit_quaternions=non_unit,
         max_quat_norm_error=max_norm_err, usual_speed=usual, usual_angular_speed=usual_ang,
         jump_factor=float(jump_factor), n_jumps=len(jumps), jumps=tuple(jumps[:MAX_LISTED]),
+        n_motion_jumps=len(motion), motion_jumps=tuple(motion[:MAX_LISTED]),
     )
+
+
+def _motion_jumps(pos: np.ndarray, stamps: np.ndarray | None, order: np.ndarray,
+                  steps: np.ndarray) -> list[MotionJump]:
+    """The motion jumps of the time-sorted positions ``pos`` (see the module docstring)."""
+    if steps.size < 2:
+        return []
+    found = motion_outliers(pos, stamps)
+    usual = float(np.percentile(steps, USUAL_PERCENTILE))
+    out = []
+    for first, last in found.events:
+        c = np.cumsum(found.residual[first:last + 1], axis=0)
+        size = float(np.sqrt(np.einsum("ij,ij->i", c, c)).max())
+        if size >= MOTION_JUMP_STEPS * usual:
+            out.append(MotionJump(int(order[first + 1]), None if stamps is None else int(stamps[first + 1]), size,
+                                  float(found.sigmas[first:last + 1].max())))
+    return out
 
 
 def _jumps(size: np.ndarray, dt: np.ndarray | None, median_dt: float | None,
