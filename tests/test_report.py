@@ -530,3 +530,29 @@ def test_rpe_report_shows_errors_at_pair_starts_on_the_reference(synthetic, tmp_
     assert res.first[order][j] == int(tip["index"]), "a dot is at a pair's start"
     assert float(tip["value"]) == res.errors[order][j], "and shows that pair's error"
     p.check_clean()
+
+
+def test_plot_command_report_in_chromium(synthetic, tmp_path, open_page):
+    """``slameval plot --report``: the trajectories over the reference and their six curves."""
+    gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
+    out = tmp_path / "plot.html"
+    run_cli("plot", est, "--align-to", gt, "--report", out, "-q")
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    assert page.inner_text("#panel-trajectory h3") == "Trajectories"
+    assert page.inner_text("#origin-note") == "absolute coordinates (m)"
+    titles = page.eval_on_selector_all("section.panel h3", "els => els.map(e => e.textContent)")
+    assert titles == ["Trajectories"] + [f"{n} over time" for n in ("x", "y", "z", "roll", "pitch", "yaw")]
+    truth = ape(read_trajectory(gt), read_trajectory(est), align="se3")
+    aligned = truth.alignment.apply(read_trajectory(est))
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    pt = page.evaluate("window.slameval.trajectoryPoint(1, 0)")
+    tip = p.hover(pt["x"], pt["y"])
+    assert tip["est"] == "1" and tip["stamp"] == ns_to_seconds_text(aligned.stamps_ns[:1])[0]
+    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
+        pt = window.slameval.trajectoryPoint(1, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    np.testing.assert_allclose(start, aligned.positions[0, :2], atol=1e-5)
+    cells = {c[0]: float(c[1]) for c in p.cells()}
+    assert cells["trajectories[0].sync.n_matched"] == truth.sync.n_matched
+    p.check_clean()

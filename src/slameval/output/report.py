@@ -651,3 +651,111 @@ def _reproduce_section(version: str, command: str, now: str, raw: Any) -> str:
         '<details id="raw"><summary>the <code>--json</code> output</summary><pre>'
         + esc(json.dumps(raw, indent=1)) + "</pre></details></section>"
     )
+
+
+# --------------------------------------------------------------------------- trajectories alone (slameval plot)
+
+CURVE_POINTS = 5_000  # per trajectory and curve of the trajectory page
+
+
+def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None = None, quiet: bool = False) -> None:
+    """Write the HTML page of ``plotted`` (:class:`slameval.output.trajectories.PlottedSet`)
+    to ``path`` atomically: the interactive trajectory view, x / y / z and roll / pitch / yaw
+    over time, the inputs with their sha256, and the command."""
+    from slameval.formats.write import atomic_write, check_output
+
+    if not path:
+        raise SlamevalError("--report needs a file name")
+    check_output(path, "the report")
+    atomic_write(path, render_trajectory_report(plotted, argv=argv, quiet=quiet))
+
+
+def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, quiet: bool = False) -> str:
+    """The HTML text of :func:`write_trajectory_report`."""
+    from slameval import __version__
+    from slameval.output.progress import Progress
+    from slameval.output.trajectories import curve_breaks, first_stamp, runs_of, series_of, shown_origin
+
+    items = plotted.all
+    origin = shown_origin(plotted)
+    t0 = first_stamp(items)
+    with Progress(2, "writing the report", not quiet) as bar:
+        hashes = {str(p.info.get("path")): sha256_of(str(p.info.get("path"))) for p in items if p.info.get("path")}
+        bar.set(1)
+        estimates, curves = [], []
+        series = [series_of(p, t0) for p in items]
+        runs = [runs_of(p.trajectory) for p in items]
+        for item, run in zip(items, runs):
+            t = item.trajectory
+            idx = keep_run_ends(decimate_indices(len(t), TRAJECTORY_POINTS), run)
+            pts = t.positions[idx] - origin
+            estimates.append({
+                "label": item.label, "n": len(t), "dots": False, "idx": _b64(idx, "<i4"), "ref": _b64(pts, "<f4"),
+                "est": _b64(pts, "<f4"), "val": None, "vmin": None, "vmax": None,
+                "stamps": _stamps(t.stamps_ns, idx), "breaks": _breaks(breaks_of(idx, run)), "vec": None,
+                "start": pts[0].tolist() if len(t) else None, "end": pts[-1].tolist() if len(t) else None,
+                "isRef": item is plotted.reference,
+            })
+        xlabel = "time (s)" if t0 is not None else "pose index"
+        for name in ("x", "y", "z", "roll", "pitch", "yaw"):
+            shift = float(origin["xyz".index(name)]) if name in "xyz" else 0.0
+            ylabel = axis_label(name, origin) if name in "xyz" else f"{name} (deg)"
+            lines = []
+            for i, (s, run) in enumerate(zip(series, runs)):
+                if name not in s or not len(s[name]):
+                    continue
+                k = keep_run_ends(decimate_indices(s[name], CURVE_POINTS), run)
+                lines.append({"est": i, "x": s["t"][k].tolist(), "y": (s[name][k] - shift).tolist(),
+                              "breaks": curve_breaks(k, run, s[name], name not in "xyz").tolist()})
+            if lines:
+                curves.append({"title": f"{name} over {xlabel.split(' (')[0]}", "xlabel": xlabel, "ylabel": ylabel,
+                               "series": lines, "line": True})
+        first = items[0]
+        payload = {
+            "metric": "trajectories", "title": plotted.title, "unit": "m", "alignment": plotted.title,
+            "colourLabel": "", "valueLabel": "", "origin": [float(x) for x in origin],
+            "originNote": origin_note(origin), "axisLabels": {a: axis_label(a, origin) for a in "xyz"},
+            "proj": plotted.options.plot_mode if plotted.options.plot_mode != "xyz" else "xy",
+            "refLabel": first.label, "refLine": estimates[0]["ref"] if plotted.reference is not None else "",
+            "refBreaks": estimates[0]["breaks"] if plotted.reference is not None else None,
+            "refStart": None, "refEnd": None, "estimates": estimates, "hasStamps": t0 is not None,
+            "histogram": None, "groups": [], "curves": curves,
+        }
+        raw = _to_jsonable(plotted.to_dict())
+        bar.set(2)
+    js, css = _asset("report.js"), _asset("report.css")
+    title = f"slameval plot: {plotted.title}"
+    csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
+           "base-uri 'none'; form-action 'none'")
+    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
+    rows = []
+    for i, p in enumerate(items):
+        d = _to_jsonable(p.to_dict())
+        where = "reference." if p is plotted.reference else f"trajectories[{i - (plotted.reference is not None)}]."
+        a = d.get("alignment")
+        rows.append(f'<tr data-est="{i}"><th class="label">{esc(p.label)}</th>{_cell(d["n"], where + "n")}'
+                    f'{_cell(d["duration_s"], where + "duration_s")}{_cell(d["path_length"], where + "path_length")}'
+                    f"<td>{esc(a['method'] if a else ('reference' if p is plotted.reference else 'as given'))}</td>"
+                    f'{_cell(a["scale"] if a else None, where + "alignment.scale")}'
+                    f'{_cell(d["sync"]["n_matched"] if d.get("sync") else None, where + "sync.n_matched")}</tr>')
+    summary = ('<section id="summary"><h2>Summary</h2><table id="stats" class="stats"><thead><tr><th>trajectory</th>'
+               + header_cells(("poses", "duration (s)", "path (m)", "alignment", "scale", "associated poses"))
+               + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table></section>")
+    ref_info = plotted.reference.info if plotted.reference is not None else None
+    body = [
+        f'<header><h1 id="title">{esc(title)}</h1><p class="sub">{len(plotted.trajectories)} '
+        f'trajector{"ies" if len(plotted.trajectories) > 1 else "y"}</p></header>',
+        "<main>", summary,
+        '<section id="views"><h2>Views</h2>',
+        '<p class="hint">Drag to pan, wheel to zoom, double-click to reset; hover a line for its values.</p>',
+        '<div class="panels" id="panels"></div></section>',
+        _inputs_section(ref_info, [(None, p.info) for p in plotted.trajectories], hashes),
+        _reproduce_section(__version__, command, now, raw),
+        "</main>",
+        '<div id="tooltip" role="tooltip" hidden></div>',
+        f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
+        f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
+        f"<script>{js}</script>",
+    ]
+    return page(title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])

@@ -43,6 +43,9 @@
 
   function colourOf(i) { return PALETTE[i % PALETTE.length]; }
 
+  // a curve's colour: its estimate's, grey for the reference of a trajectory page
+  function lineColour(i) { return E[i].isRef ? "#777" : colourOf(i - (E[0].isRef ? 1 : 0)); }
+
   function cmap(t) {
     if (!(t >= 0)) t = 0;
     if (t > 1) t = 1;
@@ -342,7 +345,7 @@
     D.estimates.forEach(function (e, i) {
       var item = el("span", "item");
       var sw = el("span", "swatch");
-      sw.style.background = colourOf(i);
+      sw.style.background = lineColour(i);
       item.appendChild(sw);
       item.appendChild(el("span", "name", e.label));
       lg.appendChild(item);
@@ -355,7 +358,7 @@
       label: e.label, n: e.n, idx: dec(e.idx, Int32Array), ref: dec(e.ref, Float32Array),
       est: dec(e.est, Float32Array), val: dec(e.val, Float64Array), vmin: e.vmin, vmax: e.vmax,
       stamps: decodeStamps(e.stamps), vec: dec(e.vec, Float32Array), start: e.start, end: e.end,
-      stats: e.stats || null, dots: !!e.dots, breaks: breakSet(e.breaks),
+      stats: e.stats || null, dots: !!e.dots, breaks: breakSet(e.breaks), isRef: !!e.isRef,
       series: e.series ? {
         n: e.series.n, at: dec(e.series.at, Int32Array), err: dec(e.series.err, Float64Array),
         t: dec(e.series.t, Float64Array), d: dec(e.series.d, Float64Array),
@@ -366,14 +369,15 @@
 
   function trajectoryPanel() {
     var onPath = E.every(function (e) { return e.dots; });
-    var P = panel("trajectory", onPath ? "Trajectory: " + D.title.split(",")[0] + " at each pair's start on the reference"
+    var P = panel("trajectory", D.metric === "trajectories" ? "Trajectories"
+                  : onPath ? "Trajectory: " + D.title.split(",")[0] + " at each pair's start on the reference"
                   : "Trajectory: estimate" + (E.length > 1 ? "s" : "") + " over the reference", true);
     var byValue = E.length === 1 && E[0].val !== null;
     var REF = dec(D.refLine, Float32Array), REFBREAKS = breakSet(D.refBreaks);
     var note = el("p", "hint", D.originNote);
     note.id = "origin-note";
     P.box.insertBefore(note, P.host);
-    var proj = (function () {  // start with the plane the motion spans most (KITTI: xz)
+    var proj = D.proj || (function () {  // start with the plane the motion spans most (KITTI: xz)
       var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
       for (var k = 0; k < REF.length; k++) {
         var c = k % 3, v = REF[k];
@@ -457,6 +461,7 @@
       c.setLineDash([]);
       E.forEach(function (e, ei) {
         if (e.dots) { dots(c, p, e, ei); return; }
+        if (e.isRef) return;  // drawn as the reference line
         if (e.vec) {  // error vectors joining matched poses (thinned)
           c.strokeStyle = "rgba(214,39,40,0.55)"; c.lineWidth = 0.8;
           c.beginPath();
@@ -490,7 +495,7 @@
             c.stroke();
           }
         } else {
-          c.strokeStyle = colourOf(ei);
+          c.strokeStyle = lineColour(ei);
           polyline(c, p, e.est, e.breaks);
         }
       });
@@ -767,12 +772,17 @@
     if (!isFinite(x0)) { x0 = 0; x1 = 1; y1 = 1; }
     function draw(c, p) {
       C.series.forEach(function (s) {
-        var col = colourOf(s.est);
-        c.strokeStyle = col; c.fillStyle = col; c.lineWidth = 1.5;
+        var col = lineColour(s.est), br = {};
+        (s.breaks || []).forEach(function (k) { br[k] = true; });
+        c.strokeStyle = col; c.fillStyle = col; c.lineWidth = C.line ? 1 : 1.5;
+        c.setLineDash(C.line && E[s.est].isRef ? [5, 4] : []);
         c.beginPath();
-        s.x.forEach(function (v, k) { if (k === 0) c.moveTo(p.X(v), p.Y(s.y[k])); else c.lineTo(p.X(v), p.Y(s.y[k])); });
+        s.x.forEach(function (v, k) {
+          if (k === 0 || br[k]) c.moveTo(p.X(v), p.Y(s.y[k])); else c.lineTo(p.X(v), p.Y(s.y[k]));
+        });
         c.stroke();
-        s.x.forEach(function (v, k) { c.beginPath(); c.arc(p.X(v), p.Y(s.y[k]), 3, 0, 2 * Math.PI); c.fill(); });
+        c.setLineDash([]);
+        if (!C.line) s.x.forEach(function (v, k) { c.beginPath(); c.arc(p.X(v), p.Y(s.y[k]), 3, 0, 2 * Math.PI); c.fill(); });
       });
     }
     function hover(px, py, p) {
