@@ -37,6 +37,7 @@ COMMANDS = {
     "bench": "many runs: algorithms x sequences x trials, tables, gates, history",
     "compare": "compare two benchmark results (files or history entries) run by run",
     "history": "the recorded results over time",
+    "plot": "plot trajectories (evo_traj -p)",
     "table": "a table (and figure) of saved results: slameval table r1.json r2.json",
 }
 
