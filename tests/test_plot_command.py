@@ -42,8 +42,8 @@ def files(synthetic):
 
 def test_aligned_trajectories_are_drawn_moved_by_apes_alignment(files):
     gt, est, drift = (read_trajectory(f) for f in files)
-    plotted = plotted_trajectories([(est, {"path": "est.txt"}), (drift, {"path": "drift.txt"})], (gt, {"path": "gt.txt"}),
-                                   TrajectoryPlotOptions(align="se3"))
+    plotted = plotted_trajectories([(est, {"path": "est.txt"}), (drift, {"path": "drift.txt"})],
+                                   (gt, {"path": "gt.txt"}), TrajectoryPlotOptions(align="se3"))
     for item, traj in zip(plotted.trajectories, (est, drift)):
         truth = ape(gt, traj, align="se3", sync=SyncOptions())
         np.testing.assert_allclose(item.alignment.rotation, truth.alignment.rotation, atol=1e-12)
