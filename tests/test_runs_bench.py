@@ -82,8 +82,7 @@ def test_bench_numbers_equal_direct_calls(tmp_path, synthetic):
     np.testing.assert_array_equal(got[("orb", "tum", "ape")].errors, a.errors)
     rot = ape(g, e, relation="rot", align="se3")
     assert got[("orb", "tum", "ape_rot")].values["rmse"] == rot.stats.rmse
-    assert got[("orb", "tum", "rpe")].values == {**rpe(g, e, delta=1, delta_unit="m").stats.to_dict(),
-                                                       "n_matched": a.sync.n_matched}
+    assert got[("orb", "tum", "rpe")].values == rpe(g, e, delta=1, delta_unit="m").values()
     r = rel(g, e)
     assert got[("orb", "tum", "rel")].values["trans_pct.mean"] == pytest.approx(
         np.mean(np.concatenate([x.errors["trans_pct"] for x in r.lengths])), rel=1e-15)
@@ -160,11 +159,12 @@ def test_tables_in_every_format(tmp_path, synth):
     good, bad = res.summary("good", "seqA", "ape").trials["rmse"], res.summary("bad", "seqA", "ape").trials["rmse"]
     assert good["mean"] < bad["mean"]
     f = tables.fmt
-    assert f"**{f(good['mean'])}, {f(good['median'])} ({f(good['min'])} - {f(good['max'])})**" in md
+    cov = f(res.summary("good", "seqA", "ape").trials["coverage_pct"]["mean"], 3)
+    assert f"**{f(good['mean'])}, {f(good['median'])} ({f(good['min'])} - {f(good['max'])}) [{cov} %]**" in md
     assert f"| {f(bad['mean'])}, {f(bad['median'])} ({f(bad['min'])} - {f(bad['max'])})" in md
     tex = tables.latex(res, cell="median")
     assert tex.count(r"\toprule") == 2 and tex.count(r"\bottomrule") == 2 and r"\midrule" in tex
-    assert rf"\textbf{{{f(good['median'])}}}" in tex and "rpe\\_1m" not in tex.split("caption")[0]
+    assert rf"\textbf{{{f(good['median'])} {{[}}{cov}\,\%{{]}}}}" in tex and "rpe\\_1m" not in tex.split("caption")[0]
     rows = list(csv.DictReader(io.StringIO(tables.to_csv(res))))
     row = next(r for r in rows if (r["metric"], r["algorithm"], r["sequence"]) == ("ape", "good", "seqA"))
     assert float(row["mean"]) == good["mean"] and row["best"] == "1" and row["n_ok"] == "3"

@@ -193,7 +193,7 @@ def _page(title: str, body: list[str]) -> str:
 def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
                       argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
     from slameval import __version__
-    from slameval.runs.tables import _grid, title_of
+    from slameval.runs.tables import _grid, _notes, title_of
 
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)
@@ -223,11 +223,13 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
         hrows = []
         for label, row in rows:
             cells = [(label, "")]
-            for text, best, partial in row:
-                cls = "failed" if text == "failed" else "best" if best else "partial" if partial else ""
-                cells.append((text, cls))
+            for c in row:
+                cls = ("failed" if c.text == "failed" else "best" if c.best else "partial" if c.partial else
+                       "" if c.comparable else "partial")
+                cells.append((c.marked(), cls))
             hrows.append(cells)
         body.append(html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
+        body += [f'<p class="meta">{esc(n)}</p>' for n in _notes(results, rows)]
         pngs = pngs if pngs is not None else {}
         over = pngs.get(_overview_png(spec.name)) or overview_figure(results, spec.name, stat)
         body.append(_img(over, f"{spec.name} overview"))

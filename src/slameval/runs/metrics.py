@@ -58,6 +58,12 @@ def value_names(spec: MetricSpec) -> list[str]:
 
 
 def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray]:
-    """(values, individual errors) of ``spec`` on one pair; raises SlamevalError on bad input."""
+    """(values, individual errors) of ``spec`` on one pair; raises SlamevalError on bad input.
+    The result's own warnings (``alignment_degenerate``...) are issued as SlamevalWarnings
+    ``CODE: message``, which the runner keeps with the run (``Outcome.warnings``)."""
+    from slameval.core.errors import warn
+
     result = spec.metric.evaluate(ref, est, spec.options, SyncOptions(**sync))
+    for w in getattr(result, "warnings", ()):
+        warn(f"{w.code}: {w.message}")
     return result.values(), result.pooled_errors()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import io
+from dataclasses import dataclass
 
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
@@ -96,23 +97,89 @@ def cell_text(summary: Summary | None, key: str, cell: str, digits: int, latex: 
         m, md, lo, hi = (fmt(t[k], digits) for k in ("mean", "median", "min", "max"))
         text = f"{m}, {md} ({lo}{dash}{hi})"
     else:
-        text = fmt(cell_value(summary, key, cell), digits)
+        text = plus_minus(cell_value(summary, key, cell), interval_of(summary, key) if cell != "pooled" else None,
+                          digits)
     return text
 
 
+def interval_of(summary: Summary | None, key: str) -> tuple[float, float] | None:
+    """The confidence interval (``KEY_ci_lo``, ``KEY_ci_hi``, e.g. ape's rmse with ``--ci``) of
+    a cell of one successful trial; None otherwise (several trials show their spread)."""
+    if summary is None or summary.n_ok != 1:
+        return None
+    lo, hi = summary.trials.get(f"{key}_ci_lo"), summary.trials.get(f"{key}_ci_hi")
+    return None if lo is None or hi is None else (float(lo["mean"]), float(hi["mean"]))
+
+
+COMPARABLE_POINTS = 5.0  # a cell is ranked when its coverage is within this many points of the column's best
+WARNED = "†"  # the mark of a cell with warnings
+NOT_COMPARABLE = "‡"  # the mark of a cell left out of the ranking for its coverage
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a bench table: its ``text`` (value, ``± half-width`` of a single trial's
+    interval, coverage), whether it is the column's ``best``, ``partial`` (some trials failed),
+    ``comparable`` (coverage within :data:`COMPARABLE_POINTS` of the column's best, or
+    unknown), ``coverage`` (mean over trials, %, or None) and ``warnings`` (of its trials:
+    (trial, message))."""
+
+    text: str
+    best: bool
+    partial: bool
+    comparable: bool = True
+    coverage: float | None = None
+    warnings: tuple[tuple[str, str], ...] = ()
+
+    def marked(self) -> str:
+        """The text with its marks (:data:`WARNED`, :data:`NOT_COMPARABLE`)."""
+        return self.text + (WARNED if self.warnings else "") + ("" if self.comparable else NOT_COMPARABLE)
+
+
+def _trial_mean(summary: Summary | None, key: str) -> float | None:
+    t = summary.trials.get(key) if summary is not None and summary.n_ok else None
+    return None if t is None else float(t["mean"])
+
+
+def _cell_warnings(results: BenchResults, alg: str, seq: str, metric: str) -> tuple[tuple[str, str], ...]:
+    out: list[tuple[str, str]] = []
+    for o in results.outcomes:
+        if (o.algorithm, o.sequence, o.metric) != (alg, seq, metric) or not o.ok:
+            continue
+        out += [(o.trial, str(w)) for w in o.warnings]
+        n = (o.values or {}).get("n_warnings")
+        if isinstance(n, int) and n and not o.warnings:
+            out.append((o.trial, f"{n} result warning(s)"))
+    return tuple(out)
+
+
 def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, digits: int, latex: bool = False):
-    """(key, header, rows [(label, [(text, is_best, partial)])])."""
+    """(key, rows [(label, [Cell])]). The best (lowest) value of a column is marked among the
+    cells whose coverage is within :data:`COMPARABLE_POINTS` of the column's best coverage
+    (cells without a coverage figure take part); the others are not comparable."""
     key = default_stat(spec, stat, cell)
     seqs = results.sequences
-    best: dict[str, float] = {}
     cells: dict[tuple[str, str], Summary | None] = {}
     for alg, _ in results.algorithms:
         for seq, _ in seqs:
-            s = results.summary(alg, seq, spec.name)
-            cells[(alg, seq)] = s
-            v = cell_value(s, key, cell)
-            if v is not None and (seq not in best or v < best[seq]):
-                best[seq] = v
+            cells[(alg, seq)] = results.summary(alg, seq, spec.name)
+    best: dict[str, float] = {}
+    top_coverage: dict[str, float] = {}
+    n_values: dict[str, int] = {}
+    for (_, seq), s in cells.items():
+        cov = _trial_mean(s, "coverage_pct")
+        if cell_value(s, key, cell) is not None:
+            n_values[seq] = n_values.get(seq, 0) + 1
+            if cov is not None:
+                top_coverage[seq] = max(cov, top_coverage.get(seq, cov))
+
+    def comparable(seq: str, cov: float | None) -> bool:
+        return cov is None or seq not in top_coverage or cov >= top_coverage[seq] - COMPARABLE_POINTS
+
+    for (_, seq), s in cells.items():
+        v = cell_value(s, key, cell)
+        if v is not None and comparable(seq, _trial_mean(s, "coverage_pct")) and (seq not in best or v < best[seq]):
+            best[seq] = v
     rows = []
     for alg, alg_label in results.algorithms:
         row = []
@@ -120,15 +187,40 @@ def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, 
             s = cells[(alg, seq)]
             v = cell_value(s, key, cell)
             text = cell_text(s, key, cell, digits, latex)
+            cov = _trial_mean(s, "coverage_pct")
             partial = False
             if s is not None and 0 < s.n_ok < s.n_trials:
                 partial = True
                 text += f" ({s.n_ok}/{s.n_trials} ok)"
-            row.append((text, v is not None and len([1 for a, _ in results.algorithms
-                                                     if cell_value(cells[(a, seq)], key, cell) is not None]) > 1
-                        and v == best.get(seq), partial))
+            if cov is not None:
+                text += f" [{fmt(cov, 3)} %]"
+            ok = comparable(seq, cov)
+            row.append(Cell(text, v is not None and ok and n_values.get(seq, 0) > 1 and v == best.get(seq), partial,
+                            ok or v is None, cov, _cell_warnings(results, alg, seq, spec.name)))
         rows.append((alg_label or alg, row))
     return key, rows
+
+
+def _notes(results: BenchResults, rows: list[tuple[str, list[Cell]]]) -> list[str]:
+    """The lines below a table explaining its marks: coverage, each warning, cells left out."""
+    names = [lab or name for name, lab in results.sequences]
+    out: list[str] = []
+    if any(c.coverage is not None for _, row in rows for c in row):
+        out.append("[N %]: the part of the reference the matched estimate covers (mean over trials).")
+    for label, row in rows:
+        for seq, c in zip(names, row):
+            for trial, message in dict.fromkeys(c.warnings):
+                out.append(f"{WARNED} {label} on {seq}" + (f", trial {trial}" if trial != "-" else "") + f": {message}")
+    for j, seq in enumerate(names):
+        covered = [c.coverage for _, row in rows if (c := row[j]).coverage is not None]
+        for label, row in rows:
+            c = row[j]
+            if not c.comparable and c.coverage is not None:
+                top = max(covered)
+                out.append(f"{NOT_COMPARABLE} {label} on {seq}: not comparable, it covers {fmt(c.coverage, 3)} % of "
+                           f"the reference against {fmt(top, 3)} % (more than {COMPARABLE_POINTS:g} points less); "
+                           "not ranked")
+    return out
 
 
 def title_of(spec: MetricSpec, key: str, cell: str, results: BenchResults | None = None) -> str:
@@ -145,8 +237,10 @@ def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", 
         key, rows = _grid(results, spec, stat, cell, digits)
         grid = [["algorithm"] + [lab or name for name, lab in results.sequences]]
         for label, row in rows:
-            grid.append([label] + [f"**{t}**" if b else t for t, b, _ in row])
-        out.append(f"### {md_text(title_of(spec, key, cell, results))}\n\n{markdown_grid(grid)}\n")
+            grid.append([label] + [f"**{c.marked()}**" if c.best else c.marked() for c in row])
+        notes = _notes(results, rows)
+        out.append(f"### {md_text(title_of(spec, key, cell, results))}\n\n{markdown_grid(grid)}\n"
+                   + "".join(f"\n{md_text(n)}" for n in notes) + ("\n" if notes else ""))
     n = len(results.outcomes)
     out.append(f"{n} runs, {n - results.n_failed} ok, {results.n_failed} failed"
                + (f", in {results.seconds:.1f} s" if results.seconds else "") + ".")
@@ -168,9 +262,11 @@ def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", dig
         body = []
         for label, row in rows:
             cells = []
-            for text, is_best, _ in row:
-                t = tex_escape(text).replace(r" -{}- ", " -- ")
-                cells.append(rf"\textbf{{{t}}}" if is_best else t)
+            for c in row:
+                t = (tex_escape(c.text).replace(r" -{}- ", " -- ").replace("±", r"$\pm$")
+                     .replace(" \\%", "\\,\\%"))
+                t += (r"$^\dagger$" if c.warnings else "") + ("" if c.comparable else r"$^\ddagger$")
+                cells.append(rf"\textbf{{{t}}}" if c.best else t)
             body.append(" & ".join([tex_escape(label)] + cells) + r" \\")
         caption = tex_escape(title_of(spec, key, cell, results)).replace(" - max)", " -- max)")
         out += [r"\begin{table}[t]", r"\centering",
@@ -188,11 +284,12 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["metric", "kind", "algorithm", "sequence", "value", "n_trials", "n_ok", "mean", "median", "min",
-                "max", "std", "pooled_rmse", "pooled_mean", "pooled_median", "pooled_n", "best", "failures"])
+                "max", "std", "pooled_rmse", "pooled_mean", "pooled_median", "pooled_n", "best", "failures",
+                "coverage_pct", "comparable", "n_warnings", "ci_lo", "ci_hi"])
     for spec in results.metrics:
         key, rows = _grid(results, spec, stat, cell, digits)
         for (alg, _), (_, row) in zip(results.algorithms, rows):
-            for (seq, _), (_, is_best, _) in zip(results.sequences, row):
+            for (seq, _), c in zip(results.sequences, row):
                 s = results.summary(alg, seq, spec.name)
                 if s is None:
                     continue
@@ -202,7 +299,8 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 w.writerow([csv_text(x) for x in (spec.name, spec.kind, alg, seq, key)] + [s.n_trials, s.n_ok] +
                            [_num(t.get(k)) for k in ("mean", "median", "min", "max", "std")] +
                            [_num(p.get(k)) for k in ("rmse", "mean", "median", "n")] +
-                           [int(is_best), csv_text(fails)])
+                           [int(c.best), csv_text(fails), _num(c.coverage), int(c.comparable), len(c.warnings)] +
+                           [_num(x) for x in (interval_of(s, key) or (None, None))])
     return buf.getvalue()
 
 
