@@ -289,6 +289,13 @@ def _trend_windows(stamps_ns: np.ndarray | None, n: int) -> tuple[np.ndarray, np
     return _window_bounds(np.arange(n), TREND_WINDOW_STEPS)
 
 
+def _sigmas(r: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """sqrt(sum_c (r_c / s_c)^2) of (3, m) residuals."""
+    z = r / scale[:, None]
+    out: np.ndarray = np.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+    return out
+
+
 def _step_outliers(x: np.ndarray, stamps_ns: np.ndarray | None, threshold: float, lo_pose: np.ndarray,
                    hi_pose: np.ndarray, by_rate: bool) -> StepOutliers:
     """:func:`motion_outliers` of x as (3, n) rows, with the poses' windows [lo, hi); the trend is
@@ -311,13 +318,26 @@ def _step_outliers(x: np.ndarray, stamps_ns: np.ndarray | None, threshold: float
     sd = _window_sums(d, lo, hi)
     sd -= d
     sh = _window_sums(span, lo, hi) - span
-    sd *= span / np.where(sh > 0, sh, np.inf)
-    r = d - sd
+    r = d - sd * (span / np.where(sh > 0, sh, np.inf))
     scale = MAD_TO_SIGMA * np.array([median(np.abs(r[c])) for c in range(3)])
     scale = np.maximum(scale, max(0.2 * float(scale.max()), 1e-9))
-    z = r / scale[:, None]
-    sigmas: np.ndarray = np.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+    sigmas = _sigmas(r, scale)
     flagged = np.flatnonzero(sigmas > threshold)
+    if flagged.size:
+        # a large jump leaks into its neighbours' trend: their trend once more without the
+        # flagged steps (only the steps whose window holds one change)
+        at_lo, at_hi = np.searchsorted(flagged, lo), np.searchsorted(flagged, hi)
+        near = np.flatnonzero(at_hi > at_lo)
+        cf = np.zeros((3, flagged.size + 1))
+        np.cumsum(d[:, flagged], axis=1, out=cf[:, 1:])
+        cs = np.zeros(flagged.size + 1)
+        np.cumsum(span[flagged], out=cs[1:])
+        own = np.isin(near, flagged)  # a flagged step's own step is out of its sums already
+        sd_near = sd[:, near] - (cf[:, at_hi[near]] - cf[:, at_lo[near]]) + np.where(own, d[:, near], 0.0)
+        sh_near = sh[near] - (cs[at_hi[near]] - cs[at_lo[near]]) + np.where(own, span[near], 0.0)
+        r[:, near] = d[:, near] - sd_near * (span[near] / np.where(sh_near > 0, sh_near, np.inf))
+        sigmas[near] = _sigmas(r[:, near], scale)
+        flagged = np.flatnonzero(sigmas > threshold)
     events: list[tuple[int, int]] = []
     if flagged.size:
         breaks = np.flatnonzero(np.diff(flagged) > MERGE_STEPS)
