@@ -273,3 +273,20 @@ def test_table_curve_breaks_at_the_reference_dropout(saved_pair):
     # the fixture's reference drops out for 1 s at 8 s: the line stops before it and restarts after it
     assert x[gaps[0] - 1] < 8.0 < x[gaps[0] + 1] and x[gaps[0] + 1] - x[gaps[0] - 1] > 0.5
     assert np.array_equal(y[~np.isnan(y)], s.errors[np.argsort(s.stamps_ns, kind="stable")])
+
+
+def test_segment_errors_are_dots_at_their_start(tmp_path, tum):
+    from slameval.runs.result_table import curve
+
+    gt, est = str(DATA / "kitti_groundtruth.txt"), str(DATA / "kitti_estimate.txt")
+    ref, e = read_trajectory(gt), read_trajectory(est)
+    res = kitti_odometry(ref, e)
+    s = slameval.load_result(save(tmp_path, "k.json", res, gt, est, ref, e))
+    x, y, label = curve(s)
+    order = np.argsort(res.segments.first_frame, kind="stable")
+    assert label == "segment start frame" and not np.isnan(y).any()
+    assert np.array_equal(x, res.segments.first_frame[order].astype(float))
+    assert np.array_equal(y, 100.0 * res.segments.t_err.astype(np.float64)[order])
+    tref, test_ = tum[0], tum[1]
+    x, y, label = curve(slameval.load_result(save(tmp_path, "rel.json", rel(tref, test_), GT, EST, tref, test_)))
+    assert label == "time since the first pose (s)" and not np.isnan(y).any() and np.all(np.diff(x) >= 0)

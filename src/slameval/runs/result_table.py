@@ -51,7 +51,9 @@ def _setup(r: SavedResult) -> str:
     if r.kind == "ape":
         text = f"{res.get('relation')}"
     elif r.kind == "rpe":
-        text = f"{res.get('relation')}, delta {res.get('delta')} {res.get('delta_unit')}"
+        delta = res.get("delta")
+        text = (f"{res.get('relation')}, delta "
+                f"{format(delta, 'g') if isinstance(delta, (int, float)) else delta} {res.get('delta_unit')}")
     elif r.kind == "kitti":
         return f"segment t_err, {res.get('protocol', '')}".rstrip(", ")
     else:
@@ -166,23 +168,38 @@ def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None =
 # --------------------------------------------------------------------------- the figure
 
 
+SEGMENT_KINDS = ("kitti", "rel")  # errors of overlapping segments: drawn as dots at each segment's start
+
+
 def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
-    """(x, y, x label) of a result's error curve, decimated for display: seconds since its
-    first stamp (else the error's index), in stamp order, with a NaN where the stamps have a
-    gap (:func:`slameval.output.view.gap_starts`), so the line is not drawn across it."""
+    """(x, y, x label) of a result's errors over time, decimated for display: seconds since its
+    first stamp (else kitti's segment start frame, else the error's index), in x order. For ape
+    and rpe a NaN marks each gap in the stamps (:func:`slameval.output.view.gap_starts`), so a
+    line is not drawn across it; kitti and rel errors (segments of several lengths starting at
+    one pose) are drawn as dots, each at its segment's start."""
     from slameval.output.view import breaks_of, decimate_indices, gap_starts, keep_run_ends, with_breaks
 
-    runs = np.zeros(len(r.errors), dtype=np.int64)
+    first_frame = r.raw["errors"].get("columns", {}).get("first_frame")
     if r.stamps_ns is not None and len(r.stamps_ns):
         order = np.argsort(r.stamps_ns, kind="stable")
         stamps = r.stamps_ns[order]
         x, label = (stamps - stamps[0]) / 1e9, "time since the first pose (s)"
-        runs[gap_starts(stamps)] = 1
-        runs = np.cumsum(runs)
+    elif isinstance(first_frame, list) and len(first_frame) == len(r.errors):
+        stamps = None
+        frames = np.asarray(first_frame, dtype=np.float64)
+        order = np.argsort(frames, kind="stable")
+        x, label = frames[order], "segment start frame"
     else:
+        stamps = None
         order = np.arange(len(r.errors))
         x, label = order.astype(np.float64), "index"
     y = r.errors[order]
+    if r.kind in SEGMENT_KINDS:
+        return x, y, label
+    runs = np.zeros(len(y), dtype=np.int64)
+    if stamps is not None:
+        runs[gap_starts(stamps)] = 1
+        runs = np.cumsum(runs)
     idx = keep_run_ends(decimate_indices(y), runs)
     breaks = breaks_of(idx, runs)
     return with_breaks(x[idx], breaks), with_breaks(y[idx], breaks), label
@@ -210,7 +227,9 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
         xlabel = "index"
         for i in drawn:
             cx, cy, xlabel = curve(results[i])
-            curves.plot(cx, cy, color=f"C{i % 10}", linewidth=0.9, label=names[i])
+            style = {"linestyle": "none", "marker": ".", "markersize": 3} if kind in SEGMENT_KINDS else \
+                {"linewidth": 0.9}
+            curves.plot(cx, cy, color=f"C{i % 10}", label=names[i], **style)
         curves.set_xlabel(xlabel)
         curves.set_ylabel(ylabel)
         curves.set_title(f"{kind} error over {xlabel.split(' (')[0]}", fontsize=10)
