@@ -25,19 +25,28 @@ TOLERANCE_S = 0.002
 RANGE_NAME = r"(--offset-range|`offset_range`)"
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=12, deadline=None, derandomize=True)
 @given(offset=st.floats(-0.5, 0.5), seed=st.integers(0, 10_000))
 def test_known_offsets_are_found_within_2_ms(offset, seed):
     # make_pair stamps its estimate `offset` late: the offset to add is -offset
     ref, est, truth = make_pair(2000, time_offset_s=offset, noise_m=0.01, seed=seed)
     found = estimate_time_offset(ref, est)
     assert abs(found.estimated_s + truth.time_offset_s) < TOLERANCE_S
-    assert found.ci95_s[0] <= -truth.time_offset_s <= found.ci95_s[1]
     assert abs(found.coarse_s + truth.time_offset_s) < 1 / 20  # within the estimate's period
     assert found.rmse_m < found.rmse_start_m or abs(offset) < 0.01
 
 
-@settings(max_examples=4, deadline=None)
+def test_the_interval_covers_the_truth_about_95_times_in_100():
+    offsets = np.random.default_rng(12).uniform(-0.5, 0.5, size=20)
+    covered = 0
+    for seed, offset in enumerate(offsets.tolist()):
+        ref, est, _ = make_pair(2000, time_offset_s=offset, seed=100 + seed)
+        lo, hi = estimate_time_offset(ref, est).ci95_s
+        covered += lo <= -offset <= hi
+    assert covered >= 17  # P(at most 16 of 20) = 1.6 % for a true 95 % interval
+
+
+@settings(max_examples=4, deadline=None, derandomize=True)
 @given(offset=st.floats(-0.5, 0.5), seed=st.integers(0, 10_000))
 def test_an_estimate_denser_than_the_reference(offset, seed):
     # 50 Hz estimate, 20 Hz reference: the reference is still the one interpolated

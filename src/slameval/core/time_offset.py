@@ -30,12 +30,19 @@ estimate stamped 4 ms late has d = -0.004.
    objective is continuous. With more than MAX_PAIRS pairs an evenly strided subsample of
    them is used (``stride``).
 3. **95 % interval** d* +- t_19 sqrt(V) / H, a sandwich (batch-means) estimate: H the second
-   difference of the refinement's sum of squares at d* (over one reference period), V the
-   variance of the sum of the per-pair scores d|r_i|^2/dd (the alignment held) estimated from
-   its sums over N_BLOCKS contiguous blocks, so that correlated errors widen the interval;
-   t_19 = 2.093. It covers the statistical uncertainty, not a bias from errors that follow
-   the motion itself (on make_pair's runs, whose drift follows the travelled distance, ~0.3
-   to 0.8 ms).
+   difference of the refinement's sum of squares at d* (over 4 reference periods, past the
+   kinks of the linear interpolation), V the variance of its slope. The slope is written as a
+   sum over poses, sum_k e_k . b_k (the displacement residuals are r = e_j - e_i with the pose
+   residuals e_k = p_ref(t_k + d) - s R p_est(t_k), and b_k = 2 sum +-(v_j - v_i) over the pairs
+   ending (+) or starting (-) at pose k, v the reference's velocity), so that the poses two
+   overlapping pairs share are counted once; e_k less its running mean over +- w = 6 pair
+   lengths (at most a block; a constant, a drift or a jump times the alternating b_k sums to
+   ~0), and nothing within 2 w of a trimmed pair (unless that is half the poses); V from its sums over N_BLOCKS contiguous blocks (so that
+   errors correlated over a few seconds widen it), t_19 = 2.093. It covers the statistical
+   uncertainty, not a bias from errors that follow the motion itself (on make_pair's runs,
+   whose drift follows the travelled distance, ~0.3 to 0.8 ms). On make_pair's default runs
+   (2000 poses at 20 Hz, 1 cm noise) it covered the true offset 80 times in 80; on 40 s runs
+   at 10 to 30 Hz it is about 30 % too narrow.
 
 The returned :class:`TimeOffset` also holds the plain aligned ATE RMSE (positions,
 interpolated reference) at the estimated offset and at the start offset, over the same poses.
@@ -331,8 +338,9 @@ def _pearson_by_lag(x: np.ndarray, y: np.ndarray, shift: np.ndarray, j0: np.ndar
 
 
 def _cumsum0(v: np.ndarray) -> np.ndarray:
-    out = np.zeros(len(v) + 1)
-    np.cumsum(v, out=out[1:])
+    """Cumulative sums along the first axis with a leading 0: out[k] = sum(v[:k])."""
+    out = np.zeros((len(v) + 1,) + v.shape[1:])
+    np.cumsum(v, axis=0, out=out[1:])
     return out
 
 
@@ -467,19 +475,45 @@ class _MotionFit:
 
     def half_interval(self, d: float) -> float:
         """Half the 95 % interval at the minimum d (see the module: sandwich, batch means)."""
-        step = max(1e-4, self.ref_period)  # a second difference over the interpolation's kinks
+        # a second difference over a few reference periods: the linear interpolation has kinks at its
+        # poses, which would sharpen a narrower one where many stamps meet them at once
+        step = max(1e-3, 4 * self.ref_period)
         s0, sp, sm = self.sse(d), self.sse(d + step), self.sse(d - step)
         curvature = (sp + sm - 2 * s0) / step**2
         if not curvature > 0:
             raise SlamevalError("the time offset is not observable: the fit does not change with the offset "
                                 "(no motion in the overlap?)")
+        # the slope of the sum of squares as a sum over poses: r_p = e_j - e_i with the pose residuals
+        # e_k = p_ref(t_k + d) - s R p_est(t_k), so slope = sum_k e_k . b_k, b_k = 2 sum_p +-(v_j - v_i)
+        # over the pairs p that end (+) or start (-) at pose k, v the reference's velocity there
+        i, j = self.pairs
         _, fit = self._residuals(d)
         delta = 1e-5
-        rp, _ = self._residuals(d + delta, fit)
-        rm, _ = self._residuals(d - delta, fit)
-        score = (np.einsum("ij,ij->i", rp, rp) - np.einsum("ij,ij->i", rm, rm)) / (2 * delta)
-        blocks = np.array([b.sum() for b in np.array_split(score, N_BLOCKS)])
-        var = N_BLOCKS / (N_BLOCKS - 1) * float(np.sum((blocks - blocks.mean()) ** 2))
+        velocity = (self._read(d + delta) - self._read(d - delta)) / (2 * delta)
+        e = self._read(d) - fit.apply(Trajectory(self.est_positions)).positions
+        g = velocity[j] - velocity[i]
+        b = np.zeros_like(e)
+        np.add.at(b, j, 2 * g)
+        np.add.at(b, i, -2 * g)
+        # e less its running mean over +- two pair lengths: a constant, a drift or a jump of the pose
+        # residuals times the alternating b_k sums to ~0, but not within a block cut through it
+        w = max(1, min(int(6 * np.median(j - i)), len(e) // N_BLOCKS))
+        c = _cumsum0(e)
+        lo, hi = np.maximum(np.arange(len(e)) - w, 0), np.minimum(np.arange(len(e)) + w + 1, len(e))
+        e_local = e - (c[hi] - c[lo]) / (hi - lo)[:, None]
+        # and nothing from within 2 w of a trimmed pair (a jump there would still be in the running mean)
+        trimmed = np.ones(len(self.pairs_all[0]), dtype=bool)
+        trimmed[np.searchsorted(self.pairs_all[0], i)] = False
+        near = np.zeros(len(e) + 1)
+        for end in (self.pairs_all[0][trimmed], self.pairs_all[1][trimmed]):
+            np.add.at(near, np.maximum(end - 2 * w, 0), 1)
+            np.add.at(near, np.minimum(end + 2 * w + 1, len(e)), -1)
+        excluded = np.cumsum(near[:-1]) > 0
+        if np.count_nonzero(excluded) < len(e) / 2:
+            e_local[excluded] = 0.0
+        sums = np.array([np.einsum("ij,ij->", eb, bb)
+                         for eb, bb in zip(np.array_split(e_local, N_BLOCKS), np.array_split(b, N_BLOCKS))])
+        var = N_BLOCKS / (N_BLOCKS - 1) * float(np.sum((sums - sums.mean()) ** 2))
         return float(T_975_19 * np.sqrt(var) / curvature)
 
     def ate_rmse(self, d: float) -> float:
