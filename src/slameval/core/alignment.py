@@ -401,7 +401,9 @@ def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.nd
     w = np.full(n, 1.0 / n) if weights is None else weights / weights.sum()
     mu = w @ ref
     dr = ref - mu
-    sv = np.linalg.svd(dr * np.sqrt(w)[:, None], compute_uv=False)
+    sv = np.zeros(3)  # fewer than 3 poses (posyaw) have fewer singular values: the others are 0
+    found = np.linalg.svd(dr * np.sqrt(w)[:, None], compute_uv=False)
+    sv[: len(found)] = found
     extent = float(np.sqrt(np.sum(sv**2)))
     r = _residual_norms(fit, est, ref)
     residual = float(np.sqrt(w @ (r * r)))

@@ -69,15 +69,15 @@ class Coverage:
         }
 
 
-def _median_period(stamps: np.ndarray) -> float:
-    d = np.diff(np.sort(stamps))
+def _median_period(sorted_stamps: np.ndarray) -> float:
+    d = np.diff(sorted_stamps)
     d = d[d > 0]
     return median(d) if d.size else 0.0
 
 
 def measure_coverage(
     ref_stamps: np.ndarray,
-    ref_positions: np.ndarray,
+    ref_distance: np.ndarray,
     est_stamps: np.ndarray,
     matched_stamps: np.ndarray,
     origin: float,
@@ -85,30 +85,30 @@ def measure_coverage(
     basis: str = "time",
 ) -> Coverage:
     """The :class:`Coverage` of ``matched_stamps`` (the matched pairs' reference-clock stamps)
-    over the reference (``ref_stamps`` with ``ref_positions``) and the estimate's stamps
-    ``est_stamps`` (in the reference's clock), all float64 in the same unit (seconds, or frame
-    indices with ``min_break`` 0 and ``basis`` "index"); ``origin`` is the reference's first stamp
-    as read, from which ``gaps`` are counted. Stamps need not be sorted."""
-    order = np.argsort(ref_stamps, kind="stable")
-    rs, rp = ref_stamps[order], ref_positions[order]
+    over the reference (sorted ``ref_stamps`` with the travelled distance ``ref_distance`` at
+    each, m) and the estimate's sorted stamps ``est_stamps`` (in the reference's clock), all
+    float64 in the same unit (seconds, or frame indices with ``min_break`` 0 and ``basis``
+    "index"); ``origin`` is the reference's first stamp as read, from which ``gaps`` count."""
     m = np.sort(matched_stamps)
-    period = max(_median_period(est_stamps), _median_period(rs))
+    period = max(_median_period(est_stamps), _median_period(ref_stamps))
     limit = max(BREAK_PERIODS * period, min_break)
-    n_ref, n_est, n_matched = len(rs), len(est_stamps), len(m)
+    n_ref, n_est, n_matched = len(ref_stamps), len(est_stamps), len(m)
     if n_matched == 0 or n_ref == 0:
         return Coverage(n_ref, n_est, n_matched, 0.0, 0.0, (), limit, basis)
     breaks = np.flatnonzero(np.diff(m) > limit)
-    seg_start = np.concatenate([m[:1], m[breaks + 1]])
-    seg_end = np.concatenate([m[breaks], m[-1:]])
-    r0, r1 = float(rs[0]), float(rs[-1])
-    seg_start, seg_end = np.clip(seg_start, r0, r1), np.clip(seg_end, r0, r1)
+    r0, r1 = float(ref_stamps[0]), float(ref_stamps[-1])
+    seg_start = np.clip(np.concatenate([m[:1], m[breaks + 1]]), r0, r1)
+    seg_end = np.clip(np.concatenate([m[breaks], m[-1:]]), r0, r1)
+    # a lone matched pose covers no time: its neighbouring gaps are one
+    lasting = seg_end > seg_start
+    if lasting.any():
+        seg_start, seg_end = seg_start[lasting], seg_end[lasting]
     span = r1 - r0
     time_fraction = float(np.sum(seg_end - seg_start) / span) if span > 0 else None
-    dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(rp, axis=0), axis=1))])
-    path = float(dist[-1])
+    path = float(ref_distance[-1])
     path_fraction = None
     if path > 0:
-        covered = np.interp(seg_end, rs, dist) - np.interp(seg_start, rs, dist)
+        covered = np.interp(seg_end, ref_stamps, ref_distance) - np.interp(seg_start, ref_stamps, ref_distance)
         path_fraction = float(min(np.sum(covered) / path, 1.0))
     holes_start = np.concatenate([[r0], seg_end])
     holes_end = np.concatenate([seg_start, [r1]])
@@ -121,22 +121,21 @@ def trajectory_coverage(ref: Trajectory, est: Trajectory, matched_ref: Trajector
                         sync: SyncOptions = SyncOptions()) -> Coverage:
     """The :class:`Coverage` of the matched reference poses ``matched_ref`` (what
     :func:`~slameval.core.associate.synchronize` returned for ``ref`` and ``est`` under
-    ``sync``) over ``ref`` as read, within ``sync``'s ``t_start`` / ``t_end`` crop."""
+    ``sync``) over ``ref`` as read, within ``sync``'s ``t_start`` / ``t_end`` crop. The
+    trajectories' stamps are sorted (as read and as associated)."""
     if ref.stamps_ns is None or est.stamps_ns is None or matched_ref.stamps_ns is None:
         # index-matched: the frame indices stand for the stamps (every pose is paired)
-        ref_i = np.arange(len(ref), dtype=np.float64)
-        return measure_coverage(ref_i, ref.positions, np.arange(len(est), dtype=np.float64),
+        return measure_coverage(np.arange(len(ref), dtype=np.float64), ref.distances(),
+                                np.arange(len(est), dtype=np.float64),
                                 np.arange(len(matched_ref), dtype=np.float64), 0.0, 0.0, "index")
-    origin_ns = int(ref.stamps_ns.min())
+    origin_ns = int(ref.stamps_ns[0])
     rs = ref.stamps_ns - origin_ns
     es = est.stamps_ns + (seconds_to_ns(sync.offset) - origin_ns)
-    ref_keep = slice(None)
-    est_keep = slice(None)
+    ref_w = ref
     if sync.t_start is not None or sync.t_end is not None:
         big = int(np.iinfo(np.int64).max)
         lo = -big if sync.t_start is None else max(seconds_to_ns(sync.t_start) - origin_ns, -big)
         hi = big if sync.t_end is None else min(seconds_to_ns(sync.t_end) - origin_ns, big)
-        ref_keep = (rs >= lo) & (rs <= hi)
-        est_keep = (es >= lo) & (es <= hi)
-    return measure_coverage(rs[ref_keep] / 1e9, ref.positions[ref_keep], es[est_keep] / 1e9,
-                            (matched_ref.stamps_ns - origin_ns) / 1e9, 0.0)
+        inside = (rs >= lo) & (rs <= hi)
+        ref_w, rs, es = ref.subset(inside), rs[inside], es[(es >= lo) & (es <= hi)]
+    return measure_coverage(rs / 1e9, ref_w.distances(), es / 1e9, (matched_ref.stamps_ns - origin_ns) / 1e9, 0.0)

@@ -163,4 +163,4 @@ def ape(
 def first_stamp(traj: Trajectory) -> int | None:
     """The first stamp of ``traj`` (ns; None without stamps): the origin of the alignment
     window's seconds."""
-    return None if traj.stamps_ns is None or len(traj) == 0 else int(traj.stamps_ns.min())
+    return None if traj.stamps_ns is None or len(traj) == 0 else int(traj.stamps_ns[0])

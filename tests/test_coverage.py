@@ -1,0 +1,154 @@
+"""Issue 12, point 5: how much of the reference the matched estimate covers."""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from slameval import SyncOptions, Trajectory, ape, rpe
+from slameval.cli import main
+from slameval.core.associate import synchronize
+from slameval.core.coverage import measure_coverage, trajectory_coverage
+from slameval.formats import read_trajectory
+from slameval.synthetic import make_pair
+
+
+def _straight(n, rate_hz, start_s=100.0, speed=1.0):
+    """n poses at ``rate_hz`` moving at ``speed`` m/s along x."""
+    t = start_s + np.arange(n) / rate_hz
+    return Trajectory(np.outer(speed * (t - start_s), [1.0, 0.0, 0.0]), np.tile([0, 0, 0, 1.0], (n, 1)),
+                      np.round(t * 1e9).astype(np.int64))
+
+
+def _without(traj, lo_s, hi_s):
+    rel = (traj.stamps_ns - traj.stamps_ns[0]) / 1e9
+    return traj.subset(~((rel > lo_s) & (rel < hi_s)))
+
+
+def test_a_dropout_is_a_gap_and_the_fractions_are_exact():
+    ref = _straight(6001, 100.0)  # 60 s, 60 m
+    est = _without(_straight(1201, 20.0), 20.0, 30.0)  # tracking lost from 20 to 30 s
+    c = ape(ref, est, align="se3").coverage
+    assert c.n_ref == 6001 and c.n_est == len(est) == c.n_matched
+    assert c.gaps == ((20.0, 30.0),)
+    assert c.ref_time_fraction == pytest.approx(50.0 / 60.0, abs=1e-9)
+    assert c.ref_path_fraction == pytest.approx(50.0 / 60.0, abs=1e-9)
+    assert c.break_limit == 1.0  # max(10 x 0.05 s, 1 s)
+    assert c.to_dict()["gaps"] == [{"start_s": 20.0, "end_s": 30.0}]
+
+
+def test_a_late_start_and_an_early_end_are_gaps():
+    ref = _straight(6001, 100.0)
+    est = _straight(1201, 20.0).subset(slice(100, 1101))  # 5 .. 55 s
+    c = ape(ref, est, align="se3").coverage
+    assert c.gaps == ((0.0, 5.0), (55.0, 60.0))
+    assert c.ref_time_fraction == pytest.approx(50 / 60)
+
+
+def test_path_fraction_follows_the_distance_not_the_time():
+    t = 100.0 + np.arange(6001) / 100.0
+    x = np.where(t - 100 < 30, 0.1 * (t - 100), 3.0 + 1.9 * (t - 130))  # slow first half, fast second half
+    ref = Trajectory(np.outer(x, [1.0, 0, 0]), np.tile([0, 0, 0, 1.0], (6001, 1)), np.round(t * 1e9).astype(np.int64))
+    est = ref.subset(np.arange(0, 3001, 5))  # only the slow first half
+    c = ape(ref, est, align="se3").coverage
+    assert c.ref_time_fraction == pytest.approx(0.5, abs=1e-9)
+    assert c.ref_path_fraction == pytest.approx(3.0 / 60.0, abs=1e-9)
+
+
+def test_sparse_keyframes_are_not_gaps():
+    ref = _straight(6001, 100.0)
+    kf = _straight(61, 1.0)  # a keyframe a second: the break limit is 10 s
+    c = ape(ref, kf, align="se3").coverage
+    assert c.gaps == () and c.ref_time_fraction == pytest.approx(1.0) and c.break_limit == pytest.approx(10.0)
+
+
+def test_lone_matched_poses_cover_no_time():
+    ref = _straight(6001, 100.0)
+    est = _straight(1201, 20.0)
+    keep = np.ones(len(est), bool)
+    keep[200:1000] = False  # from 9.95 s to 50 s
+    keep[600] = True  # but one pose at 30 s
+    c = ape(ref, est.subset(keep), align="se3").coverage
+    assert c.gaps == ((9.95, 50.0),) and c.ref_time_fraction == pytest.approx((9.95 + 10.0) / 60)
+
+
+def test_the_crop_is_the_reference_span():
+    ref = _straight(6001, 100.0)
+    est = _straight(1201, 20.0)
+    c = ape(ref, est, align="se3", sync=SyncOptions(t_start=110.0, t_end=130.0)).coverage
+    assert c.n_ref == 2001 and c.ref_time_fraction == pytest.approx(1.0) and c.gaps == ()
+
+
+def test_index_matched_files_are_covered_by_index(synthetic):
+    ref, est = read_trajectory(synthetic("kitti_groundtruth.txt")), read_trajectory(synthetic("kitti_estimate.txt"))
+    d = ape(ref, est, align="se3").coverage.to_dict()
+    assert d["basis"] == "index" and d["ref_time_fraction"] == 1.0 and d["ref_path_fraction"] == 1.0
+    assert d["n_ref"] == d["n_est"] == d["n_matched"] == 260 and d["gaps"] == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 400), st.floats(0.05, 20.0))
+def test_coverage_is_a_fraction_and_gaps_lie_outside_the_matched_poses(seed, n, limit_s):
+    rng = np.random.default_rng(seed)
+    ref_s = np.cumsum(rng.uniform(0.001, 0.2, size=500))
+    dist = np.concatenate([[0.0], np.cumsum(rng.uniform(0, 1, size=499))])
+    matched = np.sort(rng.choice(ref_s, size=min(n, 500), replace=False))
+    c = measure_coverage(ref_s, dist, matched, matched, float(ref_s[0]), min_break=limit_s)
+    assert 0.0 <= c.ref_time_fraction <= 1.0 + 1e-12 and 0.0 <= c.ref_path_fraction <= 1.0
+    for a, b in c.gaps:
+        assert b - a > c.break_limit
+        inside = (matched - ref_s[0] > a) & (matched - ref_s[0] < b)
+        assert not inside.any()
+    covered = c.ref_time_fraction * (ref_s[-1] - ref_s[0])
+    uncovered = sum(b - a for a, b in c.gaps)
+    assert covered + uncovered <= (ref_s[-1] - ref_s[0]) * (1 + 1e-9)
+
+
+def test_real_runs_coverage(real):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gt, kf = read_trajectory(real("freiburg1_xyz-groundtruth.txt")), read_trajectory(
+            real("freiburg1_xyz-ORB_kf_mono.txt"))
+        slam = read_trajectory(real("freiburg1_xyz-rgbdslam.txt"))
+    c_kf, c_slam = ape(gt, kf, align="sim3").coverage, ape(gt, slam, align="se3").coverage
+    assert c_kf.n_matched == 32 and c_slam.n_matched == 785
+    # the keyframes start 11 s in: half the run; the RGBD-SLAM estimate misses its first 3.5 s
+    assert c_kf.ref_time_fraction == pytest.approx(0.517, abs=0.002) and c_kf.gaps[0][0] == 0.0
+    assert c_slam.ref_time_fraction == pytest.approx(0.883, abs=0.002) and len(c_slam.gaps) == 1
+
+
+def test_results_carry_coverage_and_warnings_in_json_and_values(synthetic, capsys):
+    gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
+    for command in (["ape", "--align", "se3"], ["rpe"]):
+        assert main([command[0], gt, est, *command[1:], "--json", "-q"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["warnings"] == []
+        assert set(out["coverage"]) >= {"n_ref", "n_est", "n_matched", "ref_time_fraction", "ref_path_fraction", "gaps"}
+        assert out["coverage"]["n_matched"] == out["sync"]["n_matched"]
+    ref, e = read_trajectory(gt), read_trajectory(est)
+    for res in (ape(ref, e, align="se3"), rpe(ref, e)):
+        v = res.values()
+        assert v["coverage_pct"] == pytest.approx(100 * res.coverage.ref_time_fraction) and v["n_warnings"] == 0
+    assert main(["ape", gt, est, "--align", "se3", "-q"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith(est + ":"))
+    assert re.search(r"; coverage \d+\.\d % of the reference's time, \d+ gaps?$", line)
+
+
+def test_rpe_without_alignment_is_untouched(synthetic):
+    ref, est = read_trajectory(synthetic("tum_groundtruth.txt")), read_trajectory(synthetic("tum_estimate.txt"))
+    res = rpe(ref, est)
+    ref_m, est_m, _ = synchronize(ref, est)
+    assert res.alignment.method == "none" and res.alignment.window is None and res.warnings == ()
+    assert res.coverage == trajectory_coverage(ref, est, ref_m)
+
+
+def test_demo_coverage():
+    ref, est, _ = make_pair(2000, seed=0)
+    c = ape(ref, est, align="se3").coverage
+    assert c.gaps == () and c.ref_time_fraction > 0.99
