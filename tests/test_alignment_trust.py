@@ -278,7 +278,7 @@ def test_the_window_counts_from_the_reference_as_read_not_the_crop():
     ({"robust": "tukey"}, "`robust` must be one of none, huber, cauchy"),
     ({"robust_scale": 0.0, "robust": "huber"}, "`robust_scale` must be positive"),
     ({"robust_scale": 0.1}, "`robust_scale` is the scale of a robust kernel"),
-    ({"align": "origin", "robust": "huber"}, "`robust` shape the alignment fit, but `align` origin fits nothing"),
+    ({"align": "origin", "robust": "huber"}, "`robust` shapes the alignment fit, but `align` origin fits nothing"),
 ])
 def test_bad_alignment_options_name_the_field(changes, match):
     base = {"align": "se3", **changes}
@@ -310,7 +310,7 @@ def test_cli_window_errors_say_the_flags(synthetic, capsys):
     assert main(["ape", gt, est, "--align", "se3", "--align-t-start", "-1"]) == 2
     assert "--align-t-start must be at least 0" in capsys.readouterr().err
     assert main(["rpe", gt, est, "--robust", "huber"]) == 2
-    assert "--robust shape the alignment fit, but --align none fits nothing" in capsys.readouterr().err
+    assert "--robust shapes the alignment fit, but --align none fits nothing" in capsys.readouterr().err
 
 
 def test_cli_states_the_window_and_the_kernel(synthetic, capsys):

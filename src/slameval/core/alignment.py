@@ -519,7 +519,8 @@ def check_align_options(o: Any) -> None:
         used = [f"`{f}`" for f in ("robust", *_WINDOW_FIELDS)
                 if getattr(o, f, None) not in (None, "none")]
         if used:
-            raise SlamevalError(f"{' and '.join(used)} shape the alignment fit, but `align` {o.align} fits nothing; "
+            verb = "shapes" if len(used) == 1 else "shape"
+            raise SlamevalError(f"{' and '.join(used)} {verb} the alignment fit, but `align` {o.align} fits nothing; "
                                 f"use `align` {', '.join(FITTED_METHODS)}")
 
 
