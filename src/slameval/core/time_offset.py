@@ -37,8 +37,9 @@ estimate stamped 4 ms late has d = -0.004.
    ending (+) or starting (-) at pose k, v the reference's velocity), so that the poses two
    overlapping pairs share are counted once; e_k less its running mean over +- w = 6 pair
    lengths (at most a block; a constant, a drift or a jump times the alternating b_k sums to
-   ~0), and nothing within 2 w of a trimmed pair (unless that is half the poses); V from its sums over N_BLOCKS contiguous blocks (so that
-   errors correlated over a few seconds widen it), t_19 = 2.093. It covers the statistical
+   ~0), and nothing within 2 w of a trimmed pair (unless that is half the poses); V from its
+   sums over N_BLOCKS contiguous blocks (so that errors correlated over a few seconds widen
+   it), t_19 = 2.093. It covers the statistical
    uncertainty, not a bias from errors that follow the motion itself (on make_pair's runs,
    whose drift follows the travelled distance, ~0.3 to 0.8 ms). On make_pair's default runs
    (2000 poses at 20 Hz, 1 cm noise) it covered the true offset 80 times in 80; on 40 s runs
