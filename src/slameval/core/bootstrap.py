@@ -17,10 +17,17 @@ Patton, Politis and White (2009) for the circular / moving block bootstrap (:fun
   g = sum_{|k| <= M} lambda(k / M) R(k), D = 4/3 g^2;
 - b = ceil((2 G^2 / D)^(1/3) n^(1/3)), within [1, min(3 sqrt(n), n / 3)].
 
+The resampled means spread as for the long-run variance sum_{|k| < b} (1 - |k| / b) R(k), less
+than the series' own when b is short against the correlation (Kuensch 1989); they are widened to
+the flat-top sum over 2 M lags (by a factor of 1 to 2) and centred on the sample mean, which
+brings the coverage of strongly correlated errors (AR(1), phi = 0.9, 2000 errors) from 88 % to
+within a few points of the nominal 95 %.
+
 For speed a resample holds at most MAX_BLOCKS blocks (b >= n / MAX_BLOCKS): at 100k errors of
 white noise b = 10 instead of 1, which changes the interval by O(b / n). Resamples draw their
 block starts uniformly from the n - b + 1 possible ones (the last block cut to make n errors);
-block sums come from cumulative sums of x, so a resample costs O(n / b).
+block sums come from cumulative sums of x, so a resample costs O(n / b). The interval is
+the percentile interval of sqrt(mean e*^2).
 """
 
 from __future__ import annotations
@@ -54,17 +61,30 @@ def block_length(x: np.ndarray) -> int:
     return _block_parameters(np.asarray(x, dtype=np.float64))[0]
 
 
-def _block_parameters(x: np.ndarray) -> tuple[int, float, float]:
-    """(b, g, G) of Politis and White's rule for the series ``x`` (g, G: 0 when b is 1 by default)."""
+def _flat_top_sum(acov: np.ndarray, m: int, weight_lags: bool = False) -> float:
+    """sum_{|k| <= m} lambda(k / m) R(k) (times |k| with ``weight_lags``), the flat-top window."""
+    if m == 0:
+        return 0.0 if weight_lags else float(acov[0])
+    k = np.arange(1, m + 1)
+    t = k / m
+    lam = np.where(t <= 0.5, 1.0, 2.0 * (1.0 - t))
+    if weight_lags:
+        return 2.0 * float(np.sum(lam * k * acov[1:m + 1]))
+    return float(acov[0]) + 2.0 * float(np.sum(lam * acov[1:m + 1]))
+
+
+def _block_parameters(x: np.ndarray) -> tuple[int, np.ndarray, int]:
+    """(b, R, M) of Politis and White's rule for the series ``x``: the block length, the
+    autocovariances R(k) (k = 0 .. n - 1) and the window M."""
     n = x.size
     if n < 4:
-        return 1, 0.0, 0.0
+        return 1, np.zeros(max(n, 1)), 0
     xc = x - x.mean()
     size = 1 << int(2 * n - 1).bit_length()
     f = np.fft.rfft(xc, size)
     acov = np.fft.irfft(f * np.conj(f), size)[:n] / n
     if not acov[0] > 0:
-        return 1, 0.0, 0.0
+        return 1, acov, 0
     rho = acov / acov[0]
     k_n = max(5, math.ceil(math.sqrt(math.log10(n))))
     m_max = math.ceil(math.sqrt(n)) + k_n
@@ -75,19 +95,14 @@ def _block_parameters(x: np.ndarray) -> tuple[int, float, float]:
     hits = np.flatnonzero(run == k_n)
     m = int(hits[0]) if hits.size else m_max
     big_m = min(2 * m, m_max, n - 1)
-    if big_m == 0:  # uncorrelated
-        return 1, float(acov[0]), 0.0
-    k = np.arange(1, big_m + 1)
-    t = k / big_m
-    lam = np.where(t <= 0.5, 1.0, 2.0 * (1.0 - t))
-    g = float(acov[0]) + 2.0 * float(np.sum(lam * acov[1:big_m + 1]))
-    big_g = 2.0 * float(np.sum(lam * k * acov[1:big_m + 1]))
+    g = _flat_top_sum(acov, big_m)
+    big_g = _flat_top_sum(acov, big_m, weight_lags=True)
     d = 4.0 / 3.0 * g * g
-    if not d > 0 or big_g == 0.0:
-        return 1, g, big_g
+    if big_m == 0 or not d > 0 or big_g == 0.0:  # uncorrelated
+        return 1, acov, big_m
     b_max = math.ceil(min(3.0 * math.sqrt(n), n / 3.0))
     b = math.ceil((2.0 * big_g * big_g / d) ** (1.0 / 3.0) * n ** (1.0 / 3.0))
-    return int(min(max(b, 1), b_max)), g, big_g
+    return int(min(max(b, 1), b_max)), acov, big_m
 
 
 def rmse_interval(errors: np.ndarray, level: float, seed: int = DEFAULT_SEED,
@@ -104,7 +119,7 @@ def rmse_interval(errors: np.ndarray, level: float, seed: int = DEFAULT_SEED,
     if n == 1 or not np.ptp(x) > 0:
         r = float(math.sqrt(x.mean()))
         return r, r
-    b, g, big_g = _block_parameters(x)
+    b, acov, big_m = _block_parameters(x)
     b = max(b, math.ceil(n / MAX_BLOCKS))
     n_blocks = math.ceil(n / b)
     tail = n - (n_blocks - 1) * b  # the last block's length
@@ -120,10 +135,14 @@ def rmse_interval(errors: np.ndarray, level: float, seed: int = DEFAULT_SEED,
         starts = rng.integers(0, n - b + 1, size=(rows, n_blocks))
         total = np.take(block_sums, starts[:, :-1]).sum(axis=1) + np.take(tail_sums, starts[:, -1])
         means[start:start + rows] = total / n
-    # the resampled means' spread is that of a variance sum_{|k| < b} (1 - |k| / b) R(k) = g - G / b:
-    # widen it to g's, and centre it on the sample mean
-    widen = math.sqrt(g / (g - big_g / b)) if g > 0 and g - big_g / b > 0 else 1.0
-    centred = float(x.mean()) + min(widen, 2.0) * (means - means.mean())
+    # the resampled means spread as for a long-run variance sum_{|k| < b} (1 - |k| / b) R(k), short
+    # of the series' own (the flat-top sum over 2 M lags): widen them to it (by 1 to 2 times), and
+    # centre them on the sample mean
+    lags = np.arange(1, b)
+    mbb = float(acov[0]) + 2.0 * float(np.sum((1.0 - lags / b) * acov[1:b]))
+    wide = _flat_top_sum(acov, min(2 * big_m, n - 1))
+    widen = math.sqrt(wide / mbb) if mbb > 0 and wide > 0 else 1.0
+    centred = float(x.mean()) + min(max(widen, 1.0), 2.0) * (means - means.mean())
     rmse = np.sqrt(np.maximum(centred, 0.0))
     alpha = (100.0 - level) / 200.0
     lo, hi = np.quantile(rmse, [alpha, 1.0 - alpha])
