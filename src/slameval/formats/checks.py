@@ -142,7 +142,8 @@ def checked_covariances(
     if bad.any():
         row = int(np.argmax(bad))
         why = "not symmetric" if asym[row] else f"not positive semi-definite (eigenvalue {low[row]:.3g})"
-        raise SlamevalError(f"the {what} covariance {cov[row].tolist()} is {why}: not a covariance; fix the "
+        shown = " ".join("[" + " ".join(f"{x:.4g}" for x in r) + "]" for r in cov[row].tolist())
+        raise SlamevalError(f"the {what} covariance [{shown}] is {why}: not a covariance; fix the "
                             "estimator's output, or read without covariances (`ignore_covariances`)",
                             path, line_of(row))
     return sym
