@@ -68,7 +68,7 @@ from slameval.core.trajectory import Trajectory
 LAG_S = 1.0  # the motion window of the refinement (s)
 TRIM_FACTOR = 5.0  # residuals beyond this many medians are left out of the refinement
 MAX_PAIRS = 10_000  # the refinement subsamples beyond this many displacement pairs
-MIN_POSES = 20  # the fewest poses of the sparser trajectory in the overlap
+MIN_POSES = 20  # the fewest poses of each trajectory, of the estimate in the overlap, and pairs
 N_BLOCKS = 20  # blocks of the batch-means variance
 T_975_19 = 2.093  # Student t, 97.5 % quantile, 19 degrees of freedom (N_BLOCKS - 1)
 SMOOTH_STEPS = 5  # the coarse profiles' box filter, in grid steps
@@ -195,7 +195,8 @@ def estimate_time_offset(
             break
     else:
         raise SlamevalError(f"the motion fit has no minimum near the motion profiles' offset {coarse:+.4f} s "
-                            "(the motion is ambiguous?): give a smaller `offset_range` around a known `offset`")
+                            "(the motion ambiguous, or `align` unable to bring the frames together?): give a smaller "
+                            "`offset_range` around a known `offset`, or another `align`")
     half = fit.half_interval(d_star)
     return TimeOffset(
         float(d_star), (float(d_star - half), float(d_star + half)), fit.n_used, float(coarse),
