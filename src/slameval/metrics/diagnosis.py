@@ -216,8 +216,9 @@ def _window_bounds(x: np.ndarray, width: float | int) -> tuple[np.ndarray, np.nd
     """For sorted ``x``: [lo_i, hi_i) the indices with |x_j - x_i| <= width / 2, widened to at
     least MIN_WINDOW_POSES poses (centred) where the window holds fewer."""
     half = width // 2 if isinstance(width, int) else width / 2
-    lo = np.searchsorted(x, x - half, side="left")
     hi = np.searchsorted(x, x + half, side="right")
+    # x_j < x_i - half exactly when hi_j <= i: lo_i = #{j: hi_j <= i}, by counting (no second search)
+    lo = np.cumsum(np.bincount(hi, minlength=len(x) + 1)[:len(x)])
     small = hi - lo < MIN_WINDOW_POSES
     if small.any():
         k = MIN_WINDOW_POSES // 2
