@@ -91,7 +91,8 @@ def make_msg(ts, msgtype: str, ns: int, v, frame: str = "map", child: str = "bas
     vec = T["geometry_msgs/msg/Vector3"](x=v[0], y=v[1], z=v[2])
     quat = T["geometry_msgs/msg/Quaternion"](x=v[3], y=v[4], z=v[5], w=v[6]) if len(v) == 7 else None
     pose = T["geometry_msgs/msg/Pose"](position=point, orientation=quat) if quat is not None else None
-    cov = np.arange(36, dtype=np.float64)
+    a = np.arange(36.0).reshape(6, 6) / 36
+    cov = (a @ a.T + np.eye(6)).ravel()  # symmetric positive definite, as a covariance must be
     h = _header(ts, ns, frame)
     if msgtype == POSE:
         return T[POSE](header=h, pose=pose)

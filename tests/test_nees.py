@@ -323,3 +323,16 @@ def test_all_zero_ros_covariance_is_unknown(real):
     got = nees(res.ref, res.est_aligned, res.alignment.rotation, res.alignment.scale)
     assert got is not None and got.position is None and got.orientation is None  # all singular: no 3-dof NEES
     assert {w.code for w in got.warnings} == {"nees_singular_position", "nees_singular_orientation"}
+
+
+def test_interpolated_association_takes_the_nearer_poses_covariance() -> None:
+    from slameval.core.associate import interpolate_at
+
+    n = 5
+    cov = np.eye(3)[None] * np.arange(1.0, n + 1)[:, None, None]
+    traj = Trajectory(np.zeros((n, 3)), np.tile([0.0, 0, 0, 1], (n, 1)), np.arange(n, dtype=np.int64) * 10,
+                      position_cov=cov, orientation_cov=2 * cov)
+    at, keep = interpolate_at(traj, np.array([0, 4, 6, 15, 39], dtype=np.int64))
+    assert keep.all()
+    np.testing.assert_array_equal(at.position_cov[:, 0, 0], [1, 1, 2, 2, 5])  # 15 is a tie: the earlier pose
+    np.testing.assert_array_equal(at.orientation_cov, 2 * at.position_cov)

@@ -119,6 +119,7 @@ def interpolate_at(
     """Poses of ``traj`` at ``stamps_ns``: linear in position, slerp in rotation.
 
     Stamps before the first or after the last pose take that end pose (never extrapolated).
+    Covariances are not interpolated: each stamp takes the nearer bracketing pose's.
     Returns (trajectory at the kept stamps, kept mask); a stamp whose bracketing poses are
     more than ``max_gap_ns`` apart is not kept. ``traj`` must have stamps.
     """
@@ -139,7 +140,11 @@ def interpolate_at(
         keep = ~inside | (gap <= max_gap_ns) | (frac == 0.0) | (frac == 1.0)
     prv, nxt, frac = prv[keep], nxt[keep], frac[keep]
     p, q = interpolate_poses(traj.positions, traj.orientations_xyzw, prv, nxt, frac)
-    return Trajectory(p, q, stamps_ns[keep], traj.name), keep
+    pos_cov = ori_cov = None
+    if traj.has_covariances:
+        near = traj.subset(np.where(frac <= 0.5, prv, nxt))
+        pos_cov, ori_cov = near.position_cov, near.orientation_cov
+    return Trajectory(p, q, stamps_ns[keep], traj.name, position_cov=pos_cov, orientation_cov=ori_cov), keep
 
 
 SYNC_METHODS = ("nearest", "interpolate")
