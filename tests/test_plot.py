@@ -450,3 +450,17 @@ def test_breakdown_of_a_known_error():
     fig = plot.make_figure([(res, {"path": "e.txt"})])
     (yaw_line,) = by_gid(axes_by_label(fig, "breakdown-rotation"), Line2D, "yaw:0")
     np.testing.assert_allclose(yaw_line.get_ydata(), 2.0, atol=1e-9)
+
+
+def test_coverage_and_warnings_beside_the_number(pair):
+    ref, est, _ = pair
+    part = ape(ref, est.subset(slice(0, 1200)), align="se3", align_first=3)
+    assert [w.code for w in part.warnings] == ["alignment_degenerate"]
+    note = f"coverage {part.coverage.percent:.3g} %, warning alignment_degenerate"
+    assert view.result_note(part) == note
+    fig = plot.make_figure([(part, {"path": "part.txt"})])
+    assert fig.get_suptitle().endswith(f"part.txt ({note})")
+    full = ape(ref, est, align="se3")
+    fig = plot.make_figure([(full, {"path": "a/e.txt"}), (part, {"path": "b/e.txt"})])
+    labels = [t.get_text() for t in axes_by_label(fig, "errors").get_legend().get_texts()]
+    assert labels[:2] == [f"a/e.txt (coverage {full.coverage.percent:.3g} %)", f"b/e.txt ({note})"]

@@ -24,7 +24,7 @@ from slameval import ape
 from slameval.core.associate import SyncOptions
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import read_trajectory
-from slameval.output.report import render_report, write_report
+from slameval.output.report import json_object, render_report, write_report
 from slameval.synthetic import make_pair
 
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -556,3 +556,35 @@ def test_plot_command_report_in_chromium(synthetic, tmp_path, open_page):
     cells = {c[0]: float(c[1]) for c in p.cells()}
     assert cells["trajectories[0].sync.n_matched"] == truth.sync.n_matched
     p.check_clean()
+
+
+def test_best_ranks_comparable_coverage_and_warnings_sit_beside_the_number(tmp_path, open_page):
+    ref, est, _ = make_pair(3000, seed=1, noise_m=0.03)
+    _, est2, _ = make_pair(3000, seed=2, noise_m=0.005)
+    full = ape(ref, est, align="se3")
+    part = ape(ref, est2.subset(slice(0, 1200)), align="se3")  # better rmse, 40 % of the run
+    warned = ape(ref, est, align="se3", align_first=3)
+    assert part.stats.rmse < full.stats.rmse and part.coverage.percent < full.coverage.percent - 5
+    assert [w.code for w in warned.warnings] == ["alignment_degenerate"]
+    results = [(full, {"path": "full.txt"}), (part, {"path": "part.txt"}), (warned, {"path": "warned.txt"})]
+    out = tmp_path / "cmp.html"
+    write_report(results, str(out), quiet=True)
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    rows = page.eval_on_selector_all("#stats tbody tr", """rows => rows.map(r => ({
+        cls: r.className, cells: Array.from(r.children).map(c => c.textContent.trim())}))""")
+    heads = page.eval_on_selector_all("#stats thead th", "els => els.map(e => e.textContent)")
+    assert heads[:4] == ["estimate", "rmse", "coverage", "warnings"], "coverage and warnings beside the rmse"
+    cov = heads.index("coverage")
+    assert rows[0]["cells"][cov] == f"{full.coverage.percent:.3g} %"
+    assert rows[1]["cells"][cov] == f"{part.coverage.percent:.3g} %"
+    best = min(full.stats.rmse, warned.stats.rmse)
+    assert [("best" in r["cls"]) for r in rows] == [full.stats.rmse == best, False, warned.stats.rmse == best]
+    assert rows[1]["cells"][-1] == "not comparable" and "not-comparable" in rows[1]["cls"]
+    assert rows[0]["cells"][heads.index("warnings")] == "\u2014"
+    assert rows[2]["cells"][heads.index("warnings")] == "\u26a0 alignment_degenerate"
+    (item,) = page.eval_on_selector_all("#warnings li", "els => els.map(e => [e.dataset.est, e.textContent])")
+    assert item[0] == "2" and "alignment is degenerate" in item[1]
+    assert "within 5 points" in page.inner_text("#comparable-note")
+    check_numbers(p.cells(), json_object(results, None))

@@ -48,6 +48,7 @@ from slameval.output.view import (
     error_breakdown,
     histogram_edges,
     keep_run_ends,
+    result_note,
     segment_errors,
     segment_lengths,
     sub_errors,
@@ -140,8 +141,9 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Fig
     rows = ROWS.get(figs.metric, 2)
     fig = Figure(figsize=figure_size(figs.metric), layout="constrained")
     several = len(figs.views) > 1
+    note = result_note(figs.views[0].result) if not several else ""
     fig.suptitle(f"{figs.title}, {figs.alignment}: " + (f"{len(figs.views)} estimates" if several
-                                                        else figs.views[0].label))
+                                                        else figs.views[0].label) + (f" ({note})" if note else ""))
     grid = fig.add_gridspec(rows, 3, width_ratios=(1.35, 1, 1))
     _trajectory_panel(fig, grid[:2, 0], figs, mode)
     PANELS[figs.metric](fig, grid, figs, x_axis)
@@ -316,8 +318,10 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
             continue
         colour = _colour(i, len(views))
         x, y, xlabel = _series(view, view.errors, x_axis, t0)
+        note = result_note(view.result)
         ax.plot(x, y, color=colour, linewidth=0.9,
-                label=view.label if several else figs.title.split(",")[0], gid=f"error:{i}")
+                label=(view.label + (f" ({note})" if note else "")) if several else figs.title.split(",")[0],
+                gid=f"error:{i}")
         _isolated(ax, x, y, colour, f"error-isolated:{i}")
         st = view.result.stats
         for name, ls in STAT_LINES:

@@ -444,6 +444,56 @@ def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[st
     return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
 
 
+COMPARABLE_POINTS = 5.0  # the best mark ranks results whose coverage is within this many points of the best
+
+
+def comparable_results(results: list) -> list[bool]:
+    """Which of ``results`` [(result, info), ...] the "best" mark may rank: those whose
+    coverage (``coverage.percent``, % of the reference's time span) is within
+    :data:`COMPARABLE_POINTS` of the best coverage among them; a result without a coverage
+    figure takes part."""
+    covs = [_coverage_pct(r) for r, _ in results]
+    known = [c for c in covs if c is not None]
+    top = max(known) if known else None
+    return [c is None or top is None or c >= top - COMPARABLE_POINTS for c in covs]
+
+
+def _coverage_pct(res: Any) -> float | None:
+    cov = getattr(res, "coverage", None)
+    return None if cov is None else cov.percent
+
+
+def _coverage_cell(res: Any) -> str:
+    """The coverage beside the number: % of the reference's time span (and of its path, and
+    the matched pairs, on hover)."""
+    cov = getattr(res, "coverage", None)
+    if cov is None or cov.percent is None:
+        return '<td class="none">—</td>'
+    path = "" if cov.ref_path_fraction is None else f", {100 * cov.ref_path_fraction:.3g} % of its path"
+    gaps = f", {len(cov.gaps)} gap{'s' if len(cov.gaps) != 1 else ''}" if cov.gaps else ""
+    what = f"{cov.n_matched} of {cov.n_ref} reference poses matched{path}{gaps}"
+    return f'<td class="num coverage" title="{esc(what)}">{cov.percent:.3g} %</td>'
+
+
+def _warnings_cell(res: Any, i: int) -> str:
+    found = tuple(getattr(res, "warnings", ()))
+    if not found:
+        return '<td class="none">—</td>'
+    codes = ", ".join(dict.fromkeys(w.code for w in found))
+    return (f'<td class="warned"><a href="#warnings-{i}" title="{esc("; ".join(w.message for w in found))}">'
+            f"&#9888; {esc(codes)}</a></td>")
+
+
+def _warnings_list(results: list, figs: Figures) -> str:
+    items = []
+    for i, ((res, _), view) in enumerate(zip(results, figs.views)):
+        for k, w in enumerate(getattr(res, "warnings", ())):
+            anchor = f' id="warnings-{i}"' if k == 0 else ""
+            items.append(f'<li{anchor} class="warning" data-est="{i}" data-code="{esc(w.code)}">'
+                         f"<b>{esc(view.label)}</b>: <code>{esc(w.code)}</code> {esc(w.message)}</li>")
+    return f'<ul id="warnings" class="warnings">{"".join(items)}</ul>' if items else ""
+
+
 def _summary_section(figs: Figures, results: list) -> str:
     kind = KINDS[figs.metric]
     n = len(results)
@@ -453,25 +503,45 @@ def _summary_section(figs: Figures, results: list) -> str:
     if has_stats:
         keys = list(STAT_KEYS)
         extra = kind.columns(results) if kind.columns else []
-        best = min(float(r.stats.rmse) for r, _ in results)
-        head = header_cells(keys) + header_cells(t for _, t in extra)
+        ranked = comparable_results(results)
+        best_of = [float(r.stats.rmse) for (r, _), ok in zip(results, ranked) if ok]
+        best = min(best_of) if best_of else float("nan")
+        with_cov = any(getattr(r, "coverage", None) is not None for r, _ in results)
+        head = header_cells(keys[:1]) + ("<th>coverage</th><th>warnings</th>" if with_cov else "")
+        head += header_cells(keys[1:]) + header_cells(t for _, t in extra)
         if n > 1:
             head += "<th>rmse / best</th>"
-        out.append(f'<p class="what">{esc(figs.title)}, {esc(figs.alignment)}; values in {esc(figs.unit)}</p>')
+        out.append(f'<p class="what">{esc(figs.title)}, {esc(figs.alignment)}; values in {esc(figs.unit)}'
+                   + ("; coverage: the part of the reference's time span the matched estimate covers" if with_cov
+                      else "") + "</p>")
         out.append(f'<table id="stats" class="stats"><thead><tr><th>estimate</th>{head}</tr></thead><tbody>')
-        for i, ((res, info), view) in enumerate(zip(results, figs.views)):
+        for i, ((res, info), view, ok) in enumerate(zip(results, figs.views, ranked)):
             d = res.to_dict()
             p = _prefix(i, n)
-            cells = "".join(_cell(d["stats"][k], f"{p}stats.{k}") for k in keys)
+            cells = _cell(d["stats"][keys[0]], f"{p}stats.{keys[0]}")
+            if with_cov:
+                cells += _coverage_cell(res) + _warnings_cell(res, i)
+            cells += "".join(_cell(d["stats"][k], f"{p}stats.{k}") for k in keys[1:])
             cells += "".join(_cell(d.get(k), f"{p}{k}") for k, _ in extra)
+            is_best = n > 1 and ok and float(res.stats.rmse) == best
             if n > 1:
-                ratio = float(res.stats.rmse) / best if best > 0 else float("nan")
-                cells += f'<td class="num">{"best" if res.stats.rmse == best else f"x{ratio:.3f}"}</td>'
-            mark = ' class="best"' if n > 1 and res.stats.rmse == best else ""
+                if not ok:
+                    text = '<td class="not-comparable" title="its coverage is more than ' \
+                           f'{COMPARABLE_POINTS:g} points below the best: not ranked">not comparable</td>'
+                else:
+                    ratio = float(res.stats.rmse) / best if best > 0 else float("nan")
+                    text = f'<td class="num">{"best" if is_best else f"x{ratio:.3f}"}</td>'
+                cells += text
+            classes = " ".join(c for c, on in (("best", is_best), ("not-comparable", n > 1 and not ok)) if on)
+            mark = f' class="{classes}"' if classes else ""
             rows.append(f'<tr{mark} data-est="{i}"><th class="label" title="{esc(info.get("path", ""))}">'
                         f'{esc(view.label)}</th>{cells}</tr>')
         out += rows
         out.append("</tbody></table>")
+        if n > 1 and not all(ranked):
+            out.append(f'<p class="hint" id="comparable-note">"best" ranks only the estimates whose coverage is '
+                       f"within {COMPARABLE_POINTS:g} points of the best coverage; the others are not comparable.</p>")
+    out.append(_warnings_list(results, figs))
     if kind.summary:
         out.append(kind.summary(figs, results))
     out.append("</section>")

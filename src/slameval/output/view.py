@@ -108,6 +108,19 @@ class Figures:
     trajectory_note: str = ""  # after the trajectory's title, e.g. " (sequence 1 of 3)"
 
 
+def result_note(result: object) -> str:
+    """What goes beside a result's number: its coverage (% of the reference's time span) and
+    its warnings' codes, e.g. ``coverage 40 %, warning alignment_degenerate``; "" without either."""
+    parts = []
+    cov = getattr(result, "coverage", None)
+    if cov is not None and cov.percent is not None:
+        parts.append(f"coverage {cov.percent:.3g} %")
+    codes = list(dict.fromkeys(w.code for w in getattr(result, "warnings", ())))
+    if codes:
+        parts.append(("warnings " if len(codes) > 1 else "warning ") + ", ".join(codes))
+    return ", ".join(parts)
+
+
 def labels_for(paths: list[str]) -> list[str]:
     """Short legend names: the file names, or the whole paths where file names repeat."""
     names = [os.path.basename(p) or p for p in paths]
