@@ -588,3 +588,23 @@ def test_best_ranks_comparable_coverage_and_warnings_sit_beside_the_number(tmp_p
     assert item[0] == "2" and "alignment is degenerate" in item[1]
     assert "within 5 points" in page.inner_text("#comparable-note")
     check_numbers(p.cells(), json_object(results, None))
+
+
+def test_ape_report_shows_the_errors_breakdown(tum_report, open_page):
+    from slameval.output.view import error_breakdown
+
+    path, _, res = tum_report
+    data = json.loads(re.search(r'id="slameval-data">(.*?)</script>', path.read_text()).group(1))
+    position, rotation = data["curves"]
+    assert position["ylabel"] == "error (m)" and rotation["ylabel"] == "error (deg)"
+    parts = error_breakdown(res.ref, res.est_aligned)
+    for curve, names in ((position, "xyz"), (rotation, ("roll", "pitch", "yaw"))):
+        assert [s["name"] for s in curve["series"]] == list(names)
+        for s in curve["series"]:
+            np.testing.assert_array_equal(s["y"], parts[s["name"]])  # 190 poses: all shown
+    p = open_page(path)
+    page = p.page
+    page.locator("#panel-curve-1").scroll_into_view_if_needed()
+    keys = page.eval_on_selector_all("#panel-curve-1 .curve-key .name", "els => els.map(e => e.textContent)")
+    assert keys == ["roll", "pitch", "yaw"]
+    p.check_clean()

@@ -45,6 +45,7 @@ from slameval.output.view import (
     common_t0,
     decimate_indices,
     display_origin,
+    error_breakdown,
     histogram_edges,
     keep_run_ends,
     origin_note,
@@ -62,6 +63,7 @@ if TYPE_CHECKING:
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
 ERROR_VECTORS = 60
+CURVE_POINTS = 5_000  # per estimate and line of a curve panel (error components, trajectory page)
 MAX_LIST_NUMBERS = 64  # longer number lists of the JSON are not spread over the numbers table
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 
@@ -303,6 +305,41 @@ def _kitti_curves(figs: Figures) -> list[dict]:
         {"title": "rotation error per speed", "xlabel": "speed (m/s)", "ylabel": "rotation error (deg / 100 m)",
          "series": series(lambda r: r.speeds, "r_err_deg_per_100m")},
     ]
+
+
+COMPONENT_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")  # x / roll, y / pitch, z / yaw
+COMPONENT_DASHES: tuple[list[int], ...] = ([], [6, 4], [2, 3])  # per component when several estimates share a colour
+
+
+def _breakdown_curves(figs: Figures) -> list[dict]:
+    """ape: the error's components over time (pose index without stamps), from
+    :func:`~slameval.output.view.error_breakdown`: x, y, z of the position error (m, in the
+    reference's frame) and roll, pitch, yaw of the rotation error (deg)."""
+    views = figs.views
+    several = len(views) > 1
+    t0 = common_t0(views)
+    parts = [error_breakdown(v.result.ref, v.result.est_aligned) for v in views]
+    out = []
+    for names, unit, what in ((("x", "y", "z"), "m", "position error per axis (reference frame)"),
+                              (("roll", "pitch", "yaw"), "deg", "rotation error: roll, pitch, yaw")):
+        series, xlabel = [], ""
+        for i, (view, part) in enumerate(zip(views, parts)):
+            runs = view.runs[view.at]
+            for c, name in enumerate(names):
+                if name not in part:
+                    continue
+                k = keep_run_ends(decimate_indices(part[name], CURVE_POINTS), runs)
+                x, xlabel = x_values(view, view.at[k], "time", t0)
+                series.append({"est": i, "name": name, "x": x.tolist(), "y": part[name][k].tolist(),
+                               "breaks": breaks_of(k, runs).tolist(),
+                               "colour": None if several else COMPONENT_COLOURS[c],
+                               "dash": COMPONENT_DASHES[c] if several else None})
+        if series:
+            key = [{"label": n + (f" ({['solid', 'dashed', 'dotted'][c]})" if several else ""),
+                    "colour": "#555" if several else COMPONENT_COLOURS[c]} for c, n in enumerate(names)]
+            out.append({"title": f"{what} over {xlabel.split(' (')[0]}", "xlabel": xlabel,
+                        "ylabel": f"error ({unit})", "series": series, "line": True, "key": key})
+    return out
 
 
 def _hashes(ref_info: dict | None, results: list, bar: Progress) -> dict[str, str | None]:
@@ -626,7 +663,8 @@ class ReportKind:
 
 
 KINDS: dict[str, ReportKind] = {
-    "ape": ReportKind(_short_title, series=True, histogram=_error_values, columns=_ape_columns),
+    "ape": ReportKind(_short_title, series=True, histogram=_error_values, columns=_ape_columns,
+                      curves=_breakdown_curves),
     "rpe": ReportKind(lambda figs: f"error of the pair starting here ({figs.unit})", series=True,
                 histogram=_error_values, groups=_delta_groups, columns=_rpe_columns),
     "kitti": ReportKind(lambda figs: figs.colour_label, histogram=_segment_values, groups=_segment_groups,
@@ -724,9 +762,6 @@ def _reproduce_section(version: str, command: str, now: str, raw: Any) -> str:
 
 
 # --------------------------------------------------------------------------- trajectories alone (slameval plot)
-
-CURVE_POINTS = 5_000  # per trajectory and curve of the trajectory page
-
 
 def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None = None, quiet: bool = False) -> None:
     """Write the HTML page of ``plotted`` (:class:`slameval.output.trajectories.PlottedSet`)

@@ -764,6 +764,15 @@
   function curvePanel(C, ci) {
     var P = panel("curve-" + ci, C.title, false);
     legend(P.box);
+    if (C.key) {  // the components drawn (x, y, z ...): their colours and dashes
+      var key = el("div", "legend curve-key");
+      C.key.forEach(function (k) {
+        var item = el("span", "item"), sw = el("span", "swatch");
+        sw.style.background = k.colour;
+        item.appendChild(sw); item.appendChild(el("span", "name", k.label)); key.appendChild(item);
+      });
+      P.box.appendChild(key);
+    }
     var x0 = Infinity, x1 = -Infinity, y0 = 0, y1 = -Infinity;
     C.series.forEach(function (s) {
       s.x.forEach(function (v) { if (v < x0) x0 = v; if (v > x1) x1 = v; });
@@ -772,10 +781,10 @@
     if (!isFinite(x0)) { x0 = 0; x1 = 1; y1 = 1; }
     function draw(c, p) {
       C.series.forEach(function (s) {
-        var col = lineColour(s.est), br = {};
+        var col = s.colour || lineColour(s.est), br = {};
         (s.breaks || []).forEach(function (k) { br[k] = true; });
         c.strokeStyle = col; c.fillStyle = col; c.lineWidth = C.line ? 1 : 1.5;
-        c.setLineDash(C.line && E[s.est].isRef ? [5, 4] : []);
+        c.setLineDash(s.dash || (C.line && E[s.est].isRef ? [5, 4] : []));
         c.beginPath();
         s.x.forEach(function (v, k) {
           if (k === 0 || br[k]) c.moveTo(p.X(v), p.Y(s.y[k])); else c.lineTo(p.X(v), p.Y(s.y[k]));
@@ -795,9 +804,10 @@
       });
       if (!hit) return null;
       var s = C.series[hit[0]], k = hit[1];
-      return { lines: [E[s.est].label, C.xlabel + ": " + fmt(s.x[k]), C.ylabel + ": " + fmt(s.y[k])],
-               mark: [p.X(s.x[k]), p.Y(s.y[k])], colour: colourOf(s.est),
-               attrs: { kind: "curve", est: s.est, value: String(s.y[k]) } };
+      return { lines: [E[s.est].label + (s.name ? ": " + s.name : ""), C.xlabel + ": " + fmt(s.x[k]),
+                       C.ylabel + ": " + fmt(s.y[k])],
+               mark: [p.X(s.x[k]), p.Y(s.y[k])], colour: s.colour || colourOf(s.est),
+               attrs: { kind: "curve", est: s.est, name: s.name || null, value: String(s.y[k]) } };
     }
     var plot = new Plot(P.host, { xlabel: C.xlabel, ylabel: C.ylabel, draw: draw, hover: hover });
     plot.home([x0, x1, y0, y1]);
