@@ -113,3 +113,21 @@ def test_bad_paths_are_errors(pair, tmp_path):
     with pytest.raises(SlamevalError, match="folder does not exist"):
         write_rrd(str(tmp_path / "no" / "x.rrd"), [(res, {"path": "e"})])
     assert not (tmp_path / "x.txt").exists()
+
+
+def test_kitti_without_stamps_uses_the_pose_index(synthetic, tmp_path):
+    from slameval.formats import read_trajectory
+    from slameval.metrics.kitti import kitti_odometry
+
+    gt, est = read_trajectory(synthetic("kitti_groundtruth.txt")), read_trajectory(synthetic("kitti_estimate.txt"))
+    res = kitti_odometry(gt, est)
+    out = tmp_path / "kitti.rrd"
+    write_rrd(str(out), [(res, {"path": "kitti_estimate.txt"})])
+    assert rrd("verify", out).returncode == 0
+    found = chunks(out)
+    assert found["/world/kitti_estimate.txt/pose"][0] == len(gt)
+    from slameval.output.view import views_of
+
+    (view,) = views_of([(res, {"path": "kitti_estimate.txt"})]).views
+    assert found["/errors/kitti_estimate.txt"][0] == len(view.errors) == len(res.segments.t_err) > 0
+    assert "pose" in rrd("print", "-vv", out).stdout
