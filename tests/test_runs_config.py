@@ -10,6 +10,8 @@ import pytest
 
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
+from slameval.core.options import option_fields, options_dict
+from slameval.metrics.absolute import ApeOptions
 from slameval.runs import ConfigErrors, load_config, parse_gate
 from slameval.runs.gates import evaluate_gates
 
@@ -53,7 +55,7 @@ def test_yaml_config_resolves_sequences_algorithms_trials(tmp_path, trial_dir, f
     """)
     c = load_config(cfg)
     assert [m.name for m in c.metrics] == ["ape", "rpe_1m", "rpe_2m"]
-    assert c.metrics[0].options == {"relation": "trans", "align": "se3", "align_first": None}
+    assert c.metrics[0].options == options_dict(ApeOptions(align="se3"))  # every option, defaults filled in
     assert c.metrics[1].options["delta"] == 1.0 and c.metrics[2].options["delta"] == 2.0
     orb = [t for t in c.tasks if t.algorithm == "orb"]
     assert [t.trial for t in orb] == ["0", "1", "2"]
@@ -158,7 +160,8 @@ def test_toml_errors_name_the_key_path(tmp_path, fr2, capsys):
     """)
     assert main(["bench", cfg, "--no-record"]) == 2
     assert capsys.readouterr().err.strip() == (
-        f"slameval: error: {cfg}: metrics.ape.aling: unknown ape option 'aling'; known: relation, align, align_first")
+        f"slameval: error: {cfg}: metrics.ape.aling: unknown ape option 'aling'; known: "
+        + ", ".join(o.name for o in option_fields(ApeOptions)))
     bad = write(tmp_path / "broken.toml", "[sequences\n")
     with pytest.raises(SlamevalError) as e:
         load_config(bad)

@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 from slameval.cli import main
+from slameval.core.options import options_dict
 from slameval.formats import write_trajectory
+from slameval.metrics.absolute import ApeOptions
 from slameval.runs.history import History
 from slameval.synthetic import make_pair
 
@@ -63,7 +65,7 @@ def test_same_result_twice_is_one_row_changed_estimate_is_a_new_row(tmp_path, tr
 
     assert est_sha == hashlib.sha256((tree / "a" / "s1_2.txt").read_bytes()).hexdigest()
     assert ref_sha == hashlib.sha256((tree / "gt_s1.txt").read_bytes()).hexdigest()
-    assert json.loads(opts)["metric"] == {"relation": "trans", "align": "se3", "align_first": None}
+    assert json.loads(opts)["metric"] == options_dict(ApeOptions(align="se3"))
     assert version == slameval.__version__ and json.loads(stats)["n"] > 0
     # a changed estimate: a new row, never the stale one
     changed = tmp_path / "changed"
