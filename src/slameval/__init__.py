@@ -6,6 +6,10 @@ a typed result with the statistics, the alignment and the association used.
 >>> from slameval import read_trajectory, ape, SyncOptions
 >>> res = ape(read_trajectory("gt.txt"), read_trajectory("est.txt"), align="se3")
 >>> res.stats.rmse, res.alignment.method
+
+A result saved with ``--save-results FILE.json`` (or :func:`save_result`) reads back with
+``load_result("FILE.json")``: a :class:`SavedResult` (kind, label, stats, values, per-pose
+errors and stamps, the inputs' sha256, the command line).
 """
 
 from __future__ import annotations
