@@ -290,3 +290,18 @@ def test_segment_errors_are_dots_at_their_start(tmp_path, tum):
     tref, test_ = tum[0], tum[1]
     x, y, label = curve(slameval.load_result(save(tmp_path, "rel.json", rel(tref, test_), GT, EST, tref, test_)))
     assert label == "time since the first pose (s)" and not np.isnan(y).any() and np.all(np.diff(x) >= 0)
+
+
+def test_a_file_without_warnings_or_coverage_still_reads(saved_pair, tmp_path, capsys):
+    data = json.loads(Path(saved_pair[0]).read_text())
+    for key in ("warnings", "coverage"):
+        data["result"].pop(key, None)
+    for key in ("coverage_pct", "n_warnings"):
+        data["values"].pop(key, None)
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(data))
+    s = slameval.load_result(str(old))
+    assert s.warnings == [] and s.coverage_pct is None and s.rmse_ci is None
+    assert main(["table", str(old), "--format", "csv"]) == 0
+    header = capsys.readouterr().out.splitlines()[0].split(",")
+    assert "coverage_pct" not in header and "rmse_ci_lo" not in header and header[4] == "rmse"
