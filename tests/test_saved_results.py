@@ -305,3 +305,16 @@ def test_a_file_without_warnings_or_coverage_still_reads(saved_pair, tmp_path, c
     assert main(["table", str(old), "--format", "csv"]) == 0
     header = capsys.readouterr().out.splitlines()[0].split(",")
     assert "coverage_pct" not in header and "rmse_ci_lo" not in header and header[4] == "rmse"
+
+
+def test_table_lists_a_results_warnings(tmp_path, tum, capsys):
+    ref, est, _ = tum
+    res = ape(ref, est, align="se3", align_first=3)  # three poses lie on a line: the rotation about it is free
+    assert res.to_dict()["warnings"], "the degenerate fit warns"
+    path = save(tmp_path, "w.json", res, GT, EST, ref, est)
+    assert main(["table", path]) == 0
+    out = capsys.readouterr().out
+    row = out.splitlines()[2].split("|")
+    assert row[-3].strip() == str(len(res.to_dict()["warnings"]))  # the warnings column counts them
+    first = res.to_dict()["warnings"][0]
+    assert f"- tum_estimate.txt: {first['code']}: {first['message']}" in out.split("warnings:")[1]
