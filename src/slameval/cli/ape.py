@@ -34,18 +34,42 @@ def save_errors(path: str, res: ApeResult) -> None:
 
 def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
     first = results[0][0]
-    lines = [f"APE {RELATION_TITLES[first.relation]} ({first.unit}), {first.alignment.title}; "
+    plane = f", projected to the {first.plane} plane" if first.plane else ""
+    lines = [f"APE {RELATION_TITLES[first.relation]} ({first.unit}), {first.alignment.title}{plane}; "
              f"reference {ref_info['path']} ({ref_info['format']}, {ref_info['n']} poses)"]
     rows = []
     for res, info in results:
         s = res.sync
         extra = (f"; rmse {res.rmse_pct:.4g} % of the {res.path_length:.4g} m path" if res.rmse_pct is not None else "")
+        offset = s.offset if res.time_offset is None else f"{s.offset:+.6f}"
         sync_txt = (f"{s.method}, {s.n_matched} pairs" if s.method == "index"
-                    else f"{s.method} max-dt {s.max_dt} s offset {s.offset} s: {s.n_matched} pairs "
+                    else f"{s.method} max-dt {s.max_dt} s offset {offset} s: {s.n_matched} pairs "
                          f"of {s.n_est} estimate poses")
         lines.append(f"{info['path']}: {sync_txt}{extra}{common.describe_coverage(res)}")
         lines += common.warning_lines(res)
         lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
+        lines += ["  " + x for x in describe_additions(res)]
         rows.append((info["path"], res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)
+
+
+def describe_additions(res: ApeResult) -> list[str]:
+    """The lines of what slameval adds to evo's result: the estimated time offset, the RMSE's
+    interval, the NEES and the diagnosis, each when computed."""
+    lines = []
+    if res.time_offset is not None:
+        t = res.time_offset
+        lines.append(f"time offset: estimated {t.estimated_s:+.5f} s (95 % {t.ci95_s[0]:+.5f} .. {t.ci95_s[1]:+.5f}), "
+                     "added to the estimate's stamps")
+    if res.rmse_ci is not None:
+        lines.append(f"rmse {res.stats.rmse:.6g} {res.unit}, {res.ci_level:g} % interval {res.rmse_ci[0]:.6g} .. "
+                     f"{res.rmse_ci[1]:.6g} (moving block bootstrap)")
+    if res.nees is not None:
+        parts = [f"{name} mean {d['mean']:.3g} ({100 * d['frac_outside_95']:.1f} % outside the 95 % bounds)"
+                 for name, d in ((k, res.nees.to_dict()[k]) for k in ("position", "orientation")) if d is not None]
+        if parts:
+            lines.append("NEES (3 for a consistent estimator): " + "; ".join(parts))
+    if res.diagnosis is not None:
+        lines.append(res.diagnosis.line())
+    return lines

@@ -5,6 +5,17 @@ With E_i = inv(Q_i) P_i (Q reference, P aligned estimate):
 - ``rot``: the rotation angle of E_i in degrees;
 - ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``.
 
+Beyond evo (each off unless asked, the diagnosis on by default):
+- ``estimate_offset``: the estimate's clock offset is estimated first
+  (:mod:`slameval.core.time_offset`, fitted with ``align``, se3 when that is none/origin/scale)
+  and the evaluation uses it;
+- ``project_to_plane``: both trajectories projected onto a plane after the alignment
+  (:mod:`slameval.core.projection`, evo's planar ATE);
+- ``diagnosis``: drift, jumps and noise of the error (:mod:`slameval.metrics.diagnosis`);
+- ``ci``: the RMSE's confidence interval (:mod:`slameval.core.bootstrap`);
+- NEES, when the estimate carries covariances (:mod:`slameval.core.nees`, before a projection);
+- ``breakdown``: the statistics of the signed error components (:func:`error_breakdown`).
+
 The statistics always cover every matched pose (within the ``t_start`` / ``t_end`` crop), also
 when the alignment is fitted to a window of them or with a robust kernel. Each result says how
 much of the reference the matched estimate covers (:mod:`slameval.core.coverage`) and carries
@@ -13,7 +24,7 @@ the warnings that apply (``alignment_degenerate``: :mod:`slameval.core.alignment
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -31,12 +42,17 @@ from slameval.core.alignment import (
     robust_scale_option,
 )
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning
+from slameval.core.nees import Nees, nees
 from slameval.core.options import check_options, with_fields
-from slameval.core.rotations import relative_angle
+from slameval.core.projection import project_to_plane, project_to_plane_option
+from slameval.core.rotations import euler_sxyz, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
+from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option
 from slameval.metrics.motion import UNITS, relation_option, rotation_error_matrix
 
 
@@ -60,6 +76,12 @@ class ApeResult:
     rmse_pct: float | None
     warnings: tuple[ResultWarning, ...] = ()
     coverage: Coverage | None = None
+    rmse_ci: tuple[float, float] | None = None
+    ci_level: float | None = None
+    diagnosis: Diagnosis | None = None
+    time_offset: TimeOffset | None = None
+    nees: Nees | None = None
+    plane: str | None = None
 
     metric = "ape"
 
@@ -69,26 +91,54 @@ class ApeResult:
         return self.est_aligned.stamps_ns
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """The result as --json prints it: evo's numbers first, then what slameval adds;
+        ``stats.rmse_ci`` [lo, hi] (with ``stats.ci_level`` %), ``diagnosis``, ``time_offset``,
+        ``nees`` and ``projected_to`` only when they were computed."""
+        stats = self.stats.to_dict()
+        if self.rmse_ci is not None:
+            stats.update(rmse_ci=list(self.rmse_ci), ci_level=self.ci_level)
+        out = {
             "metric": self.metric,
             "relation": self.relation,
             "unit": self.unit,
             "alignment": self.alignment.to_dict(),
             "sync": self.sync.to_dict(),
-            "stats": self.stats.to_dict(),
+            "stats": stats,
             "path_length": self.path_length,
             "rmse_pct": self.rmse_pct,
             "warnings": [w.to_dict() for w in self.warnings],
             "coverage": None if self.coverage is None else self.coverage.to_dict(),
+            "breakdown": {k: error_stats(v).to_dict() for k, v in self.breakdown().items()},
         }
+        extra = {"diagnosis": self.diagnosis, "time_offset": self.time_offset, "nees": self.nees}
+        out.update({k: v.to_dict() for k, v in extra.items() if v is not None})
+        if self.plane is not None:
+            out["projected_to"] = self.plane
+        return out
+
+    def breakdown(self) -> dict[str, np.ndarray]:
+        """The signed per-pose error components: :func:`error_breakdown` of the matched poses."""
+        return error_breakdown(self.ref, self.est_aligned)
 
     def values(self) -> dict[str, float | int | None]:
         """The flat values that bench tables, gates and the history read (``coverage_pct``:
-        100 x the coverage's ref_time_fraction)."""
-        return {**self.stats.to_dict(), "rmse_pct": self.rmse_pct, "path_length": self.path_length,
-                "n_matched": self.sync.n_matched,
-                "coverage_pct": None if self.coverage is None else self.coverage.percent,
-                "n_warnings": len(self.warnings)}
+        100 x the coverage's ref_time_fraction; ``rmse_ci_lo`` / ``_hi``, ``time_offset_s``,
+        ``nees_position_mean`` / ``nees_orientation_mean`` when computed)."""
+        out: dict[str, float | int | None] = {
+            **self.stats.to_dict(), "rmse_pct": self.rmse_pct, "path_length": self.path_length,
+            "n_matched": self.sync.n_matched,
+            "coverage_pct": None if self.coverage is None else self.coverage.percent,
+            "n_warnings": len(self.warnings)}
+        if self.rmse_ci is not None:
+            out.update(rmse_ci_lo=self.rmse_ci[0], rmse_ci_hi=self.rmse_ci[1])
+        if self.time_offset is not None:
+            out["time_offset_s"] = self.time_offset.estimated_s
+        if self.nees is not None:
+            for part in ("position", "orientation"):
+                got = self.nees.to_dict()[part]
+                if got is not None:
+                    out[f"nees_{part}_mean"] = got["mean"]
+        return out
 
     def pooled_errors(self) -> np.ndarray:
         """The individual errors pooled over trials (per matched pose)."""
@@ -110,6 +160,21 @@ def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
     return rotation_error_matrix(re, dp, relation)
 
 
+def error_breakdown(ref: Trajectory, est: Trajectory) -> dict[str, np.ndarray]:
+    """Per-pose signed error components of matched ``ref`` / aligned ``est``: ``x``, ``y``,
+    ``z`` (m), the position error p_est - p_ref in the reference's world frame; with
+    orientations, ``roll``, ``pitch``, ``yaw`` (deg), the static x-y-z Euler angles
+    (:func:`~slameval.core.rotations.euler_sxyz`) of the rotation error R_ref^T R_est (in the
+    reference's body frame, each in (-180, 180])."""
+    d = est.positions - ref.positions
+    out = {"x": d[:, 0], "y": d[:, 1], "z": d[:, 2]}
+    if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
+        r_err = np.swapaxes(ref.rotations(), -1, -2) @ est.rotations()
+        rpy = np.degrees(euler_sxyz(r_err))
+        out.update(roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2])
+    return out
+
+
 @dataclass(frozen=True)
 class ApeOptions:
     """What ape measures (``relation``) and how the estimate is aligned first (the fields of
@@ -123,6 +188,12 @@ class ApeOptions:
     align_t_start: float | None = align_t_start_option()
     align_t_end: float | None = align_t_end_option()
     align_skip: float | None = align_skip_option()
+    estimate_offset: bool = estimate_offset_option()
+    offset_range: float = offset_range_option()
+    project_to_plane: str | None = project_to_plane_option()
+    diagnosis: bool = diagnosis_option()
+    ci: float | None = ci_option()
+    seed: int = seed_option()
 
     def __post_init__(self) -> None:
         check_options(self)
@@ -149,15 +220,29 @@ def ape(
     if o.relation != "trans":
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
+    offset = None
+    if o.estimate_offset:
+        fit = o.align if o.align in ("se3", "sim3", "posyaw") else "se3"
+        offset = replace(estimate_time_offset(ref, est, range_s=o.offset_range, align=fit, sync=sync), applied=True)
+        sync = replace(sync, offset=offset.estimated_s)
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
+    nees_found = None
+    if est_a.has_covariances:
+        nees_found = nees(ref_m, est_a, alignment.rotation, alignment.scale)
+    coverage = trajectory_coverage(ref, est, ref_m, sync)
+    if o.project_to_plane is not None:
+        ref_m, est_a = project_to_plane(ref_m, o.project_to_plane), project_to_plane(est_a, o.project_to_plane)
     errors = pose_errors(ref_m, est_a, o.relation)
     stats = error_stats(errors)
     length = ref_m.path_length()
     pct = 100.0 * stats.rmse / length if o.relation == "trans" and length > 0 else None
+    ci = None if o.ci is None else rmse_interval(errors, o.ci, o.seed)
+    found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation) if o.diagnosis else None
+    warnings = alignment.warnings + (() if nees_found is None else tuple(nees_found.warnings))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
-                     alignment.warnings, trajectory_coverage(ref, est, ref_m, sync))
+                     warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane)
 
 
 def first_stamp(traj: Trajectory) -> int | None:
