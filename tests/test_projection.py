@@ -48,3 +48,12 @@ def test_projection_zeroes_the_normal_and_keeps_the_angle_about_it(plane: str, a
     angles = euler_sxyz(quat_to_matrix(flat.require_orientations("test")))
     np.testing.assert_allclose(angles[:, axis], np.c_[roll, pitch, yaw][:, axis], atol=1e-9)
     np.testing.assert_allclose(angles[:, kept], 0.0, atol=1e-9)
+
+
+def test_quat_euler_sxyz_equals_the_matrix_form() -> None:
+    from slameval.core.rotations import quat_euler_sxyz, quat_normalize
+
+    rng = np.random.default_rng(11)
+    q = quat_normalize(rng.normal(size=(500, 4)))
+    q[:3] = _compose(np.array([0.3, -1.0, 2.0]), np.array([np.pi / 2, -np.pi / 2, np.pi / 2]), np.zeros(3))
+    np.testing.assert_allclose(quat_euler_sxyz(q), euler_sxyz(quat_to_matrix(q)), atol=1e-6)

@@ -244,6 +244,22 @@ def euler_sxyz(m: np.ndarray) -> np.ndarray:
     return out
 
 
+def quat_euler_sxyz(q: np.ndarray) -> np.ndarray:
+    """:func:`euler_sxyz` of unit quaternions (N, 4) (x, y, z, w) without building matrices:
+    roll = atan2(2(wx + yz), 1 - 2(x^2 + y^2)), pitch = atan2(2(wy - xz), hypot of the matrix's
+    first column), yaw = atan2(2(wz + xy), 1 - 2(y^2 + z^2)); at gimbal lock as euler_sxyz."""
+    x, y, z, w = (np.asarray(q, dtype=np.float64)[:, i] for i in range(4))
+    r00, r10, r20 = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)
+    cy = np.hypot(r00, r10)
+    locked = cy < 4 * np.finfo(np.float64).eps
+    out = np.empty((len(x), 3))
+    out[:, 0] = np.where(locked, np.arctan2(-2 * (y * z - w * x), 1 - 2 * (x * x + z * z)),
+                         np.arctan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+    out[:, 1] = np.arctan2(-r20, cy)
+    out[:, 2] = np.where(locked, 0.0, np.arctan2(r10, r00))
+    return out
+
+
 def axis_quat(axis: int, angle: np.ndarray) -> np.ndarray:
     """Quaternions (N, 4) of rotations by ``angle`` (rad) about the coordinate axis ``axis``
     (0 x, 1 y, 2 z)."""

@@ -48,7 +48,7 @@ from slameval.core.errors import ResultWarning
 from slameval.core.nees import Nees, nees
 from slameval.core.options import check_options, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
-from slameval.core.rotations import euler_sxyz, relative_angle
+from slameval.core.rotations import euler_sxyz, quat_conjugate, quat_euler_sxyz, quat_multiply, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
 from slameval.core.trajectory import Trajectory
@@ -169,8 +169,11 @@ def error_breakdown(ref: Trajectory, est: Trajectory) -> dict[str, np.ndarray]:
     d = est.positions - ref.positions
     out = {"x": d[:, 0], "y": d[:, 1], "z": d[:, 2]}
     if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
-        r_err = np.swapaxes(ref.rotations(), -1, -2) @ est.rotations()
-        rpy = np.degrees(euler_sxyz(r_err))
+        if ref.rotation_matrices is None and est.rotation_matrices is None:
+            rpy = quat_euler_sxyz(quat_multiply(quat_conjugate(ref.orientations_xyzw), est.orientations_xyzw))
+        else:  # the matrices as stored (KITTI), as the other rotation errors
+            rpy = euler_sxyz(np.swapaxes(ref.rotations(), -1, -2) @ est.rotations())
+        rpy = np.degrees(rpy)
         out.update(roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2])
     return out
 
