@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -14,49 +15,111 @@ from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
-from slameval.formats import FORMATS, read_trajectory
+from slameval.formats import FORMATS, TEXT_FORMATS, read_trajectory
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from slameval.formats.options import ReadOptions
     from slameval.metrics.checks import ResultChecks
 
+    # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
+    Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
 
-def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks: bool = False) -> None:
+
+def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks: bool = False,
+                               repeat: tuple[str, ...] = ()) -> None:
     """REF EST [EST ...] and the option groups of a per-estimate metric command whose metric
-    options are the class ``options``; with ``checks``, the result checks too
-    (:class:`~slameval.metrics.checks.ResultChecks`: --fail-on-warning, --min-coverage)."""
+    options are the class ``options`` (those named in ``repeat`` may be given several times);
+    with ``checks``, the result checks too (:class:`~slameval.metrics.checks.ResultChecks`:
+    --fail-on-warning, --min-coverage). --est-topic may repeat and --label names each
+    estimate (see :func:`estimate_specs`); --save-aligned writes each aligned estimate."""
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
-    add_metric_arguments(p, options)
+    out = add_metric_arguments(p, options, several_topics=True, repeat=repeat)
+    out.add_argument("--label", action="append", metavar="NAME",
+                     help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
+                          "estimate, in order (default: the EST file name, NAME:TOPIC for a bag topic)")
+    out.add_argument("--save-aligned", metavar="FILE",
+                     help="write the aligned estimate (its matched poses, moved by the alignment) to FILE, one file "
+                          "per estimate; evaluating it with --align none gives the same numbers")
+    out.add_argument("--to", choices=TEXT_FORMATS,
+                     help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
+                          "FILE, kitti for .kitti, else tum)")
     if checks:
         from slameval.metrics.checks import ResultChecks
 
         add_options(p, ResultChecks, {"checks": p.add_argument_group("checks")})
 
 
-def add_metric_arguments(p: argparse.ArgumentParser, options: type) -> None:
-    """The metric's own options (the class ``options``), and the input, association,
-    alignment and output groups."""
-    add_input_options(p)
+def add_metric_arguments(p: argparse.ArgumentParser, options: type, several_topics: bool = False,
+                         repeat: tuple[str, ...] = ()) -> argparse._ArgumentGroup:
+    """The metric's own options (the class ``options``; those named in ``repeat`` may be
+    given several times), and the input, association, alignment and output groups;
+    ``several_topics``: --est-topic may repeat. Returns the output group."""
+    add_input_options(p, several_topics)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment")}
-    add_options(p, options, groups)
+    add_options(p, options, groups, repeat=repeat)
     add_options(p, SyncOptions, groups)
-    add_output_options(p)
+    return add_output_options(p)
 
 
-def add_input_options(p: argparse.ArgumentParser) -> None:
+def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) -> None:
+    """The input group of the REF EST commands; ``several_topics``: --est-topic may repeat
+    (one estimate per topic of each EST, see :func:`estimate_specs`)."""
     g = p.add_argument_group("input")
     g.add_argument("--ref-format", choices=FORMATS, help="reference format (default: detected)")
     g.add_argument("--est-format", choices=FORMATS, help="estimate format (default: detected)")
     g.add_argument("--ref-times", metavar="FILE", help="KITTI times file for the reference")
     g.add_argument("--est-times", metavar="FILE", help="KITTI times file for the estimate(s)")
-    g.add_argument("--drop-duplicates", action="store_true",
-                   help="keep only the first pose of a repeated timestamp (default: keep all, as evo)")
+    add_read_options(g)
     g.add_argument("--ref-topic", metavar="TOPIC", help="bag/MCAP topic of the reference (/tf:PARENT.CHILD for TF)")
-    g.add_argument("--est-topic", metavar="TOPIC", help="bag/MCAP topic of the estimate")
+    if several_topics:
+        g.add_argument("--est-topic", metavar="TOPIC", action="append",
+                       help="bag/MCAP topic of the estimate; may repeat: one estimate per topic of each EST, "
+                            "labelled NAME:TOPIC")
+    else:
+        g.add_argument("--est-topic", metavar="TOPIC", help="bag/MCAP topic of the estimate")
     g.add_argument("--ref-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the reference")
     g.add_argument("--est-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the estimate")
     g.add_argument("--use-record-time", action="store_true",
                    help="bag/MCAP: stamp poses by record time instead of message header stamps")
+
+
+class _AliasOnce(argparse.Action):
+    """A switch that stores ``const`` into another option's field (--drop-duplicates is
+    --duplicates first); giving it with that option, or twice, is an error, as for every
+    single-valued option (the command line's parser records the fields given in the
+    namespace's ``_given_options``, see :class:`slameval.cli._StoreOnce`)."""
+
+    def __init__(self, option_strings: list[str], dest: str, const: Any, help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, const=const, default=argparse.SUPPRESS, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        given = namespace.__dict__.setdefault("_given_options", set())
+        if self.dest in given:
+            other = "--" + self.dest.replace("_", "-")
+            parser.error(f"{option_string} is {other} {self.const}: give {option_string} or {other} once")
+        given.add(self.dest)
+        setattr(namespace, self.dest, self.const)
+
+
+def add_read_options(g: argparse._ArgumentGroup) -> None:
+    """The reading options (:class:`~slameval.formats.options.ReadOptions`: --duplicates,
+    --ignore-covariances) and --drop-duplicates, the older name of --duplicates first."""
+    from slameval.formats.options import ReadOptions
+
+    add_options(g, ReadOptions, {"input": g})  # type: ignore[arg-type]  # a group takes arguments as a parser
+    g.add_argument("--drop-duplicates", action=_AliasOnce, dest="duplicates", const="first",
+                   help="the same as --duplicates first")
+
+
+def read_options(args: argparse.Namespace) -> ReadOptions:
+    """The reading options parsed by :func:`add_read_options`."""
+    from slameval.formats.options import ReadOptions
+
+    return options_from(ReadOptions, args)
 
 
 def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> argparse._ArgumentGroup:
@@ -71,10 +134,14 @@ def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> arg
     return g
 
 
-def add_output_options(p: argparse.ArgumentParser) -> None:
+def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv", help="per-pose (or per-pair) errors as CSV")
+    g.add_argument("--save-results", metavar="FILE.json",
+                   help="the result as a versioned JSON file (what --json prints, the individual errors, the inputs' "
+                        "hashes, the command line) that slameval table and compare and slameval.load_result read; "
+                        "one file per result")
     g.add_argument("--plot", metavar="FILE", help="draw figures to FILE (.png, .pdf or .svg)")
     g.add_argument("--plot-mode", choices=("auto", "xy", "xz", "yz", "xyz"), default="auto",
                    help="trajectory projection (default auto: the plane the motion spans most)")
@@ -82,23 +149,26 @@ def add_output_options(p: argparse.ArgumentParser) -> None:
                    help="x axis of error curves (default time)")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")
     g.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress")
+    return g
 
 
 def sync_options(args: argparse.Namespace) -> SyncOptions:
     return options_from(SyncOptions, args)
 
 
-def load(path: str, role: str, args: argparse.Namespace) -> tuple[Trajectory, dict]:
-    """Read the input ``path`` as the ``role`` 'ref' or 'est' with that role's options;
-    returns the trajectory and its description for the output."""
+def load(path: str, role: str, args: argparse.Namespace, topic: str | None = None) -> tuple[Trajectory, dict]:
+    """Read the input ``path`` as the ``role`` 'ref' or 'est' with that role's options (the
+    bag ``topic`` given, else the role's --ref-topic / --est-topic); returns the trajectory
+    and its description for the output."""
     from slameval.formats import detect_format
 
     fmt = getattr(args, f"{role}_format") or detect_format(path)
-    topic = getattr(args, f"{role}_topic", None)
+    topic = topic or getattr(args, f"{role}_topic", None)
     frames = getattr(args, f"{role}_frames", None)
+    reading = read_options(args)
     traj = read_trajectory(
-        path, fmt, getattr(args, f"{role}_times", None), drop_duplicates=args.drop_duplicates,
-        topic=topic, frames=tuple(frames) if frames else None,
+        path, fmt, getattr(args, f"{role}_times", None), duplicates=reading.duplicates,
+        ignore_covariances=reading.ignore_covariances, topic=topic, frames=tuple(frames) if frames else None,
         use_record_time=getattr(args, "use_record_time", False),
     )
     info = {"path": path, "format": fmt, "n": len(traj)}
@@ -116,28 +186,88 @@ def metric_inputs(args: argparse.Namespace, pairs: list[tuple[str, str]]) -> lis
     return named + [("--ref-times", args.ref_times), ("--est-times", args.est_times)]
 
 
+@dataclass(frozen=True)
+class EstimateSpec:
+    """One estimate of a REF EST [EST ...] command: its ``path``, bag ``topic`` (None: the
+    --est-topic default of one topic or none), ``label`` and ``stem`` (its part of the
+    per-estimate output file names)."""
+
+    path: str
+    topic: str | None
+    label: str
+    stem: str
+
+
+def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
+    """The estimates of a REF EST [EST ...] command, known before anything is read.
+
+    Each --est-topic applies to every EST: EST-major order, ``EST1:T1, EST1:T2, EST2:T1...``
+    (one topic, or none, is one estimate per EST). Labels: --label, once per estimate in that
+    order; by default the EST's file name, ``NAME:TOPIC`` with a topic given, and the path as
+    given where file names repeat. A --label count that is not the estimates' is an error."""
+    from slameval.formats.write import safe_filename
+    from slameval.runs.saved import default_label
+
+    topics: list[str | None] = list(getattr(args, "est_topic", None) or [None])
+    pairs = [(path, topic) for path in args.est for topic in topics]
+    labels = [default_label({"path": path, "topic": topic}) for path, topic in pairs]
+    labels = [(f"{path}:{topic}" if topic else path) if labels.count(lab) > 1 else lab
+              for (path, topic), lab in zip(pairs, labels)]
+    given = getattr(args, "label", None)
+    if given is not None:
+        if len(given) != len(pairs):
+            how = (f"{len(args.est)} EST x {len(topics)} --est-topic" if len(topics) > 1 else f"{len(args.est)} EST")
+            raise SlamevalError(f"--label given {len(given)} time{'' if len(given) == 1 else 's'} for {len(pairs)} "
+                                f"estimate{'' if len(pairs) == 1 else 's'} ({how}): give one per estimate, in order, "
+                                "or none")
+        labels = list(given)
+    stems = [safe_filename(lab if given is not None else
+                           os.path.splitext(os.path.basename(path.rstrip("/")))[0] + (f"_{topic}" if topic else ""))
+             for (path, topic), lab in zip(pairs, labels)]
+    return [EstimateSpec(path, topic, lab, stem) for (path, topic), lab, stem in zip(pairs, labels, stems)]
+
+
+# the per-result output files of the metric commands: flag -> the extension of a file name made per result
+PER_RESULT_OUTPUTS = {"--save-errors": ".csv", "--save-results": ".json", "--save-aligned": ".txt"}
+
+
+def output_files(args: argparse.Namespace, flag: str, stems: list[str], noun: str = "estimate") -> list[str]:
+    """The files of the per-result output ``flag`` (--save-errors, --save-results,
+    --save-aligned) for the results (each a ``noun``) named ``stems`` (:func:`errors_path`);
+    empty when the flag is not given. Several results and a stream (``-``) are an error."""
+    from slameval.formats.write import is_stream
+
+    base = getattr(args, flag.removeprefix("--").replace("-", "_"), None)
+    if base is None:
+        return []
+    if len(stems) > 1 and is_stream(base):
+        raise SlamevalError(f"{flag} writes one file per {noun} ({len(stems)} {noun}s); give a file name, not a "
+                            "stream", base)
+    return [errors_path(base, i, len(stems), stem, PER_RESULT_OUTPUTS[flag]) for i, stem in enumerate(stems)]
+
+
 def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]],
-                  estimates: list[str] | None = None) -> bool:
+                  estimates: list[str] | None = None, results: list[str] | None = None) -> bool:
     """Refuse, before anything is read, outputs that could not be written or would replace an
     input or each other (:func:`slameval.formats.write.check_paths`), so that a failure leaves
-    no output behind (each file itself is written atomically). ``estimates``: the estimate
-    paths when --save-errors writes one file per estimate. Returns whether an output is the
-    standard output (--save-errors -, --report -): the text table then goes to stderr."""
-    from slameval.formats.write import check_paths, is_stream
+    no output behind (each file itself is written atomically). ``estimates``: the stems of the
+    estimates (one --save-aligned file each), ``results`` those of the results (one
+    --save-errors and --save-results file each; default: one per estimate). Returns whether an
+    output is the standard output (--save-errors -, --report -...): the text table then goes
+    to stderr."""
+    from slameval.formats.write import check_paths
 
+    estimates = estimates or ["result"]
+    per_result = results is not None and len(results) != len(estimates)
     outputs: list[tuple[str, str | None]] = []
-    save = getattr(args, "save_errors", None)
-    if save is not None:
-        if estimates and len(estimates) > 1:
-            if is_stream(save):
-                raise SlamevalError(f"--save-errors writes one file per estimate ({len(estimates)} estimates); "
-                                    "give a file name, not a stream", save)
-            outputs += [("--save-errors", errors_path(save, i, len(estimates), e)) for i, e in enumerate(estimates)]
+    for flag in PER_RESULT_OUTPUTS:
+        if flag == "--save-aligned" or not per_result:
+            outputs += [(flag, f) for f in output_files(args, flag, estimates)]
         else:
-            outputs.append(("--save-errors", save))
+            outputs += [(flag, f) for f in output_files(args, flag, results or [], "result")]
     outputs += [("--plot", getattr(args, "plot", None)), ("--report", getattr(args, "report", None)),
                 ("--json", "-" if getattr(args, "json", False) else None)]
-    to_stdout = check_paths(inputs, outputs, stdout_ok=("--save-errors", "--report", "--json"))
+    to_stdout = check_paths(inputs, outputs, stdout_ok=("--json", "--report", *PER_RESULT_OUTPUTS))
     if getattr(args, "plot", None):
         from slameval.output.figures import figure_format  # light: matplotlib is imported only to draw
 
@@ -145,24 +275,43 @@ def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]]
     return to_stdout
 
 
-def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render, checks: ResultChecks | None = None
-                     ) -> int:
+def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[str, Evaluate]], save_errors, render,
+                     checks: ResultChecks | None = None) -> int:
     """The body of a REF EST [EST ...] metric command: ``evaluate(ref, est, sync)`` for each
-    estimate, then --save-errors, --plot / --report, and --json or the text table; then the
-    result ``checks`` (a warning with --fail-on-warning: exit 2 with its line; a coverage below
-    --min-coverage: exit 1 with one line)."""
+    estimate (:func:`estimate_specs`), or, for a list of (name, function), each function for
+    each estimate (one result each, the name added to the estimate's label: rpe's deltas);
+    then --save-errors, --save-results, --save-aligned, --plot / --report, and --json (one
+    result: its object; several: ``{"results": [...]}`` in estimate-major order) or the text
+    table; then the result ``checks`` (a warning with --fail-on-warning: exit 2 with its line;
+    a coverage below --min-coverage: exit 1 with one line).
+
+    Each result's ``est`` is the estimate's description with its ``label``."""
+    from slameval.formats.write import safe_filename
     from slameval.output.progress import iterate
 
-    to_stdout = check_outputs(args, metric_inputs(args, [(args.ref, e) for e in args.est]), args.est)
+    variants = evaluate if isinstance(evaluate, list) else [("", evaluate)]
+    specs = estimate_specs(args)
+    names = [(spec, name) for spec in specs for name, _ in variants]
+    row_labels = [f"{spec.label} {name}" if name else spec.label for spec, name in names]
+    stems = [spec.stem + (f"_{safe_filename(name)}" if name else "") for spec, name in names]
+    to_stdout = check_outputs(args, metric_inputs(args, [(args.ref, e) for e in args.est]),
+                              [spec.stem for spec in specs], stems)
     ref, ref_info = load(args.ref, "ref", args)
     sync = sync_options(args)
     results = []
-    for path in iterate(args.est, "estimates", enabled=len(args.est) > 1):
-        est, est_info = load(path, "est", args)
-        results.append((evaluate(ref, est, sync), est_info))
-    if args.save_errors:
-        for i, (res, info) in enumerate(results):
-            save_errors(errors_path(args.save_errors, i, len(results), info["path"]), res)
+    aligned = []
+    for spec in iterate(specs, "estimates", enabled=len(specs) > 1):
+        est, est_info = load(spec.path, "est", args, spec.topic)
+        est_info["label"] = spec.label
+        for _, fn in variants:
+            results.append((fn(ref, est, sync), est_info))
+        aligned.append((results[-1][0], est_info))
+    for path, (res, _) in zip(output_files(args, "--save-errors", stems), results):
+        save_errors(path, res)
+    for path, (res, info), label in zip(output_files(args, "--save-results", stems), results, row_labels):
+        save_results(path, res, ref_info, info, label)
+    for path, (res, info) in zip(output_files(args, "--save-aligned", [s.stem for s in specs]), aligned):
+        save_aligned(path, res, info, args.to)
     objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
     obj = objs[0] if len(objs) == 1 else {"results": objs}
     draw(args, results, ref_info, obj)
@@ -170,7 +319,40 @@ def run_per_estimate(args: argparse.Namespace, evaluate, save_errors, render, ch
         emit_json(obj)
     else:
         print(render(results, ref_info), file=sys.stderr if to_stdout else sys.stdout)
-    return apply_checks(checks, [(info["path"], res) for res, info in results], args.command)
+    return apply_checks(checks, [(label, res) for label, (res, _) in zip(row_labels, results)], args.command)
+
+
+def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: dict | list[dict],
+                 label: str) -> None:
+    """--save-results: ``result`` as a result file (:func:`slameval.runs.saved.save_result`)
+    with the command line and ``label``."""
+    from slameval.runs.saved import save_result
+
+    save_result(path, result, ref_info=ref_info, est_info=est_info, argv=sys.argv[1:], label=label)
+
+
+def aligned_format(path: str, est_info: dict, to: str | None) -> str:
+    """The format --save-aligned writes: ``to``, else the estimate's own format (a text
+    format), else from the file name as convert (euroc for .csv, kitti for .kitti, else tum)."""
+    if to is not None:
+        return to
+    if est_info.get("format") in TEXT_FORMATS:
+        return str(est_info["format"])
+    ext = os.path.splitext(path)[1].lower()
+    return {".csv": "euroc", ".kitti": "kitti"}.get(ext, "tum")
+
+
+def save_aligned(path: str, result: Any, est_info: dict, to: str | None) -> None:
+    """--save-aligned: the result's aligned estimate (``est_aligned``: the matched poses moved
+    by the alignment, stamps as read, without --offset) written to ``path``."""
+    from slameval.formats import write_trajectory
+
+    fmt = aligned_format(path, est_info, to)
+    traj = result.est_aligned
+    if fmt in ("kitti", "euroc") and not traj.has_orientations:
+        raise SlamevalError(f"--save-aligned: the estimate has positions only: it can be written as tum, not {fmt}",
+                            est_info.get("path"))
+    write_trajectory(path, traj, fmt)
 
 
 def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], command: str | None) -> int:
@@ -208,6 +390,21 @@ def emit_json(obj: dict) -> None:
     from slameval.core.stats import to_json_text
 
     sys.stdout.write(to_json_text(obj))  # built whole first: a failure prints nothing half-done
+
+
+def row_label(info: dict, suffix: str = "") -> str:
+    """An estimate's name in a text table: its ``label`` (the path without one), then
+    ``suffix`` (rpe's ``delta 100 m`` when several deltas were asked for)."""
+    label = str(info.get("label", info["path"]))
+    return f"{label} {suffix}" if suffix else label
+
+
+def estimate_heading(info: dict, suffix: str = "") -> str:
+    """The start of an estimate's line in a text output: its label (:func:`row_label`), then
+    where it was read (``PATH`` or ``PATH:TOPIC``) when the label does not say it."""
+    source = f"{info['path']}:{info['topic']}" if info.get("topic") else str(info["path"])
+    label = row_label(info, suffix)
+    return label if label == source else f"{label} ({source})"
 
 
 def describe_alignment(a: Alignment) -> str:
@@ -282,12 +479,13 @@ def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:
     return "\n".join(lines) + f"\n(values in {unit})"
 
 
-def errors_path(base: str, index: int, count: int, name: str) -> str:
-    """The --save-errors file for estimate ``index`` of ``count``."""
+def errors_path(base: str, index: int, count: int, name: str, default_ext: str = ".csv") -> str:
+    """The file of result ``index`` of ``count`` named ``name`` (a file name part, see
+    :func:`estimate_specs`) for a per-result output given ``base``: ``base`` itself for one
+    result, else ``STEM_<index + 1>_<name>.EXT`` (EXT: base's, or ``default_ext``)."""
     if count == 1:
         return base
-    stem, ext = os.path.splitext(base)
     from slameval.formats.write import safe_filename
 
-    safe = safe_filename(os.path.splitext(os.path.basename(name))[0])
-    return f"{stem}_{index + 1}_{safe}{ext or '.csv'}"
+    stem, ext = os.path.splitext(base)
+    return f"{stem}_{index + 1}_{safe_filename(name)}{ext or default_ext}"

@@ -29,8 +29,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--to", choices=OUT_FORMATS,
                    help="output format (default: euroc for a .csv OUT, kitti for .kitti, else tum)")
     g = common.add_single_input_options(p, "bag/MCAP topic (/tf:PARENT.CHILD for TF)")
-    g.add_argument("--drop-duplicates", action="store_true",
-                   help="keep only the first pose of a repeated timestamp")
+    common.add_read_options(g)
     t = p.add_argument_group("frames")
     t.add_argument("--transform-left", metavar="FILE",
                    help="new world frame: each pose T becomes L T (a 4x4 or 3x4 matrix, 'x y z qx qy qz qw', or a "
@@ -67,8 +66,10 @@ def run(args: argparse.Namespace) -> int:
     right = read_transform(args.transform_right) if args.transform_right else None
     left = left.inverse() if left is not None and args.invert_left else left
     right = right.inverse() if right is not None and args.invert_right else right
+    reading = common.read_options(args)
     traj = read_trajectory(
-        args.input, fmt, args.times, drop_duplicates=args.drop_duplicates, topic=args.topic,
+        args.input, fmt, args.times, duplicates=reading.duplicates, ignore_covariances=reading.ignore_covariances,
+        topic=args.topic,
         frames=tuple(args.frames) if args.frames else None, use_record_time=args.use_record_time,
     )
     traj = transform_trajectory(traj, left, right)

@@ -11,6 +11,7 @@ from slameval.cli.options import options_from
 from slameval.core.errors import SlamevalError
 from slameval.formats.write import atomic_write
 from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry_pooled
+from slameval.runs.saved import default_label
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -19,7 +20,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "(GT/[poses/]NN.txt and EST/[data/]NN.txt, paired by name)")
     p.add_argument("--pairs", nargs="+", metavar="FILE",
                    help="several sequences pooled as the devkit pools them: GT1 EST1 GT2 EST2 ...")
-    common.add_metric_arguments(p, KittiOptions)
+    out = common.add_metric_arguments(p, KittiOptions)
+    out.add_argument("--label", metavar="NAME",
+                     help="the result's name in the text, JSON (label) and --save-results file (default: the (first) "
+                          "estimate's file name)")
 
 
 def _devkit_pairs(gt_dir: str, est_dir: str) -> list[tuple[str, str]]:
@@ -60,14 +64,17 @@ def run(args: argparse.Namespace) -> int:
         loaded.append((ref, est))
         infos.append((ref_info, est_info))
     res = kitti_odometry_pooled(loaded, options_from(KittiOptions, args), sync=common.sync_options(args))
+    label = args.label if args.label is not None else default_label(infos[0][1])
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
-    obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])
+    if args.save_results:
+        common.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label)
+    obj = dict(res.to_dict(), label=label, inputs=[{"ref": r, "est": e} for r, e in infos])
     common.draw(args, [(res, infos[0][1])], infos[0][0], obj)
     if args.json:
         common.emit_json(obj)
     else:
-        print(render(res, infos), file=sys.stderr if to_stdout else sys.stdout)
+        print(render(res, infos, args.label), file=sys.stderr if to_stdout else sys.stdout)
     return 0
 
 
@@ -82,13 +89,13 @@ def save_errors(path: str, res: KittiResult, names: list[str]) -> None:
                  + "\n".join(rows) + "\n")
 
 
-def render(res: KittiResult, infos: list[tuple[dict, dict]]) -> str:
+def render(res: KittiResult, infos: list[tuple[dict, dict]], label: str | None = None) -> str:
     if res.is_kitti_protocol:
         proto = "KITTI odometry protocol (devkit): segments of 100..800 m starting every 10 frames"
     else:
         proto = (f"CUSTOM protocol (not the KITTI benchmark's numbers): segments of "
                  f"{', '.join(f'{x:g}' for x in res.segment_lengths)} m every {res.step} frames")
-    lines = [proto, "no alignment (as the devkit)"]
+    lines = [proto, "no alignment (as the devkit)" + (f"; label {label}" if label is not None else "")]
     for ref_info, est_info in infos:
         lines.append(f"  {est_info['path']} against {ref_info['path']} ({ref_info['n']} poses)")
     lines.append(f"t_err {res.t_err_pct:.4f} %   r_err {res.r_err_deg_per_100m:.4f} deg/100 m   "

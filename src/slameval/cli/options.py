@@ -9,7 +9,7 @@ import argparse
 import re
 from typing import Any, TypeVar
 
-from slameval.core.options import base_type, flags, option_fields
+from slameval.core.options import OptionField, base_type, option_fields
 
 T = TypeVar("T")
 
@@ -22,20 +22,40 @@ def _default_text(default: Any) -> str:
     return f"{default:g}" if isinstance(default, float) else str(default)
 
 
-def add_options(parser: argparse.ArgumentParser, cls: type, groups: dict[str, Any] | None = None) -> None:
+def _is_on_by_default(opt: OptionField) -> bool:
+    return base_type(opt.type) is bool and opt.default is True
+
+
+def command_flag(opt: OptionField) -> str:
+    """The flag :func:`add_options` makes for ``opt``: its declared flag, or ``--no-NAME`` for
+    a bool that is on by default (the switch turns it off)."""
+    return "--no-" + opt.flag.removeprefix("--") if _is_on_by_default(opt) else opt.flag
+
+
+def add_options(parser: argparse.ArgumentParser, cls: type, groups: dict[str, Any] | None = None,
+                repeat: tuple[str, ...] = ()) -> None:
     """Add a flag for every option of ``cls`` to ``parser``, or to ``groups[spec.group]``
-    for an option declared in a group that ``groups`` holds."""
+    for an option declared in a group that ``groups`` holds.
+
+    A bool option is a switch: ``--name`` (store true) when its default is False,
+    ``--no-name`` (store false into the same field) when its default is True. The options
+    named in ``repeat`` may be given several times: the namespace holds the list of the
+    values given, or None when none was (the command then makes one options object per
+    value, see :func:`options_from`)."""
     for opt in option_fields(cls):
         spec = opt.spec
         target = (groups or {}).get(spec.group or "", parser)
         help_text = spec.help
-        if opt.default not in (None, False):
-            help_text += f" (default {_default_text(opt.default)})"
-        kw: dict[str, Any] = {"dest": opt.name, "default": opt.default, "help": help_text.replace("%", "%%")}
+        kw: dict[str, Any] = {"dest": opt.name, "default": opt.default}
         kind = base_type(opt.type)
-        if kind is bool:
+        if _is_on_by_default(opt):
+            help_text = f"turn off what is on by default: {help_text}"
+            kw["action"] = "store_false"
+        elif kind is bool:
             kw["action"] = "store_true"
         else:
+            if opt.default is not None:
+                help_text += f" (default {_default_text(opt.default)})"
             if kind is tuple:
                 kw.update(nargs="+", type=float)
             else:
@@ -44,12 +64,19 @@ def add_options(parser: argparse.ArgumentParser, cls: type, groups: dict[str, An
                 kw["choices"] = spec.choices
             if spec.metavar is not None:
                 kw["metavar"] = spec.metavar
-        target.add_argument(opt.flag, **kw)
+            if opt.name in repeat:
+                help_text += "; may be repeated: one result per value"
+                kw.update(action="append", default=None)
+        kw["help"] = help_text.replace("%", "%%")
+        target.add_argument(command_flag(opt), **kw)
 
 
-def options_from(cls: type[T], args: argparse.Namespace) -> T:
-    """The options ``cls`` as parsed into ``args`` by :func:`add_options`."""
-    return cls(**{opt.name: getattr(args, opt.name) for opt in option_fields(cls)})
+def options_from(cls: type[T], args: argparse.Namespace, **changes: Any) -> T:
+    """The options ``cls`` as parsed into ``args`` by :func:`add_options`, with the fields
+    named in ``changes`` given those values instead (one value of a repeated option)."""
+    return cls(**{opt.name: changes[opt.name] if opt.name in changes else getattr(args, opt.name)
+                  for opt in option_fields(cls)})
+
 
 
 # the reading parameters (of read_trajectory, transform_trajectory) as the commands spell them:
@@ -63,14 +90,17 @@ SINGLE_INPUT_COMMANDS = ("info", "convert")
 
 
 def field_flags(command: str | None = None) -> dict[str, str]:
-    """Every option field's name -> its flag, over the sync, alignment and metric options and
-    the reading parameters (as ``command`` spells them)."""
+    """Every option field's name -> its flag, over the sync, alignment, check, reading
+    (:class:`~slameval.formats.options.ReadOptions`) and metric options and the reading
+    parameters (as ``command`` spells them)."""
     from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
+    from slameval.formats.options import ReadOptions
     from slameval.metrics.checks import ResultChecks
     from slameval.metrics.registry import METRICS
 
-    names = dict(flags(SyncOptions, AlignOptions, ResultChecks, *(m.options for m in METRICS.values())))
+    classes = (SyncOptions, AlignOptions, ResultChecks, ReadOptions, *(m.options for m in METRICS.values()))
+    names = {opt.name: command_flag(opt) for cls in classes for opt in option_fields(cls)}
     return {**names, **_READ_FLAGS, **(_SINGLE_FLAGS if command in SINGLE_INPUT_COMMANDS else _ROLE_FLAGS)}
 
 

@@ -35,7 +35,7 @@ def render(results: list[tuple[RelResult, dict]], ref_info: dict) -> str:
     lines = [f"relative error over sub-trajectories (rpg), reference {ref_info['path']} "
              f"(path {first.ref_path_length:.4g} m)"]
     for res, info in results:
-        lines.append(f"{info['path']}: {res.sync.n_matched} matched poses; "
+        lines.append(f"{common.estimate_heading(info)}: {res.sync.n_matched} matched poses; "
                      f"{common.describe_alignment(res.alignment)} (only its scale enters these errors)")
         lines.append(f"{'length m':>9} {'n':>6} {'trans m rmse':>12} {'median':>9} {'trans %':>8} "
                      f"{'rot deg':>8} {'deg/m':>8} {'yaw deg':>8} {'grav deg':>8}   (means unless said)")

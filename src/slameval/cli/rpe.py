@@ -1,4 +1,7 @@
-"""``slameval rpe REF EST [EST ...]``: relative pose error over fixed deltas."""
+"""``slameval rpe REF EST [EST ...]``: relative pose error over fixed deltas.
+
+``--delta`` may repeat: one result per delta and estimate (estimate-major order), each row of
+the table labelled with its delta, JSON ``{"results": [...]}`` with each result's ``delta``."""
 
 from __future__ import annotations
 
@@ -13,15 +16,29 @@ from slameval.metrics.relative import RpeOptions, RpeResult, rpe
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, RpeOptions, checks=True)
+    common.add_per_estimate_arguments(p, RpeOptions, checks=True, repeat=("delta",))
 
 
 def run(args: argparse.Namespace) -> int:
     from slameval.metrics.checks import ResultChecks
 
-    options = options_from(RpeOptions, args)
-    return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options, sync=sync), save_errors, render,
-                                   options_from(ResultChecks, args))
+    deltas = args.delta if args.delta is not None else [RpeOptions.delta]
+    options = [options_from(RpeOptions, args, delta=d) for d in deltas]
+    checks = options_from(ResultChecks, args)
+    if len(options) == 1:
+        return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options[0], sync=sync), save_errors,
+                                       render, checks)
+    return common.run_per_estimate(args, [(delta_name(o.delta, o.delta_unit), _evaluate(o)) for o in options],
+                                   save_errors, render, checks)
+
+
+def delta_name(delta: float, unit: str) -> str:
+    """A result's delta as its label says it: ``delta 100 m``."""
+    return f"delta {delta:g} {unit}"
+
+
+def _evaluate(o: RpeOptions):
+    return lambda ref, est, sync: rpe(ref, est, o, sync=sync)
 
 
 def save_errors(path: str, res: RpeResult) -> None:
@@ -39,16 +56,19 @@ def save_errors(path: str, res: RpeResult) -> None:
 def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
     first = results[0][0]
     kind = "all pairs" if first.all_pairs else "consecutive pairs"
-    lines = [f"RPE {RELATION_TITLES[first.relation]} ({first.unit}) for delta {first.delta:g} "
+    several = len({res.delta for res, _ in results}) > 1
+    deltas = (", ".join(dict.fromkeys(f"{res.delta:g}" for res, _ in results)) if several else f"{first.delta:g}")
+    lines = [f"RPE {RELATION_TITLES[first.relation]} ({first.unit}) for delta{'s' if several else ''} {deltas} "
              f"{first.delta_unit} ({kind}), {first.alignment.title}; reference {ref_info['path']} "
              f"({ref_info['format']}, {ref_info['n']} poses)"]
     rows = []
     for res, info in results:
-        lines.append(f"{info['path']}: {res.sync.n_matched} matched poses ({res.sync.method}), "
-                     f"{len(res.errors)} pairs{common.describe_coverage(res)}")
+        suffix = delta_name(res.delta, res.delta_unit) if several else ""
+        lines.append(f"{common.estimate_heading(info, suffix)}: {res.sync.n_matched} matched poses "
+                     f"({res.sync.method}), {len(res.errors)} pairs{common.describe_coverage(res)}")
         lines += common.warning_lines(res)
         if res.alignment.method != "none":
             lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
-        rows.append((info["path"], res.stats.to_dict()))
+        rows.append((common.row_label(info, suffix), res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)
