@@ -442,7 +442,7 @@ def test_breakdown_of_a_known_error():
     q = quat_multiply(ref.orientations_xyzw, np.tile(axis_quat(2, np.array(yaw)), (len(ref), 1)))
     est = Trajectory(ref.positions + [0.1, -0.2, 0.3], q, ref.stamps_ns)
     res = ape(ref, est)
-    parts = view.error_breakdown(res.ref, res.est_aligned)
+    parts = res.breakdown()
     np.testing.assert_allclose([parts[k].mean() for k in "xyz"], [0.1, -0.2, 0.3], atol=1e-9)
     np.testing.assert_allclose(parts["yaw"], 2.0, atol=1e-9)  # R_ref^T R_est = Rz(2 deg)
     np.testing.assert_allclose(parts["roll"], 0.0, atol=1e-9)

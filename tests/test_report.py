@@ -591,13 +591,11 @@ def test_best_ranks_comparable_coverage_and_warnings_sit_beside_the_number(tmp_p
 
 
 def test_ape_report_shows_the_errors_breakdown(tum_report, open_page):
-    from slameval.output.view import error_breakdown
-
     path, _, res = tum_report
     data = json.loads(re.search(r'id="slameval-data">(.*?)</script>', path.read_text()).group(1))
     position, rotation = data["curves"]
     assert position["ylabel"] == "error (m)" and rotation["ylabel"] == "error (deg)"
-    parts = error_breakdown(res.ref, res.est_aligned)
+    parts = res.breakdown()
     for curve, names in ((position, "xyz"), (rotation, ("roll", "pitch", "yaw"))):
         assert [s["name"] for s in curve["series"]] == list(names)
         for s in curve["series"]:

@@ -45,7 +45,6 @@ from slameval.output.view import (
     common_t0,
     decimate_indices,
     display_origin,
-    error_breakdown,
     histogram_edges,
     keep_run_ends,
     result_note,
@@ -369,11 +368,11 @@ def _isolated(ax: Axes, x: np.ndarray, y: np.ndarray, colour: str, gid: str) -> 
 def _breakdown_panels(fig: Figure, position: SubplotSpec, rotation: SubplotSpec, figs: Figures,
                       x_axis: str) -> None:
     """The error's components over x: x, y, z of the position error (m, reference frame) and
-    roll, pitch, yaw of the rotation error (deg), from :func:`error_breakdown`."""
+    roll, pitch, yaw of the rotation error (deg), from ``ApeResult.breakdown()``."""
     views = figs.views
     several = len(views) > 1
     t0 = common_t0(views)
-    parts = [error_breakdown(v.result.ref, v.result.est_aligned) for v in views]
+    parts = [v.result.breakdown() for v in views]
     styles: tuple[LineStyleType, ...] = ("-", "--", ":")
     for spec, names, unit, label, what in (
             (position, ("x", "y", "z"), "m", "breakdown-position", "position error per axis (reference frame)"),

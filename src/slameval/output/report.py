@@ -45,7 +45,6 @@ from slameval.output.view import (
     common_t0,
     decimate_indices,
     display_origin,
-    error_breakdown,
     histogram_edges,
     keep_run_ends,
     origin_note,
@@ -313,12 +312,12 @@ COMPONENT_DASHES: tuple[list[int], ...] = ([], [6, 4], [2, 3])  # per component 
 
 def _breakdown_curves(figs: Figures) -> list[dict]:
     """ape: the error's components over time (pose index without stamps), from
-    :func:`~slameval.output.view.error_breakdown`: x, y, z of the position error (m, in the
+    :meth:`~slameval.metrics.absolute.ApeResult.breakdown`: x, y, z of the position error (m, in the
     reference's frame) and roll, pitch, yaw of the rotation error (deg)."""
     views = figs.views
     several = len(views) > 1
     t0 = common_t0(views)
-    parts = [error_breakdown(v.result.ref, v.result.est_aligned) for v in views]
+    parts = [v.result.breakdown() for v in views]
     out = []
     for names, unit, what in ((("x", "y", "z"), "m", "position error per axis (reference frame)"),
                               (("roll", "pitch", "yaw"), "deg", "rotation error: roll, pitch, yaw")):

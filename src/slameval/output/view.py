@@ -354,23 +354,6 @@ def origin_note(origin: np.ndarray) -> str:
     return "coordinates relative to the origin (" + ", ".join(f"{float(o):.15g}" for o in origin) + ") m"
 
 
-def error_breakdown(ref: Any, est: Any) -> dict[str, np.ndarray]:
-    """Per-pose error components of matched trajectories ``ref`` / aligned ``est``:
-    ``x``, ``y``, ``z`` (m), the position error p_est - p_ref in the reference's world frame;
-    with orientations, ``roll``, ``pitch``, ``yaw`` (deg), the static x-y-z Euler angles
-    (:func:`~slameval.core.rotations.euler_sxyz`) of the rotation error R_ref^T R_est (in the
-    reference's body frame; angles in (-180, 180])."""
-    from slameval.core.rotations import euler_sxyz
-
-    d = est.positions - ref.positions
-    out = {"x": d[:, 0], "y": d[:, 1], "z": d[:, 2]}
-    if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
-        r_err = np.swapaxes(ref.rotations(), -1, -2) @ est.rotations()
-        rpy = np.degrees(euler_sxyz(r_err))
-        out.update(roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2])
-    return out
-
-
 def best_plane(points: np.ndarray) -> str:
     """The projection (xy, xz or yz) in which ``points`` (N, 3) span the largest area; xy unless
     another is 1.5 times larger (a car's camera frame, as KITTI's, moves in xz)."""
