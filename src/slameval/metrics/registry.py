@@ -3,8 +3,11 @@ its result type, and the flat values its results give (what bench tables, gates 
 history read).
 
 - ape: ``rmse mean median std min max sse n`` (in the relation's unit), ``rmse_pct`` (trans
-  RMSE in % of the matched reference path), ``path_length`` (m), ``n_matched``;
-- rpe: ``rmse mean median std min max sse n``, ``n_matched``;
+  RMSE in % of the matched reference path), ``path_length`` (m), ``n_matched``,
+  ``coverage_pct`` (% of the reference's time), ``n_warnings``, ``rmse_ci_lo`` /
+  ``rmse_ci_hi`` (the RMSE's confidence interval, in the RMSE's unit), ``time_offset_s`` (s),
+  ``nees_position_mean`` / ``nees_orientation_mean`` (unitless);
+- rpe: ``rmse mean median std min max sse n``, ``n_matched``, ``coverage_pct``, ``n_warnings``;
 - kitti: ``t_err_pct`` (%), ``r_err_deg_per_100m``, ``n_segments``, and per segment length
   ``<L>m.t_err_pct`` / ``<L>m.r_err_deg_per_100m`` (lengths with at least 3 segments);
 - rel: pooled over all sub-trajectory lengths ``<kind>.<stat>`` for kind in trans (m),
@@ -28,7 +31,12 @@ from slameval.metrics.relative import RpeOptions, RpeResult, rpe
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
 
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
-COUNT_KEYS = ("n", "n_matched", "n_segments", "n_lengths")
+COUNT_KEYS = ("n", "n_matched", "n_segments", "n_lengths", "n_warnings")
+# values without a unit that are not counts
+UNITLESS_KEYS = ("nees_position_mean", "nees_orientation_mean")
+APE_EXTRA = ("rmse_pct", "path_length", "n_matched", "coverage_pct", "n_warnings", "rmse_ci_lo", "rmse_ci_hi",
+             "time_offset_s", *UNITLESS_KEYS)
+RPE_EXTRA = ("n_matched", "coverage_pct", "n_warnings")
 
 
 @dataclass(frozen=True)
@@ -72,10 +80,14 @@ class MetricKind:
 
 
 def _relation_unit(key: str, options: dict[str, Any]) -> str:
-    if key == "rmse_pct":
+    if key in ("rmse_pct", "coverage_pct"):
         return "%"
     if key == "path_length":
         return "m"
+    if key == "time_offset_s":
+        return "s"
+    if key in UNITLESS_KEYS:
+        return ""
     return {**UNITS, "full": ""}[options["relation"]]
 
 
@@ -91,9 +103,25 @@ def _lengths(lengths: list[float] | None, default: str) -> str:
     return default if lengths is None else ", ".join(f"{x:g}" for x in lengths) + " m"
 
 
+def _describe_fit(o: dict[str, Any]) -> str:
+    """The alignment fit's window and robust kernel, when set (``, first 50 poses, robust huber``)."""
+    parts = []
+    if o.get("align_first"):
+        parts.append(f"first {o['align_first']} poses")
+    if o.get("align_t_start") is not None or o.get("align_t_end") is not None:
+        lo = "start" if o.get("align_t_start") is None else f"{o['align_t_start']:g} s"
+        hi = "end" if o.get("align_t_end") is None else f"{o['align_t_end']:g} s"
+        parts.append(f"window {lo} .. {hi}")
+    if o.get("align_skip") is not None:
+        parts.append(f"first {o['align_skip']:g} s skipped")
+    if o.get("robust") not in (None, "none"):
+        scale = f" (scale {o['robust_scale']:g} m)" if o.get("robust_scale") is not None else ""
+        parts.append(f"robust {o['robust']}{scale}")
+    return "".join(f", {p}" for p in parts)
+
+
 def _describe_ape(o: dict[str, Any]) -> str:
-    extra = f", first {o['align_first']} poses" if o.get("align_first") else ""
-    return f"APE {o['relation']}, align {o['align']}{extra}"
+    return f"APE {o['relation']}, align {o['align']}{_describe_fit(o)}"
 
 
 def _describe_rpe(o: dict[str, Any]) -> str:
@@ -117,13 +145,14 @@ _REL = "|".join(ERROR_KINDS)
 METRICS: dict[str, MetricKind] = {
     "ape": MetricKind(
         name="ape", options=ApeOptions, compute=ape, result=ApeResult, primary="rmse",
-        value_names=(*STAT_KEYS, "rmse_pct", "path_length", "n_matched"),
-        value_pattern=rf"{_STATS}|rmse_pct|path_length|n_matched", unit_of=_relation_unit,
+        value_names=(*STAT_KEYS, *APE_EXTRA), value_pattern="|".join((*STAT_KEYS, *APE_EXTRA)),
+        unit_of=_relation_unit,
         pooled="all trials' errors pooled", pooled_stat="rmse", pooled_unit=lambda o: _relation_unit("rmse", o),
         compared=("rmse", "rmse_pct"), title="APE", describe=_describe_ape),
     "rpe": MetricKind(
         name="rpe", options=RpeOptions, compute=rpe, result=RpeResult, primary="rmse",
-        value_names=(*STAT_KEYS, "n_matched"), value_pattern=rf"{_STATS}|n_matched", unit_of=_relation_unit,
+        value_names=(*STAT_KEYS, *RPE_EXTRA), value_pattern="|".join((*STAT_KEYS, *RPE_EXTRA)),
+        unit_of=_relation_unit,
         pooled="all trials' errors pooled", pooled_stat="rmse", pooled_unit=lambda o: _relation_unit("rmse", o),
         compared=("rmse",), title="RPE", describe=_describe_rpe),
     "kitti": MetricKind(
