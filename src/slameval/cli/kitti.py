@@ -22,8 +22,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="several sequences pooled as the devkit pools them: GT1 EST1 GT2 EST2 ...")
     out = common.add_metric_arguments(p, KittiOptions)
     out.add_argument("--label", metavar="NAME",
-                     help="the result's name in the text, JSON (label) and --save-results file (default: the (first) "
-                          "estimate's file name)")
+                     help="the result's name in the text, JSON (each inputs[].est.label) and --save-results file "
+                          "(default: the (first) estimate's file name)")
 
 
 def _devkit_pairs(gt_dir: str, est_dir: str) -> list[tuple[str, str]]:
@@ -65,11 +65,13 @@ def run(args: argparse.Namespace) -> int:
         infos.append((ref_info, est_info))
     res = kitti_odometry_pooled(loaded, options_from(KittiOptions, args), sync=common.sync_options(args))
     label = args.label if args.label is not None else default_label(infos[0][1])
+    for _, est_info in infos:  # the pooled result's name, as each per-estimate command's est.label
+        est_info["label"] = label
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
     if args.save_results:
         common.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label)
-    obj = dict(res.to_dict(), label=label, inputs=[{"ref": r, "est": e} for r, e in infos])
+    obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])
     common.draw(args, [(res, infos[0][1])], infos[0][0], obj)
     if args.json:
         common.emit_json(obj)
