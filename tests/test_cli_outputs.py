@@ -375,3 +375,8 @@ def test_registry_knows_coverage_warnings_and_the_new_ape_values():
             "align_t_start": 2.0, "align_t_end": None, "align_skip": None}
     assert a.describe(opts) == "APE trans, align se3, window 2 s .. end, robust huber (scale 0.5 m)"
     assert a.describe({**opts, "robust": "none", "align_t_start": None}) == "APE trans, align se3"
+
+
+def test_to_without_save_aligned_is_exit_2(capsys):
+    assert fails(capsys, "ape", GT, EST, "--to", "kitti") == (
+        "slameval: error: --to kitti is the format of --save-aligned: give --save-aligned FILE too\n")

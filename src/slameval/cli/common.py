@@ -290,6 +290,8 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
     from slameval.output.progress import iterate
 
     variants = evaluate if isinstance(evaluate, list) else [("", evaluate)]
+    if args.to is not None and args.save_aligned is None:
+        raise SlamevalError(f"--to {args.to} is the format of --save-aligned: give --save-aligned FILE too")
     specs = estimate_specs(args)
     names = [(spec, name) for spec in specs for name, _ in variants]
     row_labels = [f"{spec.label} {name}" if name else spec.label for spec, name in names]
