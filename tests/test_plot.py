@@ -464,3 +464,26 @@ def test_coverage_and_warnings_beside_the_number(pair):
     fig = plot.make_figure([(full, {"path": "a/e.txt"}), (part, {"path": "b/e.txt"})])
     labels = [t.get_text() for t in axes_by_label(fig, "errors").get_legend().get_texts()]
     assert labels[:2] == [f"a/e.txt (coverage {full.coverage.percent:.3g} %)", f"b/e.txt ({note})"]
+
+
+def test_diagnosed_jumps_are_marked_on_the_trajectory_and_the_error_curve():
+    from slameval.synthetic import make_run
+
+    ref, est, truth = make_run("jumps", seed=1)
+    res = ape(ref, est, align="se3")
+    jumps = res.diagnosis.jumps
+    assert len(jumps) == 2 and all(abs(j.stamp_s - s) < 0.1 for j, s in zip(jumps, truth.jump_stamps_s))
+    fig = plot.make_figure([(res, {"path": "jumps.txt"})], x_axis="time")
+    traj = axes_by_label(fig, "trajectory")
+    marks = [a for a in traj.lines if str(a.get_gid()).startswith("jumps:0:")]
+    xs = np.sort(np.concatenate([m.get_xdata() for m in marks]))
+    np.testing.assert_allclose(xs, np.sort(res.est_aligned.positions[[j.index for j in jumps], 0]))
+    assert [t.get_text() for t in traj.texts] == ["J1", "J2"]
+    err = axes_by_label(fig, "errors")
+    t = (res.ref.stamps_ns - res.ref.stamps_ns[0]) / 1e9
+    for k, j in enumerate(jumps):
+        (line,) = by_gid(err, Line2D, f"jump:0:{k}")
+        assert line.get_xdata()[0] == t[j.index]
+    fig = plot.make_figure([(res, {"path": "jumps.txt"})], x_axis="distance")
+    (line,) = by_gid(axes_by_label(fig, "errors"), Line2D, "jump:0:1")
+    assert line.get_xdata()[0] == pytest.approx(res.ref.distances()[jumps[1].index])

@@ -197,7 +197,8 @@ def tum_report(synthetic, tmp_path_factory):
 def test_page_is_self_contained_and_loads_nothing(tum_report):
     path, _, _ = tum_report
     text = path.read_text()
-    assert re.findall(r"""(?:src|href)\s*=\s*["']?(?!data:)[^"'\s>]""", text) == []
+    # nothing but data: URLs and links within the page (#warnings-0, #panel-trajectory)
+    assert re.findall(r"""(?:src|href)\s*=\s*["']?(?!data:|#[\w-]+["'])[^"'\s>]""", text) == []
     assert "http://" not in text and "https://" not in text
     csp = re.search(r'http-equiv="Content-Security-Policy" content="([^"]+)"', text).group(1)
     assert "default-src 'none'" in csp
@@ -605,4 +606,40 @@ def test_ape_report_shows_the_errors_breakdown(tum_report, open_page):
     page.locator("#panel-curve-1").scroll_into_view_if_needed()
     keys = page.eval_on_selector_all("#panel-curve-1 .curve-key .name", "els => els.map(e => e.textContent)")
     assert keys == ["roll", "pitch", "yaw"]
+    p.check_clean()
+
+
+def test_summary_opens_with_the_diagnosis_and_its_events_go_to_the_trajectory(tmp_path, open_page):
+    from slameval.synthetic import make_run
+
+    ref, est, _ = make_run("jumps", seed=1)
+    res = ape(ref, est, align="se3")
+    jumps = res.diagnosis.jumps
+    out = tmp_path / "jumps.html"
+    write_report([(res, {"path": "jumps.txt"})], str(out), quiet=True)
+    p = open_page(out)
+    p.check_clean()
+    page = p.page
+    first = page.evaluate("document.querySelector('#summary h2').nextElementSibling.id")
+    assert first == "diagnosis", "the summary opens with the diagnosis"
+    assert page.inner_text("#diagnosis p.diagnosis") == res.diagnosis.line()
+    links = page.eval_on_selector_all("a.event", "els => els.map(e => [e.dataset.index, e.textContent])")
+    assert [int(i) for i, _ in links] == [j.index for j in jumps]
+    assert links[0][1].startswith(f"J1 {jumps[0].stamp_s:.3f} s: ")
+    page.click("a.event[data-jump='1']")
+    page.wait_for_timeout(200)
+    assert page.evaluate("window.slameval.focused") == {"est": 0, "jump": 1, "index": jumps[1].index}
+    box = page.locator("#panel-trajectory canvas.overlay").bounding_box()
+    pt = page.evaluate("window.slameval.eventPoint(0, 1)")
+    plot = page.evaluate("(() => { const t = window.slameval.plots.trajectory; "
+                         "return [t.m.l + t.pw / 2, t.m.t + t.ph / 2]; })()")
+    assert pt["x"] - box["x"] == pytest.approx(plot[0], abs=1) and pt["y"] - box["y"] == pytest.approx(plot[1], abs=1)
+    inside = page.evaluate("(() => { const r = document.querySelector('#panel-trajectory').getBoundingClientRect(); "
+                           "return r.top < window.innerHeight && r.bottom > 0; })()")
+    assert inside, "the trajectory is scrolled into view"
+    data = json.loads(re.search(r'id="slameval-data">(.*?)</script>', out.read_text()).group(1))
+    marks = data["estimates"][0]["jumps"]
+    np.testing.assert_allclose([m["pos"] for m in marks], res.est_aligned.positions[[j.index for j in jumps]])
+    t = (res.ref.stamps_ns - res.ref.stamps_ns[0]) / 1e9
+    assert [m["t"] for m in marks] == [t[j.index] for j in jumps]
     p.check_clean()

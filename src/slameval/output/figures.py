@@ -46,6 +46,7 @@ from slameval.output.view import (
     decimate_indices,
     display_origin,
     histogram_edges,
+    jumps_of,
     keep_run_ends,
     result_note,
     segment_errors,
@@ -235,6 +236,7 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
                     gid=f"est:{i}", zorder=2)
         if view.vectors:
             _error_vectors(ax, view, mode, three_d, origin)
+        _jump_marks(ax, view, i, origin, mode)
     st, en = np.array(starts) - origin, np.array(ends) - origin
     ax.plot(*_project(st, mode), linestyle="none", marker="o", markersize=7, markerfacecolor="tab:green",
             markeredgecolor="k", label="start", gid="start", zorder=4)
@@ -267,6 +269,25 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
     if mappable is not None:
         fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
     ax.legend(loc="best", fontsize=8)
+
+
+JUMP_COLOURS = {"tracking_failure": "tab:red", "loop_closure": "tab:purple", "unknown": "tab:orange"}
+
+
+def _jump_marks(ax: Any, view: View, i: int, origin: np.ndarray, mode: str) -> None:
+    """The diagnosis's jumps (:func:`~slameval.output.view.jumps_of`) on the trajectory: a cross
+    at the estimate's first pose after each, coloured by its kind, numbered J1, J2, ..."""
+    for kind in JUMP_COLOURS:
+        mine = [(k, j) for k, j in enumerate(jumps_of(view)) if j.kind == kind]
+        if not mine:
+            continue
+        pts = view.est[[j.index for _, j in mine]] - origin
+        ax.plot(*_project(pts, mode), linestyle="none", marker="X", markersize=9, markerfacecolor=JUMP_COLOURS[kind],
+                markeredgecolor="k", zorder=5, label=f"jump: {kind.replace('_', ' ')}", gid=f"jumps:{i}:{kind}")
+        if mode != "xyz":
+            for (k, _), p in zip(mine, pts):
+                a, b = (p["xyz".index(c)] for c in mode)
+                ax.annotate(f"J{k + 1}", (a, b), xytext=(4, 4), textcoords="offset points", fontsize=8)
 
 
 def _errors_on_path(ax: Any, view: View, i: int, several: bool, origin: np.ndarray, mode: str,
@@ -322,6 +343,12 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
                 label=(view.label + (f" ({note})" if note else "")) if several else figs.title.split(",")[0],
                 gid=f"error:{i}")
         _isolated(ax, x, y, colour, f"error-isolated:{i}")
+        for k, jump in enumerate(jumps_of(view)):
+            jx = x_values(view, np.array([jump.index]), x_axis, t0)[0][0]
+            ax.axvline(jx, color=JUMP_COLOURS.get(jump.kind, "tab:orange"), linewidth=1.0, alpha=0.8,
+                       gid=f"jump:{i}:{k}")
+            ax.annotate(f"J{k + 1}", (jx, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                        textcoords="offset points", fontsize=8)
         st = view.result.stats
         for name, ls in STAT_LINES:
             value = getattr(st, name)

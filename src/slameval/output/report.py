@@ -46,6 +46,7 @@ from slameval.output.view import (
     decimate_indices,
     display_origin,
     histogram_edges,
+    jumps_of,
     keep_run_ends,
     origin_note,
     segment_errors,
@@ -168,6 +169,48 @@ def _trajectory_data(view: View, origin: np.ndarray) -> dict:
     }
 
 
+def jump_text(jump: Any) -> str:
+    """One event of the diagnosis as the report lists it: where (the estimate's stamp, else the
+    pose), how large, what kind."""
+    at = f"pose {jump.index}" if jump.stamp_s is None else f"{jump.stamp_s:.3f} s"
+    deg = "" if jump.size_deg is None else f", {jump.size_deg:.3g} deg"
+    return f"{at}: {jump.size_m:.3g} m{deg}, {jump.kind.replace('_', ' ')}"
+
+
+def _jump_data(view: View, origin: np.ndarray, t0: int | None) -> list[dict]:
+    """The diagnosis's jumps of a view, for the page to mark and to go to: the pose ``index``,
+    its position (minus ``origin``), its x on each axis of the error panel and its error."""
+    out = []
+    for jump in jumps_of(view):
+        k = np.array([jump.index])
+        out.append({"index": int(jump.index), "kind": jump.kind, "text": jump_text(jump),
+                    "pos": (view.est[jump.index] - origin).tolist(),
+                    "t": float(x_values(view, k, "time", t0)[0][0]) if view.stamps_ns is not None else None,
+                    "d": float(view.distances[jump.index]), "err": float(view.errors[jump.index])})
+    return out
+
+
+def _diagnosis_lines(figs: Figures, results: list) -> str:
+    """The diagnosis line of each result (the summary opens with it) and its events, each a
+    link to its place on the trajectory."""
+    out = []
+    n = len(results)
+    for i, ((res, _), view) in enumerate(zip(results, figs.views)):
+        diagnosis = getattr(res, "diagnosis", None)
+        if diagnosis is None:
+            continue
+        who = f"<b>{esc(view.label)}</b>: " if n > 1 else ""
+        out.append(f'<p class="diagnosis" data-est="{i}" data-dominant="{esc(diagnosis.dominant or "")}">'
+                   f"{who}{esc(diagnosis.line())}</p>")
+        if diagnosis.jumps:
+            items = "".join(
+                f'<li><a href="#panel-trajectory" class="event" data-est="{i}" data-jump="{k}" '
+                f'data-index="{j.index}" data-kind="{esc(j.kind)}">J{k + 1} {esc(jump_text(j))}</a></li>'
+                for k, j in enumerate(diagnosis.jumps))
+            out.append(f'<ol class="events" data-est="{i}">{items}</ol>')
+    return f'<div id="diagnosis">{"".join(out)}</div>' if out else ""
+
+
 def _payload(figs: Figures) -> dict:
     kind = KINDS[figs.metric]
     views = figs.views
@@ -176,7 +219,8 @@ def _payload(figs: Figures) -> dict:
     t0 = common_t0(views)
     estimates = []
     for view in views:
-        e = {"label": view.label, "n": int(view.n), **_trajectory_data(view, origin)}
+        e = {"label": view.label, "n": int(view.n), **_trajectory_data(view, origin),
+             "jumps": _jump_data(view, origin, t0)}
         if kind.series and len(view.errors):
             runs = view.runs[view.at]
             k = keep_run_ends(decimate_indices(view.errors, SERIES_POINTS), runs)
@@ -535,7 +579,7 @@ def _summary_section(figs: Figures, results: list) -> str:
     n = len(results)
     rows = []
     has_stats = all(hasattr(r, "stats") and hasattr(r.stats, "to_dict") for r, _ in results)
-    out = ['<section id="summary"><h2>Summary</h2>']
+    out = ['<section id="summary"><h2>Summary</h2>', _diagnosis_lines(figs, results)]
     if has_stats:
         keys = list(STAT_KEYS)
         extra = kind.columns(results) if kind.columns else []

@@ -108,6 +108,14 @@ class Figures:
     trajectory_note: str = ""  # after the trajectory's title, e.g. " (sequence 1 of 3)"
 
 
+def jumps_of(view: View) -> tuple[Any, ...]:
+    """The jumps the diagnosis found in the view's result (``ApeResult.diagnosis.jumps``,
+    :class:`~slameval.metrics.diagnosis.JumpEvent`: ``index`` is the first matched pose after
+    the jump); none without a diagnosis."""
+    diagnosis = getattr(view.result, "diagnosis", None)
+    return tuple(diagnosis.jumps) if diagnosis is not None else ()
+
+
 def result_note(result: object) -> str:
     """What goes beside a result's number: its coverage (% of the reference's time span) and
     its warnings' codes, e.g. ``coverage 40 %, warning alignment_degenerate``; "" without either."""

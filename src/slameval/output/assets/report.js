@@ -43,6 +43,13 @@
 
   function colourOf(i) { return PALETTE[i % PALETTE.length]; }
 
+  var JUMP_COLOURS = { tracking_failure: "#d62728", loop_closure: "#9467bd", unknown: "#ff7f0e" };
+
+  function cross(c, x, y, r) {
+    c.beginPath(); c.moveTo(x - r, y - r); c.lineTo(x + r, y + r); c.moveTo(x - r, y + r); c.lineTo(x + r, y - r);
+    c.stroke();
+  }
+
   // a curve's colour: its estimate's, grey for the reference of a trajectory page
   function lineColour(i) { return E[i].isRef ? "#777" : colourOf(i - (E[0].isRef ? 1 : 0)); }
 
@@ -358,7 +365,7 @@
       label: e.label, n: e.n, idx: dec(e.idx, Int32Array), ref: dec(e.ref, Float32Array),
       est: dec(e.est, Float32Array), val: dec(e.val, Float64Array), vmin: e.vmin, vmax: e.vmax,
       stamps: decodeStamps(e.stamps), vec: dec(e.vec, Float32Array), start: e.start, end: e.end,
-      stats: e.stats || null, dots: !!e.dots, breaks: breakSet(e.breaks), isRef: !!e.isRef,
+      stats: e.stats || null, dots: !!e.dots, breaks: breakSet(e.breaks), isRef: !!e.isRef, jumps: e.jumps || [],
       series: e.series ? {
         n: e.series.n, at: dec(e.series.at, Int32Array), err: dec(e.series.err, Float64Array),
         t: dec(e.series.t, Float64Array), d: dec(e.series.d, Float64Array),
@@ -499,6 +506,20 @@
           polyline(c, p, e.est, e.breaks);
         }
       });
+      E.forEach(function (e) {  // the diagnosis's jumps: a cross each, numbered
+        e.jumps.forEach(function (j, k) {
+          var x = p.X(j.pos[a]), y = p.Y(j.pos[b]);
+          c.strokeStyle = "#000"; c.lineWidth = 4; cross(c, x, y, 6);
+          c.strokeStyle = JUMP_COLOURS[j.kind] || JUMP_COLOURS.unknown; c.lineWidth = 2.2; cross(c, x, y, 6);
+          c.fillStyle = "#111"; c.font = "11px system-ui, sans-serif"; c.textAlign = "left"; c.textBaseline = "bottom";
+          c.fillText("J" + (k + 1), x + 7, y - 4);
+        });
+      });
+      if (focus) {  // the event gone to from the summary
+        var fj = E[focus.est].jumps[focus.jump];
+        c.strokeStyle = "#000"; c.lineWidth = 2;
+        c.beginPath(); c.arc(p.X(fj.pos[a]), p.Y(fj.pos[b]), 12, 0, 2 * Math.PI); c.stroke();
+      }
       marker(c, p, D.refStart, "o", "#2ca02c");
       marker(c, p, D.refEnd, "s", "#d62728");
       E.forEach(function (e) { marker(c, p, e.start, "o", "#2ca02c"); marker(c, p, e.end, "s", "#d62728"); });
@@ -528,6 +549,26 @@
                                   draw: draw, hover: hover });
     plot.home(bounds());
     api.plots.trajectory = plot;
+    var focus = null;
+    api.showEvent = function (ei, k) {  // centre the trajectory on jump k of estimate ei, zoomed in, ringed
+      var j = E[ei].jumps[k], a = AX[proj[0]], b = AX[proj[1]];
+      focus = { est: ei, jump: k };
+      api.focused = { est: ei, jump: k, index: j.index };
+      P.box.scrollIntoView({ block: "center" });
+      plot.reset();
+      plot.sx *= 4; plot.sy *= 4; plot.cx = j.pos[a]; plot.cy = j.pos[b];
+      plot.render();
+    };
+    api.eventPoint = function (ei, k) {
+      var j = E[ei].jumps[k], r = plot.overlay.getBoundingClientRect();
+      return { x: r.left + plot.X(j.pos[AX[proj[0]]]), y: r.top + plot.Y(j.pos[AX[proj[1]]]) };
+    };
+    Array.prototype.forEach.call(document.querySelectorAll("a.event"), function (link) {
+      link.addEventListener("click", function (ev) {
+        ev.preventDefault();
+        api.showEvent(Number(link.dataset.est), Number(link.dataset.jump));
+      });
+    });
     api.trajectoryPoint = function (ei, j) {
       var e = E[ei], r = plot.overlay.getBoundingClientRect(), a = AX[proj[0]], b = AX[proj[1]];
       return { x: r.left + plot.X(e.est[3 * j + a]), y: r.top + plot.Y(e.est[3 * j + b]), index: e.idx[j],
@@ -581,6 +622,15 @@
             c.beginPath(); c.arc(p.X(x[k]), p.Y(y[k]), 2, 0, 2 * Math.PI); c.fill();
           }
         }
+        e.jumps.forEach(function (j, q) {  // the diagnosis's jumps: a vertical line each, numbered
+          var jx = mode === "time" ? j.t : mode === "distance" ? j.d : j.index;
+          if (jx === null) return;
+          var px = Math.round(p.X(jx)) + 0.5;
+          c.strokeStyle = JUMP_COLOURS[j.kind] || JUMP_COLOURS.unknown; c.lineWidth = 1.2;
+          c.beginPath(); c.moveTo(px, p.m.t); c.lineTo(px, p.m.t + p.ph); c.stroke();
+          c.fillStyle = "#111"; c.font = "11px system-ui, sans-serif"; c.textAlign = "left"; c.textBaseline = "top";
+          c.fillText("J" + (q + 1), px + 3, p.m.t + 2);
+        });
         if (!e.stats) return;
         [["rmse", []], ["median", [6, 4]], ["mean", [2, 3]]].forEach(function (s) {
           var yy = Math.round(p.Y(e.stats[s[0]])) + 0.5;
