@@ -380,3 +380,16 @@ def test_registry_knows_coverage_warnings_and_the_new_ape_values():
 def test_to_without_save_aligned_is_exit_2(capsys):
     assert fails(capsys, "ape", GT, EST, "--to", "kitti") == (
         "slameval: error: --to kitti is the format of --save-aligned: give --save-aligned FILE too\n")
+
+
+def test_save_aligned_of_positions_only_as_kitti_is_refused_before_any_output(tmp_path, capsys):
+    est = tmp_path / "xyz.txt"
+    est.write_text("".join(" ".join(line.split()[:4]) + "\n" for line in Path(EST).read_text().splitlines()
+                           if not line.startswith("#")))
+    errors = tmp_path / "e.csv"
+    err = fails(capsys, "ape", GT, str(est), "--save-aligned", str(tmp_path / "a.txt"), "--to", "kitti",
+                "--save-errors", str(errors))
+    assert err.endswith("has positions only: it can be written as tum (4 columns), not kitti\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["xyz.txt"]
+    assert main(["ape", GT, str(est), "--save-aligned", str(tmp_path / "a.txt"), "-q"]) == 0
+    assert read_trajectory(str(tmp_path / "a.txt")).positions.shape == (190, 3)

@@ -307,13 +307,12 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
         est_info["label"] = spec.label
         for _, fn in variants:
             results.append((fn(ref, est, sync), est_info))
-        aligned.append((results[-1][0], est_info))
+        aligned.append((results[-1][0], est_info))  # the variants (deltas) share the alignment
+    save_aligned(output_files(args, "--save-aligned", [s.stem for s in specs]), aligned, args.to)
     for path, (res, _) in zip(output_files(args, "--save-errors", stems), results):
         save_errors(path, res)
     for path, (res, info), label in zip(output_files(args, "--save-results", stems), results, row_labels):
         save_results(path, res, ref_info, info, label)
-    for path, (res, info) in zip(output_files(args, "--save-aligned", [s.stem for s in specs]), aligned):
-        save_aligned(path, res, info, args.to)
     objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
     obj = objs[0] if len(objs) == 1 else {"results": objs}
     draw(args, results, ref_info, obj)
@@ -333,28 +332,41 @@ def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: 
     save_result(path, result, ref_info=ref_info, est_info=est_info, argv=sys.argv[1:], label=label)
 
 
-def aligned_format(path: str, est_info: dict, to: str | None) -> str:
-    """The format --save-aligned writes: ``to``, else the estimate's own format (a text
-    format), else from the file name as convert (euroc for .csv, kitti for .kitti, else tum)."""
-    if to is not None:
-        return to
-    if est_info.get("format") in TEXT_FORMATS:
-        return str(est_info["format"])
+def trajectory_format(path: str) -> str:
+    """The trajectory format a file name asks for: euroc for .csv, kitti for .kitti, else tum."""
     ext = os.path.splitext(path)[1].lower()
     return {".csv": "euroc", ".kitti": "kitti"}.get(ext, "tum")
 
 
-def save_aligned(path: str, result: Any, est_info: dict, to: str | None) -> None:
-    """--save-aligned: the result's aligned estimate (``est_aligned``: the matched poses moved
-    by the alignment, stamps as read, without --offset) written to ``path``."""
+def require_writable(traj: Trajectory, fmt: str, source: str) -> None:
+    """Refuse to write a trajectory of positions only as kitti or euroc (they need orientations);
+    ``source``: the input it was read from, named in the message."""
+    if fmt in ("kitti", "euroc") and not traj.has_orientations:
+        raise SlamevalError(f"{traj.name or source} has positions only: it can be written as tum (4 columns), "
+                            f"not {fmt}", source)
+
+
+def aligned_format(path: str, est_info: dict, to: str | None) -> str:
+    """The format --save-aligned writes: ``to``, else the estimate's own format (a text
+    format), else from the file name (:func:`trajectory_format`)."""
+    if to is not None:
+        return to
+    if est_info.get("format") in TEXT_FORMATS:
+        return str(est_info["format"])
+    return trajectory_format(path)
+
+
+def save_aligned(files: list[str], aligned: list[tuple[Any, dict]], to: str | None) -> None:
+    """--save-aligned: each result's aligned estimate (``est_aligned``: the matched poses moved
+    by the alignment, stamps as read, without --offset) written to its file of ``files``; all
+    are checked before the first is written."""
     from slameval.formats import write_trajectory
 
-    fmt = aligned_format(path, est_info, to)
-    traj = result.est_aligned
-    if fmt in ("kitti", "euroc") and not traj.has_orientations:
-        raise SlamevalError(f"--save-aligned: the estimate has positions only: it can be written as tum, not {fmt}",
-                            est_info.get("path"))
-    write_trajectory(path, traj, fmt)
+    jobs = [(path, res.est_aligned, aligned_format(path, info, to)) for path, (res, info) in zip(files, aligned)]
+    for (_, traj, fmt), (_, info) in zip(jobs, aligned):
+        require_writable(traj, fmt, str(info["path"]))
+    for path, traj, fmt in jobs:
+        write_trajectory(path, traj, fmt)
 
 
 def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], command: str | None) -> int:

@@ -10,7 +10,6 @@ change the world / body frame: every pose T becomes L T R (see
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from slameval.cli import common
@@ -45,13 +44,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     o.add_argument("-q", "--quiet", action="store_true", help="no warnings, no summary line")
 
 
-def output_format(path: str) -> str:
-    ext = os.path.splitext(path)[1].lower()
-    return {".csv": "euroc", ".kitti": "kitti"}.get(ext, "tum")
-
-
 def run(args: argparse.Namespace) -> int:
-    to = args.to or output_format(args.output)
+    to = args.to or common.trajectory_format(args.output)
     if args.save_times and to != "kitti":
         raise SlamevalError(f"--save-times is for --to kitti (a {to} file keeps its stamps)")
     if (args.invert_left and not args.transform_left) or (args.invert_right and not args.transform_right):
@@ -73,9 +67,7 @@ def run(args: argparse.Namespace) -> int:
         frames=tuple(args.frames) if args.frames else None, use_record_time=args.use_record_time,
     )
     traj = transform_trajectory(traj, left, right)
-    if to in ("kitti", "euroc") and not traj.has_orientations:
-        raise SlamevalError(f"{traj.name or args.input} has positions only: it can be written as tum (4 columns), "
-                            f"not {to}", args.input)
+    common.require_writable(traj, to, args.input)
     if to == "kitti" and traj.has_stamps and not args.save_times:
         warn("KITTI pose files have no timestamps: the stamps are not written (--save-times FILE keeps them)",
              args.output)
