@@ -293,7 +293,7 @@ def test_f10_the_large_file_reader_never_maps_the_file(tmp_path, monkeypatch):
     monkeypatch.setattr(mmap, "mmap", lambda fileno, *a, **kw: maps.append(fileno) or real_mmap(fileno, *a, **kw))
     monkeypatch.setattr(tx, "read_fast", lambda *a: pytest.fail("declined by pyarrow"))
     traj = read_trajectory(str(path), "tum")
-    assert len(traj) == 80_000 and maps and set(maps) == {-1}  # anonymous buffers only
+    assert len(traj) == 80_000 and set(maps) <= {-1}  # no file mapped (anonymous memory would be)
 
 
 @pytest.mark.parametrize("reader", ["read_fast", "read_table_loadtxt"])

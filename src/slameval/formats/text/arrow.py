@@ -7,24 +7,25 @@ bit-identical. Stamps go through Arrow's exact decimal type (nine decimals: nano
 int64 for integer nanoseconds, so they are exact too. Anything else, and every error, returns
 None: the numpy reader in :mod:`slameval.formats.text` then reads the file and names the bad line.
 
-The file is read into three reused buffers in pieces of ``PIECE_BYTES`` cut at line ends;
-each piece is parsed by one call on every core, the next one on a helper thread while this
-one is checked and copied into the column groups the format keeps, then freed: memory holds
-the output and two parsed pieces, never a whole Arrow table beside it. The file is not
-mapped: a mapped file shortened while it is parsed kills the process (SIGBUS) when its lost
-pages are touched, and nothing can prevent that; a file read into buffers just ends sooner,
-and :func:`slameval.formats.text.read_table` sees that it changed.
+The file is read into two reused buffers in pieces of ``PIECE_BYTES`` cut at line ends;
+each piece is parsed by one call on every core while a helper thread reads the next one and
+checks and copies the table before into the column groups the format keeps
+(:func:`_pipeline`): memory holds the output and a few pieces, never a whole Arrow table
+beside it. The file is not mapped: a mapped file shortened while it is parsed kills the
+process (SIGBUS) when its lost pages are touched, and nothing can prevent that; a file read
+into buffers just ends sooner, and :func:`slameval.formats.text.read_table` sees that it
+changed.
 """
 
 from __future__ import annotations
 
 import itertools
-import mmap
 import os
+import queue
 import threading
-from collections.abc import Callable, Generator, Iterator
+from collections.abc import Callable, Iterator
 from io import BufferedReader
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
@@ -34,9 +35,13 @@ from slameval.formats.text.source import binary_head, local_path
 if TYPE_CHECKING:
     import pyarrow as pa
 
-PIECE_BYTES = 16 << 20
+# a piece of the file parsed by one call (on every core: it holds PIECE_BYTES / BLOCK_BYTES
+# blocks); small enough that its buffers and tables are reused from malloc, warm
+PIECE_BYTES = 4 << 20
+BLOCK_BYTES = 1 << 20
 _BOM = b"\xef\xbb\xbf"
 _T = TypeVar("_T")
+_Piece = tuple[bytearray, int]  # a buffer and the length of the piece it holds
 
 
 def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits: int) -> Table | None:
@@ -77,7 +82,7 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
         # malloc's pool, not Arrow's own (mimalloc): memory freed by one piece serves the next
         # and then numpy's arrays, so less memory is touched for the first time (~20 ms at 80 MB)
         memory_pool=pa.system_memory_pool(),
-        read_options=pc.ReadOptions(column_names=names, block_size=1 << 20),
+        read_options=pc.ReadOptions(column_names=names, block_size=BLOCK_BYTES),
         parse_options=pc.ParseOptions(delimiter="," if comma else " ", quote_char=False),
         convert_options=pc.ConvertOptions(
             column_types=types, null_values=[], strings_can_be_null=False, quoted_strings_can_be_null=False
@@ -86,68 +91,60 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
     sample = head_bytes[start:]
     line_bytes = len(sample) / max(sample.count(b"\n"), 1)
     out = _Output(int((size - start) / line_bytes * 1.1) + 1024, layouts[ncols], stamp_column)
+
+    def parse(got: _Piece) -> pa.Table:
+        buf, n = got
+        if not _plain(buf, n, integer_ns):
+            raise _Decline
+        return pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[:n])), **options)
+
     try:
         with open(real, "rb") as f:
-            source = _Read(f, start, size)
-            pieces = _ahead(lambda: next(source.pieces, None))  # the next piece read while one is parsed
-
-            def parse() -> tuple[mmap.mmap, int, int, pa.Table] | None:
-                got = next(pieces, None)
-                if got is None:
-                    return None
-                buf, lo, hi = got
-                return buf, lo, hi, pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[lo:hi])), **options)
-
-            parsed = _ahead(parse)  # ... and parsed while the one before is checked and copied out
-            try:
-                for buf, lo, hi, piece in parsed:
-                    if not _plain(buf, lo, hi, integer_ns) or not out.take(piece, integer_ns):
-                        return None
-                    del piece
-            finally:
-                parsed.close()  # waits for the parse (which may be inside next(pieces)) ...
-                pieces.close()  # ... then for the read it started, before the file closes
-    except (pa.ArrowException, OSError, ValueError, _LongLine):  # every Arrow error: numpy judges
-        return None
+            if not _pipeline(_Read(f, start, size), parse, lambda piece: out.take(piece, integer_ns)):
+                return None
+    except (pa.ArrowException, OSError, ValueError, _Decline):
+        return None  # every Arrow error: numpy judges (also a read cancelled by a signal whose handler did not raise)
     if out.rows == 0:
         return None
     groups, stamps = out.result()
     return Table(path, out.rows, ncols, groups, stamps, head.header, "," if comma else None)
 
 
-def _plain(buf: mmap.mmap, lo: int, hi: int, integer_ns: bool) -> bool:
-    """Nothing in the piece ``buf[lo:hi]`` that pyarrow would read where the numpy reader
+def _plain(buf: bytearray, n: int, integer_ns: bool) -> bool:
+    """Nothing in the piece ``buf[:n]`` that pyarrow would read where the numpy reader
     declines or fails: a byte-order mark (pyarrow drops it at the start of every buffer), a
     carriage return that is not part of a CRLF (pyarrow ends a line there), hexadecimal
     integers (pyarrow's int64 takes ``0x..``)."""
-    if buf[lo : lo + len(_BOM)] == _BOM:
+    if buf[: len(_BOM)] == _BOM:
         return False
-    if buf.find(b"\r", lo, hi) >= 0:
-        text = buf[lo:hi]
+    if buf.find(b"\r", 0, n) >= 0:
+        text = buf[:n]
         if text.count(b"\r") != text.count(b"\r\n"):
             return False
-    return not (integer_ns and (buf.find(b"x", lo, hi) >= 0 or buf.find(b"X", lo, hi) >= 0))
+    return not (integer_ns and (buf.find(b"x", 0, n) >= 0 or buf.find(b"X", 0, n) >= 0))
 
 
-class _LongLine(Exception):
-    """A line longer than a piece: the numpy reader judges such a file."""
+class _Decline(Exception):
+    """What pyarrow's reader does not take as it is (a line longer than a piece, a piece that
+    is not :func:`_plain`): the numpy reader judges the file."""
 
 
 class _Read:
     """The file from ``start`` read (``readinto``) in pieces of about PIECE_BYTES that end at
-    line ends: ``pieces`` gives (buffer, 0, n). Three buffers are filled in turn: while piece
-    k is checked and copied out, k + 1 is parsed and k + 2 read, so a piece's buffer is written
-    again only once its table (which holds copies) is gone. A file shortened while it is read
-    just ends sooner."""
+    line ends: ``pieces`` gives (buffer, n), the piece being ``buffer[:n]``. Two buffers are
+    filled in turn: piece k + 1 is read while k is parsed (:func:`_pipeline`), and k + 2 only
+    once it is. They are malloc's memory, which the parsed tables and the output arrays then
+    reuse; small, so that little memory is touched for the first time (a fresh page costs more
+    than reading into a warm one). A file shortened while it is read just ends sooner."""
 
     def __init__(self, f: BufferedReader, start: int, size: int):
         f.seek(start)
         cap = min(PIECE_BYTES, size - start) + (1 << 16)
-        self.pieces = self._pieces(f, cap, [_buffer(cap) for _ in range(3)])
+        self.pieces = self._pieces(f, cap, [bytearray(cap) for _ in range(2)])
 
     @staticmethod
-    def _pieces(f: BufferedReader, cap: int, bufs: list[mmap.mmap]) -> Iterator[tuple[mmap.mmap, int, int]]:
-        carry = b""
+    def _pieces(f: BufferedReader, cap: int, bufs: list[bytearray]) -> Iterator[_Piece]:
+        carry = bytearray()
         for k in itertools.count():
             buf = bufs[k % len(bufs)]
             buf[: len(carry)] = carry
@@ -157,64 +154,108 @@ class _Read:
                     n += got
             if n < cap:  # the end of the file
                 if n:
-                    yield buf, 0, n
+                    yield buf, n
                 return
             cut = buf.rfind(b"\n", 0, n) + 1
             if cut == 0:
-                raise _LongLine
+                raise _Decline  # a line longer than a piece
             carry = buf[cut:n]
-            yield buf, 0, cut
+            yield buf, cut
 
 
-def _buffer(size: int) -> mmap.mmap:
-    """Anonymous memory: untouched pages cost nothing, and it searches like bytes (memchr)."""
-    buf = mmap.mmap(-1, size)
-    if hasattr(buf, "madvise") and hasattr(mmap, "MADV_HUGEPAGE"):
-        buf.madvise(mmap.MADV_HUGEPAGE)  # 2 MB pages: 512 times fewer first-touch faults
-    return buf
+def _pipeline(source: _Read, parse: Callable[[_Piece], _T], take: Callable[[_T], bool]) -> bool:
+    """Every piece of ``source`` parsed and taken in order; False as soon as ``take`` gives False.
 
+    Three pieces at once: piece k is parsed by the caller's thread (on every core: Arrow's
+    threads, without the GIL), while a helper thread reads k + 1 and takes k - 1. The parse
+    stays in the caller's thread: pyarrow's cancellation by SIGINT and SIGTERM works there
+    only, and reading with Arrow's threads from another Python thread now and then aborts the
+    process at its exit ("terminate called without an active exception", 6 in 100 runs).
 
-def _ahead(job: Callable[[], _T | None]) -> Generator[_T, None, None]:
-    """The results of ``job()`` called again and again until it gives None, each call made on a
-    helper thread while the caller works on the result before: reading, parsing and copying
-    overlap (they release the GIL), so Arrow's threads are never idle waiting for the rest.
-    Closing the generator early waits for that thread."""
-    ahead = _Ahead(job)
+    An error of the helper raises here, in the caller's thread; whatever ends the loop (a
+    KeyboardInterrupt too), the helper is done with its pieces and stopped before this
+    returns, and its waits are Events (robust where an interrupted ``join`` is not), so that
+    the cleanup replaces no error on its way."""
+    helper = _Worker()
+    reading: _Job[_Piece | None] | None = None
+    taking: _Job[bool] | None = None
     try:
-        while (got := ahead.result()) is not None:
-            ahead = _Ahead(job)
-            yield got
-            del got
+        helper.start()
+        reading = helper.submit(next, source.pieces, None)
+        while (piece := reading.result()) is not None:
+            reading = helper.submit(next, source.pieces, None)  # into the other buffer
+            table = parse(piece)
+            del piece
+            if taking is not None and not taking.result():
+                return False
+            taking = helper.submit(take, table)
+            del table
+        return taking is None or taking.result()
     finally:
-        ahead.wait()
+        for job in (reading, taking):
+            if job is not None:
+                job.done.wait()
+        helper.close()
 
 
-class _Ahead:
-    """One ``job()`` on a helper thread."""
+class _Job(Generic[_T]):
+    """One call made on a :class:`_Worker`: ``done`` is set when it returned or raised."""
 
-    def __init__(self, job: Callable[[], object]):
-        self._out: list = []
-        self._thread = threading.Thread(target=self._run, args=(job,), daemon=True)
+    __slots__ = ("done", "_value", "_error")
+
+    def __init__(self) -> None:
+        self.done = threading.Event()
+        self._value: _T | None = None
+        self._error: BaseException | None = None
+
+    def result(self) -> _T:
+        self.done.wait()
+        error, self._error = self._error, None
+        if error is not None:
+            try:
+                raise error
+            finally:
+                error = None  # no cycle through the traceback keeping the reader's state alive
+        value, self._value = self._value, None
+        return value  # type: ignore[return-value]
+
+
+class _Worker:
+    """A helper thread making the calls given to it, one after the other."""
+
+    def __init__(self) -> None:
+        self._calls: queue.SimpleQueue[tuple[_Job[Any], Callable[..., Any], tuple[Any, ...]] | None] = \
+            queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="slameval-read", daemon=True)
+        self._running = threading.Event()
+
+    def start(self) -> None:
         self._thread.start()
 
-    def _run(self, job: Callable[[], object]) -> None:
-        try:
-            self._out.append((True, job()))
-        except BaseException as e:  # handed to the caller's thread by result()
-            self._out.append((False, e))
+    def submit(self, call: Callable[..., _T], *args: Any) -> _Job[_T]:
+        job: _Job[_T] = _Job()
+        self._calls.put((job, call, args))
+        return job
 
-    def wait(self) -> None:
-        self._thread.join()
+    def _run(self) -> None:
+        self._running.set()
+        while (item := self._calls.get()) is not None:
+            job, call, args = item
+            try:
+                job._value = call(*args)
+            except BaseException as e:  # noqa: BLE001 - handed to the caller's thread by result()
+                job._error = e
+            finally:
+                del item, call, args
+                job.done.set()
+                del job
 
-    def result(self) -> Any:
-        self.wait()
-        ok, value = self._out.pop()
-        if ok:
-            return value
-        try:
-            raise value
-        finally:
-            value = None  # no cycle through the traceback keeping the reader's state alive
+    def close(self) -> None:
+        """Stop the thread once its calls are made, and wait for it (when it started: one whose
+        start was interrupted ends by itself)."""
+        self._calls.put(None)
+        if self._running.is_set():
+            self._thread.join()
 
 
 class _Output:
