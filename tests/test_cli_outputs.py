@@ -393,3 +393,15 @@ def test_save_aligned_of_positions_only_as_kitti_is_refused_before_any_output(tm
     assert sorted(p.name for p in tmp_path.iterdir()) == ["xyz.txt"]
     assert main(["ape", GT, str(est), "--save-aligned", str(tmp_path / "a.txt"), "-q"]) == 0
     assert read_trajectory(str(tmp_path / "a.txt")).positions.shape == (190, 3)
+
+
+def test_the_command_line_reproduces_the_tum_scripts_ate_on_fr2_desk(shared_data, reference, capsys):
+    """fr2_desk's ground truth repeats a stamp: --one-to-one --max-dt 0.02 --duplicates last gives
+    evaluate_ate.py's numbers (the reference JSON)."""
+    case = reference("tum")["cases"]["shared_fr2_desk_ORB"]
+    gt, est = (str(shared_data.parent / case[k]) for k in ("groundtruth_file", "estimate_file"))
+    base = ["ape", gt, est, "--align", "se3", "--one-to-one", "--max-dt", "0.02"]
+    got = run_json(capsys, *base, "--duplicates", "last")["stats"]
+    assert got["n"] == case["ate"]["n_pairs"]
+    for key, value in case["ate"]["trans_m"].items():
+        assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12)
