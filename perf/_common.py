@@ -78,36 +78,54 @@ def _write_if_missing(path: str, make) -> None:
 def tum_pair(n_est: int) -> tuple[str, str, int, int]:
     """(gt path, est path, gt poses, est poses) of ``make_pair(n_est)`` as TUM files: ground
     truth at 100 Hz, estimate at 20 Hz (5 * n_est + 1 and n_est poses). Kept in perf/out/."""
-    from slameval.formats import write_trajectory
-    from slameval.synthetic import make_pair
-
-    os.makedirs(OUT, exist_ok=True)
     gt, est = (os.path.join(OUT, f"pair_{n_est}_{k}.txt") for k in ("gt", "est"))
     if not (os.path.exists(gt) and os.path.exists(est)):
-        t0 = time.time()
-        print(f"  generating the {n_est}-pose pair (write_trajectory, TUM)...", file=sys.stderr, flush=True)
-        ref, e, _ = make_pair(n_est)
-        _write_if_missing(gt, lambda p: write_trajectory(p, ref, "tum"))
-        _write_if_missing(est, lambda p: write_trajectory(p, e, "tum"))
-        print(f"  ... {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+        _in_child("_make_tum_pair", n_est)
     return gt, est, count_lines(gt), count_lines(est)
 
 
 def kitti_pair(n: int) -> tuple[str, str]:
     """(gt, est) KITTI pose files of ``n`` frames each, index-matched: the ground truth of
     ``make_pair(n)`` taken at every 5th pose (20 Hz) and the estimate."""
+    gt, est = (os.path.join(OUT, f"kitti_{n}_{k}.txt") for k in ("gt", "est"))
+    if not (os.path.exists(gt) and os.path.exists(est)):
+        _in_child("_make_kitti_pair", n)
+    return gt, est
+
+
+def _in_child(maker: str, n: int) -> None:
+    """Make a pair in a child process, never in this one: on Linux a child's peak RSS
+    (``ru_maxrss`` from wait4) is at least its parent's peak when it was started, so a
+    harness that had made the 1M pair itself (~4 GB) reported ~4 GB for every command it ran."""
+    code = f"import sys; sys.path.insert(0, {HERE!r}); import _common; _common.OUT = {OUT!r}; _common.{maker}({n})"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _make_tum_pair(n_est: int) -> None:
+    from slameval.formats import write_trajectory
+    from slameval.synthetic import make_pair
+
+    os.makedirs(OUT, exist_ok=True)
+    gt, est = (os.path.join(OUT, f"pair_{n_est}_{k}.txt") for k in ("gt", "est"))
+    t0 = time.time()
+    print(f"  generating the {n_est}-pose pair (write_trajectory, TUM)...", file=sys.stderr, flush=True)
+    ref, e, _ = make_pair(n_est)
+    _write_if_missing(gt, lambda p: write_trajectory(p, ref, "tum"))
+    _write_if_missing(est, lambda p: write_trajectory(p, e, "tum"))
+    print(f"  ... {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+
+
+def _make_kitti_pair(n: int) -> None:
     from slameval.formats import write_trajectory
     from slameval.synthetic import make_pair
 
     os.makedirs(OUT, exist_ok=True)
     gt, est = (os.path.join(OUT, f"kitti_{n}_{k}.txt") for k in ("gt", "est"))
-    if not (os.path.exists(gt) and os.path.exists(est)):
-        print(f"  generating the {n}-frame KITTI pair...", file=sys.stderr, flush=True)
-        ref, e, _ = make_pair(n)
-        ref = ref.subset(slice(2, 2 + 5 * n, 5))
-        _write_if_missing(gt, lambda p: write_trajectory(p, ref, "kitti"))
-        _write_if_missing(est, lambda p: write_trajectory(p, e, "kitti"))
-    return gt, est
+    print(f"  generating the {n}-frame KITTI pair...", file=sys.stderr, flush=True)
+    ref, e, _ = make_pair(n)
+    ref = ref.subset(slice(2, 2 + 5 * n, 5))
+    _write_if_missing(gt, lambda p: write_trajectory(p, ref, "kitti"))
+    _write_if_missing(est, lambda p: write_trajectory(p, e, "kitti"))
 
 
 def count_lines(path: str) -> int:
@@ -134,8 +152,9 @@ def bench_env() -> dict:
 
 def run_rusage(cmd: list[str], timeout: float | None = None) -> dict:
     """Run ``cmd`` with its output to temporary files and wait4 for it (blocking, so the
-    parent does not compete for a core): wall time and the child's own peak RSS
-    (ru_maxrss, KB on Linux). A timer kills it after ``timeout`` seconds."""
+    parent does not compete for a core): wall time and the child's peak RSS (ru_maxrss, KB
+    on Linux: at least this process's own peak when it starts the child, so this process
+    stays small: see :func:`_in_child`). A timer kills it after ``timeout`` seconds."""
     import tempfile
     import threading
 
