@@ -414,11 +414,14 @@ def row_label(info: dict, suffix: str = "") -> str:
 
 
 def estimate_heading(info: dict, suffix: str = "") -> str:
-    """The start of an estimate's line in a text output: its label (:func:`row_label`), then
-    where it was read (``PATH`` or ``PATH:TOPIC``) when the label does not say it."""
+    """The start of an estimate's line in a text output: where it was read (``PATH`` or
+    ``PATH:TOPIC``), after its label when --label named it, then ``suffix``."""
+    from slameval.runs.saved import default_label
+
     source = f"{info['path']}:{info['topic']}" if info.get("topic") else str(info["path"])
-    label = row_label(info, suffix)
-    return label if label == source else f"{label} ({source})"
+    label = info.get("label")
+    named = source if label is None or label in (source, default_label(info)) else f"{label} ({source})"
+    return f"{named} {suffix}" if suffix else named
 
 
 def describe_alignment(a: Alignment) -> str:
