@@ -405,3 +405,9 @@ def test_the_command_line_reproduces_the_tum_scripts_ate_on_fr2_desk(shared_data
     assert got["n"] == case["ate"]["n_pairs"]
     for key, value in case["ate"]["trans_m"].items():
         assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12)
+
+
+def test_a_gate_line_names_the_estimate_as_its_text_line(capsys):
+    assert main(["rpe", GT, EST, "--delta", "1", "--delta", "2", "--min-coverage", "99", "--label", "mine"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"slameval: mine ({EST}) delta 1 frames covers 94 % of the reference")

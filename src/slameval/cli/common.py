@@ -294,7 +294,7 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
         raise SlamevalError(f"--to {args.to} is the format of --save-aligned: give --save-aligned FILE too")
     specs = estimate_specs(args)
     names = [(spec, name) for spec in specs for name, _ in variants]
-    row_labels = [f"{spec.label} {name}" if name else spec.label for spec, name in names]
+    row_labels = [f"{spec.label} {name}" if name else spec.label for spec, name in names]  # saved results
     stems = [spec.stem + (f"_{safe_filename(name)}" if name else "") for spec, name in names]
     to_stdout = check_outputs(args, metric_inputs(args, [(args.ref, e) for e in args.est]),
                               [spec.stem for spec in specs], stems)
@@ -320,7 +320,8 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
         emit_json(obj)
     else:
         print(render(results, ref_info), file=sys.stderr if to_stdout else sys.stdout)
-    return apply_checks(checks, [(label, res) for label, (res, _) in zip(row_labels, results)], args.command)
+    return apply_checks(checks, [(estimate_heading(info, name), res) for (_, name), (res, info) in zip(names, results)],
+                        args.command)
 
 
 def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: dict | list[dict],
