@@ -43,51 +43,11 @@ from collections import Counter
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+from procfs import alive, descendants, handles_signals, wait_for  # noqa: E402  (tests/procfs.py)
+
 SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
-
-
-# ------------------------------------------------------------------------------- processes
-
-
-def _status(pid: int) -> dict[str, str]:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return dict(line.rstrip("\n").split(":\t", 1) for line in f if ":\t" in line)
-    except OSError:
-        return {}
-
-
-def alive(pid: int) -> bool:
-    return _status(pid).get("State", "Z")[:1] not in ("Z", "X", "")
-
-
-def handles_signals(pid: int) -> bool:
-    caught = _status(pid).get("SigCgt")
-    return caught is not None and bool(int(caught, 16) & (1 << (signal.SIGTERM - 1)))
-
-
-def descendants(pid: int) -> list[int]:
-    parents: dict[int, list[int]] = {}
-    for name in os.listdir("/proc"):
-        if name.isdigit():
-            ppid = _status(int(name)).get("PPid")
-            if ppid is not None:
-                parents.setdefault(int(ppid), []).append(int(name))
-    out, todo = [], [pid]
-    while todo:
-        kids = parents.get(todo.pop(), [])
-        out += kids
-        todo += kids
-    return out
-
-
-def wait_for(predicate, timeout: float, every: float = 0.01) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(every)
-    return predicate()
 
 
 # ------------------------------------------------------------------------------- data
@@ -149,7 +109,7 @@ class Soak:
     # 1 -------------------------------------------------------------------------------
     def kill_9(self, *how: str) -> None:
         p = self.start("bench", "kill.yaml", "-q", "--db", "kill.db", *(how or ("-j", "2")))
-        wait_for(lambda: len(descendants(p.pid)) >= 2 or p.poll() is not None, 30)
+        wait_for(lambda: len(descendants(p.pid)) >= 2 or p.poll() is not None, 30, every=0.01)
         time.sleep(self.rng.uniform(0.1, 2.5))
         kids = descendants(p.pid)
         if p.poll() is not None:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from procfs import alive, descendants, handles_signals, wait_for  # tests/procfs.py
 from slameval.core.errors import SlamevalError
 from slameval.formats import write_trajectory
 from slameval.synthetic import make_pair
@@ -53,49 +54,6 @@ def start(*args: str, **kw) -> subprocess.Popen:
 def run(*args: str, **kw) -> subprocess.CompletedProcess:
     kw.setdefault("capture_output", True)
     return subprocess.run([str(SLAMEVAL), *args], env=_env(), text=True, timeout=TIMEOUT, **kw)
-
-
-def wait_for(predicate, timeout: float, every: float = 0.002) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(every)
-    return predicate()
-
-
-def _status(pid: int) -> dict[str, str]:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return dict(line.rstrip("\n").split(":\t", 1) for line in f if ":\t" in line)
-    except OSError:
-        return {}
-
-
-def handles_signals(pid: int) -> bool:
-    """slameval's handlers are in place: SIGTERM is caught (Python alone catches only SIGINT)."""
-    caught = _status(pid).get("SigCgt")
-    return caught is not None and bool(int(caught, 16) & (1 << (signal.SIGTERM - 1)))
-
-
-def alive(pid: int) -> bool:
-    """Running (a zombie, dead but not yet reaped, is not)."""
-    return _status(pid).get("State", "Z")[:1] not in ("Z", "X", "")
-
-
-def descendants(pid: int) -> list[int]:
-    parents: dict[int, list[int]] = {}
-    for name in os.listdir("/proc"):
-        if name.isdigit():
-            ppid = _status(int(name)).get("PPid")
-            if ppid is not None:
-                parents.setdefault(int(ppid), []).append(int(name))
-    out, todo = [], [pid]
-    while todo:
-        kids = parents.get(todo.pop(), [])
-        out += kids
-        todo += kids
-    return out
 
 
 def started(*args: str, **kw) -> subprocess.Popen:
