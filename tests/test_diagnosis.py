@@ -138,7 +138,7 @@ def test_json_and_line():
     out = d.to_dict()
     assert set(out) == {"dominant", "drift", "jumps", "noise", "explained", "threshold"}
     assert set(out["drift"]) == {"slope_pct", "slope_m_per_s", "r2", "per_100m_m", "scale_drift", "share",
-                                 "share_linear"}
+                                 "share_linear", "intercept_m", "slope_m_per_m"}
     assert set(out["jumps"][0]) == {"stamp_s", "index", "size_m", "size_deg", "kind", "error_before_m",
                                     "error_after_m", "sigmas"}
     assert set(out["noise"]) == {"rms_m", "share", "window_s", "window_m"}

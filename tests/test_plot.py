@@ -487,3 +487,16 @@ def test_diagnosed_jumps_are_marked_on_the_trajectory_and_the_error_curve():
     fig = plot.make_figure([(res, {"path": "jumps.txt"})], x_axis="distance")
     (line,) = by_gid(axes_by_label(fig, "errors"), Line2D, "jump:0:1")
     assert line.get_xdata()[0] == pytest.approx(res.ref.distances()[jumps[1].index])
+
+
+def test_drift_fit_drawn_over_distance_only(ape_result):
+    fig = plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="distance")
+    err = axes_by_label(fig, "errors")
+    (curve,) = by_gid(err, Line2D, "error:0")
+    (fit,) = by_gid(err, Line2D, "drift-fit:0")
+    x = np.asarray(fit.get_xdata(), dtype=float)
+    np.testing.assert_allclose(fit.get_ydata(), ape_result.diagnosis.drift.fitted_error(x), equal_nan=True)
+    d = ape_result.diagnosis.drift
+    assert 100 * np.linalg.norm(d.slope_m_per_m) == pytest.approx(d.slope_pct)
+    timed = axes_by_label(plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="time"), "errors")
+    assert not by_gid(timed, Line2D, "drift-fit:0")

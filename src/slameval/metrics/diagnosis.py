@@ -113,7 +113,8 @@ class DriftFit:
     (% of distance travelled), ``slope_m_per_s`` (against time; None without stamps), ``r2`` (of
     the fit against distance), ``per_100m_m`` (none / origin alignment only), ``scale_drift``
     (sim3 only); ``share`` of the error variance (the whole slow part) and ``share_linear`` (the
-    linear fit's part of it)."""
+    linear fit's part of it); the fit itself, error vector ~ ``intercept_m`` + ``slope_m_per_m`` s
+    (3-vectors in the reference's frame, s the distance travelled along the reference in m)."""
 
     slope_pct: float
     slope_m_per_s: float | None
@@ -122,12 +123,21 @@ class DriftFit:
     scale_drift: ScaleDrift | None
     share: float
     share_linear: float
+    intercept_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    slope_m_per_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"slope_pct": self.slope_pct, "slope_m_per_s": self.slope_m_per_s, "r2": self.r2,
                 "per_100m_m": self.per_100m_m,
                 "scale_drift": None if self.scale_drift is None else self.scale_drift.to_dict(), "share": self.share,
-                "share_linear": self.share_linear}
+                "share_linear": self.share_linear, "intercept_m": list(self.intercept_m),
+                "slope_m_per_m": list(self.slope_m_per_m)}
+
+    def fitted_error(self, distance_m: np.ndarray) -> np.ndarray:
+        """|intercept + slope s| (m) at the distances ``distance_m``: the fit's error norm."""
+        v = np.asarray(self.intercept_m)[:, None] + np.asarray(self.slope_m_per_m)[:, None] * distance_m
+        fitted: np.ndarray = np.sqrt((v * v).sum(axis=0))
+        return fitted
 
 
 @dataclass(frozen=True)
@@ -194,6 +204,10 @@ class Diagnosis:
         head, share = parts.pop(self.dominant)
         rest = [text if key == "jumps" else f"{text} ({_pct(s)})" for key, (text, s) in parts.items()]
         return f"diagnosis: {head} explains {_pct(share)} of the error; " + "; ".join(rest)
+
+
+def _vector(v: np.ndarray) -> tuple[float, float, float]:
+    return float(v[0]), float(v[1]), float(v[2])
 
 
 def _pct(share: float) -> str:
@@ -461,7 +475,7 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     noise_rms = float(np.sqrt(_dot(noise_part, noise_part) / n))
     events = tuple(_event(a_, b_, steps, norm, stamps, ref, est_aligned) for a_, b_ in steps.events)
     drift = DriftFit(100.0 * float(np.linalg.norm(slope)), per_s, r2, per_100m, scale, explained.drift,
-                     share_linear)
+                     share_linear, _vector(intercept), _vector(slope))
     noise = NoiseLevel(noise_rms, explained.noise, NOISE_WINDOW_S if stamps is not None else None,
                        None if stamps is not None else NOISE_WINDOW_M)
     candidates = {"drift": explained.drift, "jumps": explained.jumps, "noise": explained.noise}

@@ -328,6 +328,18 @@ def _error_vectors(ax: Any, view: View, mode: str, three_d: bool, origin: np.nda
     lc.set_gid("error-vectors")
 
 
+def _drift_fit(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:
+    """On the error-over-distance panel of a trans ape result with a diagnosis: the drift's
+    linear fit, |a + b s| (:meth:`~slameval.metrics.diagnosis.DriftFit.fitted_error`), dashed."""
+    diagnosis = getattr(view.result, "diagnosis", None)
+    if x_axis != "distance" or diagnosis is None or getattr(view.result, "relation", None) != "trans":
+        return
+    d = diagnosis.drift
+    label = None if several else f"drift fit {d.slope_pct:.2g} % of distance (R^2 {d.r2:.2f})"
+    ax.plot(x, d.fitted_error(x), color=colour, linestyle=(0, (5, 2)), linewidth=1.2, alpha=0.9, label=label,
+            gid=f"drift-fit:{i}")
+
+
 def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
     views = figs.views
     several = len(views) > 1
@@ -343,6 +355,7 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
                 label=(view.label + (f" ({note})" if note else "")) if several else figs.title.split(",")[0],
                 gid=f"error:{i}")
         _isolated(ax, x, y, colour, f"error-isolated:{i}")
+        _drift_fit(ax, view, x_axis, x, colour, i, several)
         for k, jump in enumerate(jumps_of(view)):
             jx = x_values(view, np.array([jump.index]), x_axis, t0)[0][0]
             ax.axvline(jx, color=JUMP_COLOURS.get(jump.kind, "tab:orange"), linewidth=1.0, alpha=0.8,
