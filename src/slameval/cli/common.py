@@ -41,8 +41,9 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                      help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
                           "estimate, in order (default: the EST file name, NAME:TOPIC for a bag topic)")
     out.add_argument("--save-aligned", metavar="FILE",
-                     help="write the aligned estimate (its matched poses, moved by the alignment) to FILE, one file "
-                          "per estimate; evaluating it with --align none gives the same numbers")
+                     help="write the aligned estimate (its matched poses, moved by the alignment; stamps as read) to "
+                          "FILE, FILE_<i>_<name> for several estimates; evaluating it against REF with --align none "
+                          "(and the same association options) gives the same numbers")
     out.add_argument("--to", choices=TEXT_FORMATS,
                      help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
                           "FILE, kitti for .kitti, else tum)")
@@ -137,11 +138,12 @@ def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> arg
 def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    g.add_argument("--save-errors", metavar="FILE.csv", help="per-pose (or per-pair) errors as CSV")
+    g.add_argument("--save-errors", metavar="FILE.csv",
+                   help="per-pose (or per-pair) errors as CSV; several results: one file each, FILE_<i>_<name>.csv")
     g.add_argument("--save-results", metavar="FILE.json",
                    help="the result as a versioned JSON file (what --json prints, the individual errors, the inputs' "
                         "hashes, the command line) that slameval table and compare and slameval.load_result read; "
-                        "one file per result")
+                        "several results: one file each, FILE_<i>_<name>.json")
     g.add_argument("--plot", metavar="FILE", help="draw figures to FILE (.png, .pdf or .svg)")
     g.add_argument("--plot-mode", choices=("auto", "xy", "xz", "yz", "xyz"), default="auto",
                    help="trajectory projection (default auto: the plane the motion spans most)")
