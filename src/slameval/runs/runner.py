@@ -199,12 +199,14 @@ def iter_pool(chunks: list[list[Task]], jobs: int) -> Generator[list[Outcome], N
     (:func:`pool_worker_start`), and are stopped at once when the iteration stops early (an
     exception, Ctrl-C, SIGTERM, the generator closed). The pool's processes are children of
     the thread that iterates first: iterate it from one thread."""
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     if jobs <= 1 or len(chunks) <= 1:
         for c in chunks:
             yield evaluate_chunk(c)
         return
+    before = set(multiprocessing.active_children())
     with ProcessPoolExecutor(max_workers=min(jobs, len(chunks)), mp_context=_pool_context(),
                              initializer=pool_worker_start, initargs=(os.getpid(),)) as ex:
         futures = {ex.submit(evaluate_chunk, c): c for c in chunks}
@@ -215,17 +217,22 @@ def iter_pool(chunks: list[list[Task]], jobs: int) -> Generator[list[Outcome], N
                 except Exception as e:  # noqa: BLE001 - a worker died: its runs failed, not the others
                     yield _chunk_failed(futures[fut], f"worker failed: {type(e).__name__}: {e}")
         except BaseException:
-            _stop_pool(ex)
+            _stop_pool(ex, before)
             raise
 
 
-def _stop_pool(ex) -> None:
+def _stop_pool(ex, before: set) -> None:
     """Stop a pool now: its queued chunks cancelled, its workers killed (they only read and
     compute: nothing of theirs needs cleaning up), instead of waiting for the chunks they run.
-    (Its futures are left to the executor to cancel: one cancelled here while it sees its
-    workers die is an InvalidStateError traceback from its thread in Python 3.11.)"""
+    The workers are the processes this one started since the pool was made and that still
+    run (``multiprocessing.active_children()`` then, less ``before``: the public way; the
+    executor's own list is private). (Its futures are left to the executor to cancel: one
+    cancelled here while it sees its workers die is an InvalidStateError traceback from its
+    thread in Python 3.11.)"""
+    import multiprocessing
+
     ex.shutdown(wait=False, cancel_futures=True)
-    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+    for proc in set(multiprocessing.active_children()) - before:
         try:
             proc.kill()
         except (OSError, ValueError, AttributeError):  # already gone, or closed
