@@ -139,3 +139,14 @@ def trajectory_coverage(ref: Trajectory, est: Trajectory, matched_ref: Trajector
         inside = (rs >= lo) & (rs <= hi)
         ref_w, rs, es = ref.subset(inside), rs[inside], es[(es >= lo) & (es <= hi)]
     return measure_coverage(rs / 1e9, ref_w.distances(), es / 1e9, (matched_ref.stamps_ns - origin_ns) / 1e9, 0.0)
+
+
+# results are ranked against each other (a "best" mark) only when their coverages are within
+# this many percentage points of the best coverage among them
+COMPARABLE_POINTS = 5.0
+
+
+def is_comparable(percent: float | None, best_percent: float | None) -> bool:
+    """Whether a result covering ``percent`` % may be ranked beside the best coverage
+    ``best_percent`` % (within :data:`COMPARABLE_POINTS`); an unknown coverage takes part."""
+    return percent is None or best_percent is None or percent >= best_percent - COMPARABLE_POINTS

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from slameval.core.coverage import COMPARABLE_POINTS, is_comparable
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import esc, header_cells, page
 from slameval.output.view import (
@@ -524,9 +525,6 @@ def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[st
     return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
 
 
-COMPARABLE_POINTS = 5.0  # the best mark ranks results whose coverage is within this many points of the best
-
-
 def comparable_results(results: list) -> list[bool]:
     """Which of ``results`` [(result, info), ...] the "best" mark may rank: those whose
     coverage (``coverage.percent``, % of the reference's time span) is within
@@ -535,7 +533,7 @@ def comparable_results(results: list) -> list[bool]:
     covs = [_coverage_pct(r) for r, _ in results]
     known = [c for c in covs if c is not None]
     top = max(known) if known else None
-    return [c is None or top is None or c >= top - COMPARABLE_POINTS for c in covs]
+    return [is_comparable(c, top) for c in covs]
 
 
 def _coverage_pct(res: Any) -> float | None:

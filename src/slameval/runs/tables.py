@@ -21,6 +21,7 @@ import csv
 import io
 from dataclasses import dataclass
 
+from slameval.core.coverage import COMPARABLE_POINTS, is_comparable
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
 from slameval.runs.metrics import STAT_KEYS, MetricSpec
@@ -111,7 +112,6 @@ def interval_of(summary: Summary | None, key: str) -> tuple[float, float] | None
     return None if lo is None or hi is None else (float(lo["mean"]), float(hi["mean"]))
 
 
-COMPARABLE_POINTS = 5.0  # a cell is ranked when its coverage is within this many points of the column's best
 WARNED = "†"  # the mark of a cell with warnings
 NOT_COMPARABLE = "‡"  # the mark of a cell left out of the ranking for its coverage
 
@@ -174,7 +174,7 @@ def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, 
                 top_coverage[seq] = max(cov, top_coverage.get(seq, cov))
 
     def comparable(seq: str, cov: float | None) -> bool:
-        return cov is None or seq not in top_coverage or cov >= top_coverage[seq] - COMPARABLE_POINTS
+        return is_comparable(cov, top_coverage.get(seq))
 
     for (_, seq), s in cells.items():
         v = cell_value(s, key, cell)
