@@ -500,3 +500,12 @@ def test_drift_fit_drawn_over_distance_only(ape_result):
     assert 100 * np.linalg.norm(d.slope_m_per_m) == pytest.approx(d.slope_pct)
     timed = axes_by_label(plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="time"), "errors")
     assert not by_gid(timed, Line2D, "drift-fit:0")
+
+
+def test_figures_name_estimates_by_their_label(ape_result):
+    from slameval.output.view import views_of
+
+    figs = views_of([(ape_result, {"path": "a.bag", "label": "a.bag:ORB"}), (ape_result, {"path": "a.bag"}),
+                     (ape_result, {"path": "a.bag", "label": "a.bag:S-PTAM"})])
+    labels = [v.label for v in figs.views]
+    assert labels[0] == "a.bag:ORB" and labels[2] == "a.bag:S-PTAM" and labels[1] not in labels[::2]

@@ -45,11 +45,11 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
         sync_txt = (f"{s.method}, {s.n_matched} pairs" if s.method == "index"
                     else f"{s.method} max-dt {s.max_dt} s offset {offset} s: {s.n_matched} pairs "
                          f"of {s.n_est} estimate poses")
-        lines.append(f"{info['path']}: {sync_txt}{extra}{common.describe_coverage(res)}")
+        lines.append(f"{common.estimate_heading(info)}: {sync_txt}{extra}{common.describe_coverage(res)}")
         lines += common.warning_lines(res)
         lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
         lines += ["  " + x for x in describe_additions(res)]
-        rows.append((info["path"], res.stats.to_dict()))
+        rows.append((common.row_label(info), res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)
 

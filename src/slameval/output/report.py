@@ -646,7 +646,7 @@ def _kitti_summary(figs: Figures, results: list) -> str:
     for i, (res, info) in enumerate(results):
         d = _to_jsonable(res.to_dict())
         p = _prefix(i, n)
-        label = esc(os.path.basename(str(info.get("path", ""))))
+        label = esc(str(info.get("label") or os.path.basename(str(info.get("path", "")))))
         out.append(f'<tr data-est="{i}"><th class="label">{label}</th>'
                    + "".join(_cell(d.get(k), p + k) for k in ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
                                                               "n_segments", "n_sequences"))
@@ -762,7 +762,7 @@ def _sync_section(results: list) -> str:
              "mean |dt| (s)", "max |dt| (s)")
     out = ['<section id="sync"><h2>Association</h2><table class="stats"><thead><tr><th>estimate</th>'
            + header_cells(heads) + "</tr></thead><tbody>"]
-    labels = [os.path.basename(str(info.get("path", ""))) for _, info in results]
+    labels = [str(info.get("label") or os.path.basename(str(info.get("path", "")))) for _, info in results]
     for i, (res, _) in enumerate(results):
         d = _to_jsonable(res.to_dict())
         syncs = d.get("sync")

@@ -239,7 +239,8 @@ def views_of(results: list) -> Figures:
     if len(metrics) != 1:
         raise SlamevalError(f"cannot draw results of different metrics together: {sorted(metrics)}")
     kind = KINDS[metrics.pop()]
-    labels = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
+    by_path = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
+    labels = [str(info.get("label") or label) for (_, info), label in zip(results, by_path)]  # --label, FILE:TOPIC
     views = [kind.view(res, info, label) for (res, info), label in zip(results, labels)]
     return kind.titles(results[0][0], views)
 
