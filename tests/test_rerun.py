@@ -131,3 +131,30 @@ def test_kitti_without_stamps_uses_the_pose_index(synthetic, tmp_path):
     (view,) = views_of([(res, {"path": "kitti_estimate.txt"})]).views
     assert found["/errors/kitti_estimate.txt"][0] == len(view.errors) == len(res.segments.t_err) > 0
     assert "pose" in rrd("print", "-vv", out).stdout
+
+
+def test_cli_rerun_flag_writes_a_verified_recording(synthetic, tmp_path, capsys):
+    from slameval.cli import main
+
+    out = tmp_path / "ape.rrd"
+    args = ["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3", "-q"]
+    assert main(args + ["--rerun", str(out)]) == 0
+    assert rrd("verify", out).returncode == 0
+    assert "/world/reference" in chunks(out)
+    assert main(args + ["--rerun", str(tmp_path / "ape.txt")]) == 2
+    assert ".rrd" in capsys.readouterr().err
+    assert not (tmp_path / "ape.txt").exists()
+
+
+def test_cli_rerun_without_rerun_sdk_is_refused_before_reading(synthetic, tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    from slameval.cli import main
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "rerun" else real_find_spec(name, *a))
+    out = tmp_path / "ape.rrd"
+    assert main(["ape", synthetic("tum_groundtruth.txt"), "missing.txt", "--rerun", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'slameval[rerun]'" in err and "missing.txt" not in err
+    assert not out.exists()

@@ -150,6 +150,9 @@ def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     g.add_argument("--plot-x", choices=("time", "distance", "index"), default="time",
                    help="x axis of error curves (default time)")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")
+    g.add_argument("--rerun", metavar="FILE.rrd",
+                   help="write a Rerun recording: the reference, the aligned estimate, the error vectors and the error "
+                        "over time (needs the extra: pip install 'slameval[rerun]')")
     g.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress")
     return g
 
@@ -268,12 +271,16 @@ def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]]
         else:
             outputs += [(flag, f) for f in output_files(args, flag, results or [], "result")]
     outputs += [("--plot", getattr(args, "plot", None)), ("--report", getattr(args, "report", None)),
-                ("--json", "-" if getattr(args, "json", False) else None)]
+                ("--rerun", getattr(args, "rerun", None)), ("--json", "-" if getattr(args, "json", False) else None)]
     to_stdout = check_paths(inputs, outputs, stdout_ok=("--json", "--report", *PER_RESULT_OUTPUTS))
     if getattr(args, "plot", None):
         from slameval.output.figures import figure_format  # light: matplotlib is imported only to draw
 
         figure_format(args.plot)
+    if getattr(args, "rerun", None) is not None:
+        from slameval.output.rerun import check_rrd_output  # light: rerun is imported only to write
+
+        check_rrd_output(args.rerun)
     return to_stdout
 
 
@@ -391,7 +398,7 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
 
 
 def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict) -> None:
-    """--plot and --report for a metric command's results [(result, est_info), ...];
+    """--plot, --report and --rerun for a metric command's results [(result, est_info), ...];
     ``json_obj`` is what --json prints, shown in the report."""
     if getattr(args, "plot", None):
         from slameval.output.figures import plot_results  # lazy: matplotlib only when a figure is asked for
@@ -401,6 +408,10 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict
         from slameval.output.report import write_report
 
         write_report(results, args.report, ref_info=ref_info, argv=sys.argv[1:], json_obj=json_obj)
+    if getattr(args, "rerun", None):
+        from slameval.output.rerun import write_rrd
+
+        write_rrd(args.rerun, results, ref_info)
 
 
 def emit_json(obj: dict) -> None:

@@ -109,11 +109,24 @@ def recording_bytes(results: list, ref_info: dict | None = None) -> bytes:
 def write_rrd(path: str, results: list, ref_info: dict | None = None) -> None:
     """Write the Rerun recording of ``results`` [(result, est_info), ...] (ape, rpe, kitti or
     rel; see the module) to ``path`` atomically; it passes ``rerun rrd verify``."""
-    from slameval.formats.write import atomic_write, check_output
+    from slameval.formats.write import atomic_write
+
+    check_rrd_output(path)
+    atomic_write(path, recording_bytes(results, ref_info))
+
+
+def check_rrd_output(path: str) -> None:
+    """Refuse, before anything is read or computed, a recording that could not be written:
+    a name not ending in .rrd, an unwritable place, or no rerun-sdk installed (looked up, not
+    imported: importing rerun takes a while)."""
+    import importlib.util
+
+    from slameval.formats.write import check_output
 
     if not path:
         raise SlamevalError("--rerun needs a file name")
     if not path.endswith(".rrd"):
         raise SlamevalError(f"--rerun: name the recording .rrd, not {path!r}", path)
+    if importlib.util.find_spec("rerun") is None:
+        raise SlamevalError("--rerun needs rerun-sdk: pip install 'slameval[rerun]'")
     check_output(path, "the recording")
-    atomic_write(path, recording_bytes(results, ref_info))
