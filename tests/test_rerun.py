@@ -152,7 +152,8 @@ def test_cli_rerun_without_rerun_sdk_is_refused_before_reading(synthetic, tmp_pa
     from slameval.cli import main
 
     real_find_spec = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "rerun" else real_find_spec(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rerun" else real_find_spec(name, *a))
     out = tmp_path / "ape.rrd"
     assert main(["ape", synthetic("tum_groundtruth.txt"), "missing.txt", "--rerun", str(out)]) == 2
     err = capsys.readouterr().err
