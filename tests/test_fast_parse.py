@@ -490,3 +490,56 @@ def test_pyarrow_declines_without_leaving_threads_or_state_behind(tmp_path, monk
         assert threading.active_count() == before
     finally:
         gc.enable()
+
+
+@pytest.mark.parametrize("where", ["waiting for a piece", "parsing"])
+def test_pyarrow_reader_interrupted_raises_the_interrupt_not_a_decline(tmp_path, monkeypatch, where):
+    """A Ctrl-C while pyarrow's reader waits for its helper thread, or while it parses (in the
+    caller's thread), is the KeyboardInterrupt, never a declined file read again by numpy
+    (issue 15, F9); the helper is stopped before the call returns."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import slameval.formats.text.arrow as ta
+
+    monkeypatch.setattr(ta, "PIECE_BYTES", 20_000)
+    rows = [f"{1800000000 + i} 1 2 3 4 5 6 7" for i in range(20000)]
+    path = tmp_path / "ok.txt"
+    path.write_text("\n".join(rows) + "\n")
+    real_read = ta._Read
+
+    class SlowRead(real_read):
+        def __init__(self, *a):
+            super().__init__(*a)
+            pieces = self.pieces
+
+            def slow():
+                for i, piece in enumerate(pieces):
+                    if i == 3 and where == "waiting for a piece":
+                        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+                        time.sleep(0.5)  # on the helper thread: the caller waits in result()
+                    yield piece
+
+            self.pieces = slow()
+
+    monkeypatch.setattr(ta, "_Read", SlowRead)
+    if where == "parsing":
+        import pyarrow.csv as pc
+
+        real_read_csv, calls = pc.read_csv, []
+
+        def interrupted(*a, **kw):
+            calls.append(1)
+            if len(calls) == 3:
+                raise KeyboardInterrupt  # as the handler raises it when read_csv returns
+            return real_read_csv(*a, **kw)
+
+        monkeypatch.setattr(pc, "read_csv", interrupted)
+    before = threading.active_count()
+    with pytest.raises(KeyboardInterrupt):
+        _arrow(path)
+    assert threading.active_count() == before, "the helper thread outlived the call"
+    monkeypatch.undo()
+    assert _arrow(path) is not None  # and the reader works on
