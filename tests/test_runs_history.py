@@ -274,3 +274,23 @@ def test_history_command_trend_and_compare(tmp_path, tree, capsys):
     capsys.readouterr()
     assert main(["compare", "@7", "@1", "--db", db]) == 2
     assert "has no entry 7" in capsys.readouterr().err
+
+
+def test_interrupted_bench_is_marked_and_a_bad_scheduler_records_nothing(tmp_path, tree, monkeypatch):
+    import slameval.runs as runs
+    from slameval.core.errors import SlamevalError
+
+    db = str(tmp_path / "h.db")
+    cfg = runs.load_config(config(tree))
+    with pytest.raises(SlamevalError):
+        runs.run_bench(cfg, db=db, scheduler="local:0", progress=False)
+    assert not os.path.exists(db) or rows(db, "benches") == 0
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runs, "execute", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        runs.run_bench(cfg, db=db, progress=False)
+    with sqlite3.connect(db) as c:
+        assert c.execute("SELECT status FROM benches").fetchall() == [("interrupted",)]

@@ -14,10 +14,9 @@ errors and stamps, the inputs' sha256, the command line).
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING
-
-from slameval.core.errors import SlamevalError, SlamevalWarning
+# nothing is imported here (not even typing): the console script installs its signal handlers
+# after this module, so everything it imports shortens the time a Ctrl-C gets its one line
+TYPE_CHECKING = False
 
 __version__ = "0.1.0"
 
@@ -35,6 +34,7 @@ _EXPORTS = {
     "ErrorStats": "core.stats", "error_stats": "core.stats",
     "Trajectory": "core.trajectory",
     "SavedResult": "runs.saved", "load_result": "runs.saved", "save_result": "runs.saved",
+    "SlamevalError": "core.errors", "SlamevalWarning": "core.errors",
 }
 __all__ = [
     "Alignment", "ApeResult", "ErrorStats", "KittiResult", "RelResult", "RpeResult", "SavedResult",
@@ -46,6 +46,7 @@ __all__ = [
 if TYPE_CHECKING:
     from slameval.core.alignment import Alignment, align
     from slameval.core.associate import SyncInfo, SyncOptions, associate_nearest, associate_one_to_one, synchronize
+    from slameval.core.errors import SlamevalError, SlamevalWarning
     from slameval.core.stats import ErrorStats, error_stats
     from slameval.core.trajectory import Trajectory
     from slameval.formats import detect_format, read_trajectory, write_trajectory
@@ -59,6 +60,8 @@ if TYPE_CHECKING:
 def __getattr__(name: str):
     """A public name, imported from its module on first use; or a submodule (``slameval.formats``),
     imported on first use as well."""
+    import importlib
+
     module = _EXPORTS.get(name)
     if module is not None:
         value = getattr(importlib.import_module(f".{module}", __name__), name)

@@ -19,7 +19,7 @@ from slameval.runs.config import BenchConfig, ConfigErrors, load_config
 from slameval.runs.gates import Gate, GateCheck, evaluate_gates, parse_gate
 from slameval.runs.metrics import MetricSpec
 from slameval.runs.results import BenchResults
-from slameval.runs.runner import Outcome, Summary, execute, summarize
+from slameval.runs.runner import Outcome, Summary, check_scheduler, check_timeout, execute, summarize
 
 if TYPE_CHECKING:
     from slameval.runs.history import History
@@ -41,6 +41,9 @@ def run_bench(
     recorded in that history as it arrives (by this process only). Gates of the config are
     checked; the results hold everything the tables, figures and files need."""
     labels = {**config.labels, **(labels or {})}
+    if scheduler is not None:  # a bad address is refused before the history records an entry
+        check_scheduler(scheduler)
+    check_timeout(scheduler_timeout)
     history: History | None = None
     bench_id: int | None = None
     record: Callable[[list[Outcome]], object] | None = None
@@ -58,6 +61,10 @@ def run_bench(
         seconds = time.perf_counter() - t0
         if history is not None and bench_id is not None:
             history.finish_bench(bench_id, len(outcomes), sum(1 for o in outcomes if not o.ok))
+    except BaseException:  # Ctrl-C, a signal, a failure: the entry says it did not finish
+        if history is not None and bench_id is not None:
+            history.interrupt_bench(bench_id)
+        raise
     finally:
         if history is not None:
             history.close()

@@ -8,7 +8,8 @@ Tables:
   new one, so a stale result can never be served for new input.
 - ``benches``: one row per ``slameval bench`` (a history *entry*): time, title, config,
   command line, free labels (``--label commit=abc123``), version, status (``running`` until
-  it finished).
+  it finished; ``interrupted`` when a signal or an error stopped it; a ``kill -9`` leaves it
+  ``running``).
 - ``bench_runs``: which result each (algorithm, sequence, trial, metric) of an entry had, or
   the error of a failed run.
 
@@ -154,6 +155,13 @@ class History:
         with self.transaction():
             self.db.execute("UPDATE benches SET status='finished', finished=?, n_runs=?, n_failed=? WHERE id=?",
                             (time.time(), n_runs, n_failed, bench_id))
+
+    def interrupt_bench(self, bench_id: int) -> None:
+        """Mark a still running entry ``interrupted`` (the bench was stopped before its end; its
+        recorded runs stay)."""
+        with self.transaction():
+            self.db.execute("UPDATE benches SET status='interrupted', finished=? WHERE id=? AND status='running'",
+                            (time.time(), bench_id))
 
     def record(self, bench_id: int, outcomes: Iterable) -> int:
         """Store a batch of runs (runner.Outcome or their dicts) of entry ``bench_id`` in one
