@@ -39,7 +39,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
     out = add_metric_arguments(p, options, several_topics=True, repeat=repeat)
     out.add_argument("--label", action="append", metavar="NAME",
                      help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
-                          "estimate, in order (default: the EST file name, NAME:TOPIC for a bag topic)")
+                          "estimate, in order (default: the EST file name, FILE:TOPIC for a bag topic)")
     out.add_argument("--save-aligned", metavar="FILE",
                      help="write the aligned estimate (its matched poses, moved by the alignment; stamps as read) to "
                           "FILE, FILE_<i>_<name> for several estimates; evaluating it against REF with --align none "
@@ -78,7 +78,7 @@ def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) 
     if several_topics:
         g.add_argument("--est-topic", metavar="TOPIC", action="append",
                        help="bag/MCAP topic of the estimate; may repeat: one estimate per topic of each EST, "
-                            "labelled NAME:TOPIC")
+                            "labelled FILE:TOPIC (the EST file name and the topic)")
     else:
         g.add_argument("--est-topic", metavar="TOPIC", help="bag/MCAP topic of the estimate")
     g.add_argument("--ref-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the reference")
@@ -208,7 +208,7 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
 
     Each --est-topic applies to every EST: EST-major order, ``EST1:T1, EST1:T2, EST2:T1...``
     (one topic, or none, is one estimate per EST). Labels: --label, once per estimate in that
-    order; by default the EST's file name, ``NAME:TOPIC`` with a topic given, and the path as
+    order; by default the EST's file name, ``FILE:TOPIC`` with a topic given, and the path as
     given where file names repeat. A --label count that is not the estimates' is an error."""
     from slameval.formats.write import safe_filename
     from slameval.runs.saved import default_label

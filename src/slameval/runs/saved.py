@@ -124,7 +124,7 @@ class SavedResult:
 
 
 def default_label(est_info: dict[str, Any]) -> str:
-    """The estimate's file name, ``NAME:TOPIC`` when a bag topic was read."""
+    """The estimate's file name, ``FILE:TOPIC`` when a bag topic was read."""
     path = str(est_info.get("path", ""))
     name = os.path.basename(path.rstrip("/")) or path
     topic = est_info.get("topic")
