@@ -42,7 +42,7 @@ def test_best_only_among_comparable_coverage(half_run):
     cov_full, cov_half = full.trials["coverage_pct"]["mean"], half.trials["coverage_pct"]["mean"]
     assert cov_full > 99 and cov_half < 50
     assert half.trials["rmse"]["mean"] < full.trials["rmse"]["mean"]  # the lower number, over less of the run
-    key, rows = tables._grid(half_run, half_run.metrics[0], None, "rpg", 4)
+    key, rows = tables.metric_grid(half_run, half_run.metrics[0], None, "rpg", 4)
     (_, (full_cell,)), (_, (half_cell,)) = rows
     assert full_cell.best and full_cell.comparable and not half_cell.best and not half_cell.comparable
     assert (full_cell.coverage, half_cell.coverage) == (cov_full, cov_half)

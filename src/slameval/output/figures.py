@@ -80,7 +80,7 @@ ROWS = {"ape": 3}  # rows of the figure's grid where not 2
 # --------------------------------------------------------------------------- drawing
 
 
-def _require_matplotlib() -> type[Figure]:
+def require_matplotlib() -> type[Figure]:
     try:
         import matplotlib  # noqa: F401
     except ImportError as e:  # pragma: no cover - depends on the installation
@@ -113,13 +113,15 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
         fig = make_figure(results, mode=mode, x_axis=x_axis)
         bar.update(1)
         buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=dpi, metadata=_metadata(fmt))
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=figure_metadata(fmt))
         atomic_write(path, buf.getvalue())
         bar.update(1)
     return fig
 
 
-def _metadata(fmt: str) -> dict:
+def figure_metadata(fmt: str) -> dict:
+    """The metadata a figure file of format ``fmt`` records: slameval and its version as the
+    creator (PNG ``Software``, PDF and SVG ``Creator``)."""
     from slameval import __version__
 
     creator = f"slameval {__version__}"
@@ -134,7 +136,7 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Fig
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(PLOT_MODES)}")
     if x_axis not in X_AXES:
         raise SlamevalError(f"unknown --plot-x {x_axis!r}; choose one of {', '.join(X_AXES)}")
-    Figure = _require_matplotlib()
+    Figure = require_matplotlib()
     figs = views_of(results)
     if mode == "auto":
         mode = best_plane(max(figs.views, key=lambda v: v.n).ref)

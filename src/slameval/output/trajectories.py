@@ -184,9 +184,9 @@ def shown_origin(plotted: PlottedSet) -> np.ndarray:
 def trajectory_figure(plotted: PlottedSet) -> Figure:
     """The matplotlib Figure of ``plotted`` (not saved): the trajectories in the projection
     ``plot_mode`` on the left, x / y / z over time in the middle, roll / pitch / yaw on the right."""
-    from slameval.output.figures import DPI, _require_matplotlib
+    from slameval.output.figures import DPI, require_matplotlib
 
-    Figure = _require_matplotlib()
+    Figure = require_matplotlib()
     mode = plotted.options.plot_mode
     if mode not in TRAJECTORY_MODES:
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(TRAJECTORY_MODES)}")
@@ -273,7 +273,7 @@ def write_trajectory_figure(plotted: PlottedSet, path: str, *, quiet: bool = Fal
     import io
 
     from slameval.formats.write import atomic_write, check_output
-    from slameval.output.figures import DPI, _metadata, figure_format
+    from slameval.output.figures import DPI, figure_format, figure_metadata
     from slameval.output.progress import Progress
 
     fmt = figure_format(path)
@@ -282,7 +282,7 @@ def write_trajectory_figure(plotted: PlottedSet, path: str, *, quiet: bool = Fal
         fig = trajectory_figure(plotted)
         bar.update(1)
         buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=DPI, metadata=_metadata(fmt))
+        fig.savefig(buf, format=fmt, dpi=DPI, metadata=figure_metadata(fmt))
         atomic_write(path, buf.getvalue())
         bar.update(1)
     return fig

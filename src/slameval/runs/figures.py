@@ -193,7 +193,7 @@ def _page(title: str, body: list[str]) -> str:
 def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
                       argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
     from slameval import __version__
-    from slameval.runs.tables import _grid, _notes, title_of
+    from slameval.runs.tables import grid_notes, metric_grid, title_of
 
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)
@@ -218,7 +218,7 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
                                     [[(c.gate.text, ""), (c.metric, ""), (c.algorithm, ""), (c.sequence, ""),
                                       (c.trial, ""), (c.message, "failed")] for c in bad], "text"))
     for spec in results.metrics:
-        key, rows = _grid(results, spec, stat, cell, digits)
+        key, rows = metric_grid(results, spec, stat, cell, digits)
         body.append(f"<h2>{esc(spec.name)}</h2><h3>{esc(title_of(spec, key, cell, results))}</h3>")
         hrows = []
         for label, row in rows:
@@ -229,7 +229,7 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
                 cells.append((c.marked(), cls))
             hrows.append(cells)
         body.append(html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
-        body += [f'<p class="meta">{esc(n)}</p>' for n in _notes(results, rows)]
+        body += [f'<p class="meta">{esc(n)}</p>' for n in grid_notes(results, rows)]
         pngs = pngs if pngs is not None else {}
         over = pngs.get(_overview_png(spec.name)) or overview_figure(results, spec.name, stat)
         body.append(_img(over, f"{spec.name} overview"))

@@ -208,10 +208,10 @@ def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
 def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     """One row of panels per error unit: the errors over time (or index), their box plots
     side by side, and their histograms."""
-    from slameval.output.figures import _require_matplotlib
+    from slameval.output.figures import require_matplotlib
     from slameval.output.view import box_summary, histogram_edges
 
-    Figure = _require_matplotlib()
+    Figure = require_matplotlib()
     names = labels_of(results, labels)
     units: dict[tuple[str, str], list[int]] = {}
     for i, r in enumerate(results):
@@ -269,10 +269,10 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
 def write_table_figure(results: list[SavedResult], labels: list[str], path: str) -> None:
     """:func:`table_figure` into ``path`` (.png, .pdf or .svg), written atomically."""
     from slameval.formats.write import atomic_write
-    from slameval.output.figures import _metadata, figure_format
+    from slameval.output.figures import figure_format, figure_metadata
 
     ext = figure_format(path)
     fig = table_figure(results, labels)
     buf = io.BytesIO()
-    fig.savefig(buf, format=ext, dpi=100, metadata=_metadata(ext))
+    fig.savefig(buf, format=ext, dpi=100, metadata=figure_metadata(ext))
     atomic_write(path, buf.getvalue())

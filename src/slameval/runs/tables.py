@@ -153,7 +153,7 @@ def _cell_warnings(results: BenchResults, alg: str, seq: str, metric: str) -> tu
     return tuple(out)
 
 
-def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, digits: int, latex: bool = False):
+def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, digits: int, latex: bool = False):
     """(key, rows [(label, [Cell])]). The best (lowest) value of a column is marked among the
     cells whose coverage is within :data:`COMPARABLE_POINTS` of the column's best coverage
     (cells without a coverage figure take part); the others are not comparable."""
@@ -201,7 +201,7 @@ def _grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, 
     return key, rows
 
 
-def _notes(results: BenchResults, rows: list[tuple[str, list[Cell]]]) -> list[str]:
+def grid_notes(results: BenchResults, rows: list[tuple[str, list[Cell]]]) -> list[str]:
     """The lines below a table explaining its marks: coverage, each warning, cells left out."""
     names = [lab or name for name, lab in results.sequences]
     out: list[str] = []
@@ -234,11 +234,11 @@ def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", 
     if results.title:
         out.append(f"## {md_text(results.title)}\n")
     for spec in results.metrics:
-        key, rows = _grid(results, spec, stat, cell, digits)
+        key, rows = metric_grid(results, spec, stat, cell, digits)
         grid = [["algorithm"] + [lab or name for name, lab in results.sequences]]
         for label, row in rows:
             grid.append([label] + [f"**{c.marked()}**" if c.best else c.marked() for c in row])
-        notes = _notes(results, rows)
+        notes = grid_notes(results, rows)
         out.append(f"### {md_text(title_of(spec, key, cell, results))}\n\n{markdown_grid(grid)}\n"
                    + "".join(f"\n{md_text(n)}" for n in notes) + ("\n" if notes else ""))
     n = len(results.outcomes)
@@ -256,7 +256,7 @@ def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", dig
     """One booktabs table per metric (needs \\usepackage{booktabs}); nothing is compiled."""
     out = ["% slameval bench tables; needs \\usepackage{booktabs}"]
     for spec in results.metrics:
-        key, rows = _grid(results, spec, stat, cell, digits, latex=True)
+        key, rows = metric_grid(results, spec, stat, cell, digits, latex=True)
         cols = "l" + "c" * len(results.sequences)
         head = " & ".join(["Algorithm"] + [tex_escape(lab or name) for name, lab in results.sequences])
         body = []
@@ -287,7 +287,7 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 "max", "std", "pooled_rmse", "pooled_mean", "pooled_median", "pooled_n", "best", "failures",
                 "coverage_pct", "comparable", "n_warnings", "ci_lo", "ci_hi"])
     for spec in results.metrics:
-        key, rows = _grid(results, spec, stat, cell, digits)
+        key, rows = metric_grid(results, spec, stat, cell, digits)
         for (alg, _), (_, row) in zip(results.algorithms, rows):
             for (seq, _), c in zip(results.sequences, row):
                 s = results.summary(alg, seq, spec.name)
