@@ -74,6 +74,34 @@ def test_an_offset_beyond_the_range_is_an_error_not_a_number():
     assert abs(estimate_time_offset(ref, est, range_s=2.0).estimated_s + 0.8) < TOLERANCE_S
 
 
+@pytest.mark.parametrize("n", [400, 2000])
+def test_a_huge_range_is_clipped_to_the_offsets_where_the_runs_can_overlap(n):
+    # 1e9 s would be a lag grid of 4e10 steps: clipped to the spans' overlap, it finds what a range of 2 s finds
+    # (and not one of the near-repeats of make_pair's 60 s loop, which short overlaps of the runs would match)
+    ref, est, _ = make_pair(n, time_offset_s=0.8, seed=1)
+    huge, near = estimate_time_offset(ref, est, range_s=1e9), estimate_time_offset(ref, est, range_s=2.0)
+    assert abs(huge.estimated_s + 0.8) < 0.01 and huge.range_s == 1e9
+    assert huge.estimated_s == pytest.approx(near.estimated_s, abs=1e-4)
+    far = Trajectory(est.positions, est.orientations_xyzw, est.stamps_ns + 10**18)  # 1e9 s later
+    with pytest.raises(SlamevalError, match="overlap over no time.*`offset_range`"):
+        estimate_time_offset(ref, far, range_s=1e8)
+
+
+@pytest.mark.parametrize("command, extra", [("offset", []), ("ape", ["--align", "se3", "--estimate-offset"])])
+def test_cli_huge_range(synthetic, capsys, command, extra):
+    args = [command, synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), *extra, "--json"]
+    found = []
+    for width in ("1e9", "1"):
+        assert main([*args, "--offset-range", width]) == 0
+        out = json.loads(capsys.readouterr().out)
+        found.append(out if command == "offset" else out["time_offset"])
+    assert found[0]["range_s"] == 1e9 and found[1]["range_s"] == 1.0
+    assert found[0]["estimated_s"] == pytest.approx(found[1]["estimated_s"], abs=1e-5)
+    assert main([*args[:-1], "--offset-range", "1e8", "--offset", "3e8"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and re.search("overlap over no time.*--offset-range", err), err
+
+
 def test_failures_name_the_option():
     ref, est, _ = make_pair(400, time_offset_s=0.0)
     far = Trajectory(est.positions, est.orientations_xyzw, est.stamps_ns + 1000 * 10**9)

@@ -12,7 +12,12 @@ estimate stamped 4 ms late has d = -0.004.
    larger median period of the two), box-filtered over SMOOTH_STEPS h and cross-correlated
    (FFT, Pearson per overlap) over the lags within ``offset`` +- ``offset_range``; the peak
    (the mean of the profiles' correlations) is located to a fraction of h by a parabola
-   through its neighbours. Skipped when the range is within 4 h.
+   through its neighbours. Skipped when the range is within +- 4 h. The range searched (here
+   and below) is first clipped to the offsets at which the two time spans can overlap at all,
+   ref_start - est_end .. ref_end - est_start, so a huge ``offset_range`` costs no more than
+   one covering both runs; a range within which they cannot overlap enough is an error. Lags
+   whose overlap is under half the largest overlap within the range are not compared (over
+   a wide range the best of many noisy short-overlap correlations would beat the true one).
 2. **Refined** to 10 us by a bounded 1-D search (a 9-point scan of c +- 2 h, then Brent's
    method between the best point's neighbours; recentred up to MAX_RECENTRES times when the
    minimum is at the end of that bracket) minimising the aligned sum of squares of the motion
@@ -148,9 +153,10 @@ def estimate_time_offset(
     ``t_start`` / ``t_end`` (crop the reference), ``max_gap`` (the longest reference
     interval interpolated across; default max(2 ``max_dt``, 3 of its median periods)); the
     reference is always interpolated at the estimate's stamps, whatever ``method`` says.
-    ``align``: any method but origin (fitted to displacements, which it would not move).
-    Raises :class:`SlamevalError` when the runs do not overlap within the range, have too
-    few poses, or do not move."""
+    ``align``: any method but origin (fitted to displacements, which it would not move). The
+    search is clipped to the offsets at which the two time spans overlap at all
+    (``range_s`` in the result is the half-width as given). Raises :class:`SlamevalError`
+    when the runs do not overlap within the range, have too few poses, or do not move."""
     sync = SyncOptions() if sync is None else sync
     OffsetOptions(range_s, align)  # validates both
     if align == "origin":
@@ -165,12 +171,14 @@ def estimate_time_offset(
     t_est = (est_ns - base) / 1e9
     lo, hi = sync.offset - range_s, sync.offset + range_s
     _check_overlap(t_ref, t_est, lo, hi)
+    # beyond these offsets the spans cannot overlap at all: the search (and the coarse lag grid) stops there
+    lo, hi = max(lo, float(t_ref[0] - t_est[-1])), min(hi, float(t_ref[-1] - t_est[0]))
     if ref_w.path_length() == 0.0 or est.path_length() == 0.0:
         raise SlamevalError(f"no motion to correlate: the {'reference' if ref_w.path_length() == 0.0 else 'estimate'} "
                             "does not move, so the time offset is not observable; set `offset` by hand, or give a "
                             "moving part of the run (`t_start`, `t_end`)")
     h = max(_median_period(t_ref), _median_period(t_est))
-    if range_s > 4 * h:
+    if hi - lo > 8 * h:
         coarse, correlation = _coarse_offset(ref_w, est, t_ref, t_est, h, lo, hi)
     else:  # the range is within the refinement's reach
         coarse, correlation = sync.offset, float("nan")
@@ -289,7 +297,9 @@ def _coarse_offset(ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: n
     j0 = np.maximum(0, -shift)
     j1 = np.minimum(ny, nx - shift)  # exclusive
     count = np.maximum(j1 - j0, 0)
-    min_count = max(int(2 * LAG_S / h), MIN_POSES)
+    # at least 2 LAG_S, and half the largest overlap in the range: over a wide range, the best of the many
+    # noisy correlations of short overlaps would otherwise beat the true one
+    min_count = max(int(2 * LAG_S / h), MIN_POSES, int(count.max()) // 2)
     valid = count >= min_count
     if not valid.any():
         raise SlamevalError("within `offset_range` the motion profiles never overlap enough to compare; "
