@@ -820,7 +820,8 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
     """The HTML text of :func:`write_trajectory_report`."""
     from slameval import __version__
     from slameval.output.progress import Progress
-    from slameval.output.trajectories import curve_breaks, first_stamp, runs_of, series_of, shown_origin
+    from slameval.output.trajectories import curve_breaks, first_stamp, series_of, shown_origin
+    from slameval.output.view import run_labels
 
     items = plotted.all
     origin = shown_origin(plotted)
@@ -830,7 +831,7 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
         bar.set(1)
         estimates, curves = [], []
         series = [series_of(p, t0) for p in items]
-        runs = [runs_of(p.trajectory) for p in items]
+        runs = [run_labels(p.trajectory.stamps_ns, len(p.trajectory)) for p in items]
         for item, run in zip(items, runs):
             t = item.trajectory
             idx = keep_run_ends(decimate_indices(len(t), TRAJECTORY_POINTS), run)

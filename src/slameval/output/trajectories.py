@@ -29,10 +29,10 @@ from slameval.output.view import (
     breaks_of,
     decimate_indices,
     display_origin,
-    gap_starts,
     keep_run_ends,
     labels_for,
     origin_note,
+    run_labels,
     with_breaks,
 )
 
@@ -153,13 +153,6 @@ def series_of(item: PlottedTrajectory, t0_ns: int | None) -> dict[str, np.ndarra
     return out
 
 
-def runs_of(t: Trajectory) -> np.ndarray:
-    """The run of each pose: a new run starts after each gap in the stamps."""
-    r = np.zeros(len(t), dtype=np.int64)
-    r[gap_starts(t.stamps_ns)] = 1
-    return np.cumsum(r)
-
-
 def curve_breaks(idx: np.ndarray, runs: np.ndarray, values: np.ndarray, angle: bool) -> np.ndarray:
     """Where a curve of ``values`` at display indices ``idx`` breaks: at gaps in the stamps and,
     for an ``angle`` (deg), where it wraps around +-180 (a step over 180 deg)."""
@@ -200,7 +193,7 @@ def trajectory_figure(plotted: PlottedSet) -> Figure:
     ax: Any = fig.add_subplot(grid[:, 0], projection="3d" if three_d else None)
     ax.set_label("trajectory")
     series = [series_of(p, t0) for p in items]
-    runs = [runs_of(p.trajectory) for p in items]
+    runs = [run_labels(p.trajectory.stamps_ns, len(p.trajectory)) for p in items]
     for i, (item, run) in enumerate(zip(items, runs)):
         is_ref = item is plotted.reference
         t = item.trajectory

@@ -89,9 +89,7 @@ class View:
         """The run each pose belongs to (N,) int: a new run starts after each gap in the stamps
         (:func:`gap_starts`); all 0 without stamps."""
         if self._runs is None:
-            r = np.zeros(self.n, dtype=np.int64)
-            r[gap_starts(self.stamps_ns)] = 1
-            self._runs = np.cumsum(r)
+            self._runs = run_labels(self.stamps_ns, self.n)
         return self._runs
 
 
@@ -305,6 +303,14 @@ def gap_starts(stamps_ns: np.ndarray | None, factor: float = GAP_FACTOR) -> np.n
     if positive.size == 0:
         return np.zeros(0, dtype=np.int64)
     return np.flatnonzero(dt > factor * float(np.median(positive))) + 1
+
+
+def run_labels(stamps_ns: np.ndarray | None, n: int) -> np.ndarray:
+    """The run of each of ``n`` poses (N,) int64, 0, 1, ...: a new run starts at each of
+    :func:`gap_starts` of ``stamps_ns``; all 0 without stamps."""
+    r = np.zeros(n, dtype=np.int64)
+    r[gap_starts(stamps_ns)] = 1
+    return np.cumsum(r)
 
 
 def keep_run_ends(idx: np.ndarray, runs: np.ndarray) -> np.ndarray:

@@ -177,7 +177,7 @@ def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
     and rpe a NaN marks each gap in the stamps (:func:`slameval.output.view.gap_starts`), so a
     line is not drawn across it; kitti and rel errors (segments of several lengths starting at
     one pose) are drawn as dots, each at its segment's start."""
-    from slameval.output.view import breaks_of, decimate_indices, gap_starts, keep_run_ends, with_breaks
+    from slameval.output.view import breaks_of, decimate_indices, keep_run_ends, run_labels, with_breaks
 
     first_frame = r.raw["errors"].get("columns", {}).get("first_frame")
     if r.stamps_ns is not None and len(r.stamps_ns):
@@ -196,10 +196,7 @@ def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
     y = r.errors[order]
     if r.kind in SEGMENT_KINDS:
         return x, y, label
-    runs = np.zeros(len(y), dtype=np.int64)
-    if stamps is not None:
-        runs[gap_starts(stamps)] = 1
-        runs = np.cumsum(runs)
+    runs = run_labels(stamps, len(y))
     idx = keep_run_ends(decimate_indices(y), runs)
     breaks = breaks_of(idx, runs)
     return with_breaks(x[idx], breaks), with_breaks(y[idx], breaks), label
