@@ -108,12 +108,6 @@ def load_source(ref: str, db: str | None) -> tuple[str, list[dict], str]:
     raise SlamevalError("no such results file (or give a history entry as @ID, @-1 for the latest)", ref)
 
 
-def load_runs(ref: str, db: str | None) -> tuple[str, list[dict]]:
-    """(description, runs) of :func:`load_source`."""
-    name, runs, _ = load_source(ref, db)
-    return name, runs
-
-
 def compare(baseline: list[dict], current: list[dict], values: list[str] | None = None, rel_tol: float = 0.05,
             abs_tol: float = 0.0, significant: bool = False) -> list[Change]:
     """Per run and value: the change from ``baseline`` to ``current``; *worse* when the value
