@@ -347,10 +347,6 @@ def test_an_option_on_by_default_is_turned_off_by_no_name():
 
 def test_ape_diagnosis_is_on_by_default_and_no_diagnosis_turns_it_off(capsys):
     parser = build_parser("ape")
-    from slameval.metrics.absolute import ApeOptions
-
-    if not any(o.name == "diagnosis" for o in option_fields(ApeOptions)):
-        pytest.skip("ApeOptions has no diagnosis option")
     assert parser.parse_args(["ape", GT, EST]).diagnosis is True
     assert parser.parse_args(["ape", GT, EST, "--no-diagnosis"]).diagnosis is False
     assert field_flags("ape")["diagnosis"] == "--no-diagnosis"
