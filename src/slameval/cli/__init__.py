@@ -149,7 +149,15 @@ def _run(argv: list[str]) -> int:
         return _failure(e, argv)
     finally:
         startup.disarm()
+        _remove_spooled()
     return _unless_caught(status)
+
+
+def _remove_spooled() -> None:
+    """The temporary files of streams read by the command, removed (when a reader ran)."""
+    source = sys.modules.get("slameval.formats.text.source")
+    if source is not None:
+        source.remove_spooled()
 
 
 def _unless_caught(status: int) -> int:

@@ -15,7 +15,7 @@ from slameval.formats.euroc import read_euroc, write_euroc
 from slameval.formats.kitti import read_kitti, write_kitti
 from slameval.formats.options import DUPLICATES, ReadOptions, duplicates_mode
 from slameval.formats.text import read_bytes, scan_head
-from slameval.formats.text.source import local_path
+from slameval.formats.text.source import container_of, local_path
 from slameval.formats.tum import read_tum, write_tum
 
 TEXT_FORMATS = ("tum", "kitti", "euroc")
@@ -27,8 +27,9 @@ def detect_format(path: str) -> str:
     """The format of ``path`` from its extension and content: 'tum', 'kitti', 'euroc' for text
     files, 'bag' (ROS 1), 'bag2' (a ROS 2 bag folder or its .db3) or 'mcap'. At most the
     first HEAD_BYTES (1 MiB) of a file are read, and binary data is refused from its first
-    64 KiB. A stream (a pipe, a FIFO, ``-`` for standard input) is read to its end once, into
-    a temporary file that the reader then reads (:mod:`slameval.formats.text.source`)."""
+    64 KiB; a ROS 1 bag or an MCAP file is also told by its first bytes. A stream (a pipe, a
+    FIFO, ``-`` for standard input) is read to its end once, into a temporary file that the
+    reader then reads (:mod:`slameval.formats.text.source`)."""
     ext = os.path.splitext(path)[1].lower()
     if os.path.isdir(path):
         if os.path.exists(os.path.join(path, "metadata.yaml")):
@@ -36,6 +37,9 @@ def detect_format(path: str) -> str:
         raise SlamevalError("is a directory, not a trajectory file or a ROS 2 bag folder", path)
     if ext in (".bag", ".mcap", ".db3"):
         return {".bag": "bag", ".mcap": "mcap", ".db3": "bag2"}[ext]
+    container = container_of(path)  # a bag or MCAP file by its first bytes (a stream, another name)
+    if container is not None:
+        return container
     head = scan_head(read_bytes(path, head_only=True))
     if head.first_data is None:
         raise SlamevalError("no data rows (empty or comments only)", path)

@@ -38,7 +38,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats.checks import checked_trajectory
-from slameval.formats.text.source import unchanged
+from slameval.formats.text.source import local_path, unchanged
 from slameval.formats.tf import TfTree, build_tree, frame_name
 
 if TYPE_CHECKING:
@@ -198,7 +198,7 @@ def _rosbags() -> type[AnyReader]:
 
 
 def _bag_path(path: str, fmt: str) -> Path:
-    p = Path(path)
+    p = Path(local_path(path))  # a stream: the temporary file it was read into
     if not p.exists():
         raise SlamevalError("no such file or folder", path)
     if fmt == "bag":

@@ -36,10 +36,29 @@ def looks_binary(head: bytes) -> bool:
     return False
 
 
+# the first bytes of the binary containers a stream may carry: a ROS 1 bag, an MCAP file
+CONTAINER_MAGIC = {b"#ROSBAG V2.0\n": "bag", b"\x89MCAP": "mcap"}
+
+
+def container_format(head: bytes) -> str | None:
+    """'bag' or 'mcap' when ``head`` (a file's first bytes) starts as that container does."""
+    return next((fmt for magic, fmt in CONTAINER_MAGIC.items() if head.startswith(magic)), None)
+
+
+def container_of(path: str) -> str | None:
+    """:func:`container_format` of the file (or stream) ``path``; None when it cannot be read."""
+    try:
+        with open(local_path(path), "rb") as f:
+            return container_format(f.read(16))
+    except OSError:
+        return None
+
+
 def local_path(path: str) -> str:
     """The path to open for ``path``: itself for a regular file or a folder (and for one that
     does not exist: its open says so); for a stream, a regular file with all the stream gave,
-    read on first use. Binary data is refused at its first 64 KiB, not read to its end."""
+    read on first use (named with the container's extension when it is a bag or MCAP file, for
+    the bag readers). Other binary data is refused at its first 64 KiB, not read to its end."""
     got = _spooled.get(path)
     if got is not None:
         return got
@@ -69,10 +88,12 @@ def _spool(path: str) -> str:
             src = open(path, "rb")  # a FIFO: waits for its writer, as cat does
         try:
             first = src.read(FIRST_BYTES)
-            if binary_head(first):
+            container = container_format(first)
+            if container is None and binary_head(first):
                 raise SlamevalError("binary data, not a text trajectory file (wrong file or format?)", path)
-            proc = os.path.isdir("/proc/self/fd")
-            tmp: IO[bytes] = tempfile.TemporaryFile(prefix="slameval-") if proc else _named_temporary()
+            proc = os.path.isdir("/proc/self/fd") and container is None
+            tmp: IO[bytes] = (tempfile.TemporaryFile(prefix="slameval-") if proc
+                              else _named_temporary("" if container is None else "." + container))
             _keep.append(tmp)
             atexit.register(tmp.close)  # (the command line's os._exit closes it too)
             tmp.write(first)
@@ -86,12 +107,25 @@ def _spool(path: str) -> str:
     return f"/proc/self/fd/{tmp.fileno()}" if proc else tmp.name
 
 
-def _named_temporary() -> IO[bytes]:
-    """A named temporary file, removed at exit (where /proc/self/fd cannot reopen an unnamed one)."""
+def remove_spooled() -> None:
+    """Close and remove the temporary files streams were read into (the command line calls it
+    when a command ends, as its fast exit skips ``atexit``; a later read of the same stream
+    would find it read already)."""
+    for tmp in _keep:
+        tmp.close()
+        if isinstance(tmp.name, str) and os.path.exists(tmp.name):
+            os.unlink(tmp.name)
+    _keep.clear()
+    _spooled.clear()
+
+
+def _named_temporary(suffix: str = "") -> IO[bytes]:
+    """A named temporary file, removed at exit (a bag reader needs the name's extension, or
+    /proc/self/fd cannot reopen an unnamed one)."""
     import atexit
     import tempfile
 
-    tmp = tempfile.NamedTemporaryFile(prefix="slameval-", delete=False)
+    tmp = tempfile.NamedTemporaryFile(prefix="slameval-", suffix=suffix, delete=False)
     atexit.register(os.unlink, tmp.name)  # registered first: runs after the close
     return tmp
 
