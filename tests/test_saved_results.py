@@ -156,6 +156,12 @@ def test_label_count_mismatch_is_exit_2(saved_pair, capsys):
     (lambda d: d["errors"].update(stamps_ns=[1, 2]), "not a slameval result file (errors.stamps_ns has 2 stamps "
                                                      "for 190 errors)"),
     (lambda d: d.pop("inputs"), "not a slameval result file (inputs must be a JSON list)"),
+    (lambda d: d["errors"]["stamps_ns"].__setitem__(0, 1.5), "not a slameval result file (errors.stamps_ns must be "
+                                                              "a list of integers)"),
+    (lambda d: d["stats"].update(n=189), "not a slameval result file (stats.n is 189 for 190 errors in "
+                                         "errors.values)"),
+    (lambda d: d["errors"].update(values=d["errors"]["values"][:-1], stamps_ns=d["errors"]["stamps_ns"][:-1]),
+     "not a slameval result file (stats.n is 190 for 189 errors in errors.values)"),
 ])
 def test_files_of_another_version_or_kind_are_refused(saved_pair, tmp_path, capsys, change, message):
     data = json.loads(Path(saved_pair[0]).read_text())

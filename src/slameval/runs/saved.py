@@ -269,8 +269,11 @@ def _refuse(path: str, why: str) -> SlamevalError:
 
 
 def _numbers(path: str, key: str, raw: Any, dtype: type) -> np.ndarray:
-    if not isinstance(raw, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw):
-        raise _refuse(path, f"{key} must be a list of numbers")
+    """The JSON list ``raw`` as an array of ``dtype``: float64 takes any finite numbers, int64
+    only integers (a stamp of 1.5 ns is not one)."""
+    kinds = (int,) if dtype is np.int64 else (int, float)
+    if not isinstance(raw, list) or not all(isinstance(v, kinds) and not isinstance(v, bool) for v in raw):
+        raise _refuse(path, f"{key} must be a list of {'integers' if dtype is np.int64 else 'numbers'}")
     try:
         out: np.ndarray = np.asarray(raw, dtype=dtype)
     except OverflowError:
@@ -312,6 +315,8 @@ def parse_result(data: Any, path: str) -> SavedResult:
     stats = data.get("stats")
     if stats is not None and not isinstance(stats, dict):
         raise _refuse(path, "stats must be a JSON object")
+    if stats is not None and (isinstance(stats.get("n"), bool) or stats.get("n") != len(errors)):
+        raise _refuse(path, f"stats.n is {stats.get('n')!r} for {len(errors)} errors in errors.values")
     inputs = data["inputs"]
     if not all(isinstance(p, dict) and isinstance(p.get("ref"), dict) and isinstance(p.get("est"), dict)
                for p in inputs):
