@@ -171,6 +171,18 @@ def test_a_bad_repeated_delta_names_the_flag(capsys):
     assert "--delta must be positive, got -2.0" in fails(capsys, "rpe", GT, EST, "--delta", "1", "--delta", "-2")
 
 
+@pytest.mark.parametrize(("argv", "line"), [
+    (["rpe", GT, EST, "--delta", "1", "--delta", "2", "--delta", "1.0"], "--delta 1 is given twice"),
+    (["ape", BAG, BAG, "--ref-topic", "groundtruth", "--est-topic", "estimate", "--est-topic", "estimate"],
+     "--est-topic estimate is given twice"),
+    (["ape", GT, EST, DRIFT, "--label", "a", "--label", "a"], "--label a is given twice"),
+])
+def test_a_value_repeated_is_exit_2_naming_it(argv, line, tmp_path, capsys):
+    saved = tmp_path / "r.json"
+    assert fails(capsys, *argv, "--save-results", str(saved)) == f"slameval: error: {line}: give each value once\n"
+    assert not saved.exists()
+
+
 # ------------------------------------------------------------------------------------ --est-topic, --label
 
 

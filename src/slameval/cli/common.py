@@ -36,6 +36,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
     estimate (see :func:`estimate_specs`); --save-aligned writes each aligned estimate."""
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="estimated trajectory (several allowed)")
+    p.set_defaults(_repeatable=repeat)  # for refuse_repeats: each value of these evaluates once
     out = add_metric_arguments(p, options, several_topics=True, repeat=repeat)
     out.add_argument("--label", action="append", metavar="NAME",
                      help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
@@ -213,6 +214,7 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
     from slameval.formats.write import safe_filename
     from slameval.runs.saved import default_label
 
+    refuse_repeats(args)
     topics: list[str | None] = list(getattr(args, "est_topic", None) or [None])
     pairs = [(path, topic) for path in args.est for topic in topics]
     labels = [default_label({"path": path, "topic": topic}) for path, topic in pairs]
@@ -230,6 +232,23 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
                            os.path.splitext(os.path.basename(path.rstrip("/")))[0] + (f"_{topic}" if topic else ""))
              for (path, topic), lab in zip(pairs, labels)]
     return [EstimateSpec(path, topic, lab, stem) for (path, topic), lab, stem in zip(pairs, labels, stems)]
+
+
+def refuse_repeats(args: argparse.Namespace) -> None:
+    """Refuse a value given twice to a repeatable option of a REF EST [EST ...] command
+    (--est-topic, --label, and the metric's repeatable options such as rpe's --delta): it would
+    evaluate (or name) the same thing twice. The error names the option and the value."""
+    names = ["est_topic", "label", *getattr(args, "_repeatable", ())]
+    for name in names:
+        values = getattr(args, name, None)
+        if not isinstance(values, list):
+            continue
+        seen: set = set()
+        for v in values:
+            if v in seen:
+                shown = f"{v:g}" if isinstance(v, float) else str(v)
+                raise SlamevalError(f"--{name.replace('_', '-')} {shown} is given twice: give each value once")
+            seen.add(v)
 
 
 # the per-result output files of the metric commands: flag -> the extension of a file name made per result
