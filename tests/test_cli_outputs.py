@@ -299,6 +299,24 @@ def test_drop_duplicates_with_duplicates_is_exit_2(repeated, capsys):
     assert "was given twice" in fails(capsys, "ape", *repeated, "--drop-duplicates", "--duplicates", "last")
 
 
+@pytest.mark.parametrize(("mode", "n"), [("keep", 7), ("first", 5), ("last", 5)])
+def test_info_reads_with_duplicates(repeated, mode, n, capsys):
+    found = run_json(capsys, "info", repeated[0], "--duplicates", mode)["trajectories"][0]["info"]
+    assert found["n_poses"] == n
+    assert found["checks"]["duplicate_stamps"]["count"] == (2 if mode == "keep" else 0)
+    assert "--duplicates first or last keeps one pose of each stamp" in (
+        main(["info", repeated[0]]) == 0 and capsys.readouterr().out)
+
+
+def test_info_reads_without_covariances_that_are_not_ones(tmp_path, capsys):
+    bad = tmp_path / "cov.txt"
+    cov, ok = "1e-4 0 0 -1e-4 0 1e-4", "1e-4 0 0 1e-4 0 1e-4"
+    bad.write_text("".join(f"{i / 10:.1f} {i} 0 0 0 0 0 1 {cov} {ok}\n" for i in range(10)))
+    err = fails(capsys, "info", str(bad))
+    assert err.startswith(f"slameval: error: {bad}:1: the orientation covariance") and "(--ignore-covariances)" in err
+    assert run_json(capsys, "info", str(bad), "--ignore-covariances")["trajectories"][0]["info"]["n_poses"] == 10
+
+
 def test_reading_fields_are_said_as_flags():
     names = field_flags("ape")
     assert names["duplicates"] == "--duplicates" and names["ignore_covariances"] == "--ignore-covariances"

@@ -125,10 +125,12 @@ def read_options(args: argparse.Namespace) -> ReadOptions:
 
 
 def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> argparse._ArgumentGroup:
-    """The input group of the one-input commands (info, convert); returns it for more options."""
+    """The input group of the one-input commands (info, convert), the reading options
+    (:func:`add_read_options`) included; returns it for more options."""
     g = p.add_argument_group("input")
     g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
     g.add_argument("--times", metavar="FILE", help="KITTI times file of the input")
+    add_read_options(g)
     g.add_argument("--topic", metavar="TOPIC", help=topic_help)
     g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames")
     g.add_argument("--use-record-time", action="store_true",

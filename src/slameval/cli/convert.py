@@ -27,8 +27,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT", help="the file to write")
     p.add_argument("--to", choices=OUT_FORMATS,
                    help="output format (default: euroc for a .csv OUT, kitti for .kitti, else tum)")
-    g = common.add_single_input_options(p, "bag/MCAP topic (/tf:PARENT.CHILD for TF)")
-    common.add_read_options(g)
+    common.add_single_input_options(p, "bag/MCAP topic (/tf:PARENT.CHILD for TF)")
     t = p.add_argument_group("frames")
     t.add_argument("--transform-left", metavar="FILE",
                    help="new world frame: each pose T becomes L T (a 4x4 or 3x4 matrix, 'x y z qx qy qz qw', or a "

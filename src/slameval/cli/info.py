@@ -1,7 +1,10 @@
 """``slameval info FILE...``: what a trajectory file or recording holds, and what is wrong with it.
 
 For a text file: the statistics and checks of :mod:`slameval.metrics.inspection` on the poses as stored
-(file order, quaternions unnormalised), so that what the readers would silently fix shows.
+(file order, quaternions unnormalised), so that what the readers would silently fix shows; with
+``--duplicates first`` or ``last``, on the poses as the metric commands read them with it (sorted, one
+pose per stamp, quaternions normalised). ``--ignore-covariances`` reads a file without its
+covariances (those that are not covariances stop the reading otherwise).
 For a bag or MCAP: its topics, the statistics of every pose topic (or of ``--topic``), and the
 TF tree; ``--topics`` lists the topics only.
 """
@@ -18,6 +21,7 @@ from slameval.core.timestamps import ns_to_seconds_text
 from slameval.core.trajectory import Trajectory
 from slameval.formats import BAG_FORMATS, detect_format, read_trajectory
 from slameval.formats.checks import checked_trajectory
+from slameval.formats.options import ReadOptions
 from slameval.metrics.inspection import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
 
 FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "ROS 1 bag", "bag2": "ROS 2 bag",
@@ -64,7 +68,7 @@ def describe(path: str, args: argparse.Namespace) -> dict:
         if args.topics or args.topic or frames:
             raise SlamevalError(f"--topics, --topic and --frames are for bags and MCAP files; this is a "
                                 f"{FORMAT_NAMES[fmt]} file", path)
-        traj = read_raw(path, fmt, args.times)
+        traj = read_raw(path, fmt, args.times, common.read_options(args))
         out["trajectories"] = [{"info": _inspect(traj, args).to_dict()}]
         return out
     from slameval.formats.bag import list_topics, read_bag_columns, read_tf_tree
@@ -81,8 +85,9 @@ def describe(path: str, args: argparse.Namespace) -> dict:
     for topic, fr in wanted:
         cols = read_bag_columns(path, fmt, topic, fr, args.use_record_time)
         # as stored, but values beyond what the statistics can hold are refused, as for text files
+        duplicates = common.read_options(args).duplicates
         traj = checked_trajectory(cols.positions, cols.quats_xyzw, cols.stamps_ns, path, lambda row: row + 1,
-                                  f"{_base(path)}:{cols.topic}", as_stored=True)
+                                  f"{_base(path)}:{cols.topic}", as_stored=duplicates == "keep", duplicates=duplicates)
         out["trajectories"].append({"topic": cols.topic, "type": cols.msgtype, "frame_id": cols.frame_id,
                                     "child_frame_id": cols.child_frame_id, "info": _inspect(traj, args).to_dict()})
     if not (args.topic or frames):
@@ -99,11 +104,13 @@ def describe(path: str, args: argparse.Namespace) -> dict:
     return out
 
 
-def read_raw(path: str, fmt: str, times: str | None) -> Trajectory:
-    """The poses of a text file as stored: file order, quaternions not normalised."""
+def read_raw(path: str, fmt: str, times: str | None, reading: ReadOptions = ReadOptions()) -> Trajectory:
+    """The poses of a text file as stored (file order, quaternions not normalised), or, with
+    ``reading.duplicates`` first or last, as the readers give them with it."""
     if times is not None and fmt != "kitti":
         raise SlamevalError("--times is for KITTI files", path)
-    return read_trajectory(path, fmt, times, name=_base(path), as_stored=True)
+    return read_trajectory(path, fmt, times, name=_base(path), as_stored=reading.duplicates == "keep",
+                           duplicates=reading.duplicates, ignore_covariances=reading.ignore_covariances)
 
 
 def _inspect(traj: Trajectory, args: argparse.Namespace) -> TrajectoryInfo:
@@ -176,7 +183,7 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
                         f"{_stamp(ni['first_stamp_ns'])}); the readers sort them")
     if du["count"]:
         problems.append(f"{du['count']} pose(s) repeat the stamp before (first: pose #{du['first_index'] + 1} at "
-                        f"{_stamp(du['first_stamp_ns'])}); --drop-duplicates keeps the first")
+                        f"{_stamp(du['first_stamp_ns'])}); --duplicates first or last keeps one pose of each stamp")
     if nq["count"]:
         at = f" at {_stamp(nq['first_stamp_ns'])}" if nq["first_stamp_ns"] is not None else ""
         problems.append(f"{nq['count']} quaternion(s) not of unit norm (largest error {nq['max_norm_error']:.3g}; "
