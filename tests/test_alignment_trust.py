@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from slameval import SlamevalError, SyncOptions, Trajectory, ape, rpe
@@ -216,6 +216,52 @@ def test_robust_scale_given_is_used_and_reported():
     d = a.to_dict()["robust"]
     assert d["scale_m"] == 0.05 and d["scale_from"] == "given" and d["kernel"] == "huber"
     assert d["downweighted"][0]["start_s"] == pytest.approx(d["downweighted"][0]["first"] * 0.05)
+
+
+@pytest.mark.parametrize("method", ["se3", "sim3", "posyaw", "scale"])
+@pytest.mark.parametrize("kernel", ["huber", "cauchy"])
+@pytest.mark.parametrize("scale_m", [1e-300, 1e-6, 1e-3])
+def test_a_robust_scale_below_every_residual_is_an_error_naming_it(method, kernel, scale_m):
+    # the burst case's residuals are ~1 cm and more: such a scale calls every pose an outlier (at 1e-300 every
+    # weight underflows to 0, which divided the weighted fit by 0)
+    ref, est, _, _ = _burst_case(0, method if method != "scale" else "sim3")
+    with pytest.raises(SlamevalError, match=r"`robust_scale` .* m is too small for residuals of .* every pose a "
+                       + kernel + r" weight below 0\.5"):
+        align(method, ref, est, robust=kernel, robust_scale=scale_m)
+
+
+@pytest.mark.parametrize("scale_m, status", [("1e-300", 2), ("1e-6", 2), ("0.02", 0)])
+def test_cli_tiny_robust_scale(synthetic, capsys, scale_m, status):
+    args = ["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
+            "--robust", "cauchy", "--robust-scale", scale_m]
+    assert main(args) == status
+    out, err = capsys.readouterr()
+    if status:
+        assert out == "" and len(err.splitlines()) == 1
+        assert err.startswith(f"slameval: error: --robust-scale {float(scale_m):.3g} m is too small for residuals")
+    else:
+        assert "residual scale 0.02 m (given)" in out and err == ""
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(seed=seeds, exponent=st.integers(-300, 308))
+@example(seed=1, exponent=308)  # a sum of weights that overflows
+def test_weighted_fits_do_not_depend_on_the_weights_magnitude(seed, exponent):
+    # W_i = w_i / sum w: weights times 10^exponent (whose sum would underflow or overflow) give the same fit
+    from slameval.core.alignment import _fit, conditioning
+
+    rng = np.random.default_rng(seed)
+    ref = rng.normal(size=(30, 3)) * [3.0, 2.0, 1.0]
+    est = ref @ quat_to_matrix(axis_quat(2, np.array([0.3])))[0].T + rng.normal(scale=0.05, size=ref.shape)
+    weights = rng.uniform(0.2, 1.0, size=30)
+    tiny = weights * 10.0**exponent
+    for method in ("se3", "sim3", "posyaw"):
+        a, b = _fit(method, est, ref, weights), _fit(method, est, ref, tiny)
+        np.testing.assert_allclose(a[0], b[0], atol=1e-12)
+        assert a[1] == pytest.approx(b[1], rel=1e-12)
+        np.testing.assert_allclose(a[3], b[3], atol=1e-12)
+        assert conditioning(method, est, ref, a, weights).residual_rms_m == pytest.approx(
+            conditioning(method, est, ref, b, tiny).residual_rms_m, rel=1e-9)
 
 
 def test_plain_alignment_is_unchanged_by_the_new_keywords():

@@ -257,6 +257,17 @@ def identity(n_used: int = 0) -> Alignment:
     return Alignment("none", np.eye(3), np.zeros(3), 1.0, n_used)
 
 
+def _normalised(weights: np.ndarray) -> np.ndarray:
+    """W_i = w_i / sum w, divided by the largest weight first so that tiny weights (a robust
+    kernel's, far beyond its scale) neither underflow the sum nor divide by zero."""
+    top = float(weights.max())
+    if not top > 0:
+        raise SlamevalError("every weight of the alignment fit is 0: nothing to fit")
+    w: np.ndarray = weights / top
+    normalised: np.ndarray = w / w.sum()
+    return normalised
+
+
 def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None
              ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
     """(R, s, mu_est, mu_ref) of the (weighted) Umeyama fit; see :func:`align_umeyama`."""
@@ -268,7 +279,7 @@ def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.nda
         var_e = float(np.mean(np.einsum("ij,ij->i", de, de)))
         cov = dr.T @ de / n
     else:
-        w = weights / weights.sum()
+        w = _normalised(weights)
         mu_e, mu_r = w @ est, w @ ref
         de, dr = est - mu_e, ref - mu_r
         var_e = float(w @ np.einsum("ij,ij->i", de, de))
@@ -308,7 +319,7 @@ def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
         mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
         w: np.ndarray | float = 1.0
     else:
-        w = weights / weights.sum()
+        w = _normalised(weights)
         mu_e, mu_r = w @ est, w @ ref
     de, dr = est - mu_e, ref - mu_r
     a = float(np.sum(w * (de[:, 0] * dr[:, 1] - de[:, 1] * dr[:, 0])))
@@ -368,7 +379,8 @@ def kernel_weights(kernel: str, u: np.ndarray) -> np.ndarray:
     if kernel == "huber":
         w: np.ndarray = np.minimum(1.0, k / np.maximum(u, 1e-300))
         return w
-    cauchy: np.ndarray = 1.0 / (1.0 + (u / k) ** 2)
+    with np.errstate(over="ignore"):  # u far beyond k: the weight is 0
+        cauchy: np.ndarray = 1.0 / (1.0 + (u / k) ** 2)
     return cauchy
 
 
@@ -377,7 +389,9 @@ def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale
     """Iteratively reweighted least squares: from the plain fit, weights from the residual norms
     of the current fit (:func:`kernel_weights`, c = ``scale_m`` or 1.4826 median |r_i|), the
     weighted fit again, until no weight changes by more than 1e-6 (at most 50 fits).
-    Returns (fit, weights, c, iterations, converged)."""
+    Returns (fit, weights, c, iterations, converged). Raises :class:`SlamevalError` naming
+    ``robust_scale`` when every weight falls below 0.5: a scale that small calls every pose an
+    outlier, and the fit would only reweight them all by their residuals."""
     fit = _fit(method, est, ref, None)
     floor = FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max()), 1e-300)
     weights = np.ones(len(est))
@@ -385,7 +399,16 @@ def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale
     for iteration in range(1, ROBUST_MAX_ITERATIONS + 1):
         r = _residual_norms(fit, est, ref)
         c = scale_m if scale_m is not None else max(MAD_TO_SIGMA * median(r), floor)
-        new = kernel_weights(kernel, r / c)
+        with np.errstate(over="ignore"):
+            new = kernel_weights(kernel, r / c)
+        if not new.max() >= DOWNWEIGHTED:
+            default = max(MAD_TO_SIGMA * median(r), floor)
+            raise SlamevalError(
+                f"`robust_scale` {c:.3g} m is too small for residuals of {float(r.min()):.3g} .. "
+                f"{float(r.max()):.3g} m: it gives every pose a {kernel} weight below {DOWNWEIGHTED:g} (the "
+                f"largest {float(new.max()):.3g}), as if all were outliers; give a scale near the good poses' "
+                f"residuals, or leave it out (the default, {MAD_TO_SIGMA:g} x the median residual, is "
+                f"{default:.3g} m here)")
         change = float(np.abs(new - weights).max())
         weights = new
         if change < ROBUST_WEIGHT_TOL:
@@ -398,7 +421,7 @@ def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.nd
                  weights: np.ndarray | None = None) -> Conditioning:
     """The :class:`Conditioning` of ``fit`` (R, s, mu_est, mu_ref) on the positions it used."""
     n = len(ref)
-    w = np.full(n, 1.0 / n) if weights is None else weights / weights.sum()
+    w = np.full(n, 1.0 / n) if weights is None else _normalised(weights)
     mu = w @ ref
     dr = ref - mu
     sv = np.zeros(3)  # fewer than 3 poses (posyaw) have fewer singular values: the others are 0
