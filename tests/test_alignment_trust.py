@@ -197,7 +197,8 @@ def test_robust_fit_recovers_the_transform_despite_a_burst_of_outliers(method, k
         assert summary.converged and summary.iterations <= 50
         assert [(r["first"], r["last"]) for r in summary.downweighted_runs()] == [burst]
         assert summary.frac_weight_below_0_5 == pytest.approx(0.05)
-        np.testing.assert_array_equal(summary.downweighted_index, np.arange(burst[0], burst[1] + 1))
+        assert summary.to_dict()["n_downweighted"] == burst[1] - burst[0] + 1
+        np.testing.assert_array_equal(summary.used_index[summary.weights < 0.5], np.arange(burst[0], burst[1] + 1))
 
 
 @pytest.mark.parametrize("files", HEALTHY[1:], ids=[f[1] for f in HEALTHY[1:]])

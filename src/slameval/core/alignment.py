@@ -132,12 +132,6 @@ class RobustSummary:
     def frac_weight_below_0_5(self) -> float:
         return float(np.mean(self.weights < DOWNWEIGHTED))
 
-    @property
-    def downweighted_index(self) -> np.ndarray:
-        """Indices (into the matched poses) of the poses whose final weight is below 0.5."""
-        index: np.ndarray = self.used_index[self.weights < DOWNWEIGHTED]
-        return index
-
     def downweighted_runs(self) -> list[dict[str, Any]]:
         """The down-weighted poses as runs of consecutive fit poses: ``first``, ``last``
         (indices into the matched poses) and, with stamps, ``start_s`` / ``end_s`` (seconds
