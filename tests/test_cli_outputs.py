@@ -120,6 +120,41 @@ def test_save_aligned_then_align_none_gives_the_same_numbers(ref, est, align, to
     assert again["stats"]["n"] == first["stats"]["n"]
 
 
+@pytest.fixture
+def shifted(tmp_path):
+    """The estimate with its stamps 0.3 s late (another clock)."""
+    out = tmp_path / "shifted.txt"
+    rows = [line.split() for line in Path(EST).read_text().splitlines() if line.strip() and not line.startswith("#")]
+    out.write_text("".join(" ".join([f"{float(r[0]) + 0.3:.6f}", *r[1:]]) + "\n" for r in rows))
+    return str(out)
+
+
+@pytest.mark.parametrize(("first", "again"), [
+    (["--estimate-offset"], []),
+    (["--offset", "-0.3"], []),
+    (["--offset", "-0.3", "--project-to-plane", "xy"], ["--project-to-plane", "xy"]),
+    (["--estimate-offset", "--project-to-plane", "xz"], ["--project-to-plane", "xz"]),
+])
+def test_save_aligned_of_an_offset_or_planar_ape_gives_the_same_numbers(shifted, first, again, tmp_path, capsys):
+    """The file holds the 3-D aligned poses on the reference's clock: --align none without the
+    offset (and with --project-to-plane again) gives the numbers of the first evaluation."""
+    out = str(tmp_path / "aligned.txt")
+    res = run_json(capsys, "ape", GT, shifted, "--align", "se3", *first, "--save-aligned", out)
+    assert res["sync"]["offset"] != 0 and res["stats"]["n"] > 150
+    written = read_trajectory(out)
+    matched = read_trajectory(shifted).stamps_ns
+    assert written.stamps_ns is not None and matched is not None
+    shift = round(res["sync"]["offset"] * 1e9)
+    assert np.isin(written.stamps_ns - shift, matched).all()  # the estimate's stamps + the offset, exactly
+    if "--project-to-plane" in first:
+        axis = {"xy": 2, "xz": 1}[again[1]]
+        assert np.ptp(written.positions[:, axis]) > 0.01  # not projected
+    back = run_json(capsys, "ape", GT, out, "--align", "none", *again)
+    assert back["sync"]["n_matched"] == res["sync"]["n_matched"]
+    for k in ("rmse", "mean", "median", "max", "min"):
+        assert back["stats"][k] == pytest.approx(res["stats"][k], rel=1e-9, abs=1e-12)
+
+
 def test_rpe_save_aligned_keeps_the_sim3_scale(tmp_path, capsys):
     mono = str(DATA / "tum_keyframes_mono.txt")
     out = str(tmp_path / "aligned.txt")

@@ -42,9 +42,11 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                      help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
                           "estimate, in order (default: the EST file name, FILE:TOPIC for a bag topic)")
     out.add_argument("--save-aligned", metavar="FILE",
-                     help="write the aligned estimate (its matched poses, moved by the alignment; stamps as read) to "
-                          "FILE, FILE_<i>_<name> for several estimates; evaluating it against REF with --align none "
-                          "(and the same association options) gives the same numbers")
+                     help="write the aligned estimate (its matched poses, moved by the alignment, in 3-D; stamps on "
+                          "the reference's clock: the --offset or --estimate-offset offset added) to FILE, "
+                          "FILE_<i>_<name> for several estimates; evaluating it against REF with --align none and the "
+                          "same options otherwise, but without --offset and --estimate-offset, gives the same numbers "
+                          "(--project-to-plane must be given again: the file holds the poses before the projection)")
     out.add_argument("--to", choices=TEXT_FORMATS,
                      help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
                           "FILE, kitti for .kitti, else tum)")
@@ -337,7 +339,8 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
         est_info["label"] = spec.label
         for _, fn in variants:
             results.append((fn(ref, est, sync), est_info))
-        aligned.append((results[-1][0], est_info))  # the variants (deltas) share the alignment
+        if args.save_aligned is not None:  # the variants (deltas) share the alignment
+            aligned.append((aligned_estimate(results[-1][0], ref, est, sync), est_info))
     save_aligned(output_files(args, "--save-aligned", [s.stem for s in specs]), aligned, args.to)
     for path, (res, _) in zip(output_files(args, "--save-errors", stems), results):
         save_errors(path, res)
@@ -387,13 +390,35 @@ def aligned_format(path: str, est_info: dict, to: str | None) -> str:
     return trajectory_format(path)
 
 
-def save_aligned(files: list[str], aligned: list[tuple[Any, dict]], to: str | None) -> None:
-    """--save-aligned: each result's aligned estimate (``est_aligned``: the matched poses moved
-    by the alignment, stamps as read, without --offset) written to its file of ``files``; all
-    are checked before the first is written."""
+def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOptions) -> Trajectory:
+    """What --save-aligned writes of ``result`` (of ``est`` against ``ref`` paired by ``sync``):
+    its matched poses moved by its alignment, in 3-D (a planar ape's ``est_aligned`` holds the
+    projected poses: the pairs are made again with the offset the result used and moved by its
+    alignment), with the stamps on the reference's clock (t + the result's sync offset, the
+    --offset given or the --estimate-offset estimate), so that evaluating the file with
+    --align none and no offset pairs the same poses."""
+    from dataclasses import replace
+
+    from slameval.core.associate import synchronize
+    from slameval.core.timestamps import seconds_to_ns
+
+    moved: Trajectory = result.est_aligned
+    if getattr(result, "plane", None) is not None:
+        _, est_m, _ = synchronize(ref, est, replace(sync, offset=result.sync.offset))
+        moved = result.alignment.apply(est_m)
+    offset_ns = seconds_to_ns(result.sync.offset)
+    if moved.stamps_ns is not None and offset_ns:
+        moved = replace(moved, stamps_ns=moved.stamps_ns + np.int64(offset_ns))
+    return moved
+
+
+def save_aligned(files: list[str], aligned: list[tuple[Trajectory, dict]], to: str | None) -> None:
+    """--save-aligned: each aligned estimate (:func:`aligned_estimate`) written to its file of
+    ``files`` with its estimate's description; all are checked before the first is written: a
+    format that needs what the estimate lacks (orientations) is an error."""
     from slameval.formats import write_trajectory
 
-    jobs = [(path, res.est_aligned, aligned_format(path, info, to)) for path, (res, info) in zip(files, aligned)]
+    jobs = [(path, traj, aligned_format(path, info, to)) for path, (traj, info) in zip(files, aligned)]
     for (_, traj, fmt), (_, info) in zip(jobs, aligned):
         require_writable(traj, fmt, str(info["path"]))
     for path, traj, fmt in jobs:
