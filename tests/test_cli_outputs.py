@@ -155,6 +155,18 @@ def test_save_aligned_of_an_offset_or_planar_ape_gives_the_same_numbers(shifted,
         assert back["stats"][k] == pytest.approx(res["stats"][k], rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("to", ["tum", "euroc"])
+def test_save_aligned_of_an_estimate_without_stamps_as_tum_or_euroc_is_exit_2(to, tmp_path, capsys):
+    out = tmp_path / "a.txt"
+    assert fails(capsys, "ape", KGT, KEST, "--save-aligned", str(out), "--to", to) == (
+        f"slameval: error: {KEST}: --save-aligned as {to}: the estimate has no stamps (a KITTI file without times); "
+        "write it as kitti (--to kitti), or give --est-times\n")
+    assert not out.exists()
+    assert main(["ape", KGT, KEST, "--save-aligned", str(out), "--to", to, "--ref-times", KTIMES, "--est-times",
+                 KTIMES, "-q"]) == 0
+    assert read_trajectory(str(out), to).stamps_ns is not None
+
+
 def test_rpe_save_aligned_keeps_the_sim3_scale(tmp_path, capsys):
     mono = str(DATA / "tum_keyframes_mono.txt")
     out = str(tmp_path / "aligned.txt")

@@ -415,12 +415,16 @@ def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOp
 def save_aligned(files: list[str], aligned: list[tuple[Trajectory, dict]], to: str | None) -> None:
     """--save-aligned: each aligned estimate (:func:`aligned_estimate`) written to its file of
     ``files`` with its estimate's description; all are checked before the first is written: a
-    format that needs what the estimate lacks (orientations) is an error."""
+    format that needs what the estimate lacks (orientations; stamps, for tum and euroc) is an
+    error."""
     from slameval.formats import write_trajectory
 
     jobs = [(path, traj, aligned_format(path, info, to)) for path, (traj, info) in zip(files, aligned)]
     for (_, traj, fmt), (_, info) in zip(jobs, aligned):
         require_writable(traj, fmt, str(info["path"]))
+        if fmt != "kitti" and traj.stamps_ns is None:
+            raise SlamevalError(f"--save-aligned as {fmt}: the estimate has no stamps (a KITTI file without times); "
+                                "write it as kitti (--to kitti), or give --est-times", str(info["path"]))
     for path, traj, fmt in jobs:
         write_trajectory(path, traj, fmt)
 
