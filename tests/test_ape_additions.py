@@ -4,6 +4,7 @@ interval, the diagnosis, the estimated time offset and the NEES, through the API
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import slameval
 from slameval.cli import main
 from slameval.core.associate import SyncOptions
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.absolute import ApeOptions
 from slameval.synthetic import make_pair
 
 # evo_ape tum fr2_desk_groundtruth.txt fr2_desk_ORB.txt -a -r RELATION --project_to_plane PLANE (evo 1.38.1)
@@ -107,3 +109,29 @@ def test_cli_prints_the_additions(synthetic, capsys) -> None:
     assert len(obj["stats"]["rmse_ci"]) == 2 and "diagnosis" in obj and "breakdown" in obj
     assert main(args + ["--ci", "100"]) == 2
     assert "--ci" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("name", "value", "companion", "message"), [
+    ("offset_range", 0.5, {"estimate_offset": True},
+     "`offset_range` is the half-width of the offset estimate's search, which is off: give `estimate_offset` too"),
+    ("seed", 5, {"ci": 95.0},
+     "`seed` is the random seed of the RMSE interval's bootstrap, which is off: give `ci` too"),
+])
+def test_an_option_without_its_companion_is_an_error(name, value, companion, message) -> None:
+    with pytest.raises(slameval.SlamevalError, match=message):
+        ApeOptions(**{name: value})
+    assert getattr(ApeOptions(**{name: value}, **companion), name) == value
+    # the default given explicitly cannot be told from no value, and changes nothing: accepted
+    default = getattr(ApeOptions(), name)
+    assert default != value and getattr(ApeOptions(**{name: default}), name) == default
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--offset-range", "0.5"], "--offset-range is the half-width .* give --estimate-offset too, or leave "
+                                "--offset-range out"),
+    (["--seed", "5"], "--seed is the random seed .* give --ci too, or leave --seed out"),
+])
+def test_cli_an_option_without_its_companion_is_exit_2(synthetic, capsys, flags, message) -> None:
+    assert main(["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), *flags]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1 and re.match("slameval: error: " + message, err), err

@@ -44,9 +44,9 @@ from slameval.core.alignment import (
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
-from slameval.core.errors import ResultWarning
+from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.nees import Nees, nees
-from slameval.core.options import check_options, with_fields
+from slameval.core.options import check_options, option_fields, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
 from slameval.core.rotations import euler_sxyz, quat_conjugate, quat_euler_sxyz, quat_multiply, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
@@ -201,6 +201,24 @@ class ApeOptions:
     def __post_init__(self) -> None:
         check_options(self)
         check_align_options(self)
+        check_companions(self, COMPANIONS)
+
+
+# options that only act with another one: (field, its companion, what the field is); a field
+# set to other than its default while its companion is off is an error, not silently ignored
+COMPANIONS = (
+    ("offset_range", "estimate_offset", "the half-width of the offset estimate's search"),
+    ("seed", "ci", "the random seed of the RMSE interval's bootstrap"),
+)
+
+
+def check_companions(o: Any, companions: tuple[tuple[str, str, str], ...]) -> None:
+    """Raise :class:`SlamevalError` naming both fields when a field of ``o`` differs from its
+    default while its companion is off (False or None)."""
+    defaults = {f.name: f.default for f in option_fields(type(o))}
+    for name, companion, what in companions:
+        if getattr(o, name) != defaults[name] and getattr(o, companion) in (False, None):
+            raise SlamevalError(f"`{name}` is {what}, which is off: give `{companion}` too, or leave `{name}` out")
 
 
 def ape(
