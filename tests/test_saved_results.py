@@ -208,6 +208,45 @@ def test_compare_two_saved_results(saved_pair, capsys):
     assert "same inputs" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize(("extra", "differ"), [
+    (["--align-first", "50"], "align_first"),
+    (["--align-t-start", "2"], "align_t_start"),
+    (["--robust", "huber"], "robust"),
+    (["--robust", "huber", "--robust-scale", "0.05"], "robust, robust_scale"),
+    (["--project-to-plane", "xy"], "project_to_plane"),
+    (["--estimate-offset"], "estimate_offset"),
+    (["--ci", "95"], "ci"),
+    (["--duplicates", "first"], "read.duplicates"),
+    (["--max-dt", "0.02"], "sync.max_dt"),
+])
+def test_compare_of_results_evaluated_with_other_options_says_which(extra, differ, tmp_path, capsys):
+    """The same inputs evaluated with other options are not "same inputs": the note names the
+    options that differ, from the options the files record and, for older files without them,
+    from what their results show."""
+    base, other = str(tmp_path / "base.json"), str(tmp_path / "other.json")
+    assert main(["ape", GT, EST, "--align", "se3", "-q", "--save-results", base]) == 0
+    assert main(["ape", GT, EST, "--align", "se3", *extra, "-q", "--save-results", other]) == 0
+    assert slameval.load_result(other).options["sync"]["max_dt"] == (0.02 if "--max-dt" in extra else 0.01)
+    capsys.readouterr()
+    assert main(["compare", base, other, "--json"]) == 0
+    notes = {c["note"] for c in json.loads(capsys.readouterr().out)["changes"]}
+    assert notes == {f"options differ ({differ})"}
+    assert main(["compare", other, other, "--json"]) == 0
+    assert {c["note"] for c in json.loads(capsys.readouterr().out)["changes"]} == {"same inputs"}
+    old = []
+    for path in (base, other):  # files of a slameval that did not record the options
+        data = json.loads(Path(path).read_text())
+        data.pop("options")
+        old.append(tmp_path / f"old_{Path(path).name}")
+        old[-1].write_text(json.dumps(data))
+    assert main(["compare", str(old[0]), str(old[1]), "--json"]) == 0
+    notes = {c["note"] for c in json.loads(capsys.readouterr().out)["changes"]}
+    if differ in ("read.duplicates",):  # a reading option: nothing in the result shows it
+        assert notes == {"same inputs"}
+    else:
+        assert len(notes) == 1 and notes.pop().startswith("options differ")
+
+
 def test_compare_refuses_mixed_inputs(saved_pair, tmp_path, tum, capsys):
     a, _ = saved_pair
     ref, est, _ = tum

@@ -345,7 +345,7 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
     for path, (res, _) in zip(output_files(args, "--save-errors", stems), results):
         save_errors(path, res)
     for path, (res, info), label in zip(output_files(args, "--save-results", stems), results, row_labels):
-        save_results(path, res, ref_info, info, label)
+        save_results(path, res, ref_info, info, label, result_options(args, res))
     objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
     obj = objs[0] if len(objs) == 1 else {"results": objs}
     draw(args, results, ref_info, obj)
@@ -358,12 +358,25 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
 
 
 def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: dict | list[dict],
-                 label: str) -> None:
+                 label: str, options: dict | None = None) -> None:
     """--save-results: ``result`` as a result file (:func:`slameval.runs.saved.save_result`)
-    with the command line and ``label``."""
+    with the command line, ``label`` and the evaluation ``options`` (:func:`result_options`)."""
     from slameval.runs.saved import save_result
 
-    save_result(path, result, ref_info=ref_info, est_info=est_info, argv=sys.argv[1:], label=label)
+    save_result(path, result, ref_info=ref_info, est_info=est_info, argv=sys.argv[1:], label=label,
+                options=options)
+
+
+def result_options(args: argparse.Namespace, result: Any) -> dict:
+    """The evaluation options of ``result`` as parsed into ``args``
+    (:func:`slameval.runs.saved.evaluation_options`: the metric's options, sync and read); a
+    repeatable option (rpe's --delta) takes the result's own value."""
+    from slameval.metrics.registry import METRICS
+    from slameval.runs.saved import evaluation_options
+
+    own = {name: getattr(result, name) for name in getattr(args, "_repeatable", ())}
+    return evaluation_options(options_from(METRICS[result.metric].options, args, **own), sync_options(args),
+                              read_options(args))
 
 
 def trajectory_format(path: str) -> str:

@@ -70,14 +70,14 @@ SAVED_RUN = ("-", "-", "-")  # the (algorithm, sequence, trial) of a saved resul
 
 def saved_run(result: SavedResult) -> dict:
     """A saved result as a run of the shape :func:`compare` reads (one run per file, keyed
-    by its kind, so that two saved results compare with each other)."""
-    res = result.result
-    keys = ("relation", "delta", "delta_unit", "all_pairs", "segment_lengths", "step")
-    options: dict[str, object] = {k: res[k] for k in keys if k in res}
-    if isinstance(res.get("alignment"), dict):
-        options["align"] = res["alignment"].get("method")
-    sync = res.get("sync")
-    sync_options = {k: sync.get(k) for k in ("method", "max_dt", "offset")} if isinstance(sync, dict) else {}
+    by its kind, so that two saved results compare with each other); its ``options`` are the
+    result's evaluation options (:attr:`SavedResult.options`), so that results evaluated
+    differently are noted "options differ", not "same inputs"."""
+    options = result.options  # every evaluation option (or, in an older file, those its result shows)
+    sync = result.result.get("sync")
+    # the pairing as the result did it, for an older file whose options hold no sync
+    sync_options = {} if "sync" in options or not isinstance(sync, dict) else {
+        k: sync.get(k) for k in ("method", "max_dt", "offset")}
     algorithm, sequence, trial = SAVED_RUN
     return {"algorithm": algorithm, "sequence": sequence, "trial": trial, "metric": result.kind, "kind": result.kind,
             "status": "ok", "error": None, "values": result.values, "options": options, "sync": sync_options,
@@ -142,7 +142,7 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
             continue
         note = ""
         if (b.get("options"), b.get("sync")) != (c.get("options"), c.get("sync")):
-            note = "options differ"
+            note = "options differ" + _which(b, c)
         elif b.get("est_sha256") is not None and (b.get("est_sha256"), b.get("ref_sha256")) == (
                 c.get("est_sha256"), c.get("ref_sha256")):
             note = "same inputs"
@@ -162,6 +162,22 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
                     status, why = "same", _joined(note, "the intervals overlap")
             out.append(Change(*k, v, float(bv), float(cv), status, why, b_ci, c_ci))
     return out
+
+
+def _which(b: dict, c: dict) -> str:
+    """`` (align_first, sync.offset)``: the options that differ between the runs ``b`` and ``c``
+    (empty when they cannot be told apart by name)."""
+    names: list[str] = []
+    for part, prefix in (("options", ""), ("sync", "sync.")):
+        x, y = b.get(part) or {}, c.get(part) or {}
+        if not isinstance(x, dict) or not isinstance(y, dict):
+            continue
+        for k in dict.fromkeys([*x, *y]):
+            if isinstance(x.get(k), dict) and isinstance(y.get(k), dict):
+                names += [f"{prefix}{k}.{n}" for n in dict.fromkeys([*x[k], *y[k]]) if x[k].get(n) != y[k].get(n)]
+            elif x.get(k) != y.get(k):
+                names.append(prefix + k)
+    return f" ({', '.join(names)})" if names else ""
 
 
 def _joined(*notes: str) -> str:

@@ -12,6 +12,10 @@ The file (``"format": "slameval-result"``, ``"version": 1``) is one JSON object:
   could not be read again, a stream);
 - ``result``: what ``--json`` prints for this result (the metric's ``to_dict()`` with ``ref`` and
   ``est``, or kitti's ``inputs``);
+- ``options`` (when the command gave them; files of older slameval have none): the evaluation
+  options, every field of the kind's options class (``ApeOptions``...: relation, align,
+  align_first, the alignment window, robust, robust_scale, project_to_plane, estimate_offset,
+  ci, ...) and ``sync`` (the ``SyncOptions``) and ``read`` (the ``ReadOptions``) as given;
 - ``values``: the flat values of the result (what bench tables and gates read: ``rmse``,
   ``rmse_pct``, ``t_err_pct``, ``coverage_pct``, ``rmse_ci_lo``..., see
   :mod:`slameval.metrics.registry`); a value that is not a finite number is null;
@@ -112,6 +116,46 @@ class SavedResult:
     def est_path(self) -> str | None:
         return self.inputs[0]["est"].get("path") if self.inputs else None
 
+    @property
+    def options(self) -> dict[str, Any]:
+        """The evaluation options: those the file records (every field of the kind's options
+        class, ``sync`` and ``read``), else, for a file written before they were recorded,
+        those the result shows (relation, delta, segment lengths, the alignment's method,
+        window and robust kernel, the plane, whether an offset was estimated, the interval's
+        level) over the kind's defaults."""
+        recorded = self.raw.get("options")
+        if isinstance(recorded, dict):
+            return dict(recorded)
+        from slameval.core.options import options_dict
+        from slameval.metrics.registry import METRICS
+
+        res = self.result
+        shown: dict[str, Any] = {k: res[k] for k in ("relation", "delta", "delta_unit", "all_pairs", "step")
+                                 if k in res}
+        if isinstance(res.get("segment_lengths"), list):
+            shown["lengths"] = res["segment_lengths"]
+        if self.kind == "rel" and isinstance(res.get("lengths"), list):
+            shown["lengths"] = [x.get("length") for x in res["lengths"] if isinstance(x, dict)]
+        alignment = res.get("alignment")
+        if isinstance(alignment, dict):
+            shown["align"] = alignment.get("method")
+            window = alignment.get("window")
+            if isinstance(window, dict):
+                shown.update(align_first=window.get("first"), align_t_start=window.get("t_start"),
+                             align_t_end=window.get("t_end"), align_skip=window.get("skip"))
+            robust = alignment.get("robust")
+            if isinstance(robust, dict):
+                shown["robust"] = robust.get("kernel")
+                if robust.get("scale_from") == "given":
+                    shown["robust_scale"] = robust.get("scale_m")
+        if self.kind == "ape":
+            shown.update(project_to_plane=res.get("projected_to"), estimate_offset="time_offset" in res,
+                         diagnosis="diagnosis" in res)
+            stats = res.get("stats")
+            shown["ci"] = stats.get("ci_level") if isinstance(stats, dict) else None
+        options = options_dict(METRICS[self.kind].options())
+        return {**options, **{k: v for k, v in shown.items() if k in options}}
+
     def input_sha256(self, role: str) -> str | None:
         """The sha256 of the ``role`` ("ref" or "est") inputs, joined when there are several."""
         shas = [p[role].get("sha256") for p in self.inputs]
@@ -183,11 +227,11 @@ def _per_error(result: Any) -> tuple[str, str, np.ndarray, np.ndarray | None, di
 
 
 def result_document(result: Any, *, ref_info: dict | list[dict], est_info: dict | list[dict], argv: list[str],
-                    label: str | None = None) -> dict[str, Any]:
+                    label: str | None = None, options: dict[str, Any] | None = None) -> dict[str, Any]:
     """The JSON object of a result file (see the module) for ``result`` (ApeResult, RpeResult,
     KittiResult or RelResult) read from the inputs ``ref_info`` / ``est_info`` (the commands'
     ``{"path", "format", "n", ...}``; lists of them, in pair order, for pooled kitti
-    sequences)."""
+    sequences), evaluated with ``options`` (the module's ``options``; None: not recorded)."""
     from slameval import __version__
     from slameval.core.stats import error_stats
 
@@ -212,6 +256,7 @@ def result_document(result: Any, *, ref_info: dict | list[dict], est_info: dict 
         "label": label if label is not None else default_label(ests[0]),
         "inputs": [{"ref": _with_hash(r), "est": _with_hash(e)} for r, e in zip(refs, ests)],
         "result": shown,
+        **({} if options is None else {"options": options}),
         "values": {k: _finite(v) for k, v in result.values().items()},
         "stats": error_stats(errors).to_dict() if len(errors) else None,
         "errors": {"what": what, "unit": unit, "values": errors,
@@ -221,16 +266,30 @@ def result_document(result: Any, *, ref_info: dict | list[dict], est_info: dict 
 
 
 def save_result(path: str, result: Any, *, ref_info: dict | list[dict], est_info: dict | list[dict],
-                argv: list[str], label: str | None = None) -> None:
+                argv: list[str], label: str | None = None, options: dict[str, Any] | None = None) -> None:
     """Write ``result`` to the result file ``path`` (atomically; see the module for the
     keys). ``ref_info`` / ``est_info``: the inputs as the commands describe them (lists, in pair
     order, for kitti's pooled sequences); ``argv``: the command line; ``label``: the name a
-    table shows (default: the estimate's file name)."""
+    table shows (default: the estimate's file name); ``options``: the evaluation options
+    (:func:`evaluation_options`), recorded for ``compare`` and ``table``."""
     from slameval.core.stats import to_json_text
     from slameval.formats.write import atomic_write
 
     atomic_write(path, to_json_text(result_document(result, ref_info=ref_info, est_info=est_info, argv=argv,
-                                                    label=label)))
+                                                    label=label, options=options)))
+
+
+def evaluation_options(options: Any, sync: Any = None, read: Any = None) -> dict[str, Any]:
+    """The ``options`` a result file records: the metric's options (an ``ApeOptions``...)
+    as JSON values, with ``sync`` (``SyncOptions``) and ``read`` (``ReadOptions``) when given."""
+    from slameval.core.options import options_dict
+
+    out = options_dict(options)
+    if sync is not None:
+        out["sync"] = options_dict(sync)
+    if read is not None:
+        out["read"] = options_dict(read)
+    return out
 
 
 # --------------------------------------------------------------------------- reading
