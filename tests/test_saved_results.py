@@ -136,6 +136,43 @@ def test_table_plot(saved_pair, tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize("argv", [
+    ["ape", GT, EST, "--align", "se3", "--robust", "huber", "--align-t-start", "2", "--project-to-plane", "xy",
+     "--estimate-offset"],
+    ["ape", GT, EST, "--align", "sim3"],
+    ["rpe", GT, EST, "--delta", "1", "--delta-unit", "m", "--align", "se3", "--robust", "cauchy"],
+    ["rel", GT, EST, "--lengths", "1", "2"],
+])
+def test_table_errors_describe_the_evaluation_options(argv, tmp_path, capsys):
+    """The errors column is the metric's own description of the options (the bench tables'),
+    from the options the file records and, in an older file without them, from its result."""
+    from slameval.core.options import options_dict
+    from slameval.metrics.registry import METRICS
+
+    saved = tmp_path / "r.json"
+    assert main([*argv, "-q", "--save-results", str(saved)]) == 0
+    kind = argv[0]
+    opts = METRICS[kind].options(**{k: tuple(v) if isinstance(v, list) else v
+                                    for k, v in slameval.load_result(str(saved)).options.items()
+                                    if k not in ("sync", "read")})
+    expected = METRICS[kind].describe(options_dict(opts))
+    if "--project-to-plane" in argv:
+        assert "robust huber" in expected
+        assert "window 2 s .. end" in expected and "xy" in expected and "offset" in expected
+    data = json.loads(saved.read_text())
+    data.pop("options")
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(data))
+    capsys.readouterr()
+    assert main(["table", str(saved), str(old), "--format", "json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["results"]
+    assert rows[0]["errors"] == expected
+    if kind == "rel":  # the older file knows the lengths the result used, in metres
+        assert rows[1]["errors"] == "relative error (rpg), sub-trajectories 1, 2 m, align posyaw"
+    else:
+        assert rows[1]["errors"] == expected
+
+
 def test_label_count_mismatch_is_exit_2(saved_pair, capsys):
     a, b = saved_pair
     assert main(["table", a, b, "--label", "only-one"]) == 2

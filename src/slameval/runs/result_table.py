@@ -1,7 +1,8 @@
 """The table of saved results (``slameval table``, evo_res's job) and its figure.
 
-One row per result file, in the order given: ``label, metric, errors, unit, rmse, mean,
-median, std, min, max, n`` (the statistics of the file's individual errors: per pose for ape,
+One row per result file, in the order given: ``label, metric, errors`` (what was measured and
+how: the metric's description of the file's evaluation options), ``unit, rmse, mean, median,
+std, min, max, n`` (the statistics of the file's individual errors: per pose for ape,
 per pair for rpe, per segment t_err in % for kitti, per sub-trajectory trans_pct for rel), then
 ``rmse_ci`` (when a result has the RMSE's interval), ``coverage_pct`` (when a result knows its
 coverage), ``warnings`` (how many the result carries; listed below the Markdown table) and
@@ -45,20 +46,12 @@ def labels_of(results: list[SavedResult], labels: list[str]) -> list[str]:
 
 
 def _setup(r: SavedResult) -> str:
-    """A short text of what the result measured and how."""
-    res = r.result
-    align = res.get("alignment", {}).get("method") if isinstance(res.get("alignment"), dict) else None
-    if r.kind == "ape":
-        text = f"{res.get('relation')}"
-    elif r.kind == "rpe":
-        delta = res.get("delta")
-        text = (f"{res.get('relation')}, delta "
-                f"{format(delta, 'g') if isinstance(delta, (int, float)) else delta} {res.get('delta_unit')}")
-    elif r.kind == "kitti":
-        return f"segment t_err, {res.get('protocol', '')}".rstrip(", ")
-    else:
-        text = "sub-trajectory trans_pct"
-    return text + (f", align {align}" if align else "")
+    """What the result measured and how: its kind's description of its evaluation options
+    (:attr:`MetricKind.describe <slameval.metrics.registry.MetricKind>` of
+    :attr:`SavedResult.options`: relation, alignment, window, robust kernel...)."""
+    from slameval.metrics.registry import METRICS
+
+    return METRICS[r.kind].describe(r.options)
 
 
 def table_rows(results: list[SavedResult], labels: list[str]) -> list[dict[str, Any]]:
