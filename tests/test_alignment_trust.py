@@ -364,7 +364,7 @@ def test_cli_states_the_window_and_the_kernel(synthetic, capsys):
     gt, est = synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")
     assert main(["ape", gt, est, "--align", "se3", "--align-skip", "2", "--robust", "cauchy", "-q"]) == 0
     out = capsys.readouterr().out
-    assert "alignment window: the first 2 s of the matched poses skipped:" in out and "the errors cover all 190" in out
+    assert "alignment fit: first 2 s skipped: 170 of the 190 matched poses" in out and "the errors cover all 190" in out
     assert "robust fit: cauchy kernel" in out and "the statistics cover all matched poses" in out
     assert main(["ape", gt, est, "--align", "se3", "--align-skip", "2", "--robust", "cauchy", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)["alignment"]

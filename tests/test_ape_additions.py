@@ -135,3 +135,24 @@ def test_cli_an_option_without_its_companion_is_exit_2(synthetic, capsys, flags,
     assert main(["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), *flags]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and re.match("slameval: error: " + message, err), err
+
+
+def test_the_bench_title_names_every_option_that_shapes_the_result() -> None:
+    from slameval.core.options import options_dict
+    from slameval.metrics.registry import METRICS
+
+    describe = METRICS["ape"].describe
+    assert describe(options_dict(ApeOptions())) == "APE trans, align none"
+    full = ApeOptions(align="se3", align_t_start=2.0, align_skip=1.5, align_first=40, robust="cauchy",
+                      robust_scale=0.1, project_to_plane="xy", estimate_offset=True, offset_range=0.5)
+    assert describe(options_dict(full)) == ("APE trans, align se3, window 2 s .. end, first 1.5 s skipped, "
+                                            "first 40 poses, robust cauchy (scale 0.1 m), planar xy, offset estimated")
+
+
+def test_the_cli_fit_line_says_the_window_as_the_bench_title(synthetic, capsys) -> None:
+    args = ["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
+            "--align-t-start", "3", "--align-t-end", "10", "--align-first", "30", "-q"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert ("  alignment fit: window 3 s .. 10 s, first 30 poses (from the reference's first stamp): 30 of the 190 "
+            "matched poses, spanning 3 .. ") in out

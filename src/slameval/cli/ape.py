@@ -47,7 +47,7 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
                          f"of {s.n_est} estimate poses")
         lines.append(f"{common.estimate_heading(info)}: {sync_txt}{extra}{common.describe_coverage(res)}")
         lines += common.warning_lines(res)
-        lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
+        lines += ["  " + x for x in [common.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
         lines += ["  " + x for x in describe_additions(res)]
         rows.append((common.row_label(info), res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))

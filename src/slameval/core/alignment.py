@@ -234,6 +234,32 @@ class Alignment:
             m = self.rotation @ traj.rotation_matrices
         return traj.with_poses(p, q, m)
 
+    def describe_fit(self) -> list[str]:
+        """Lines on how the alignment was fitted, when it was not plain least squares over every
+        matched pose: its window (:func:`fit_choices`) and its robust kernel, each saying that
+        the errors still cover every matched pose."""
+        lines = []
+        w = self.window
+        if w is not None and not w.is_all:
+            chosen = fit_choices(w.t_start, w.t_end, w.skip, w.first) + (["a mask"] if w.masked else [])
+            origin = " (from the reference's first stamp)" if w.t_start is not None or w.t_end is not None else ""
+            span = f", spanning {w.start_s:.6g} .. {w.end_s:.6g} s" if w.start_s is not None else ""
+            lines.append(f"alignment fit: {', '.join(chosen) or 'all'}{origin}: {w.n_used} of the {w.n_matched} "
+                         f"matched poses{span}; the errors cover all {w.n_matched}")
+        rb = self.robust
+        if rb is not None:
+            low = rb.downweighted_runs()
+            where = ""
+            if low:
+                shown = ", ".join(f"{r['first']}" if r["first"] == r["last"] else f"{r['first']}..{r['last']}"
+                                  for r in low[:5])
+                where = f" (matched poses {shown}{', ...' if len(low) > 5 else ''})"
+            lines.append(f"robust fit: {rb.kernel} kernel (k {rb.tuning:g}), residual scale {rb.scale_m:.4g} m "
+                         f"({'from the MAD' if rb.scale_from == 'mad' else 'given'}), {rb.iterations} iterations"
+                         f"{'' if rb.converged else ' (not converged)'}: {100 * rb.frac_weight_below_0_5:.3g} % of "
+                         f"the fit's poses weighted below 0.5{where}; the statistics cover all matched poses")
+        return lines
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "method": self.method,
@@ -245,6 +271,29 @@ class Alignment:
             "robust": None if self.robust is None else self.robust.to_dict(),
             "conditioning": None if self.conditioning is None else self.conditioning.to_dict(),
         }
+
+
+def fit_choices(t_start: float | None = None, t_end: float | None = None, skip: float | None = None,
+                first: int | None = None, robust: str | None = "none", robust_scale: float | None = None
+                ) -> list[str]:
+    """Short phrases of the alignment options that shape the fit, those set, in the order they
+    apply: ``window 2 s .. end`` (``align_t_start`` .. ``align_t_end``, seconds from the
+    reference's first stamp), ``first 3 s skipped`` (``align_skip``), ``first 50 poses``
+    (``align_first``, of those), ``robust huber (scale 0.5 m)``. The bench's titles and
+    :meth:`Alignment.describe_fit` both say them so."""
+    parts = []
+    if t_start is not None or t_end is not None:
+        lo = "start" if t_start is None else f"{t_start:g} s"
+        hi = "end" if t_end is None else f"{t_end:g} s"
+        parts.append(f"window {lo} .. {hi}")
+    if skip is not None:
+        parts.append(f"first {skip:g} s skipped")
+    if first is not None:
+        parts.append(f"first {first} poses")
+    if robust not in (None, "none"):
+        scale = f" (scale {robust_scale:g} m)" if robust_scale is not None else ""
+        parts.append(f"robust {robust}{scale}")
+    return parts
 
 
 def identity(n_used: int = 0) -> Alignment:

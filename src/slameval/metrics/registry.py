@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from slameval.core.alignment import fit_choices
 from slameval.core.associate import SyncOptions
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
@@ -103,25 +104,17 @@ def _lengths(lengths: list[float] | None, default: str) -> str:
     return default if lengths is None else ", ".join(f"{x:g}" for x in lengths) + " m"
 
 
-def _describe_fit(o: dict[str, Any]) -> str:
-    """The alignment fit's window and robust kernel, when set (``, first 50 poses, robust huber``)."""
-    parts = []
-    if o.get("align_first"):
-        parts.append(f"first {o['align_first']} poses")
-    if o.get("align_t_start") is not None or o.get("align_t_end") is not None:
-        lo = "start" if o.get("align_t_start") is None else f"{o['align_t_start']:g} s"
-        hi = "end" if o.get("align_t_end") is None else f"{o['align_t_end']:g} s"
-        parts.append(f"window {lo} .. {hi}")
-    if o.get("align_skip") is not None:
-        parts.append(f"first {o['align_skip']:g} s skipped")
-    if o.get("robust") not in (None, "none"):
-        scale = f" (scale {o['robust_scale']:g} m)" if o.get("robust_scale") is not None else ""
-        parts.append(f"robust {o['robust']}{scale}")
-    return "".join(f", {p}" for p in parts)
-
-
 def _describe_ape(o: dict[str, Any]) -> str:
-    return f"APE {o['relation']}, align {o['align']}{_describe_fit(o)}"
+    """``APE trans, align se3, window 2 s .. end, robust huber, planar xy, offset estimated``:
+    the relation, the alignment and what shapes its fit (:func:`fit_choices`), the projection
+    and the estimated time offset, those set."""
+    parts = fit_choices(o.get("align_t_start"), o.get("align_t_end"), o.get("align_skip"), o.get("align_first"),
+                        o.get("robust"), o.get("robust_scale"))
+    if o.get("project_to_plane") is not None:
+        parts.append(f"planar {o['project_to_plane']}")
+    if o.get("estimate_offset"):
+        parts.append("offset estimated")
+    return f"APE {o['relation']}, align {o['align']}" + "".join(f", {p}" for p in parts)
 
 
 def _describe_rpe(o: dict[str, Any]) -> str:
