@@ -144,7 +144,7 @@ def test_cli_prints_one_line_per_error_exit_2(tmp_path, fr2, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
         f"slameval: error: {cfg}:2: algorithms.orb.trails: unknown key 'trails'; known keys: name, label, "
-        "estimate, trials, format, times, sync, sequences, drop_duplicates",
+        "estimate, trials, format, times, sync, sequences, duplicates, ignore_covariances, drop_duplicates",
         f"slameval: error: {cfg}:3: metrics.rpe.delta: must be positive, got -1",
     ]
 
@@ -253,3 +253,64 @@ def test_rpg_tree_bench_numbers(tmp_path, synthetic, capsys):
     assert got["rel"][f"{r.lengths[-1].length:g}m.trans_pct.mean"] == r.lengths[-1].stats["trans_pct"].mean
     assert main(["bench", "--rpg-tree", str(tmp_path), "--no-record", "-q", "--format", "csv"]) == 0
     assert "ape,ape,vio,MH_04,rmse,1,1," in capsys.readouterr().out
+
+
+@pytest.fixture
+def repeated_stamps(tmp_path):
+    """A ground truth that repeats stamps 0.1 and 0.3 (x = file row) and an estimate at every stamp."""
+    gt = tmp_path / "gt.txt"
+    rows = [(0.0, 0), (0.1, 1), (0.1, 2), (0.2, 3), (0.3, 4), (0.3, 5), (0.4, 6)]
+    gt.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in rows))
+    est = tmp_path / "est.txt"
+    est.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in [(0.0, 0), (0.1, 1.5), (0.2, 3), (0.3, 4.5),
+                                                                       (0.4, 6)]))
+    return str(gt), str(est)
+
+
+@pytest.mark.parametrize(("where", "reading", "mode"), [
+    ("sequence", "duplicates: last", "last"),
+    ("sequence", "duplicates: first", "first"),
+    ("sequence", "drop_duplicates: true", "first"),
+    ("algorithm", "duplicates: last", None),  # the estimate repeats no stamp: the ground truth is read as kept
+])
+def test_config_duplicates_read_as_the_api(tmp_path, repeated_stamps, where, reading, mode, capsys):
+    import json
+
+    from slameval import ape, read_trajectory
+
+    gt, est = repeated_stamps
+    seq = f"{{groundtruth: {gt}, {reading}}}" if where == "sequence" else gt
+    alg = f"{{estimate: {est}, {reading}}}" if where == "algorithm" else est
+    cfg = write(tmp_path / "b.yaml", f"""
+        sequences: {{s: {seq}}}
+        algorithms: {{a: {alg}}}
+        metrics: {{ape: {{align: none}}}}
+    """)
+    config = load_config(cfg)
+    task = config.tasks[0]
+    assert (task.ref_duplicates, task.est_duplicates) == ((mode, "keep") if where == "sequence" else
+                                                          ("keep", "last"))
+    out = tmp_path / "r.json"
+    assert main(["bench", cfg, "--no-record", "-q", "-o", str(out)]) == 0
+    got = json.loads(out.read_text())["runs"][0]["values"]
+    want = ape(read_trajectory(gt, duplicates=mode or "keep"), read_trajectory(est), align="none").values()
+    assert got["rmse"] == want["rmse"] and got["n"] == want["n"]
+
+
+@pytest.mark.parametrize(("reading", "message"), [
+    ("duplicates: middle", "sequences.s.duplicates: must be one of keep, first, last, got 'middle'"),
+    ("ignore_covariances: 1", "sequences.s.ignore_covariances: must be true or false, got 1"),
+    ("drop_duplicates: true, duplicates: last",
+     "sequences.s.duplicates: `drop_duplicates` keeps the first pose of a repeated stamp, `duplicates` last another: "
+     "give one of them"),
+])
+def test_config_reading_options_are_checked_by_their_fields(tmp_path, repeated_stamps, reading, message):
+    gt, est = repeated_stamps
+    cfg = write(tmp_path / "b.yaml", f"""
+        sequences: {{s: {{groundtruth: {gt}, {reading}}}}}
+        algorithms: {{a: {est}}}
+        metrics: {{ape: {{}}}}
+    """)
+    with pytest.raises(ConfigErrors) as e:
+        load_config(cfg)
+    assert [err.message for err in e.value.errors] == [message]

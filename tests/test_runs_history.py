@@ -93,16 +93,21 @@ def test_a_changed_read_option_is_a_new_row(tmp_path, tree):
     lines = (tree / "a" / "s1_0.txt").read_text().splitlines(keepends=True)
     (dup / "a" / "s1_0.txt").write_text("".join(line for line in lines for _ in (0, 1)))  # every pose twice
     os.symlink(tree / "gt_s1.txt", dup / "gt_s1.txt")
-    for drop in ("false", "true"):
+    counts = []
+    for reading in ("drop_duplicates: false", "drop_duplicates: true", "duplicates: first", "duplicates: last",
+                    "duplicates: last, ignore_covariances: true"):
         (dup / "bench.yaml").write_text(
             f"root: {dup}\nsequences: {{s1: gt_s1.txt}}\n"
-            f"algorithms:\n  a: {{estimate: 'a/{{sequence}}_{{trial}}.txt', drop_duplicates: {drop}}}\n"
+            f"algorithms:\n  a: {{estimate: 'a/{{sequence}}_{{trial}}.txt', {reading}}}\n"
             "metrics: {ape: {align: se3}}\n")
         assert main(["bench", str(dup / "bench.yaml"), "-q", "--db", db]) == 0
-    assert rows(db) == 2
+        counts.append(rows(db))
+    # duplicates first is the old drop_duplicates: the same identity, no new row; last and
+    # ignore_covariances are new ones
+    assert counts == [1, 2, 2, 3, 4]
     with History(db) as h:
-        n = [h.bench_runs(h.resolve(k))[0]["values"]["n"] for k in ("@1", "@2")]
-    assert n[0] == 2 * n[1]
+        n = [h.bench_runs(h.resolve(k))[0]["values"]["n"] for k in ("@1", "@2", "@4")]
+    assert n[0] == 2 * n[1] and n[2] == n[1]
 
 
 def _writer(db: str, worker: int, batches: int, per_batch: int, go) -> None:

@@ -8,7 +8,8 @@ line (YAML) or key path (TOML). See the README's "Benchmarks" section for the fo
     root: ../data                       # optional: base of relative paths (default: the config's folder)
     sync: {max_dt: 0.02}                # optional: association, for every pair
     sequences:
-      MH_04: {groundtruth: gt/MH_04.csv, label: "MH 04"}
+      MH_04: {groundtruth: gt/MH_04.csv, label: "MH 04", duplicates: last}  # reading: duplicates
+                                        # (keep, first, last), ignore_covariances; algorithms too
       V1_02: gt/V1_02.csv               # shorthand: just the ground truth
     algorithms:
       okvis:
@@ -35,6 +36,7 @@ from typing import Any
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.options import OptionError, check_value, option_fields, options_dict
+from slameval.formats.options import ReadOptions, duplicates_mode
 from slameval.metrics.registry import METRICS
 from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
 from slameval.runs.gates import parse_gate
@@ -50,8 +52,11 @@ MAX_RUNS = 100_000
 ``load_config(max_runs=...)`` (``slameval bench --max-runs N``) allows more."""
 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels")
-SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", "drop_duplicates")
-ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "sync", "sequences", "drop_duplicates")
+# the reading options of a sequence's ground truth or an algorithm's estimates: the ReadOptions
+# fields and drop_duplicates, the older name of duplicates first
+READ_KEYS = (*(o.name for o in option_fields(ReadOptions)), "drop_duplicates")
+SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", *READ_KEYS)
+ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "sync", "sequences", *READ_KEYS)
 
 
 # --------------------------------------------------------------------------------------
@@ -262,6 +267,21 @@ def _bool(doc: Doc, kp: tuple, value) -> bool:
     return value
 
 
+def _reading(doc: Doc, kp: tuple, body: dict) -> dict[str, Any]:
+    """The reading options of a sequence or algorithm ``body`` ({"duplicates", "ignore_covariances"}),
+    each checked by its ReadOptions field; ``drop_duplicates`` is resolved into ``duplicates``
+    (:func:`~slameval.formats.options.duplicates_mode`)."""
+    raw = {k: body[k] for k in READ_KEYS if k in body and k != "drop_duplicates"}
+    checked = _options(doc, kp, raw, ReadOptions) or {}
+    drop = _bool(doc, kp + ("drop_duplicates",), body.get("drop_duplicates"))
+    try:
+        duplicates = duplicates_mode(checked.get("duplicates"), drop)
+    except SlamevalError as e:
+        doc.error(kp + ("duplicates",), str(e))
+        duplicates = "keep"
+    return {"duplicates": duplicates, "ignore_covariances": bool(checked.get("ignore_covariances", False))}
+
+
 def _sequences(doc: Doc, data: dict, base: str) -> list[Sequence]:
     if "sequences" not in data:
         doc.error(("sequences",), "missing: list the sequences with their ground truth")
@@ -286,8 +306,7 @@ def _sequences(doc: Doc, data: dict, base: str) -> list[Sequence]:
         out.append(Sequence(
             name, gt or "", str(label), _format(doc, kp + ("format",), body.get("format")),
             _file(doc, kp + ("times",), body.get("times"), base, "times file"),
-            _sync(doc, kp + ("sync",), body.get("sync")), _bool(doc, kp + ("drop_duplicates",),
-                                                                 body.get("drop_duplicates")),
+            _sync(doc, kp + ("sync",), body.get("sync")), **_reading(doc, kp, body),
         ))
     if "sequences" in data and not out and not doc.errors:
         doc.error(("sequences",), "no sequence given")
@@ -351,8 +370,7 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
             name, os.path.join(base, _expand(pattern)), str(label), trials,
             _format(doc, kp + ("format",), body.get("format")),
             os.path.join(base, _expand(times)) if times else None,
-            _sync(doc, kp + ("sync",), body.get("sync")), seqs,
-            _bool(doc, kp + ("drop_duplicates",), body.get("drop_duplicates")),
+            _sync(doc, kp + ("sync",), body.get("sync")), seqs, **_reading(doc, kp, body),
         ))
     if "algorithms" in data and not out and not doc.errors:
         doc.error(("algorithms",), "no algorithm given")
@@ -475,8 +493,9 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
         for seq in seqs:
             merged = {**sync, **seq.sync, **alg.sync}
             task = partial(Task, metrics=tuple(metrics), sync=merged, ref_format=seq.format, est_format=alg.format,
-                           ref_times=seq.times, ref_drop_duplicates=seq.drop_duplicates,
-                           est_drop_duplicates=alg.drop_duplicates)
+                           ref_times=seq.times, ref_duplicates=seq.duplicates, est_duplicates=alg.duplicates,
+                           ref_ignore_covariances=seq.ignore_covariances,
+                           est_ignore_covariances=alg.ignore_covariances)
             if alg.trials == "glob":
                 found, pat = find_trials(alg.estimate, {"sequence": seq.name, "algorithm": alg.name})
                 tried.append(pat)

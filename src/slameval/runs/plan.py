@@ -18,7 +18,8 @@ class Sequence:
     format: str | None = None
     times: str | None = None
     sync: dict = field(default_factory=dict)
-    drop_duplicates: bool = False
+    duplicates: str = "keep"  # the ReadOptions fields (drop_duplicates resolved into duplicates)
+    ignore_covariances: bool = False
 
 
 @dataclass(frozen=True)
@@ -31,13 +32,16 @@ class Algorithm:
     times: str | None = None
     sync: dict = field(default_factory=dict)
     sequences: tuple[str, ...] | None = None
-    drop_duplicates: bool = False
+    duplicates: str = "keep"
+    ignore_covariances: bool = False
 
 
 @dataclass(frozen=True)
 class Task:
     """One (algorithm, sequence, trial): its ``metrics`` run on one (reference, estimate)
-    pair. ``error`` set: the run fails without reading anything (no file for this trial)."""
+    pair, each read with its reading options (``duplicates``, ``ignore_covariances``: the
+    fields of :class:`~slameval.formats.options.ReadOptions`). ``error`` set: the run fails
+    without reading anything (no file for this trial)."""
 
     algorithm: str
     sequence: str
@@ -50,8 +54,10 @@ class Task:
     est_format: str | None = None
     ref_times: str | None = None
     est_times: str | None = None
-    ref_drop_duplicates: bool = False
-    est_drop_duplicates: bool = False
+    ref_duplicates: str = "keep"
+    est_duplicates: str = "keep"
+    ref_ignore_covariances: bool = False
+    est_ignore_covariances: bool = False
     error: str | None = None
 
 

@@ -79,18 +79,19 @@ _CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 16
 
 
-def _read(path: str, fmt: str | None, times: str | None, drop_duplicates: bool, cache: bool):
-    """(trajectory, sha256, warnings) of an input; references are kept per worker."""
+def _read(path: str, fmt: str | None, times: str | None, duplicates: str, ignore_covariances: bool, cache: bool):
+    """(trajectory, sha256, warnings) of an input read with the reading options
+    (``duplicates``, ``ignore_covariances``); references are kept per worker."""
     from slameval.formats import file_sha256, read_trajectory
 
     st = os.stat(path)
-    key = (path, fmt, times, drop_duplicates, st.st_mtime_ns, st.st_size)
+    key = (path, fmt, times, duplicates, ignore_covariances, st.st_mtime_ns, st.st_size)
     if cache and key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        traj = read_trajectory(path, fmt, times, drop_duplicates=drop_duplicates)
+        traj = read_trajectory(path, fmt, times, duplicates=duplicates, ignore_covariances=ignore_covariances)
     sha = file_sha256(path)
     if times:
         sha = hashlib.sha256((sha + file_sha256(times)).encode()).hexdigest()
@@ -124,8 +125,10 @@ def evaluate_task(task: Task) -> list[Outcome]:
     t0 = time.perf_counter()
     try:
         assert task.est is not None, "a task without an error has its estimate"
-        ref, ref_sha, ref_warn = _read(task.ref, task.ref_format, task.ref_times, task.ref_drop_duplicates, True)
-        est, est_sha, est_warn = _read(task.est, task.est_format, task.est_times, task.est_drop_duplicates, False)
+        ref, ref_sha, ref_warn = _read(task.ref, task.ref_format, task.ref_times, task.ref_duplicates,
+                                       task.ref_ignore_covariances, True)
+        est, est_sha, est_warn = _read(task.est, task.est_format, task.est_times, task.est_duplicates,
+                                       task.est_ignore_covariances, False)
     except Exception as e:  # noqa: BLE001 - reported as this run's failure
         return [outcome(s, status="failed", error=_describe(e), seconds=time.perf_counter() - t0)
                 for s in task.metrics]
@@ -646,10 +649,21 @@ def _chunk_failed(chunk: list[Task], message: str) -> list[Outcome]:
 
 
 def read_options(task: Task) -> dict:
-    """How the inputs were read (format, times file, duplicates): part of a result's identity."""
-    return {"ref_format": task.ref_format, "est_format": task.est_format, "ref_times": task.ref_times,
-            "est_times": task.est_times, "ref_drop_duplicates": task.ref_drop_duplicates,
-            "est_drop_duplicates": task.est_drop_duplicates}
+    """How the inputs were read (format, times file, duplicates, covariances): part of a
+    result's identity. The keys of the history's first entries stay as they were
+    (``ref_drop_duplicates``: duplicates first); ``ref_duplicates`` ("last") and
+    ``ref_ignore_covariances`` (true), and their ``est_`` twins, are added only when set, so
+    that an unchanged config keeps the identity it had."""
+    out: dict = {"ref_format": task.ref_format, "est_format": task.est_format, "ref_times": task.ref_times,
+                 "est_times": task.est_times}
+    for role, duplicates, ignore in (("ref", task.ref_duplicates, task.ref_ignore_covariances),
+                                     ("est", task.est_duplicates, task.est_ignore_covariances)):
+        out[f"{role}_drop_duplicates"] = duplicates == "first"
+        if duplicates not in ("keep", "first"):
+            out[f"{role}_duplicates"] = duplicates
+        if ignore:
+            out[f"{role}_ignore_covariances"] = True
+    return out
 
 
 def execute(config: BenchConfig, jobs: int | None = None, scheduler: str | None = None,
