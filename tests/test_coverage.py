@@ -152,3 +152,13 @@ def test_demo_coverage():
     ref, est, _ = make_pair(2000, seed=0)
     c = ape(ref, est, align="se3").coverage
     assert c.gaps == () and c.ref_time_fraction > 0.99
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(steps=st.lists(st.sampled_from([0.0, 0.05, 0.1, 0.1, 0.2, 3.0]), min_size=0, max_size=40))
+def test_the_median_period_is_the_median_of_the_positive_steps(steps):
+    from slameval.core.timestamps import median_period
+
+    stamps = 100.0 + np.concatenate([[0.0], np.cumsum(steps)])
+    positive = np.diff(stamps)[np.diff(stamps) > 0]
+    assert median_period(stamps) == (float(np.median(positive)) if positive.size else 0.0)

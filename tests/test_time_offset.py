@@ -182,3 +182,11 @@ def test_real_recordings_have_small_offsets(real, ref_name, est_name):
         assert abs(o.estimated_s) < 0.05 and o.ci95_s[1] - o.ci95_s[0] < 0.05
     # the two fits agree within their intervals
     assert found["se3"].ci95_s[0] <= found["sim3"].estimated_s <= found["se3"].ci95_s[1]
+
+
+def test_equal_stamps_are_an_error():
+    # a reference whose stamps are all equal spans no time: the overlap check says so
+    ref, est, _ = make_pair(400, time_offset_s=0.0)
+    frozen = Trajectory(est.positions, est.orientations_xyzw, np.full(len(est), est.stamps_ns[0]))
+    with pytest.raises(SlamevalError, match="overlap over no time"):
+        estimate_time_offset(frozen, est)

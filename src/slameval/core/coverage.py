@@ -26,8 +26,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.associate import SyncOptions
-from slameval.core.stats import median
-from slameval.core.timestamps import seconds_to_ns
+from slameval.core.timestamps import median_period, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 BREAK_PERIODS = 10.0
@@ -69,12 +68,6 @@ class Coverage:
         }
 
 
-def _median_period(sorted_stamps: np.ndarray) -> float:
-    d = np.diff(sorted_stamps)
-    d = d[d > 0]
-    return median(d) if d.size else 0.0
-
-
 def measure_coverage(
     ref_stamps: np.ndarray,
     ref_distance: np.ndarray,
@@ -90,7 +83,7 @@ def measure_coverage(
     float64 in the same unit (seconds, or frame indices with ``min_break`` 0 and ``basis``
     "index"); ``origin`` is the reference's first stamp as read, from which ``gaps`` count."""
     m = np.sort(matched_stamps)
-    period = max(_median_period(est_stamps), _median_period(ref_stamps))
+    period = max(median_period(est_stamps), median_period(ref_stamps))
     limit = max(BREAK_PERIODS * period, min_break)
     n_ref, n_est, n_matched = len(ref_stamps), len(est_stamps), len(m)
     if n_matched == 0 or n_ref == 0:

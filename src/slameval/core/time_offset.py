@@ -67,7 +67,7 @@ from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import step_angles
-from slameval.core.timestamps import seconds_to_ns
+from slameval.core.timestamps import median_period, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 LAG_S = 1.0  # the motion window of the refinement (s)
@@ -177,7 +177,7 @@ def estimate_time_offset(
         raise SlamevalError(f"no motion to correlate: the {'reference' if ref_w.path_length() == 0.0 else 'estimate'} "
                             "does not move, so the time offset is not observable; set `offset` by hand, or give a "
                             "moving part of the run (`t_start`, `t_end`)")
-    h = max(_median_period(t_ref), _median_period(t_est))
+    h = max(median_period(t_ref), median_period(t_est))  # > 0: both span 2 LAG_S (_check_overlap)
     if hi - lo > 8 * h:
         coarse, correlation = _coarse_offset(ref_w, est, t_ref, t_est, h, lo, hi)
     else:  # the range is within the refinement's reach
@@ -233,14 +233,6 @@ def _crop(ref: Trajectory, sync: SyncOptions) -> Trajectory:
     if sync.t_end is not None:
         keep &= s <= seconds_to_ns(sync.t_end)
     return ref.subset(np.flatnonzero(keep))
-
-
-def _median_period(t: np.ndarray) -> float:
-    dt = np.diff(t)
-    dt = dt[dt > 0]
-    if len(dt) == 0:
-        raise SlamevalError("the time offset needs distinct stamps: all the stamps are equal")
-    return float(np.median(dt))
 
 
 def _check_overlap(t_ref: np.ndarray, t_est: np.ndarray, lo: float, hi: float) -> None:

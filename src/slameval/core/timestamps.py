@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from slameval.core.stats import median
+
 _CHUNK = 1 << 18
 _POW10 = 10 ** np.arange(19, dtype=np.int64)
 
@@ -102,3 +104,11 @@ def ns_to_float_seconds(stamps_ns: np.ndarray) -> np.ndarray:
 def seconds_to_ns(seconds: float) -> int:
     """A duration or instant in seconds given as a float option -> int64 ns (rounded)."""
     return int(round(float(seconds) * 1e9))
+
+
+def median_period(stamps: np.ndarray) -> float:
+    """The median of the positive steps between consecutive sorted ``stamps`` (in their unit:
+    seconds, ns or frame indices); 0.0 when there is none (all stamps equal, or fewer than 2)."""
+    steps = np.diff(stamps)
+    steps = steps[steps > 0]
+    return median(steps) if steps.size else 0.0
