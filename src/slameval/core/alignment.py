@@ -31,7 +31,7 @@ import numpy as np
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
-from slameval.core.stats import median
+from slameval.core.stats import MAD_TO_SIGMA, median
 from slameval.core.timestamps import seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
@@ -50,7 +50,6 @@ MIN_PAIRS = {"scale": 3, "se3": 3, "sim3": 3, "posyaw": 2}
 ROBUST_KERNELS = ("none", "huber", "cauchy")
 # tuning constants in units of the residual scale (95 % efficiency under Gaussian noise)
 ROBUST_TUNING = {"huber": 1.345, "cauchy": 2.3849}
-MAD_TO_SIGMA = 1.4826
 ROBUST_MAX_ITERATIONS = 50
 ROBUST_WEIGHT_TOL = 1e-6
 DOWNWEIGHTED = 0.5  # a pose whose final weight is below this is reported as down-weighted

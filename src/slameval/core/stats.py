@@ -7,6 +7,10 @@ from typing import Any
 
 import numpy as np
 
+# 1 / Phi^-1(3/4): the standard deviation of a normal distribution is MAD_TO_SIGMA x its median
+# absolute deviation
+MAD_TO_SIGMA = 1.482602218505602
+
 
 @dataclass(frozen=True)
 class ErrorStats:

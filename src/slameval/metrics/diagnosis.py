@@ -38,7 +38,7 @@ import numpy as np
 
 from slameval.core.options import option
 from slameval.core.rotations import quat_conjugate, quat_multiply, relative_angle
-from slameval.core.stats import median
+from slameval.core.stats import MAD_TO_SIGMA, median
 from slameval.core.timestamps import ns_to_float_seconds
 from slameval.core.trajectory import Trajectory
 
@@ -53,7 +53,6 @@ SCALE_WINDOW = 0.10  # sim3 scale drift: windows of 10 % of the path ...
 SCALE_STRIDE = 0.05  # ... every 5 %
 KIND_POSES = 5  # the error before / after an event: the mean |e| of this many poses
 MIN_POSES = 10
-MAD_TO_SIGMA = 1.482602218505602  # 1 / Phi^-1(3/4): the standard deviation of a normal from its MAD
 MAX_LINE_JUMPS = 3
 
 
