@@ -239,7 +239,7 @@ def test_console_script_settles_its_process(tmp_path):
 def test_lazy_exports_are_the_public_names():
     import slameval
 
-    assert sorted(slameval.__all__) == sorted([*slameval._EXPORTS, "SlamevalError", "SlamevalWarning"])
+    assert sorted(slameval.__all__) == sorted(slameval._EXPORTS)
 
 
 def test_overall_help_before_a_command_lists_every_command(capsys):
