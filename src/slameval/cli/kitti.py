@@ -70,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
     if args.save_results:
-        common.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label)
+        common.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label,
+                            common.result_options(args, res))
     obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])
     common.draw(args, [(res, infos[0][1])], infos[0][0], obj)
     if args.json:
