@@ -244,17 +244,9 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
             markeredgecolor="k", label="start", gid="start", zorder=4)
     ax.plot(*_project(en, mode), linestyle="none", marker="s", markersize=7, markerfacecolor="tab:red",
             markeredgecolor="k", label="end", gid="end", zorder=4)
-    allp = np.concatenate([ref_view.ref] + [v.est for v in views if v.n and not v.on_path]) - origin
-    lo, hi = allp.min(axis=0), allp.max(axis=0)
     if three_d:
-        half = max(float((hi - lo).max()) / 2, 1e-9)
-        mid = (lo + hi) / 2
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half, mid[1] + half)
-        ax.set_zlim(mid[2] - half, mid[2] + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.set_zlabel(axis_label("z", origin))
-        ax.ticklabel_format(useOffset=False)
+        equal_3d_axes(ax, np.concatenate([ref_view.ref] + [v.est for v in views if v.n and not v.on_path]) - origin,
+                      origin)
     else:
         ax.margins(0.03)
         ax.autoscale_view()
@@ -328,6 +320,19 @@ def _error_vectors(ax: Any, view: View, mode: str, three_d: bool, origin: np.nda
         lc = LineCollection(segs, colors="tab:red", linewidths=0.7, alpha=0.6, zorder=3)
         ax.add_collection(lc)
     lc.set_gid("error-vectors")
+
+
+def equal_3d_axes(ax: Any, points: np.ndarray, origin: np.ndarray) -> None:
+    """A 3-D trajectory axis with one scale on x, y and z: a cube around ``points`` (N, 3),
+    already relative to ``origin`` (which the z label states), and no offset text."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    half, mid = max(float((hi - lo).max()) / 2, 1e-9), (lo + hi) / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_zlabel(axis_label("z", origin))
+    ax.ticklabel_format(useOffset=False)
 
 
 def _drift_fit(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:

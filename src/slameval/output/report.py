@@ -509,20 +509,28 @@ def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[st
         + (f"; reference {esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>",
         "<main>",
         _summary_section(figs, results),
-        '<section id="views"><h2>Views</h2>',
-        '<p class="hint">Drag to pan, wheel to zoom, double-click to reset; hover a line for its values.</p>',
-        '<div class="panels" id="panels"></div></section>',
+        VIEWS_SECTION,
         _inputs_section(ref_info, results, hashes),
         _alignment_section(figs, results),
         _sync_section(results),
         _reproduce_section(__version__, command, now, raw),
-        "</main>",
-        '<div id="tooltip" role="tooltip" hidden></div>',
-        f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
-        f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
-        f"<script>{js}</script>",
+        *_page_end(payload, raw, js),
     ]
     return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
+
+
+# the interactive panels' place in a page (drawn there by the page's script)
+VIEWS_SECTION = ('<section id="views"><h2>Views</h2><p class="hint">Drag to pan, wheel to zoom, double-click to '
+                 'reset; hover a line for its values.</p><div class="panels" id="panels"></div></section>')
+
+
+def _page_end(payload: dict, raw: dict, js: str) -> list[str]:
+    """The end of a report page: the tooltip, the data the script draws (``payload``), the JSON
+    shown (``raw``) and the script itself."""
+    return ["</main>", '<div id="tooltip" role="tooltip" hidden></div>',
+            f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
+            f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
+            f"<script>{js}</script>"]
 
 
 def comparable_results(results: list) -> list[bool]:
@@ -894,15 +902,9 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
         f'<header><h1 id="title">{esc(title)}</h1><p class="sub">{len(plotted.trajectories)} '
         f'trajector{"ies" if len(plotted.trajectories) > 1 else "y"}</p></header>',
         "<main>", summary,
-        '<section id="views"><h2>Views</h2>',
-        '<p class="hint">Drag to pan, wheel to zoom, double-click to reset; hover a line for its values.</p>',
-        '<div class="panels" id="panels"></div></section>',
+        VIEWS_SECTION,
         _inputs_section(ref_info, [(None, p.info) for p in plotted.trajectories], hashes),
         _reproduce_section(__version__, command, now, raw),
-        "</main>",
-        '<div id="tooltip" role="tooltip" hidden></div>',
-        f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
-        f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
-        f"<script>{js}</script>",
+        *_page_end(payload, raw, js),
     ]
     return page(title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])

@@ -177,7 +177,7 @@ def shown_origin(plotted: PlottedSet) -> np.ndarray:
 def trajectory_figure(plotted: PlottedSet) -> Figure:
     """The matplotlib Figure of ``plotted`` (not saved): the trajectories in the projection
     ``plot_mode`` on the left, x / y / z over time in the middle, roll / pitch / yaw on the right."""
-    from slameval.output.figures import DPI, require_matplotlib
+    from slameval.output.figures import DPI, equal_3d_axes, require_matplotlib
 
     Figure = require_matplotlib()
     mode = plotted.options.plot_mode
@@ -211,15 +211,7 @@ def trajectory_figure(plotted: PlottedSet) -> Figure:
     ax.plot(*[ends[:, "xyz".index(c)] for c in mode], linestyle="none", marker="s", markersize=6,
             markerfacecolor="tab:red", markeredgecolor="k", label="end", gid="end")
     if three_d:
-        allp = np.concatenate([p.trajectory.positions for p in items]) - origin
-        lo, hi = allp.min(axis=0), allp.max(axis=0)
-        half, mid = max(float((hi - lo).max()) / 2, 1e-9), (lo + hi) / 2
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half, mid[1] + half)
-        ax.set_zlim(mid[2] - half, mid[2] + half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.set_zlabel(axis_label("z", origin))
-        ax.ticklabel_format(useOffset=False)
+        equal_3d_axes(ax, np.concatenate([p.trajectory.positions for p in items]) - origin, origin)
     else:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, linewidth=0.4, alpha=0.5)
