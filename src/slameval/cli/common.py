@@ -510,42 +510,6 @@ def describe_alignment(a: Alignment) -> str:
     return f"alignment: {a.method} ({a.title}) from {a.n_used} poses: R {r}  t {t} m  s {a.scale:.9g}"
 
 
-def describe_fit(a: Alignment) -> list[str]:
-    """Lines on how the alignment was fitted, when it was not plain least squares over every
-    matched pose: its window and its robust kernel (both say that the errors still cover every
-    matched pose)."""
-    lines = []
-    w = a.window
-    if w is not None and not w.is_all:
-        chosen = []
-        if w.t_start is not None or w.t_end is not None:
-            lo = "start" if w.t_start is None else f"{w.t_start:g} s"
-            hi = "end" if w.t_end is None else f"{w.t_end:g} s"
-            chosen.append(f"{lo} .. {hi} from the reference's first stamp")
-        if w.skip is not None:
-            chosen.append(f"the first {w.skip:g} s of the matched poses skipped")
-        if w.first is not None:
-            chosen.append(f"the first {w.first} poses" + (" of those" if chosen or w.masked else ""))
-        if w.masked:
-            chosen.append("a mask")
-        span = f", spanning {w.start_s:.6g} .. {w.end_s:.6g} s" if w.start_s is not None else ""
-        lines.append(f"alignment window: {', '.join(chosen) or 'all'}: {w.n_used} of the {w.n_matched} matched "
-                     f"poses{span}; the errors cover all {w.n_matched}")
-    rb = a.robust
-    if rb is not None:
-        low = rb.downweighted_runs()
-        where = ""
-        if low:
-            shown = ", ".join(f"{r['first']}" if r["first"] == r["last"] else f"{r['first']}..{r['last']}"
-                              for r in low[:5])
-            where = f" (matched poses {shown}{', ...' if len(low) > 5 else ''})"
-        lines.append(f"robust fit: {rb.kernel} kernel (k {rb.tuning:g}), residual scale {rb.scale_m:.4g} m "
-                     f"({'from the MAD' if rb.scale_from == 'mad' else 'given'}), {rb.iterations} iterations"
-                     f"{'' if rb.converged else ' (not converged)'}: {100 * rb.frac_weight_below_0_5:.3g} % of "
-                     f"the fit's poses weighted below 0.5{where}; the statistics cover all matched poses")
-    return lines
-
-
 def describe_coverage(res: Any) -> str:
     """``; coverage 94.1 % of the reference's time, 2 gaps`` for a result with a coverage."""
     c = getattr(res, "coverage", None)

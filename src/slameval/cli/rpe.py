@@ -68,7 +68,7 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
                      f"({res.sync.method}), {len(res.errors)} pairs{common.describe_coverage(res)}")
         lines += common.warning_lines(res)
         if res.alignment.method != "none":
-            lines += ["  " + x for x in [common.describe_alignment(res.alignment), *common.describe_fit(res.alignment)]]
+            lines += ["  " + x for x in [common.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
         rows.append((common.row_label(info, suffix), res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)
