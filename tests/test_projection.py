@@ -57,3 +57,12 @@ def test_quat_euler_sxyz_equals_the_matrix_form() -> None:
     q = quat_normalize(rng.normal(size=(500, 4)))
     q[:3] = _compose(np.array([0.3, -1.0, 2.0]), np.array([np.pi / 2, -np.pi / 2, np.pi / 2]), np.zeros(3))
     np.testing.assert_allclose(quat_euler_sxyz(q), euler_sxyz(quat_to_matrix(q)), atol=1e-6)
+
+
+def test_vector_norms_equal_numpys_to_the_bit() -> None:
+    from slameval.core.rotations import vector_norms
+
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(10_000, 3)) * rng.uniform(1e-9, 1e9, (10_000, 1))
+    np.testing.assert_array_equal(vector_norms(v), np.linalg.norm(v, axis=1))
+    np.testing.assert_array_equal(vector_norms(v[::3]), np.linalg.norm(v[::3], axis=1))  # a strided view

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.core.rotations import quat_to_matrix
+from slameval.core.rotations import quat_to_matrix, vector_norms
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,8 +91,7 @@ class Trajectory:
 
     def step_lengths(self) -> np.ndarray:
         """|p_{i+1} - p_i| (m), N - 1 values."""
-        lengths: np.ndarray = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
-        return lengths
+        return vector_norms(np.diff(self.positions, axis=0))
 
     def distances(self) -> np.ndarray:
         """Travelled distance from the first pose to each pose (m), N values starting at 0."""

@@ -48,7 +48,14 @@ from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.nees import Nees, nees
 from slameval.core.options import check_options, option_fields, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
-from slameval.core.rotations import euler_sxyz, quat_conjugate, quat_euler_sxyz, quat_multiply, relative_angle
+from slameval.core.rotations import (
+    euler_sxyz,
+    quat_conjugate,
+    quat_euler_sxyz,
+    quat_multiply,
+    relative_angle,
+    vector_norms,
+)
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
 from slameval.core.trajectory import Trajectory
@@ -148,7 +155,7 @@ class ApeResult:
 def pose_errors(ref: Trajectory, est: Trajectory, relation: str) -> np.ndarray:
     """Per-pose error of matched, aligned poses under ``relation`` (one of RELATIONS: trans m,
     rot deg, full)."""
-    dp: np.ndarray = np.linalg.norm(est.positions - ref.positions, axis=1)
+    dp = vector_norms(est.positions - ref.positions)
     if relation == "trans":
         return dp
     why = f"`relation` {relation}"

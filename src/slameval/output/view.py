@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.core.rotations import vector_norms
 
 if TYPE_CHECKING:
     from slameval.metrics.absolute import ApeResult
@@ -80,7 +81,7 @@ class View:
         if self._distances is None:
             d = np.zeros(self.n)
             if self.n > 1:
-                np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1), out=d[1:])
+                np.cumsum(vector_norms(np.diff(self.ref, axis=0)), out=d[1:])
             self._distances = d
         return self._distances
 
@@ -177,7 +178,7 @@ def _kitti_view(res: KittiResult, info: dict, label: str) -> View:
 
 def _rel_view(res: RelResult, info: dict, label: str) -> View:
     ref, est = res.ref, res.est_aligned
-    diff = np.linalg.norm(est.positions - ref.positions, axis=1)
+    diff = vector_norms(est.positions - ref.positions)
     return View(label, info, res, ref.positions, est.positions, ref.stamps_ns, diff,
                 np.zeros(0, dtype=np.int64), np.zeros(0))
 
