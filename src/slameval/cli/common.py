@@ -215,8 +215,8 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
     (one topic, or none, is one estimate per EST). Labels: --label, once per estimate in that
     order; by default the EST's file name, ``FILE:TOPIC`` with a topic given, and the path as
     given where file names repeat. A --label count that is not the estimates' is an error."""
+    from slameval.formats import default_label
     from slameval.formats.write import safe_filename
-    from slameval.runs.saved import default_label
 
     refuse_repeats(args)
     topics: list[str | None] = list(getattr(args, "est_topic", None) or [None])
@@ -493,7 +493,7 @@ def row_label(info: dict, suffix: str = "") -> str:
 def estimate_heading(info: dict, suffix: str = "") -> str:
     """The start of an estimate's line in a text output: where it was read (``PATH`` or
     ``PATH:TOPIC``), after its label when --label named it, then ``suffix``."""
-    from slameval.runs.saved import default_label
+    from slameval.formats import default_label
 
     source = f"{info['path']}:{info['topic']}" if info.get("topic") else str(info["path"])
     label = info.get("label")

@@ -9,9 +9,9 @@ import sys
 from slameval.cli import common
 from slameval.cli.options import options_from
 from slameval.core.errors import SlamevalError
+from slameval.formats import default_label
 from slameval.formats.write import atomic_write
 from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry_pooled
-from slameval.runs.saved import default_label
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

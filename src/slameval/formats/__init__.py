@@ -8,6 +8,7 @@ declared once, in :class:`slameval.formats.options.ReadOptions`.
 from __future__ import annotations
 
 import os
+from typing import Any
 
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.trajectory import Trajectory
@@ -21,6 +22,15 @@ from slameval.formats.tum import read_tum, write_tum
 TEXT_FORMATS = ("tum", "kitti", "euroc")
 BAG_FORMATS = ("bag", "bag2", "mcap")
 FORMATS = TEXT_FORMATS + BAG_FORMATS
+
+
+def default_label(est_info: dict[str, Any]) -> str:
+    """An input's default name in outputs: its file name, ``FILE:TOPIC`` when a bag topic was
+    read (``est_info``: its ``path`` and ``topic``)."""
+    path = str(est_info.get("path", ""))
+    name = os.path.basename(path.rstrip("/")) or path
+    topic = est_info.get("topic")
+    return f"{name}:{topic}" if topic else name
 
 
 def detect_format(path: str) -> str:

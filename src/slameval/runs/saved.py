@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -45,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.formats import default_label
 
 FORMAT_TAG = "slameval-result"
 FORMAT_VERSION = 1
@@ -165,14 +165,6 @@ class SavedResult:
 
 
 # --------------------------------------------------------------------------- writing
-
-
-def default_label(est_info: dict[str, Any]) -> str:
-    """The estimate's file name, ``FILE:TOPIC`` when a bag topic was read."""
-    path = str(est_info.get("path", ""))
-    name = os.path.basename(path.rstrip("/")) or path
-    topic = est_info.get("topic")
-    return f"{name}:{topic}" if topic else name
 
 
 def _finite(v: Any) -> Any:
