@@ -18,7 +18,7 @@ from __future__ import annotations
 # after this module, so everything it imports shortens the time a Ctrl-C gets its one line
 TYPE_CHECKING = False
 
-__version__ = "0.1.0"
+from slameval.version import __version__ as __version__  # noqa: E402  (re-exported)
 
 # The public API by the module that defines it, imported on first use: ``import slameval``
 # does not import numpy, so the command line can settle its process first (cli.entry).

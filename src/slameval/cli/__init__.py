@@ -69,7 +69,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser of ``command`` alone (its module is the only one imported), so a command
     starts without building or importing the rest; None: every command (the overall help,
     an unknown command)."""
-    from slameval import __version__
+    from slameval.version import __version__
 
     parser = _Parser(prog="slameval", description="Trajectory accuracy: ATE, RPE, KITTI, relative errors.")
     parser.add_argument("--version", action="version", version=f"slameval {__version__}")

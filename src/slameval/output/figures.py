@@ -122,7 +122,7 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
 def figure_metadata(fmt: str) -> dict:
     """The metadata a figure file of format ``fmt`` records: slameval and its version as the
     creator (PNG ``Software``, PDF and SVG ``Creator``)."""
-    from slameval import __version__
+    from slameval.version import __version__
 
     creator = f"slameval {__version__}"
     if fmt == "png":

@@ -493,7 +493,7 @@ def _csp_hash(text: str) -> str:
 
 def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[str] | None, title: str | None,
               hashes: dict[str, str | None], payload: dict, raw: Any) -> str:
-    from slameval import __version__
+    from slameval.version import __version__
 
     js = _asset("report.js")
     css = _asset("report.css")
@@ -826,10 +826,10 @@ def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None =
 
 def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, quiet: bool = False) -> str:
     """The HTML text of :func:`write_trajectory_report`."""
-    from slameval import __version__
     from slameval.output.progress import Progress
     from slameval.output.trajectories import curve_breaks, first_stamp, series_of, shown_origin
     from slameval.output.view import run_labels
+    from slameval.version import __version__
 
     items = plotted.all
     origin = shown_origin(plotted)

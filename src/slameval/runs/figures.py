@@ -192,8 +192,8 @@ def _page(title: str, body: list[str]) -> str:
 
 def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
                       argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
-    from slameval import __version__
     from slameval.runs.tables import grid_notes, metric_grid, title_of
+    from slameval.version import __version__
 
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)

@@ -138,7 +138,7 @@ class History:
 
     def start_bench(self, *, title: str = "", config: str | None = None, argv: list[str] | None = None,
                     labels: dict | None = None, n_runs: int | None = None) -> int:
-        from slameval import __version__
+        from slameval.version import __version__
 
         with self.transaction():
             cur = self.db.execute(
@@ -166,7 +166,7 @@ class History:
     def record(self, bench_id: int, outcomes: Iterable) -> int:
         """Store a batch of runs (runner.Outcome or their dicts) of entry ``bench_id`` in one
         transaction; returns how many new result rows it added."""
-        from slameval import __version__
+        from slameval.version import __version__
 
         added = 0
         now = time.time()

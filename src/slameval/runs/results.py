@@ -52,7 +52,7 @@ class BenchResults:
         return None
 
     def to_json(self) -> dict:
-        from slameval import __version__
+        from slameval.version import __version__
 
         return {
             "format": FORMAT_TAG,

@@ -224,8 +224,8 @@ def result_document(result: Any, *, ref_info: dict | list[dict], est_info: dict 
     KittiResult or RelResult) read from the inputs ``ref_info`` / ``est_info`` (the commands'
     ``{"path", "format", "n", ...}``; lists of them, in pair order, for pooled kitti
     sequences), evaluated with ``options`` (the module's ``options``; None: not recorded)."""
-    from slameval import __version__
     from slameval.core.stats import error_stats
+    from slameval.version import __version__
 
     refs = ref_info if isinstance(ref_info, list) else [ref_info]
     ests = est_info if isinstance(est_info, list) else [est_info]
