@@ -98,12 +98,19 @@ def read_table_arrow(path: str, layouts: Layouts, stamp_column: bool, ns_digits:
             raise _Decline
         return pc.read_csv(pa.BufferReader(pa.py_buffer(memoryview(buf)[:n])), **options)
 
+    # Arrow's own Ctrl-C handling would cancel the parse and keep the signal from Python's
+    # handler (the read then fell back to numpy and ran to its end, the signal lost): without
+    # it, the signal reaches Python's handler and stops the read after the current piece.
+    # Arrow's default (on) is restored after the read.
+    pa.enable_signal_handlers(False)
     try:
         with open(real, "rb") as f:
             if not _pipeline(_Read(f, start, size), parse, lambda piece: out.take(piece, integer_ns)):
                 return None
     except (pa.ArrowException, OSError, ValueError, _Decline):
-        return None  # every Arrow error: numpy judges (also a read cancelled by a signal whose handler did not raise)
+        return None  # every Arrow error: numpy judges
+    finally:
+        pa.enable_signal_handlers(True)
     if out.rows == 0:
         return None
     groups, stamps = out.result()
