@@ -102,15 +102,21 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
                  quiet: bool = False) -> Figure:
     """Draw ``results`` [(result, est_info), ...] into ``path`` (.png, .pdf, .svg); returns the
     matplotlib Figure (for tests). The file is written atomically."""
+    return write_figure(path, lambda: make_figure(results, mode=mode, x_axis=x_axis), dpi=dpi, quiet=quiet)
+
+
+def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet: bool = False) -> Figure:
+    """The figure ``draw()`` makes, written to ``path`` (.png, .pdf, .svg) atomically, with a
+    progress bar; the path is checked before the work of drawing. Returns the Figure."""
     import io
 
     from slameval.formats.write import atomic_write, check_output
     from slameval.output.progress import Progress
 
     fmt = figure_format(path)
-    check_output(path, "the figure")  # before the work of drawing it
+    check_output(path, "the figure")
     with Progress(2, f"drawing {os.path.basename(path)}", not quiet) as bar:
-        fig = make_figure(results, mode=mode, x_axis=x_axis)
+        fig = draw()
         bar.update(1)
         buf = io.BytesIO()
         fig.savefig(buf, format=fmt, dpi=dpi, metadata=figure_metadata(fmt))

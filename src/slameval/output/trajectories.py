@@ -12,7 +12,6 @@ PNG, PDF or SVG.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -255,19 +254,6 @@ def _colour(i: int, plotted: PlottedSet) -> str:
 
 def write_trajectory_figure(plotted: PlottedSet, path: str, *, quiet: bool = False) -> Figure:
     """Draw ``plotted`` into ``path`` (.png, .pdf or .svg), atomically; returns the Figure."""
-    import io
+    from slameval.output.figures import write_figure
 
-    from slameval.formats.write import atomic_write, check_output
-    from slameval.output.figures import DPI, figure_format, figure_metadata
-    from slameval.output.progress import Progress
-
-    fmt = figure_format(path)
-    check_output(path, "the figure")
-    with Progress(2, f"drawing {os.path.basename(path)}", not quiet) as bar:
-        fig = trajectory_figure(plotted)
-        bar.update(1)
-        buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=DPI, metadata=figure_metadata(fmt))
-        atomic_write(path, buf.getvalue())
-        bar.update(1)
-    return fig
+    return write_figure(path, lambda: trajectory_figure(plotted), quiet=quiet)
