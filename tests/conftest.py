@@ -105,3 +105,16 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
         terminalreporter.write_line(
             f"{len(skipped)} tests skipped: {MISSING} at {where} (set SLAMEVAL_DATA; CI=true makes them fail)",
             yellow=True)
+
+
+@pytest.fixture
+def repeated_stamps(tmp_path):
+    """(ground truth, estimate) TUM files: the ground truth repeats stamps 0.1 and 0.3 (x = its
+    file row), the estimate has one pose at every stamp."""
+    gt = tmp_path / "gt.txt"
+    rows = [(0.0, 0), (0.1, 1), (0.1, 2), (0.2, 3), (0.3, 4), (0.3, 5), (0.4, 6)]
+    gt.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in rows))
+    est = tmp_path / "est.txt"
+    est.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in [(0.0, 0), (0.1, 1.5), (0.2, 3), (0.3, 4.5),
+                                                                       (0.4, 6)]))
+    return str(gt), str(est)

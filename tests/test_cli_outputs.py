@@ -309,21 +309,9 @@ def test_a_single_valued_option_given_twice_is_exit_2(argv, capsys):
 # ------------------------------------------------------------------------------------ --duplicates
 
 
-@pytest.fixture
-def repeated(tmp_path):
-    """A reference that repeats stamps 0.1 and 0.3 (x = file row) and an estimate at every stamp."""
-    ref = tmp_path / "ref.txt"
-    rows = [(0.0, 0), (0.1, 1), (0.1, 2), (0.2, 3), (0.3, 4), (0.3, 5), (0.4, 6)]
-    ref.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in rows))
-    est = tmp_path / "est.txt"
-    est.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in [(0.0, 0), (0.1, 1.5), (0.2, 3), (0.3, 4.5),
-                                                                       (0.4, 6)]))
-    return str(ref), str(est)
-
-
 @pytest.mark.parametrize("mode", ["keep", "first", "last"])
-def test_duplicates_reads_as_the_api(repeated, mode, capsys):
-    ref_path, est_path = repeated
+def test_duplicates_reads_as_the_api(repeated_stamps, mode, capsys):
+    ref_path, est_path = repeated_stamps
     shown = run_json(capsys, "ape", ref_path, est_path, "--duplicates", mode)
     with pytest.warns(SlamevalWarning, match="repeat the timestamp"):
         want = ape(read_trajectory(ref_path, duplicates=mode), read_trajectory(est_path, duplicates=mode))
@@ -332,27 +320,27 @@ def test_duplicates_reads_as_the_api(repeated, mode, capsys):
         assert run_json(capsys, "ape", ref_path, est_path, "--drop-duplicates")["stats"] == shown["stats"]
 
 
-def test_duplicates_last_in_convert(repeated, tmp_path, capsys):
+def test_duplicates_last_in_convert(repeated_stamps, tmp_path, capsys):
     out = tmp_path / "out.txt"
-    assert main(["convert", repeated[0], str(out), "--duplicates", "last", "-q"]) == 0
+    assert main(["convert", repeated_stamps[0], str(out), "--duplicates", "last", "-q"]) == 0
     assert read_trajectory(str(out)).positions[:, 0].tolist() == [0, 2, 3, 5, 6]
-    assert main(["convert", repeated[0], str(out), "--drop-duplicates", "-q"]) == 0
+    assert main(["convert", repeated_stamps[0], str(out), "--drop-duplicates", "-q"]) == 0
     assert read_trajectory(str(out)).positions[:, 0].tolist() == [0, 1, 3, 4, 6]
 
 
-def test_drop_duplicates_with_duplicates_is_exit_2(repeated, capsys):
-    err = fails(capsys, "ape", *repeated, "--duplicates", "last", "--drop-duplicates")
+def test_drop_duplicates_with_duplicates_is_exit_2(repeated_stamps, capsys):
+    err = fails(capsys, "ape", *repeated_stamps, "--duplicates", "last", "--drop-duplicates")
     assert "--drop-duplicates is --duplicates first: give --drop-duplicates or --duplicates once" in err
-    assert "was given twice" in fails(capsys, "ape", *repeated, "--drop-duplicates", "--duplicates", "last")
+    assert "was given twice" in fails(capsys, "ape", *repeated_stamps, "--drop-duplicates", "--duplicates", "last")
 
 
 @pytest.mark.parametrize(("mode", "n"), [("keep", 7), ("first", 5), ("last", 5)])
-def test_info_reads_with_duplicates(repeated, mode, n, capsys):
-    found = run_json(capsys, "info", repeated[0], "--duplicates", mode)["trajectories"][0]["info"]
+def test_info_reads_with_duplicates(repeated_stamps, mode, n, capsys):
+    found = run_json(capsys, "info", repeated_stamps[0], "--duplicates", mode)["trajectories"][0]["info"]
     assert found["n_poses"] == n
     assert found["checks"]["duplicate_stamps"]["count"] == (2 if mode == "keep" else 0)
     assert "--duplicates first or last keeps one pose of each stamp" in (
-        main(["info", repeated[0]]) == 0 and capsys.readouterr().out)
+        main(["info", repeated_stamps[0]]) == 0 and capsys.readouterr().out)
 
 
 def test_info_reads_without_covariances_that_are_not_ones(tmp_path, capsys):

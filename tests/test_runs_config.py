@@ -255,18 +255,6 @@ def test_rpg_tree_bench_numbers(tmp_path, synthetic, capsys):
     assert "ape,ape,vio,MH_04,rmse,1,1," in capsys.readouterr().out
 
 
-@pytest.fixture
-def repeated_stamps(tmp_path):
-    """A ground truth that repeats stamps 0.1 and 0.3 (x = file row) and an estimate at every stamp."""
-    gt = tmp_path / "gt.txt"
-    rows = [(0.0, 0), (0.1, 1), (0.1, 2), (0.2, 3), (0.3, 4), (0.3, 5), (0.4, 6)]
-    gt.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in rows))
-    est = tmp_path / "est.txt"
-    est.write_text("".join(f"{t:.1f} {x} 0 0 0 0 0 1\n" for t, x in [(0.0, 0), (0.1, 1.5), (0.2, 3), (0.3, 4.5),
-                                                                       (0.4, 6)]))
-    return str(gt), str(est)
-
-
 @pytest.mark.parametrize(("where", "reading", "mode"), [
     ("sequence", "duplicates: last", "last"),
     ("sequence", "duplicates: first", "first"),
