@@ -463,6 +463,16 @@ def test_report_breaks_lines_at_the_fr2_desk_gap(real, tmp_path, open_page):
     assert _pixels_of(page, "errors", t[hole + 200], blue) > 0, "the curve is drawn where there are errors"
 
 
+def _trajectory_axes(page) -> tuple[list[str], str, list[float]]:
+    """The trajectory panel's axis labels, its origin note, and where its first estimate point
+    reads in the axes' own coordinates."""
+    page.locator("#panel-trajectory").scroll_into_view_if_needed()
+    labels = page.evaluate("[window.slameval.plots.trajectory.o.xlabel, window.slameval.plots.trajectory.o.ylabel]")
+    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
+        pt = window.slameval.trajectoryPoint(0, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    return labels, page.inner_text("#origin-note"), start
+
+
 def test_report_axes_say_what_origin_they_show(real, tmp_path, open_page):
     from slameval.core.trajectory import Trajectory
 
@@ -472,12 +482,9 @@ def test_report_axes_say_what_origin_they_show(real, tmp_path, open_page):
     write_report([(v102, {"path": "V102.txt"})], str(out), quiet=True)
     p = open_page(out)
     page = p.page
-    page.locator("#panel-trajectory").scroll_into_view_if_needed()
-    labels = page.evaluate("[window.slameval.plots.trajectory.o.xlabel, window.slameval.plots.trajectory.o.ylabel]")
+    labels, note, start = _trajectory_axes(page)
     assert labels == ["x (m)", "y (m)"]
-    assert page.inner_text("#origin-note") == "absolute coordinates (m)"
-    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
-        pt = window.slameval.trajectoryPoint(0, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    assert note == "absolute coordinates (m)"
     np.testing.assert_allclose(start, v102.est_aligned.positions[0, :2], atol=1e-5)
     assert abs(start[0] - 0.5) < 0.1 and abs(start[1] - 2.1) < 0.1
     p.check_clean()
@@ -492,12 +499,9 @@ def test_report_axes_say_what_origin_they_show(real, tmp_path, open_page):
     write_report([(res, {"path": "georeferenced.tum"})], str(out), quiet=True)
     p = open_page(out)
     page = p.page
-    page.locator("#panel-trajectory").scroll_into_view_if_needed()
-    labels = page.evaluate("[window.slameval.plots.trajectory.o.xlabel, window.slameval.plots.trajectory.o.ylabel]")
+    labels, note, start = _trajectory_axes(page)
     assert labels == ["x \u2212 458000 (m)", "y \u2212 5429000 (m)"]
-    assert page.inner_text("#origin-note") == "coordinates relative to the origin (458000, 5429000, 0) m"
-    start = page.evaluate("""(() => { const t = window.slameval.plots.trajectory, r = t.overlay.getBoundingClientRect(),
-        pt = window.slameval.trajectoryPoint(0, 0); return [t.invX(pt.x - r.left), t.invY(pt.y - r.top)]; })()""")
+    assert note == "coordinates relative to the origin (458000, 5429000, 0) m"
     np.testing.assert_allclose(np.add(start, [458000, 5429000]), res.est_aligned.positions[0, :2], atol=0.05)
     page.click("#panel-trajectory .seg button[data-value='xz']")
     assert page.evaluate("window.slameval.plots.trajectory.o.ylabel") == "z (m)"  # 163 m: short enough
