@@ -453,7 +453,7 @@ def _breakdown_panels(fig: Figure, position: SubplotSpec, rotation: SubplotSpec,
         ax.grid(True, linewidth=0.4, alpha=0.5)
 
 
-def _box_stats(values: np.ndarray, label: str) -> dict | None:
+def bxp_stats(values: np.ndarray, label: str) -> dict | None:
     """:func:`box_summary` in the form matplotlib's ``bxp`` draws (figure and report agree);
     None without a finite value."""
     b = box_summary(values)
@@ -484,7 +484,7 @@ def _distribution_panel(fig: Figure, spec: SubplotSpec, figs: Figures) -> None:
     hist_ax.set_xlabel(f"error ({figs.unit})")
     hist_ax.set_ylabel("count")
     hist_ax.set_label("histogram")
-    boxes = [(i, b) for i, v in drawn if (b := _box_stats(v.errors, v.label)) is not None]
+    boxes = [(i, b) for i, v in drawn if (b := bxp_stats(v.errors, v.label)) is not None]
     bp = box_ax.bxp([b for _, b in boxes], widths=0.6, patch_artist=True,
                     flierprops={"markersize": 2, "alpha": 0.5}, **_horizontal())
     for (i, _), patch in zip(boxes, bp["boxes"]):
@@ -510,7 +510,7 @@ def _grouped_boxes(ax: Axes, groups: list[tuple[str, list[tuple[int, np.ndarray]
     for c, (_, members) in enumerate(groups):
         for vi, values in members:
             pos = c + (vi - (n_views - 1) / 2) * width
-            box = _box_stats(values, "")
+            box = bxp_stats(values, "")
             if box is None:
                 continue
             bp = ax.bxp([box], positions=[pos], widths=width * 0.85, patch_artist=True,

@@ -198,8 +198,8 @@ def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
 def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     """One row of panels per error unit: the errors over time (or index), their box plots
     side by side, and their histograms."""
-    from slameval.output.figures import require_matplotlib
-    from slameval.output.view import box_summary, histogram_edges
+    from slameval.output.figures import bxp_stats, require_matplotlib
+    from slameval.output.view import histogram_edges
 
     Figure = require_matplotlib()
     names = labels_of(results, labels)
@@ -226,13 +226,7 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
         curves.grid(True, linewidth=0.4, alpha=0.5)
         if drawn:
             curves.legend(fontsize=8)
-        stats = []
-        for i in drawn:
-            b = box_summary(results[i].errors)
-            if b is not None:
-                stats.append((i, {"label": names[i], "med": b["median"], "q1": b["q1"], "q3": b["q3"],
-                                  "whislo": b["lo"], "whishi": b["hi"], "mean": b["mean"],
-                                  "fliers": np.asarray(b["fliers"])}))
+        stats = [(i, b) for i in drawn if (b := bxp_stats(results[i].errors, names[i])) is not None]
         if stats:
             bp = boxes.bxp([s for _, s in stats], widths=0.6, patch_artist=True,
                            flierprops={"markersize": 2, "alpha": 0.5})
