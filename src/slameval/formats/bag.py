@@ -118,9 +118,8 @@ def read_bag(
     frames: tuple[str, str] | None = None,
     use_record_time: bool = False,
     name: str = "",
-    drop_duplicates: bool = False,
     *,
-    duplicates: str | None = None,
+    duplicates: str = "keep",
     covariances: bool = True,
 ) -> Trajectory:
     """The trajectory of ``topic`` (or of the TF ``frames``) in a 'bag', 'bag2' or 'mcap'; with
@@ -131,7 +130,7 @@ def read_bag(
     cov = cols.covariance if covariances else None
     return checked_trajectory(
         cols.positions, cols.quats_xyzw, cols.stamps_ns, path,
-        lambda row: int(cols.messages[row]), name, drop_duplicates, duplicates=duplicates,
+        lambda row: int(cols.messages[row]), name, duplicates=duplicates,
         position_cov=None if cov is None else cov[:, :3, :3], orientation_cov=None if cov is None else cov[:, 3:, 3:],
         orientation_cov_frame="world",
     )

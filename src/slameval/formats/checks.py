@@ -10,9 +10,9 @@ Defined behaviour (documented in the README):
   stamps) overflows; these errors hold for ``as_stored`` too;
 - stamps that are not increasing are sorted (stable) with a warning;
 - poses that repeat the stamp of the pose before are kept in file order with a warning (this
-  is what evo does, so its numbers are reproduced); with ``duplicates`` first (or
-  ``drop_duplicates``) only the first pose of each stamp is kept, with last only the last (what
-  the TUM benchmark scripts' dict of stamps keeps);
+  is what evo does, so its numbers are reproduced); with ``duplicates`` first (the
+  older ``drop_duplicates`` of read_trajectory) only the first pose of each stamp is kept, with
+  last only the last (what the TUM benchmark scripts' dict of stamps keeps);
 - covariances (position, orientation: (N, 3, 3)) must be finite and symmetric positive
   semi-definite to within COVARIANCE_TOL of their largest value; a block that is 0 in every
   pose is unknown (ROS's convention) and dropped.
@@ -27,7 +27,6 @@ import numpy as np
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, quat_to_matrix
 from slameval.core.trajectory import Trajectory
-from slameval.formats.options import duplicates_mode
 
 MAX_COORDINATE_M = 1e10  # 67 astronomical units: anything farther is a misread column
 
@@ -39,11 +38,10 @@ def checked_trajectory(
     path: str,
     line_of: Callable[[int], int],
     name: str = "",
-    drop_duplicates: bool = False,
     rotation_matrices: np.ndarray | None = None,
     as_stored: bool = False,
     *,
-    duplicates: str | None = None,
+    duplicates: str = "keep",
     position_cov: np.ndarray | None = None,
     orientation_cov: np.ndarray | None = None,
     orientation_cov_frame: str = "body",
@@ -53,12 +51,11 @@ def checked_trajectory(
     ``as_stored``: no fix-ups (``slameval info`` reports what they would fix), only the errors
     of values beyond what the numbers derived from them can hold.
 
-    ``duplicates`` (keep, first, last; ``drop_duplicates`` is first): which poses of a repeated
-    stamp are kept. ``position_cov`` / ``orientation_cov`` (N, 3, 3): checked by
+    ``duplicates`` (keep, first, last, as :func:`slameval.formats.read_trajectory` resolved it):
+    which poses of a repeated stamp are kept. ``position_cov`` / ``orientation_cov`` (N, 3, 3): checked by
     :func:`checked_covariances`; ``orientation_cov_frame`` 'world' (ROS: rotations about the fixed
     axes of the parent frame) is turned into the body frame the Trajectory holds,
     C_body = R^T C_world R."""
-    mode = duplicates_mode(duplicates, drop_duplicates)
     if len(positions) and max(positions.max(), -positions.min()) > MAX_COORDINATE_M:
         row = int(np.argmax((np.abs(positions) > MAX_COORDINATE_M).any(axis=1)))
         raise SlamevalError(
@@ -106,10 +103,10 @@ def checked_trajectory(
             first = int(np.argmax(same)) + 1
             action = {"keep": "kept (`duplicates` first or last keeps one of each stamp)",
                       "first": "dropped, the first pose of each stamp kept",
-                      "last": "dropped, the last pose of each stamp kept (as the TUM scripts)"}[mode]
+                      "last": "dropped, the last pose of each stamp kept (as the TUM scripts)"}[duplicates]
             warn(f"{int(same.sum())} pose(s) repeat the timestamp before; {action}", path, line_of(first))
-            if mode != "keep":
-                keep = np.concatenate([[True], ~same]) if mode == "first" else np.concatenate([~same, [True]])
+            if duplicates != "keep":
+                keep = np.concatenate([[True], ~same]) if duplicates == "first" else np.concatenate([~same, [True]])
                 stamps_ns = stamps_ns[keep]
                 rows = [None if a is None else a[keep] for a in rows]
     kept, quats_xyzw, rotation_matrices, position_cov, orientation_cov = rows

@@ -19,11 +19,10 @@ EUROC_COLUMNS = (8, 11, 14, 17)
 EUROC_LAYOUTS: Layouts = {n: ((1, 2, 3), (5, 6, 7, 4)) for n in EUROC_COLUMNS}
 
 
-def read_euroc(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False, *,
-               duplicates: str | None = None) -> Trajectory:
+def read_euroc(path: str, name: str = "", as_stored: bool = False, *, duplicates: str = "keep") -> Trajectory:
     table = read_table(path, EUROC_LAYOUTS, stamp_column=True, what="EuRoC CSV", ns_digits=1)
     positions, quats = table.groups
-    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
+    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name,
                               as_stored=as_stored, duplicates=duplicates)
 
 

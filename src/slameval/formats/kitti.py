@@ -20,8 +20,7 @@ ROTATION_TOL = 1e-2
 
 
 def read_kitti(
-    path: str, name: str = "", times_path: str | None = None, drop_duplicates: bool = False, as_stored: bool = False,
-    *, duplicates: str | None = None,
+    path: str, name: str = "", times_path: str | None = None, as_stored: bool = False, *, duplicates: str = "keep",
 ) -> Trajectory:
     table = read_table(path, {12: (tuple(range(12)),)}, stamp_column=False, what="KITTI")
     m = table.groups[0].reshape(-1, 3, 4)
@@ -44,7 +43,7 @@ def read_kitti(
                 times_path,
             )
     return checked_trajectory(
-        m[:, :, 3].copy(), matrix_to_quat(rot), stamps, path, table.line_of, name, drop_duplicates,
+        m[:, :, 3].copy(), matrix_to_quat(rot), stamps, path, table.line_of, name,
         rotation_matrices=np.ascontiguousarray(m[:, :, :3]), as_stored=as_stored, duplicates=duplicates,
     )
 

@@ -26,15 +26,15 @@ TUM_LAYOUTS: Layouts = {8: ((1, 2, 3), (4, 5, 6, 7)), 4: ((1, 2, 3),),
 _SYMMETRIC = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
 
 
-def read_tum(path: str, name: str = "", drop_duplicates: bool = False, as_stored: bool = False, *,
-             duplicates: str | None = None, covariances: bool = True) -> Trajectory:
+def read_tum(path: str, name: str = "", as_stored: bool = False, *, duplicates: str = "keep",
+             covariances: bool = True) -> Trajectory:
     """A TUM file (or ov_eval's 20 columns: its covariances unless not ``covariances``)."""
     table = read_table(path, TUM_LAYOUTS, stamp_column=True, what="TUM")
     positions, quats = table.groups[:2] if table.n_cols != 4 else (table.groups[0], None)
     orientation_cov = position_cov = None
     if table.n_cols == 20 and covariances:
         orientation_cov, position_cov = (tri[:, _SYMMETRIC] for tri in table.groups[2:])
-    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name, drop_duplicates,
+    return checked_trajectory(positions, quats, table.stamps_ns, path, table.line_of, name,
                               as_stored=as_stored, duplicates=duplicates, position_cov=position_cov,
                               orientation_cov=orientation_cov)
 
