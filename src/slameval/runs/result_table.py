@@ -251,12 +251,8 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
 
 
 def write_table_figure(results: list[SavedResult], labels: list[str], path: str) -> None:
-    """:func:`table_figure` into ``path`` (.png, .pdf or .svg), written atomically."""
-    from slameval.formats.write import atomic_write
-    from slameval.output.figures import figure_format, figure_metadata
+    """:func:`table_figure` into ``path`` (.png, .pdf or .svg), written atomically
+    (:func:`slameval.output.figures.write_figure`)."""
+    from slameval.output.figures import write_figure
 
-    ext = figure_format(path)
-    fig = table_figure(results, labels)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=ext, dpi=100, metadata=figure_metadata(ext))
-    atomic_write(path, buf.getvalue())
+    write_figure(path, lambda: table_figure(results, labels))
