@@ -42,7 +42,7 @@ COMMANDS = {
 }
 
 
-class _StoreOnce(argparse.Action):
+class StoreOnce(argparse.Action):
     """argparse's plain store, except that a single-valued option given twice is an error
     (argparse would keep the last value and drop the others silently)."""
 
@@ -58,8 +58,8 @@ class _StoreOnce(argparse.Action):
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.register("action", None, _StoreOnce)
-        self.register("action", "store", _StoreOnce)
+        self.register("action", None, StoreOnce)
+        self.register("action", "store", StoreOnce)
 
     def error(self, message: str):  # one line, exit 2, like every other error
         raise SlamevalError(f"{message} (see: {self.prog} --help)")

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from slameval.cli import StoreOnce
 from slameval.cli.options import add_options, options_from, with_flags
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
@@ -90,23 +91,21 @@ def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) 
                    help="bag/MCAP: stamp poses by record time instead of message header stamps")
 
 
-class _AliasOnce(argparse.Action):
+class _AliasOnce(StoreOnce):
     """A switch that stores ``const`` into another option's field (--drop-duplicates is
     --duplicates first); giving it with that option, or twice, is an error, as for every
-    single-valued option (the command line's parser records the fields given in the
-    namespace's ``_given_options``, see :class:`slameval.cli._StoreOnce`)."""
+    single-valued option (:class:`slameval.cli.StoreOnce`, whose record of the fields given
+    it shares)."""
 
     def __init__(self, option_strings: list[str], dest: str, const: Any, help: str | None = None) -> None:
         super().__init__(option_strings, dest, nargs=0, const=const, default=argparse.SUPPRESS, help=help)
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
                  option_string: str | None = None) -> None:
-        given = namespace.__dict__.setdefault("_given_options", set())
-        if self.dest in given:
+        if self.dest in namespace.__dict__.get("_given_options", ()):
             other = "--" + self.dest.replace("_", "-")
             parser.error(f"{option_string} is {other} {self.const}: give {option_string} or {other} once")
-        given.add(self.dest)
-        setattr(namespace, self.dest, self.const)
+        super().__call__(parser, namespace, self.const, option_string)
 
 
 def add_read_options(g: argparse._ArgumentGroup) -> None:
