@@ -278,6 +278,13 @@ class StepOutliers:
     events: tuple[tuple[int, int], ...]
     threshold: float
 
+    def departures(self, first: int, last: int) -> np.ndarray:
+        """|r_first + ... + r_j| for j = first..last: how far the motion has departed from its
+        trend at each step of the event first..last (its largest is the event's size)."""
+        c = np.cumsum(self.residual[first:last + 1], axis=0)
+        out: np.ndarray = np.sqrt(np.einsum("ij,ij->i", c, c))
+        return out
+
 
 def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None,
                     threshold: float = JUMP_THRESHOLD) -> StepOutliers:
@@ -487,12 +494,11 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
 def _event(first: int, last: int, steps: StepOutliers, norm: np.ndarray, stamps: np.ndarray | None,
            ref: Trajectory, est: Trajectory) -> JumpEvent:
     """The JumpEvent of flagged steps first..last (step i goes from pose i to pose i + 1)."""
-    r = steps.residual[first:last + 1]
-    size = float(np.sqrt(np.einsum("ij,ij->i", c := np.cumsum(r, axis=0), c)).max())
+    departed = steps.departures(first, last)
+    size, net = float(departed.max()), float(departed[-1])
     index = first + 1
     before = float(norm[max(first + 1 - KIND_POSES, 0):first + 1].mean())
     after = float(norm[last + 1:last + 1 + KIND_POSES].mean())
-    net = float(np.linalg.norm(c[-1]))
     if before - after >= 0.5 * size:
         kind = "loop_closure"
     elif after - before >= 0.5 * size or net < 0.5 * size:

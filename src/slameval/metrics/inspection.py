@@ -252,8 +252,7 @@ def _motion_jumps(pos: np.ndarray, stamps: np.ndarray | None, order: np.ndarray,
     usual = float(np.percentile(steps, USUAL_PERCENTILE))
     out = []
     for first, last in found.events:
-        c = np.cumsum(found.residual[first:last + 1], axis=0)
-        size = float(np.sqrt(np.einsum("ij,ij->i", c, c)).max())
+        size = float(found.departures(first, last).max())
         if size >= MOTION_JUMP_STEPS * usual:
             out.append(MotionJump(int(order[first + 1]), None if stamps is None else int(stamps[first + 1]), size,
                                   float(found.sigmas[first:last + 1].max())))
