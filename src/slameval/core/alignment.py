@@ -312,7 +312,12 @@ def _normalised(weights: np.ndarray) -> np.ndarray:
 
 def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None
              ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(R, s, mu_est, mu_ref) of the (weighted) Umeyama fit; see :func:`align_umeyama`."""
+    """(R, s, mu_est, mu_ref) of Umeyama's closed form: argmin over (s, R, t) of
+    sum w_i |ref_i - (s R est_i + t)|^2 (w_i = 1 without ``weights``).
+
+    With W_i = w_i / sum w: mu = sum W_i x_i, cov = sum W_i (ref_i - mu_ref)(est_i - mu_est)^T
+    = U D V^T, R = U S V^T with S = diag(1, 1, sign(det U det V)), s = tr(D S) / var(est)
+    (var = sum W_i |est_i - mu_est|^2), t = mu_ref - s R mu_est."""
     n = len(est)
     method = "sim3" if with_scale else "se3"
     if weights is None:
@@ -337,26 +342,11 @@ def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.nda
     return rot, scale, mu_e, mu_r
 
 
-def align_umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None = None
-                  ) -> Alignment:
-    """Umeyama's closed form: argmin over (s, R, t) of sum w_i |ref_i - (s R est_i + t)|^2
-    (w_i = 1 without ``weights``).
-
-    With W_i = w_i / sum w: mu = sum W_i x_i, cov = sum W_i (ref_i - mu_ref)(est_i - mu_est)^T
-    = U D V^T, R = U S V^T with S = diag(1, 1, sign(det U det V)), s = tr(D S) / var(est)
-    (var = sum W_i |est_i - mu_est|^2), t = mu_ref - s R mu_est.
-    """
-    n = len(est)
-    method = "sim3" if with_scale else "se3"
-    if n < 3:
-        raise SlamevalError(f"{method} alignment needs at least 3 matched poses, got {n}")
-    rot, scale, mu_e, mu_r = _umeyama(est, ref, with_scale, weights)
-    return Alignment(method, rot, mu_r - scale * rot @ mu_e, scale, n, mu_e, mu_r)
-
-
 def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
             ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(R, 1, mu_est, mu_ref) of the (weighted) position + yaw fit; see :func:`align_posyaw`."""
+    """(R, 1, mu_est, mu_ref) of the rotation about z plus translation (no scale), (weighted)
+    least squares over the positions: theta = atan2(sum w (de_x dr_y - de_y dr_x),
+    sum w (de_x dr_x + de_y dr_y)) on centred positions (weighted centroids with ``weights``)."""
     if weights is None:
         mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
         w: np.ndarray | float = 1.0
@@ -372,17 +362,6 @@ def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
     c, s = np.cos(theta), np.sin(theta)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return rot, 1.0, mu_e, mu_r
-
-
-def align_posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None = None) -> Alignment:
-    """Rotation about z plus translation (no scale), (weighted) least squares over the positions:
-    theta = atan2(sum w (de_x dr_y - de_y dr_x), sum w (de_x dr_x + de_y dr_y)) on centred
-    positions (weighted centroids with ``weights``)."""
-    n = len(est)
-    if n < 2:
-        raise SlamevalError(f"posyaw alignment needs at least 2 matched poses, got {n}")
-    rot, _, mu_e, mu_r = _posyaw(est, ref, weights)
-    return Alignment("posyaw", rot, mu_r - rot @ mu_e, 1.0, n, mu_e, mu_r)
 
 
 def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
@@ -404,6 +383,35 @@ def _fit(method: str, est: np.ndarray, ref: np.ndarray, weights: np.ndarray | No
     if method == "posyaw":
         return _posyaw(est, ref, weights)
     return _umeyama(est, ref, method in ("sim3", "scale"), weights)
+
+
+def _check_pairs(method: str, n: int) -> None:
+    if n < MIN_PAIRS[method]:
+        raise SlamevalError(f"{'sim3' if method == 'scale' else method} alignment needs at least "
+                            f"{MIN_PAIRS[method]} matched poses, got {n}")
+
+
+def _fitted(method: str, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], n: int, **described: Any
+            ) -> Alignment:
+    """The :class:`Alignment` of a fit (R, s, mu_est, mu_ref) of ``method`` on ``n`` pairs
+    (``scale``: s alone), with the fields that describe it (conditioning, robust, ...)."""
+    rot, scale, mu_e, mu_r = fit
+    if method == "scale":
+        return Alignment("scale", np.eye(3), np.zeros(3), scale, n, **described)
+    return Alignment(method, rot, mu_r - scale * rot @ mu_e, scale, n, mu_e, mu_r, **described)
+
+
+def fit_alignment(method: str, est: np.ndarray, ref: np.ndarray) -> Alignment:
+    """The plain least-squares alignment ``method`` (none or one of FITTED_METHODS) of the
+    positions ``est`` onto ``ref``, over every pair, without the fit's conditioning and
+    warnings (:func:`align` adds them): for a caller that only applies it, many times (the
+    time offset's objective)."""
+    if method == "none":
+        return identity(len(est))
+    if method not in FITTED_METHODS:
+        raise SlamevalError(f"`align` {method} is not a least-squares fit: give none or {', '.join(FITTED_METHODS)}")
+    _check_pairs(method, len(est))
+    return _fitted(method, _fit(method, est, ref, None), len(est))
 
 
 def _residual_norms(fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], est: np.ndarray, ref: np.ndarray
@@ -702,9 +710,7 @@ def align_with(options: Any, ref: Trajectory, est: Trajectory, *, mask: np.ndarr
     else:
         e, r = est.positions[index], ref.positions[index]
     n = len(e)
-    if n < MIN_PAIRS[method]:
-        raise SlamevalError(f"{'sim3' if method == 'scale' else method} alignment needs at least "
-                            f"{MIN_PAIRS[method]} matched poses, got {n}")
+    _check_pairs(method, n)
     summary = None
     weights = None
     if o.robust == "none":
@@ -718,10 +724,6 @@ def align_with(options: Any, ref: Trajectory, est: Trajectory, *, mask: np.ndarr
             stamps_s = (ref.stamps_ns[used] - origin) / 1e9
         summary = RobustSummary(o.robust, ROBUST_TUNING[o.robust], c, "mad" if o.robust_scale is None else "given",
                                 iterations, converged, weights, used, stamps_s)
-    rot, scale, mu_e, mu_r = fit
     cond = conditioning(method, e, r, fit, weights)
-    warnings = degeneracy_warnings(method, cond, n)
-    if method == "scale":
-        return Alignment("scale", np.eye(3), np.zeros(3), scale, n, conditioning=cond, robust=summary, window=window,
-                         warnings=warnings)
-    return Alignment(method, rot, mu_r - scale * rot @ mu_e, scale, n, mu_e, mu_r, cond, summary, window, warnings)
+    return _fitted(method, fit, n, conditioning=cond, robust=summary, window=window,
+                   warnings=degeneracy_warnings(method, cond, n))

@@ -23,8 +23,8 @@ estimate stamped 4 ms late has d = -0.004.
    minimum is at the end of that bracket) minimising the aligned sum of squares of the motion
    over LAG_S: the displacements p(t_j) - p(t_i) (t_j the first estimate stamp LAG_S or more
    after t_i) of the reference, linearly interpolated at the estimate's stamps + d, against
-   the estimate's, these aligned by ``align`` (via :func:`slameval.core.alignment.align` on the
-   displacement vectors). The motion rather than the poses, because a slow drift of the
+   the estimate's, these aligned by ``align`` (via :func:`slameval.core.alignment.fit_alignment` on
+   the displacement vectors). The motion rather than the poses, because a slow drift of the
    estimate biases the offset that minimises the plain aligned ATE (by ~19 ms on the demo's
    run, whose estimate drifts 0.5 % of the distance) while it hardly enters a 1 s
    displacement; the price is less information when the velocity barely changes within
@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import ALIGN_METHODS, align, align_option
+from slameval.core.alignment import ALIGN_METHODS, align_option, fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.options import MAX_SECONDS, check_options, option
@@ -457,7 +457,7 @@ class _MotionFit:
         p_ref = self._read(d)
         d_ref, d_est = p_ref[j] - p_ref[i], self.est_positions[j] - self.est_positions[i]
         if fixed is None:
-            fixed = align(self.method, Trajectory(d_ref), Trajectory(d_est))
+            fixed = fit_alignment(self.method, d_est, d_ref)
         res: np.ndarray = d_ref - fixed.apply(Trajectory(d_est)).positions
         return res, fixed
 
@@ -523,6 +523,6 @@ class _MotionFit:
     def ate_rmse(self, d: float) -> float:
         """The aligned ATE RMSE (m) at offset d over the estimate poses the refinement reads
         (all the usable ones unless subsampled)."""
-        p_ref, p_est = Trajectory(self._read(d)), Trajectory(self.est_positions)
-        res = p_ref.positions - align(self.method, p_ref, p_est).apply(p_est).positions
+        p_ref, p_est = self._read(d), Trajectory(self.est_positions)
+        res = p_ref - fit_alignment(self.method, self.est_positions, p_ref).apply(p_est).positions
         return float(np.sqrt(np.mean(np.einsum("ij,ij->i", res, res))))
