@@ -22,7 +22,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, tex_escape
 from slameval.runs.saved import SavedResult
-from slameval.runs.tables import fmt
+from slameval.runs.tables import check_digits, csv_number, fmt
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -104,10 +104,6 @@ def markdown(rows: list[dict[str, Any]], digits: int = 4) -> str:
     return "\n".join(out) + "\n"
 
 
-def _num(v: Any) -> str:
-    return "" if v is None else repr(v) if isinstance(v, float) else str(v)
-
-
 def to_csv(rows: list[dict[str, Any]]) -> str:
     """Every column with exact numbers (``rmse_ci`` as ``rmse_ci_lo`` and ``rmse_ci_hi``);
     text cells that a spreadsheet would take for a formula get a leading ``'``."""
@@ -122,11 +118,11 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
         for c in head:
             if c in ("rmse_ci_lo", "rmse_ci_hi"):
                 ci = r["rmse_ci"]
-                cells.append("" if ci is None else _num(ci[c == "rmse_ci_hi"]))
+                cells.append("" if ci is None else csv_number(ci[c == "rmse_ci_hi"]))
             elif isinstance(r[c], str):
                 cells.append(csv_text(r[c]))
             else:
-                cells.append(_num(r[c]))
+                cells.append(csv_number(r[c]))
         w.writerow(cells)
     return buf.getvalue()
 
@@ -143,8 +139,6 @@ def latex(rows: list[dict[str, Any]], digits: int = 4) -> str:
 
 def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None = None, digits: int = 4) -> str:
     """The table of ``results`` as ``fmt_name`` (md, csv, latex or json)."""
-    from slameval.runs.tables import check_digits
-
     check_digits(digits, "--digits")
     rows = table_rows(results, labels or [])
     if fmt_name == "md":

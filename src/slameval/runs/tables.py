@@ -297,14 +297,15 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 p = s.pooled or {}
                 fails = "; ".join(f"{f['trial']}: {f['error']}" for f in s.failures)
                 w.writerow([csv_text(x) for x in (spec.name, spec.kind, alg, seq, key)] + [s.n_trials, s.n_ok] +
-                           [_num(t.get(k)) for k in ("mean", "median", "min", "max", "std")] +
-                           [_num(p.get(k)) for k in ("rmse", "mean", "median", "n")] +
-                           [int(c.best), csv_text(fails), _num(c.coverage), int(c.comparable), len(c.warnings)] +
-                           [_num(x) for x in (interval_of(s, key) or (None, None))])
+                           [csv_number(t.get(k)) for k in ("mean", "median", "min", "max", "std")] +
+                           [csv_number(p.get(k)) for k in ("rmse", "mean", "median", "n")] +
+                           [int(c.best), csv_text(fails), csv_number(c.coverage), int(c.comparable), len(c.warnings)] +
+                           [csv_number(x) for x in (interval_of(s, key) or (None, None))])
     return buf.getvalue()
 
 
-def _num(v) -> str:
+def csv_number(v: object) -> str:
+    """A CSV cell of an exact number: ``repr`` of a float (round-trips), empty for None."""
     return "" if v is None else repr(v) if isinstance(v, float) else str(v)
 
 
