@@ -31,7 +31,7 @@ runs it on a lone trajectory's own steps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -102,8 +102,7 @@ class ScaleDrift:
     range: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"window_m": self.window_m, "n_windows": self.n_windows, "min": self.min, "max": self.max,
-                "range": self.range}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -150,7 +149,7 @@ class NoiseLevel:
     window_m: float | None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"rms_m": self.rms_m, "share": self.share, "window_s": self.window_s, "window_m": self.window_m}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -162,7 +161,7 @@ class Explained:
     noise: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"drift": self.drift, "jumps": self.jumps, "noise": self.noise}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
