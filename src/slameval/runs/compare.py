@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from slameval.core.errors import SlamevalError
 from slameval.metrics.registry import METRICS
 from slameval.runs.results import FORMAT_TAG
-from slameval.runs.saved import SavedResult, is_saved_result, parse_result, read_json
+from slameval.runs.saved import SavedResult, interval, is_saved_result, parse_result, read_json
 
 
 @dataclass(frozen=True)
@@ -55,14 +55,6 @@ class Change:
                 "relative_change": self.rel, "status": self.status, "note": self.note,
                 "baseline_ci": None if self.baseline_ci is None else list(self.baseline_ci),
                 "current_ci": None if self.current_ci is None else list(self.current_ci)}
-
-
-def interval(values: dict, key: str) -> tuple[float, float] | None:
-    """The confidence interval (lo, hi) of value ``key`` (``KEY_ci_lo``, ``KEY_ci_hi``), if any."""
-    lo, hi = values.get(f"{key}_ci_lo"), values.get(f"{key}_ci_hi")
-    if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
-        return float(lo), float(hi)
-    return None
 
 
 SAVED_RUN = ("-", "-", "-")  # the (algorithm, sequence, trial) of a saved result compared with another

@@ -52,6 +52,15 @@ KINDS = ("ape", "rpe", "kitti", "rel")
 MAX_INT_DIGITS = 30  # a result file's integers are counts and int64 stamps: more digits than this is not one
 
 
+def interval(values: dict[str, Any], key: str) -> tuple[float, float] | None:
+    """The confidence interval (lo, hi) of value ``key`` in flat ``values`` (``KEY_ci_lo``,
+    ``KEY_ci_hi``), if any."""
+    lo, hi = values.get(f"{key}_ci_lo"), values.get(f"{key}_ci_hi")
+    if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
+        return float(lo), float(hi)
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class SavedResult:
     """A result file read back: ``kind``, ``label``, ``stats`` (of ``errors``), ``values`` (the
@@ -103,10 +112,7 @@ class SavedResult:
     @property
     def rmse_ci(self) -> tuple[float, float] | None:
         """The RMSE's confidence interval (lo, hi), when the result has one."""
-        lo, hi = self.values.get("rmse_ci_lo"), self.values.get("rmse_ci_hi")
-        if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
-            return float(lo), float(hi)
-        return None
+        return interval(self.values, "rmse")
 
     @property
     def ref_path(self) -> str | None:
