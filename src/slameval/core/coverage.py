@@ -77,12 +77,13 @@ def measure_coverage(
     min_break: float = BREAK_MIN_S,
     basis: str = "time",
 ) -> Coverage:
-    """The :class:`Coverage` of ``matched_stamps`` (the matched pairs' reference-clock stamps)
-    over the reference (sorted ``ref_stamps`` with the travelled distance ``ref_distance`` at
-    each, m) and the estimate's sorted stamps ``est_stamps`` (in the reference's clock), all
-    float64 in the same unit (seconds, or frame indices with ``min_break`` 0 and ``basis``
-    "index"); ``origin`` is the reference's first stamp as read, from which ``gaps`` count."""
-    m = np.sort(matched_stamps)
+    """The :class:`Coverage` of the sorted ``matched_stamps`` (the matched pairs' reference-clock
+    stamps, in order as every association returns them) over the reference (sorted
+    ``ref_stamps`` with the travelled distance ``ref_distance`` at each, m) and the estimate's
+    sorted stamps ``est_stamps`` (in the reference's clock), all float64 in the same unit
+    (seconds, or frame indices with ``min_break`` 0 and ``basis`` "index"); ``origin`` is the
+    reference's first stamp as read, from which ``gaps`` count."""
+    m = matched_stamps
     period = max(median_period(est_stamps), median_period(ref_stamps))
     limit = max(BREAK_PERIODS * period, min_break)
     n_ref, n_est, n_matched = len(ref_stamps), len(est_stamps), len(m)
