@@ -141,9 +141,10 @@ def interpolate_at(
     prv, nxt, frac = prv[keep], nxt[keep], frac[keep]
     p, q = interpolate_poses(traj.positions, traj.orientations_xyzw, prv, nxt, frac)
     pos_cov = ori_cov = None
-    if traj.has_covariances:
-        near = traj.subset(np.where(frac <= 0.5, prv, nxt))
-        pos_cov, ori_cov = near.position_cov, near.orientation_cov
+    if traj.has_covariances:  # the nearer pose's rows only, not a subset of every array
+        near = np.where(frac <= 0.5, prv, nxt)
+        pos_cov = None if traj.position_cov is None else traj.position_cov.take(near, axis=0)
+        ori_cov = None if traj.orientation_cov is None else traj.orientation_cov.take(near, axis=0)
     return Trajectory(p, q, stamps_ns[keep], traj.name, position_cov=pos_cov, orientation_cov=ori_cov), keep
 
 
