@@ -11,7 +11,7 @@ import os
 import stat
 import sys
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import IO
 
 from slameval.core.errors import SlamevalError
@@ -94,8 +94,9 @@ def _spool(path: str) -> str:
             proc = os.path.isdir("/proc/self/fd") and container is None
             tmp: IO[bytes] = (tempfile.TemporaryFile(prefix="slameval-") if proc
                               else _named_temporary("" if container is None else "." + container))
+            if not _keep:  # one cleanup for them all, at exit (the command line's os._exit skips it)
+                atexit.register(remove_spooled)
             _keep.append(tmp)
-            atexit.register(tmp.close)  # (the command line's os._exit closes it too)
             tmp.write(first)
             shutil.copyfileobj(src, tmp, 1 << 20)
             tmp.flush()
@@ -109,25 +110,23 @@ def _spool(path: str) -> str:
 
 def remove_spooled() -> None:
     """Close and remove the temporary files streams were read into (the command line calls it
-    when a command ends, as its fast exit skips ``atexit``; a later read of the same stream
-    would find it read already)."""
+    when a command ends, as its fast exit skips ``atexit``, where it is registered too; a later
+    read of the same stream would find it read already)."""
     for tmp in _keep:
         tmp.close()
-        if isinstance(tmp.name, str) and os.path.exists(tmp.name):
-            os.unlink(tmp.name)
+        if isinstance(tmp.name, str):  # a named one (an unnamed one's name is its descriptor)
+            with suppress(FileNotFoundError):
+                os.unlink(tmp.name)
     _keep.clear()
     _spooled.clear()
 
 
 def _named_temporary(suffix: str = "") -> IO[bytes]:
-    """A named temporary file, removed at exit (a bag reader needs the name's extension, or
-    /proc/self/fd cannot reopen an unnamed one)."""
-    import atexit
+    """A named temporary file, removed by :func:`remove_spooled` (a bag reader needs the name's
+    extension, or /proc/self/fd cannot reopen an unnamed one)."""
     import tempfile
 
-    tmp = tempfile.NamedTemporaryFile(prefix="slameval-", suffix=suffix, delete=False)
-    atexit.register(os.unlink, tmp.name)  # registered first: runs after the close
-    return tmp
+    return tempfile.NamedTemporaryFile(prefix="slameval-", suffix=suffix, delete=False)
 
 
 def identity(path: str) -> tuple[int, int, int, int] | None:
