@@ -372,7 +372,9 @@ def _step_outliers(x: np.ndarray, stamps_ns: np.ndarray | None, threshold: float
 
 def _scale_drift(ref: np.ndarray, est: np.ndarray, dist: np.ndarray) -> ScaleDrift | None:
     """Umeyama's Sim(3) scale of ``est`` to ``ref`` (n, 3) in windows of SCALE_WINDOW of the path
-    every SCALE_STRIDE: s = tr(D S) / var(est) from each window's covariance (by cumulative sums)."""
+    every SCALE_STRIDE: s = tr(D S) / var(est) from each window's covariance (a loop over the
+    ~19 windows, each centred on its own means: summing the ~2 n poses they hold is cheaper than
+    cumulative sums of 16 products over all n)."""
     length = float(dist[-1])
     if length <= 0:
         return None
@@ -383,14 +385,13 @@ def _scale_drift(ref: np.ndarray, est: np.ndarray, dist: np.ndarray) -> ScaleDri
     lo, hi = lo[keep], hi[keep]
     if not lo.size:
         return None
-    o = est[0]
-    e, r = (est - o).T, (ref - o).T  # centred near the data: no precision lost on large coordinates
-    rows = np.concatenate([e, r, (r[:, None, :] * e[None, :, :]).reshape(9, -1), (e * e).sum(axis=0)[None]])
-    s = _window_sums(rows, lo, hi)
-    k = (hi - lo).astype(np.float64)
-    me, mr = s[0:3] / k, s[3:6] / k
-    cov = np.moveaxis(s[6:15].reshape(3, 3, -1) / k, -1, 0) - np.einsum("iw,jw->wij", mr, me)
-    var_e = s[15] / k - np.einsum("iw,iw->w", me, me)
+    cov = np.empty((lo.size, 3, 3))
+    var_e = np.empty(lo.size)
+    for w, (a, b) in enumerate(zip(lo, hi)):
+        de = est[a:b] - est[a:b].mean(axis=0)
+        dr = ref[a:b] - ref[a:b].mean(axis=0)
+        cov[w] = dr.T @ de / (b - a)
+        var_e[w] = np.einsum("ij,ij->", de, de) / (b - a)
     u, dd, vt = np.linalg.svd(cov)
     sign = np.where(np.linalg.det(u) * np.linalg.det(vt) < 0, -1.0, 1.0)
     trace = dd[:, 0] + dd[:, 1] + sign * dd[:, 2]
