@@ -113,7 +113,7 @@ def add_read_options(g: argparse._ArgumentGroup) -> None:
     --ignore-covariances) and --drop-duplicates, the older name of --duplicates first."""
     from slameval.formats.options import ReadOptions
 
-    add_options(g, ReadOptions, {"input": g})  # type: ignore[arg-type]  # a group takes arguments as a parser
+    add_options(g, ReadOptions)
     g.add_argument("--drop-duplicates", action=_AliasOnce, dest="duplicates", const="first",
                    help="the same as --duplicates first")
 

@@ -32,10 +32,10 @@ def command_flag(opt: OptionField) -> str:
     return "--no-" + opt.flag.removeprefix("--") if _is_on_by_default(opt) else opt.flag
 
 
-def add_options(parser: argparse.ArgumentParser, cls: type, groups: dict[str, Any] | None = None,
+def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str, Any] | None = None,
                 repeat: tuple[str, ...] = ()) -> None:
-    """Add a flag for every option of ``cls`` to ``parser``, or to ``groups[spec.group]``
-    for an option declared in a group that ``groups`` holds.
+    """Add a flag for every option of ``cls`` to ``parser`` (a parser or an argument group), or
+    to ``groups[spec.group]`` for an option declared in a group that ``groups`` holds.
 
     A bool option is a switch: ``--name`` (store true) when its default is False,
     ``--no-name`` (store false into the same field) when its default is True. The options
