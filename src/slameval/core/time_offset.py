@@ -66,7 +66,8 @@ from slameval.core.alignment import ALIGN_METHODS, align_option, fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.options import MAX_SECONDS, check_options, option
-from slameval.core.rotations import step_angles
+from slameval.core.rotations import step_angles, vector_norms
+from slameval.core.stats import median
 from slameval.core.timestamps import median_period, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
@@ -409,7 +410,7 @@ class _MotionFit:
         assert ref.stamps_ns is not None and est.stamps_ns is not None
         self.ref = Trajectory(ref.positions, None, ref.stamps_ns)
         gaps = np.diff(t_ref)
-        self.ref_period = float(np.median(gaps))
+        self.ref_period = median(gaps)
         limit = sync.max_gap if sync.max_gap is not None else max(2 * sync.max_dt, 3 * self.ref_period)
         big = np.flatnonzero(gaps > limit)
         x0, x1 = t_est + a, t_est + b  # where each estimate stamp is read, over [a, b]
@@ -434,8 +435,10 @@ class _MotionFit:
             raise SlamevalError(f"too few estimate poses {lag:.3g} s apart in the overlap ({len(i)}) for the offset "
                                 f"estimate, at least {MIN_POSES} are needed: give a larger `offset_range` if the "
                                 "runs barely overlap")
-        # the refinement reads the reference at the pairs' poses only
-        self.read = np.unique(np.concatenate([i, j[i]]))
+        # the refinement reads the reference at the pairs' poses only (sorted, each once)
+        read = np.zeros(len(tu), dtype=bool)
+        read[i] = read[j[i]] = True
+        self.read = np.flatnonzero(read)
         self.read_ns = est.stamps_ns[self.usable[self.read]]
         self.est_positions = est.positions[self.usable[self.read]]
         self.pairs_all = (np.searchsorted(self.read, i), np.searchsorted(self.read, j[i]))
@@ -471,8 +474,8 @@ class _MotionFit:
         before = self.pairs
         self.pairs = self.pairs_all
         res, _ = self._residuals(d)
-        norm = np.linalg.norm(res, axis=1)
-        keep = norm <= TRIM_FACTOR * np.median(norm)
+        norm = vector_norms(res)
+        keep = norm <= TRIM_FACTOR * median(norm)
         if np.count_nonzero(keep) >= MIN_POSES:
             self.pairs = (self.pairs_all[0][keep], self.pairs_all[1][keep])
         return len(before[0]) != len(self.pairs[0]) or not np.array_equal(before[0], self.pairs[0])
@@ -501,7 +504,7 @@ class _MotionFit:
         np.add.at(b, i, -2 * g)
         # e less its running mean over +- two pair lengths: a constant, a drift or a jump of the pose
         # residuals times the alternating b_k sums to ~0, but not within a block cut through it
-        w = max(1, min(int(6 * np.median(j - i)), len(e) // N_BLOCKS))
+        w = max(1, min(int(6 * median(j - i)), len(e) // N_BLOCKS))
         c = _cumsum0(e)
         lo, hi = np.maximum(np.arange(len(e)) - w, 0), np.minimum(np.arange(len(e)) + w + 1, len(e))
         e_local = e - (c[hi] - c[lo]) / (hi - lo)[:, None]
