@@ -29,7 +29,7 @@ import shlex
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -58,9 +58,6 @@ from slameval.output.view import (
     x_values,
 )
 
-if TYPE_CHECKING:
-    from slameval.output.progress import Progress
-
 TRAJECTORY_POINTS = 40_000
 SERIES_POINTS = 40_000
 ERROR_VECTORS = 60
@@ -78,13 +75,19 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 
     ``argv`` is the command line shown for reproduction; ``json_obj`` the command's ``--json``
     object when it is more than :func:`json_object` rebuilds (e.g. pooled KITTI sequences)."""
+    _write_page(path, lambda: render_report(results, ref_info=ref_info, argv=argv, title=title, quiet=quiet,
+                                            json_obj=json_obj))
+
+
+def _write_page(path: str, render: Callable[[], str]) -> None:
+    """The page ``render()`` makes, written to ``path`` atomically; the path is checked before
+    the work of rendering it."""
     from slameval.formats.write import atomic_write, check_output
 
     if not path:
         raise SlamevalError("--report needs a file name")
-    check_output(path, "the report")  # before the work of rendering it
-    atomic_write(path, render_report(results, ref_info=ref_info, argv=argv, title=title, quiet=quiet,
-                                     json_obj=json_obj))
+    check_output(path, "the report")
+    atomic_write(path, render())
 
 
 def render_report(results: list, *, ref_info: dict | None = None, argv: list[str] | None = None,
@@ -94,7 +97,7 @@ def render_report(results: list, *, ref_info: dict | None = None, argv: list[str
 
     figs = views_of(results)
     with Progress(3, "writing the report", not quiet) as bar:
-        hashes = _hashes(ref_info, results, bar)
+        hashes = _hashes(ref_info, results)
         bar.set(1)
         payload = _payload(figs)
         bar.set(2)
@@ -386,7 +389,8 @@ def _breakdown_curves(figs: Figures) -> list[dict]:
     return out
 
 
-def _hashes(ref_info: dict | None, results: list, bar: Progress) -> dict[str, str | None]:
+def _hashes(ref_info: dict | None, results: list) -> dict[str, str | None]:
+    """The sha256 of each input path (:func:`sha256_of`), once per path."""
     paths = ([ref_info.get("path")] if ref_info else []) + [info.get("path") for _, info in results]
     out: dict[str, str | None] = {}
     for p in paths:
@@ -493,30 +497,14 @@ def _csp_hash(text: str) -> str:
 
 def _document(figs: Figures, results: list, ref_info: dict | None, argv: list[str] | None, title: str | None,
               hashes: dict[str, str | None], payload: dict, raw: Any) -> str:
-    from slameval.version import __version__
-
-    js = _asset("report.js")
-    css = _asset("report.css")
     n = len(results)
     head_title = title or f"slameval report: {figs.title}"
-    csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
-           "base-uri 'none'; form-action 'none'")
-    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
-    command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
-    body = [
-        f'<header><h1 id="title">{esc(head_title)}</h1>',
-        f'<p class="sub">{esc(figs.alignment)}; {n} estimate{"s" if n > 1 else ""}'
-        + (f"; reference {esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>",
-        "<main>",
-        _summary_section(figs, results),
-        VIEWS_SECTION,
-        _inputs_section(ref_info, results, hashes),
-        _alignment_section(figs, results),
-        _sync_section(results),
-        _reproduce_section(__version__, command, now, raw),
-        *_page_end(payload, raw, js),
-    ]
-    return page(head_title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
+    header = [f'<header><h1 id="title">{esc(head_title)}</h1>',
+              f'<p class="sub">{esc(figs.alignment)}; {n} estimate{"s" if n > 1 else ""}'
+              + (f"; reference {esc(ref_info.get('path'))}" if ref_info else "") + "</p></header>"]
+    sections = [_summary_section(figs, results), VIEWS_SECTION, _inputs_section(ref_info, results, hashes),
+                _alignment_section(figs, results), _sync_section(results)]
+    return _report_page(head_title, header, sections, payload, raw, argv)
 
 
 # the interactive panels' place in a page (drawn there by the page's script)
@@ -524,13 +512,25 @@ VIEWS_SECTION = ('<section id="views"><h2>Views</h2><p class="hint">Drag to pan,
                  'reset; hover a line for its values.</p><div class="panels" id="panels"></div></section>')
 
 
-def _page_end(payload: dict, raw: dict, js: str) -> list[str]:
-    """The end of a report page: the tooltip, the data the script draws (``payload``), the JSON
-    shown (``raw``) and the script itself."""
-    return ["</main>", '<div id="tooltip" role="tooltip" hidden></div>',
+def _report_page(title: str, header: list[str], sections: list[str], payload: dict, raw: Any,
+                 argv: list[str] | None) -> str:
+    """A whole report page: ``header``, then in ``<main>`` the ``sections`` and the reproduce
+    section (``argv``: the command line, None from Python), then the tooltip, the data the
+    script draws (``payload``), the JSON shown (``raw``) and the script, under a CSP that
+    admits only these inline script and style."""
+    from slameval.version import __version__
+
+    js, css = _asset("report.js"), _asset("report.css")
+    csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
+           "base-uri 'none'; form-action 'none'")
+    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
+    body = [*header, "<main>", *sections, _reproduce_section(__version__, command, now, raw),
+            "</main>", '<div id="tooltip" role="tooltip" hidden></div>',
             f'<script type="application/json" id="slameval-data">{_script_json(payload)}</script>',
             f'<script type="application/json" id="slameval-json">{_script_json(raw)}</script>',
             f"<script>{js}</script>"]
+    return page(title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
 
 
 def comparable_results(results: list) -> list[bool]:
@@ -816,12 +816,7 @@ def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None =
     """Write the HTML page of ``plotted`` (:class:`slameval.output.trajectories.PlottedSet`)
     to ``path`` atomically: the interactive trajectory view, x / y / z and roll / pitch / yaw
     over time, the inputs with their sha256, and the command."""
-    from slameval.formats.write import atomic_write, check_output
-
-    if not path:
-        raise SlamevalError("--report needs a file name")
-    check_output(path, "the report")
-    atomic_write(path, render_trajectory_report(plotted, argv=argv, quiet=quiet))
+    _write_page(path, lambda: render_trajectory_report(plotted, argv=argv, quiet=quiet))
 
 
 def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, quiet: bool = False) -> str:
@@ -829,13 +824,12 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
     from slameval.output.progress import Progress
     from slameval.output.trajectories import curve_breaks, first_stamp, series_of, shown_origin
     from slameval.output.view import run_labels
-    from slameval.version import __version__
 
     items = plotted.all
     origin = shown_origin(plotted)
     t0 = first_stamp(items)
     with Progress(2, "writing the report", not quiet) as bar:
-        hashes = {str(p.info.get("path")): sha256_of(str(p.info.get("path"))) for p in items if p.info.get("path")}
+        hashes = _hashes(None, [(None, p.info) for p in items])
         bar.set(1)
         estimates, curves = [], []
         series = [series_of(p, t0) for p in items]
@@ -878,12 +872,7 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
         }
         raw = _to_jsonable(plotted.to_dict())
         bar.set(2)
-    js, css = _asset("report.js"), _asset("report.css")
     title = f"slameval plot: {plotted.title}"
-    csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
-           "base-uri 'none'; form-action 'none'")
-    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
-    command = "slameval " + shlex.join(argv) if argv is not None else "(Python API)"
     rows = []
     for i, p in enumerate(items):
         d = _to_jsonable(p.to_dict())
@@ -898,13 +887,8 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
                + header_cells(("poses", "duration (s)", "path (m)", "alignment", "scale", "associated poses"))
                + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table></section>")
     ref_info = plotted.reference.info if plotted.reference is not None else None
-    body = [
-        f'<header><h1 id="title">{esc(title)}</h1><p class="sub">{len(plotted.trajectories)} '
-        f'trajector{"ies" if len(plotted.trajectories) > 1 else "y"}</p></header>',
-        "<main>", summary,
-        VIEWS_SECTION,
-        _inputs_section(ref_info, [(None, p.info) for p in plotted.trajectories], hashes),
-        _reproduce_section(__version__, command, now, raw),
-        *_page_end(payload, raw, js),
-    ]
-    return page(title, body, csp=csp, css=css, head=['<link rel="icon" href="data:,">'])
+    header = [f'<header><h1 id="title">{esc(title)}</h1><p class="sub">{len(plotted.trajectories)} '
+              f'trajector{"ies" if len(plotted.trajectories) > 1 else "y"}</p></header>']
+    sections = [summary, VIEWS_SECTION, _inputs_section(ref_info, [(None, p.info) for p in plotted.trajectories],
+                                                        hashes)]
+    return _report_page(title, header, sections, payload, raw, argv)
