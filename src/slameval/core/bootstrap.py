@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.options import OptionError, option
+from slameval.core.stats import quantile
 
 DEFAULT_SEED = 0
 RESAMPLES = 1000
@@ -145,5 +146,4 @@ def rmse_interval(errors: np.ndarray, level: float, seed: int = DEFAULT_SEED,
     centred = float(x.mean()) + min(max(widen, 1.0), 2.0) * (means - means.mean())
     rmse = np.sqrt(np.maximum(centred, 0.0))
     alpha = (100.0 - level) / 200.0
-    lo, hi = np.quantile(rmse, [alpha, 1.0 - alpha])
-    return float(lo), float(hi)
+    return quantile(rmse, alpha), quantile(rmse, 1.0 - alpha)

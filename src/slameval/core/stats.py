@@ -55,6 +55,22 @@ def median(e: np.ndarray) -> float:
     return float((part[k - 1] + part[k]) / 2.0)
 
 
+def quantile(e: np.ndarray, p: float) -> float:
+    """np.quantile's value at ``p`` (0 .. 1; its default linear method: at the sorted position
+    (n - 1) p = k + g, v_k + g (v_k+1 - v_k), computed as numpy does), by np.partition:
+    np.quantile imports numpy.ma (through np.unique), 10 to 40 ms of a short command."""
+    n = e.size
+    pos = (n - 1) * p
+    if np.isnan(e).any():
+        return float("nan")
+    if pos >= n - 1:
+        return float(np.partition(e, n - 1)[n - 1])
+    k = int(pos)
+    part = np.partition(e, (k, k + 1))
+    a, b, g = part[k], part[k + 1], pos - k
+    return float(b - (b - a) * (1 - g) if g >= 0.5 else a + (b - a) * g)
+
+
 def error_stats(errors: np.ndarray) -> ErrorStats:
     """Statistics of ``errors`` (at least one value)."""
     e = np.asarray(errors, dtype=np.float64)
