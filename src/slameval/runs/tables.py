@@ -141,16 +141,20 @@ def _trial_mean(summary: Summary | None, key: str) -> float | None:
     return None if t is None else float(t["mean"])
 
 
-def _cell_warnings(results: BenchResults, alg: str, seq: str, metric: str) -> tuple[tuple[str, str], ...]:
-    out: list[tuple[str, str]] = []
+def _cell_warnings(results: BenchResults, metric: str) -> dict[tuple[str, str], tuple[tuple[str, str], ...]]:
+    """The warnings of each (algorithm, sequence) cell of ``metric``: (trial, message) of its
+    successful runs, in run order (one pass over the runs for the whole table)."""
+    out: dict[tuple[str, str], list[tuple[str, str]]] = {}
     for o in results.outcomes:
-        if (o.algorithm, o.sequence, o.metric) != (alg, seq, metric) or not o.ok:
+        if o.metric != metric or not o.ok:
             continue
-        out += [(o.trial, str(w)) for w in o.warnings]
+        found = [(o.trial, str(w)) for w in o.warnings]
         n = (o.values or {}).get("n_warnings")
         if isinstance(n, int) and n and not o.warnings:
-            out.append((o.trial, f"{n} result warning(s)"))
-    return tuple(out)
+            found.append((o.trial, f"{n} result warning(s)"))
+        if found:
+            out.setdefault((o.algorithm, o.sequence), []).extend(found)
+    return {cell: tuple(found) for cell, found in out.items()}
 
 
 def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, digits: int, latex: bool = False):
@@ -180,6 +184,7 @@ def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell:
         v = cell_value(s, key, cell)
         if v is not None and comparable(seq, _trial_mean(s, "coverage_pct")) and (seq not in best or v < best[seq]):
             best[seq] = v
+    warned = _cell_warnings(results, spec.name)
     rows = []
     for alg, alg_label in results.algorithms:
         row = []
@@ -196,7 +201,7 @@ def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell:
                 text += f" [{fmt(cov, 3)} %]"
             ok = comparable(seq, cov)
             row.append(Cell(text, v is not None and ok and n_values.get(seq, 0) > 1 and v == best.get(seq), partial,
-                            ok or v is None, cov, _cell_warnings(results, alg, seq, spec.name)))
+                            ok or v is None, cov, warned.get((alg, seq), ())))
         rows.append((alg_label or alg, row))
     return key, rows
 
