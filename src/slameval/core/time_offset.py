@@ -485,7 +485,8 @@ class _MotionFit:
         # a second difference over a few reference periods: the linear interpolation has kinks at its
         # poses, which would sharpen a narrower one where many stamps meet them at once
         step = max(1e-3, 4 * self.ref_period)
-        s0, sp, sm = self.sse(d), self.sse(d + step), self.sse(d - step)
+        res, fit = self._residuals(d)
+        s0, sp, sm = float(np.einsum("ij,ij->", res, res)), self.sse(d + step), self.sse(d - step)
         curvature = (sp + sm - 2 * s0) / step**2
         if not curvature > 0:
             raise SlamevalError("the time offset is not observable: the fit does not change with the offset "
@@ -494,7 +495,6 @@ class _MotionFit:
         # e_k = p_ref(t_k + d) - s R p_est(t_k), so slope = sum_k e_k . b_k, b_k = 2 sum_p +-(v_j - v_i)
         # over the pairs p that end (+) or start (-) at pose k, v the reference's velocity there
         i, j = self.pairs
-        _, fit = self._residuals(d)
         delta = 1e-5
         velocity = (self._read(d + delta) - self._read(d - delta)) / (2 * delta)
         e = self._read(d) - fit.apply(Trajectory(self.est_positions)).positions
