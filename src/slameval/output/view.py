@@ -23,6 +23,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.core.rotations import vector_norms
+from slameval.core.timestamps import median_period
 
 if TYPE_CHECKING:
     from slameval.metrics.absolute import ApeResult
@@ -299,11 +300,10 @@ def gap_starts(stamps_ns: np.ndarray | None, factor: float = GAP_FACTOR) -> np.n
     ``factor`` x the median of the positive periods (no stamps, or fewer than 3: none)."""
     if stamps_ns is None or len(stamps_ns) < 3:
         return np.zeros(0, dtype=np.int64)
-    dt = np.diff(stamps_ns)
-    positive = dt[dt > 0]
-    if positive.size == 0:
+    period = median_period(stamps_ns)
+    if period == 0.0:  # no positive step
         return np.zeros(0, dtype=np.int64)
-    return np.flatnonzero(dt > factor * float(np.median(positive))) + 1
+    return np.flatnonzero(np.diff(stamps_ns) > factor * period) + 1
 
 
 def run_labels(stamps_ns: np.ndarray | None, n: int) -> np.ndarray:
