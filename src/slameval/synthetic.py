@@ -74,33 +74,39 @@ def make_pair(
     """
     rng = np.random.default_rng(seed)
     duration = n_est / est_rate_hz
-    n_ref = int(round(duration * ref_rate_hz)) + 1
-    start_ns = int(round(start_s * 1e9))
-    ref_ns = start_ns + np.round(np.arange(n_ref) * (1e9 / ref_rate_hz)).astype(np.int64)
-    p_ref, q_ref = _ground_truth_at((ref_ns - start_ns) / 1e9)
-    ref = Trajectory(p_ref, q_ref, ref_ns, "synthetic ground truth")
-
-    t_est_true_ns = start_ns + np.round((1 + np.arange(n_est)) * (1e9 / est_rate_hz)).astype(np.int64)
-    t = (t_est_true_ns - start_ns) / 1e9
+    ref, t_est_true_ns, t = _sampled(n_est, ref_rate_hz, est_rate_hz, start_s, "synthetic ground truth")
     p, q = _ground_truth_at(t)
-    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    dist = np.concatenate([[0.0], np.cumsum(step)])
+    dist = Trajectory(p).distances()
     drift_dir = np.array([0.6, -0.8, 0.1]) / np.linalg.norm([0.6, -0.8, 0.1])
     jump_time = duration * 2 / 3
     jump = jump_m * np.array([0.0, 0.6, 0.8])
     p = p + drift_m_per_m * dist[:, None] * drift_dir + (t > jump_time)[:, None] * jump
-    p = p + rng.normal(scale=noise_m, size=p.shape)
-    dq = np.concatenate([rng.normal(scale=noise_rad / 2, size=(n_est, 3)), np.ones((n_est, 1))], axis=1)
-    q = quat_normalize(quat_multiply(q, dq))
-    r_world, t_world, p, q = _in_random_world(p, q, rng)
+    r_world, t_world, p, q = _observed(p, q, noise_m, noise_rad, rng)
     est = Trajectory(p, q, t_est_true_ns + int(round(time_offset_s * 1e9)), "synthetic estimate")
     return ref, est, SyntheticTruth(time_offset_s, r_world, t_world, jump_time, jump)
 
 
-def _in_random_world(p: np.ndarray, q: np.ndarray, rng: np.random.Generator
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(rotation xyzw, translation, positions, orientations): the poses in a world frame rotated
-    about a random axis by up to 180 deg and shifted by up to 10 m per axis."""
+def _sampled(n_est: int, ref_rate_hz: float, est_rate_hz: float, start_s: float, ref_name: str
+             ) -> tuple[Trajectory, np.ndarray, np.ndarray]:
+    """(the ground truth at ``ref_rate_hz``, the estimate's true stamps (ns) at ``est_rate_hz``,
+    the same in s from ``start_s``) over the ``n_est / est_rate_hz`` seconds from ``start_s``."""
+    duration = n_est / est_rate_hz
+    n_ref = int(round(duration * ref_rate_hz)) + 1
+    start_ns = int(round(start_s * 1e9))
+    ref_ns = start_ns + np.round(np.arange(n_ref) * (1e9 / ref_rate_hz)).astype(np.int64)
+    p_ref, q_ref = _ground_truth_at((ref_ns - start_ns) / 1e9)
+    true_ns = start_ns + np.round((1 + np.arange(n_est)) * (1e9 / est_rate_hz)).astype(np.int64)
+    return Trajectory(p_ref, q_ref, ref_ns, ref_name), true_ns, (true_ns - start_ns) / 1e9
+
+
+def _observed(p: np.ndarray, q: np.ndarray, noise_m: float, noise_rad: float, rng: np.random.Generator
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rotation xyzw, translation, positions, orientations): the poses with white noise of
+    ``noise_m`` per axis and ``noise_rad`` of rotation, in a world frame rotated about a random
+    axis by up to 180 deg and shifted by up to 10 m per axis."""
+    p = p + rng.normal(scale=noise_m, size=p.shape)
+    dq = np.concatenate([rng.normal(scale=noise_rad / 2, size=(len(p), 3)), np.ones((len(p), 1))], axis=1)
+    q = quat_normalize(quat_multiply(q, dq))
     axis = rng.normal(size=3)
     angle = rng.uniform(0, np.pi)
     r_world = np.concatenate([np.sin(angle / 2) * axis / np.linalg.norm(axis), [np.cos(angle / 2)]])
@@ -157,20 +163,13 @@ def make_run(
     sigma = (0.02 if kind == "noise" else 0.003) if noise_m is None else noise_m
     duration = n / est_rate_hz
     start_ns = int(round(start_s * 1e9))
-    n_ref = int(round(duration * ref_rate_hz)) + 1
-    ref_ns = start_ns + np.round(np.arange(n_ref) * (1e9 / ref_rate_hz)).astype(np.int64)
-    p_ref, q_ref = _ground_truth_at((ref_ns - start_ns) / 1e9)
-    ref = Trajectory(p_ref, q_ref, ref_ns, f"synthetic ground truth ({kind})")
-    true_ns = start_ns + np.round((1 + np.arange(n)) * (1e9 / est_rate_hz)).astype(np.int64)
+    ref, true_ns, t = _sampled(n, ref_rate_hz, est_rate_hz, start_s, f"synthetic ground truth ({kind})")
     est_ns = true_ns + int(round(time_offset_s * 1e9))
-    t = (true_ns - start_ns) / 1e9
     p, q = _ground_truth_at(t)
     drift = drift_m_per_m if kind == "drift" else 0.0
     if drift:
-        step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        dist = np.concatenate([[0.0], np.cumsum(step)])
         direction = rng.normal(size=3)
-        p = p + drift * dist[:, None] * (direction / np.linalg.norm(direction))
+        p = p + drift * Trajectory(p).distances()[:, None] * (direction / np.linalg.norm(direction))
     spans = {"jump": [(0.25, 0.75)], "jumps": [(0.15, 0.45), (0.55, 0.85)]}.get(kind, [])
     stamps: list[float] = []
     sizes: list[float] = []
@@ -181,10 +180,7 @@ def make_run(
         p[at:] += size * direction / np.linalg.norm(direction)
         stamps.append(float(est_ns[at] - start_ns) / 1e9 + start_s)
         sizes.append(size)
-    p = p + rng.normal(scale=sigma, size=p.shape)
-    dq = np.concatenate([rng.normal(scale=noise_rad / 2, size=(n, 3)), np.ones((n, 1))], axis=1)
-    q = quat_normalize(quat_multiply(q, dq))
-    r_world, t_world, p, q = _in_random_world(p, q, rng)
+    r_world, t_world, p, q = _observed(p, q, sigma, noise_rad, rng)
     est = Trajectory(p, q, est_ns, f"synthetic estimate ({kind})")
     return ref, est, RunTruth(kind, tuple(stamps), tuple(sizes), drift, sigma, r_world, t_world)
 
@@ -225,8 +221,7 @@ class Poses:
         return Poses(self.stamps_ns[index], self.positions[index], self.quats_xyzw[index])
 
     def distances(self) -> np.ndarray:
-        step = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
-        return np.concatenate([[0.0], np.cumsum(step)])
+        return Trajectory(self.positions).distances()
 
 
 @dataclass(frozen=True)
