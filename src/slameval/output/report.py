@@ -822,7 +822,7 @@ def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None =
 def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, quiet: bool = False) -> str:
     """The HTML text of :func:`write_trajectory_report`."""
     from slameval.output.progress import Progress
-    from slameval.output.trajectories import curve_breaks, first_stamp, series_of, shown_origin
+    from slameval.output.trajectories import CURVES, curve, curve_label, first_stamp, series_of, shown_origin
     from slameval.output.view import run_labels
 
     items = plotted.all
@@ -846,19 +846,16 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
                 "isRef": item is plotted.reference,
             })
         xlabel = "time (s)" if t0 is not None else "pose index"
-        for name in ("x", "y", "z", "roll", "pitch", "yaw"):
-            shift = float(origin["xyz".index(name)]) if name in "xyz" else 0.0
-            ylabel = axis_label(name, origin) if name in "xyz" else f"{name} (deg)"
+        for name in CURVES:
             lines = []
             for i, (s, run) in enumerate(zip(series, runs)):
                 if name not in s or not len(s[name]):
                     continue
-                k = keep_run_ends(decimate_indices(s[name], CURVE_POINTS), run)
-                lines.append({"est": i, "x": s["t"][k].tolist(), "y": (s[name][k] - shift).tolist(),
-                              "breaks": curve_breaks(k, run, s[name], name not in "xyz").tolist()})
+                x, y, b = curve(s, name, run, origin, CURVE_POINTS)
+                lines.append({"est": i, "x": x.tolist(), "y": y.tolist(), "breaks": b.tolist()})
             if lines:
-                curves.append({"title": f"{name} over {xlabel.split(' (')[0]}", "xlabel": xlabel, "ylabel": ylabel,
-                               "series": lines, "line": True})
+                curves.append({"title": f"{name} over {xlabel.split(' (')[0]}", "xlabel": xlabel,
+                               "ylabel": curve_label(name, origin), "series": lines, "line": True})
         first = items[0]
         payload = {
             "metric": "trajectories", "title": plotted.title, "unit": "m", "alignment": plotted.title,

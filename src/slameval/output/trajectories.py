@@ -152,14 +152,28 @@ def series_of(item: PlottedTrajectory, t0_ns: int | None) -> dict[str, np.ndarra
     return out
 
 
-def curve_breaks(idx: np.ndarray, runs: np.ndarray, values: np.ndarray, angle: bool) -> np.ndarray:
-    """Where a curve of ``values`` at display indices ``idx`` breaks: at gaps in the stamps and,
-    for an ``angle`` (deg), where it wraps around +-180 (a step over 180 deg)."""
+CURVES = ("x", "y", "z", "roll", "pitch", "yaw")  # what is drawn over time of each trajectory
+
+
+def curve(series: dict[str, np.ndarray], name: str, runs: np.ndarray, origin: np.ndarray,
+          max_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, breaks) of the curve ``name`` (one of :data:`CURVES`) of a trajectory's
+    :func:`series_of`: at most about ``max_points`` display points (every gap's two ends kept),
+    x, y and z relative to ``origin``; ``breaks`` are the positions where the curve breaks, at
+    gaps in the stamps (``runs``) and, for an angle (deg), where it wraps around +-180 (a step
+    over 180 deg)."""
+    values = series[name]
+    idx = keep_run_ends(decimate_indices(values, max_points), runs)
     b = breaks_of(idx, runs)
-    if angle and len(idx) > 1:
-        wraps = np.flatnonzero(np.abs(np.diff(values[idx])) > 180.0) + 1
-        b = np.union1d(b, wraps)
-    return b
+    if name not in "xyz" and len(idx) > 1:
+        b = np.union1d(b, np.flatnonzero(np.abs(np.diff(values[idx])) > 180.0) + 1)
+    shift = float(origin["xyz".index(name)]) if name in "xyz" else 0.0
+    return series["t"][idx], values[idx] - shift, b
+
+
+def curve_label(name: str, origin: np.ndarray) -> str:
+    """The value axis label of curve ``name``: ``x (m)`` (relative to ``origin``), ``roll (deg)``."""
+    return axis_label(name, origin) if name in "xyz" else f"{name} (deg)"
 
 
 def first_stamp(items: list[PlottedTrajectory]) -> int | None:
@@ -220,29 +234,27 @@ def trajectory_figure(plotted: PlottedSet) -> Figure:
     ax.set_title(f"trajectory ({mode}); {origin_note(origin)}", fontsize=10)
     ax.legend(fontsize=8, loc="best")
     xlabel = "time (s)" if t0 is not None else "pose index"
-    for col, names, unit in ((1, ("x", "y", "z"), "m"), (2, ("roll", "pitch", "yaw"), "deg")):
-        for row, name in enumerate(names):
-            sub = fig.add_subplot(grid[row, col])
-            sub.set_label(name)
-            shift = float(origin["xyz".index(name)]) if unit == "m" else 0.0
-            for i, (item, s, run) in enumerate(zip(items, series, runs)):
-                if name not in s or len(s[name]) == 0:
-                    continue
-                idx = keep_run_ends(decimate_indices(s[name], MAX_DISPLAY_POINTS), run)
-                b = curve_breaks(idx, run, s[name], unit == "deg")
-                is_ref = item is plotted.reference
-                sub.plot(with_breaks(s["t"][idx], b), with_breaks(s[name][idx] - shift, b),
-                         color="0.45" if is_ref else _colour(i, plotted), linestyle="--" if is_ref else "-",
-                         linewidth=0.9, gid=f"{name}:{i}")
-            sub.set_ylabel(axis_label(name, origin) if unit == "m" else f"{name} (deg)")
-            sub.ticklabel_format(axis="y", useOffset=False, style="plain")
-            sub.grid(True, linewidth=0.4, alpha=0.5)
-            if not sub.lines:
-                sub.text(0.5, 0.5, "no orientations", ha="center", va="center", transform=sub.transAxes)
-            if row == 2:
-                sub.set_xlabel(xlabel)
-            else:
-                sub.tick_params(labelbottom=False)
+    for k, name in enumerate(CURVES):
+        row, col = k % 3, 1 + k // 3  # x, y, z in the middle column, roll, pitch, yaw on the right
+        sub = fig.add_subplot(grid[row, col])
+        sub.set_label(name)
+        for i, (item, s, run) in enumerate(zip(items, series, runs)):
+            if name not in s or len(s[name]) == 0:
+                continue
+            x, y, b = curve(s, name, run, origin, MAX_DISPLAY_POINTS)
+            is_ref = item is plotted.reference
+            sub.plot(with_breaks(x, b), with_breaks(y, b),
+                     color="0.45" if is_ref else _colour(i, plotted), linestyle="--" if is_ref else "-",
+                     linewidth=0.9, gid=f"{name}:{i}")
+        sub.set_ylabel(curve_label(name, origin))
+        sub.ticklabel_format(axis="y", useOffset=False, style="plain")
+        sub.grid(True, linewidth=0.4, alpha=0.5)
+        if not sub.lines:
+            sub.text(0.5, 0.5, "no orientations", ha="center", va="center", transform=sub.transAxes)
+        if row == 2:
+            sub.set_xlabel(xlabel)
+        else:
+            sub.tick_params(labelbottom=False)
     return fig
 
 
