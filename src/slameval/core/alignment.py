@@ -423,6 +423,12 @@ def _residual_norms(fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], est: 
     return norms
 
 
+def _resolution(est: np.ndarray, ref: np.ndarray, scale: float) -> float:
+    """The float resolution of the fit's coordinates (the residual of an exact fit):
+    FLOAT_RESOLUTION times the largest |coordinate| of ``ref`` and of ``scale`` x ``est``."""
+    return FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max() * scale), 1e-300)
+
+
 def kernel_weights(kernel: str, u: np.ndarray) -> np.ndarray:
     """IRLS weights of residuals ``u`` = |r| / c: Huber min(1, k / u), Cauchy 1 / (1 + (u / k)^2)."""
     k = ROBUST_TUNING[kernel]
@@ -443,7 +449,7 @@ def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale
     ``robust_scale`` when every weight falls below 0.5: a scale that small calls every pose an
     outlier, and the fit would only reweight them all by their residuals."""
     fit = _fit(method, est, ref, None)
-    floor = FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max()), 1e-300)
+    floor = _resolution(est, ref, 1.0)
     weights = np.ones(len(est))
     c = scale_m or 0.0
     for iteration in range(1, ROBUST_MAX_ITERATIONS + 1):
@@ -480,7 +486,7 @@ def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.nd
     extent = float(np.sqrt(np.sum(sv**2)))
     r = _residual_norms(fit, est, ref)
     residual = float(np.sqrt(w @ (r * r)))
-    floor = FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max() * fit[1]), 1e-300)
+    floor = _resolution(est, ref, fit[1])
     noise = max(residual, floor)
     if method == "posyaw":
         dist = np.array([np.sqrt(w @ (dr[:, 0] ** 2 + dr[:, 1] ** 2))])
