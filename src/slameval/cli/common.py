@@ -345,10 +345,12 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
         save_errors(path, res)
     for path, (res, info), label in zip(output_files(args, "--save-results", stems), results, row_labels):
         save_results(path, res, ref_info, info, label, result_options(args, res))
-    objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
-    obj = objs[0] if len(objs) == 1 else {"results": objs}
+    obj = None  # what --json prints (and the report shows): built only for them (ape's breakdown)
+    if args.json or getattr(args, "report", None):
+        objs = [dict(res.to_dict(), ref=ref_info, est=info) for res, info in results]
+        obj = objs[0] if len(objs) == 1 else {"results": objs}
     draw(args, results, ref_info, obj)
-    if args.json:
+    if obj is not None and args.json:
         emit_json(obj)
     else:
         print(render(results, ref_info), file=sys.stderr if to_stdout else sys.stdout)
@@ -459,7 +461,7 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
     return status
 
 
-def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict) -> None:
+def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict | None) -> None:
     """--plot, --report and --rerun for a metric command's results [(result, est_info), ...];
     ``json_obj`` is what --json prints, shown in the report."""
     if getattr(args, "plot", None):
