@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles
+from slameval.core.stats import median, quantile
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.diagnosis import JUMP_THRESHOLD, motion_outliers
 
@@ -210,7 +211,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
         dt = dt_ns / 1e9
         positive = dt[dt > 0]
         if positive.size:
-            median_dt = float(np.median(positive))
+            median_dt = median(positive)
             rate = 1.0 / median_dt
         g = int(np.argmax(dt_ns))
         max_gap, gap_after = float(dt[g]), int(st[g])
@@ -249,7 +250,7 @@ def _motion_jumps(pos: np.ndarray, stamps: np.ndarray | None, order: np.ndarray,
     if steps.size < 2:
         return []
     found = motion_outliers(pos, stamps)
-    usual = float(np.percentile(steps, USUAL_PERCENTILE))
+    usual = quantile(steps, USUAL_PERCENTILE / 100)
     out = []
     for first, last in found.events:
         size = float(found.departures(first, last).max())
@@ -275,7 +276,7 @@ def _jumps(size: np.ndarray, dt: np.ndarray | None, median_dt: float | None,
     if not moving.any():
         return 0.0, []
     rate = size[moving] / (np.ones(int(moving.sum())) if dt is None or median_dt is None else dt[moving])
-    usual = float(np.percentile(rate, USUAL_PERCENTILE))
+    usual = quantile(rate, USUAL_PERCENTILE / 100)
     if usual <= 0:
         return usual, []
     ratio = np.where(use, size / (usual * span), 0.0)
