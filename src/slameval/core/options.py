@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import types
 import typing
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import field, fields, replace
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
@@ -220,10 +220,3 @@ def options_dict(options: object) -> dict[str, Any]:
 
 def _jsonable(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
-
-
-def flags(*classes: type) -> Iterator[tuple[str, str]]:
-    """(field name, command-line flag) of every option of ``classes``."""
-    for cls in classes:
-        for opt in option_fields(cls):
-            yield opt.name, opt.flag

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles
+from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles, vector_norms
 from slameval.core.stats import median, quantile
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.diagnosis import JUMP_THRESHOLD, motion_outliers
@@ -215,7 +215,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
             rate = 1.0 / median_dt
         g = int(np.argmax(dt_ns))
         max_gap, gap_after = float(dt[g]), int(st[g])
-    steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    steps = vector_norms(np.diff(pos, axis=0))
     jumps: list[Jump] = []
     usual, jt = _jumps(steps, dt, median_dt, jump_factor)
     for i, ratio in jt:
