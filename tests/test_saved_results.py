@@ -195,6 +195,8 @@ def test_label_count_mismatch_is_exit_2(saved_pair, capsys):
     (lambda d: d.pop("inputs"), "not a slameval result file (inputs must be a JSON list)"),
     (lambda d: d["errors"]["stamps_ns"].__setitem__(0, 1.5), "not a slameval result file (errors.stamps_ns must be "
                                                               "a list of integers)"),
+    (lambda d: d["errors"].update(columns=[]), "not a slameval result file (errors.columns is a list, not an "
+                                               "object of columns)"),
     (lambda d: d["stats"].update(n=189), "not a slameval result file (stats.n is 189 for 190 errors in "
                                          "errors.values)"),
     (lambda d: d["errors"].update(values=d["errors"]["values"][:-1], stamps_ns=d["errors"]["stamps_ns"][:-1]),

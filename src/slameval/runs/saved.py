@@ -372,6 +372,8 @@ def parse_result(data: Any, path: str) -> SavedResult:
     stats = data.get("stats")
     if stats is not None and not isinstance(stats, dict):
         raise _refuse(path, "stats must be a JSON object")
+    if not isinstance(errs.get("columns", {}), dict):
+        raise _refuse(path, f"errors.columns is a {type(errs['columns']).__name__}, not an object of columns")
     if stats is not None and (isinstance(stats.get("n"), bool) or stats.get("n") != len(errors)):
         raise _refuse(path, f"stats.n is {stats.get('n')!r} for {len(errors)} errors in errors.values")
     inputs = data["inputs"]
