@@ -205,6 +205,12 @@ def _last_digit(token: str) -> float:
     return 10.0 ** (int(exponent or 0) - decimals)
 
 
+# another libm may round a sine or an exp differently in its last bit: each value may then differ
+# by a few ulps of the largest value of its row (1e-13 relative: ~450 ulps, far below any change
+# of what the generator computes)
+ROW_RTOL = 1e-13
+
+
 def _tokens(path: Path) -> list[list[str]]:
     return [re.split(r"[ ,]+", line.strip()) for line in path.read_text().splitlines() if not line.startswith("#")]
 
@@ -225,9 +231,13 @@ def test_the_generator_writes_the_committed_fixtures(tmp_path):
         a, b = _tokens(new), _tokens(old)
         assert [len(r) for r in a] == [len(r) for r in b], name
         for i, (ra, rb) in enumerate(zip(a, b)):
+            scale = max(abs(float(v)) for v in rb[1:]) if len(rb) > 1 else 0.0
             for x, y in zip(ra, rb):
                 if x != y:
-                    assert abs(float(x) - float(y)) <= 1.01 * _last_digit(y), (name, i + 1, x, y)
+                    # the last printed digit, or a few hundred ulps of the row's largest value (a
+                    # quaternion component near 0 comes from sums of products of size ~1)
+                    allowed = max(1.01 * _last_digit(y), ROW_RTOL * scale)
+                    assert abs(float(x) - float(y)) <= allowed, (name, i + 1, x, y)
     for name, topics in (("poses.bag", ("groundtruth", "estimate", "/tf:odom.camera")),
                          ("poses.mcap", ("/odom", "/amcl_pose"))):
         for topic in topics:

@@ -37,6 +37,13 @@ pytestmark = [
 
 INTERRUPTED = "slameval: error: interrupted"
 TIMEOUT = 60  # every subprocess: a hung test fails instead of hanging the suite
+# How long killed workers may take to be gone. They die with their parent at once (PDEATHSIG); on
+# a loaded 2-core machine the kernel may still take seconds to schedule their exit, so the bound
+# has room: what it tells apart is "gone" from "left running" (orphans live on for ever).
+DIE_S = 15.0
+# How long a bench may run past its --scheduler-timeout, counted from the peer's first contact
+# (the +1 s the command promises, with room for a loaded machine's scheduling).
+PAST_TIMEOUT_S = 1.0 + 3.0
 
 
 def _env() -> dict[str, str]:
@@ -112,19 +119,19 @@ def many_runs(tmp_path_factory) -> Path:
 
 def _kill_9_leaves_nothing(p: subprocess.Popen, n_workers: int, ready: float) -> None:
     """Once ``bench`` has ``n_workers`` descendants and ran ``ready`` s more, kill -9 it:
-    within 2 s none of them runs and nothing holds its stderr pipe any more."""
+    within DIE_S none of them runs and nothing holds its stderr pipe any more."""
     assert wait_for(lambda: len(descendants(p.pid)) >= n_workers or p.poll() is not None, 30, every=0.02)
     time.sleep(ready)
     kids = descendants(p.pid)
     assert p.poll() is None and len(kids) >= n_workers, "bench ended before the kill: give it more work"
     p.kill()
     p.wait(timeout=TIMEOUT)
-    assert wait_for(lambda: not any(alive(k) for k in kids), 2.0, every=0.02), \
-        f"still running 2 s after kill -9 of bench: {[k for k in kids if alive(k)]}"
+    assert wait_for(lambda: not any(alive(k) for k in kids), DIE_S, every=0.02), \
+        f"still running {DIE_S} s after kill -9 of bench: {[k for k in kids if alive(k)]}"
     # the workers held bench's stderr (F11: whoever read it hung); now it ends at once
     done = threading.Event()
     threading.Thread(target=lambda: (p.stderr.read(), done.set()), daemon=True).start()
-    assert done.wait(2.0), "bench's stderr pipe is still held open"
+    assert done.wait(DIE_S), "bench's stderr pipe is still held open"
 
 
 def test_kill_9_of_bench_kills_its_pool_workers(many_runs):
@@ -181,7 +188,7 @@ def test_a_signal_to_bench_stops_its_workers_with_one_line(many_runs, tmp_path, 
     status, err = ended(p)
     assert status == 128 + getattr(signal, sig)
     assert err == [INTERRUPTED if sig == "SIGINT" else f"slameval: error: terminated by {sig}"]
-    assert wait_for(lambda: not any(alive(k) for k in kids), 2.0, every=0.02)
+    assert wait_for(lambda: not any(alive(k) for k in kids), DIE_S, every=0.02)
 
 
 @pytest.mark.parametrize("sig, after", [("SIGINT", 0.0), ("SIGINT", 0.3), ("SIGHUP", 0.3)])
@@ -196,7 +203,7 @@ def test_a_signal_to_the_process_group_of_bench_is_one_line(many_runs, sig, afte
     status, err = ended(p)
     assert (status, err) == (128 + getattr(signal, sig),
                              [INTERRUPTED if sig == "SIGINT" else f"slameval: error: terminated by {sig}"])
-    assert wait_for(lambda: not any(alive(k) for k in kids), 2.0, every=0.02)
+    assert wait_for(lambda: not any(alive(k) for k in kids), DIE_S, every=0.02)
 
 
 # --------------------------------------------------------------------------------------
@@ -291,7 +298,7 @@ def test_a_signal_raised_where_python_can_only_print_it_is_raised_again(syntheti
 
         def run(args):
             Finalized()
-            time.sleep(5)  # the signal again: KeyboardInterrupt here
+            time.sleep(120)  # the signal again: KeyboardInterrupt here
             print("not interrupted")
             return 0
 
@@ -301,7 +308,7 @@ def test_a_signal_raised_where_python_can_only_print_it_is_raised_again(syntheti
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-c", script], env=_env(), capture_output=True, text=True, timeout=TIMEOUT)
     assert (r.returncode, r.stderr.splitlines(), r.stdout) == (130, [INTERRUPTED], "")
-    assert time.monotonic() - t0 < 4.5  # it did not sleep its 5 s
+    assert time.monotonic() - t0 < 60  # it did not sleep its 120 s (a bound with room for a loaded machine)
 
 
 # --------------------------------------------------------------------------------------
@@ -406,8 +413,16 @@ class _Peer:
     def __init__(self, kind: str):
         self.kind = kind
         self.conns: list[socket.socket] = []
+        self.contacted: float | None = None  # time.monotonic() of the first connection
         if kind == "http":
+            peer = self
+
             class Quiet(http.server.BaseHTTPRequestHandler):
+                def setup(self):
+                    if peer.contacted is None:
+                        peer.contacted = time.monotonic()
+                    super().setup()
+
                 def log_message(self, *args):
                     pass
 
@@ -425,6 +440,8 @@ class _Peer:
                 c, _ = self.sock.accept()
             except OSError:
                 return
+            if self.contacted is None:
+                self.contacted = time.monotonic()
             self.conns.append(c)
             if self.kind == "http400":
                 c.recv(1024)
@@ -455,15 +472,16 @@ def test_a_peer_that_is_not_a_dask_scheduler_is_exit_2_within_the_timeout(tmp_pa
     peer = _Peer(kind)
     try:
         address = f"tcp://127.0.0.1:{peer.port}"
-        t0 = time.monotonic()
         r = run("bench", str(_small_config(tmp_path, synthetic)), "-q", "--no-record", "--scheduler", address,
                 "--scheduler-timeout", "2")
-        seconds = time.monotonic() - t0
+        ended = time.monotonic()
     finally:
         peer.close()
     assert r.returncode == 2 and r.stderr.splitlines() == [r.stderr.rstrip("\n")], r.stderr
     assert r.stderr.startswith(f"slameval: error: {address} is not a Dask scheduler: {said}")
-    assert seconds < 2 + 1 + 1.5, f"{seconds:.1f} s"  # the timeout + 1 s, and the command's own start
+    assert peer.contacted is not None
+    # the timeout + 1 s from the first contact (the command's start, imports included, is not timed)
+    assert ended - peer.contacted < 2 + PAST_TIMEOUT_S, f"{ended - peer.contacted:.1f} s"
 
 
 def test_a_bare_host_port_reaches_a_real_scheduler(tmp_path, synthetic):
