@@ -64,7 +64,7 @@ def test_kitti_ten_frames_of_a_straight_road_warn(real):
 @pytest.mark.parametrize("files", HEALTHY, ids=[f[1] for f in HEALTHY])
 def test_healthy_real_runs_do_not_warn(real, files, method):
     res = ape(_read(real(files[0])), _read(real(files[1])), align=method)
-    assert res.warnings == ()
+    assert [w for w in res.warnings if w.code == "alignment_degenerate"] == []
     c = res.alignment.conditioning
     # at least 2.5x inside the limit (the smallest margin, fr1_xyz ORB keyframes under se3: 10 deg)
     assert max(c.rotation_slack_deg) < 12.0 and c.extent_to_noise > 9.0

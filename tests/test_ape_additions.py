@@ -56,16 +56,17 @@ def test_breakdown_components_recompose_the_errors() -> None:
 
 
 def test_interval_and_diagnosis_in_the_result() -> None:
-    ref, est, _ = make_pair(2000, seed=0)
+    ref, est, truth = make_pair(2000, seed=0, jump_m=0.3)  # the demo's pair
     res = slameval.ape(ref, est, align="se3", ci=95)
     lo, hi = res.rmse_ci
     assert lo < res.stats.rmse < hi
     d = res.to_dict()
     assert d["stats"]["rmse_ci"] == [lo, hi] and d["stats"]["ci_level"] == 95
     assert res.values()["rmse_ci_lo"] == lo
-    assert d["diagnosis"]["dominant"] in ("drift", "jumps", "noise")
-    jumps = [j["stamp_s"] for j in d["diagnosis"]["jumps"]]
-    assert any(abs(s - (ref.stamps_ns[0] / 1e9 + 66.7)) < 0.1 for s in jumps)  # make_pair's jump
+    assert d["diagnosis"]["dominant"] == "jumps" and d["diagnosis"]["explained"]["jumps"] > 0.5
+    (jump,) = d["diagnosis"]["jumps"]  # make_pair's jump, and no other
+    assert abs(jump["t_s"] - truth.jump_time_s) < 0.1 and jump["size_m"] == pytest.approx(0.3, abs=0.03)
+    assert jump["stamp_s"] == pytest.approx(ref.stamps_ns[0] / 1e9 + jump["t_s"] + truth.time_offset_s, abs=1e-6)
     again = slameval.ape(ref, est, align="se3", ci=95)
     assert again.rmse_ci == res.rmse_ci  # the fixed default seed
     assert slameval.ape(ref, est, align="se3", diagnosis=False).to_dict().get("diagnosis") is None

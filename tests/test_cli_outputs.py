@@ -471,4 +471,4 @@ def test_the_command_line_reproduces_the_tum_scripts_ate_on_fr2_desk(shared_data
 def test_a_gate_line_names_the_estimate_as_its_text_line(capsys):
     assert main(["rpe", GT, EST, "--delta", "1", "--delta", "2", "--min-coverage", "99", "--label", "mine"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(f"slameval: mine ({EST}) delta 1 frames covers 94 % of the reference")
+    assert len(err) == 1 and err[0].startswith(f"slameval: mine ({EST}) delta 1 frames covers 98.99 % of the reference")

@@ -99,7 +99,7 @@ def test_coverage_is_a_fraction_and_gaps_lie_outside_the_matched_poses(seed, n, 
     ref_s = np.cumsum(rng.uniform(0.001, 0.2, size=500))
     dist = np.concatenate([[0.0], np.cumsum(rng.uniform(0, 1, size=499))])
     matched = np.sort(rng.choice(ref_s, size=min(n, 500), replace=False))
-    c = measure_coverage(ref_s, dist, matched, matched, float(ref_s[0]), min_break=limit_s)
+    c = measure_coverage(ref_s, dist, matched, len(matched), float(ref_s[0]), min_break=limit_s)
     assert 0.0 <= c.ref_time_fraction <= 1.0 + 1e-12 and 0.0 <= c.ref_path_fraction <= 1.0
     for a, b in c.gaps:
         assert b - a > c.break_limit
@@ -143,9 +143,9 @@ def test_results_carry_coverage_and_warnings_in_json_and_values(synthetic, capsy
 def test_rpe_without_alignment_is_untouched(synthetic):
     ref, est = read_trajectory(synthetic("tum_groundtruth.txt")), read_trajectory(synthetic("tum_estimate.txt"))
     res = rpe(ref, est)
-    ref_m, est_m, _ = synchronize(ref, est)
+    _, _, info = synchronize(ref, est)
     assert res.alignment.method == "none" and res.alignment.window is None and res.warnings == ()
-    assert res.coverage == trajectory_coverage(ref, est, ref_m)
+    assert res.coverage == trajectory_coverage(ref, est, info)
 
 
 def test_demo_coverage():

@@ -332,7 +332,6 @@ def test_interpolated_association_takes_the_nearer_poses_covariance() -> None:
     cov = np.eye(3)[None] * np.arange(1.0, n + 1)[:, None, None]
     traj = Trajectory(np.zeros((n, 3)), np.tile([0.0, 0, 0, 1], (n, 1)), np.arange(n, dtype=np.int64) * 10,
                       position_cov=cov, orientation_cov=2 * cov)
-    at, keep = interpolate_at(traj, np.array([0, 4, 6, 15, 39], dtype=np.int64))
-    assert keep.all()
+    at = interpolate_at(traj, np.array([0, 4, 6, 15, 39], dtype=np.int64))
     np.testing.assert_array_equal(at.position_cov[:, 0, 0], [1, 1, 2, 2, 5])  # 15 is a tie: the earlier pose
     np.testing.assert_array_equal(at.orientation_cov, 2 * at.position_cov)

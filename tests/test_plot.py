@@ -387,7 +387,7 @@ def test_lines_break_at_gaps_longer_than_5_median_periods(pair):
     y, x = np.asarray(curve.get_ydata()), np.asarray(curve.get_xdata())
     assert np.isnan(y).sum() == 1, "one break, at the one gap"
     k = int(np.flatnonzero(np.isnan(y))[0])
-    t = (stamps - stamps[0]) / 1e9
+    t = (stamps - res.time_origin_ns) / 1e9  # seconds from the reference's first stamp
     assert x[k - 1] == t[hole] and x[k + 1] == t[hole + 1]
     np.testing.assert_array_equal(y[np.isfinite(y)], res.errors)
     traj = axes_by_label(fig, "trajectory")
@@ -480,8 +480,9 @@ def test_diagnosed_jumps_are_marked_on_the_trajectory_and_the_error_curve():
     np.testing.assert_allclose(xs, np.sort(res.est_aligned.positions[[j.index for j in jumps], 0]))
     assert [t.get_text() for t in traj.texts] == ["J1", "J2"]
     err = axes_by_label(fig, "errors")
-    t = (res.ref.stamps_ns - res.ref.stamps_ns[0]) / 1e9
+    t = (res.ref.stamps_ns - ref.stamps_ns[0]) / 1e9  # seconds from the reference's first stamp
     for k, j in enumerate(jumps):
+        assert t[j.index] == pytest.approx(j.t_s, abs=1e-9)
         (line,) = by_gid(err, Line2D, f"jump:0:{k}")
         assert line.get_xdata()[0] == t[j.index]
     fig = plot.make_figure([(res, {"path": "jumps.txt"})], x_axis="distance")
@@ -489,17 +490,51 @@ def test_diagnosed_jumps_are_marked_on_the_trajectory_and_the_error_curve():
     assert line.get_xdata()[0] == pytest.approx(res.ref.distances()[jumps[1].index])
 
 
-def test_drift_fit_drawn_over_distance_only(ape_result):
-    fig = plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="distance")
+def test_the_trend_line_is_the_fit_of_the_drawn_curve_or_not_drawn(ape_result):
+    """Over distance, the dashed line is the least-squares line of the error curve drawn there
+    (numpy's polyfit of the same points); a weak trend (R^2 < 0.3) draws none; over time, none."""
+    ref, est, _ = make_pair(3000, seed=1, drift_m_per_m=0.02)  # the error grows with the distance
+    res = ape(ref, est, align="none")
+    trend = res.diagnosis.drift.trend
+    assert not trend.weak
+    fig = plot.make_figure([(res, {"path": "e.txt"})], x_axis="distance")
     err = axes_by_label(fig, "errors")
     (curve,) = by_gid(err, Line2D, "error:0")
     (fit,) = by_gid(err, Line2D, "drift-fit:0")
     x = np.asarray(fit.get_xdata(), dtype=float)
-    np.testing.assert_allclose(fit.get_ydata(), ape_result.diagnosis.drift.fitted_error(x), equal_nan=True)
-    d = ape_result.diagnosis.drift
-    assert 100 * np.linalg.norm(d.slope_m_per_m) == pytest.approx(d.slope_pct)
-    timed = axes_by_label(plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="time"), "errors")
+    slope, intercept = np.polyfit(res.ref.distances(), res.errors, 1)
+    np.testing.assert_allclose(fit.get_ydata(), intercept + slope * x, rtol=1e-9)
+    assert trend.slope_m_per_m == pytest.approx(slope, rel=1e-9)
+    r = np.corrcoef(res.ref.distances(), res.errors)[0, 1]
+    assert trend.r2 == pytest.approx(r * r, rel=1e-9)
+    assert fit.get_label() == f"least-squares line {100 * slope:+.2g} m per 100 m (R^2 {trend.r2:.2f})"
+    timed = axes_by_label(plot.make_figure([(res, {"path": "e.txt"})], x_axis="time"), "errors")
     assert not by_gid(timed, Line2D, "drift-fit:0")
+    assert ape_result.diagnosis.drift.trend.weak  # the plain pair: its error does not grow
+    flat = axes_by_label(plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="distance"), "errors")
+    assert not by_gid(flat, Line2D, "drift-fit:0")
+
+
+def test_figures_mark_the_ten_largest_jumps():
+    from slameval.core.trajectory import Trajectory
+
+    t = np.arange(6000) / 20.0
+    p = np.stack([np.cos(0.02 * t) * 30, np.sin(0.02 * t) * 30, 0.1 * t], axis=1)
+    stamps = 10**12 + np.round(t * 1e9).astype(np.int64)
+    ref = Trajectory(p, None, stamps)
+    rng = np.random.default_rng(3)
+    e = p + rng.normal(scale=0.002, size=p.shape)
+    sizes = 0.1 + 0.02 * np.arange(14)
+    for k, size in enumerate(rng.permutation(sizes)):
+        e[200 + 400 * k:, 1] += size
+    res = ape(ref, ref.with_poses(e, None), align="none")
+    assert len(res.diagnosis.jumps) == 14
+    fig = plot.make_figure([(res, {"path": "e.txt"})], x_axis="time")
+    marked = [line for line in axes_by_label(fig, "errors").lines if str(line.get_gid()).startswith("jump:0:")]
+    assert len(marked) == 10
+    big = sorted(res.diagnosis.jumps, key=lambda j: -j.size_m)[:10]
+    assert sorted(line.get_xdata()[0] for line in marked) == pytest.approx(sorted(j.t_s for j in big))
+    assert [x.get_text() for x in axes_by_label(fig, "trajectory").texts] == [f"J{k}" for k in range(1, 11)]
 
 
 def test_figures_name_estimates_by_their_label(ape_result):

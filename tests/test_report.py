@@ -629,7 +629,7 @@ def test_summary_opens_with_the_diagnosis_and_its_events_go_to_the_trajectory(tm
     assert page.inner_text("#diagnosis p.diagnosis") == res.diagnosis.line()
     links = page.eval_on_selector_all("a.event", "els => els.map(e => [e.dataset.index, e.textContent])")
     assert [int(i) for i, _ in links] == [j.index for j in jumps]
-    assert links[0][1].startswith(f"J1 {jumps[0].stamp_s:.3f} s: ")
+    assert links[0][1].startswith(f"J1 {jumps[0].t_s:.2f} s: ")
     page.click("a.event[data-jump='1']")
     page.wait_for_timeout(200)
     assert page.evaluate("window.slameval.focused") == {"est": 0, "jump": 1, "index": jumps[1].index}
@@ -644,6 +644,27 @@ def test_summary_opens_with_the_diagnosis_and_its_events_go_to_the_trajectory(tm
     data = json.loads(re.search(r'id="slameval-data">(.*?)</script>', out.read_text()).group(1))
     marks = data["estimates"][0]["jumps"]
     np.testing.assert_allclose([m["pos"] for m in marks], res.est_aligned.positions[[j.index for j in jumps]])
-    t = (res.ref.stamps_ns - res.ref.stamps_ns[0]) / 1e9
-    assert [m["t"] for m in marks] == [t[j.index] for j in jumps]
+    assert [m["t"] for m in marks] == pytest.approx([j.t_s for j in jumps], abs=1e-9)  # from the reference's start
     p.check_clean()
+
+
+def test_the_report_lists_ten_jumps_and_folds_the_rest(tmp_path):
+    from slameval.core.trajectory import Trajectory
+
+    t = np.arange(6000) / 20.0
+    pos = np.stack([np.cos(0.02 * t) * 30, np.sin(0.02 * t) * 30, 0.1 * t], axis=1)
+    ref = Trajectory(pos, None, 10**12 + np.round(t * 1e9).astype(np.int64))
+    rng = np.random.default_rng(3)
+    e = pos + rng.normal(scale=0.002, size=pos.shape)
+    for k, size in enumerate(rng.permutation(0.1 + 0.02 * np.arange(14))):
+        e[200 + 400 * k:, 1] += size
+    res = ape(ref, ref.with_poses(e, None), align="none")
+    out = tmp_path / "many.html"
+    write_report([(res, {"path": "many.txt"})], str(out), quiet=True)
+    html = out.read_text()
+    listed = re.findall(r'<a href="#panel-trajectory" class="event"[^>]*>(J\d+) ([\d.]+) s:', html)
+    big = sorted(sorted(res.diagnosis.jumps, key=lambda j: -j.size_m)[:10], key=lambda j: j.index)
+    assert listed == [(f"J{k + 1}", f"{j.t_s:.2f}") for k, j in enumerate(big)]
+    folded = re.search(r'<details class="more-events" data-est="0"><summary>4 smaller jumps, not marked</summary>'
+                       r"<ul>(.*?)</ul></details>", html)
+    assert folded and folded.group(1).count("<li>") == 4

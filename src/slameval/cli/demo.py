@@ -12,6 +12,10 @@ from slameval.formats import write_trajectory
 from slameval.metrics.absolute import ape
 from slameval.synthetic import make_pair
 
+# the demo's jump: 0.3 m against 1 cm of noise per axis, a step a person sees in the error curve
+# (make_pair's 0.15 m default is under ten median error steps, which the diagnosis leaves alone)
+DEMO_JUMP_M = 0.3
+
 
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", nargs="?", default="slameval-demo", metavar="DIR",
@@ -40,12 +44,12 @@ def run(args: argparse.Namespace) -> int:
         except OSError as e:
             raise SlamevalError(f"DIR: cannot make the folder: {e.strerror}", args.dir) from None
     out = sys.stderr if to_stdout else sys.stdout
-    ref, est, truth = make_pair(args.poses, seed=args.seed)
+    ref, est, truth = make_pair(args.poses, seed=args.seed, jump_m=DEMO_JUMP_M)
     write_trajectory(ref_path, ref, "tum")
     write_trajectory(est_path, est, "tum")
     print(f"wrote {ref_path} ({len(ref)} poses, 100 Hz) and {est_path} ({len(est)} poses, 20 Hz: "
-          f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a loop-closure jump at "
-          f"{truth.jump_time_s:.0f} s, in a rotated world frame)", file=out)
+          f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a {DEMO_JUMP_M:g} m jump at "
+          f"{truth.jump_time_s:.1f} s, in a rotated world frame)", file=out)
     print(f"$ slameval ape {ref_path} {est_path} --align se3\n", file=out)
     res = ape(ref, est, align="se3")
     ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}

@@ -204,12 +204,16 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
                             f"{len(jm['listed'])})")
     mj = c.get("motion_jumps", {"count": 0, "listed": []})
     if mj["count"]:
-        problems.append(f"{mj['count']} motion jump(s): the position departs from its own motion (beyond "
-                        f"{mj['threshold']:g} robust sigmas of the step residual and {mj['min_steps']:g}x the "
-                        "usual step):")
+        problems.append(f"{mj['count']} motion jump(s): a step departs from the velocity of the steps around it, "
+                        "far more than the others nearby and by more than half a usual step:")
+        start = d["start_ns"]
         for j in mj["listed"]:
-            at = f" at {_stamp(j['stamp_ns'])}" if j["stamp_ns"] is not None else ""
-            problems.append(f"    pose #{j['index'] + 1}{at}: {_g(j['size_m'])} m ({j['sigmas']:.3g} sigma)")
+            at = ""
+            if j["stamp_ns"] is not None:
+                since = f"{(j['stamp_ns'] - start) / 1e9:.2f} s from the start, " if start is not None else ""
+                at = f" at {since}stamp {_stamp(j['stamp_ns'])}"
+            problems.append(f"    pose #{j['index'] + 1}{at}: {_g(j['size_m'])} m ({j['ratio']:.3g}x the median "
+                            "step residual)")
         if mj["count"] > len(mj["listed"]):
             problems.append(f"    ... {mj['count'] - len(mj['listed'])} more (--json lists the first "
                             f"{len(mj['listed'])})")

@@ -14,7 +14,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import interpolate_poses
-from slameval.core.timestamps import ns_to_float_seconds, seconds_to_ns
+from slameval.core.timestamps import median_period, ns_to_float_seconds, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 # Decisions closer than this to a tie or to max_dt are taken as evo takes them, comparing
@@ -113,15 +113,12 @@ def associate_one_to_one(
     return r[order], e[order]
 
 
-def interpolate_at(
-    traj: Trajectory, stamps_ns: np.ndarray, max_gap_ns: int | None = None
-) -> tuple[Trajectory, np.ndarray]:
+def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray) -> Trajectory:
     """Poses of ``traj`` at ``stamps_ns``: linear in position, slerp in rotation.
 
     Stamps before the first or after the last pose take that end pose (never extrapolated).
     Covariances are not interpolated: each stamp takes the nearer bracketing pose's.
-    Returns (trajectory at the kept stamps, kept mask); a stamp whose bracketing poses are
-    more than ``max_gap_ns`` apart is not kept. ``traj`` must have stamps.
+    ``traj`` must have stamps.
     """
     s = _stamps(traj)
     n = len(traj)
@@ -134,18 +131,13 @@ def interpolate_at(
     t, t0, t1 = (ns_to_float_seconds(x) for x in (stamps_ns, s[prv], s[nxt]))
     frac = np.where(gap > 0, (t - t0) / np.where(gap > 0, t1 - t0, 1.0), 0.0)
     frac = np.clip(frac, 0.0, 1.0)
-    keep = np.ones(len(stamps_ns), dtype=bool)
-    if max_gap_ns is not None:
-        inside = (stamps_ns > s[0]) & (stamps_ns < s[-1])
-        keep = ~inside | (gap <= max_gap_ns) | (frac == 0.0) | (frac == 1.0)
-    prv, nxt, frac = prv[keep], nxt[keep], frac[keep]
     p, q = interpolate_poses(traj.positions, traj.orientations_xyzw, prv, nxt, frac)
     pos_cov = ori_cov = None
     if traj.has_covariances:  # the nearer pose's rows only, not a subset of every array
         near = np.where(frac <= 0.5, prv, nxt)
         pos_cov = None if traj.position_cov is None else traj.position_cov.take(near, axis=0)
         ori_cov = None if traj.orientation_cov is None else traj.orientation_cov.take(near, axis=0)
-    return Trajectory(p, q, stamps_ns[keep], traj.name, position_cov=pos_cov, orientation_cov=ori_cov), keep
+    return Trajectory(p, q, stamps_ns, traj.name, position_cov=pos_cov, orientation_cov=ori_cov)
 
 
 SYNC_METHODS = ("nearest", "interpolate")
@@ -163,7 +155,9 @@ class SyncOptions:
                            unit="s", metavar="S", group="association")
     one_to_one: bool = option(False, "greedy one-to-one matching with strict |dt| < max_dt (TUM / rpg scripts)",
                               group="association")
-    max_gap: float | None = option(None, "with interpolation: the longest interval to bridge (default: any)",
+    max_gap: float | None = option(None, "with interpolation: pair every pose whose two poses around it on the "
+                                         "denser trajectory are at most this far apart (default: 3 of its median "
+                                         "periods, and every pair within max_dt as evo)",
                                    minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
     t_start: float | None = option(None, "ignore poses before this time (reference clock)", minimum=-MAX_SECONDS,
                                    maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
@@ -176,7 +170,9 @@ class SyncOptions:
 
 @dataclass(frozen=True)
 class SyncInfo:
-    """What association did: method, options, how many pairs, and |dt| statistics (s)."""
+    """What association did: method, options, how many pairs, and |dt| statistics (s);
+    ``n_est_inside`` estimate poses lie within the reference's first .. last stamp, of which
+    ``n_est_paired`` are in a pair (by index: every pose; None when not measured)."""
 
     method: str
     max_dt: float | None
@@ -186,6 +182,8 @@ class SyncInfo:
     n_est: int
     dt_mean: float | None = None
     dt_max: float | None = None
+    n_est_inside: int | None = None
+    n_est_paired: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -213,7 +211,8 @@ def synchronize(
         if options != SyncOptions(max_dt=options.max_dt):
             warn("poses without timestamps are matched by index: `offset`, `method` interpolate, "
                  "`one_to_one`, `t_start` and `t_end` do not apply")
-        return ref, est, SyncInfo("index", None, 0.0, len(ref), len(ref), len(est))
+        return ref, est, SyncInfo("index", None, 0.0, len(ref), len(ref), len(est), n_est_inside=len(est),
+                                  n_est_paired=len(est))
     offset_ns = seconds_to_ns(options.offset)
     max_dt_ns = seconds_to_ns(options.max_dt)
     ref_w, est_w = _window(ref, est, options, offset_ns)
@@ -226,25 +225,66 @@ def synchronize(
         method = "nearest"
     if len(ri) == 0:
         raise SlamevalError(_no_match_message(ref_w, est_w, options))
-    dt = np.abs(est_s[ei] + offset_ns - ref_s[ri]) / 1e9
-    ref_m, est_m = ref_w.subset(ri), est_w.subset(ei)
     if options.method == "interpolate":
-        method = "interpolate"
-        max_gap_ns = None if options.max_gap is None else seconds_to_ns(options.max_gap)
         if len(ref_w) >= len(est_w):  # resample the denser reference at the estimate's stamps
-            ref_m, keep = interpolate_at(ref_w, _stamps(est_m) + offset_ns, max_gap_ns)
-            est_m = est_m.subset(keep)
+            ei, dense_at, dt_ns = _interpolation_pairs(ref_s, est_s + offset_ns, ei, options.max_gap)
+            est_m = est_w.subset(ei)
+            ref_m = interpolate_at(ref_w, _stamps(est_m) + offset_ns)
+            paired_est = ei
         else:
-            est_m, keep = interpolate_at(est_w, _stamps(ref_m) - offset_ns, max_gap_ns)
-            ref_m = ref_m.subset(keep)
-        dt = dt[keep]
+            ri, dense_at, dt_ns = _interpolation_pairs(est_s + offset_ns, ref_s, ri, options.max_gap)
+            ref_m = ref_w.subset(ri)
+            est_m = interpolate_at(est_w, _stamps(ref_m) - offset_ns)
+            paired_est = dense_at
         if len(ref_m) == 0:
             raise SlamevalError("no pose could be interpolated: every gap exceeds `max_gap`")
-    info = SyncInfo(
-        method, options.max_dt, options.offset, len(ref_m), len(ref), len(est),
-        float(dt.mean()), float(dt.max()),
-    )
-    return ref_m, est_m, info
+        info = SyncInfo("interpolate", options.max_dt, options.offset, len(ref_m), len(ref), len(est),
+                        float(dt_ns.mean()) / 1e9, float(dt_ns.max()) / 1e9,
+                        **_est_counts(ref_s, est_s, offset_ns, paired_est))
+        return ref_m, est_m, info
+    dt = np.abs(est_s[ei] + offset_ns - ref_s[ri]) / 1e9
+    info = SyncInfo(method, options.max_dt, options.offset, len(ri), len(ref), len(est), float(dt.mean()),
+                    float(dt.max()), **_est_counts(ref_s, est_s, offset_ns, ei))
+    return ref_w.subset(ri), est_w.subset(ei), info
+
+
+# with interpolation, a stamp is paired when the two dense poses around it are at most this many
+# of the dense trajectory's median periods apart (unless ``max_gap`` is given)
+INTERPOLATION_GAP_PERIODS = 3.0
+
+
+def _interpolation_pairs(dense: np.ndarray, sparse: np.ndarray, nearest: np.ndarray,
+                         max_gap: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which ``sparse`` stamps (sorted, ns) are read off the ``dense`` trajectory (sorted, ns) by
+    interpolation: those inside its span whose two bracketing dense poses are at most ``max_gap``
+    s apart, or an exact or end stamp; without ``max_gap``, at most INTERPOLATION_GAP_PERIODS
+    dense median periods apart, and also every stamp of ``nearest`` (the indices that nearest
+    matching paired within ``max_dt``, evo's pairs). Returns (sorted indices into ``sparse``,
+    the index of the dense pose nearest each, |dt| to it in ns)."""
+    nxt = np.clip(np.searchsorted(dense, sparse, side="left"), 1, max(len(dense) - 1, 1))
+    prv = nxt - 1
+    inside = (sparse >= dense[0]) & (sparse <= dense[-1])
+    exact = (dense[prv] == sparse) | (dense[nxt] == sparse)
+    limit_ns = INTERPOLATION_GAP_PERIODS * median_period(dense) if max_gap is None else seconds_to_ns(max_gap)
+    keep = inside & ((dense[nxt] - dense[prv] <= limit_ns) | exact)
+    if max_gap is None:
+        keep[nearest] = True
+    idx = np.flatnonzero(keep)
+    d_prv, d_nxt = np.abs(sparse[idx] - dense[prv[idx]]), np.abs(dense[nxt[idx]] - sparse[idx])
+    near = np.where(d_prv <= d_nxt, prv[idx], nxt[idx])
+    return idx, near, np.minimum(d_prv, d_nxt)
+
+
+def _est_counts(ref_s: np.ndarray, est_s: np.ndarray, offset_ns: int, paired: np.ndarray) -> dict[str, int]:
+    """``n_est_inside``: the estimate stamps (plus the offset) within the reference's first ..
+    last stamp; ``n_est_paired``: how many of those are in ``paired`` (estimate indices, repeats
+    allowed)."""
+    shifted = est_s + offset_ns
+    lo = int(np.searchsorted(shifted, ref_s[0], side="left"))
+    hi = int(np.searchsorted(shifted, ref_s[-1], side="right"))
+    used = np.zeros(len(est_s), dtype=bool)
+    used[paired] = True
+    return {"n_est_inside": hi - lo, "n_est_paired": int(used[lo:hi].sum())}
 
 
 def _stamps(traj: Trajectory) -> np.ndarray:

@@ -450,7 +450,7 @@ class _MotionFit:
 
     def _read(self, d: float) -> np.ndarray:
         """The reference's positions at the read estimate stamps + d."""
-        moved, _ = interpolate_at(self.ref, self.read_ns + int(round(d * 1e9)))
+        moved = interpolate_at(self.ref, self.read_ns + int(round(d * 1e9)))
         return moved.positions
 
     def _residuals(self, d: float, fixed: Any = None) -> tuple[np.ndarray, Any]:

@@ -59,7 +59,7 @@ from slameval.core.rotations import (
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option
+from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
 from slameval.metrics.motion import UNITS, relation_option, rotation_error_matrix
 
 
@@ -69,7 +69,9 @@ class ApeResult:
 
     ``path_length`` (m) is the reference's over the matched poses; ``rmse_pct`` the trans RMSE
     as a percentage of it (None for other relations); ``warnings`` those that apply (empty
-    when none do); ``coverage`` how much of the reference the matched poses cover."""
+    when none do); ``coverage`` how much of the reference the matched poses cover;
+    ``time_origin_ns`` the reference's first stamp as read (where the times a person reads count
+    from; None without stamps)."""
 
     relation: str
     unit: str
@@ -89,6 +91,7 @@ class ApeResult:
     time_offset: TimeOffset | None = None
     nees: Nees | None = None
     plane: str | None = None
+    time_origin_ns: int | None = None
 
     metric = "ape"
 
@@ -259,7 +262,7 @@ def ape(
     nees_found = None
     if est_a.has_covariances:
         nees_found = nees(ref_m, est_a, alignment.rotation, alignment.scale)
-    coverage = trajectory_coverage(ref, est, ref_m, sync)
+    coverage = trajectory_coverage(ref, est, info, sync)
     if o.project_to_plane is not None:
         ref_m, est_a = project_to_plane(ref_m, o.project_to_plane), project_to_plane(est_a, o.project_to_plane)
     errors = pose_errors(ref_m, est_a, o.relation)
@@ -267,10 +270,14 @@ def ape(
     length = ref_m.path_length()
     pct = 100.0 * stats.rmse / length if o.relation == "trans" and length > 0 else None
     ci = None if o.ci is None else rmse_interval(errors, o.ci, o.seed)
-    found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation) if o.diagnosis else None
-    warnings = alignment.warnings + (() if nees_found is None else tuple(nees_found.warnings))
+    found, skipped = None, skipped_warning(len(errors)) if o.diagnosis else None
+    if o.diagnosis and skipped is None:
+        found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation, time_origin_ns=first_stamp(ref),
+                         tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())
+    warnings = (alignment.warnings + coverage.warnings(info) + (() if skipped is None else (skipped,))
+                + (() if nees_found is None else tuple(nees_found.warnings)))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
-                     warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane)
+                     warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref))
 
 
 def first_stamp(traj: Trajectory) -> int | None:

@@ -1,32 +1,46 @@
-"""What kind of error an estimate has: drift, jumps or noise (issue 13).
+"""What kind of error an estimate has: drift, jumps or noise.
 
-:func:`diagnose` reads the position error vectors e_i = p_i - q_i of matched, aligned poses
-(p the aligned estimate, q the reference, in metres) and splits them into parts:
+:func:`diagnose` reads matched, aligned poses (p the aligned estimate, q the reference, in
+metres; e_i = p_i - q_i the position error) and says:
 
-- **jumps**: events where the estimate's frame-to-frame motion departs from the reference's.
-  The per-step error d_i = e_{i+1} - e_i (the estimate's step minus the reference's) has its
-  local trend removed (the mean of the other steps within +-0.5 s); a step whose residual r_i
-  is beyond ``JUMP_THRESHOLD`` robust standard deviations (1.4826 median |r_c| per axis,
-  combined as sqrt(sum_c (r_c / s_c)^2)) is flagged, flagged steps at most ``MERGE_STEPS``
-  apart make one event. Never the absolute error alone: a large but smooth error is drift, not
-  a jump. The jump part J_i is the sum of the flagged residuals before pose i.
-- **noise**: the jump-free error's high-frequency part N: e - J (less its linear drift fit)
-  minus its moving mean over ~1 s (~1 m of the reference's path without stamps); its RMS
-  sqrt(mean |N|^2).
-- **drift**: the slow part, e - J - N. Its linear fit against the reference's travelled
-  distance s_i, e - J ~ a + b s (vectors a, b), gives the slope |b| in % of distance and the
-  fit's R^2; the slope against time |b_t| in m/s; for ``none`` / ``origin`` alignment the drift
-  per 100 m from the fit through the first error, 100 |b_0| with e - J - e_0 ~ b_0 s; for
-  ``sim3`` the Sim(3) scale of windows of 10 % of the path (every 5 %): its range.
+- **jumps**: step changes of the error that a person sees in its curve. Step i (pose i to
+  i + 1) changes the error by d_i = e_{i+1} - e_i. A step is a candidate when |d_i| is more than
+  ``JUMP_MEDIANS`` times the median |d| and does not cross a stretch where the estimate has no
+  pose (that is tracking loss, counted in the coverage); candidates fewer than ``MIN_SIDE``
+  steps apart make one event. An event is a jump when (a) its largest step is at least
+  ``JUMP_NEIGHBOURS`` times the second largest step within +-1 s around it (the steps next to
+  it left out): a smooth turn, whose steps are all large, is not one; (b) its net change
+  D = e_after - e_before is at least half its largest departure (a lone wrong pose returns and
+  is not one); (c) it persists: the median error over the poses after it, minus the median
+  over the poses before it (+-0.5 s, at least 5 poses, stopping at the neighbouring events),
+  has at least ``PERSIST`` of |D| along D, and over +-2 s ``PERSIST_FAR`` of it; two events
+  within those 2 s whose changes undo each other (an excursion and its return) are none;
+  (d) at least ``MIN_SIDE`` poses lie on either side. With
+  ``relation`` rot or full the rotation error (as a rotation vector, degrees) is searched the
+  same way. A jump's ``kind``: ``loop_closure`` when it takes back error accumulated since the
+  start (|level_after - e_start| is smaller than |level_before - e_start| by half its size or
+  more), ``tracking_failure`` when it adds as much, else ``unknown``.
+- **drift**: the growth of the error with the distance travelled, from the relative errors over
+  segments (alignment-free, as the KITTI devkit and rpg measure it): segments of the KITTI
+  lengths (100 .. 800 m) on paths of 200 m or more, else of 10 .. 50 % of the path, starting
+  every ceil(n / 2000) poses (those over a jump left out); for each, with G the reference and P
+  the estimate from its first pose f to its last l (the first whose travelled distance exceeds
+  f's by the length),
+  E = inv(inv(P_f) P_l) inv(G_f) G_l, and drift = mean |t(E)| / length (%) and
+  mean angle(E) / length (deg/100 m). A platform that travels under ``MOVING_MIN_M`` gets it per
+  second instead (segments of 10 .. 50 % of the duration: m/s, deg/s). Beside it, ``trend``: the
+  least-squares line through the error norms |e_i| against the distance (the curve a figure
+  draws), with its R^2; under ``WEAK_TREND_R2`` the trend is weak and no line is drawn. For
+  sim3 also the Sim(3) scale of windows of 10 % of the path every 5 %: its range.
+- **shares**, the variance of e explained step by step (var(x) = mean |x - mean x|^2): the jumps
+  J (the event changes D, cumulated) explain var(e) - var(e - J); the slow part S of the rest
+  (its moving mean over ~1 s, or ~1 m without stamps) explains var(e - J) - var(e - J - S); the
+  noise is what is left, var(e - J - S). Each share is that over var(e): each in [0, 1], the
+  three add up to 1 (a part that would not lower the variance explains 0 and is not taken
+  out). ``noise.rms_m`` is the RMS of e - J - S. ``dominant`` is the part with the largest share.
 
-``explained`` gives each part's share of the error variance, cov(part, e) / var(e) with
-var(x) = mean |x - mean x|^2 over the three axes: the three shares add up to 1 (a share is
-negative when its part works against the others); ``drift.share_linear`` is the linear fit's
-share. ``dominant`` is the part with the largest share, or the jumps when one of them is
-larger than 3x the noise RMS and the jumps explain more than the drift.
-
-:func:`motion_outliers` is the same step detector on any stepwise motion: ``slameval info``
-runs it on a lone trajectory's own steps.
+:func:`motion_outliers` is the step detector on a lone trajectory's own motion, for ``slameval
+info``: the residual of each step against the local velocity predicted from its neighbours.
 """
 
 from __future__ import annotations
@@ -36,23 +50,36 @@ from typing import Any
 
 import numpy as np
 
+from slameval.core.errors import ResultWarning
 from slameval.core.options import option
-from slameval.core.rotations import quat_conjugate, quat_multiply, relative_angle
-from slameval.core.stats import MAD_TO_SIGMA, median
+from slameval.core.rotations import quat_conjugate, quat_multiply, relative_angle, vector_norms
+from slameval.core.stats import median
 from slameval.core.timestamps import ns_to_float_seconds
 from slameval.core.trajectory import Trajectory
 
-JUMP_THRESHOLD = 7.0  # robust standard deviations of the per-step residual
-MERGE_STEPS = 2  # flagged steps this close make one event
-TREND_WINDOW_S = 1.0  # the per-step trend: the other steps within +-0.5 s ...
-TREND_WINDOW_STEPS = 20  # ... or within +-10 steps without stamps
-NOISE_WINDOW_S = TREND_WINDOW_S  # the noise: the error minus its moving mean over 1 s ...
-NOISE_WINDOW_M = 1.0  # ... or over 1 m of the reference's path without stamps
-MIN_WINDOW_POSES = 5  # a window holds at least this many poses (a stepwise index window otherwise)
+MIN_PAIRS = 50  # fewer matched pairs: no diagnosis (diagnosis_skipped)
+JUMP_MEDIANS = 10.0  # a jump's step is more than this many median steps ...
+JUMP_NEIGHBOURS = 2.5  # ... and this many times the second largest step within +-NEIGHBOUR_S
+NEIGHBOUR_S = 1.0
+NEIGHBOUR_MIN_STEPS = 10  # +-10 steps at least (and without stamps)
+LEVEL_S = 0.5  # the levels before / after: medians over 0.5 s ...
+LEVEL_POSES = (5, 50)  # ... of at least 5 and at most 50 poses (5 without stamps) ...
+LEVEL_FAR = 4  # ... and over 4 times as long (2 s, 20 poses without stamps; at least as many poses)
+NET_SHARE = 0.5  # |D| as a share of the event's largest departure
+PERSIST = 0.35  # the level shift along D as a share of |D| ...
+PERSIST_FAR = 0.25  # ... and the shift of the far levels (over which the error moves on its own)
+MIN_SIDE = 3  # poses on either side of a jump; candidates closer than this make one event
+SLOW_WINDOW_S = 1.0  # the slow part: the moving mean over 1 s ...
+SLOW_WINDOW_M = 1.0  # ... or over 1 m of the reference's path without stamps
+MIN_WINDOW_POSES = 5  # a moving-mean window holds at least this many poses
 SCALE_WINDOW = 0.10  # sim3 scale drift: windows of 10 % of the path ...
 SCALE_STRIDE = 0.05  # ... every 5 %
-KIND_POSES = 5  # the error before / after an event: the mean |e| of this many poses
-MIN_POSES = 10
+KITTI_SEGMENTS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+KITTI_MIN_PATH_M = 200.0  # paths this long get the KITTI lengths (those that fit)
+SEGMENT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)  # else these shares of the path (rpg's)
+MAX_SEGMENT_STARTS = 2000  # segments start every ceil(n / 2000) poses
+MOVING_MIN_M = 1.0  # a platform travelling less gets the drift per second
+WEAK_TREND_R2 = 0.3
 MAX_LINE_JUMPS = 3
 
 
@@ -62,32 +89,42 @@ def diagnosis_option() -> Any:
                   group="diagnosis")
 
 
+def skipped_warning(n_pairs: int) -> ResultWarning | None:
+    """``diagnosis_skipped`` when ``n_pairs`` is below MIN_PAIRS (else None)."""
+    if n_pairs >= MIN_PAIRS:
+        return None
+    return ResultWarning("diagnosis_skipped", f"no diagnosis: {n_pairs} matched pairs, fewer than the {MIN_PAIRS} it "
+                         "needs to tell jumps, drift and noise apart", n_pairs=n_pairs, min_pairs=MIN_PAIRS)
+
+
 # ------------------------------------------------------------------------------ results
 
 
 @dataclass(frozen=True)
 class JumpEvent:
-    """A jump: ``index`` of the first matched pose after it, ``stamp_s`` the estimate's stamp there
-    (None without stamps), ``size_m`` the largest departure of the error during it (m),
-    ``size_deg`` the same for the rotation error (None without orientations), ``kind``
-    'loop_closure' (|e| drops by half the size or more), 'tracking_failure' (|e| grows by half the
-    size or more, or returns: a lone wrong pose), else 'unknown'; ``error_before_m`` /
-    ``error_after_m`` the mean |e| of the KIND_POSES poses either side; ``sigmas`` the largest step
-    residual in robust standard deviations."""
+    """A jump: ``index`` of the matched pose after its largest step, ``stamp_s`` the estimate's stamp
+    there (None without stamps) and ``t_s`` the same in seconds from the reference's first stamp
+    (None without stamps); ``size_m`` the error's net change (m), ``size_deg`` the rotation
+    error's change (None without orientations); ``kind`` loop_closure, tracking_failure or
+    unknown (see the module docstring); ``error_before_m`` / ``error_after_m`` |e| at the levels
+    before and after; ``step_ratio`` its largest step in median steps."""
 
     index: int
     stamp_s: float | None
+    t_s: float | None
     size_m: float
     size_deg: float | None
     kind: str
     error_before_m: float
     error_after_m: float
-    sigmas: float
+    step_ratio: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"stamp_s": self.stamp_s, "index": self.index, "size_m": self.size_m, "size_deg": self.size_deg,
-                "kind": self.kind, "error_before_m": self.error_before_m, "error_after_m": self.error_after_m,
-                "sigmas": self.sigmas}
+        return asdict(self)
+
+    def where(self) -> str:
+        """Where a person reads it: seconds from the reference's start, else the pose index."""
+        return f"pose {self.index}" if self.t_s is None else f"{self.t_s:.2f} s"
 
 
 @dataclass(frozen=True)
@@ -106,42 +143,83 @@ class ScaleDrift:
 
 
 @dataclass(frozen=True)
-class DriftFit:
-    """The drift, the slow part of the jump-free error: its linear fit against distance, ``slope_pct``
-    (% of distance travelled), ``slope_m_per_s`` (against time; None without stamps), ``r2`` (of
-    the fit against distance), ``per_100m_m`` (none / origin alignment only), ``scale_drift``
-    (sim3 only); ``share`` of the error variance (the whole slow part) and ``share_linear`` (the
-    linear fit's part of it); the fit itself, error vector ~ ``intercept_m`` + ``slope_m_per_m`` s
-    (3-vectors in the reference's frame, s the distance travelled along the reference in m)."""
+class ErrorTrend:
+    """The least-squares line |e| ~ ``intercept_m`` + ``slope_m_per_m`` s through the error norms
+    against the distance s travelled along the reference (m), and its ``r2``; ``weak`` when R^2
+    is under WEAK_TREND_R2 (then no line is drawn)."""
 
-    slope_pct: float
-    slope_m_per_s: float | None
+    intercept_m: float
+    slope_m_per_m: float
     r2: float
-    per_100m_m: float | None
-    scale_drift: ScaleDrift | None
-    share: float
-    share_linear: float
-    intercept_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    slope_m_per_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def weak(self) -> bool:
+        return self.r2 < WEAK_TREND_R2
+
+    def fitted(self, distance_m: np.ndarray) -> np.ndarray:
+        """The line's |e| (m) at ``distance_m``."""
+        out: np.ndarray = self.intercept_m + self.slope_m_per_m * np.asarray(distance_m, dtype=np.float64)
+        return out
 
     def to_dict(self) -> dict[str, Any]:
-        return {"slope_pct": self.slope_pct, "slope_m_per_s": self.slope_m_per_s, "r2": self.r2,
-                "per_100m_m": self.per_100m_m,
-                "scale_drift": None if self.scale_drift is None else self.scale_drift.to_dict(), "share": self.share,
-                "share_linear": self.share_linear, "intercept_m": list(self.intercept_m),
-                "slope_m_per_m": list(self.slope_m_per_m)}
+        return {"intercept_m": self.intercept_m, "slope_m_per_m": self.slope_m_per_m,
+                "slope_pct": 100.0 * self.slope_m_per_m, "r2": self.r2, "weak": self.weak}
 
-    def fitted_error(self, distance_m: np.ndarray) -> np.ndarray:
-        """|intercept + slope s| (m) at the distances ``distance_m``: the fit's error norm."""
-        v = np.asarray(self.intercept_m)[:, None] + np.asarray(self.slope_m_per_m)[:, None] * distance_m
-        fitted: np.ndarray = np.sqrt((v * v).sum(axis=0))
-        return fitted
+    def text(self) -> str:
+        sign = "+" if self.slope_m_per_m >= 0 else "-"
+        slope = f"{sign}{abs(100.0 * self.slope_m_per_m):.2g} m per 100 m"
+        return f"error trend {slope} (R^2 {self.r2:.2f}{', weak' if self.weak else ''})"
+
+
+@dataclass(frozen=True)
+class DriftRate:
+    """The drift from segment errors (see the module docstring): ``basis`` distance (``trans_pct``
+    %, ``rot_deg_per_100m``) or time (``trans_m_per_s``, ``rot_deg_per_s``), over ``n_segments``
+    segments of ``lengths`` (m or s); the rotation is None without orientations, everything None
+    when no segment fits. ``share`` of the error variance (the slow part), the error's ``trend``,
+    and the sim3 ``scale_drift``."""
+
+    basis: str
+    trans_pct: float | None
+    rot_deg_per_100m: float | None
+    trans_m_per_s: float | None
+    rot_deg_per_s: float | None
+    lengths: tuple[float, ...]
+    n_segments: int
+    share: float
+    trend: ErrorTrend
+    scale_drift: ScaleDrift | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"basis": self.basis, "trans_pct": self.trans_pct, "rot_deg_per_100m": self.rot_deg_per_100m,
+                "trans_m_per_s": self.trans_m_per_s, "rot_deg_per_s": self.rot_deg_per_s,
+                "lengths": list(self.lengths), "n_segments": self.n_segments, "share": self.share,
+                "trend": self.trend.to_dict(),
+                "scale_drift": None if self.scale_drift is None else self.scale_drift.to_dict()}
+
+    def text(self) -> str:
+        if not self.n_segments:
+            return "drift: no segment fits the path"
+        unit = "m" if self.basis == "distance" else "s"
+        span = f"segments {_g(self.lengths[0])}-{_g(self.lengths[-1])} {unit}"
+        if self.basis == "distance":
+            out = f"drift {self.trans_pct:.2g} % of distance"
+            if self.rot_deg_per_100m is not None:
+                out += f", {self.rot_deg_per_100m:.2g} deg/100 m"
+        else:
+            out = f"drift {self.trans_m_per_s:.2g} m/s"
+            if self.rot_deg_per_s is not None:
+                out += f", {self.rot_deg_per_s:.2g} deg/s"
+        out += f" ({span})"
+        if self.scale_drift is not None:
+            out += f", scale {self.scale_drift.min:.3f} .. {self.scale_drift.max:.3f}"
+        return out
 
 
 @dataclass(frozen=True)
 class NoiseLevel:
-    """The high-frequency error: ``rms_m`` of the error minus its moving mean over ``window_s``
-    seconds (or ``window_m`` metres without stamps), its ``share`` of the error variance."""
+    """The high-frequency error: ``rms_m`` of the error less its jumps and its moving mean over
+    ``window_s`` seconds (or ``window_m`` metres without stamps), its ``share`` of the variance."""
 
     rms_m: float
     share: float
@@ -154,7 +232,8 @@ class NoiseLevel:
 
 @dataclass(frozen=True)
 class Explained:
-    """Shares of the error variance (they add up to 1): drift (the slow error), jumps, noise."""
+    """Shares of the error variance, each in [0, 1], adding up to 1: drift (the slow error),
+    jumps, noise."""
 
     drift: float
     jumps: float
@@ -166,46 +245,49 @@ class Explained:
 
 @dataclass(frozen=True)
 class Diagnosis:
-    """What kind of error it is (see the module docstring); ``dominant`` is None when there were
-    fewer than MIN_POSES poses or the error does not vary."""
+    """What kind of error it is (see the module docstring); ``dominant`` is None when the error
+    does not vary."""
 
     dominant: str | None
-    drift: DriftFit
+    drift: DriftRate
     jumps: tuple[JumpEvent, ...]
     noise: NoiseLevel
     explained: Explained
-    threshold: float = JUMP_THRESHOLD
 
     def to_dict(self) -> dict[str, Any]:
         return {"dominant": self.dominant, "drift": self.drift.to_dict(), "jumps": [j.to_dict() for j in self.jumps],
-                "noise": self.noise.to_dict(), "explained": self.explained.to_dict(), "threshold": self.threshold}
+                "noise": self.noise.to_dict(), "explained": self.explained.to_dict()}
 
     def line(self) -> str:
-        """One line for the text output, the dominant pattern first."""
-        d, x = self.drift, self.explained
-        drift = f"drift {d.slope_pct:.2g} % of distance (R^2 {d.r2:.2f})"
-        if d.per_100m_m is not None:
-            drift += f", {d.per_100m_m:.2g} m per 100 m"
-        if d.scale_drift is not None:
-            drift += f", scale {d.scale_drift.min:.3f} .. {d.scale_drift.max:.3f}"
+        """One line for the text output: the dominant pattern first, at most MAX_LINE_JUMPS jumps
+        (the largest) and how many more."""
+        x = self.explained
+        drift = self.drift.text()
         noise = f"noise {self.noise.rms_m:.2g} m RMS"
         n = len(self.jumps)
         if n:
-            listed = ", ".join(_jump_text(j) for j in self.jumps[:MAX_LINE_JUMPS])
+            shown = sorted(largest(self.jumps, MAX_LINE_JUMPS), key=lambda j: j.index)
+            listed = ", ".join(_jump_text(j) for j in shown)
             more = f" and {n - MAX_LINE_JUMPS} more" if n > MAX_LINE_JUMPS else ""
             jumps = f"{n} jump{'s' if n > 1 else ''} at {listed}{more}"
         else:
             jumps = "no jumps"
+        trend = self.drift.trend.text()
         if self.dominant is None:
-            return f"diagnosis: too few poses or no varying error; {drift}; {jumps}"
+            return f"diagnosis: the error does not vary; {drift}; {jumps}"
         parts = {"drift": (drift, x.drift), "noise": (noise, x.noise), "jumps": (jumps, x.jumps)}
         head, share = parts.pop(self.dominant)
-        rest = [text if key == "jumps" else f"{text} ({_pct(s)})" for key, (text, s) in parts.items()]
-        return f"diagnosis: {head} explains {_pct(share)} of the error; " + "; ".join(rest)
+        rest = [f"{text} ({_pct(s)})" for _, (text, s) in parts.items()]
+        return f"diagnosis: {head} explains {_pct(share)} of the error variance; " + "; ".join(rest) + f"; {trend}"
 
 
-def _vector(v: np.ndarray) -> tuple[float, float, float]:
-    return float(v[0]), float(v[1]), float(v[2])
+def largest(jumps: tuple[JumpEvent, ...], k: int) -> tuple[JumpEvent, ...]:
+    """The ``k`` largest jumps by size (the first of equal ones first)."""
+    return tuple(sorted(jumps, key=lambda j: -j.size_m)[:k])
+
+
+def _g(x: float) -> str:
+    return f"{x:.3g}"
 
 
 def _pct(share: float) -> str:
@@ -213,15 +295,11 @@ def _pct(share: float) -> str:
 
 
 def _jump_text(j: JumpEvent) -> str:
-    at = f"pose {j.index}" if j.stamp_s is None else f"{j.stamp_s:.2f}"
     deg = f", {j.size_deg:.2g} deg" if j.size_deg is not None else ""
-    return f"{at} ({j.size_m:.2g} m{deg}, {j.kind.replace('_', ' ')})"
+    return f"{j.where()} ({j.size_m:.2g} m{deg}, {j.kind.replace('_', ' ')})"
 
 
 # ------------------------------------------------------------------------------ windows
-#
-# Arrays of vectors are held as (3, n) rows here (one contiguous row per axis): the sums and dot
-# products along the poses then run on contiguous memory, several times faster than on (n, 3).
 
 
 def _window_bounds(x: np.ndarray, width: float | int) -> tuple[np.ndarray, np.ndarray]:
@@ -240,141 +318,186 @@ def _window_bounds(x: np.ndarray, width: float | int) -> tuple[np.ndarray, np.nd
     return lo, hi
 
 
-def _window_sums(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """sum_{lo_i <= j < hi_i} values[..., j], by cumulative sums along the last axis: O(n)."""
-    c = np.zeros(values.shape[:-1] + (values.shape[-1] + 1,))
-    np.cumsum(values, axis=-1, out=c[..., 1:])
-    out: np.ndarray = np.take(c, hi, axis=-1) - np.take(c, lo, axis=-1)
+def _moving_mean(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """mean_{lo_i <= j < hi_i} values[j] of (n, c) values, by cumulative sums: O(n)."""
+    c = np.zeros((values.shape[0] + 1,) + values.shape[1:])
+    np.cumsum(values, axis=0, out=c[1:])
+    out: np.ndarray = (c[hi] - c[lo]) / (hi - lo)[:, None]
     return out
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    """sum a * b over every element (einsum: a BLAS dot can wait on its threads)."""
-    return float(np.einsum("ij,ij->", a, b))
+def _variance(x: np.ndarray) -> float:
+    """mean |x_i - mean x|^2 of (n, c) rows."""
+    d = x - x.mean(axis=0)
+    return float(np.einsum("ij,ij->", d, d)) / len(x)
 
 
-def _dot1(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.einsum("i,i->", a, b))
+def _poses_per(stamps_ns: np.ndarray | None, seconds: float, lo: int, hi: int, without: int) -> int:
+    """How many poses ``seconds`` span at the median rate, within [lo, hi] (``without`` stamps)."""
+    if stamps_ns is None:
+        return without
+    steps = np.diff(stamps_ns)
+    steps = steps[steps > 0]
+    if not steps.size:
+        return without
+    return int(np.clip(round(seconds * 1e9 / median(steps)), lo, hi))
 
 
-def _matvec(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(3, n) rows times (n,): each row's dot product with v."""
-    out: np.ndarray = np.einsum("ij,j->i", a, v)
+# ------------------------------------------------------------------------------ outstanding steps
+
+
+def outstanding_steps(size: np.ndarray, allowed: np.ndarray, neighbours: int,
+                      medians: float = JUMP_MEDIANS) -> list[tuple[int, int]]:
+    """Events [(first step, last step)] among step sizes ``size`` (m,): the steps larger than
+    ``medians`` times the median size (and than 1e-9) where ``allowed``, those fewer than
+    MIN_SIDE steps apart as one event, kept when its largest step is at least JUMP_NEIGHBOURS
+    times the second largest step within ``neighbours`` steps either side (the two steps next to
+    the event left out) and MIN_SIDE poses lie on either side of it."""
+    m = len(size)
+    if m < 2 * MIN_SIDE:
+        return []
+    floor = max(medians * median(size), 1e-9)
+    cand = np.flatnonzero((size > floor) & allowed)
+    if not cand.size:
+        return []
+    breaks = np.flatnonzero(np.diff(cand) >= MIN_SIDE)
+    first = np.concatenate([cand[:1], cand[breaks + 1]])
+    last = np.concatenate([cand[breaks], cand[-1:]])
+    # MIN_SIDE poses before (poses 0 .. first) and after (poses last + 1 .. m)
+    inner = (first + 1 >= MIN_SIDE) & (m - last >= MIN_SIDE)
+    first, last = first[inner], last[inner]
+    if not first.size:
+        return []
+    # the largest step of each event (last + 1 < m: MIN_SIDE poses follow it)
+    peak = np.maximum.reduceat(size, np.ravel(np.column_stack([first, last + 1])))[::2]
+    # the neighbours: steps first - neighbours .. first - 2 and last + 2 .. last + neighbours
+    offsets = np.arange(1, neighbours)
+    left = first[:, None] - 1 - offsets[None, :]
+    right = last[:, None] + 1 + offsets[None, :]
+    idx = np.concatenate([left, right], axis=1)
+    valid = (idx >= 0) & (idx < m)
+    near = np.where(valid, size[np.clip(idx, 0, m - 1)], -np.inf)
+    near.sort(axis=1)
+    second = near[:, -2] if near.shape[1] >= 2 else np.full(len(first), -np.inf)
+    second = np.where(np.isfinite(second), second, np.where(np.isfinite(near[:, -1]), near[:, -1], 0.0))
+    keep = peak >= JUMP_NEIGHBOURS * second
+    return [(int(a), int(b)) for a, b in zip(first[keep], last[keep])]
+
+
+def _windowed_median(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The per-column median of x[lo_k:hi_k] for each k ((k, c); each window non-empty)."""
+    width = int((hi - lo).max())
+    idx = lo[:, None] + np.arange(width)[None, :]
+    rows = np.where((idx < hi[:, None])[:, :, None], x[np.minimum(idx, len(x) - 1)], np.nan)
+    out: np.ndarray = np.nanmedian(rows, axis=1)
     return out
 
 
-# ------------------------------------------------------------------------------ step outliers
+def _level_shifts(x: np.ndarray, allowed: np.ndarray, neighbours: int, level: int, far: int) -> list[tuple[int, int]]:
+    """The jumps of the error series ``x`` (n, c): :func:`outstanding_steps` of its steps that
+    also change it for good (points (b) and (c) of the module docstring)."""
+    d = np.diff(x, axis=0)
+    events = outstanding_steps(vector_norms(d), allowed, neighbours)
+    if not events:
+        return []
+    first = np.array([a for a, _ in events])
+    last = np.array([b for _, b in events])
+    n = len(x)
+    prev_end = np.concatenate([[0], last[:-1] + 1])  # the first pose after the previous event
+    next_start = np.concatenate([first[1:], [n - 1]])  # the last pose before the next event
+    net = x[last + 1] - x[first]
+    size = np.array([vector_norms(x[a + 1:b + 2] - x[a]).max() for a, b in events])
+    net_norm = vector_norms(net)
+    unit = net / np.maximum(net_norm, 1e-300)[:, None]
+    keep = net_norm >= NET_SHARE * size
+    for span, share in ((level, PERSIST), (far, PERSIST_FAR)):
+        before = _windowed_median(x, np.maximum(prev_end, first - span + 1), first + 1)
+        after = _windowed_median(x, last + 1, np.minimum(next_start, last + span) + 1)
+        keep &= np.einsum("ij,ij->i", after - before, unit) >= share * net_norm
+    # an excursion and its return (two events within the far window that undo each other) are none
+    close = first[1:] - last[:-1] <= far
+    undone = vector_norms(net[1:] + net[:-1]) < NET_SHARE * np.maximum(net_norm[1:], net_norm[:-1])
+    back = np.flatnonzero(close & undone)
+    keep[back] = keep[back + 1] = False
+    return [e for e, k in zip(events, keep) if k]
 
 
-@dataclass(frozen=True)
-class StepOutliers:
-    """Per step: the ``residual`` (n - 1, 3) of the step after its local trend, ``sigmas`` (n - 1,)
-    its size in robust standard deviations; ``events``: (first step, last step) of each run of
-    flagged steps (those beyond ``threshold``)."""
-
-    residual: np.ndarray
-    sigmas: np.ndarray
-    events: tuple[tuple[int, int], ...]
-    threshold: float
-
-    def departures(self, first: int, last: int) -> np.ndarray:
-        """|r_first + ... + r_j| for j = first..last: how far the motion has departed from its
-        trend at each step of the event first..last (its largest is the event's size)."""
-        c = np.cumsum(self.residual[first:last + 1], axis=0)
-        out: np.ndarray = np.sqrt(np.einsum("ij,ij->i", c, c))
-        return out
-
-
-def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None,
-                    threshold: float = JUMP_THRESHOLD) -> StepOutliers:
-    """Steps of ``positions`` (n, 3; sorted by stamp) that depart from their local trend.
-
-    Step d_i = x_{i+1} - x_i over the span h_i = max(dt_i, median dt) (1 without stamps);
-    trend v_i = (sum_w d_j - d_i) / (sum_w h_j - h_i) over the steps j whose two poses lie within
-    +-0.5 s of pose i (+-10 poses without stamps; at least MIN_WINDOW_POSES poses); residual
-    r_i = d_i - v_i h_i; robust scale per axis s_c = 1.4826 median |r_c| (the MAD about 0, the
-    residual's centre), floored at 0.2 max_c s_c and 1e-9 m (exact data);
-    sigmas_i = sqrt(sum_c (r_ic / s_c)^2); flagged: sigmas_i > threshold. For a lone trajectory
-    x is its position (a jump is an acceleration outlier against its own rate); for an estimate
-    against its reference x is the error vector (the estimate's step departs from the
-    reference's)."""
-    x = np.ascontiguousarray(np.asarray(positions, dtype=np.float64).T)
-    return _step_outliers(x, stamps_ns, threshold, *_trend_windows(stamps_ns, x.shape[1]), by_rate=True)
-
-
-def _trend_windows(stamps_ns: np.ndarray | None, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """The poses' windows of the step trend: +-0.5 s, or +-10 poses without stamps."""
-    if stamps_ns is not None:
-        return _window_bounds(stamps_ns, int(TREND_WINDOW_S * 1e9))
-    return _window_bounds(np.arange(n), TREND_WINDOW_STEPS)
-
-
-def _sigmas(r: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """sqrt(sum_c (r_c / s_c)^2) of (3, m) residuals."""
-    z = r / scale[:, None]
-    out: np.ndarray = np.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+def _rotation_vectors_deg(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (deg) of unit quaternions (n, 4) xyzw: angle 2 atan2(|v|, w) along v."""
+    q = np.where(q[:, 3:] < 0, -q, q)
+    s = vector_norms(q[:, :3])
+    angle = 2.0 * np.arctan2(s, q[:, 3])
+    out: np.ndarray = q[:, :3] * (np.degrees(angle) / np.where(s > 0, s, 1.0))[:, None]
     return out
 
 
-def _step_outliers(x: np.ndarray, stamps_ns: np.ndarray | None, threshold: float, lo_pose: np.ndarray,
-                   hi_pose: np.ndarray, by_rate: bool) -> StepOutliers:
-    """:func:`motion_outliers` of x as (3, n) rows, with the poses' windows [lo, hi); the trend is
-    the neighbours' rate times the step's span (``by_rate``) or the neighbours' mean step."""
-    m = x.shape[1] - 1
-    if m < 2:
-        return StepOutliers(np.zeros((max(m, 0), 3)), np.zeros(max(m, 0)), (), threshold)
-    d = np.diff(x, axis=1)
-    if stamps_ns is not None and by_rate:
-        dt_ns = np.diff(stamps_ns)
-        positive = dt_ns[dt_ns > 0]
-        floor_ns = median(positive) if positive.size else 1e9
-        span = np.maximum(dt_ns, floor_ns) * 1e-9
+# ------------------------------------------------------------------------------ drift
+
+
+def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray, jump_steps: np.ndarray | None
+                   ) -> tuple[str, tuple[float, ...], dict[str, float | None], int]:
+    """(basis, lengths, {trans, rot}, n_segments) of the segment errors (see the module
+    docstring): trans in m per m or m/s, rot in deg per m or deg/s; segments over one of the
+    ``jump_steps`` (step i: pose i to i + 1) are left out (the jumps are their own part)."""
+    n = len(ref)
+    path = float(dist[-1]) if n else 0.0
+    if path >= MOVING_MIN_M or ref.stamps_ns is None:
+        basis, along = "distance", dist
+        lengths = KITTI_SEGMENTS_M if path >= KITTI_MIN_PATH_M else tuple(f * path for f in SEGMENT_FRACTIONS)
     else:
-        span = np.ones(m)
-    # step j is in pose i's window when poses j and j + 1 are: lo_i <= j < hi_i - 1 (and j = i)
-    idx = np.arange(m)
-    lo = np.minimum(lo_pose[:-1], idx)
-    hi = np.maximum(hi_pose[:-1] - 1, idx + 1)
-    sd = _window_sums(d, lo, hi)
-    sd -= d
-    sh = _window_sums(span, lo, hi) - span
-    r = d - sd * (span / np.where(sh > 0, sh, np.inf))
-    scale = MAD_TO_SIGMA * np.array([median(np.abs(r[c])) for c in range(3)])
-    scale = np.maximum(scale, max(0.2 * float(scale.max()), 1e-9))
-    sigmas = _sigmas(r, scale)
-    flagged = np.flatnonzero(sigmas > threshold)
-    if flagged.size:
-        # a large jump leaks into its neighbours' trend: their trend once more without the
-        # flagged steps (only the steps whose window holds one change)
-        at_lo, at_hi = np.searchsorted(flagged, lo), np.searchsorted(flagged, hi)
-        near = np.flatnonzero(at_hi > at_lo)
-        cf = np.zeros((3, flagged.size + 1))
-        np.cumsum(d[:, flagged], axis=1, out=cf[:, 1:])
-        cs = np.zeros(flagged.size + 1)
-        np.cumsum(span[flagged], out=cs[1:])
-        own = np.isin(near, flagged)  # a flagged step's own step is out of its sums already
-        sd_near = sd[:, near] - (cf[:, at_hi[near]] - cf[:, at_lo[near]]) + np.where(own, d[:, near], 0.0)
-        sh_near = sh[near] - (cs[at_hi[near]] - cs[at_lo[near]]) + np.where(own, span[near], 0.0)
-        r[:, near] = d[:, near] - sd_near * (span[near] / np.where(sh_near > 0, sh_near, np.inf))
-        sigmas[near] = _sigmas(r[:, near], scale)
-        flagged = np.flatnonzero(sigmas > threshold)
-    events: list[tuple[int, int]] = []
-    if flagged.size:
-        breaks = np.flatnonzero(np.diff(flagged) > MERGE_STEPS)
-        firsts = np.concatenate([flagged[:1], flagged[breaks + 1]])
-        lasts = np.concatenate([flagged[breaks], flagged[-1:]])
-        events = [(int(a), int(b)) for a, b in zip(firsts, lasts)]
-    return StepOutliers(r.T, sigmas, tuple(events), threshold)
+        basis = "time"
+        along = (ref.stamps_ns - ref.stamps_ns[0]) * 1e-9
+        lengths = tuple(f * float(along[-1]) for f in SEGMENT_FRACTIONS)
+    step = max(1, -(-n // MAX_SEGMENT_STARTS))
+    first = np.arange(0, n, step)
+    lens = np.asarray(lengths, dtype=np.float64)
+    f = np.repeat(first, len(lens))
+    length = np.tile(lens, len(first))
+    last = np.searchsorted(along, along[f] + length, side="right")
+    ok = (last < n) & (length > 0)
+    if jump_steps is not None and jump_steps.size:
+        # segment f .. last holds step k when f <= k < last: it holds one when the count differs
+        ok &= np.searchsorted(jump_steps, f, side="left") == np.searchsorted(jump_steps, last, side="left")
+    f, length, last = f[ok], length[ok], last[ok]
+    out: dict[str, float | None] = {"trans": None, "rot": None}
+    if not f.size:
+        return basis, tuple(float(x) for x in lengths), out, 0
+    dq = ref.positions[last] - ref.positions[f]
+    dp = est.positions[last] - est.positions[f]
+    if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
+        rg, rp = ref.rotations(), est.rotations()
+        # t(E) = R_p,f^T (p_l - p_f) against R_g,f^T (g_l - g_f), each in its first pose's frame
+        local_g = np.einsum("kji,kj->ki", rg[f], dq)
+        local_p = np.einsum("kji,kj->ki", rp[f], dp)
+        t_err = vector_norms(local_g - local_p)
+        # angle(E) = angle((R_p,f^T R_p,l)^T R_g,f^T R_g,l)
+        dg = np.swapaxes(rg[f], 1, 2) @ rg[last]
+        dpr = np.swapaxes(rp[f], 1, 2) @ rp[last]
+        e = np.swapaxes(dpr, 1, 2) @ dg
+        cos = np.clip(0.5 * (np.trace(e, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+        out["rot"] = float(np.mean(np.degrees(np.arccos(cos)) / length))
+    else:  # positions only: the difference of the two displacements, in the aligned frame
+        t_err = vector_norms(dq - dp)
+    out["trans"] = float(np.mean(t_err / length))
+    return basis, tuple(float(x) for x in lengths), out, int(f.size)
 
 
-# ------------------------------------------------------------------------------ diagnosis
+def _trend(norm: np.ndarray, dist: np.ndarray) -> ErrorTrend:
+    """The least-squares line through (dist_i, norm_i) and its R^2 (0 when either is constant)."""
+    s = dist - dist.mean()
+    y = norm - norm.mean()
+    ss, yy = float(s @ s), float(y @ y)
+    if ss <= 0:
+        return ErrorTrend(float(norm.mean()), 0.0, 0.0)
+    slope = float(s @ y) / ss
+    r2 = slope * slope * ss / yy if yy > 0 else 0.0
+    return ErrorTrend(float(norm.mean()) - slope * float(dist.mean()), slope, min(r2, 1.0))
 
 
 def _scale_drift(ref: np.ndarray, est: np.ndarray, dist: np.ndarray) -> ScaleDrift | None:
     """Umeyama's Sim(3) scale of ``est`` to ``ref`` (n, 3) in windows of SCALE_WINDOW of the path
     every SCALE_STRIDE: s = tr(D S) / var(est) from each window's covariance (a loop over the
-    ~19 windows, each centred on its own means: summing the ~2 n poses they hold is cheaper than
-    cumulative sums of 16 products over all n)."""
+    ~19 windows, each centred on its own means)."""
     length = float(dist[-1])
     if length <= 0:
         return None
@@ -403,6 +526,111 @@ def _scale_drift(ref: np.ndarray, est: np.ndarray, dist: np.ndarray) -> ScaleDri
                       float(scales.max() - scales.min()))
 
 
+# ------------------------------------------------------------------------------ diagnosis
+
+
+def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None = None, *, align: str,
+             relation: str = "trans", time_origin_ns: int | None = None,
+             tracking_gaps_s: tuple[tuple[float, float], ...] = ()) -> Diagnosis:
+    """The diagnosis of matched, aligned poses (``ApeResult.ref``, ``.est_aligned``); ``errors``
+    are the per-pose trans errors (m) when ``relation`` is trans (``ApeResult.errors``), else they
+    are computed from the positions; ``align`` the alignment method used; ``time_origin_ns`` the
+    reference's first stamp as read (jumps' ``t_s`` count from it; the first matched stamp
+    without it); ``tracking_gaps_s`` the coverage's gaps (seconds from that origin), across which
+    no step is a jump. See the module docstring."""
+    n = len(ref)
+    if len(est_aligned) != n:
+        raise ValueError(f"ref and est_aligned must be matched pairs, got {n} and {len(est_aligned)} poses")
+    e = est_aligned.positions - ref.positions
+    if relation == "trans" and errors is not None:
+        norm = np.asarray(errors, dtype=np.float64)
+        if norm.shape != (n,):
+            raise ValueError(f"errors must have shape ({n},), got {norm.shape}")
+    else:
+        norm = vector_norms(e)
+    stamps = est_aligned.stamps_ns
+    dist = ref.distances()
+    scale = _scale_drift(ref.positions, est_aligned.positions, dist) if align == "sim3" else None
+    trend = _trend(norm, dist) if n else ErrorTrend(0.0, 0.0, 0.0)
+
+    def drift(share: float, jump_steps: np.ndarray | None = None) -> DriftRate:
+        basis, lengths, rates, n_segments = _segment_drift(ref, est_aligned, dist, jump_steps)
+        per_100 = 100.0 if basis == "distance" else 1.0
+        trans = None if rates["trans"] is None else per_100 * rates["trans"]
+        rot = None if rates["rot"] is None else per_100 * rates["rot"]
+        if basis == "distance":
+            return DriftRate(basis, trans, rot, None, None, lengths, n_segments, share, trend, scale)
+        return DriftRate(basis, None, None, trans, rot, lengths, n_segments, share, trend, scale)
+
+    var_e = _variance(e) if n else 0.0
+    if n < 2 or not var_e > 0:
+        return Diagnosis(None, drift(0.0), (), NoiseLevel(0.0, 0.0, None, None), Explained(0.0, 0.0, 0.0))
+    # jumps: in the position error, and for rot / full in the rotation error too
+    allowed = np.ones(n - 1, dtype=bool)
+    ref_stamps = ref.stamps_ns  # the reference's clock, where t_s and the gaps count
+    origin_ns = time_origin_ns if time_origin_ns is not None else (None if ref_stamps is None else int(ref_stamps[0]))
+    if ref_stamps is not None and tracking_gaps_s:
+        assert origin_ns is not None
+        t = (ref_stamps - origin_ns) * 1e-9
+        for a, b in tracking_gaps_s:  # the step that spans each gap's middle
+            k = int(np.searchsorted(t, 0.5 * (a + b))) - 1
+            if 0 <= k < n - 1:
+                allowed[k] = False
+    neighbours = _poses_per(stamps, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
+    level = _poses_per(stamps, LEVEL_S, *LEVEL_POSES, LEVEL_POSES[0])
+    far = _poses_per(stamps, LEVEL_FAR * LEVEL_S, level, LEVEL_FAR * LEVEL_POSES[1], LEVEL_FAR * LEVEL_POSES[0])
+    events = _level_shifts(e, allowed, neighbours, level, far)
+    rot_err = None
+    if ref.orientations_xyzw is not None and est_aligned.orientations_xyzw is not None:
+        rot_err = quat_multiply(quat_conjugate(ref.orientations_xyzw), est_aligned.orientations_xyzw)
+        if relation in ("rot", "full"):
+            events = _merge(events, _level_shifts(_rotation_vectors_deg(rot_err), allowed, neighbours, level, far))
+    # shares, step by step: the jumps, the slow part of the rest, the noise that is left
+    rest = e
+    share_jumps = 0.0
+    if events:
+        first = np.array([a for a, _ in events])
+        last = np.array([b for _, b in events])
+        jump_steps = np.zeros((n - 1, 3))
+        jump_steps[last] = e[last + 1] - e[first]  # each event's net change, from the pose after it
+        jump_part = np.zeros_like(e)
+        np.cumsum(jump_steps, axis=0, out=jump_part[1:])
+        var_j = _variance(e - jump_part)
+        if var_j < var_e:
+            rest, share_jumps = e - jump_part, (var_e - var_j) / var_e
+    if stamps is not None:
+        lo, hi = _window_bounds(stamps, int(SLOW_WINDOW_S * 1e9))
+    else:
+        lo, hi = _window_bounds(dist, SLOW_WINDOW_M)
+    slow = _moving_mean(rest, lo, hi)
+    var_rest, var_noise = _variance(rest), _variance(rest - slow)
+    share_drift = 0.0
+    noise_part = rest
+    if var_noise < var_rest:
+        noise_part, share_drift = rest - slow, (var_rest - var_noise) / var_e
+    share_noise = max(0.0, 1.0 - share_jumps - share_drift)
+    explained = Explained(share_drift, share_jumps, share_noise)
+    centred = noise_part - noise_part.mean(axis=0)
+    noise = NoiseLevel(float(np.sqrt(np.einsum("ij,ij->", centred, centred) / n)), share_noise,
+                       SLOW_WINDOW_S if stamps is not None else None, None if stamps is not None else SLOW_WINDOW_M)
+    jumps = tuple(_event(a, b, e, norm, rot_err, stamps, ref_stamps, origin_ns, level) for a, b in events)
+    shares = {"drift": share_drift, "jumps": share_jumps, "noise": share_noise}
+    jump_steps = np.array([j.index - 1 for j in jumps], dtype=np.int64)
+    return Diagnosis(max(shares, key=lambda k: shares[k]), drift(share_drift, jump_steps), jumps, noise, explained)
+
+
+def _merge(a: list[tuple[int, int]], b: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The events of ``a`` and ``b`` in order, those that overlap or lie within MIN_SIDE steps of
+    each other as one."""
+    out: list[tuple[int, int]] = []
+    for first, last in sorted(a + b):
+        if out and first - out[-1][1] < MIN_SIDE:
+            out[-1] = (out[-1][0], max(out[-1][1], last))
+        else:
+            out.append((first, last))
+    return out
+
+
 def _mean_quat(q: np.ndarray) -> np.ndarray:
     """The normalised sum of quaternions of one hemisphere: their mean rotation when they are close."""
     m: np.ndarray = q.sum(axis=0)
@@ -410,112 +638,111 @@ def _mean_quat(q: np.ndarray) -> np.ndarray:
     return out
 
 
-def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None = None, *, align: str,
-             relation: str = "trans", threshold: float = JUMP_THRESHOLD) -> Diagnosis:
-    """The diagnosis of matched, aligned poses (``ApeResult.ref``, ``.est_aligned``); ``errors`` are
-    the per-pose trans errors (m) when ``relation`` is trans (``ApeResult.errors``), else they are
-    computed from the positions; ``align`` the alignment method used. See the module docstring."""
-    n = len(ref)
-    if len(est_aligned) != n:
-        raise ValueError(f"ref and est_aligned must be matched pairs, got {n} and {len(est_aligned)} poses")
-    e = np.subtract(est_aligned.positions.T, ref.positions.T, order="C")  # (3, n)
-    if relation == "trans" and errors is not None:
-        norm = np.asarray(errors, dtype=np.float64)
-        if norm.shape != (n,):
-            raise ValueError(f"errors must have shape ({n},), got {norm.shape}")
-    else:
-        norm = np.sqrt((e * e).sum(axis=0))
-    stamps = est_aligned.stamps_ns
-    mu = e.sum(axis=1) / max(n, 1)
-    var_e = _dot(e, e) / n - float(mu @ mu) if n else 0.0
-    if n < MIN_POSES or not var_e > 0:
-        return Diagnosis(None, DriftFit(0.0, None, 0.0, None, None, 0.0, 0.0), (),
-                         NoiseLevel(0.0, 0.0, None, None), Explained(0.0, 0.0, 0.0), threshold)
-    # jumps: outliers of the per-step error against its local trend; J = their cumulated steps
-    windows = _trend_windows(stamps, n)
-    steps = _step_outliers(e, stamps, threshold, *windows, by_rate=False)
-    clean, jump_part = e, None
-    if steps.events:
-        jump_steps = np.zeros((3, n - 1))
-        for a, b in steps.events:
-            jump_steps[:, a:b + 1] = steps.residual[a:b + 1].T
-        jump_part = np.zeros((3, n))
-        np.cumsum(jump_steps, axis=1, out=jump_part[:, 1:])
-        clean = e - jump_part
-    # drift: clean ~ a + b s, by sums (SSres = SStot - Sss |b|^2)
-    dist = ref.distances()
-    s_mean = float(dist.sum()) / n
-    s_ss = _dot1(dist, dist) - n * s_mean * s_mean
-    c_mean = clean.sum(axis=1) / n
-    c_s = _matvec(clean, dist)
-    slope = (c_s - n * s_mean * c_mean) / s_ss if s_ss > 0 else np.zeros(3)
-    ss_tot = _dot(clean, clean) - n * float(c_mean @ c_mean)
-    r2 = 1.0 - (ss_tot - s_ss * float(slope @ slope)) / ss_tot if ss_tot > 0 else 0.0
-    intercept = c_mean - slope * s_mean
-    t = None if stamps is None else (stamps - stamps[0]) * 1e-9
-    per_s = None
-    if t is not None:
-        t_mean = float(t.sum()) / n
-        t_tt = _dot1(t, t) - n * t_mean * t_mean
-        per_s = float(np.linalg.norm((_matvec(clean, t) - n * t_mean * c_mean) / t_tt)) if t_tt > 0 else 0.0
-    per_100m = None
-    if align in ("none", "origin"):
-        s_sq = _dot1(dist, dist)
-        per_100m = 100.0 * float(np.linalg.norm((c_s - clean[:, 0] * dist.sum()) / s_sq)) if s_sq > 0 else 0.0
-    scale = _scale_drift(ref.positions, est_aligned.positions, dist) if align == "sim3" else None
-    # noise: the rest minus its moving mean over ~1 s (~1 m)
-    rest = clean - intercept[:, None] - slope[:, None] * dist
-    if stamps is not None:
-        lo, hi = windows  # NOISE_WINDOW_S == TREND_WINDOW_S
-    else:
-        lo, hi = _window_bounds(dist, NOISE_WINDOW_M)
-    noise_part = rest - _window_sums(rest, lo, hi) / (hi - lo)
-    # shares cov(part, e) / var(e): the linear drift's by cov(s, e), the slow part's by difference
-    cov_s_e = _matvec(e, dist) / n - s_mean * mu
-    share_linear = float(slope @ cov_s_e) / var_e
-    share_jumps = 0.0
-    if jump_part is not None:
-        share_jumps = (_dot(jump_part, e) / n - float(jump_part.sum(axis=1) @ mu) / n) / var_e
-    share_noise = (_dot(noise_part, e) / n - float(noise_part.sum(axis=1) @ mu) / n) / var_e
-    explained = Explained(1.0 - share_jumps - share_noise, share_jumps, share_noise)
-    noise_rms = float(np.sqrt(_dot(noise_part, noise_part) / n))
-    events = tuple(_event(a_, b_, steps, norm, stamps, ref, est_aligned) for a_, b_ in steps.events)
-    drift = DriftFit(100.0 * float(np.linalg.norm(slope)), per_s, r2, per_100m, scale, explained.drift,
-                     share_linear, _vector(intercept), _vector(slope))
-    noise = NoiseLevel(noise_rms, explained.noise, NOISE_WINDOW_S if stamps is not None else None,
-                       None if stamps is not None else NOISE_WINDOW_M)
-    candidates = {"drift": explained.drift, "jumps": explained.jumps, "noise": explained.noise}
-    dominant = max(candidates, key=lambda k: candidates[k])
-    if events and max(j.size_m for j in events) > 3 * noise_rms and explained.jumps > explained.drift:
-        dominant = "jumps"
-    return Diagnosis(dominant, drift, events, noise, explained, threshold)
-
-
-def _event(first: int, last: int, steps: StepOutliers, norm: np.ndarray, stamps: np.ndarray | None,
-           ref: Trajectory, est: Trajectory) -> JumpEvent:
-    """The JumpEvent of flagged steps first..last (step i goes from pose i to pose i + 1)."""
-    departed = steps.departures(first, last)
-    size, net = float(departed.max()), float(departed[-1])
-    index = first + 1
-    before = float(norm[max(first + 1 - KIND_POSES, 0):first + 1].mean())
-    after = float(norm[last + 1:last + 1 + KIND_POSES].mean())
-    if before - after >= 0.5 * size:
+def _event(first: int, last: int, e: np.ndarray, norm: np.ndarray, rot_err: np.ndarray | None,
+           stamps: np.ndarray | None, ref_stamps: np.ndarray | None, origin_ns: int | None, level: int) -> JumpEvent:
+    """The JumpEvent of the error's steps first..last (step i goes from pose i to pose i + 1)."""
+    n = len(e)
+    before = slice(max(first - level + 1, 0), first + 1)
+    after = slice(last + 1, min(last + 1 + level, n))
+    net = e[last + 1] - e[first]
+    size = float(np.sqrt(net @ net))
+    start = np.median(e[:level], axis=0)
+    acc_before = float(np.linalg.norm(np.median(e[before], axis=0) - start))
+    acc_after = float(np.linalg.norm(np.median(e[after], axis=0) - start))
+    if acc_before - acc_after >= 0.5 * size:
         kind = "loop_closure"
-    elif after - before >= 0.5 * size or net < 0.5 * size:
+    elif acc_after - acc_before >= 0.5 * size:
         kind = "tracking_failure"
     else:
         kind = "unknown"
     deg = None
-    qr, qe = ref.orientations_xyzw, est.orientations_xyzw
-    if qr is not None and qe is not None:
-        # the rotation error's mean over KIND_POSES poses before, against its mean after and
-        # against each pose inside the event
-        lo, hi = max(first + 1 - KIND_POSES, 0), min(last + 1 + KIND_POSES, len(qr))
-        err = quat_multiply(quat_conjugate(qr[lo:hi]), qe[lo:hi])
-        err = np.where((err @ err[first - lo])[:, None] < 0, -err, err)
-        q_before = _mean_quat(err[:first + 1 - lo])
-        q_after = _mean_quat(err[last + 1 - lo:])
-        inside = np.concatenate([q_after[None], err[first + 1 - lo:last + 1 - lo]])
-        deg = float(np.degrees(relative_angle(q_before[None], inside)).max())
-    stamp = None if stamps is None else float(ns_to_float_seconds(stamps[index:index + 1])[0])
-    return JumpEvent(index, stamp, size, deg, kind, before, after, float(steps.sigmas[first:last + 1].max()))
+    if rot_err is not None:
+        q = rot_err[before.start:after.stop]
+        q = np.where((q @ q[first - before.start])[:, None] < 0, -q, q)
+        q_before = _mean_quat(q[:first + 1 - before.start])
+        q_after = _mean_quat(q[last + 1 - before.start:])
+        deg = float(np.degrees(relative_angle(q_before[None], q_after[None]))[0])
+    step = vector_norms(np.diff(e, axis=0))
+    index = first + int(np.argmax(step[first:last + 1])) + 1  # the pose after the event's largest step
+    stamp = t = None
+    if stamps is not None:
+        stamp = float(ns_to_float_seconds(stamps[index:index + 1])[0])
+    if ref_stamps is not None and origin_ns is not None:
+        t = float(ref_stamps[index] - origin_ns) * 1e-9
+    ratio = float(step[index - 1] / max(median(step), 1e-300))
+    return JumpEvent(index, stamp, t, size, deg, kind, float(norm[before].mean()), float(norm[after].mean()), ratio)
+
+
+# ------------------------------------------------------------------------------ a lone trajectory
+
+
+@dataclass(frozen=True)
+class MotionJumps:
+    """Jumps of a lone trajectory's motion: for each, ``steps`` the step (pose i to i + 1) with its
+    largest residual, ``size_m`` that residual (m) and ``ratio`` it in median residuals."""
+
+    steps: tuple[int, ...]
+    size_m: tuple[float, ...]
+    ratio: tuple[float, ...]
+
+
+MOTION_MEDIANS = 5.0  # a motion jump's residual is more than 5 median residuals (Gaussian noise: never) ...
+MOTION_STEPS = 2.0  # ... at least twice the median step length ...
+MOTION_S = 0.1  # ... and what the median speed covers in 0.1 s (a finely sampled path's glitches are not jumps)
+RESOLUTION_STEPS = 10.0  # ... and ten times the data's resolution (its smallest coordinate change)
+GAP_PERIODS = 10.0  # a step over more than this many median periods is a gap, not motion
+TREND_S = 1.0  # the local velocity: over the steps within +-0.5 s ...
+TREND_STEPS = 20  # ... or +-10 steps without stamps
+
+
+def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None) -> MotionJumps:
+    """Steps of ``positions`` (n, 3; sorted by stamp) that depart from the local motion.
+
+    The step d_i = x_{i+1} - x_i over its interval h_i (1 without stamps, floored at the median
+    interval) against the velocity of the other steps within +-0.5 s (+-10 steps without
+    stamps): v_i = (sum_w d_j - d_i) / (sum_w h_j - h_i), residual r_i = d_i - v_i h_i; the events
+    of :func:`outstanding_steps` on |r| (with MOTION_MEDIANS), the steps over and next to a gap
+    (more than GAP_PERIODS median intervals) left out; kept where one step dominates its event
+    (JUMP_NEIGHBOURS times any other step of it) and its residual is at least
+    MOTION_STEPS median step lengths, what the median speed covers in MOTION_S, and RESOLUTION_STEPS
+    times the data's resolution (the smallest non-zero change of a coordinate between poses)."""
+    x = np.asarray(positions, dtype=np.float64)
+    n = len(x)
+    if n < 2 * MIN_SIDE + 2:
+        return MotionJumps((), (), ())
+    d = np.diff(x, axis=0)
+    allowed = np.ones(n - 1, dtype=bool)
+    if stamps_ns is not None:
+        dt = np.diff(stamps_ns).astype(np.float64)
+        positive = dt[dt > 0]
+        period = median(positive) if positive.size else 1.0
+        h = np.maximum(dt, period) * 1e-9
+        # a gap is no motion to predict from: neither it nor its neighbours
+        gap = dt > GAP_PERIODS * period
+        allowed &= ~(gap | np.concatenate([[False], gap[:-1]]) | np.concatenate([gap[1:], [False]]))
+        lo_pose, hi_pose = _window_bounds(stamps_ns, int(TREND_S * 1e9))
+    else:
+        h = np.ones(n - 1)
+        lo_pose, hi_pose = _window_bounds(np.arange(n), TREND_STEPS)
+    # step j is in step i's window when poses j and j + 1 are in pose i's: lo_i <= j < hi_i - 1
+    idx = np.arange(n - 1)
+    lo = np.minimum(lo_pose[:-1], idx)
+    hi = np.maximum(hi_pose[:-1] - 1, idx + 1)
+    sum_d = (_moving_mean(d, lo, hi) * (hi - lo)[:, None]) - d
+    sum_h = _moving_mean(h[:, None], lo, hi)[:, 0] * (hi - lo) - h
+    r = d - sum_d * (h / np.where(sum_h > 0, sum_h, np.inf))[:, None]
+    size = vector_norms(r)
+    neighbours = _poses_per(stamps_ns, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
+    step = vector_norms(d)
+    change = np.abs(d[d != 0])
+    speed = median(step / h)
+    floor = max(MOTION_STEPS * median(step), MOTION_S * speed if stamps_ns is not None else 0.0,
+                RESOLUTION_STEPS * (float(change.min()) if change.size else 0.0))
+    med = max(median(size), 1e-300)
+    kept = []
+    for a, b in outstanding_steps(size, allowed, neighbours, MOTION_MEDIANS):
+        inside = np.sort(size[a:b + 1])
+        # one step departs, not a stretch of them (a swerve, a burst of speed, a wrong pose and back)
+        if inside[-1] >= floor and (len(inside) == 1 or inside[-1] >= JUMP_NEIGHBOURS * inside[-2]):
+            kept.append(a + int(np.argmax(size[a:b + 1])))
+    return MotionJumps(tuple(kept), tuple(float(size[k]) for k in kept), tuple(float(size[k]) / med for k in kept))

@@ -17,12 +17,12 @@ max(dt_i, median dt): the floor at the median interval keeps the jitter of stamp
 close together from looking like speed. The same rule applies to the rotation angle between
 consecutive orientations. Without stamps, steps are compared with the usual step.
 
-A motion jump is the same trajectory's motion departing from itself, found by the detector of
-the ape diagnosis (:func:`slameval.metrics.diagnosis.motion_outliers`) on its own positions: a
-step whose residual after the local velocity (over +-0.5 s, times the step's interval) is
-beyond JUMP_THRESHOLD robust standard deviations, and whose size is at least
-MOTION_JUMP_STEPS times the usual step (the 90th percentile of the step lengths), so that the
-ordinary accelerations of a smooth, finely sampled path are not taken for jumps.
+A motion jump is the same trajectory's motion departing from itself
+(:func:`slameval.metrics.diagnosis.motion_outliers`): a step whose residual against the velocity
+of its neighbouring steps stands out (over 10 times the median residual and 2.5 times the second
+largest within +-1 s), is at least half the median step length (the motion itself) and ten times
+the data's resolution (its smallest coordinate change), so that the ordinary accelerations of a
+smooth, finely sampled path, and its quantisation, are not taken for jumps.
 """
 
 from __future__ import annotations
@@ -35,10 +35,9 @@ import numpy as np
 from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles, vector_norms
 from slameval.core.stats import median, quantile
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.diagnosis import JUMP_THRESHOLD, motion_outliers
+from slameval.metrics.diagnosis import motion_outliers
 
 JUMP_FACTOR = 10.0
-MOTION_JUMP_STEPS = 2.0
 USUAL_PERCENTILE = 90.0
 MAX_LISTED = 20
 
@@ -82,19 +81,19 @@ class Jump:
 
 @dataclass(frozen=True)
 class MotionJump:
-    """A departure of the trajectory from its own motion at pose ``index`` (file order; the first
-    pose after it): ``size_m`` the largest displacement from the local trend (m), ``sigmas`` the
-    step's residual in robust standard deviations."""
+    """A departure of the trajectory from its own motion at pose ``index`` (file order; the pose
+    after the step): ``size_m`` the step's residual against its neighbours' velocity (m),
+    ``ratio`` that residual in median residuals."""
 
     index: int
     stamp_ns: int | None
     size_m: float
-    sigmas: float
+    ratio: float
 
     def to_dict(self) -> dict[str, Any]:
         return {"index": self.index, "stamp_ns": self.stamp_ns,
                 "stamp_s": None if self.stamp_ns is None else self.stamp_ns / 1e9,
-                "size_m": self.size_m, "sigmas": self.sigmas}
+                "size_m": self.size_m, "ratio": self.ratio}
 
 
 @dataclass(frozen=True)
@@ -166,8 +165,7 @@ class TrajectoryInfo:
                 "jumps": {"count": self.n_jumps, "factor": self.jump_factor, "usual_speed": self.usual_speed,
                           "usual_angular_speed": self.usual_angular_speed,
                           "listed": [j.to_dict() for j in self.jumps]},
-                "motion_jumps": {"count": self.n_motion_jumps, "threshold": JUMP_THRESHOLD,
-                                 "min_steps": MOTION_JUMP_STEPS, "listed": [j.to_dict() for j in self.motion_jumps]},
+                "motion_jumps": {"count": self.n_motion_jumps, "listed": [j.to_dict() for j in self.motion_jumps]},
             },
         }
 
@@ -230,7 +228,7 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
             jumps.append(Jump("rotation", int(order[i + 1]), None if st is None else int(st[i + 1]),
                               float(angles[i]), None if dt is None else float(dt[i]), ratio))
     jumps.sort(key=lambda j: (j.stamp_ns if j.stamp_ns is not None else j.index, j.kind))
-    motion = _motion_jumps(pos, st, order, steps)
+    motion = _motion_jumps(pos, st, order)
     return TrajectoryInfo(
         name=traj.name, n_poses=n, has_orientations=q is not None, has_stamps=stamps is not None,
         start_ns=start, end_ns=end, duration_s=duration, rate_hz=rate, median_dt_s=median_dt,
@@ -244,20 +242,11 @@ def inspect_trajectory(traj: Trajectory, jump_factor: float = JUMP_FACTOR) -> Tr
     )
 
 
-def _motion_jumps(pos: np.ndarray, stamps: np.ndarray | None, order: np.ndarray,
-                  steps: np.ndarray) -> list[MotionJump]:
+def _motion_jumps(pos: np.ndarray, stamps: np.ndarray | None, order: np.ndarray) -> list[MotionJump]:
     """The motion jumps of the time-sorted positions ``pos`` (see the module docstring)."""
-    if steps.size < 2:
-        return []
     found = motion_outliers(pos, stamps)
-    usual = quantile(steps, USUAL_PERCENTILE / 100)
-    out = []
-    for first, last in found.events:
-        size = float(found.departures(first, last).max())
-        if size >= MOTION_JUMP_STEPS * usual:
-            out.append(MotionJump(int(order[first + 1]), None if stamps is None else int(stamps[first + 1]), size,
-                                  float(found.sigmas[first:last + 1].max())))
-    return out
+    return [MotionJump(int(order[k + 1]), None if stamps is None else int(stamps[k + 1]), size, ratio)
+            for k, size, ratio in zip(found.steps, found.size_m, found.ratio)]
 
 
 def _jumps(size: np.ndarray, dt: np.ndarray | None, median_dt: float | None,

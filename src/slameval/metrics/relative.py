@@ -45,7 +45,8 @@ from slameval.metrics.motion import UNITS, relation_option, relative_motion_matr
 class RpeResult:
     """Errors of the pose pairs (``first``, ``second``: indices into the matched ``ref`` /
     ``est_aligned``), their statistics, and what was done to get them; ``warnings`` those that
-    apply (empty when none do), ``coverage`` how much of the reference the matched poses cover."""
+    apply (empty when none do), ``coverage`` how much of the reference the matched poses cover,
+    ``time_origin_ns`` the reference's first stamp as read (None without stamps)."""
 
     relation: str
     unit: str
@@ -62,6 +63,7 @@ class RpeResult:
     est_aligned: Trajectory
     warnings: tuple[ResultWarning, ...] = ()
     coverage: Coverage | None = None
+    time_origin_ns: int | None = None
 
     metric = "rpe"
 
@@ -167,9 +169,10 @@ def rpe(
             f"spans {_extent(basis, o.delta_unit)} over {len(basis)} matched poses; use a smaller `delta`"
         )
     errors = pair_errors(ref_m, est_a, i, j, o.relation)
+    coverage = trajectory_coverage(ref, est, info, sync)
+    warnings = alignment.scale_warnings + coverage.warnings(info)
     return RpeResult(o.relation, UNITS[o.relation], o.delta, o.delta_unit, o.all_pairs, alignment, info,
-                     error_stats(errors), errors, i, j, ref_m, est_a, alignment.scale_warnings,
-                     trajectory_coverage(ref, est, ref_m, sync))
+                     error_stats(errors), errors, i, j, ref_m, est_a, warnings, coverage, first_stamp(ref))
 
 
 def _extent(traj: Trajectory, unit: str) -> str:

@@ -342,14 +342,17 @@ def equal_3d_axes(ax: Any, points: np.ndarray, origin: np.ndarray) -> None:
 
 
 def _drift_fit(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:
-    """On the error-over-distance panel of a trans ape result with a diagnosis: the drift's
-    linear fit, |a + b s| (:meth:`~slameval.metrics.diagnosis.DriftFit.fitted_error`), dashed."""
+    """On the error-over-distance panel of a trans ape result with a diagnosis: the least-squares
+    line through the errors drawn there (:class:`~slameval.metrics.diagnosis.ErrorTrend`), dashed;
+    not drawn when the trend is weak (R^2 under 0.3)."""
     diagnosis = getattr(view.result, "diagnosis", None)
     if x_axis != "distance" or diagnosis is None or getattr(view.result, "relation", None) != "trans":
         return
-    d = diagnosis.drift
-    label = None if several else f"drift fit {d.slope_pct:.2g} % of distance (R^2 {d.r2:.2f})"
-    ax.plot(x, d.fitted_error(x), color=colour, linestyle=(0, (5, 2)), linewidth=1.2, alpha=0.9, label=label,
+    trend = diagnosis.drift.trend
+    if trend.weak:
+        return
+    label = None if several else f"least-squares line {100 * trend.slope_m_per_m:+.2g} m per 100 m (R^2 {trend.r2:.2f})"
+    ax.plot(x, trend.fitted(x), color=colour, linestyle=(0, (5, 2)), linewidth=1.2, alpha=0.9, label=label,
             gid=f"drift-fit:{i}")
 
 

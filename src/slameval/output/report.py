@@ -174,11 +174,10 @@ def _trajectory_data(view: View, origin: np.ndarray) -> dict:
 
 
 def jump_text(jump: Any) -> str:
-    """One event of the diagnosis as the report lists it: where (the estimate's stamp, else the
-    pose), how large, what kind."""
-    at = f"pose {jump.index}" if jump.stamp_s is None else f"{jump.stamp_s:.3f} s"
+    """One event of the diagnosis as the report lists it: where (seconds from the reference's
+    start, else the pose), how large, what kind."""
     deg = "" if jump.size_deg is None else f", {jump.size_deg:.3g} deg"
-    return f"{at}: {jump.size_m:.3g} m{deg}, {jump.kind.replace('_', ' ')}"
+    return f"{jump.where()}: {jump.size_m:.3g} m{deg}, {jump.kind.replace('_', ' ')}"
 
 
 def _jump_data(view: View, origin: np.ndarray, t0: int | None) -> list[dict]:
@@ -207,11 +206,17 @@ def _diagnosis_lines(figs: Figures, results: list) -> str:
         out.append(f'<p class="diagnosis" data-est="{i}" data-dominant="{esc(diagnosis.dominant or "")}">'
                    f"{who}{esc(diagnosis.line())}</p>")
         if diagnosis.jumps:
+            marked = jumps_of(view)
             items = "".join(
                 f'<li><a href="#panel-trajectory" class="event" data-est="{i}" data-jump="{k}" '
                 f'data-index="{j.index}" data-kind="{esc(j.kind)}">J{k + 1} {esc(jump_text(j))}</a></li>'
-                for k, j in enumerate(diagnosis.jumps))
+                for k, j in enumerate(marked))
             out.append(f'<ol class="events" data-est="{i}">{items}</ol>')
+            rest = [j for j in diagnosis.jumps if j not in marked]
+            if rest:
+                more = "".join(f"<li>{esc(jump_text(j))}</li>" for j in rest)
+                out.append(f'<details class="more-events" data-est="{i}"><summary>{len(rest)} smaller jump'
+                           f'{"s" if len(rest) > 1 else ""}, not marked</summary><ul>{more}</ul></details>')
     return f'<div id="diagnosis">{"".join(out)}</div>' if out else ""
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.core.rotations import vector_norms
 from slameval.core.timestamps import median_period
+from slameval.metrics.diagnosis import largest
 
 if TYPE_CHECKING:
     from slameval.metrics.absolute import ApeResult
@@ -108,12 +109,17 @@ class Figures:
     trajectory_note: str = ""  # after the trajectory's title, e.g. " (sequence 1 of 3)"
 
 
+MARKED_JUMPS = 10  # figures and the report mark the largest jumps, at most this many
+
+
 def jumps_of(view: View) -> tuple[Any, ...]:
-    """The jumps the diagnosis found in the view's result (``ApeResult.diagnosis.jumps``,
-    :class:`~slameval.metrics.diagnosis.JumpEvent`: ``index`` is the first matched pose after
-    the jump); none without a diagnosis."""
+    """The jumps the diagnosis found in the view's result that figures mark (``ApeResult.diagnosis``,
+    :class:`~slameval.metrics.diagnosis.JumpEvent`: ``index`` is the matched pose after the jump):
+    the MARKED_JUMPS largest, in time order; none without a diagnosis."""
     diagnosis = getattr(view.result, "diagnosis", None)
-    return tuple(diagnosis.jumps) if diagnosis is not None else ()
+    if diagnosis is None:
+        return ()
+    return tuple(sorted(largest(diagnosis.jumps, MARKED_JUMPS), key=lambda j: j.index))
 
 
 def result_note(result: object) -> str:
@@ -408,6 +414,11 @@ def sub_errors(view: View, length: float, name: str) -> np.ndarray | None:
 
 
 def common_t0(views: list[View]) -> int | None:
+    """Where the time axes count from: the reference's first stamp as read (the results'
+    ``time_origin_ns``), else the earliest first matched stamp (None without stamps)."""
+    origins = [o for v in views if (o := getattr(v.result, "time_origin_ns", None)) is not None]
+    if origins:
+        return int(min(origins))
     stamps = [v.stamps_ns[0] for v in views if v.stamps_ns is not None and v.n]
     return int(min(stamps)) if stamps else None
 
