@@ -211,7 +211,7 @@ def test_the_line_names_at_most_three_jumps_the_largest():
 def test_too_few_pairs_is_no_diagnosis_with_a_warning():
     ref, est, truth = make_pair(MIN_PAIRS - 1)
     res = ape(ref, est, align="se3")
-    assert res.diagnosis is None and res.to_dict().get("diagnosis") is None
+    assert res.diagnosis is None and "diagnosis" in res.to_dict() and res.to_dict()["diagnosis"] is None
     (w,) = [w for w in res.warnings if w.code == "diagnosis_skipped"]
     assert w.numbers == {"n_pairs": MIN_PAIRS - 1, "min_pairs": MIN_PAIRS}
     enough = ape(*make_pair(MIN_PAIRS)[:2], align="se3")

@@ -122,6 +122,8 @@ class ApeResult:
         }
         extra = {"diagnosis": self.diagnosis, "time_offset": self.time_offset, "nees": self.nees}
         out.update({k: v.to_dict() for k, v in extra.items() if v is not None})
+        if self.diagnosis is None and any(w.code == "diagnosis_skipped" for w in self.warnings):
+            out["diagnosis"] = None  # asked for, and too few pairs: the warning says why
         if self.plane is not None:
             out["projected_to"] = self.plane
         return out

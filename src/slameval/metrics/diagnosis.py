@@ -23,7 +23,7 @@ metres; e_i = p_i - q_i the position error) and says:
 - **drift**: the growth of the error with the distance travelled, from the relative errors over
   segments (alignment-free, as the KITTI devkit and rpg measure it): segments of the KITTI
   lengths (100 .. 800 m) on paths of 200 m or more, else of 10 .. 50 % of the path, starting
-  every ceil(n / 2000) poses (those over a jump left out); for each, with G the reference and P
+  every ceil(n / 1000) poses (those over a jump left out); for each, with G the reference and P
   the estimate from its first pose f to its last l (the first whose travelled distance exceeds
   f's by the length),
   E = inv(inv(P_f) P_l) inv(G_f) G_l, and drift = mean |t(E)| / length (%) and
@@ -52,7 +52,7 @@ import numpy as np
 
 from slameval.core.errors import ResultWarning
 from slameval.core.options import option
-from slameval.core.rotations import quat_conjugate, quat_multiply, relative_angle, vector_norms
+from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import ns_to_float_seconds
 from slameval.core.trajectory import Trajectory
@@ -77,7 +77,7 @@ SCALE_STRIDE = 0.05  # ... every 5 %
 KITTI_SEGMENTS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 KITTI_MIN_PATH_M = 200.0  # paths this long get the KITTI lengths (those that fit)
 SEGMENT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)  # else these shares of the path (rpg's)
-MAX_SEGMENT_STARTS = 2000  # segments start every ceil(n / 2000) poses
+MAX_SEGMENT_STARTS = 1000  # segments start every ceil(n / 1000) poses
 MOVING_MIN_M = 1.0  # a platform travelling less gets the drift per second
 WEAK_TREND_R2 = 0.3
 MAX_LINE_JUMPS = 3
@@ -327,9 +327,9 @@ def _moving_mean(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarr
 
 
 def _variance(x: np.ndarray) -> float:
-    """mean |x_i - mean x|^2 of (n, c) rows."""
-    d = x - x.mean(axis=0)
-    return float(np.einsum("ij,ij->", d, d)) / len(x)
+    """mean |x_i - mean x|^2 of (n, c) rows: mean |x_i|^2 - |mean x|^2."""
+    mean = np.einsum("ij->j", x) / len(x)
+    return float(np.einsum("ij,ij->", x, x)) / len(x) - float(mean @ mean)
 
 
 def _poses_per(stamps_ns: np.ndarray | None, seconds: float, lo: int, hi: int, without: int) -> int:
@@ -464,18 +464,15 @@ def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray, jump_step
         return basis, tuple(float(x) for x in lengths), out, 0
     dq = ref.positions[last] - ref.positions[f]
     dp = est.positions[last] - est.positions[f]
-    if ref.orientations_xyzw is not None and est.orientations_xyzw is not None:
-        rg, rp = ref.rotations(), est.rotations()
-        # t(E) = R_p,f^T (p_l - p_f) against R_g,f^T (g_l - g_f), each in its first pose's frame
-        local_g = np.einsum("kji,kj->ki", rg[f], dq)
-        local_p = np.einsum("kji,kj->ki", rp[f], dp)
-        t_err = vector_norms(local_g - local_p)
-        # angle(E) = angle((R_p,f^T R_p,l)^T R_g,f^T R_g,l)
-        dg = np.swapaxes(rg[f], 1, 2) @ rg[last]
-        dpr = np.swapaxes(rp[f], 1, 2) @ rp[last]
-        e = np.swapaxes(dpr, 1, 2) @ dg
-        cos = np.clip(0.5 * (np.trace(e, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
-        out["rot"] = float(np.mean(np.degrees(np.arccos(cos)) / length))
+    qg, qp = ref.orientations_xyzw, est.orientations_xyzw
+    if qg is not None and qp is not None:
+        # t(E) = R_p,f^T (p_l - p_f) against R_g,f^T (g_l - g_f), each in its first pose's frame;
+        # angle(E) = angle((q_p,f^-1 q_p,l)^-1 (q_g,f^-1 q_g,l)) (the quaternions of the segments'
+        # ends only)
+        t_err = vector_norms(quat_rotate(quat_conjugate(qg[f]), dq) - quat_rotate(quat_conjugate(qp[f]), dp))
+        moved_g = quat_multiply(quat_conjugate(qg[f]), qg[last])
+        moved_p = quat_multiply(quat_conjugate(qp[f]), qp[last])
+        out["rot"] = float(np.mean(np.degrees(relative_angle(moved_p, moved_g)) / length))
     else:  # positions only: the difference of the two displacements, in the aligned frame
         t_err = vector_norms(dq - dp)
     out["trans"] = float(np.mean(t_err / length))
@@ -571,18 +568,17 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     origin_ns = time_origin_ns if time_origin_ns is not None else (None if ref_stamps is None else int(ref_stamps[0]))
     if ref_stamps is not None and tracking_gaps_s:
         assert origin_ns is not None
-        t = (ref_stamps - origin_ns) * 1e-9
-        for a, b in tracking_gaps_s:  # the step that spans each gap's middle
-            k = int(np.searchsorted(t, 0.5 * (a + b))) - 1
-            if 0 <= k < n - 1:
-                allowed[k] = False
+        middles = np.array([0.5 * (a + b) for a, b in tracking_gaps_s])
+        k = np.searchsorted((ref_stamps - origin_ns) * 1e-9, middles) - 1  # the step over each gap's middle
+        allowed[k[(k >= 0) & (k < n - 1)]] = False
     neighbours = _poses_per(stamps, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
     level = _poses_per(stamps, LEVEL_S, *LEVEL_POSES, LEVEL_POSES[0])
     far = _poses_per(stamps, LEVEL_FAR * LEVEL_S, level, LEVEL_FAR * LEVEL_POSES[1], LEVEL_FAR * LEVEL_POSES[0])
     events = _level_shifts(e, allowed, neighbours, level, far)
     rot_err = None
-    if ref.orientations_xyzw is not None and est_aligned.orientations_xyzw is not None:
-        rot_err = quat_multiply(quat_conjugate(ref.orientations_xyzw), est_aligned.orientations_xyzw)
+    q_ref, q_est = ref.orientations_xyzw, est_aligned.orientations_xyzw
+    if q_ref is not None and q_est is not None and (events or relation in ("rot", "full")):
+        rot_err = quat_multiply(quat_conjugate(q_ref), q_est)  # the rotation error R_ref^T R_est
         if relation in ("rot", "full"):
             events = _merge(events, _level_shifts(_rotation_vectors_deg(rot_err), allowed, neighbours, level, far))
     # shares, step by step: the jumps, the slow part of the rest, the noise that is left
@@ -591,10 +587,10 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     if events:
         first = np.array([a for a, _ in events])
         last = np.array([b for _, b in events])
-        jump_steps = np.zeros((n - 1, 3))
-        jump_steps[last] = e[last + 1] - e[first]  # each event's net change, from the pose after it
+        changes = np.zeros((n - 1, 3))
+        changes[last] = e[last + 1] - e[first]  # each event's net change, from the pose after it
         jump_part = np.zeros_like(e)
-        np.cumsum(jump_steps, axis=0, out=jump_part[1:])
+        np.cumsum(changes, axis=0, out=jump_part[1:])
         var_j = _variance(e - jump_part)
         if var_j < var_e:
             rest, share_jumps = e - jump_part, (var_e - var_j) / var_e
@@ -613,7 +609,10 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     centred = noise_part - noise_part.mean(axis=0)
     noise = NoiseLevel(float(np.sqrt(np.einsum("ij,ij->", centred, centred) / n)), share_noise,
                        SLOW_WINDOW_S if stamps is not None else None, None if stamps is not None else SLOW_WINDOW_M)
-    jumps = tuple(_event(a, b, e, norm, rot_err, stamps, ref_stamps, origin_ns, level) for a, b in events)
+    step = vector_norms(np.diff(e, axis=0))
+    step_median = max(median(step), 1e-300)
+    jumps = tuple(_event(a, b, e, step, step_median, norm, rot_err, stamps, ref_stamps, origin_ns, level)
+                  for a, b in events)
     shares = {"drift": share_drift, "jumps": share_jumps, "noise": share_noise}
     jump_steps = np.array([j.index - 1 for j in jumps], dtype=np.int64)
     return Diagnosis(max(shares, key=lambda k: shares[k]), drift(share_drift, jump_steps), jumps, noise, explained)
@@ -638,9 +637,11 @@ def _mean_quat(q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _event(first: int, last: int, e: np.ndarray, norm: np.ndarray, rot_err: np.ndarray | None,
-           stamps: np.ndarray | None, ref_stamps: np.ndarray | None, origin_ns: int | None, level: int) -> JumpEvent:
-    """The JumpEvent of the error's steps first..last (step i goes from pose i to pose i + 1)."""
+def _event(first: int, last: int, e: np.ndarray, step: np.ndarray, step_median: float, norm: np.ndarray,
+           rot_err: np.ndarray | None, stamps: np.ndarray | None, ref_stamps: np.ndarray | None,
+           origin_ns: int | None, level: int) -> JumpEvent:
+    """The JumpEvent of the error's steps first..last (step i goes from pose i to pose i + 1;
+    ``step`` their lengths, ``step_median`` the median of them)."""
     n = len(e)
     before = slice(max(first - level + 1, 0), first + 1)
     after = slice(last + 1, min(last + 1 + level, n))
@@ -662,14 +663,13 @@ def _event(first: int, last: int, e: np.ndarray, norm: np.ndarray, rot_err: np.n
         q_before = _mean_quat(q[:first + 1 - before.start])
         q_after = _mean_quat(q[last + 1 - before.start:])
         deg = float(np.degrees(relative_angle(q_before[None], q_after[None]))[0])
-    step = vector_norms(np.diff(e, axis=0))
     index = first + int(np.argmax(step[first:last + 1])) + 1  # the pose after the event's largest step
     stamp = t = None
     if stamps is not None:
         stamp = float(ns_to_float_seconds(stamps[index:index + 1])[0])
     if ref_stamps is not None and origin_ns is not None:
         t = float(ref_stamps[index] - origin_ns) * 1e-9
-    ratio = float(step[index - 1] / max(median(step), 1e-300))
+    ratio = float(step[index - 1] / step_median)
     return JumpEvent(index, stamp, t, size, deg, kind, float(norm[before].mean()), float(norm[after].mean()), ratio)
 
 
