@@ -64,7 +64,7 @@ def test_the_search_is_centred_on_the_given_offset():
     ref, est, _ = make_pair(2000, time_offset_s=0.8, seed=1)
     found = estimate_time_offset(ref, est, range_s=0.02, sync=SyncOptions(offset=-0.79))
     assert abs(found.estimated_s + 0.8) < TOLERANCE_S and found.start_s == -0.79 and found.range_s == 0.02
-    assert np.isnan(found.correlation)  # a range this narrow needs no coarse search
+    assert found.correlation is None  # a range this narrow needs no coarse search
 
 
 def test_an_offset_beyond_the_range_is_an_error_not_a_number():

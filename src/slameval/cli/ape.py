@@ -61,7 +61,7 @@ def describe_additions(res: ApeResult) -> list[str]:
     if res.time_offset is not None:
         t = res.time_offset
         lines.append(f"time offset: estimated {t.estimated_s:+.5f} s (95 % {t.ci95_s[0]:+.5f} .. {t.ci95_s[1]:+.5f}), "
-                     "added to the estimate's stamps")
+                     + ("added to the estimate's stamps" if t.applied else "not applied (see the warning)"))
     if res.rmse_ci is not None:
         lines.append(f"rmse {res.stats.rmse:.6g} {res.unit}, {res.ci_level:g} % interval {res.rmse_ci[0]:.6g} .. "
                      f"{res.rmse_ci[1]:.6g} (moving block bootstrap)")

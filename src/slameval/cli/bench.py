@@ -110,6 +110,7 @@ def _run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
     from slameval.runs import load_config, run_bench
     from slameval.runs.gates import failed_table, junit_xml
+    from slameval.runs.history import database_files
     from slameval.runs.runner import check_scheduler, check_timeout
     from slameval.runs.tables import render
 
@@ -121,8 +122,9 @@ def _run(args: argparse.Namespace) -> int:
     check_digits(args.digits)
     labels = parse_labels(args.label)
     formats = [(p, output_format(p)) for p in args.output]
-    outputs = [("-o", p) for p in args.output] + [
-        ("--junit", args.junit), ("--report", args.report), ("--db", args.db if args.record else None)]
+    db_files = database_files(args.db) if args.record else []
+    outputs = [("-o", p) for p in args.output] + [("--junit", args.junit), ("--report", args.report)] + [
+        ("--db" if k == 0 else "--db's SQLite side file", p) for k, p in enumerate(db_files)]
     check_paths([("CONFIG", args.config), ("--rpg-tree", args.rpg_tree)], outputs)
     more = {} if args.max_runs is None else {"max_runs": args.max_runs}
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work

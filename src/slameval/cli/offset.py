@@ -40,10 +40,10 @@ def render(o: TimeOffset) -> str:
     """Two lines: the offset with its interval and the RMSE it gives, then how it was found."""
     lo, hi = o.ci95_s
     coarse = (f"coarse {o.coarse_s:+.4f} s (motion-profile correlation {o.correlation:.3f})"
-              if o.correlation == o.correlation else "no coarse search (the range is within the refinement's)")
+              if o.correlation is not None else "no coarse search (the range is within the refinement's)")
     sub = f", every {o.stride}th" if o.stride > 1 else ""
     return (f"offset: {o.estimated_s:+.5f} s (95 % {lo:+.5f} .. {hi:+.5f}), add it to the estimate's stamps "
             f"(--offset {o.estimated_s:.5f}); RMSE {o.rmse_m:.4f} m at it, {o.rmse_start_m:.4f} m at "
             f"{o.start_s:g}\n"
             f"  from {o.n_used} pose pairs {o.lag_s:g} s apart{sub} ({o.align} fit of their motion) within "
-            f"{o.start_s:g} +- {o.range_s:g} s; {coarse}")
+            f"{o.start_s:g} +- {o.range_s:g} s; {coarse}" + (f"\n  warning: {o.distrust()}" if not o.trusted else ""))

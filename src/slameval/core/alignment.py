@@ -32,7 +32,7 @@ from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
 from slameval.core.stats import MAD_TO_SIGMA, median
-from slameval.core.timestamps import seconds_to_ns
+from slameval.core.timestamps import saturating_add, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 ALIGN_METHODS = ("none", "origin", "scale", "se3", "sim3", "posyaw")
@@ -650,7 +650,7 @@ def _fit_index(method: str, ref: Trajectory, o: AlignOptions, mask: np.ndarray |
             if o.align_t_end is not None:
                 keep = keep & (rel <= seconds_to_ns(o.align_t_end))
             if o.align_skip is not None:
-                keep = keep & (stamps >= stamps[0] + seconds_to_ns(o.align_skip))
+                keep = keep & (stamps >= saturating_add(stamps[:1], seconds_to_ns(o.align_skip))[0])
         index = np.flatnonzero(keep)
         if o.align_first is not None:
             index = index[: o.align_first]

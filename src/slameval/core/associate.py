@@ -14,7 +14,14 @@ import numpy as np
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import interpolate_poses
-from slameval.core.timestamps import median_period, ns_to_float_seconds, seconds_to_ns
+from slameval.core.timestamps import (
+    check_span,
+    median_period,
+    ns_to_float_seconds,
+    saturating_add,
+    seconds_to_ns,
+    shift_stamps,
+)
 from slameval.core.trajectory import Trajectory
 
 # Decisions closer than this to a tie or to max_dt are taken as evo takes them, comparing
@@ -79,8 +86,9 @@ def associate_one_to_one(
     sorted by ref.
     """
     margin = max_dt_ns + FLOAT_AMBIGUITY_NS
-    lo = np.searchsorted(ref_ns, est_ns + offset_ns - margin, side="left")
-    hi = np.searchsorted(ref_ns, est_ns + offset_ns + margin, side="right")
+    shifted = est_ns + offset_ns
+    lo = np.searchsorted(ref_ns, saturating_add(shifted, -margin), side="left")
+    hi = np.searchsorted(ref_ns, saturating_add(shifted, margin), side="right")
     counts = np.maximum(hi - lo, 0)
     ei = np.repeat(np.arange(len(est_ns), dtype=np.int64), counts)
     starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
@@ -215,6 +223,9 @@ def synchronize(
                                   n_est_paired=len(est))
     offset_ns = seconds_to_ns(options.offset)
     max_dt_ns = seconds_to_ns(options.max_dt)
+    # the estimate's stamps plus the offset, and every difference of stamps, stay within int64
+    shifted = shift_stamps(_stamps(est), offset_ns, f"`offset` {options.offset:g} s")
+    check_span("the reference and the estimate (plus `offset`)", _stamps(ref), shifted)
     ref_w, est_w = _window(ref, est, options, offset_ns)
     ref_s, est_s = _stamps(ref_w), _stamps(est_w)
     if options.one_to_one:

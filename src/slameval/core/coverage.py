@@ -155,7 +155,7 @@ def trajectory_coverage(ref: Trajectory, est: Trajectory, sync_info: SyncInfo,
                                 np.arange(len(est), dtype=np.float64), sync_info.n_matched, 0.0, 0.0, "index", 0)
     origin_ns = int(ref.stamps_ns[0])
     rs = ref.stamps_ns - origin_ns
-    es = est.stamps_ns + (seconds_to_ns(sync.offset) - origin_ns)
+    es = (est.stamps_ns + np.int64(seconds_to_ns(sync.offset))) - np.int64(origin_ns)  # in range: synchronize checked
     ref_w = ref
     if sync.t_start is not None or sync.t_end is not None:
         big = int(np.iinfo(np.int64).max)

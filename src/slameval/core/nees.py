@@ -135,16 +135,22 @@ def _stats(error: np.ndarray, cov: np.ndarray, part: str, warnings: list[ResultW
     """e^T C^-1 e per pose from C's eigen decomposition (sum of (v_k . e)^2 / w_k), which also
     tells the singular covariances apart."""
     w, v = np.linalg.eigh(cov)
-    regular = w[:, 0] > SINGULAR_RATIO * w[:, 2]
+    along = np.einsum("nij,ni->nj", v, error)  # the error along each eigenvector
+    # singular: a direction of (relatively) zero variance, or variances so small (subnormal,
+    # 5e-324) that e^T C^-1 e is beyond float64
+    regular = (w[:, 0] > SINGULAR_RATIO * w[:, 2]) & (w[:, 0] >= np.finfo(np.float64).tiny)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        values = np.where(regular, (along ** 2 / np.where(regular[:, None], w, 1.0)).sum(axis=1), np.nan)
+    regular &= np.isfinite(values)
     n_singular = int((~regular).sum())
     if n_singular:
         warnings.append(ResultWarning(
             f"nees_singular_{part}", f"{n_singular} of {len(cov)} {part} covariances are singular (a direction of "
-            "zero variance): those poses have no 3-dof NEES and are left out", n_singular=n_singular))
+            "zero variance, or variances too small for float64): those poses have no 3-dof NEES and are left out",
+            n_singular=n_singular))
     if n_singular == len(cov):
         return None
-    along = np.einsum("nij,ni->nj", v, error)  # the error along each eigenvector
-    values = np.where(regular, (along ** 2 / np.where(regular[:, None], w, 1.0)).sum(axis=1), np.nan)
+    values = np.where(regular, values, np.nan)
     kept = values[regular]
     lo, hi = CHI2_3_BOUNDS_95
     outside = float(((kept < lo) | (kept > hi)).mean())

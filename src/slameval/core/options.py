@@ -30,6 +30,7 @@ T = TypeVar("T", bound="DataclassInstance")
 
 # int64 nanoseconds hold about +-9.22e9 s: a time option beyond that cannot be represented
 MAX_SECONDS = 9.2e9
+MAX_LENGTH_M = 1e9  # the longest segment length an option takes (beyond, float32 distances are not exact)
 
 
 class OptionSpec:

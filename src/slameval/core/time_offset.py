@@ -111,11 +111,14 @@ class TimeOffset:
     """The estimated offset (s, added to the estimate's stamps) and how it was found.
 
     ``ci95_s`` its 95 % interval; ``coarse_s`` the motion-profile correlation's value and
-    ``correlation`` its peak (a mean Pearson correlation, 1 at best); ``n_used`` the
+    ``correlation`` its peak (a mean Pearson correlation, 1 at best; None when the range was
+    within the refinement's reach and no coarse search ran); ``n_used`` the
     displacement pairs of the refinement (``stride`` > 1: every stride-th of them);
     ``lag_s`` their window; ``rmse_m`` / ``rmse_start_m`` the aligned ATE RMSE (m) at the
     estimate and at ``start_s`` (the offset given, the centre of the search +- ``range_s``).
-    ``applied`` is False as estimated; a caller that then evaluates with it returns
+    ``trusted``: the aligned ATE is no larger at the estimate than at the start (else the
+    motion fit and the positions disagree, and a caller does not apply it). ``applied`` is
+    False as estimated; a caller that then evaluates with it returns
     ``dataclasses.replace(offset, applied=True)``."""
 
     estimated_s: float
@@ -126,15 +129,28 @@ class TimeOffset:
     rmse_start_m: float
     start_s: float
     range_s: float
-    correlation: float
+    correlation: float | None
     lag_s: float
     stride: int
     align: str
     applied: bool = False
 
+    @property
+    def trusted(self) -> bool:
+        return self.rmse_m <= self.rmse_start_m
+
+    def distrust(self) -> str:
+        """Why the estimate is not to be trusted, in one sentence ("" when it is)."""
+        if self.trusted:
+            return ""
+        return (f"the estimated time offset {self.estimated_s:+.5f} s is not trustworthy: the aligned ATE is larger "
+                f"at it ({self.rmse_m:.4g} m) than at {self.start_s:g} s ({self.rmse_start_m:.4g} m), so the motion "
+                f"fit ({self.align}) and the positions disagree (a monocular estimate needs sim3)")
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "estimated_s": self.estimated_s, "ci95_s": list(self.ci95_s), "applied": self.applied,
+            "trusted": self.trusted,
             "coarse_s": self.coarse_s, "correlation": self.correlation, "n_used": self.n_used,
             "stride": self.stride, "lag_s": self.lag_s, "align": self.align, "rmse_m": self.rmse_m,
             "rmse_start_m": self.rmse_start_m, "start_s": self.start_s, "range_s": self.range_s,
@@ -182,7 +198,7 @@ def estimate_time_offset(
     if hi - lo > 8 * h:
         coarse, correlation = _coarse_offset(ref_w, est, t_ref, t_est, h, lo, hi)
     else:  # the range is within the refinement's reach
-        coarse, correlation = sync.offset, float("nan")
+        coarse, correlation = sync.offset, None
     d_star = coarse
     for _ in range(MAX_RECENTRES + 1):  # recentred while the minimum is at a bracket's end inside the range
         a, b = max(lo, d_star - 2 * h), min(hi, d_star + 2 * h)
@@ -268,22 +284,42 @@ def _profiles(traj: Trajectory, t: np.ndarray, grid: np.ndarray, rotations: bool
     return [np.convolve(np.interp(grid, mid, r), box, mode="same") for r in rates]
 
 
+BODY_GAP_PERIODS = 1000  # the profiles' lattice spans the trajectory's main body: its stamps split ...
+BODY_GAP_S = 100.0  # ... at gaps longer than 1000 median periods and 100 s, the part with the most poses
+
+
+def _main_body(t: np.ndarray) -> tuple[float, float]:
+    """The first and last stamp (s, sorted ``t``) of the trajectory's main body: the stretch
+    between gaps of over max(BODY_GAP_PERIODS median periods, BODY_GAP_S) that holds the most
+    poses, so that a stray stamp far away (1e6 s) does not stretch the lattice of the motion
+    profiles over its span (memory and time grow with the span, not the poses)."""
+    limit = max(BODY_GAP_PERIODS * median_period(t), BODY_GAP_S)
+    cuts = np.flatnonzero(np.diff(t) > limit) + 1
+    starts = np.concatenate([[0], cuts])
+    ends = np.concatenate([cuts, [len(t)]])
+    k = int(np.argmax(ends - starts))
+    return float(t[starts[k]]), float(t[ends[k] - 1])
+
+
 def _coarse_offset(ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: np.ndarray, h: float,
-                   lo: float, hi: float) -> tuple[float, float]:
-    """The offset in [lo, hi] that best correlates the motion profiles, and the correlation.
+                   lo: float, hi: float) -> tuple[float, float | None]:
+    """The offset in [lo, hi] that best correlates the motion profiles, and the correlation
+    (None when the range holds fewer than 3 lags: its middle is taken).
 
     Both profiles lie on the lattice k h (k an integer, seconds from the reference's start,
     the estimate's on its own clock): estimate node k meeting reference node k + L means an
     offset L h. For each lag the Pearson correlation over the overlapping nodes comes from
     FFT cross-correlation sums and cumulative sums (means and variances per overlap)."""
-    kr = np.arange(np.ceil(t_ref[0] / h), np.floor(t_ref[-1] / h) + 1)
-    ke = np.arange(np.ceil(t_est[0] / h), np.floor(t_est[-1] / h) + 1)
+    r0, r1 = _main_body(t_ref)
+    e0, e1 = _main_body(t_est)
+    kr = np.arange(np.ceil(r0 / h), np.floor(r1 / h) + 1)
+    ke = np.arange(np.ceil(e0 / h), np.floor(e1 / h) + 1)
     rotations = ref.orientations_xyzw is not None and est.orientations_xyzw is not None
     xs = _profiles(ref, t_ref, kr * h, rotations)
     ys = _profiles(est, t_est, ke * h, rotations)
     lags = np.arange(np.ceil(lo / h), np.floor(hi / h) + 1).astype(np.int64)
     if len(lags) < 3:
-        return (lo + hi) / 2, float("nan")
+        return (lo + hi) / 2, None
     # est node j (lattice ke[0] + j) meets ref node i = j + shift, shift = ke[0] - kr[0] + L
     shift = (int(ke[0] - kr[0]) + lags).astype(np.int64)
     nx, ny = len(kr), len(ke)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from slameval.core.errors import SlamevalError
 from slameval.core.stats import median
 
 _CHUNK = 1 << 18
@@ -104,6 +105,42 @@ def ns_to_float_seconds(stamps_ns: np.ndarray) -> np.ndarray:
 def seconds_to_ns(seconds: float) -> int:
     """A duration or instant in seconds given as a float option -> int64 ns (rounded)."""
     return int(round(float(seconds) * 1e9))
+
+
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+
+
+def shift_stamps(stamps_ns: np.ndarray, by_ns: int, why: str) -> np.ndarray:
+    """``stamps_ns + by_ns`` (int64 ns), refused with a :class:`SlamevalError` naming ``why`` (e.g.
+    "`offset` 3e8 s") where a stamp would leave int64's range (+-292 years around 1970) instead
+    of wrapping round."""
+    if len(stamps_ns):
+        lo, hi = int(stamps_ns.min()) + by_ns, int(stamps_ns.max()) + by_ns
+        if lo < INT64_MIN or hi > INT64_MAX:
+            raise SlamevalError(f"{why} moves stamps of {int(stamps_ns.min()) / 1e9:.3f} .. "
+                                f"{int(stamps_ns.max()) / 1e9:.3f} s beyond what int64 nanoseconds hold "
+                                "(+-9.22e9 s): give a smaller value")
+    out: np.ndarray = stamps_ns + np.int64(by_ns)
+    return out
+
+
+def check_span(why: str, *sorted_stamps_ns: np.ndarray) -> None:
+    """Refuse (naming ``why``) sorted int64 stamp arrays whose joint span is beyond int64 (their
+    differences would wrap round)."""
+    ends = [int(x) for s in sorted_stamps_ns if len(s) for x in (s[0], s[-1])]
+    if ends and max(ends) - min(ends) > INT64_MAX:
+        raise SlamevalError(f"{why}: the stamps span {(max(ends) - min(ends)) / 1e9:.4g} s, more than int64 "
+                            "nanoseconds can difference (9.22e9 s); check the inputs' time units and the offset")
+
+
+def saturating_add(stamps_ns: np.ndarray, by_ns: int) -> np.ndarray:
+    """``stamps_ns + by_ns`` clipped to int64's range (for search bounds, which may saturate)."""
+    by_ns = max(min(by_ns, INT64_MAX), INT64_MIN)
+    if by_ns >= 0:
+        out: np.ndarray = np.where(stamps_ns > INT64_MAX - by_ns, INT64_MAX, stamps_ns + np.int64(by_ns))
+    else:
+        out = np.where(stamps_ns < INT64_MIN - by_ns, INT64_MIN, stamps_ns + np.int64(by_ns))
+    return out
 
 
 def median_period(stamps: np.ndarray) -> float:

@@ -36,6 +36,8 @@ from slameval.core.timestamps import ns_to_seconds_text
 STDOUT = "-"
 _STDOUT_NAMES = frozenset((STDOUT, "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"))
 _STDERR_NAMES = frozenset(("/dev/stderr", "/dev/fd/2", "/proc/self/fd/2"))
+# what an input is read from when it is the standard input: an output must not be its file
+_STDIN_NAMES = frozenset((STDOUT, "/dev/stdin", "/dev/fd/0", "/proc/self/fd/0"))
 TEMP_PREFIX = ".slameval-"
 TEMP_SUFFIX = ".tmp"
 _anonymous_ok = hasattr(os, "O_TMPFILE") and sys.platform.startswith("linux")  # off once it fails
@@ -143,11 +145,13 @@ def check_paths(inputs: Iterable[tuple[str, str | None]], outputs: Iterable[tupl
     text to stderr)."""
     existing = []
     for name, path in inputs:
-        if path and path not in _STDOUT_NAMES:
-            try:
-                existing.append((name, path, os.stat(path)))
-            except OSError:
-                pass  # a missing input is its reader's error; it cannot be overwritten
+        if not path:
+            continue
+        try:
+            # the standard input (``-``, or one of its names) is whatever file descriptor 0 is
+            existing.append((name, path, os.fstat(0) if path in _STDIN_NAMES else os.stat(path)))
+        except OSError:
+            pass  # a missing input is its reader's error (a closed stdin: nothing to overwrite)
     seen: dict[object, str] = {}
     to_stdout = False
     new_folders = {os.path.abspath(f) for f in new_folders}
@@ -167,9 +171,10 @@ def check_paths(inputs: Iterable[tuple[str, str | None]], outputs: Iterable[tupl
                 key = os.path.realpath(path)
             else:
                 key = (st.st_dev, st.st_ino)
-                _refuse_input(what, path, st, existing)
                 if stat.S_ISCHR(st.st_mode):
-                    key = None
+                    key = None  # a device (/dev/null, a terminal) is a stream: writing it replaces nothing
+                else:
+                    _refuse_input(what, path, st, existing)
             if key is None:
                 continue
         if key in seen:

@@ -253,11 +253,17 @@ def ape(
     if o.relation != "trans":
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
-    offset = None
+    offset, untrusted = None, None
     if o.estimate_offset:
         fit = o.align if o.align in ("se3", "sim3", "posyaw") else "se3"
-        offset = replace(estimate_time_offset(ref, est, range_s=o.offset_range, align=fit, sync=sync), applied=True)
-        sync = replace(sync, offset=offset.estimated_s)
+        offset = estimate_time_offset(ref, est, range_s=o.offset_range, align=fit, sync=sync)
+        if offset.trusted:
+            offset = replace(offset, applied=True)
+            sync = replace(sync, offset=offset.estimated_s)
+        else:  # evaluated at the offset given, and said why
+            untrusted = ResultWarning("offset_untrusted", offset.distrust() + "; it is not applied",
+                                      estimated_s=offset.estimated_s, rmse_m=offset.rmse_m,
+                                      rmse_start_m=offset.rmse_start_m)
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
@@ -276,7 +282,7 @@ def ape(
     if o.diagnosis and skipped is None:
         found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation, time_origin_ns=first_stamp(ref),
                          tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())
-    warnings = (alignment.warnings + coverage.warnings(info) + (() if skipped is None else (skipped,))
+    warnings = (alignment.warnings + coverage.warnings(info) + tuple(w for w in (skipped, untrusted) if w is not None)
                 + (() if nees_found is None else tuple(nees_found.warnings)))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
                      warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref))

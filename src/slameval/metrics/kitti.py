@@ -20,7 +20,7 @@ import numpy as np
 
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import check_options, option, with_fields
+from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fields
 from slameval.core.trajectory import Trajectory
 
 KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
@@ -199,7 +199,9 @@ def _group(seg: Segments, values: np.ndarray, keys: Iterable[float], tol: float)
 class KittiOptions:
     """The KITTI protocol: segment ``lengths`` (m) starting every ``step`` frames."""
 
-    lengths: tuple[float, ...] = option(KITTI_LENGTHS, "segment lengths in m", positive=True, metavar="M")
+    # at least 1 mm: the devkit divides by the float32 length, which a smaller one underflows
+    lengths: tuple[float, ...] = option(KITTI_LENGTHS, "segment lengths in m", minimum=0.001, maximum=MAX_LENGTH_M,
+                                        unit="m", metavar="M")
     step: int = option(KITTI_STEP, "frames between segment starts", minimum=1, maximum=2**62, metavar="N")
 
     def __post_init__(self) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 from slameval.core.alignment import Alignment, align, align_first_option, align_option
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import check_options, option, with_fields
+from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fields
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
@@ -134,8 +134,8 @@ class RelOptions:
     alignment (only a sim3 scale enters the errors)."""
 
     lengths: tuple[float, ...] | None = option(
-        None, "sub-trajectory lengths in m (default 10, 20, 30, 40, 50 % of the reference path)", positive=True,
-        metavar="M")
+        None, "sub-trajectory lengths in m (default 10, 20, 30, 40, 50 % of the reference path)", minimum=0.001,
+        maximum=MAX_LENGTH_M, unit="m", metavar="M")
     align: str = align_option("posyaw")
     align_first: int | None = align_first_option()
 

@@ -350,6 +350,13 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
                 trials = "glob"
             elif isinstance(trials, int):
                 trials = range(trials)  # not a list: counted against max_runs before it is walked
+            else:  # a list: each id once (0 and "0" name the same files)
+                first: dict[str, int] = {}
+                for i, t in enumerate(trials):
+                    if str(t) in first:
+                        doc.error(kp + ("trials", i), f"repeats trial {t!r} (item {first[str(t)]} of the list): "
+                                                      "each trial is run once; remove the repeat")
+                    first.setdefault(str(t), i)
         seqs = body.get("sequences")
         if seqs is not None:
             if not isinstance(seqs, list) or not all(isinstance(s, str) for s in seqs):

@@ -9,6 +9,7 @@ min..max as error bar. matplotlib is imported only here, without pyplot (no glob
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
 import os
 import time
@@ -42,7 +43,13 @@ def _png(fig: Figure) -> bytes:
 
 
 def _box_png(metric: str, sequence: str) -> str:
-    return f"{safe_filename(metric)}_{safe_filename(sequence)}_box.png"
+    """The box plot's file name: the safe names of the metric and the sequence, and where that
+    loses characters (``a b``, ``a/b`` and ``a_b`` are all ``a_b``) 6 hex digits of the sha256 of
+    the names as given, so that sequences whose names differ never share a file."""
+    name = f"{safe_filename(metric)}_{safe_filename(sequence)}"
+    if name != f"{metric}_{sequence}":
+        name += "-" + hashlib.sha256(f"{metric}\0{sequence}".encode()).hexdigest()[:6]
+    return f"{name}_box.png"
 
 
 def _overview_png(metric: str) -> str:

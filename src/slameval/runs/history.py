@@ -76,6 +76,16 @@ CREATE INDEX IF NOT EXISTS results_by_inputs ON results (est_sha256, ref_sha256)
 """
 
 
+# the files SQLite keeps beside a database in WAL mode, or while a rollback journal is open: the
+# database's owner (``bench --db X``) owns them too, so no input may be one of them
+SIDE_SUFFIXES = ("-wal", "-shm", "-journal")
+
+
+def database_files(path: str) -> list[str]:
+    """The database ``path`` and the side files SQLite may write beside it."""
+    return [path] + [path + suffix for suffix in SIDE_SUFFIXES]
+
+
 def result_key(ref_sha256: str, est_sha256: str, kind: str, options: dict, version: str) -> str:
     """What identifies a result: its inputs, what was computed on them, and by which version."""
     blob = json.dumps([ref_sha256, est_sha256, kind, options, version], sort_keys=True, separators=(",", ":"))

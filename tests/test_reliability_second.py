@@ -1,0 +1,231 @@
+"""The second reliability audit (issue 23): each finding as a test of what the tool now does."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slameval import SyncOptions, Trajectory, ape
+from slameval.cli import main
+from slameval.core.associate import synchronize
+from slameval.core.errors import SlamevalError
+from slameval.core.nees import nees
+from slameval.core.time_offset import estimate_time_offset
+from slameval.formats import read_trajectory, write_trajectory
+from slameval.synthetic import make_pair
+
+SLAMEVAL = Path(sys.executable).with_name("slameval")
+
+
+def one_error(argv, capsys) -> str:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("slameval: error: "), (code, err)
+    return lines[0][len("slameval: error: "):]
+
+
+def _late(tmp_path: Path, start_s: float = 9e9, n: int = 50) -> Path:
+    """n poses 0.1 s apart from ``start_s`` (9e9 s: 2255, within int64 ns), moving along x."""
+    t = start_s + 0.1 * np.arange(n)
+    traj = Trajectory(np.stack([0.1 * np.arange(n), np.zeros(n), np.zeros(n)], 1), np.tile([0, 0, 0, 1.0], (n, 1)),
+                      np.round(t * 1e9).astype(np.int64))
+    path = tmp_path / "h.txt"
+    write_trajectory(str(path), traj, "tum")
+    return path
+
+
+# ------------------------------------------------------------------------- 1. no overflowed pairs
+
+
+def test_an_offset_that_leaves_int64_is_refused_not_wrapped(tmp_path, capsys):
+    h = _late(tmp_path)
+    msg = one_error(["ape", h, h, "--offset", "3e8"], capsys)
+    assert "--offset 3e+08 s moves stamps of 9000000000.000 .. 9000000004.900 s beyond what int64" in msg
+    ref = read_trajectory(str(h))
+    with pytest.raises(SlamevalError, match="`offset` 3e"):
+        synchronize(ref, ref, SyncOptions(offset=3e8))
+    # an offset that fits pairs nothing 3e8 s apart
+    earlier = Trajectory(ref.positions, ref.orientations_xyzw, ref.stamps_ns - 10**18)  # 1e9 s before
+    back = ape(ref, earlier, sync=SyncOptions(offset=1e9, max_dt=0.01))
+    assert back.sync.n_matched == 50 and back.sync.dt_max < 1e-9
+
+
+def test_a_huge_max_dt_pairs_one_to_one_instead_of_nothing(tmp_path):
+    ref = read_trajectory(str(_late(tmp_path)))
+    res = ape(ref, ref, sync=SyncOptions(one_to_one=True, max_dt=5e8))
+    assert res.sync.n_matched == 50 and res.sync.dt_max == 0.0
+    near = ape(ref, ref, sync=SyncOptions(max_dt=9.2e9))
+    assert near.sync.n_matched == 50 and near.sync.dt_max == 0.0
+
+
+def test_stamps_that_span_more_than_int64_can_difference_are_refused():
+    n = 20
+    pos = np.zeros((n, 3))
+    early = Trajectory(pos, None, (-9 * 10**18 + np.arange(n) * 10**8).astype(np.int64))
+    late = Trajectory(pos, None, (9 * 10**18 + np.arange(n) * 10**8).astype(np.int64))
+    with pytest.raises(SlamevalError, match="span 1.8e\\+10 s, more than int64"):
+        synchronize(early, late)
+
+
+# ------------------------------------------------------------------------- 2. no input destroyed by another name
+
+
+@pytest.mark.parametrize("argv", [["ape", "gt.txt", "-", "--save-errors", "/dev/fd/0"],
+                                  ["ape", "gt.txt", "-", "--save-errors", "/proc/self/fd/0"],
+                                  ["ape", "gt.txt", "-", "--save-errors", "/dev/stdin"],
+                                  ["convert", "-", "/proc/self/fd/0"], ["convert", "-", "/dev/fd/0"]])
+def test_an_output_naming_the_standard_input_another_way_is_refused(tmp_path, synthetic, argv):
+    if not Path("/proc/self/fd/0").exists():
+        pytest.skip("no /proc/self/fd on this system")
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    est = tmp_path / "e.txt"
+    shutil.copyfile(synthetic("tum_estimate.txt"), est)
+    before = est.read_bytes()
+    with est.open("rb") as stdin:
+        r = subprocess.run([str(SLAMEVAL), *argv], cwd=tmp_path, stdin=stdin, capture_output=True, text=True,
+                           timeout=60)
+    assert r.returncode == 2 and "an output never replaces an input" in r.stderr, r.stderr
+    assert est.read_bytes() == before
+
+
+def test_writing_to_a_device_while_reading_the_standard_input_is_fine(tmp_path, synthetic):
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    with open(synthetic("tum_estimate.txt"), "rb") as stdin:
+        r = subprocess.run([str(SLAMEVAL), "ape", "gt.txt", "-", "--save-errors", "/dev/null", "-q"], cwd=tmp_path,
+                           stdin=stdin, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+
+
+# ------------------------------------------------------------------------- 3. SQLite's side files are outputs
+
+
+@pytest.mark.parametrize("suffix", ["-wal", "-shm", "-journal"])
+def test_an_input_named_as_the_history_side_files_is_refused(tmp_path, synthetic, capsys, suffix):
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    est = tmp_path / f"h.db{suffix}"
+    shutil.copyfile(synthetic("tum_estimate.txt"), est)
+    before = est.read_bytes()
+    (tmp_path / "w.yaml").write_text(textwrap.dedent(f"""\
+        sequences: {{s: gt.txt}}
+        algorithms: {{a: {{estimate: "h.db{suffix}"}}}}
+        metrics:
+          ape: {{align: se3}}
+        """))
+    pytest.importorskip("yaml")
+    msg = one_error(["bench", tmp_path / "w.yaml", "--db", tmp_path / "h.db", "-q"], capsys)
+    assert msg == f"{est}: --db's SQLite side file is the input EST; an output never replaces an input"
+    assert est.read_bytes() == before and not (tmp_path / "h.db").exists()
+
+
+# ------------------------------------------------------------------------- 5. no inf or NaN in any output
+
+
+@pytest.mark.parametrize("command, flag", [("kitti", "--lengths"), ("rel", "--lengths")])
+@pytest.mark.parametrize("value, said", [("1e-300", "must be at least 0.001 m, got 1e-300"),
+                                         ("1e300", "must be at most 1e+09 m, got 1e+300")])
+def test_segment_lengths_that_underflow_or_overflow_are_refused(synthetic, capsys, command, flag, value, said):
+    gt, est = (("kitti_groundtruth.txt", "kitti_estimate.txt") if command == "kitti"
+               else ("tum_groundtruth.txt", "tum_estimate.txt"))
+    assert one_error([command, synthetic(gt), synthetic(est), flag, value], capsys) == f"{flag} {said}"
+
+
+def test_subnormal_covariances_are_left_out_of_the_nees_not_infinite():
+    ref, est, _ = make_pair(300, seed=3)
+    n = len(est)
+    tiny = np.eye(3)[None] * np.full(n, 5e-324)[:, None, None]
+    tiny[: n // 2] = np.eye(3) * 1e-4  # half of them regular
+    cov_est = Trajectory(est.positions, est.orientations_xyzw, est.stamps_ns, position_cov=tiny)
+    res = ape(ref, cov_est, align="se3")
+    d = res.nees.to_dict()["position"]
+    assert np.isfinite(d["mean"]) and d["n"] == n // 2 and d["n_singular"] == n - n // 2
+    json.dumps(res.to_dict(), allow_nan=False)
+    a = res.est_aligned
+    subnormal = Trajectory(a.positions, a.orientations_xyzw, a.stamps_ns,
+                           position_cov=np.eye(3)[None].repeat(n, 0) * 5e-324)
+    none = nees(res.ref, subnormal, res.alignment.rotation, res.alignment.scale)
+    assert none is not None and none.position is None
+    assert [w.code for w in none.warnings] == ["nees_singular_position"]
+
+
+# ------------------------------------------------------------------------- 6. trials once, figures apart
+
+
+def test_a_repeated_trial_id_is_an_error_at_its_line(tmp_path, synthetic, capsys):
+    pytest.importorskip("yaml")
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    for k in (0, 1):
+        shutil.copyfile(synthetic("tum_estimate.txt"), tmp_path / f"e_{k}.txt")
+    cfg = tmp_path / "w.yaml"
+    cfg.write_text("sequences: {s: gt.txt}\n"
+                   "algorithms:\n"
+                   "  a:\n"
+                   "    estimate: 'e_{trial}.txt'\n"
+                   "    trials: [0, 0, 1, '1']\n"
+                   "metrics: {ape: {align: se3}}\n")
+    code = main(["bench", str(cfg), "--no-record", "-q"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err[0] == (f"slameval: error: {cfg}:5: algorithms.a.trials[1]: repeats trial 0 (item 0 of the list): "
+                      "each trial is run once; remove the repeat")
+    assert "algorithms.a.trials[3]: repeats trial '1' (item 2 of the list)" in err[1]
+
+
+def test_box_plots_of_sequences_whose_names_share_a_file_name_stay_apart():
+    from slameval.runs.figures import _box_png
+
+    names = [_box_png("ape", s) for s in ("a b", "a_b", "a/b", "a-b")]
+    assert len(set(names)) == 4 and names[1] == "ape_a_b_box.png" and names[3] == "ape_a-b_box.png"
+    assert all(n.startswith("ape_a_b-") for n in (names[0], names[2]))
+    assert _box_png("ape", "a b") == names[0]  # the same name, the same file, from run to run
+
+
+# ------------------------------------------------------------------------- 9. the offset search is bounded
+
+
+def test_a_stray_stamp_far_away_does_not_stretch_the_offset_search():
+    ref, est, truth = make_pair(600, seed=4)
+    stamps = est.stamps_ns.copy()
+    stamps[-1] += 10**16  # +1e7 s
+    stray = Trajectory(est.positions, est.orientations_xyzw, stamps)
+    found = estimate_time_offset(ref, stray)
+    assert found.estimated_s == pytest.approx(-truth.time_offset_s, abs=0.003)
+
+
+# ------------------------------------------------------------------------- 13. offsets on real files
+
+
+@pytest.mark.parametrize("args", [["--json"], ["--offset-range", "1e-9", "--json"]])
+def test_the_offset_of_real_keyframes_is_an_answer_with_its_trust(real, capsys, args):
+    gt = real("fr2_desk_groundtruth.txt")
+    kf = real("fr2_desk_ORB_kf_mono.txt" if args == ["--json"] else "freiburg1_xyz-rgbdslam.txt")
+    if args != ["--json"]:
+        gt = real("freiburg1_xyz-groundtruth.txt")
+    assert main(["offset", gt, kf, "-q", *args]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["correlation"] is None  # no coarse search: the range is within the refinement's
+    if args == ["--json"]:
+        # the se3 motion fit of a monocular estimate: worse at it than at 0, and said so
+        assert d["trusted"] is False and d["rmse_m"] > d["rmse_start_m"]
+        assert main(["offset", gt, kf, "-q"]) == 0
+        assert "warning: the estimated time offset +0.22615 s is not trustworthy" in capsys.readouterr().out
+    else:
+        assert d["trusted"] is True and abs(d["estimated_s"]) < 1e-9
+
+
+def test_an_untrusted_offset_is_not_applied(real, capsys):
+    gt, kf = real("fr2_desk_groundtruth.txt"), real("fr2_desk_ORB_kf_mono.txt")
+    assert main(["ape", gt, kf, "--align", "se3", "--estimate-offset", "--json", "-q"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["time_offset"]["trusted"] is False and d["time_offset"]["applied"] is False
+    assert d["sync"]["offset"] == 0.0 and "offset_untrusted" in [w["code"] for w in d["warnings"]]
+    assert main(["ape", gt, kf, "--align", "sim3", "--estimate-offset", "--json", "-q"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["time_offset"]["trusted"] is True and d["sync"]["offset"] == d["time_offset"]["estimated_s"]
