@@ -15,6 +15,7 @@ from slameval import SyncOptions, Trajectory, ape, rpe
 from slameval.cli import main
 from slameval.core.associate import synchronize
 from slameval.core.coverage import measure_coverage, trajectory_coverage
+from slameval.core.errors import SlamevalError
 from slameval.formats import read_trajectory
 from slameval.synthetic import make_pair
 
@@ -94,20 +95,84 @@ def test_index_matched_files_are_covered_by_index(synthetic):
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 400), st.floats(0.05, 20.0))
-def test_coverage_is_a_fraction_and_gaps_lie_outside_the_matched_poses(seed, n, limit_s):
+def test_coverage_is_a_fraction_and_gaps_hold_no_estimate_pose(seed, n, limit_s):
     rng = np.random.default_rng(seed)
     ref_s = np.cumsum(rng.uniform(0.001, 0.2, size=500))
     dist = np.concatenate([[0.0], np.cumsum(rng.uniform(0, 1, size=499))])
-    matched = np.sort(rng.choice(ref_s, size=min(n, 500), replace=False))
-    c = measure_coverage(ref_s, dist, matched, len(matched), float(ref_s[0]), min_break=limit_s)
+    est_s = np.sort(rng.uniform(ref_s[0] - 5, ref_s[-1] + 5, size=n))
+    c = measure_coverage(ref_s, dist, est_s, 0, float(ref_s[0]), min_break=limit_s)
     assert 0.0 <= c.ref_time_fraction <= 1.0 + 1e-12 and 0.0 <= c.ref_path_fraction <= 1.0
     for a, b in c.gaps:
         assert b - a > c.break_limit
-        inside = (matched - ref_s[0] > a) & (matched - ref_s[0] < b)
+        inside = (est_s - ref_s[0] > a) & (est_s - ref_s[0] < b)
         assert not inside.any()
     covered = c.ref_time_fraction * (ref_s[-1] - ref_s[0])
     uncovered = sum(b - a for a, b in c.gaps)
     assert covered + uncovered <= (ref_s[-1] - ref_s[0]) * (1 + 1e-9)
+
+
+def test_missed_pairs_are_counted_apart_from_tracking_loss():
+    """A 6 Hz estimate against a 16.7 Hz reference with jittered stamps (as ROS_example's S-PTAM):
+    within 10 ms most poses find no pair, but the estimate never stops: no gap, 100 % tracked,
+    the unpaired poses counted and warned about; interpolation pairs them all."""
+    rng = np.random.default_rng(0)
+    ref = _straight(1001, 1 / 0.06)  # 60 s
+    t = 100.0 + (np.arange(360) + 0.5) / 6.0 + rng.uniform(-0.03, 0.03, size=360)
+    est = Trajectory(np.outer(t - 100.0, [1.0, 0.0, 0.0]), np.tile([0, 0, 0, 1.0], (360, 1)),
+                     np.round(t * 1e9).astype(np.int64))
+    res = ape(ref, est)  # not aligned: a straight line leaves a rotation undetermined
+    c = res.coverage
+    paired = res.sync.n_est_paired
+    assert c.gaps == () and c.ref_time_fraction > 0.99 and c.unmatched_est == 360 - paired and paired < 0.5 * 360
+    (w,) = [w for w in res.warnings if w.code == "association_misses"]
+    assert w.numbers == {"unmatched_est": 360 - paired, "n_est": 360, "method": "nearest", "max_dt": 0.01}
+    assert w.message.startswith(f"{360 - paired} of the 360 estimate poses")
+    inter = ape(ref, est, sync=SyncOptions(method="interpolate"))
+    assert inter.sync.n_matched == 360 and inter.coverage.unmatched_est == 0 and inter.warnings == ()
+    # at 10 % of the estimate the warning comes, below it not
+    few = ape(ref, est, sync=SyncOptions(max_dt=0.029))
+    assert (few.coverage.unmatched_est >= 36) == ("association_misses" in {w.code for w in few.warnings})
+
+
+def test_a_denser_estimate_has_no_unmatched_count_and_offsets_and_crops_count_right():
+    ref = _straight(601, 10.0)  # 60 s at 10 Hz
+    est = _straight(6001, 100.0)
+    c = ape(ref, est, align="se3").coverage
+    assert c.unmatched_est is None  # the denser estimate's poses are left unpaired by design
+    sparse = _straight(121, 2.0)
+    shifted = Trajectory(sparse.positions, sparse.orientations_xyzw, sparse.stamps_ns + 20 * 10**9)  # 20 s late
+    res = ape(ref, shifted, align="se3", sync=SyncOptions(offset=-20.0))
+    assert res.sync.n_matched == 121 and res.coverage.unmatched_est == 0
+    cut = ape(ref, sparse, align="se3", sync=SyncOptions(t_start=110.0, t_end=130.0))
+    assert cut.sync.n_est_inside == 41 and cut.coverage.unmatched_est == 0 and cut.coverage.n_est == 41
+
+
+def test_interpolation_pairs_within_three_reference_periods_whatever_max_dt():
+    ref = _straight(601, 10.0)  # a 10 Hz reference, 60 s
+    keep = np.ones(601, dtype=bool)
+    keep[200:203] = False  # 0.4 s between 19.9 and 20.3 s: 4 periods
+    keep[400:402] = False  # 0.3 s between 39.9 and 40.2 s: 3 periods
+    ref = ref.subset(keep)
+    t = 100.0 + 0.025 + 0.2 * np.arange(299)  # a 5 Hz estimate, 25 ms off every reference pose
+    est = Trajectory(np.outer(t - 100.0, [1.0, 0.0, 0.0]), np.tile([0, 0, 0, 1.0], (len(t), 1)),
+                     np.round(t * 1e9).astype(np.int64))
+    with pytest.raises(SlamevalError, match="no pose pairs within `max_dt` 0.01 s"):
+        synchronize(ref, est, SyncOptions(max_dt=0.01))  # nearest within 10 ms pairs nothing
+    r, e, info = synchronize(ref, est, SyncOptions(method="interpolate", max_dt=0.01))
+    rel = e.stamps_ns / 1e9 - 100.0
+    assert info.n_matched == len(t) - 2 and not ((rel > 19.9) & (rel < 20.3)).any()  # 20.025, 20.225 s: 4 periods
+    assert ((rel > 39.9) & (rel < 40.2)).sum() == 1  # 40.025 s, 3 periods between its poses: paired
+    np.testing.assert_allclose(r.positions[:, 0], (e.stamps_ns / 1e9) - 100.0, atol=1e-9)  # linear in x
+    # --max-gap S: exactly the poses whose two reference poses are at most S apart
+    _, e2, _ = synchronize(ref, est, SyncOptions(method="interpolate", max_gap=0.2))
+    rel2 = (e2.stamps_ns / 1e9) - 100.0
+    assert not (((rel2 > 19.9) & (rel2 < 20.3)) | ((rel2 > 39.9) & (rel2 < 40.2))).any()
+
+
+def test_interpolation_of_a_single_pose_is_an_error_not_a_crash():
+    ref, est = _straight(1, 10.0), _straight(10, 10.0)
+    with pytest.raises(SlamevalError, match="cannot interpolate .*: it has 1 pose"):
+        synchronize(ref, est, SyncOptions(method="interpolate", max_dt=1.0))
 
 
 def test_real_runs_coverage(real):

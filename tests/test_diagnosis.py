@@ -185,12 +185,21 @@ def test_json_and_line():
     (jump,) = d.jumps
     assert abs(jump.t_s - truth.jump_time_s) <= 0.05 and jump.size_m == pytest.approx(0.3, abs=0.03)
     assert jump.stamp_s == pytest.approx(1_700_000_000.0 + jump.t_s + truth.time_offset_s, abs=1e-6)
-    # the drift, 0.5 % of the distance plus what 1 cm of noise adds to 5-25 m segments
-    assert 0.5 <= d.drift.trans_pct <= 0.7 and d.drift.lengths[0] == pytest.approx(0.1 * ref.path_length(), rel=0.01)
+    # the drift is the KITTI devkit's segment error (its own float32 code, on the same segments: 10-50 %
+    # of the path, every 2nd pose), the jump and the noise in it as in the devkit's
+    from slameval.metrics.kitti import sequence_segments
+
+    res = ape(ref, est, align="se3")
+    seg = sequence_segments(res.ref, res.est_aligned, d.drift.lengths, step=2)
+    assert abs(d.drift.n_segments - len(seg.t_err)) <= 1  # float32 distances may end one segment apart
+    assert d.drift.trans_pct == pytest.approx(100 * float(np.mean(seg.t_err)), rel=1e-3)
+    assert d.drift.rot_deg_per_100m == pytest.approx(float(np.degrees(np.mean(seg.r_err))) * 100, rel=1e-3)
+    assert d.drift.lengths[0] == pytest.approx(0.1 * res.path_length, rel=1e-9)
     assert d.dominant == "jumps" and sum(out["explained"].values()) == pytest.approx(1.0, abs=1e-12)
     line = d.line()
     assert line.startswith(f"diagnosis: 1 jump at {jump.t_s:.2f} s (0.3 m, ")
-    assert f"explains {round(100 * d.explained.jumps)} % of the error variance; drift 0." in line
+    assert ("explains 63 % of the error variance; drift 1.1 % of distance, 2.6 deg/100 m (segments 4.99-25 m) "
+            "(35 %); noise 0.017 m RMS (2 %); error trend +0.19 m per 100 m (R^2 0.32)") in line
     assert "% of distance" in line and "noise 0.01" in line and "error trend +" in line
 
 
@@ -311,8 +320,8 @@ def test_real_runs_invent_no_jumps_and_find_injected_ones(real_runs, name):
     """As it is, a run has no more jumps than its steps whose error changes by over 20 times the
     median step change (2 allowed where fewer); with two tracking failures injected (every later
     estimate pose shifted by 3 times the largest real step change) both are found within 0.1 s (1
-    pose when index-matched). Four fixed draws a run; injections that fall on unpaired estimate
-    poses or within 2 s of each other are drawn again (no evaluation can place those)."""
+    pose when index-matched). Four fixed draws a run, on paired estimate poses at least 2 s apart
+    (two changes within 2 s that undo each other are an excursion, not two jumps)."""
     ref, est, align = real_runs[name]
     base = ape(ref, est, align=align)
     steps = _error_steps(base)
@@ -329,7 +338,7 @@ def test_real_runs_invent_no_jumps_and_find_injected_ones(real_runs, name):
                 continue
         else:
             k = np.sort(rng.choice(np.arange(len(matched) // 10, 9 * len(matched) // 10), 2, replace=False))
-            if (matched[k[1]] - matched[k[0]]) < 2e9 or np.diff(matched)[k - 1].max() > 0.5e9:
+            if matched[k[1]] - matched[k[0]] < 2e9:
                 continue
             at = np.searchsorted(est.stamps_ns, matched[k])
         p = est.positions.copy()
@@ -354,7 +363,8 @@ def test_real_runs_drift_shares_and_kitti_devkit(real_runs, reference):
         assert all(0.0 <= v <= 1.0 for v in shares.values()) and sum(shares.values()) == pytest.approx(1.0, abs=1e-12)
         assert d.drift.basis == "distance" and d.drift.n_segments > 0 and d.drift.trans_pct > 0
         if name.startswith("KITTI"):
-            # the devkit's own t_err / r_err on this run, within 25 % (measured: 0.71 % and 0.26 deg/100 m)
+            # the devkit's own t_err / r_err on this run, within 25 % (measured: 0.703 % and 0.26 deg/100 m
+            # against 0.700 % and 0.253)
             assert d.drift.trans_pct == pytest.approx(devkit["t_err_percent"], rel=0.25)
             assert d.drift.rot_deg_per_100m == pytest.approx(devkit["r_err_deg_per_100m"], rel=0.25)
             assert d.drift.lengths == (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
@@ -383,10 +393,10 @@ def test_real_runs_coverage_and_interpolation(real_runs):
 @pytest.mark.parametrize("name, found", [("V102_groundtruth.csv", []), ("fr2_desk_groundtruth.txt", []),
                                          ("KITTI_00_gt.txt", []), ("freiburg1_xyz-groundtruth.txt", []),
                                          ("georeferenced.tum", []),
-                                         # the file itself steps 0.13 m in 5 ms at its line 9003 (pose
-                                         # 9002), where the steps around it are 14 mm
+                                         # the file itself steps 0.14 m in 5 ms at its line 9003 (pose
+                                         # 9002), where the steps around it are 14 mm: that one only
                                          ("rpg_MH_04/stamped_groundtruth.txt", [9001])])
-def test_info_finds_no_motion_jumps_in_ground_truth(real, name, found):
+def test_info_finds_no_motion_jumps_in_ground_truth_but_the_step_in_the_file(real, name, found):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r = inspect_trajectory(read_trajectory(real(name), as_stored=True))

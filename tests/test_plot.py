@@ -500,7 +500,7 @@ def test_the_trend_line_is_the_fit_of_the_drawn_curve_or_not_drawn(ape_result):
     fig = plot.make_figure([(res, {"path": "e.txt"})], x_axis="distance")
     err = axes_by_label(fig, "errors")
     (curve,) = by_gid(err, Line2D, "error:0")
-    (fit,) = by_gid(err, Line2D, "drift-fit:0")
+    (fit,) = by_gid(err, Line2D, "trend-line:0")
     x = np.asarray(fit.get_xdata(), dtype=float)
     slope, intercept = np.polyfit(res.ref.distances(), res.errors, 1)
     np.testing.assert_allclose(fit.get_ydata(), intercept + slope * x, rtol=1e-9)
@@ -509,10 +509,10 @@ def test_the_trend_line_is_the_fit_of_the_drawn_curve_or_not_drawn(ape_result):
     assert trend.r2 == pytest.approx(r * r, rel=1e-9)
     assert fit.get_label() == f"least-squares line {100 * slope:+.2g} m per 100 m (R^2 {trend.r2:.2f})"
     timed = axes_by_label(plot.make_figure([(res, {"path": "e.txt"})], x_axis="time"), "errors")
-    assert not by_gid(timed, Line2D, "drift-fit:0")
+    assert not by_gid(timed, Line2D, "trend-line:0")
     assert ape_result.diagnosis.drift.trend.weak  # the plain pair: its error does not grow
     flat = axes_by_label(plot.make_figure([(ape_result, {"path": "e.txt"})], x_axis="distance"), "errors")
-    assert not by_gid(flat, Line2D, "drift-fit:0")
+    assert not by_gid(flat, Line2D, "trend-line:0")
 
 
 def test_figures_mark_the_ten_largest_jumps():

@@ -229,3 +229,50 @@ def test_an_untrusted_offset_is_not_applied(real, capsys):
     assert main(["ape", gt, kf, "--align", "sim3", "--estimate-offset", "--json", "-q"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["time_offset"]["trusted"] is True and d["sync"]["offset"] == d["time_offset"]["estimated_s"]
+
+
+# ------------------------------------------------------------------------- 10. Dask without workers, bounded local
+
+
+def _bench_config(tmp_path: Path, synthetic) -> Path:
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    shutil.copyfile(synthetic("tum_estimate.txt"), tmp_path / "e.txt")
+    cfg = tmp_path / "w.yaml"
+    cfg.write_text("sequences: {s: gt.txt}\nalgorithms: {a: {estimate: e.txt}}\nmetrics: {ape: {align: se3}}\n")
+    return cfg
+
+
+def test_a_scheduler_without_workers_is_exit_2_within_the_timeout(tmp_path, synthetic, capsys):
+    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("yaml")
+    cfg = _bench_config(tmp_path, synthetic)
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        msg = one_error(["bench", cfg, "--no-record", "-q", "--scheduler", cluster.scheduler_address,
+                         "--scheduler-timeout", "2"], capsys)
+    assert msg == (f"the Dask scheduler at {cluster.scheduler_address} has no workers (none came within 2 s): "
+                   "start workers (dask worker ADDRESS), or use --scheduler local:N")
+
+
+def test_local_workers_are_bounded_by_the_cores(tmp_path, synthetic, capsys):
+    import os
+
+    most = 4 * (os.cpu_count() or 1)
+    cfg = _bench_config(tmp_path, synthetic)
+    msg = one_error(["bench", cfg, "--no-record", "-q", "--scheduler", f"local:{most + 1}"], capsys)
+    assert msg == f"--scheduler local:N takes a number of workers from 1 to {most} (4 per core), got 'local:{most + 1}'"
+
+
+def test_demo_and_trial_counts_are_bounded(tmp_path, synthetic, capsys):
+    assert one_error(["demo", tmp_path / "d", "--poses", "99999999999999999999"], capsys) == (
+        "--poses must be 10 .. 10000000 (the ground truth has 5 times as many), got 99999999999999999999")
+    assert one_error(["demo", tmp_path / "d", "--seed", "-1"], capsys) == (
+        "--seed must be a whole number 0 .. 2**63 - 1, got -1")
+    pytest.importorskip("yaml")
+    cfg = _bench_config(tmp_path, synthetic)
+    cfg.write_text("sequences: {s: gt.txt}\nalgorithms: {a: {estimate: 'e_{trial}.txt', trials: 9223372036854775808}}\n"
+                   "metrics: {ape: {align: se3}}\n")
+    assert main(["bench", str(cfg), "--no-record", "-q"]) == 2
+    assert capsys.readouterr().err.splitlines()[0] == (
+        f"slameval: error: {cfg}:2: algorithms.a.trials: 9223372036854775808 trials: at most 1000000000 trials "
+        "can be counted")

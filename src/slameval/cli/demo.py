@@ -15,6 +15,7 @@ from slameval.synthetic import make_pair
 # the demo's jump: 0.3 m against 1 cm of noise per axis, a step a person sees in the error curve
 # (make_pair's 0.15 m default is under ten median error steps, which the diagnosis leaves alone)
 DEMO_JUMP_M = 0.3
+MIN_POSES, MAX_POSES = 10, 10_000_000  # 10M estimate poses: 50M ground-truth poses, ~3 GB of text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -29,8 +30,11 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths, is_stdout
 
-    if args.poses < 10:
-        raise SlamevalError(f"--poses must be at least 10, got {args.poses}")
+    if not MIN_POSES <= args.poses <= MAX_POSES:
+        raise SlamevalError(f"--poses must be {MIN_POSES} .. {MAX_POSES} (the ground truth has 5 times as many), "
+                            f"got {args.poses}")
+    if not 0 <= args.seed < 2**63:
+        raise SlamevalError(f"--seed must be a whole number 0 .. 2**63 - 1, got {args.seed}")
     if os.path.exists(args.dir) and not os.path.isdir(args.dir):
         raise SlamevalError("exists and is not a folder; give another DIR", args.dir)
     ref_path = os.path.join(args.dir, "groundtruth.txt")

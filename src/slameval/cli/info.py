@@ -205,7 +205,7 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
     mj = c.get("motion_jumps", {"count": 0, "listed": []})
     if mj["count"]:
         problems.append(f"{mj['count']} motion jump(s): a step departs from the velocity of the steps around it, "
-                        "far more than the others nearby and by more than half a usual step:")
+                        "far more than the others nearby and by more than two usual steps:")
         start = d["start_ns"]
         for j in mj["listed"]:
             at = ""

@@ -234,9 +234,13 @@ def synchronize(
     else:
         ri, ei = associate_nearest(ref_s, est_s, max_dt_ns, offset_ns)
         method = "nearest"
-    if len(ri) == 0:
+    if len(ri) == 0 and options.method != "interpolate":
         raise SlamevalError(_no_match_message(ref_w, est_w, options))
     if options.method == "interpolate":
+        for traj in (ref_w, est_w):
+            if len(traj) < 2:
+                raise SlamevalError(f"cannot interpolate {traj.name or 'a trajectory'}: it has {len(traj)} pose(s)"
+                                    f"{' within `t_start` .. `t_end`' if options.t_start or options.t_end else ''}")
         if len(ref_w) >= len(est_w):  # resample the denser reference at the estimate's stamps
             ei, dense_at, dt_ns = _interpolation_pairs(ref_s, est_s + offset_ns, ei, options.max_gap)
             est_m = est_w.subset(ei)
@@ -248,7 +252,9 @@ def synchronize(
             est_m = interpolate_at(est_w, _stamps(ref_m) - offset_ns)
             paired_est = dense_at
         if len(ref_m) == 0:
-            raise SlamevalError("no pose could be interpolated: every gap exceeds `max_gap`")
+            raise SlamevalError("no pose could be interpolated: none lies where the denser trajectory's poses are "
+                                "at most `max_gap` apart (default 3 of its median periods), nor within `max_dt` "
+                                "of one; " + _no_match_message(ref_w, est_w, options).split("; ", 1)[1])
         info = SyncInfo("interpolate", options.max_dt, options.offset, len(ref_m), len(ref), len(est),
                         float(dt_ns.mean()) / 1e9, float(dt_ns.max()) / 1e9,
                         **_est_counts(ref_s, est_s, offset_ns, paired_est))

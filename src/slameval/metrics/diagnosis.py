@@ -15,15 +15,18 @@ metres; e_i = p_i - q_i the position error) and says:
   over the poses before it (+-0.5 s, at least 5 poses, stopping at the neighbouring events),
   has at least ``PERSIST`` of |D| along D, and over +-2 s ``PERSIST_FAR`` of it; two events
   within those 2 s whose changes undo each other (an excursion and its return) are none;
-  (d) at least ``MIN_SIDE`` poses lie on either side. With
+  (d) at least ``MIN_SIDE`` poses lie on either side; (e) a step over a stretch without pairs
+  (longer than 10 median intervals and 1 s: the reference lost the platform, or pairs were
+  missed), over which the error also drifts unseen, only when it is one of the two largest such
+  steps of the run and ``JUMP_NEIGHBOURS`` times the third largest. With
   ``relation`` rot or full the rotation error (as a rotation vector, degrees) is searched the
-  same way. A jump's ``kind``: ``loop_closure`` when it takes back error accumulated since the
-  start (|level_after - e_start| is smaller than |level_before - e_start| by half its size or
-  more), ``tracking_failure`` when it adds as much, else ``unknown``.
+  same way. A jump's ``kind``: ``loop_closure`` when the mean error |e| over 0.5 s after it is
+  smaller than over 0.5 s before it by half the jump's size or more (it takes error back),
+  ``tracking_failure`` when it is larger by as much, else ``unknown``.
 - **drift**: the growth of the error with the distance travelled, from the relative errors over
   segments (alignment-free, as the KITTI devkit and rpg measure it): segments of the KITTI
   lengths (100 .. 800 m) on paths of 200 m or more, else of 10 .. 50 % of the path, starting
-  every ceil(n / 1000) poses (those over a jump left out); for each, with G the reference and P
+  every ceil(n / 1000) poses; for each, with G the reference and P
   the estimate from its first pose f to its last l (the first whose travelled distance exceeds
   f's by the length),
   E = inv(inv(P_f) P_l) inv(G_f) G_l, and drift = mean |t(E)| / length (%) and
@@ -54,8 +57,9 @@ from slameval.core.errors import ResultWarning
 from slameval.core.options import option
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle, vector_norms
 from slameval.core.stats import median
-from slameval.core.timestamps import ns_to_float_seconds
+from slameval.core.timestamps import median_period, ns_to_float_seconds
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.motion import KITTI_LENGTHS, PATH_FRACTIONS
 
 MIN_PAIRS = 50  # fewer matched pairs: no diagnosis (diagnosis_skipped)
 JUMP_MEDIANS = 10.0  # a jump's step is more than this many median steps ...
@@ -69,14 +73,13 @@ NET_SHARE = 0.5  # |D| as a share of the event's largest departure
 PERSIST = 0.35  # the level shift along D as a share of |D| ...
 PERSIST_FAR = 0.25  # ... and the shift of the far levels (over which the error moves on its own)
 MIN_SIDE = 3  # poses on either side of a jump; candidates closer than this make one event
+HOLE_PERIODS, HOLE_S = 10.0, 1.0  # a step over max(10 median intervals, 1 s) spans a stretch without pairs
 SLOW_WINDOW_S = 1.0  # the slow part: the moving mean over 1 s ...
 SLOW_WINDOW_M = 1.0  # ... or over 1 m of the reference's path without stamps
 MIN_WINDOW_POSES = 5  # a moving-mean window holds at least this many poses
 SCALE_WINDOW = 0.10  # sim3 scale drift: windows of 10 % of the path ...
 SCALE_STRIDE = 0.05  # ... every 5 %
-KITTI_SEGMENTS_M = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
-KITTI_MIN_PATH_M = 200.0  # paths this long get the KITTI lengths (those that fit)
-SEGMENT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)  # else these shares of the path (rpg's)
+KITTI_MIN_PATH_M = 200.0  # paths this long get the KITTI lengths (those that fit), else rpg's shares of the path
 MAX_SEGMENT_STARTS = 1000  # segments start every ceil(n / 1000) poses
 MOVING_MIN_M = 1.0  # a platform travelling less gets the drift per second
 WEAK_TREND_R2 = 0.3
@@ -106,8 +109,8 @@ class JumpEvent:
     there (None without stamps) and ``t_s`` the same in seconds from the reference's first stamp
     (None without stamps); ``size_m`` the error's net change (m), ``size_deg`` the rotation
     error's change (None without orientations); ``kind`` loop_closure, tracking_failure or
-    unknown (see the module docstring); ``error_before_m`` / ``error_after_m`` |e| at the levels
-    before and after; ``step_ratio`` its largest step in median steps."""
+    unknown (see the module docstring); ``error_before_m`` / ``error_after_m`` the mean |e| over
+    0.5 s before and after it; ``step_ratio`` its largest step in median steps."""
 
     index: int
     stamp_s: float | None
@@ -172,12 +175,12 @@ class ErrorTrend:
 
 
 @dataclass(frozen=True)
-class DriftRate:
+class Drift:
     """The drift from segment errors (see the module docstring): ``basis`` distance (``trans_pct``
     %, ``rot_deg_per_100m``) or time (``trans_m_per_s``, ``rot_deg_per_s``), over ``n_segments``
-    segments of ``lengths`` (m or s); the rotation is None without orientations, everything None
-    when no segment fits. ``share`` of the error variance (the slow part), the error's ``trend``,
-    and the sim3 ``scale_drift``."""
+    segments of ``lengths`` (m or s: those some segment has); the rotation is None without
+    orientations, everything None when no segment fits. ``share`` of the error variance (the
+    slow part), the error's ``trend``, and the sim3 ``scale_drift``."""
 
     basis: str
     trans_pct: float | None
@@ -249,7 +252,7 @@ class Diagnosis:
     does not vary."""
 
     dominant: str | None
-    drift: DriftRate
+    drift: Drift
     jumps: tuple[JumpEvent, ...]
     noise: NoiseLevel
     explained: Explained
@@ -332,14 +335,15 @@ def _variance(x: np.ndarray) -> float:
     return float(np.einsum("ij,ij->", x, x)) / len(x) - float(mean @ mean)
 
 
-def _poses_per(stamps_ns: np.ndarray | None, seconds: float, lo: int, hi: int, without: int) -> int:
-    """How many poses ``seconds`` span at the median rate, within [lo, hi] (``without`` stamps)."""
+def _poses_per(stamps_ns: np.ndarray | None, seconds: float, lo: int, hi: int, no_stamps: int) -> int:
+    """How many poses ``seconds`` span at the median rate, within [lo, hi] (``no_stamps`` poses
+    without stamps)."""
     if stamps_ns is None:
-        return without
+        return no_stamps
     steps = np.diff(stamps_ns)
     steps = steps[steps > 0]
     if not steps.size:
-        return without
+        return no_stamps
     return int(np.clip(round(seconds * 1e9 / median(steps)), lo, hi))
 
 
@@ -393,23 +397,38 @@ def _windowed_median(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarra
     return out
 
 
-def _level_shifts(x: np.ndarray, allowed: np.ndarray, neighbours: int, level: int, far: int) -> list[tuple[int, int]]:
+def _level_shifts(x: np.ndarray, allowed: np.ndarray, hole: np.ndarray, neighbours: int, level: int,
+                  far: int) -> list[tuple[int, int]]:
     """The jumps of the error series ``x`` (n, c): :func:`outstanding_steps` of its steps that
-    also change it for good (points (b) and (c) of the module docstring)."""
-    d = np.diff(x, axis=0)
-    events = outstanding_steps(vector_norms(d), allowed, neighbours)
+    also change it for good (points (b), (c) and (e) of the module docstring); ``hole`` marks the
+    steps over a stretch without pairs."""
+    step = vector_norms(np.diff(x, axis=0))
+    events = outstanding_steps(step, allowed, neighbours)
     if not events:
         return []
-    first = np.array([a for a, _ in events])
-    last = np.array([b for _, b in events])
+    first, last = np.array(events).T
+    bounds = np.ravel(np.column_stack([first, last + 1]))  # last + 1 < len(step): MIN_SIDE poses follow
+    if np.count_nonzero(hole) >= 3:
+        # over a stretch without pairs the error moves unseen: such a step is a jump only when it is
+        # among the two largest of them and JUMP_NEIGHBOURS times the third largest
+        top = np.sort(step[hole])
+        peak = np.maximum.reduceat(step, bounds)[::2]
+        over_hole = np.logical_or.reduceat(hole, bounds)[::2]
+        kept = ~over_hole | (peak >= max(top[-2], JUMP_NEIGHBOURS * top[-3]))
+        first, last = first[kept], last[kept]
+        if not first.size:
+            return []
     n = len(x)
     prev_end = np.concatenate([[0], last[:-1] + 1])  # the first pose after the previous event
     next_start = np.concatenate([first[1:], [n - 1]])  # the last pose before the next event
     net = x[last + 1] - x[first]
-    size = np.array([vector_norms(x[a + 1:b + 2] - x[a]).max() for a, b in events])
+    # each event's largest departure |x_j - x_first| over its poses first + 1 .. last + 1
+    offsets = np.arange(int((last - first).max()) + 1)
+    at = np.minimum(first[:, None] + 1 + offsets[None, :], (last + 1)[:, None])
+    reach = vector_norms((x[at] - x[first][:, None, :]).reshape(-1, x.shape[1])).reshape(at.shape).max(axis=1)
     net_norm = vector_norms(net)
     unit = net / np.maximum(net_norm, 1e-300)[:, None]
-    keep = net_norm >= NET_SHARE * size
+    keep = net_norm >= NET_SHARE * reach
     for span, share in ((level, PERSIST), (far, PERSIST_FAR)):
         before = _windowed_median(x, np.maximum(prev_end, first - span + 1), first + 1)
         after = _windowed_median(x, last + 1, np.minimum(next_start, last + span) + 1)
@@ -419,7 +438,7 @@ def _level_shifts(x: np.ndarray, allowed: np.ndarray, neighbours: int, level: in
     undone = vector_norms(net[1:] + net[:-1]) < NET_SHARE * np.maximum(net_norm[1:], net_norm[:-1])
     back = np.flatnonzero(close & undone)
     keep[back] = keep[back + 1] = False
-    return [e for e, k in zip(events, keep) if k]
+    return [(int(a), int(b)) for a, b in zip(first[keep], last[keep])]
 
 
 def _rotation_vectors_deg(q: np.ndarray) -> np.ndarray:
@@ -434,20 +453,19 @@ def _rotation_vectors_deg(q: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------ drift
 
 
-def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray, jump_steps: np.ndarray | None
+def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray
                    ) -> tuple[str, tuple[float, ...], dict[str, float | None], int]:
-    """(basis, lengths, {trans, rot}, n_segments) of the segment errors (see the module
-    docstring): trans in m per m or m/s, rot in deg per m or deg/s; segments over one of the
-    ``jump_steps`` (step i: pose i to i + 1) are left out (the jumps are their own part)."""
+    """(basis, the lengths some segment has, {trans, rot}, n_segments) of the segment errors (see
+    the module docstring): trans in m per m or m/s, rot in deg per m or deg/s."""
     n = len(ref)
     path = float(dist[-1]) if n else 0.0
     if path >= MOVING_MIN_M or ref.stamps_ns is None:
         basis, along = "distance", dist
-        lengths = KITTI_SEGMENTS_M if path >= KITTI_MIN_PATH_M else tuple(f * path for f in SEGMENT_FRACTIONS)
+        lengths = KITTI_LENGTHS if path >= KITTI_MIN_PATH_M else tuple(f * path for f in PATH_FRACTIONS)
     else:
         basis = "time"
         along = (ref.stamps_ns - ref.stamps_ns[0]) * 1e-9
-        lengths = tuple(f * float(along[-1]) for f in SEGMENT_FRACTIONS)
+        lengths = tuple(f * float(along[-1]) for f in PATH_FRACTIONS)
     step = max(1, -(-n // MAX_SEGMENT_STARTS))
     first = np.arange(0, n, step)
     lens = np.asarray(lengths, dtype=np.float64)
@@ -455,13 +473,11 @@ def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray, jump_step
     length = np.tile(lens, len(first))
     last = np.searchsorted(along, along[f] + length, side="right")
     ok = (last < n) & (length > 0)
-    if jump_steps is not None and jump_steps.size:
-        # segment f .. last holds step k when f <= k < last: it holds one when the count differs
-        ok &= np.searchsorted(jump_steps, f, side="left") == np.searchsorted(jump_steps, last, side="left")
     f, length, last = f[ok], length[ok], last[ok]
     out: dict[str, float | None] = {"trans": None, "rot": None}
+    used = tuple(float(x) for x in lens if np.any(length == x))
     if not f.size:
-        return basis, tuple(float(x) for x in lengths), out, 0
+        return basis, used, out, 0
     dq = ref.positions[last] - ref.positions[f]
     dp = est.positions[last] - est.positions[f]
     qg, qp = ref.orientations_xyzw, est.orientations_xyzw
@@ -476,7 +492,7 @@ def _segment_drift(ref: Trajectory, est: Trajectory, dist: np.ndarray, jump_step
     else:  # positions only: the difference of the two displacements, in the aligned frame
         t_err = vector_norms(dq - dp)
     out["trans"] = float(np.mean(t_err / length))
-    return basis, tuple(float(x) for x in lengths), out, int(f.size)
+    return basis, used, out, int(f.size)
 
 
 def _trend(norm: np.ndarray, dist: np.ndarray) -> ErrorTrend:
@@ -550,17 +566,20 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     scale = _scale_drift(ref.positions, est_aligned.positions, dist) if align == "sim3" else None
     trend = _trend(norm, dist) if n else ErrorTrend(0.0, 0.0, 0.0)
 
-    def drift(share: float, jump_steps: np.ndarray | None = None) -> DriftRate:
-        basis, lengths, rates, n_segments = _segment_drift(ref, est_aligned, dist, jump_steps)
+    basis, lengths, rates, n_segments = _segment_drift(ref, est_aligned, dist)
+
+    def drift(share: float) -> Drift:
         per_100 = 100.0 if basis == "distance" else 1.0
         trans = None if rates["trans"] is None else per_100 * rates["trans"]
         rot = None if rates["rot"] is None else per_100 * rates["rot"]
         if basis == "distance":
-            return DriftRate(basis, trans, rot, None, None, lengths, n_segments, share, trend, scale)
-        return DriftRate(basis, None, None, trans, rot, lengths, n_segments, share, trend, scale)
+            return Drift(basis, trans, rot, None, None, lengths, n_segments, share, trend, scale)
+        return Drift(basis, None, None, trans, rot, lengths, n_segments, share, trend, scale)
 
     var_e = _variance(e) if n else 0.0
-    if n < 2 or not var_e > 0:
+    # below ~64 ulps of the coordinates the error is round-off: it does not vary
+    resolution = 64 * np.finfo(np.float64).eps * max(1.0, float(np.abs(ref.positions).max()) if n else 1.0)
+    if n < 2 or not var_e > resolution * resolution:
         return Diagnosis(None, drift(0.0), (), NoiseLevel(0.0, 0.0, None, None), Explained(0.0, 0.0, 0.0))
     # jumps: in the position error, and for rot / full in the rotation error too
     allowed = np.ones(n - 1, dtype=bool)
@@ -571,16 +590,21 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
         middles = np.array([0.5 * (a + b) for a, b in tracking_gaps_s])
         k = np.searchsorted((ref_stamps - origin_ns) * 1e-9, middles) - 1  # the step over each gap's middle
         allowed[k[(k >= 0) & (k < n - 1)]] = False
+    hole = np.zeros(n - 1, dtype=bool)
+    if stamps is not None:  # steps over a stretch without pairs: max(HOLE_PERIODS median intervals, HOLE_S)
+        dt = np.diff(stamps)
+        hole = dt > max(HOLE_PERIODS * median_period(stamps), HOLE_S * 1e9)
     neighbours = _poses_per(stamps, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
     level = _poses_per(stamps, LEVEL_S, *LEVEL_POSES, LEVEL_POSES[0])
     far = _poses_per(stamps, LEVEL_FAR * LEVEL_S, level, LEVEL_FAR * LEVEL_POSES[1], LEVEL_FAR * LEVEL_POSES[0])
-    events = _level_shifts(e, allowed, neighbours, level, far)
+    events = _level_shifts(e, allowed, hole, neighbours, level, far)
     rot_err = None
     q_ref, q_est = ref.orientations_xyzw, est_aligned.orientations_xyzw
     if q_ref is not None and q_est is not None and (events or relation in ("rot", "full")):
         rot_err = quat_multiply(quat_conjugate(q_ref), q_est)  # the rotation error R_ref^T R_est
         if relation in ("rot", "full"):
-            events = _merge(events, _level_shifts(_rotation_vectors_deg(rot_err), allowed, neighbours, level, far))
+            events = _merge(events, _level_shifts(_rotation_vectors_deg(rot_err), allowed, hole, neighbours, level,
+                                                  far))
     # shares, step by step: the jumps, the slow part of the rest, the noise that is left
     rest = e
     share_jumps = 0.0
@@ -614,8 +638,7 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     jumps = tuple(_event(a, b, e, step, step_median, norm, rot_err, stamps, ref_stamps, origin_ns, level)
                   for a, b in events)
     shares = {"drift": share_drift, "jumps": share_jumps, "noise": share_noise}
-    jump_steps = np.array([j.index - 1 for j in jumps], dtype=np.int64)
-    return Diagnosis(max(shares, key=lambda k: shares[k]), drift(share_drift, jump_steps), jumps, noise, explained)
+    return Diagnosis(max(shares, key=lambda k: shares[k]), drift(share_drift), jumps, noise, explained)
 
 
 def _merge(a: list[tuple[int, int]], b: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -647,12 +670,10 @@ def _event(first: int, last: int, e: np.ndarray, step: np.ndarray, step_median: 
     after = slice(last + 1, min(last + 1 + level, n))
     net = e[last + 1] - e[first]
     size = float(np.sqrt(net @ net))
-    start = np.median(e[:level], axis=0)
-    acc_before = float(np.linalg.norm(np.median(e[before], axis=0) - start))
-    acc_after = float(np.linalg.norm(np.median(e[after], axis=0) - start))
-    if acc_before - acc_after >= 0.5 * size:
+    before_m, after_m = float(norm[before].mean()), float(norm[after].mean())
+    if before_m - after_m >= 0.5 * size:  # the error falls back by half the jump or more
         kind = "loop_closure"
-    elif acc_after - acc_before >= 0.5 * size:
+    elif after_m - before_m >= 0.5 * size:  # it grows by as much
         kind = "tracking_failure"
     else:
         kind = "unknown"
@@ -670,7 +691,7 @@ def _event(first: int, last: int, e: np.ndarray, step: np.ndarray, step_median: 
     if ref_stamps is not None and origin_ns is not None:
         t = float(ref_stamps[index] - origin_ns) * 1e-9
     ratio = float(step[index - 1] / step_median)
-    return JumpEvent(index, stamp, t, size, deg, kind, float(norm[before].mean()), float(norm[after].mean()), ratio)
+    return JumpEvent(index, stamp, t, size, deg, kind, before_m, after_m, ratio)
 
 
 # ------------------------------------------------------------------------------ a lone trajectory
@@ -739,10 +760,18 @@ def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None) -> Moti
     floor = max(MOTION_STEPS * median(step), MOTION_S * speed if stamps_ns is not None else 0.0,
                 RESOLUTION_STEPS * (float(change.min()) if change.size else 0.0))
     med = max(median(size), 1e-300)
-    kept = []
-    for a, b in outstanding_steps(size, allowed, neighbours, MOTION_MEDIANS):
-        inside = np.sort(size[a:b + 1])
-        # one step departs, not a stretch of them (a swerve, a burst of speed, a wrong pose and back)
-        if inside[-1] >= floor and (len(inside) == 1 or inside[-1] >= JUMP_NEIGHBOURS * inside[-2]):
-            kept.append(a + int(np.argmax(size[a:b + 1])))
-    return MotionJumps(tuple(kept), tuple(float(size[k]) for k in kept), tuple(float(size[k]) / med for k in kept))
+    events = outstanding_steps(size, allowed, neighbours, MOTION_MEDIANS)
+    if not events:
+        return MotionJumps((), (), ())
+    first, last = np.array(events).T
+    # each event's steps side by side (-1 past its end): its largest and second largest residual
+    offsets = np.arange(int((last - first).max()) + 1)
+    at = first[:, None] + offsets[None, :]
+    inside = np.where(at <= last[:, None], size[np.minimum(at, len(size) - 1)], -1.0)
+    peak = first + np.argmax(inside, axis=1)
+    ranked = np.sort(inside, axis=1)
+    second = ranked[:, -2] if ranked.shape[1] > 1 else np.full(len(first), -1.0)
+    # one step departs, not a stretch of them (a swerve, a burst of speed, a wrong pose and back)
+    kept = peak[(size[peak] >= floor) & (size[peak] >= JUMP_NEIGHBOURS * second)]
+    return MotionJumps(tuple(int(k) for k in kept), tuple(float(size[k]) for k in kept),
+                       tuple(float(size[k]) / med for k in kept))

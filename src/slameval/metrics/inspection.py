@@ -19,10 +19,11 @@ consecutive orientations. Without stamps, steps are compared with the usual step
 
 A motion jump is the same trajectory's motion departing from itself
 (:func:`slameval.metrics.diagnosis.motion_outliers`): a step whose residual against the velocity
-of its neighbouring steps stands out (over 10 times the median residual and 2.5 times the second
-largest within +-1 s), is at least half the median step length (the motion itself) and ten times
-the data's resolution (its smallest coordinate change), so that the ordinary accelerations of a
-smooth, finely sampled path, and its quantisation, are not taken for jumps.
+of the steps within +-0.5 s stands out (over 5 times the median residual and 2.5 times the second
+largest within +-1 s, one step dominating its event), is at least twice the median step length,
+what the median speed covers in 0.1 s, and ten times the data's resolution (its smallest
+coordinate change), so that the ordinary accelerations of a smooth, finely sampled path, and its
+quantisation, are not taken for jumps. Steps over and next to a gap are left out.
 """
 
 from __future__ import annotations

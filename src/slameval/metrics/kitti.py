@@ -22,8 +22,8 @@ from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fields
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.motion import KITTI_LENGTHS as KITTI_LENGTHS
 
-KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 KITTI_STEP = 10
 KITTI_SPEEDS = tuple(float(s) for s in range(2, 25, 2))
 _F = np.float32

@@ -15,6 +15,10 @@ from slameval.core.rotations import matrix_to_quat, quat_angle
 from slameval.core.trajectory import Trajectory
 
 RELATIONS = ("trans", "rot", "full")
+# segment lengths of the relative-error metrics: the KITTI devkit's (m), and rpg's shares of the
+# reference's path (kitti, rel, and the diagnosis's drift use them)
+KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
+PATH_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
 UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
 RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose"}
 

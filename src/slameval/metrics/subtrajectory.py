@@ -26,9 +26,9 @@ from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fiel
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.motion import relative_motion_matrix
+from slameval.metrics.motion import PATH_FRACTIONS, relative_motion_matrix
 
-DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
+DEFAULT_FRACTIONS = PATH_FRACTIONS
 MAX_LENGTH_DEVIATION = 0.2
 ERROR_KINDS = ("trans", "trans_pct", "rot", "rot_per_m", "yaw", "gravity")
 ERROR_UNITS = {"trans": "m", "trans_pct": "%", "rot": "deg", "rot_per_m": "deg/m", "yaw": "deg", "gravity": "deg"}

@@ -341,7 +341,7 @@ def equal_3d_axes(ax: Any, points: np.ndarray, origin: np.ndarray) -> None:
     ax.ticklabel_format(useOffset=False)
 
 
-def _drift_fit(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:
+def _trend_line(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:
     """On the error-over-distance panel of a trans ape result with a diagnosis: the least-squares
     line through the errors drawn there (:class:`~slameval.metrics.diagnosis.ErrorTrend`), dashed;
     not drawn when the trend is weak (R^2 under 0.3)."""
@@ -353,7 +353,7 @@ def _drift_fit(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i:
         return
     label = None if several else f"least-squares line {100 * trend.slope_m_per_m:+.2g} m per 100 m (R^2 {trend.r2:.2f})"
     ax.plot(x, trend.fitted(x), color=colour, linestyle=(0, (5, 2)), linewidth=1.2, alpha=0.9, label=label,
-            gid=f"drift-fit:{i}")
+            gid=f"trend-line:{i}")
 
 
 def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
@@ -371,7 +371,7 @@ def _error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
                 label=(view.label + (f" ({note})" if note else "")) if several else figs.title.split(",")[0],
                 gid=f"error:{i}")
         _isolated(ax, x, y, colour, f"error-isolated:{i}")
-        _drift_fit(ax, view, x_axis, x, colour, i, several)
+        _trend_line(ax, view, x_axis, x, colour, i, several)
         for k, jump in enumerate(jumps_of(view)):
             jx = x_values(view, np.array([jump.index]), x_axis, t0)[0][0]
             ax.axvline(jx, color=JUMP_COLOURS.get(jump.kind, "tab:orange"), linewidth=1.0, alpha=0.8,

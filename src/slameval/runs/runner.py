@@ -347,7 +347,7 @@ def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -
     where = check_scheduler(scheduler)
     timeout = check_timeout(timeout)
     try:
-        from distributed import Client, as_completed
+        from distributed import Client, wait
     except ModuleNotFoundError:
         raise SlamevalError("--scheduler needs Dask distributed: pip install 'slameval[dask]'") from None
     cluster: Any = None
@@ -367,14 +367,36 @@ def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -
                 raise SlamevalError(f"cannot connect to the Dask scheduler at {scheduler}: "
                                     f"{type(e).__name__}: {e}") from None
         with client:
+            _wait_for_a_worker(client, scheduler, timeout)
             futures: Any = client.map(evaluate_chunk, chunks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
-            for fut in as_completed(futures):
+            pending = set(futures)
+            workerless_since: float | None = None
+            while pending:
                 try:
-                    yield fut.result()
-                except Exception as e:  # noqa: BLE001 - e.g. KilledWorker: those runs failed
-                    yield _chunk_failed(chunks[index[fut.key]], f"Dask task failed: {type(e).__name__}: {e}")
-                fut.release()
+                    done, pending = wait(pending, timeout=WORKER_POLL_S, return_when="FIRST_COMPLETED")
+                except TimeoutError:  # distributed's wait raises when nothing finished in time
+                    done = set()
+                for fut in done:
+                    try:
+                        yield fut.result()
+                    except Exception as e:  # noqa: BLE001 - e.g. KilledWorker: those runs failed
+                        yield _chunk_failed(chunks[index[fut.key]], f"Dask task failed: {type(e).__name__}: {e}")
+                    fut.release()
+                if done or not pending:
+                    workerless_since = None
+                    continue
+                # nothing finished meanwhile: a cluster whose last worker is gone waits for ever
+                if client.scheduler_info(n_workers=-1).get("workers"):
+                    workerless_since = None
+                elif workerless_since is None:
+                    workerless_since = time.monotonic()
+                elif time.monotonic() - workerless_since > timeout:
+                    lost = f"the Dask scheduler at {scheduler} lost its last worker and none came within {timeout:g} s"
+                    for fut in pending:
+                        yield _chunk_failed(chunks[index[fut.key]], lost)
+                        fut.release()
+                    pending = set()
     finally:
         if cluster is not None:
             cluster.close()
@@ -387,10 +409,24 @@ def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -
             gc.collect()
 
 
+WORKER_POLL_S = 0.5  # how often a bench with nothing finishing asks the scheduler whether it has workers
+
+
+def _wait_for_a_worker(client: Any, scheduler: str, timeout: float) -> None:
+    """Return once the cluster has a worker; a SlamevalError when none comes within ``timeout`` s
+    (a scheduler with no workers would take the tasks and never run them)."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError:
+        raise SlamevalError(f"the Dask scheduler at {scheduler} has no workers (none came within {timeout:g} s): "
+                            "start workers (dask worker ADDRESS), or use --scheduler local:N") from None
+
+
 # [PROTOCOL://]HOST:PORT, the host a name, an IPv4 address or an IPv6 one in brackets
 _ADDRESS_RE = re.compile(r"(?:(?P<protocol>[a-z][a-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]@]+)"
                          r":(?P<port>\d{1,5})")
 MAX_TIMEOUT_S = 86400.0
+MAX_LOCAL_WORKERS_PER_CORE = 4  # local:N: more processes than this only contend for the cores
 
 
 def check_scheduler(scheduler: str) -> int | tuple[str, int] | None:
@@ -402,8 +438,10 @@ def check_scheduler(scheduler: str) -> int | tuple[str, int] | None:
         return os.cpu_count() or 1
     if scheduler.startswith("local:"):
         n = scheduler[len("local:"):]
-        if not n.isdigit() or int(n) < 1:
-            raise SlamevalError(f"--scheduler local:N takes a number of workers >= 1, got {scheduler!r}")
+        most = MAX_LOCAL_WORKERS_PER_CORE * (os.cpu_count() or 1)
+        if not n.isdigit() or not 1 <= int(n) <= most:
+            raise SlamevalError(f"--scheduler local:N takes a number of workers from 1 to {most} "
+                                f"({MAX_LOCAL_WORKERS_PER_CORE} per core), got {scheduler!r}")
         return int(n)
     if scheduler.startswith("inproc://"):
         return None
@@ -582,8 +620,8 @@ def local_cluster(n_workers: int):
       unmaps every array above 128 KiB, which makes the metrics ~1.5 times slower.
     * Its processes die with this one (Dask's nanny holds a pipe they watch) and leave Ctrl-C
       to it (:func:`dask_setup`): this process closes the cluster.
-    * Dask's own log lines below errors are not printed (a closed cluster's cancelled tasks,
-      restarted workers): a failed run says what failed in its outcome.
+    * Dask's own log lines are not printed (a closed cluster's cancelled tasks, restarted or
+      lost workers): a failed run says what failed in its outcome.
     """
     import logging
 
@@ -596,7 +634,7 @@ def local_cluster(n_workers: int):
     try:
         with _signals_held(), dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
+                                   dashboard_address=None, silence_logs=logging.CRITICAL, preload=[__name__])
     except BaseException as e:
         if cluster is not None:  # a signal held back while it started: closed, then the signal goes on
             cluster.close()
