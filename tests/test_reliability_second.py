@@ -276,3 +276,39 @@ def test_demo_and_trial_counts_are_bounded(tmp_path, synthetic, capsys):
     assert capsys.readouterr().err.splitlines()[0] == (
         f"slameval: error: {cfg}:2: algorithms.a.trials: 9223372036854775808 trials: at most 1000000000 trials "
         "can be counted")
+
+
+# ------------------------------------------------------------------------- 11. a stream's copy after SIGKILL
+
+
+def test_a_bag_read_from_stdin_leaves_no_copy_and_the_next_run_removes_a_killed_ones(tmp_path, synthetic):
+    import signal
+    import tempfile
+    import time
+
+    pytest.importorskip("rosbags")
+    folder = Path(tempfile.gettempdir())
+    dead = folder / "slameval-4194300-leftover.bag"  # a pid above Linux's pid_max default: gone
+    dead.write_bytes(b"#ROSBAG V2.0\n")
+    with open(synthetic("poses.bag"), "rb") as stdin:
+        r = subprocess.run([str(SLAMEVAL), "info", "-", "--topic", "groundtruth"], stdin=stdin, capture_output=True,
+                           text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert not dead.exists()
+    # killed while it reads: its copy is named with its pid, and the next run removes it
+    before = set(folder.glob("slameval-*.bag"))
+    with open(synthetic("poses.bag"), "rb") as stdin:
+        p = subprocess.Popen([str(SLAMEVAL), "info", "-", "--topic", "groundtruth"], stdin=stdin,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 30
+        while (not (set(folder.glob(f"slameval-{p.pid}-*.bag")) - before) and p.poll() is None
+               and time.monotonic() < deadline):
+            time.sleep(0.001)
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=30)
+    left = set(folder.glob(f"slameval-{p.pid}-*.bag"))
+    assert p.returncode == -signal.SIGKILL and left, "killed while its copy existed"
+    with open(synthetic("poses.bag"), "rb") as stdin:
+        subprocess.run([str(SLAMEVAL), "info", "-", "--topic", "groundtruth"], stdin=stdin, capture_output=True,
+                       timeout=60)
+    assert not any(f.exists() for f in left)

@@ -41,7 +41,7 @@ _STDIN_NAMES = frozenset((STDOUT, "/dev/stdin", "/dev/fd/0", "/proc/self/fd/0"))
 TEMP_PREFIX = ".slameval-"
 TEMP_SUFFIX = ".tmp"
 _anonymous_ok = hasattr(os, "O_TMPFILE") and sys.platform.startswith("linux")  # off once it fails
-_swept: set[str] = set()  # folders whose leftover temporary files were removed by this process
+_swept: set[tuple[str, str]] = set()  # (folder, prefix) whose leftover temporary files this process removed
 
 
 def format_rows(
@@ -349,10 +349,11 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def sweep(folder: str) -> list[str]:
-    """Remove the temporary files ``.slameval-<pid>-*.tmp`` in ``folder`` left by processes
-    that are gone (killed while writing); once per folder and process. Returns their paths."""
-    key = os.path.abspath(folder)
+def sweep(folder: str, prefix: str = TEMP_PREFIX, suffixes: tuple[str, ...] = (TEMP_SUFFIX,)) -> list[str]:
+    """Remove the temporary files ``<prefix><pid>-*<suffix>`` in ``folder`` (by default the
+    outputs' ``.slameval-<pid>-*.tmp``) left by processes that are gone (killed while writing);
+    once per folder, prefix and process. Returns their paths."""
+    key = (os.path.abspath(folder), prefix)
     if key in _swept or os.name != "posix":
         return []
     _swept.add(key)
@@ -365,9 +366,9 @@ def sweep(folder: str) -> list[str]:
     with entries:
         for entry in entries:
             name = entry.name
-            if not (name.startswith(TEMP_PREFIX) and name.endswith(TEMP_SUFFIX)):
+            if not (name.startswith(prefix) and name.endswith(suffixes)):
                 continue
-            pid_text = name[len(TEMP_PREFIX):].split("-", 1)[0]
+            pid_text = name[len(prefix):].split("-", 1)[0]
             if not pid_text.isdigit() or int(pid_text) in (0, me) or _alive(int(pid_text)):
                 continue
             try:

@@ -121,12 +121,22 @@ def remove_spooled() -> None:
     _spooled.clear()
 
 
+SPOOL_PREFIX = "slameval-"  # a stream's named copy: slameval-<pid>-<random><suffix> in the temporary folder
+SPOOL_SUFFIXES = (".bag", ".mcap", ".tmp")
+
+
 def _named_temporary(suffix: str = "") -> IO[bytes]:
     """A named temporary file, removed by :func:`remove_spooled` (a bag reader needs the name's
-    extension, or /proc/self/fd cannot reopen an unnamed one)."""
+    extension, or /proc/self/fd cannot reopen an unnamed one). Its name holds this process's id,
+    so that the next process that spools removes it when this one was killed (SIGKILL leaves it)."""
     import tempfile
 
-    return tempfile.NamedTemporaryFile(prefix="slameval-", suffix=suffix, delete=False)
+    from slameval.formats.write import sweep
+
+    folder = tempfile.gettempdir()
+    sweep(folder, SPOOL_PREFIX, SPOOL_SUFFIXES)
+    return tempfile.NamedTemporaryFile(prefix=f"{SPOOL_PREFIX}{os.getpid()}-", suffix=suffix or ".tmp",
+                                       dir=folder, delete=False)
 
 
 def identity(path: str) -> tuple[int, int, int, int] | None:
