@@ -312,3 +312,15 @@ def test_a_bag_read_from_stdin_leaves_no_copy_and_the_next_run_removes_a_killed_
         subprocess.run([str(SLAMEVAL), "info", "-", "--topic", "groundtruth"], stdin=stdin, capture_output=True,
                        timeout=60)
     assert not any(f.exists() for f in left)
+
+
+# ------------------------------------------------------------------------- 14. odd files: exit 2 at their place
+
+
+def test_a_line_separator_before_a_euroc_stamp_is_an_error_at_its_line(tmp_path, synthetic, capsys):
+    lines = Path(synthetic("euroc_groundtruth.csv")).read_text(encoding="utf-8").splitlines()
+    lines[3] = "\u2028" + lines[3]
+    path = tmp_path / "gt.csv"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    stamp = lines[3][1:].split(",")[0]
+    assert one_error(["info", path], capsys) == f"{path}:4: column 1: '\\u2028{stamp}' is not a number"

@@ -54,7 +54,10 @@ def read_table_loadtxt(
         )
     stamps = None
     if stamp_column:
-        tokens = np.loadtxt(io.BytesIO(data), dtype="S40", usecols=0, ndmin=1, **options)
+        try:
+            tokens = np.loadtxt(io.BytesIO(data), dtype="S40", usecols=0, ndmin=1, **options)
+        except ValueError:  # a stamp float() reads but bytes cannot hold (U+2028 before it): said at its line
+            _diagnose(path, data, columns, delimiter, what, head.skiprows)
         stamps = stamps_from_tokens(np.atleast_1d(tokens), path, ns_digits)
     return Parsed(path, values, stamps, head.header, delimiter)
 
