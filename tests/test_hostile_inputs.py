@@ -233,7 +233,7 @@ def test_unreadable_yaml_values_and_control_characters_exit_2(tmp_path, base, ca
     (["--scheduler-timeout", "0"], "--scheduler-timeout must be a finite number > 0"),
     (["--scheduler", "nohost"], "--scheduler takes tcp://HOST:PORT"),
     (["--scheduler", "tcp://h:99999"], "--scheduler takes tcp://HOST:PORT"),
-    (["--scheduler", "local:0"], "--scheduler local:N takes a number of workers >= 1"),
+    (["--scheduler", "local:0"], "--scheduler local:N takes a number of workers from 1 to"),
     (["--fail-if", "ape.rmse > 1e999"], "the threshold must be a finite number"),
 ])
 def test_bench_option_values_exit_2(tmp_path, base, capsys, argv, message):
@@ -315,29 +315,33 @@ def md_cells(line: str) -> list[str]:
     return cells + [cur]
 
 
-def test_bidi_control_escaped_in_html_and_tex(tmp_path, hostile, capsys):
+def test_bidi_control_shown_in_html_tex_and_markdown(tmp_path, hostile, capsys):
+    """Shown as \\u202e, not obeyed: a numeric character reference (&#x202E;) would be applied
+    by the browser and by a Markdown renderer."""
     html, tex = tmp_path / "r.html", tmp_path / "t.tex"
     assert main(["bench", hostile, "--no-record", "-q", "--report", str(html), "-o", str(tex)]) == 0
     page, table = html.read_text(encoding="utf-8"), tex.read_text(encoding="utf-8")
-    assert "\u202e" not in page and "fr2&#x202E;txt.exe" in page
-    assert "\u202e" not in table and r"fr2\textless{}U+202E\textgreater{}txt.exe" in table
-    assert "\u202e" not in capsys.readouterr().out  # the Markdown on stdout
+    assert "\u202e" not in page and "&#x202E;" not in page and r"fr2\u202etxt.exe" in page
+    assert "\u202e" not in table and r"fr2\textbackslash{}u202etxt.exe" in table
+    md = capsys.readouterr().out  # the Markdown on stdout
+    assert "\u202e" not in md and "&#x202E;" not in md and r"fr2\u202etxt.exe" in md
 
 
 def test_pipe_and_newline_in_markdown_and_tex_cells(tmp_path, hostile, capsys):
     tex = tmp_path / "t.tex"
     assert main(["bench", hostile, "--no-record", "-q", "-o", str(tex)]) == 0
     md = capsys.readouterr().out
-    assert "## Title | with newline\n" in md
+    assert "## Title | with\\nnewline\n" in md  # the newline shown as \n
     rows = [ln for ln in md.splitlines() if ln.startswith("|")]
     assert len(rows) == 2 + 3  # header, rule, three algorithms: no row broken by a newline
     assert {len(md_cells(r)) for r in rows} == {2}  # no cell split by a |
-    assert r"fr2&#x202E;txt.exe\|x y" in rows[0] and r"[draft] a\|b c" in md
+    assert r"fr2\u202etxt.exe\|x\ny" in rows[0] and r"[draft] a\|b\r\nc" in md
     body = tex.read_text(encoding="utf-8")
     start, end = body.index(r"\midrule"), body.index(r"\bottomrule")
     lines = body[start:end].splitlines()[1:]
     assert len(lines) == 3 and all(ln.endswith(r" \\") and ln.count(" & ") == 1 for ln in lines)
-    assert r"{[}draft{]} a\textbar{}b c & " in body  # not read as the optional argument of \\
+    # [ not read as the optional argument of \\; the CR LF shown
+    assert r"{[}draft{]} a\textbar{}b\textbackslash{}r\textbackslash{}nc & " in body
     assert "|" not in body.replace(r"\textbar{}", "")
 
 
@@ -360,7 +364,7 @@ def test_csv_formula_cells_prefixed_and_numbers_untouched(tmp_path, hostile, cap
     assert [csv_text(s) for s in ("-0.5", "+1e-05", "-", "-inf", "12", "name")] == \
         ["-0.5", "+1e-05", "-", "-inf", "12", "name"]
     assert [csv_text(s) for s in ("=1+1", "-1+1", "@SUM(A1)", "\tx", "\rx")] == \
-        ["'=1+1", "'-1+1", "'@SUM(A1)", "'\tx", "'\rx"]
+        ["'=1+1", "'-1+1", "'@SUM(A1)", "\\tx", "\\rx"]  # a tab or CR shown: no formula
 
 
 def test_junit_xml_is_well_formed_whatever_the_text():
@@ -369,11 +373,11 @@ def test_junit_xml_is_well_formed_whatever_the_text():
     run = {"algorithm": "a\u202e", "sequence": "s\x01", "trial": "0", "metric": "ape", "status": "failed",
            "error": "bad \x00 byte <&>"}
     text = junit_xml([], [run])
-    assert "\u202e" not in text and "&#x202E;" in text
+    assert "\u202e" not in text and r"a\u202e.s\x01.0" in text
     case = ET.fromstring(text).find(".//testcase")
-    assert case is not None and case.get("classname") == "a\u202e.s\ufffd.0"
+    assert case is not None and case.get("classname") == r"a\u202e.s\x01.0"
     error = case.find("error")
-    assert error is not None and error.get("message") == "bad \ufffd byte <&>"
+    assert error is not None and error.get("message") == "bad \\x00 byte <&>"
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -374,9 +374,9 @@ def _small_config(tmp_path, synthetic) -> Path:
 
 
 BAD_VALUES = [
-    (["--scheduler", "local:0"], "--scheduler local:N takes a number of workers >= 1"),
-    (["--scheduler", "local:-1"], "--scheduler local:N takes a number of workers >= 1"),
-    (["--scheduler", "local:two"], "--scheduler local:N takes a number of workers >= 1"),
+    (["--scheduler", "local:0"], "--scheduler local:N takes a number of workers from 1 to"),
+    (["--scheduler", "local:-1"], "--scheduler local:N takes a number of workers from 1 to"),
+    (["--scheduler", "local:two"], "--scheduler local:N takes a number of workers from 1 to"),
     (["--scheduler", "garbage"], "--scheduler takes tcp://HOST:PORT"),
     (["--scheduler", "tcp://127.0.0.1:99999"], "--scheduler takes tcp://HOST:PORT"),
     (["--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "-1"], "--scheduler-timeout must be a finite number"),

@@ -324,3 +324,70 @@ def test_a_line_separator_before_a_euroc_stamp_is_an_error_at_its_line(tmp_path,
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     stamp = lines[3][1:].split(",")[0]
     assert one_error(["info", path], capsys) == f"{path}:4: column 1: '\\u2028{stamp}' is not a number"
+
+
+# ------------------------------------------------------------------------- 7, 8. binary anywhere, endless inputs
+
+
+def _measured(argv, stdin=None):
+    """(exit status, stderr, the command's own peak RSS in KB: os.wait4 of it alone)."""
+    import os
+    import tempfile
+
+    with tempfile.TemporaryFile() as err:
+        p = subprocess.Popen([str(SLAMEVAL), *map(str, argv)], stdin=stdin, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(p.pid, 0)
+        p.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        return p.returncode, err.read().decode(), usage.ru_maxrss
+
+
+def test_zero_bytes_after_a_valid_head_are_refused_at_their_line_in_bounded_memory(tmp_path):
+    pair = make_pair(20_000, seed=2)[1]
+    path = tmp_path / "padded.txt"
+    write_trajectory(str(path), pair, "tum")
+    head_lines = path.read_text().count("\n")
+    size = path.stat().st_size
+    with open(path, "r+b") as f:
+        f.truncate(200 << 20)  # a valid 1.4 MB head, then 199 MB of zeros
+    code, err, rss_kb = _measured(["info", path])
+    assert code == 2 and err.strip() == (f"slameval: error: {path}:{head_lines + 1}: binary data (a zero byte at byte "
+                                         f"{size}), not a text trajectory file (wrong file, or one cut short and "
+                                         "padded?)")
+    assert rss_kb < 400_000  # was 2.9 GB
+
+
+def test_a_stream_of_zero_bytes_after_text_is_refused_as_it_comes(tmp_path):
+    text = (Path(__file__).parent / "data" / "tum_estimate.txt").read_bytes() * 20  # ~290 kB of text
+    feed = subprocess.Popen(["sh", "-c", 'cat "$0"; cat /dev/zero', str(tmp_path / "t.txt")], stdout=subprocess.PIPE)
+    (tmp_path / "t.txt").write_bytes(text)
+    try:
+        code, err, _ = _measured(["info", "-"], stdin=feed.stdout)
+    finally:
+        feed.kill()
+        feed.wait()
+    assert code == 2 and "-: binary data (a zero byte at byte" in err and "not a text trajectory stream" in err
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_a_device_as_a_config_or_a_transform_is_refused_at_once(tmp_path, device, capsys):
+    if not Path(device).exists():
+        pytest.skip(f"no {device}")
+    from slameval.formats.transform import read_transform
+
+    link = tmp_path / "w.yaml"
+    link.symlink_to(device)
+    msg = one_error(["bench", link, "--no-record", "-q"], capsys)
+    assert msg.startswith(f"{link}: binary data (a zero byte at byte ") and msg.endswith("): not a benchmark config")
+    with pytest.raises(SlamevalError, match="not a transform file|binary data"):
+        read_transform(device)
+
+
+def test_a_document_beyond_its_limit_is_refused_in_pieces(tmp_path):
+    from slameval.formats.text.source import read_document
+
+    path = tmp_path / "big.json"
+    path.write_bytes(b" " * (3 << 20))
+    assert read_document(str(path), "a results file", limit=4 << 20) == b" " * (3 << 20)
+    with pytest.raises(SlamevalError, match="more than 2 MiB: not a results file"):
+        read_document(str(path), "a results file", limit=2 << 20)

@@ -35,6 +35,7 @@ from slameval.core.rotations import (
     quat_to_matrix,
 )
 from slameval.core.trajectory import Trajectory
+from slameval.formats.text.source import read_document, special_file_kind
 
 ROTATION_TOL = 1e-4
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
@@ -65,13 +66,12 @@ def read_transform(spec: str) -> Transform:
     as 7, 12 or 16 numbers (see the module docstring)."""
     if os.path.isfile(spec):
         try:
-            with open(spec, encoding="utf-8") as f:
-                text = f.read()
+            text = read_document(spec, "a transform file").decode("utf-8")
         except (OSError, UnicodeDecodeError) as e:
             raise SlamevalError(f"cannot read the transform: {e}", spec) from None
         where = spec
-    elif os.path.exists(spec):
-        raise SlamevalError("is a directory, not a transform file", spec)
+    elif (kind := special_file_kind(spec)) is not None:
+        raise SlamevalError(f"is {kind}, not a transform file", spec)
     else:
         text, where = spec, None
         if not re.fullmatch(r"[\s\d.eE+\-,;\[\]]+", spec):  # not a list of numbers: a missing file

@@ -17,6 +17,7 @@ import sys
 from typing import Any
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.text.source import read_document
 
 MAX_DEPTH = 64
 """Deepest nesting of mappings and lists a config may have (a real one has 4 or 5 levels)."""
@@ -76,8 +77,7 @@ def read_doc(path: str) -> Doc:
     the document unusable (syntax, nesting, sizes, NaN, ...) raises at once; duplicate YAML
     keys are in ``Doc.errors``, reported with the rest of the validation."""
     try:
-        with open(path, "rb") as f:
-            raw = f.read()
+        raw = read_document(path, "a benchmark config")
     except FileNotFoundError:
         raise SlamevalError("config file not found", path) from None
     except OSError as e:

@@ -15,10 +15,11 @@ import os
 
 import numpy as np
 
+from slameval.core.errors import SlamevalError
 from slameval.formats.text.chunked import read_fast
 from slameval.formats.text.loadtxt import read_table_loadtxt, stamps_from_tokens
 from slameval.formats.text.scan import NS_DIGITS, Head, Layouts, Table, read_bytes, scan_head
-from slameval.formats.text.source import local_path, unchanged
+from slameval.formats.text.source import FIRST_BYTES, MAX_TRAJECTORY_BYTES, local_path, refuse_binary, unchanged
 
 # files this large go to pyarrow's CSV reader first: below, importing it (~35 ms) costs more than it saves
 ARROW_MIN_BYTES = 4 << 20
@@ -46,7 +47,13 @@ def read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_di
 
 
 def _read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_digits: int) -> Table:
-    if _size(path) >= ARROW_MIN_BYTES:
+    size = _size(path)
+    if size > MAX_TRAJECTORY_BYTES:
+        raise SlamevalError(f"{size >> 30} GiB, more than the {MAX_TRAJECTORY_BYTES >> 30} GiB a trajectory file may "
+                            "have: not a trajectory (a device, a disk image?)", path)
+    if size > FIRST_BYTES:  # the head was looked at for binary data; the rest, in pieces
+        refuse_binary(path, local_path(path))
+    if size >= ARROW_MIN_BYTES:
         from slameval.formats.text.arrow import read_table_arrow
 
         table = read_table_arrow(path, layouts, stamp_column, ns_digits)

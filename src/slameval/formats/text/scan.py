@@ -11,7 +11,7 @@ from typing import BinaryIO, NamedTuple
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.formats.text.source import FIRST_BYTES, binary_head, local_path
+from slameval.formats.text.source import BINARY_HEAD, FIRST_BYTES, binary_head, local_path
 
 # format detection and every reader's first look read at most this much of a file: the first
 # data line must start and end within it
@@ -70,7 +70,7 @@ def read_bytes(path: str, head_only: bool = False) -> bytes:
         with open(local_path(path), "rb") as f:
             data = f.read(FIRST_BYTES)
             if binary_head(data):
-                raise SlamevalError("binary data, not a text trajectory file (wrong file or format?)", path)
+                raise SlamevalError(BINARY_HEAD, path)
             if not head_only:
                 f.seek(0)  # (a regular file: local_path copies a stream into one)
                 return f.read()
@@ -103,6 +103,16 @@ def read_start(f: BinaryIO, data: bytes | None = None) -> bytes:
 def is_comment_or_blank(line: bytes) -> bool:
     s = line.strip()
     return not s or s.startswith(b"#") or s.startswith(b"%")
+
+
+def without_comment(line: bytes) -> bytes:
+    """``line`` before a ``#`` or ``%`` in it: a comment after the numbers of a row, which every
+    reader drops (as np.loadtxt does), on the first data row as on the others."""
+    for mark in (b"#", b"%"):
+        cut = line.find(mark)
+        if cut >= 0:
+            line = line[:cut]
+    return line
 
 
 def split(line: bytes, delimiter: str | None) -> list[bytes]:
@@ -149,8 +159,9 @@ def is_number(token: bytes) -> bool:
 
 
 class Head(NamedTuple):
-    """The start of a text file: its first comment or column-name line, the first data line,
-    and how many raw lines precede the data when a column-name line must be skipped."""
+    """The start of a text file: its first comment or column-name line, the first data line
+    (without a comment after its numbers), and how many raw lines precede the data when a
+    column-name line must be skipped."""
 
     header: str
     first_data: bytes | None
@@ -166,7 +177,7 @@ def scan_head(data: bytes) -> Head:
             continue
         if is_header(line):
             return Head(_text(header or line), _next_data_line(data, i + 1), i + 1)
-        return Head(_text(header), line, 0)
+        return Head(_text(header), without_comment(line), 0)
     return Head(_text(header), None, 0)
 
 
@@ -177,7 +188,7 @@ def _text(line: bytes | None) -> str:
 def _next_data_line(data: bytes, start: int) -> bytes | None:
     for i, line in enumerate(_lines(data)):
         if i >= start and not is_comment_or_blank(line):
-            return line
+            return without_comment(line)
     return None
 
 

@@ -17,10 +17,65 @@ from typing import IO
 from slameval.core.errors import SlamevalError
 
 FIRST_BYTES = 1 << 16  # the first look at a file: what binary detection sees
+PIECE_BYTES = 1 << 22  # untrusted files are read in pieces of 4 MiB: bounded memory, signals heard between
+# the largest input read: a trajectory (as a file or a stream) of at most 16 GiB (~200M TUM poses) and
+# a document (a results, config or transform file) of at most 1 GiB; a stream that does not end
+# (/dev/zero, /dev/urandom, an endless pipe) is refused there, not read until memory runs out
+MAX_TRAJECTORY_BYTES = 16 << 30
+MAX_DOCUMENT_BYTES = 1 << 30
 
 # the streams read so far: the path as given -> the path of the file holding their bytes
 _spooled: dict[str, str] = {}
 _keep: list[IO[bytes]] = []  # the temporary files (open: an unnamed one lives as long as its descriptor)
+
+
+def read_document(path: str, what: str, limit: int = MAX_DOCUMENT_BYTES) -> bytes:
+    """The bytes of the (untrusted) document ``path`` — a results, config or transform file —
+    read in pieces (Ctrl-C and SIGTERM are heard between them) and refused at a zero byte (no
+    text has one) or beyond ``limit`` bytes (an endless stream ends there). ``what`` names it in
+    the message. OSError
+    is left to the caller (not found, a folder, no permission: it words those)."""
+    out = bytearray()
+    with open(path, "rb") as f:
+        while piece := f.read(PIECE_BYTES):
+            zero = piece.find(b"\x00")
+            if zero >= 0:  # no text document holds one: /dev/zero, /dev/urandom, a binary file
+                raise SlamevalError(f"binary data (a zero byte at byte {len(out) + zero}): not {what}", path)
+            out += piece
+            if len(out) > limit:
+                raise SlamevalError(f"more than {limit >> 20} MiB: not {what} (a device, or a stream that does not "
+                                    "end?)", path)
+    return bytes(out)
+
+
+BINARY_HEAD = "binary data, not a text trajectory file (wrong file or format?)"
+
+
+def refuse_binary(path: str, real: str) -> None:
+    """Refuse a text trajectory file (``real`` its local path) with a NUL byte anywhere, past its
+    first FIRST_BYTES at the line it is on, reading it in pieces (bounded memory): one after a
+    valid head (``truncate -s``)
+    would otherwise be parsed, and diagnosed line by line, at the cost of the whole file."""
+    with open(real, "rb") as f:
+        offset = 0
+        while piece := f.read(PIECE_BYTES if offset else FIRST_BYTES):  # the head first: a small read
+            k = piece.find(b"\x00")
+            if k >= 0 and offset + k < FIRST_BYTES:  # in the head: as binary_head says it
+                raise SlamevalError(BINARY_HEAD, path)
+            if k >= 0:
+                raise SlamevalError(f"binary data (a zero byte at byte {offset + k}), not a text trajectory file "
+                                    "(wrong file, or one cut short and padded?)", path, _line_at(real, offset + k))
+            offset += len(piece)
+
+
+def _line_at(real: str, offset: int) -> int:
+    """The 1-based line of byte ``offset`` of the file ``real`` (counted in pieces)."""
+    lines, done = 1, 0
+    with open(real, "rb") as f:
+        while done < offset and (piece := f.read(min(PIECE_BYTES, offset - done))):
+            lines += piece.count(b"\n")
+            done += len(piece)
+    return lines
 
 
 def binary_head(data: bytes) -> bool:
@@ -54,6 +109,21 @@ def container_of(path: str) -> str | None:
         return None
 
 
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+               (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
+
+
+def special_file_kind(path: str) -> str | None:
+    """What ``path`` is when it exists but is not a regular file (through symlinks): "a
+    directory", "a character device" (``/dev/null``, ``/dev/zero``), "a block device", "a FIFO
+    (named pipe)", "a socket"; None for a regular file or a path that does not exist."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return None
+    return next((kind for test, kind in _FILE_KINDS if test(mode)), None)
+
+
 def local_path(path: str) -> str:
     """The path to open for ``path``: itself for a regular file or a folder (and for one that
     does not exist: its open says so); for a stream, a regular file with all the stream gave,
@@ -75,7 +145,6 @@ def local_path(path: str) -> str:
 
 def _spool(path: str) -> str:
     import atexit
-    import shutil
     import tempfile
 
 
@@ -90,7 +159,7 @@ def _spool(path: str) -> str:
             first = src.read(FIRST_BYTES)
             container = container_format(first)
             if container is None and binary_head(first):
-                raise SlamevalError("binary data, not a text trajectory file (wrong file or format?)", path)
+                raise SlamevalError(BINARY_HEAD, path)
             proc = os.path.isdir("/proc/self/fd") and container is None
             tmp: IO[bytes] = (tempfile.TemporaryFile(prefix="slameval-") if proc
                               else _named_temporary("" if container is None else "." + container))
@@ -98,7 +167,16 @@ def _spool(path: str) -> str:
                 atexit.register(remove_spooled)
             _keep.append(tmp)
             tmp.write(first)
-            shutil.copyfileobj(src, tmp, 1 << 20)
+            copied = len(first)
+            while piece := src.read(PIECE_BYTES):  # in pieces: a signal is heard, a zero byte refused at once
+                if container is None and (k := piece.find(b"\x00")) >= 0:
+                    raise SlamevalError(f"binary data (a zero byte at byte {copied + k}), not a text trajectory "
+                                        "stream", path)
+                copied += len(piece)
+                if copied > MAX_TRAJECTORY_BYTES:
+                    raise SlamevalError(f"the stream gave more than {MAX_TRAJECTORY_BYTES >> 30} GiB: not a "
+                                        "trajectory (a device, or a stream that does not end?)", path)
+                tmp.write(piece)
             tmp.flush()
         finally:
             if src is not getattr(sys.stdin, "buffer", None):
