@@ -8,12 +8,15 @@ import sys
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
+    from slameval.output.markup import FIGURE_TEXT_CHARS
     from slameval.runs.result_table import FORMATS
 
     p.add_argument("results", metavar="RESULT", nargs="+",
-                   help="result file written by ape, rpe, kitti or rel --save-results FILE.json")
+                   help="result file written by ape, rpe, kitti or rel --save-results FILE.json, or by evo_ape or "
+                        "evo_rpe --save_results FILE.zip")
     p.add_argument("--label", action="append", default=[], metavar="NAME",
-                   help="the row's name, once per result in order (default: each estimate's file name)")
+                   help="the row's name, once per result in order (default: each estimate's file name); --plot "
+                        f"draws its first {FIGURE_TEXT_CHARS} characters")
     p.add_argument("--format", choices=FORMATS, default="md", help="stdout format (default md)")
     p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     p.add_argument("--plot", metavar="FILE",

@@ -102,6 +102,17 @@ def ns_to_float_seconds(stamps_ns: np.ndarray) -> np.ndarray:
     return sec.astype(np.float64) + rem / 1e9
 
 
+def float_seconds_to_ns(seconds: np.ndarray) -> np.ndarray:
+    """float64 seconds (finite, within int64 ns) -> the int64 ns nearest to each value, the
+    whole seconds and the fraction converted apart so that no precision is lost: back through
+    :func:`ns_to_float_seconds` they are the same floats to within 0.5 ns (exactly for Unix
+    times, whose float64 spacing is over 100 ns)."""
+    s = np.asarray(seconds, dtype=np.float64)
+    whole = np.floor(s)
+    ns: np.ndarray = whole.astype(np.int64) * np.int64(1_000_000_000) + np.rint((s - whole) * 1e9).astype(np.int64)
+    return ns
+
+
 def seconds_to_ns(seconds: float) -> int:
     """A duration or instant in seconds given as a float option -> int64 ns (rounded)."""
     return int(round(float(seconds) * 1e9))

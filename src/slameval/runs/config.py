@@ -43,11 +43,12 @@ from slameval.runs.gates import parse_gate
 from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec
 from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, substitute
 from slameval.runs.plan import Algorithm, BenchConfig, Sequence, Task
-from slameval.runs.rpg_tree import RPG_SYNC, rpg_tasks, scan_rpg_tree
+from slameval.runs.rpg_tree import RPG_DEFAULT_EST_TYPES, RPG_SYNC, rpg_tasks, scan_rpg_tree
 
 __all__ = ["MAX_RUNS", "BenchConfig", "ConfigErrors", "load_config"]
 
 MAX_RUNS = 100_000
+MAX_TRIALS = 10**9  # a count of trials beyond this is not one (the runs' limit refuses far fewer)
 """Most runs (trials x sequences x metrics, over the algorithms) a benchmark may make unless
 ``load_config(max_runs=...)`` (``slameval bench --max-runs N``) allows more."""
 
@@ -64,9 +65,11 @@ ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "syn
 
 
 def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iterable[str] = (),
-                max_runs: int = MAX_RUNS) -> BenchConfig:
+                max_runs: int = MAX_RUNS, rpg_est_types: tuple[str, ...] = RPG_DEFAULT_EST_TYPES) -> BenchConfig:
     """Read, validate and resolve the benchmark config at ``path`` (or the rpg results tree
-    ``rpg_tree``, or both: the tree's runs with the config's metrics, sync and gates).
+    ``rpg_tree`` with its estimates of ``rpg_est_types``, rpg's ``--est_types``: see
+    :mod:`slameval.runs.rpg_tree`; or both: the tree's runs with the config's metrics, sync and
+    gates).
     Raises :class:`ConfigErrors` listing every problem. A benchmark of more than
     ``max_runs`` runs is refused, before any file is looked for when the config says how
     many trials there are."""
@@ -101,7 +104,7 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iter
         for key in ("sequences", "algorithms"):
             if key in data:
                 doc.error((key,), f"with --rpg-tree the {key} come from the results tree; remove this key")
-        rpg = scan_rpg_tree(rpg_tree)
+        rpg = scan_rpg_tree(rpg_tree, rpg_est_types)
         sync = {**RPG_SYNC, **sync}
         sequences, algorithms = rpg["sequences"], rpg["algorithms"]
     else:
@@ -349,7 +352,11 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
                 doc.error(kp + ("trials",), "trials are given but the estimate pattern has no {trial} placeholder")
                 trials = "glob"
             elif isinstance(trials, int):
-                trials = range(trials)  # not a list: counted against max_runs before it is walked
+                if trials > MAX_TRIALS:  # len(range(N)) fails above 2**63 - 1
+                    doc.error(kp + ("trials",), f"{trials} trials: at most {MAX_TRIALS} trials can be counted")
+                    trials = "glob"
+                else:
+                    trials = range(trials)  # not a list: counted against max_runs before it is walked
             else:  # a list: each id once (0 and "0" name the same files)
                 first: dict[str, int] = {}
                 for i, t in enumerate(trials):

@@ -1,6 +1,13 @@
 """rpg_trajectory_evaluation result trees: ``<platform>/<algorithm>/<platform>_<algorithm>_<dataset>/``
-folders holding ``stamped_groundtruth.txt`` and ``stamped_traj_estimate*.txt``, read as a
-benchmark (with rpg's association and, per folder, its eval_cfg.yaml alignment)."""
+folders holding ``stamped_groundtruth.txt`` and the estimates, read as a benchmark (with rpg's
+association and, per folder, its eval_cfg.yaml alignment).
+
+The estimates are of rpg's estimate types (its ``--est_types``): ``traj_est``
+(``stamped_traj_estimate*.txt``, rpg's default), ``pose_graph``
+(``stamped_pose_graph_estimate*.txt``) and ``ba_estimate`` (``stamped_ba_estimate*.txt``);
+trial k of a type is ``<stem><k>.txt``, a single run ``<stem>.txt`` (trial 0). Each type read is
+an algorithm of its own: the folder's name for ``traj_est``, ``<folder>_<type>`` for the
+others (``okvis_ba_estimate``)."""
 
 from __future__ import annotations
 
@@ -17,15 +24,36 @@ from slameval.runs.patterns import natural_key
 from slameval.runs.plan import Algorithm, Sequence, Task
 
 RPG_GT = "stamped_groundtruth.txt"
-RPG_EST_RE = re.compile(r"^stamped_traj_estimate(\d*)\.txt$")
+# rpg's estimate types -> the stem of their files (rpg's fn_constants.kNsToEstFnMapping)
+RPG_EST_TYPES = {"traj_est": "stamped_traj_estimate", "pose_graph": "stamped_pose_graph_estimate",
+                 "ba_estimate": "stamped_ba_estimate"}
+RPG_DEFAULT_EST_TYPES = ("traj_est",)  # rpg's default --est_types
 # rpg's defaults: TUM-style greedy one-to-one association within 0.02 s; sim3 over all poses
 RPG_SYNC = {"max_dt": 0.02, "one_to_one": True}
 RPG_ALIGN = {"posyaw": "posyaw", "sim3": "sim3", "se3": "se3", "none": "none", "first_frame": "origin"}
 
 
-def scan_rpg_tree(root: str) -> dict:
+def rpg_algorithm(folder_name: str, est_type: str) -> str:
+    """The algorithm name of the estimates of ``est_type`` in an algorithm folder (see the module)."""
+    return folder_name if est_type == "traj_est" else f"{folder_name}_{est_type}"
+
+
+def _est_file_re(est_type: str) -> re.Pattern[str]:
+    """The file names of ``est_type``'s estimates; group 1: the trial number (empty for a single run)."""
+    return re.compile(rf"^{RPG_EST_TYPES[est_type]}(\d*)\.txt$")
+
+
+def scan_rpg_tree(root: str, est_types: tuple[str, ...] = RPG_DEFAULT_EST_TYPES) -> dict:
     """The folders ``<platform>/<alg>/<platform>_<alg>_<dataset>/`` under ``root`` (also
-    accepted: ``root`` being a platform or an algorithm folder)."""
+    accepted: ``root`` being a platform or an algorithm folder), with the estimates of rpg's
+    ``est_types`` (see the module; each once)."""
+    unknown = [t for t in est_types if t not in RPG_EST_TYPES]
+    if unknown or not est_types:
+        raise SlamevalError(f"rpg estimate type {unknown[0]!r} is not one of rpg's: {', '.join(RPG_EST_TYPES)}"
+                            if unknown else "give at least one rpg estimate type")
+    repeated = next((t for i, t in enumerate(est_types) if t in est_types[:i]), None)
+    if repeated is not None:
+        raise SlamevalError(f"rpg estimate type {repeated} is given twice: give each type once")
     root = os.path.abspath(root)
     if not os.path.isdir(root):
         raise SlamevalError("--rpg-tree: folder not found", root)
@@ -63,11 +91,14 @@ def scan_rpg_tree(root: str) -> dict:
         if sname not in seen_s:
             seen_s.add(sname)
             sequences.append(Sequence(sname, os.path.join(f, RPG_GT), dataset))
-        if alg not in seen_a:
-            seen_a.add(alg)
-            algorithms.append(Algorithm(alg, os.path.join(root, "**", "stamped_traj_estimate*.txt"), alg))
+        for est_type in est_types:
+            name = rpg_algorithm(alg, est_type)
+            if name not in seen_a:
+                seen_a.add(name)
+                algorithms.append(Algorithm(name, os.path.join(root, "**", f"{RPG_EST_TYPES[est_type]}*.txt"), name))
     sequences.sort(key=lambda s: natural_key(s.name))
-    return {"root": root, "entries": entries, "seq_of": seq_of, "sequences": sequences, "algorithms": algorithms}
+    return {"root": root, "entries": entries, "seq_of": seq_of, "sequences": sequences, "algorithms": algorithms,
+            "est_types": est_types}
 
 
 def _eval_cfg(folder: str) -> dict:
@@ -105,16 +136,17 @@ def rpg_tasks(rpg: dict, metrics: list[MetricSpec], sync: dict, use_eval_cfg: bo
             except SlamevalError as e:
                 over, err = {}, str(e)
             mets = tuple(replace(m, options={**m.options, **over}) if "align" in m.options else m for m in metrics)
-        ests = []
-        for name in os.listdir(folder):
-            m = RPG_EST_RE.match(name)
-            if m:
-                ests.append((m.group(1) or "0", os.path.join(folder, name)))
-        ests.sort(key=lambda e: natural_key(e[0]))
         gt = os.path.join(folder, RPG_GT)
         task = partial(Task, metrics=mets, sync=sync, ref_format="tum", est_format="tum")
-        if not ests:
-            tasks.append(task(alg, sname, "-", gt, None, error=f"no stamped_traj_estimate*.txt in {folder}"))
-        for trial, path in ests:
-            tasks.append(task(alg, sname, trial, gt, path, error=err))
+        names = os.listdir(folder)
+        for est_type in rpg["est_types"]:
+            pattern = _est_file_re(est_type)
+            ests = [(m.group(1) or "0", os.path.join(folder, name)) for name in names if (m := pattern.match(name))]
+            ests.sort(key=lambda e: natural_key(e[0]))
+            name = rpg_algorithm(alg, est_type)
+            if not ests:
+                tasks.append(task(name, sname, "-", gt, None,
+                                  error=f"no {RPG_EST_TYPES[est_type]}*.txt ({est_type}) in {folder}"))
+            for trial, path in ests:
+                tasks.append(task(name, sname, trial, gt, path, error=err))
     return tasks
