@@ -329,17 +329,25 @@ def test_a_line_separator_before_a_euroc_stamp_is_an_error_at_its_line(tmp_path,
 # ------------------------------------------------------------------------- 7, 8. binary anywhere, endless inputs
 
 
-def _measured(argv, stdin=None):
-    """(exit status, stderr, the command's own peak RSS in KB: os.wait4 of it alone)."""
-    import os
-    import tempfile
+_MEASURE = """
+import os, subprocess, sys, tempfile
+with tempfile.TemporaryFile() as err:
+    p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=err)
+    _, status, usage = os.wait4(p.pid, 0)
+    err.seek(0)
+    print(os.waitstatus_to_exitcode(status), usage.ru_maxrss)
+    sys.stdout.write(err.read().decode())
+"""
 
-    with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen([str(SLAMEVAL), *map(str, argv)], stdin=stdin, stdout=subprocess.DEVNULL, stderr=err)
-        _, status, usage = os.wait4(p.pid, 0)
-        p.returncode = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        return p.returncode, err.read().decode(), usage.ru_maxrss
+
+def _measured(argv, stdin=None):
+    """(exit status, stderr, the command's own peak RSS in KB), measured from a small Python
+    process (a child's peak RSS on Linux counts its parent's pages at the fork: pytest's)."""
+    r = subprocess.run([sys.executable, "-c", _MEASURE, str(SLAMEVAL), *map(str, argv)], stdin=stdin,
+                       capture_output=True, text=True, timeout=120)
+    head, _, err = r.stdout.partition("\n")
+    code, rss_kb = map(int, head.split())
+    return code, err, rss_kb
 
 
 def test_zero_bytes_after_a_valid_head_are_refused_at_their_line_in_bounded_memory(tmp_path):
@@ -391,3 +399,130 @@ def test_a_document_beyond_its_limit_is_refused_in_pieces(tmp_path):
     assert read_document(str(path), "a results file", limit=4 << 20) == b" " * (3 << 20)
     with pytest.raises(SlamevalError, match="more than 2 MiB: not a results file"):
         read_document(str(path), "a results file", limit=2 << 20)
+
+
+# ------------------------------------------------------------------------- 4, 14. saved and bench results are untrusted
+
+
+@pytest.fixture
+def saved(tmp_path, synthetic, capsys):
+    """A saved ape result (s.json) and a bench results file (r.json) of the same pair."""
+    pytest.importorskip("yaml")
+    shutil.copyfile(synthetic("tum_groundtruth.txt"), tmp_path / "gt.txt")
+    shutil.copyfile(synthetic("tum_estimate.txt"), tmp_path / "e.txt")
+    assert main(["ape", str(tmp_path / "gt.txt"), str(tmp_path / "e.txt"), "--align", "se3", "--save-results",
+                 str(tmp_path / "s.json"), "-q"]) == 0
+    (tmp_path / "w.yaml").write_text("sequences: {s: gt.txt}\nalgorithms: {a: {estimate: e.txt}}\n"
+                                     "metrics: {ape: {align: se3}}\n")
+    assert main(["bench", str(tmp_path / "w.yaml"), "--db", str(tmp_path / "h.db"), "-q", "-o",
+                 str(tmp_path / "r.json")]) == 0
+    capsys.readouterr()
+    return tmp_path
+
+
+def _rewritten(folder: Path, name: str, source: str, change) -> Path:
+    data = json.loads((folder / source).read_text())
+    change(data)
+    path = folder / name
+    path.write_text(json.dumps(data))  # NaN written as Python's json writes it: NaN
+    return path
+
+
+@pytest.mark.parametrize("value, said", [
+    (float("nan"), "not a slameval bench results file: NaN is not a JSON number"),
+    (float("inf"), "not a slameval bench results file: Infinity is not a JSON number"),
+    ("0.1", "runs[0].values.rmse is '0.1', not a finite number"),
+    ([0.1], "runs[0].values.rmse is [0.1], not a finite number")])
+def test_a_current_rmse_that_is_not_a_number_is_refused_not_same(saved, capsys, value, said):
+    bad = _rewritten(saved, "bad.json", "r.json", lambda d: d["runs"][0]["values"].update(rmse=value))
+    assert one_error(["compare", saved / "r.json", bad, "--fail-on-worse"], capsys) == f"{bad}: {said}"
+
+
+def test_a_missing_current_rmse_is_a_regression(saved, capsys):
+    gone = _rewritten(saved, "gone.json", "r.json", lambda d: d["runs"][0]["values"].update(rmse=None))
+    assert main(["compare", str(saved / "r.json"), str(gone), "--fail-on-worse", "--json"]) == 1
+    changes = json.loads(capsys.readouterr().out)["changes"]
+    assert [(c["value"], c["status"]) for c in changes] == [("rmse", "no value"), ("rmse_pct", "same")]
+    nothing = _rewritten(saved, "nothing.json", "r.json", lambda d: d["runs"][0].update(values=None))
+    assert one_error(["compare", saved / "r.json", nothing], capsys) == (
+        f"{nothing}: runs[0].values is None, not an object of numbers")
+
+
+@pytest.mark.parametrize("change, said", [
+    (lambda d: d["stats"].update(rmse=d["stats"]["rmse"] * 1.01), "stats.rmse is {rmse!r}, but the rmse of "
+                                                                  "errors.values is {real!r}"),
+    (lambda d: d["stats"].update(mean="0.1"), "stats.mean is '0.1', not a finite number"),
+    (lambda d: d["values"].update(rmse=[1]), "values.rmse is [1], not a finite number"),
+    (lambda d: d["errors"].update(values=[1e308] * len(d["errors"]["values"])),
+     "errors.values holds 1e+308, beyond 1e+12: not an error in m, deg or %"),
+    (lambda d: d.update(options={}), "options lacks relation, align, align_first, robust ...: every option of ape "
+                                     "is recorded in a result file"),
+    (lambda d: d.update(kind="ate"), "kind 'ate' is not one of ape, rpe, kitti, rel")])
+def test_a_saved_result_whose_numbers_do_not_hold_is_refused(saved, capsys, change, said):
+    real = json.loads((saved / "s.json").read_text())
+    rmse = real["stats"]["rmse"]
+    bad = _rewritten(saved, "bad.json", "s.json", change)
+    said = said.format(rmse=rmse * 1.01, real=float(np.sqrt(np.mean(np.square(real["errors"]["values"])))))
+    for argv in (["table", bad], ["table", bad, "--plot", saved / "p.png"], ["compare", saved / "s.json", bad]):
+        assert one_error(argv, capsys) == f"{bad}: not a slameval result file ({said})"
+    assert not (saved / "p.png").exists()
+
+
+@pytest.mark.parametrize("sql, said", [
+    ("UPDATE results SET stats = 'not json'", "entry 1 stats: the stored 'not json' is not a JSON object"),
+    ("UPDATE results SET stats = '\"0.1\"'", "entry 1 stats: the stored '\"0.1\"' is not a JSON object"),
+    ("UPDATE benches SET labels = 'null'", "entry 1 labels: the stored 'null' is not a JSON object"),
+    ("UPDATE benches SET created = 1e300", "entry 1 created: the stored time 1e+300 is not one")])
+def test_a_damaged_history_is_an_error_naming_its_entry(saved, capsys, sql, said):
+    import sqlite3
+
+    db = sqlite3.connect(saved / "h.db")
+    db.execute(sql)
+    db.commit()
+    db.close()
+    for argv in (["history", "--db", saved / "h.db"], ["history", "--db", saved / "h.db", "--metric", "ape.rmse"]):
+        assert one_error(argv, capsys) == f"{saved / 'h.db'}: {said} (a damaged or foreign history database)"
+    if "stats" in sql:
+        assert one_error(["compare", "@-1", saved / "r.json", "--db", saved / "h.db"], capsys) == (
+            f"{saved / 'h.db'}: {said} (a damaged or foreign history database)")
+
+
+# ------------------------------------------------------------------------- 17. Ctrl-C while slameval imports
+
+
+@pytest.mark.parametrize("sig, status, line", [("SIGINT", 130, "slameval: error: interrupted"),
+                                               ("SIGTERM", 143, "slameval: error: terminated by SIGTERM")])
+def test_a_signal_right_after_the_package_is_imported_is_one_line(tmp_path, sig, status, line):
+    """The console script's process (its __main__ a file named slameval) answers a signal from
+    the package's first statement on: before slameval.cli.startup, argparse or numpy exist."""
+    script = tmp_path / "slameval"
+    script.write_text(textwrap.dedent(f"""\
+        import os, signal, sys, time
+        import slameval
+        assert "slameval.cli.startup" not in sys.modules and "argparse" not in sys.modules
+        os.kill(os.getpid(), signal.{sig})
+        time.sleep(30)
+        print("not ended")
+        """))
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert (r.returncode, r.stderr.splitlines(), r.stdout) == (status, [line], "")
+
+
+def test_the_library_leaves_the_signals_alone():
+    r = subprocess.run([sys.executable, "-c", "import signal, slameval, slameval.cli; "
+                        "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, "
+                        "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.stdout.split() == ["True", "True"], r.stderr
+
+
+def test_an_error_with_a_full_standard_error_is_still_exit_2(synthetic):
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    with open("/dev/full", "w") as full:
+        for argv, status in ((["ape", "no-such.txt", synthetic("tum_estimate.txt")], 2),
+                             (["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--max-dt", "x"],
+                              2),
+                             (["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")], 0)):
+            r = subprocess.run([str(SLAMEVAL), *argv], stdout=subprocess.DEVNULL, stderr=full, timeout=60)
+            assert r.returncode == status, argv

@@ -14,8 +14,29 @@ errors and stamps, the inputs' sha256, the command line).
 
 from __future__ import annotations
 
-# nothing is imported here (not even typing): the console script installs its signal handlers
-# after this module, so everything it imports shortens the time a Ctrl-C gets its one line
+import sys as _sys
+
+# The console script (its __main__ is .../bin/slameval): SIGINT, SIGTERM and SIGHUP end it with
+# their one line from this first statement of slameval on, before anything else is imported or
+# compiled (slameval.cli.startup, imported next, puts its full handlers in their place); the
+# Python library, whose __main__ is another program, is left alone.
+if (getattr(_sys.modules.get("__main__"), "__file__", None) or "").replace("\\", "/").rsplit("/", 1)[-1] in (
+        "slameval", "slameval-script.py"):
+    import _signal  # type: ignore[import-not-found]  # what ``signal`` wraps, without its enums
+    import os as _os
+
+    def _early_exit(signum: int, _frame: object) -> None:
+        name = {_signal.SIGINT: "interrupted", _signal.SIGTERM: "terminated by SIGTERM"}.get(
+            signum, "terminated by SIGHUP")
+        _os.write(2, f"slameval: error: {name}\n".encode())
+        _os._exit(128 + signum)
+
+    for _signum in (_signal.SIGINT, _signal.SIGTERM, getattr(_signal, "SIGHUP", None)):
+        if _signum is not None and _signal.getsignal(_signum) in (_signal.SIG_DFL, _signal.default_int_handler):
+            _signal.signal(_signum, _early_exit)
+
+# nothing else is imported here (not even typing): each import before the command line's own
+# handlers would be in place lengthens the time a Ctrl-C is answered by the early exit above
 TYPE_CHECKING = False
 
 from slameval.version import __version__ as __version__  # noqa: E402  (re-exported)

@@ -93,11 +93,14 @@ def _command_of(argv: list[str]) -> str | None:
 
 
 def _format_warning(w: warnings.WarningMessage, command: str | None) -> str:
+    """The one line of a warning (control characters in it shown, not obeyed)."""
+    from slameval.output.markup import plain_text
+
     if issubclass(w.category, SlamevalWarning):
         from slameval.cli.options import with_flags
 
-        return f"slameval: warning: {with_flags(str(w.message), command)}"
-    return f"slameval: warning: {w.category.__name__}: {w.message}"
+        return f"slameval: warning: {plain_text(with_flags(str(w.message), command))}"
+    return f"slameval: warning: {plain_text(f'{w.category.__name__}: {w.message}')}"
 
 
 def entry() -> NoReturn:
@@ -129,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
             text = _format_warning(w, _command_of(argv))
             if text not in seen:
                 seen.add(text)
-                print(text, file=sys.stderr)
+                _say(text)
     return status
 
 
@@ -137,7 +140,7 @@ def _run(argv: list[str]) -> int:
     startup.arm()  # a signal now raises, so that the command's cleanup runs
     try:
         parser = build_parser(_command_of(argv))
-        args = parser.parse_args(argv)
+        args = _parse(parser, argv)
         if not args.command:
             parser.print_help()
             status = 2
@@ -153,6 +156,29 @@ def _run(argv: list[str]) -> int:
     return _unless_caught(status)
 
 
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``argv`` parsed by ``parser``; a command line in evo's words refused with one line in
+    slameval's (:mod:`slameval.cli.evo_hints`: ``-a`` is ``--align se3``...), looked into only
+    when argparse refuses it or the command's first word names no file."""
+    try:
+        args = parser.parse_args(argv)
+    except SlamevalError:
+        from slameval.cli.evo_hints import evo_hint
+
+        hint = evo_hint(argv, refused=True)
+        if hint is None:
+            raise
+        raise SlamevalError(hint) from None
+    following = argv[argv.index(args.command) + 1:] if args.command else []
+    if following and not following[0].startswith("-") and not os.path.exists(following[0]):  # evo's `tum`?
+        from slameval.cli.evo_hints import evo_hint
+
+        hint = evo_hint(argv, refused=False)
+        if hint is not None:
+            raise SlamevalError(hint)
+    return args
+
+
 def _remove_spooled() -> None:
     """The temporary files of streams read by the command, removed (when a reader ran)."""
     source = sys.modules.get("slameval.formats.text.source")
@@ -160,12 +186,22 @@ def _remove_spooled() -> None:
         source.remove_spooled()
 
 
+def _say(line: str) -> None:
+    """``line`` on the standard error; when that cannot be written (``2>/dev/full``, closed),
+    nothing more can be said: the exit status still tells (an error stays 2, not the 1 of a
+    failed gate that an escaping OSError would give)."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        pass
+
+
 def _unless_caught(status: int) -> int:
     """``status``, unless a signal came or the output failed and some code caught the
     exception and went on (argparse's help catches a failed write): the command was still
     ended by the signal, its output is still incomplete."""
     if startup.received():
-        print(startup.signal_line(startup.received()), file=sys.stderr)
+        _say(startup.signal_line(startup.received()))
         return 128 + startup.received()
     failure = startup.output_failure()
     if failure is not None:
@@ -175,19 +211,21 @@ def _unless_caught(status: int) -> int:
 
 
 def _cannot_write(e: OSError) -> None:
-    print(f"slameval: error: cannot write the output: {e.strerror}", file=sys.stderr)
+    _say(f"slameval: error: cannot write the output: {e.strerror}")
 
 
 def _failure(e: BaseException, argv: list[str]) -> int:
     """The one line and the exit status of a command that raised ``e``."""
     signum = startup.received()
     if signum:  # whatever the signal's exception became on its way (an ImportError inside numpy...)
-        print(startup.signal_line(signum), file=sys.stderr)
+        _say(startup.signal_line(signum))
         return 128 + signum
     if isinstance(e, SlamevalError):
         from slameval.cli.options import with_flags
+        from slameval.output.markup import plain_text
 
-        print(f"slameval: error: {with_flags(str(e), _command_of(argv))}", file=sys.stderr)
+        for error in getattr(e, "errors", None) or [e]:  # several at once (a config's): one line each
+            _say(f"slameval: error: {plain_text(with_flags(str(error), _command_of(argv)))}")
         return 2
     if isinstance(e, BrokenPipeError):  # | head: the reader has what it wanted
         return 0
@@ -195,10 +233,10 @@ def _failure(e: BaseException, argv: list[str]) -> int:
         _cannot_write(e)
         return 2
     if isinstance(e, KeyboardInterrupt):  # in-process, the handlers not installed
-        print("slameval: error: interrupted", file=sys.stderr)
+        _say("slameval: error: interrupted")
         return 130
     if isinstance(e, startup.Terminated):
-        print(startup.signal_line(e.signum), file=sys.stderr)
+        _say(startup.signal_line(e.signum))
         return 128 + e.signum
     if not isinstance(e, Exception):  # SystemExit of --help and --version: their status ...
         if startup.output_failure() is not None:  # ... unless what they printed was lost
@@ -206,11 +244,10 @@ def _failure(e: BaseException, argv: list[str]) -> int:
         raise e
     if os.environ.get("SLAMEVAL_DEBUG"):
         raise e
-    print(
-        f"slameval: error: internal error {type(e).__name__}: {e} "
-        "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)",
-        file=sys.stderr,
-    )
+    from slameval.output.markup import plain_text
+
+    _say(f"slameval: error: internal error {type(e).__name__}: {plain_text(e)} "
+         "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)")
     return 3
 
 

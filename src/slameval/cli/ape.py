@@ -10,6 +10,7 @@ from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
 from slameval.metrics.motion import RELATION_TITLES
+from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -36,7 +37,7 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
     first = results[0][0]
     plane = f", projected to the {first.plane} plane" if first.plane else ""
     lines = [f"APE {RELATION_TITLES[first.relation]} ({first.unit}), {first.alignment.title}{plane}; "
-             f"reference {ref_info['path']} ({ref_info['format']}, {ref_info['n']} poses)"]
+             f"reference {plain_text(ref_info['path'])} ({ref_info['format']}, {ref_info['n']} poses)"]
     rows = []
     for res, info in results:
         s = res.sync

@@ -12,15 +12,22 @@ from slameval.core.errors import SlamevalError
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
+    from slameval.runs.rpg_tree import RPG_EST_TYPES
+
     p.add_argument("config", metavar="CONFIG", nargs="?", help="benchmark config (.yaml, .yml or .toml)")
     p.add_argument("--rpg-tree", metavar="DIR",
                    help="read an rpg_trajectory_evaluation results tree <platform>/<alg>/<platform>_<alg>_<dataset>/")
+    p.add_argument("--rpg-est-type", action="append", metavar="TYPE", choices=tuple(RPG_EST_TYPES),
+                   help="with --rpg-tree: the estimates read, as rpg's --est_types: traj_est "
+                        "(stamped_traj_estimate*.txt, the default), pose_graph (stamped_pose_graph_estimate*.txt), "
+                        "ba_estimate (stamped_ba_estimate*.txt); may repeat: each type is an algorithm, "
+                        "FOLDER_TYPE but for traj_est")
     g = p.add_argument_group("execution")
     g.add_argument("-j", "--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
     g.add_argument("--scheduler", metavar="ADDR",
                    help="run on the Dask cluster at tcp://HOST:PORT (or 'local' / 'local:N' for a LocalCluster)")
     g.add_argument("--scheduler-timeout", type=float, default=15.0, metavar="S",
-                   help="seconds to wait for the scheduler to answer (default 15)")
+                   help="seconds to wait for the scheduler to answer, 1 to 86400 (default 15)")
     g.add_argument("--max-runs", type=int, metavar="N",
                    help="refuse a benchmark of more runs than this (trials x sequences x metrics; default 100000)")
     g = p.add_argument_group("tables")
@@ -108,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
+    from slameval.output.markup import plain_text
     from slameval.runs import load_config, run_bench
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.history import database_files
@@ -127,6 +135,10 @@ def _run(args: argparse.Namespace) -> int:
         ("--db" if k == 0 else "--db's SQLite side file", p) for k, p in enumerate(db_files)]
     check_paths([("CONFIG", args.config), ("--rpg-tree", args.rpg_tree)], outputs)
     more = {} if args.max_runs is None else {"max_runs": args.max_runs}
+    if args.rpg_est_type is not None:
+        if args.rpg_tree is None:
+            raise SlamevalError("--rpg-est-type chooses the estimates of an rpg tree: give --rpg-tree DIR too")
+        more["rpg_est_types"] = tuple(args.rpg_est_type)
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work
     named = {(role, path) for task in config.tasks for role, path in (
         ("REF", task.ref), ("EST", task.est), ("times", task.ref_times), ("times", task.est_times)) if path}
@@ -146,7 +158,7 @@ def _run(args: argparse.Namespace) -> int:
             for w in o.warnings:
                 if w not in seen:
                     seen.add(w)
-                    print(f"slameval: warning: {w}", file=sys.stderr)
+                    print(f"slameval: warning: {plain_text(w)}", file=sys.stderr)
     from slameval.formats.write import atomic_write
 
     for path, fmt in formats:
@@ -180,5 +192,5 @@ def _run(args: argparse.Namespace) -> int:
         print(f"slameval: {results.n_failed} of {len(results.outcomes)} runs failed (see the results)",
               file=sys.stderr)
     if results.bench_id is not None and not args.quiet:
-        print(f"slameval: recorded as history entry {results.bench_id} in {args.db}", file=sys.stderr)
+        print(f"slameval: recorded as history entry {results.bench_id} in {plain_text(args.db)}", file=sys.stderr)
     return 1 if bad else 0

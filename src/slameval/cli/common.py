@@ -17,6 +17,7 @@ from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
 from slameval.formats import FORMATS, TEXT_FORMATS, read_trajectory
+from slameval.output.markup import FIGURE_TEXT_CHARS, plain_text
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -41,7 +42,8 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
     out = add_metric_arguments(p, options, several_topics=True, repeat=repeat)
     out.add_argument("--label", action="append", metavar="NAME",
                      help="the estimate's name in the table, JSON (est.label), saved results and report; once per "
-                          "estimate, in order (default: the EST file name, FILE:TOPIC for a bag topic)")
+                          "estimate, in order (default: the EST file name, FILE:TOPIC for a bag topic); figures draw "
+                          f"its first {FIGURE_TEXT_CHARS} characters")
     out.add_argument("--save-aligned", metavar="FILE",
                      help="write the aligned estimate (its matched poses, moved by the alignment, in 3-D; stamps on "
                           "the reference's clock: the --offset or --estimate-offset offset added) to FILE, "
@@ -78,17 +80,27 @@ def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) 
     g.add_argument("--ref-times", metavar="FILE", help="KITTI times file for the reference")
     g.add_argument("--est-times", metavar="FILE", help="KITTI times file for the estimate(s)")
     add_read_options(g)
-    g.add_argument("--ref-topic", metavar="TOPIC", help="bag/MCAP topic of the reference (/tf:PARENT.CHILD for TF)")
+    g.add_argument("--ref-topic", metavar="TOPIC", type=topic_name,
+                   help="bag/MCAP topic of the reference (/tf:PARENT.CHILD for TF)")
     if several_topics:
-        g.add_argument("--est-topic", metavar="TOPIC", action="append",
+        g.add_argument("--est-topic", metavar="TOPIC", action="append", type=topic_name,
                        help="bag/MCAP topic of the estimate; may repeat: one estimate per topic of each EST, "
                             "labelled FILE:TOPIC (the EST file name and the topic)")
     else:
-        g.add_argument("--est-topic", metavar="TOPIC", help="bag/MCAP topic of the estimate")
+        g.add_argument("--est-topic", metavar="TOPIC", type=topic_name, help="bag/MCAP topic of the estimate")
     g.add_argument("--ref-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the reference")
     g.add_argument("--est-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the estimate")
     g.add_argument("--use-record-time", action="store_true",
                    help="bag/MCAP: stamp poses by record time instead of message header stamps")
+
+
+def topic_name(value: str) -> str:
+    """A bag topic given on the command line (--topic, --ref-topic, --est-topic): refused
+    when empty, which no topic is."""
+    if not value:
+        raise argparse.ArgumentTypeError("the topic is empty; name one of the bag's topics (slameval info FILE "
+                                         "--topics lists them)")
+    return value
 
 
 class _AliasOnce(StoreOnce):
@@ -132,7 +144,7 @@ def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> arg
     g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
     g.add_argument("--times", metavar="FILE", help="KITTI times file of the input")
     add_read_options(g)
-    g.add_argument("--topic", metavar="TOPIC", help=topic_help)
+    g.add_argument("--topic", metavar="TOPIC", type=topic_name, help=topic_help)
     g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames")
     g.add_argument("--use-record-time", action="store_true",
                    help="bag/MCAP: stamp poses by record time instead of message header stamps")
@@ -172,7 +184,8 @@ def load(path: str, role: str, args: argparse.Namespace, topic: str | None = Non
     from slameval.formats import detect_format
 
     fmt = getattr(args, f"{role}_format") or detect_format(path)
-    topic = topic or getattr(args, f"{role}_topic", None)
+    if topic is None:
+        topic = getattr(args, f"{role}_topic", None)
     frames = getattr(args, f"{role}_frames", None)
     reading = read_options(args)
     traj = read_trajectory(
@@ -457,7 +470,7 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
     status, line = failed
     if status != GATE_STATUS:
         raise SlamevalError(line)
-    print(f"slameval: {with_flags(line, command)}", file=sys.stderr)
+    print(f"slameval: {plain_text(with_flags(line, command))}", file=sys.stderr)
     return status
 
 
@@ -486,20 +499,22 @@ def emit_json(obj: dict) -> None:
 
 def row_label(info: dict, suffix: str = "") -> str:
     """An estimate's name in a text table: its ``label`` (the path without one), then
-    ``suffix`` (rpe's ``delta 100 m`` when several deltas were asked for)."""
+    ``suffix`` (rpe's ``delta 100 m`` when several deltas were asked for); as
+    :func:`~slameval.output.markup.plain_text`."""
     label = str(info.get("label", info["path"]))
-    return f"{label} {suffix}" if suffix else label
+    return plain_text(f"{label} {suffix}" if suffix else label)
 
 
 def estimate_heading(info: dict, suffix: str = "") -> str:
     """The start of an estimate's line in a text output: where it was read (``PATH`` or
-    ``PATH:TOPIC``), after its label when --label named it, then ``suffix``."""
+    ``PATH:TOPIC``), after its label when --label named it, then ``suffix``; as
+    :func:`~slameval.output.markup.plain_text`."""
     from slameval.formats import default_label
 
     source = f"{info['path']}:{info['topic']}" if info.get("topic") else str(info["path"])
     label = info.get("label")
     named = source if label is None or label in (source, default_label(info)) else f"{label} ({source})"
-    return f"{named} {suffix}" if suffix else named
+    return plain_text(f"{named} {suffix}" if suffix else named)
 
 
 def describe_alignment(a: Alignment) -> str:
@@ -522,7 +537,7 @@ def describe_coverage(res: Any) -> str:
 
 def warning_lines(res: Any) -> list[str]:
     """An indented ``warning: ...`` line per warning of ``res``."""
-    return [f"  warning: {w.message}" for w in getattr(res, "warnings", ())]
+    return [f"  warning: {plain_text(w.message)}" for w in getattr(res, "warnings", ())]
 
 
 def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:

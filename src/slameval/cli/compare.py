@@ -13,7 +13,8 @@ from slameval.core.errors import SlamevalError
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("baseline", metavar="BASELINE",
                    help="results file (slameval bench -o FILE.json), history entry @ID (@-1: the latest), or a "
-                        "saved result (ape|rpe|kitti|rel --save-results FILE.json)")
+                        "saved result (ape|rpe|kitti|rel --save-results FILE.json, evo_ape|evo_rpe --save_results "
+                        "FILE.zip)")
     p.add_argument("current", metavar="CURRENT", help="the same, to compare with the baseline")
     p.add_argument("--db", metavar="PATH", default="slameval.db",
                    help="history database for @ID (default ./slameval.db)")

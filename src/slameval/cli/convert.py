@@ -18,6 +18,7 @@ from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import detect_format, read_trajectory, write_trajectory
 from slameval.formats.transform import read_transform, transform_trajectory
 from slameval.formats.write import atomic_write, check_paths, is_stdout
+from slameval.output.markup import plain_text
 
 OUT_FORMATS = ("tum", "kitti", "euroc")
 
@@ -84,6 +85,6 @@ def run(args: argparse.Namespace) -> int:
         common.emit_json(summary)
     elif not args.quiet:
         what = " (transformed)" if left is not None or right is not None else ""
-        where = "the standard output" if is_stdout(args.output) else args.output
+        where = "the standard output" if is_stdout(args.output) else plain_text(args.output)
         print(f"wrote {where}: {len(traj)} poses as {to}{what}", file=sys.stderr if to_stdout else sys.stdout)
     return 0

@@ -10,6 +10,7 @@ from slameval.cli import ape as ape_cli
 from slameval.core.errors import SlamevalError
 from slameval.formats import write_trajectory
 from slameval.metrics.absolute import ape
+from slameval.output.markup import plain_text
 from slameval.synthetic import make_pair
 
 # the demo's jump: 0.3 m against 1 cm of noise per axis, a step a person sees in the error curve
@@ -51,10 +52,11 @@ def run(args: argparse.Namespace) -> int:
     ref, est, truth = make_pair(args.poses, seed=args.seed, jump_m=DEMO_JUMP_M)
     write_trajectory(ref_path, ref, "tum")
     write_trajectory(est_path, est, "tum")
-    print(f"wrote {ref_path} ({len(ref)} poses, 100 Hz) and {est_path} ({len(est)} poses, 20 Hz: "
+    shown_ref, shown_est = plain_text(ref_path), plain_text(est_path)  # DIR is the user's: shown, not obeyed
+    print(f"wrote {shown_ref} ({len(ref)} poses, 100 Hz) and {shown_est} ({len(est)} poses, 20 Hz: "
           f"{truth.time_offset_s * 1e3:.0f} ms late, noisy, drifting, a {DEMO_JUMP_M:g} m jump at "
           f"{truth.jump_time_s:.1f} s, in a rotated world frame)", file=out)
-    print(f"$ slameval ape {ref_path} {est_path} --align se3\n", file=out)
+    print(f"$ slameval ape {shown_ref} {shown_est} --align se3\n", file=out)
     res = ape(ref, est, align="se3")
     ref_info = {"path": ref_path, "format": "tum", "n": len(ref)}
     results = [(res, {"path": est_path, "format": "tum", "n": len(est)})]
@@ -65,6 +67,6 @@ def run(args: argparse.Namespace) -> int:
         # the report records the equivalent ape command, which reproduces its numbers
         write_report(results, args.report, ref_info=ref_info,
                      argv=["ape", ref_path, est_path, "--align", "se3", "--report", args.report], quiet=args.quiet)
-        print(f"\nwrote the report {'to the standard output' if is_stdout(args.report) else args.report}",
+        print(f"\nwrote the report {'to the standard output' if is_stdout(args.report) else plain_text(args.report)}",
               file=out)
     return 0

@@ -23,6 +23,7 @@ from slameval.formats import BAG_FORMATS, detect_format, read_trajectory
 from slameval.formats.checks import checked_trajectory
 from slameval.formats.options import ReadOptions
 from slameval.metrics.inspection import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
+from slameval.output.markup import plain_text
 
 FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "ROS 1 bag", "bag2": "ROS 2 bag",
                 "mcap": "MCAP"}
@@ -135,17 +136,22 @@ def _g(x: float | None, unit: str = "", digits: int = 4) -> str:
 
 
 def render(r: dict) -> str:
+    """The text of one input's description (:func:`describe`); every name from the file (its
+    path, topics, types, frames) as :func:`~slameval.output.markup.plain_text`."""
     lines = []
+    path = plain_text(r["path"])
     if "topics" in r:
-        lines.append(f"{r['path']} ({FORMAT_NAMES[r['format']]}): {len(r['topics'])} topics")
-        w = max([len("topic")] + [len(t["name"]) for t in r["topics"]])
-        tw = max([len("type")] + [len(t["type"].replace("/msg/", "/")) for t in r["topics"]])
+        lines.append(f"{path} ({FORMAT_NAMES[r['format']]}): {len(r['topics'])} topics")
+        names = [plain_text(t["name"]) for t in r["topics"]]
+        types = [plain_text(t["type"].replace("/msg/", "/")) for t in r["topics"]]
+        w = max([len("topic")] + [len(n) for n in names])
+        tw = max([len("type")] + [len(t) for t in types])
         lines.append(f"  {'topic':<{w}}  {'type':<{tw}}  {'messages':>8}  slameval reads")
-        for t in r["topics"]:
+        for t, name, kind in zip(r["topics"], names, types):
             reads = {"pose": "poses", "position": "positions", "tf": "TF (as /tf:PARENT.CHILD)"}.get(t["reads"], "-")
-            lines.append(f"  {t['name']:<{w}}  {t['type'].replace('/msg/', '/'):<{tw}}  {t['count']:>8}  {reads}")
+            lines.append(f"  {name:<{w}}  {kind:<{tw}}  {t['count']:>8}  {reads}")
     for t in r.get("trajectories", []):
-        label = f"{r['path']}:{t['topic']}" if "topic" in t else f"{r['path']} ({FORMAT_NAMES[r['format']]})"
+        label = f"{path}:{plain_text(t['topic'])}" if "topic" in t else f"{path} ({FORMAT_NAMES[r['format']]})"
         if lines:
             lines.append("")
         lines.extend(render_info(t["info"], label, t))
@@ -159,10 +165,10 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
     what = "poses" if d["has_orientations"] else "positions (no orientations)"
     head = f"{label}: {d['n_poses']} {what}"
     if meta and meta.get("type"):
-        frames = meta.get("frame_id") or ""
+        frames = plain_text(meta.get("frame_id") or "")
         if meta.get("child_frame_id"):
-            frames += f" -> {meta['child_frame_id']}"
-        head += f" ({meta['type'].replace('/msg/', '/')}" + (f", frame {frames}" if frames else "") + ")"
+            frames += f" -> {plain_text(meta['child_frame_id'])}"
+        head += f" ({plain_text(meta['type'].replace('/msg/', '/'))}" + (f", frame {frames}" if frames else "") + ")"
     out = [head]
     if d["has_stamps"]:
         out.append(f"  time      {_stamp(d['start_ns'])} .. {_stamp(d['end_ns'])}  ({_g(d['duration_s'], ' s', 6)})")
@@ -231,8 +237,9 @@ def render_info(d: dict, label: str, meta: dict | None = None) -> list[str]:
 
 def render_tf(tf: dict) -> list[str]:
     edges = tf["edges"]
-    out = [f"TF tree of {tf['topic']} (+ static): {len(tf['frames'])} frames, {len(edges)} transforms; "
-           f"read one with --topic {tf['topic']}:PARENT.CHILD"]
+    topic = plain_text(tf["topic"])
+    out = [f"TF tree of {topic} (+ static): {len(tf['frames'])} frames, {len(edges)} transforms; "
+           f"read one with --topic {topic}:PARENT.CHILD"]
     children: dict[str, list[dict]] = {}
     for e in edges:
         children.setdefault(e["parent"], []).append(e)
@@ -248,7 +255,7 @@ def render_tf(tf: dict) -> list[str]:
             span = edge["end_s"] - edge["start_s"]
             rate = f", {_g((edge['count'] - 1) / span, ' Hz', 3)}" if span > 0 and edge["count"] > 1 else ""
             desc = f"  ({edge['count']} transforms{rate})"
-        out.append("  " + "  " * depth + frame + desc)
+        out.append("  " + "  " * depth + plain_text(frame) + desc)
         if frame in seen:
             return
         seen.add(frame)
@@ -259,5 +266,5 @@ def render_tf(tf: dict) -> list[str]:
     for root in roots:
         walk(root, 0, None, seen)
     for frame, parents in tf.get("conflicts", {}).items():
-        out.append(f"  ! frame {frame} has more than one parent: {', '.join(parents)}")
+        out.append(f"  ! frame {plain_text(frame)} has more than one parent: {plain_text(', '.join(parents))}")
     return out

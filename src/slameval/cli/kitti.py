@@ -12,6 +12,7 @@ from slameval.core.errors import SlamevalError
 from slameval.formats import default_label
 from slameval.formats.write import atomic_write
 from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry_pooled
+from slameval.output.markup import csv_field, plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -81,8 +82,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def save_errors(path: str, res: KittiResult, names: list[str]) -> None:
+def save_errors(path: str, res: KittiResult, paths: list[str]) -> None:
     s = res.segments
+    names = [csv_field(p) for p in paths]
     rows = [
         f"{names[q]},{f},{L!r},{t!r},{r!r},{v!r}"
         for q, f, L, t, r, v in zip(s.sequence.tolist(), s.first_frame.tolist(), s.length.tolist(),
@@ -98,9 +100,11 @@ def render(res: KittiResult, infos: list[tuple[dict, dict]], label: str | None =
     else:
         proto = (f"CUSTOM protocol (not the KITTI benchmark's numbers): segments of "
                  f"{', '.join(f'{x:g}' for x in res.segment_lengths)} m every {res.step} frames")
-    lines = [proto, "no alignment (as the devkit)" + (f"; label {label}" if label is not None else "")]
+    named = f"; label {plain_text(label)}" if label is not None else ""
+    lines = [proto, f"no alignment (as the devkit){named}"]
     for ref_info, est_info in infos:
-        lines.append(f"  {est_info['path']} against {ref_info['path']} ({ref_info['n']} poses)")
+        lines.append(f"  {plain_text(est_info['path'])} against {plain_text(ref_info['path'])} "
+                     f"({ref_info['n']} poses)")
     lines.append(f"t_err {res.t_err_pct:.4f} %   r_err {res.r_err_deg_per_100m:.4f} deg/100 m   "
                  f"over {res.n_segments} segments")
     lines.append(f"{'length m':>9}  {'t_err %':>8}  {'r_err deg/100m':>14}  {'n':>5}")

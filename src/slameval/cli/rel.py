@@ -8,6 +8,7 @@ from slameval.cli import common
 from slameval.cli.options import options_from
 from slameval.formats.write import atomic_write
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
+from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -32,7 +33,7 @@ def save_errors(path: str, res: RelResult) -> None:
 
 def render(results: list[tuple[RelResult, dict]], ref_info: dict) -> str:
     first = results[0][0]
-    lines = [f"relative error over sub-trajectories (rpg), reference {ref_info['path']} "
+    lines = [f"relative error over sub-trajectories (rpg), reference {plain_text(ref_info['path'])} "
              f"(path {first.ref_path_length:.4g} m)"]
     for res, info in results:
         lines.append(f"{common.estimate_heading(info)}: {res.sync.n_matched} matched poses; "

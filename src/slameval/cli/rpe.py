@@ -13,6 +13,7 @@ from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
 from slameval.metrics.motion import RELATION_TITLES
 from slameval.metrics.relative import RpeOptions, RpeResult, rpe
+from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -59,7 +60,7 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
     several = len({res.delta for res, _ in results}) > 1
     deltas = (", ".join(dict.fromkeys(f"{res.delta:g}" for res, _ in results)) if several else f"{first.delta:g}")
     lines = [f"RPE {RELATION_TITLES[first.relation]} ({first.unit}) for delta{'s' if several else ''} {deltas} "
-             f"{first.delta_unit} ({kind}), {first.alignment.title}; reference {ref_info['path']} "
+             f"{first.delta_unit} ({kind}), {first.alignment.title}; reference {plain_text(ref_info['path'])} "
              f"({ref_info['format']}, {ref_info['n']} poses)"]
     rows = []
     for res, info in results:

@@ -107,7 +107,10 @@ def handle_signals() -> None:
         if signum is None:
             continue
         try:
-            if _signal.getsignal(signum) in (_signal.SIG_DFL, _signal.default_int_handler):
+            current = _signal.getsignal(signum)
+            # the default, or the early exit slameval/__init__ installed for the console script
+            if current in (_signal.SIG_DFL, _signal.default_int_handler) or \
+                    getattr(current, "__name__", "") == "_early_exit":
                 _signal.signal(signum, _on_signal)
                 _handled.append(signum)
         except (OSError, ValueError):  # not the main thread, or a signal this system lacks

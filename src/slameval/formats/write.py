@@ -232,11 +232,17 @@ def atomic_write(path: str, text: str | bytes) -> None:
 
 
 def _write_std(stream, text: str | bytes) -> None:
-    if isinstance(text, str):
-        stream.write(text)
-    else:
-        stream.flush()
-        stream.buffer.write(text)
+    """Write all of ``text`` to the standard ``stream``, through its bytes buffer piece by
+    piece: a buffered write that a closed pipe cuts short returns the bytes written and drops
+    the error (the rest would be lost silently, and the command would say it wrote it all); the
+    next piece then raises BrokenPipeError, the quiet end of ``| head``."""
+    data = text.encode(getattr(stream, "encoding", None) or "utf-8", getattr(stream, "errors", None) or "strict") \
+        if isinstance(text, str) else text
+    stream.flush()
+    buffer = stream.buffer
+    view = memoryview(data)
+    while view:
+        view = view[buffer.write(view):]
     stream.flush()
 
 

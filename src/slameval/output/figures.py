@@ -25,6 +25,7 @@ which the HTML report shares; the panels of each metric kind are declared once, 
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -32,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.output.markup import figure_text
 from slameval.output.view import (
     MAX_DISPLAY_POINTS,
     REL_ERRORS,
@@ -42,6 +44,7 @@ from slameval.output.view import (
     best_plane,
     box_summary,
     breaks_of,
+    colour_range,
     common_t0,
     decimate_indices,
     display_origin,
@@ -144,6 +147,8 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Fig
         raise SlamevalError(f"unknown --plot-x {x_axis!r}; choose one of {', '.join(X_AXES)}")
     Figure = require_matplotlib()
     figs = views_of(results)
+    for view in figs.views:  # as drawn: every title, legend and tick below shows it so
+        view.label = figure_text(view.label)
     if mode == "auto":
         mode = best_plane(max(figs.views, key=lambda v: v.n).ref)
     rows = ROWS.get(figs.metric, 2)
@@ -195,33 +200,80 @@ def _line(view: View, points: np.ndarray, values: np.ndarray | None, max_points:
     return idx, breaks_of(idx, view.runs)
 
 
-def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) -> None:
-    from matplotlib.collections import LineCollection
+MAX_SMALL_MULTIPLES = 9  # several estimates: up to this many, one trajectory panel each, coloured by the error
+
+
+def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str,
+                      plot_range: tuple[float, float] | None = None) -> None:
+    """The trajectory: one estimate coloured by its error; 2 to :data:`MAX_SMALL_MULTIPLES`
+    estimates (each coloured by its error) one panel each, all on one colour scale
+    (:func:`~slameval.output.view.colour_range`) with one colorbar and the same axes; more, one
+    panel with a colour per estimate."""
+    from matplotlib.colors import Normalize
 
     views = figs.views
-    three_d = mode == "xyz"
-    ax: Any = fig.add_subplot(spec, projection="3d" if three_d else None)  # Axes, or mpl_toolkits' Axes3D
-    ax.set_label("trajectory")
+    clim = colour_range(views, plot_range)
+    norm = None if clim is None else Normalize(*clim)
     several = len(views) > 1
+    if not several or norm is None or len(views) > MAX_SMALL_MULTIPLES:
+        ax = _trajectory_axes(fig, spec, mode, "trajectory")
+        mappable = _draw_trajectory(ax, figs, list(enumerate(views)), mode, None if several else norm)
+        if mappable is not None:
+            fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
+        return
+    rows = math.ceil(math.sqrt(len(views)))
+    cols = math.ceil(len(views) / rows)
+    sub = spec.subgridspec(rows, cols)
+    axes: list[Any] = []
+    mappable = None
+    for i, view in enumerate(views):
+        ax = _trajectory_axes(fig, sub[i // cols, i % cols], mode, f"trajectory:{i}", axes[0] if axes else None)
+        axes.append(ax)
+        mappable = _draw_trajectory(ax, figs, [(i, view)], mode, norm, title=view.label, legend=i == 0) or mappable
+    if mappable is not None:
+        fig.colorbar(mappable, ax=axes, label=figs.colour_label, shrink=0.85)
+
+
+def _trajectory_axes(fig: Figure, spec: SubplotSpec, mode: str, label: str, share: Any = None) -> Any:
+    """A trajectory axes (2D, or 3D for xyz) labelled ``label``; sharing ``share``'s x and y
+    (2D) so that small multiples show the same ground."""
+    if mode == "xyz":
+        ax: Any = fig.add_subplot(spec, projection="3d")  # mpl_toolkits' Axes3D
+    else:
+        ax = fig.add_subplot(spec, sharex=share, sharey=share)
+    ax.set_label(label)
+    return ax
+
+
+def _draw_trajectory(ax: Any, figs: Figures, members: list[tuple[int, View]], mode: str, norm: Any,
+                     title: str | None = None, legend: bool = True) -> Any:
+    """The reference and the estimates ``members`` [(view index, view)] into ``ax``: coloured
+    by their error on ``norm`` (a shared ``Normalize``), or one colour each when ``norm`` is
+    None; returns the colour-mapped artist (for the colorbar), None without one."""
+    from matplotlib.collections import LineCollection
+
+    three_d = mode == "xyz"
+    views = [v for _, v in members]
+    coloured = norm is not None
     ref_view = max(views, key=lambda v: v.n)
-    origin = display_origin(ref_view.ref)
+    origin = display_origin(max(figs.views, key=lambda v: v.n).ref)  # one origin for every panel
     r_idx, r_breaks = _line(ref_view, ref_view.ref, None, MAX_DISPLAY_POINTS)
     ax.plot(*_project(with_breaks(ref_view.ref[r_idx] - origin, r_breaks), mode), color="0.45", linestyle="--",
             linewidth=1.0, label="reference", gid="ref", zorder=1)
     starts, ends = [ref_view.ref[0]], [ref_view.ref[-1]]
     mappable = None
-    for i, view in enumerate(views):
+    for i, view in members:
         if view.n == 0:
             continue
         if view.on_path:
-            mappable = _errors_on_path(ax, view, i, several, origin, mode, three_d) or mappable
+            mappable = _errors_on_path(ax, view, i, norm, origin, mode) or mappable
             continue
         starts.append(view.est[0])
         ends.append(view.est[-1])
-        values = view.values
-        idx, breaks = _line(view, view.est, values, MAX_DISPLAY_POINTS)
+        values = view.coloured
+        idx, breaks = _line(view, view.est, view.values, MAX_DISPLAY_POINTS)
         pts = np.stack(_project(view.est[idx] - origin, mode), axis=1)
-        if not several and values is not None and view.n > 1:  # coloured by its error
+        if coloured and values is not None:  # coloured by its error
             whole = np.ones(len(idx) - 1, dtype=bool)
             whole[breaks - 1] = False  # no segment across a gap
             segs = list(np.stack([pts[:-1], pts[1:]], axis=1)[whole])
@@ -230,17 +282,16 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
             if three_d:
                 from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-                lc = Line3DCollection(segs, cmap=CMAP, linewidths=1.6, zorder=2)
+                lc = Line3DCollection(segs, cmap=CMAP, norm=norm, linewidths=1.6, zorder=2)
             else:
-                lc = LineCollection(segs, cmap=CMAP, linewidths=1.6, zorder=2)
+                lc = LineCollection(segs, cmap=CMAP, norm=norm, linewidths=1.6, zorder=2)
             lc.set_array(seg_vals)
-            lc.set_clim(float(np.min(values)), float(np.max(values)))
             lc.set_gid(f"est:{i}")
             lc.set_label(view.label)
             (ax.add_collection3d(lc) if three_d else ax.add_collection(lc))
             mappable = lc
         else:
-            ax.plot(*with_breaks(pts, breaks).T, color=_colour(i, len(views)), linewidth=1.3, label=view.label,
+            ax.plot(*with_breaks(pts, breaks).T, color=_colour(i, len(figs.views)), linewidth=1.3, label=view.label,
                     gid=f"est:{i}", zorder=2)
         if view.vectors:
             _error_vectors(ax, view, mode, three_d, origin)
@@ -256,19 +307,22 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str) 
     else:
         ax.margins(0.03)
         ax.autoscale_view()
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box" if title is not None else "datalim")
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.ticklabel_format(useOffset=False, style="plain")
     ax.set_xlabel(axis_label(mode[0], origin))
     ax.set_ylabel(axis_label(mode[1], origin))
-    if all(v.on_path for v in views):
-        what = f"{figs.title.split(',')[0]} at each pair's start on the reference"
+    if title is not None:
+        ax.set_title(f"{mode}: {title}", fontsize=9)
     else:
-        what = ("estimate" if not several else "estimates") + " over the reference"
-    ax.set_title(f"trajectory ({mode}): {what}{figs.trajectory_note}", fontsize=10)
-    if mappable is not None:
-        fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
-    ax.legend(loc="best", fontsize=8)
+        if all(v.on_path for v in views):
+            what = f"{figs.title.split(',')[0]} at each pair's start on the reference"
+        else:
+            what = ("estimate" if len(views) == 1 else "estimates") + " over the reference"
+        ax.set_title(f"trajectory ({mode}): {what}{figs.trajectory_note}", fontsize=10)
+    if legend:
+        ax.legend(loc="best", fontsize=8 if title is None else 7)
+    return mappable
 
 
 JUMP_COLOURS = {"tracking_failure": "tab:red", "loop_closure": "tab:purple", "unknown": "tab:orange"}
@@ -290,21 +344,19 @@ def _jump_marks(ax: Any, view: View, i: int, origin: np.ndarray, mode: str) -> N
                 ax.annotate(f"J{k + 1}", (a, b), xytext=(4, 4), textcoords="offset points", fontsize=8)
 
 
-def _errors_on_path(ax: Any, view: View, i: int, several: bool, origin: np.ndarray, mode: str,
-                    three_d: bool) -> Any:
+def _errors_on_path(ax: Any, view: View, i: int, norm: Any, origin: np.ndarray, mode: str) -> Any:
     """The view's errors as dots on the reference at their poses (rpe: each pair's start),
-    coloured by the error for one estimate (returned, for the colorbar), else in the estimate's
-    colour."""
+    coloured by the error on ``norm`` (returned, for the colorbar), else (``norm`` None) in
+    the estimate's colour."""
     k = decimate_indices(view.errors, MAX_DISPLAY_POINTS)
     pts = _project(view.ref[view.at[k]] - origin, mode)
     kw: dict[str, Any] = {"s": 6, "zorder": 3, "label": view.label, "linewidths": 0}
-    if several:
+    if norm is None:
         sc = ax.scatter(*pts, color=_colour(i, 2), **kw)
     else:
-        sc = ax.scatter(*pts, c=view.errors[k], cmap=CMAP, vmin=float(np.min(view.errors)),
-                        vmax=float(np.max(view.errors)), **kw)
+        sc = ax.scatter(*pts, c=view.errors[k], cmap=CMAP, norm=norm, **kw)
     sc.set_gid(f"est:{i}")
-    return None if several else sc
+    return None if norm is None else sc
 
 
 def _error_vectors(ax: Any, view: View, mode: str, three_d: bool, origin: np.ndarray) -> None:
@@ -448,7 +500,7 @@ def _breakdown_panels(fig: Figure, position: SubplotSpec, rotation: SubplotSpec,
         if not ax.lines:
             ax.text(0.5, 0.5, "no orientations", ha="center", va="center", transform=ax.transAxes)
         else:
-            ax.legend(fontsize=8, loc="upper left", ncols=3)
+            ax.legend(fontsize=8, loc="upper left", ncols=1 if several else 3)  # one column: cut labels fit
         ax.axhline(0.0, color="k", linewidth=0.6)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(f"error ({unit})")

@@ -37,6 +37,14 @@ def is_quiet() -> bool:
     return _quiet
 
 
+def _shown(label: str) -> str:
+    """``label`` with its control characters shown (a file name in it: no ESC reaches the
+    terminal); markup imported only once a bar is made, not with this module at every start."""
+    from slameval.output.markup import plain_text
+
+    return plain_text(label)
+
+
 class Progress:
     """``Progress(total, label, enabled)``: ``update(n)`` adds done work, ``set(done)`` sets
     it, ``close()`` (or leaving the ``with`` block) clears the line. ``total`` None draws a
@@ -53,7 +61,7 @@ class Progress:
         interval: float = 0.1,
     ) -> None:
         self.total = total
-        self.label = label
+        self.label = _shown(label)
         self.done = 0.0
         self.stream = sys.stderr if stream is None else stream
         self.delay = delay
@@ -76,7 +84,7 @@ class Progress:
     def set(self, done: float, label: str | None = None) -> None:
         self.done = done
         if label is not None:
-            self.label = label
+            self.label = _shown(label)
         if not self.active or self._closed:
             return
         now = time.monotonic()

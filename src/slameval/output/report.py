@@ -35,7 +35,7 @@ import numpy as np
 
 from slameval.core.coverage import COMPARABLE_POINTS, is_comparable
 from slameval.core.errors import SlamevalError
-from slameval.output.markup import esc, header_cells, page
+from slameval.output.markup import esc, header_cells, page, plain_text
 from slameval.output.view import (
     REL_ERRORS,
     Figures,
@@ -228,7 +228,7 @@ def _payload(figs: Figures) -> dict:
     t0 = common_t0(views)
     estimates = []
     for view in views:
-        e = {"label": view.label, "n": int(view.n), **_trajectory_data(view, origin),
+        e = {"label": plain_text(view.label), "n": int(view.n), **_trajectory_data(view, origin),
              "jumps": _jump_data(view, origin, t0)}
         if kind.series and len(view.errors):
             runs = view.runs[view.at]
@@ -811,7 +811,7 @@ def _reproduce_section(version: str, command: str, now: str, raw: Any) -> str:
         '<details id="numbers"><summary>every number of <code>--json</code></summary>'
         '<table class="kv numbers"><tbody>' + "".join(numbers) + "</tbody></table></details>"
         '<details id="raw"><summary>the <code>--json</code> output</summary><pre>'
-        + esc(json.dumps(raw, indent=1)) + "</pre></details></section>"
+        + "\n".join(map(esc, json.dumps(raw, indent=1).split("\n"))) + "</pre></details></section>"
     )
 
 
@@ -844,7 +844,8 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
             idx = keep_run_ends(decimate_indices(len(t), TRAJECTORY_POINTS), run)
             pts = t.positions[idx] - origin
             estimates.append({
-                "label": item.label, "n": len(t), "dots": False, "idx": _b64(idx, "<i4"), "ref": _b64(pts, "<f4"),
+                "label": plain_text(item.label), "n": len(t), "dots": False, "idx": _b64(idx, "<i4"),
+                "ref": _b64(pts, "<f4"),
                 "est": _b64(pts, "<f4"), "val": None, "vmin": None, "vmax": None,
                 "stamps": _stamps(t.stamps_ns, idx), "breaks": _breaks(breaks_of(idx, run)), "vec": None,
                 "start": pts[0].tolist() if len(t) else None, "end": pts[-1].tolist() if len(t) else None,
@@ -863,11 +864,13 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
                                "ylabel": curve_label(name, origin), "series": lines, "line": True})
         first = items[0]
         payload = {
-            "metric": "trajectories", "title": plotted.title, "unit": "m", "alignment": plotted.title,
+            "metric": "trajectories", "title": plain_text(plotted.title), "unit": "m",
+            "alignment": plain_text(plotted.title),
             "colourLabel": "", "valueLabel": "", "origin": [float(x) for x in origin],
             "originNote": origin_note(origin), "axisLabels": {a: axis_label(a, origin) for a in "xyz"},
             "proj": plotted.options.plot_mode if plotted.options.plot_mode != "xyz" else "xy",
-            "refLabel": first.label, "refLine": estimates[0]["ref"] if plotted.reference is not None else "",
+            "refLabel": plain_text(first.label),
+            "refLine": estimates[0]["ref"] if plotted.reference is not None else "",
             "refBreaks": estimates[0]["breaks"] if plotted.reference is not None else None,
             "refStart": None, "refEnd": None, "estimates": estimates, "hasStamps": t0 is not None,
             "histogram": None, "groups": [], "curves": curves,

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.output.markup import md_text
 from slameval.output.view import decimate_indices, display_origin, origin_note, views_of
 
 MAX_ARROWS = 2_000
@@ -73,14 +74,14 @@ def recording_bytes(results: list, ref_info: dict | None = None) -> bytes:
     stream = rec.binary_stream()
     lines = [f"# {figs.title}", "", f"{figs.alignment}; {origin_note(origin)}."]
     if ref_info is not None:
-        lines.append(f"reference: {ref_info.get('path', '')}")
+        lines.append(f"reference: {md_text(ref_info.get('path', ''))}")
     ref_view = max(views, key=lambda v: v.n)
     rec.log("world/reference", rr.LineStrips3D(_strips(ref_view.ref - origin, ref_view.runs), colors=[150, 150, 150]),
             static=True)
     for i, view in enumerate(views):
         name = f"{i}_{entity_name(view.label)}" if len(views) > 1 else entity_name(view.label)
         stats = getattr(view.result, "stats", None)
-        lines.append(f"- {view.label}: {view.n} matched poses"
+        lines.append(f"- {md_text(view.label)}: {view.n} matched poses"
                      + (f", rmse {stats.rmse:.6g} {figs.unit}" if stats is not None else ""))
         if view.n == 0:
             continue

@@ -12,7 +12,7 @@ PNG, PDF or SVG.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,6 +22,7 @@ from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
 from slameval.core.options import check_options, option
 from slameval.core.trajectory import Trajectory
+from slameval.output.markup import figure_text
 from slameval.output.view import (
     MAX_DISPLAY_POINTS,
     axis_label,
@@ -187,12 +188,23 @@ def shown_origin(plotted: PlottedSet) -> np.ndarray:
     return display_origin(plotted.all[0].trajectory.positions)
 
 
+def as_drawn(plotted: PlottedSet) -> PlottedSet:
+    """``plotted`` with each label as a figure shows it (:func:`~slameval.output.markup.figure_text`)."""
+
+    def drawn(item: PlottedTrajectory) -> PlottedTrajectory:
+        return replace(item, label=figure_text(item.label))
+
+    return replace(plotted, trajectories=tuple(map(drawn, plotted.trajectories)),
+                   reference=None if plotted.reference is None else drawn(plotted.reference))
+
+
 def trajectory_figure(plotted: PlottedSet) -> Figure:
     """The matplotlib Figure of ``plotted`` (not saved): the trajectories in the projection
     ``plot_mode`` on the left, x / y / z over time in the middle, roll / pitch / yaw on the right."""
     from slameval.output.figures import DPI, equal_3d_axes, require_matplotlib
 
     Figure = require_matplotlib()
+    plotted = as_drawn(plotted)
     mode = plotted.options.plot_mode
     if mode not in TRAJECTORY_MODES:
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(TRAJECTORY_MODES)}")

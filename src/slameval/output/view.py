@@ -70,12 +70,21 @@ class View:
     errors: np.ndarray
     on_path: bool = False
     vectors: bool = True
+    estimate: str = ""  # the estimate's name without what varies per result (rpe's delta); "" : the label
     _distances: np.ndarray | None = field(default=None, repr=False)
     _runs: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n(self) -> int:
         return len(self.ref)
+
+    @property
+    def coloured(self) -> np.ndarray | None:
+        """What the trajectory panel colours: the errors on the path (``on_path``), else the
+        per-pose ``values``; None when nothing is coloured."""
+        if self.on_path:
+            return self.errors if len(self.errors) else None
+        return self.values if self.values is not None and self.n > 1 else None
 
     @property
     def distances(self) -> np.ndarray:
@@ -107,6 +116,17 @@ class Figures:
     colour_label: str  # what the estimate's colour shows
     views: list[View]
     trajectory_note: str = ""  # after the trajectory's title, e.g. " (sequence 1 of 3)"
+
+    @property
+    def estimates(self) -> list[str]:
+        """The estimates' names, each once, in order (rpe's deltas of one estimate: one name)."""
+        return list(dict.fromkeys(v.estimate or v.label for v in self.views))
+
+    @property
+    def subject(self) -> str:
+        """What the figure is of: the one estimate's name, else ``N estimates``."""
+        names = self.estimates
+        return names[0] if len(names) == 1 else f"{len(names)} estimates"
 
 
 MARKED_JUMPS = 10  # figures and the report mark the largest jumps, at most this many
@@ -198,7 +218,23 @@ def _ape_titles(first: ApeResult | RpeResult, views: list[View], extra: str = ""
 
 
 def _rpe_titles(first: RpeResult, views: list[View]) -> Figures:
-    return _ape_titles(first, views, f", delta {first.delta:g} {first.delta_unit}")
+    deltas = rpe_deltas(views)
+    if len(deltas) == 1:
+        return _ape_titles(first, views, f", delta {first.delta:g} {first.delta_unit}")
+    units = list(dict.fromkeys(unit for _, unit in deltas))
+    said = (", ".join(f"{d:g}" for d, _ in deltas) + f" {units[0]}" if len(units) == 1
+            else ", ".join(f"{d:g} {unit}" for d, unit in deltas))
+    return _ape_titles(first, views, f", deltas {said}")
+
+
+def rpe_deltas(views: list[View]) -> list[tuple[float, str]]:
+    """The (delta, unit) of rpe views, each once, in order."""
+    return list(dict.fromkeys((float(v.result.delta), str(v.result.delta_unit)) for v in views))
+
+
+def delta_text(result: RpeResult) -> str:
+    """An rpe result's delta as labels say it: ``delta 1 m``."""
+    return f"delta {result.delta:g} {result.delta_unit}"
 
 
 def _kitti_titles(first: KittiResult, views: list[View]) -> Figures:
@@ -248,6 +284,11 @@ def views_of(results: list) -> Figures:
     by_path = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
     labels = [str(info.get("label") or label) for (_, info), label in zip(results, by_path)]  # --label, FILE:TOPIC
     views = [kind.view(res, info, label) for (res, info), label in zip(results, labels)]
+    for view in views:
+        view.estimate = view.label
+    if kind is KINDS["rpe"] and len(rpe_deltas(views)) > 1:  # each result labelled by its delta
+        for view in views:
+            view.label = f"{view.estimate}, {delta_text(view.result)}"
     return kind.titles(results[0][0], views)
 
 
@@ -387,6 +428,55 @@ def best_plane(points: np.ndarray) -> str:
         if ext[a] * ext[b] > 1.5 * area:
             best, area = name, ext[a] * ext[b]
     return best
+
+
+def colour_range(views: list[View], plot_range: tuple[float, float] | None = None) -> tuple[float, float] | None:
+    """The one colour scale (vmin, vmax) of every estimate coloured by its error in a figure:
+    ``plot_range`` when given (``--plot-range MIN MAX``), else the smallest and largest finite
+    value over all of them (:attr:`View.coloured`); None when none is coloured."""
+    if plot_range is not None:
+        return float(plot_range[0]), float(plot_range[1])
+    lo, hi = math.inf, -math.inf
+    for view in views:
+        v = view.coloured
+        if v is None:
+            continue
+        v = v[np.isfinite(v)]
+        if v.size:
+            lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+    return (lo, hi) if lo <= hi else None
+
+
+def error_components(view: View) -> dict[str, np.ndarray]:
+    """The signed components of a view's errors, in the order of its ``errors``: ape's
+    ``ApeResult.breakdown()``; rpe's :func:`rpe_breakdown` (pairs in the order of their first
+    pose, as the view holds them); {} for other kinds."""
+    result = view.result
+    if result.metric == "ape":
+        parts: dict[str, np.ndarray] = result.breakdown()
+        return parts
+    if result.metric == "rpe":
+        order = np.argsort(result.first, kind="stable")
+        return {name: values[order] for name, values in rpe_breakdown(result).items()}
+    return {}
+
+
+def rpe_breakdown(result: RpeResult) -> dict[str, np.ndarray]:
+    """The signed components of each relative error of ``result`` (pairs i = ``first``,
+    j = ``second`` of the matched ``ref`` / ``est_aligned``), in the result's order: ``x``,
+    ``y``, ``z`` (m), t(inv(E_i) E_j) - t(inv(G_i) G_j), the translation error in the frame of
+    the pair's first pose (its norm is the trans error); ``roll``, ``pitch``, ``yaw`` (deg), the
+    static x-y-z Euler angles (:func:`~slameval.core.rotations.euler_sxyz`) of the rotation
+    error R(inv(G_i) G_j)^T R(inv(E_i) E_j), each in (-180, 180]."""
+    from slameval.core.rotations import euler_sxyz
+    from slameval.metrics.motion import relative_motion_matrix
+
+    i, j = result.first, result.second
+    ref_r, ref_t = relative_motion_matrix(result.ref, i, j)
+    est_r, est_t = relative_motion_matrix(result.est_aligned, i, j)
+    d = est_t - ref_t
+    rpy = np.degrees(euler_sxyz(np.swapaxes(ref_r, 1, 2) @ est_r))
+    return {"x": d[:, 0], "y": d[:, 1], "z": d[:, 2], "roll": rpy[:, 0], "pitch": rpy[:, 1], "yaw": rpy[:, 2]}
 
 
 def segment_lengths(views: list[View]) -> list[float]:

@@ -71,7 +71,7 @@ def run_bench(
     results = BenchResults(
         config.title, config.metrics, [(s.name, s.label) for s in config.sequences],
         [(a.name, a.label) for a in config.algorithms], outcomes, labels=labels, config=config.path,
-        seconds=seconds, bench_id=bench_id,
+        seconds=seconds, bench_id=bench_id, robustness=config.robustness,
     )
     results.checks = evaluate_gates(config.gates, results.runs)
     return results

@@ -13,9 +13,11 @@ import os
 from dataclasses import dataclass
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.text.source import special_file_kind
 from slameval.metrics.registry import METRICS
+from slameval.runs.evo_results import is_zip, load_evo_result
 from slameval.runs.results import FORMAT_TAG
-from slameval.runs.saved import SavedResult, interval, is_saved_result, parse_result, read_json
+from slameval.runs.saved import SavedResult, interval, is_finite_number, is_saved_result, parse_result, read_json
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,7 @@ class Change:
     key: str
     baseline: float | None
     current: float | None
-    status: str  # worse, better, same, untested, failed (newly), fixed, missing, added, both failed
+    status: str  # worse, better, same, untested, failed (newly), fixed, missing, added, both failed, no value
     note: str = ""
     baseline_ci: tuple[float, float] | None = None
     current_ci: tuple[float, float] | None = None
@@ -47,7 +49,7 @@ class Change:
 
     @property
     def is_regression(self) -> bool:
-        return self.status in ("worse", "failed", "missing")
+        return self.status in ("worse", "failed", "missing", "no value")
 
     def to_dict(self) -> dict:
         return {"algorithm": self.algorithm, "sequence": self.sequence, "trial": self.trial, "metric": self.metric,
@@ -78,26 +80,59 @@ def saved_run(result: SavedResult) -> dict:
 
 def load_source(ref: str, db: str | None) -> tuple[str, list[dict], str]:
     """(description, runs, what) of a results file (``slameval bench -o FILE.json``), a saved
-    result (``--save-results FILE.json``, one run) or a history entry (``@ID``, ``@-1`` the
-    latest, ``@-2`` the one before); ``what`` is "bench" or "result"."""
+    result (``--save-results FILE.json``, or evo's ``--save_results FILE.zip``; one run) or a
+    history entry (``@ID``, ``@-1`` the latest, ``@-2`` the one before); ``what`` is "bench" or
+    "result"."""
     if os.path.isfile(ref) and not ref.startswith("@"):
-        data = read_json(ref, "slameval bench results file")
-        if is_saved_result(data):
-            saved = parse_result(data, ref)
+        data = None if is_zip(ref) else read_json(ref, "slameval bench results file")
+        if data is None or is_saved_result(data):
+            saved = load_evo_result(ref) if data is None else parse_result(data, ref)
             where = f" on {os.path.basename(saved.ref_path)}" if saved.ref_path else ""
             return f"{ref} ({saved.kind} of {saved.label}{where})", [saved_run(saved)], "result"
         if not isinstance(data, dict) or data.get("format") != FORMAT_TAG or not isinstance(data.get("runs"), list):
             raise SlamevalError("not a slameval bench results file (write one with slameval bench -o FILE.json, "
                                 "or a result with ape|rpe|kitti|rel --save-results FILE.json)", ref)
-        return ref, data["runs"], "bench"
+        return ref, checked_runs(data["runs"], ref, "runs"), "bench"
     if ref.startswith("@") or ref.lstrip("-").isdigit():
         from slameval.runs.history import History
 
         path = db or "slameval.db"
         with History(path, create=False) as h:
             bench_id = h.resolve(ref)
-            return f"{path} entry {bench_id}", h.bench_runs(bench_id), "bench"
+            runs = checked_runs(h.bench_runs(bench_id), path, f"entry {bench_id} runs")
+            return f"{path} entry {bench_id}", runs, "bench"
+    kind = special_file_kind(ref)
+    if kind is not None:
+        raise SlamevalError(f"is {kind}, not a results file", ref)
     raise SlamevalError("no such results file (or give a history entry as @ID, @-1 for the latest)", ref)
+
+
+RUN_TEXT_KEYS = ("algorithm", "sequence", "metric", "kind", "status")
+
+
+def checked_runs(runs: list, path: str, where: str) -> list[dict]:
+    """The runs of a bench results file or a history entry (untrusted: written by anyone), each
+    an object with the text keys :data:`RUN_TEXT_KEYS` and, when ``ok``, ``values`` of finite
+    numbers (or null); a SlamevalError naming ``path`` and the key otherwise (a NaN rmse would
+    compare as "same", a string would drop its row)."""
+    for i, run in enumerate(runs):
+        at = f"{where}[{i}]"
+        if not isinstance(run, dict):
+            raise SlamevalError(f"{at} is not an object: not a bench results file", path)
+        for key in RUN_TEXT_KEYS:
+            if not isinstance(run.get(key), str):
+                raise SlamevalError(f"{at}.{key} is {run.get(key)!r}, not a text", path)
+        if isinstance(run.get("trial"), bool) or not isinstance(run.get("trial"), (int, str)):
+            raise SlamevalError(f"{at}.trial is {run.get('trial')!r}, not a trial id", path)
+        if run["status"] != "ok":
+            continue
+        values = run.get("values")
+        if not isinstance(values, dict):
+            raise SlamevalError(f"{at}.values is {values!r}, not an object of numbers", path)
+        for key, v in values.items():
+            if v is not None and not is_finite_number(v):
+                raise SlamevalError(f"{at}.values.{key} is {v!r}, not a finite number", path)
+    return runs
 
 
 def compare(baseline: list[dict], current: list[dict], values: list[str] | None = None, rel_tol: float = 0.05,
@@ -140,7 +175,10 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
             note = "same inputs"
         for v in keys:
             bv, cv = b["values"].get(v), c["values"].get(v)
-            if not isinstance(bv, (int, float)) or not isinstance(cv, (int, float)):
+            if bv is None:
+                continue  # nothing to compare with (a NEES without covariances, a value evo has not)
+            if cv is None:  # the gate cannot show it is not worse: a regression
+                out.append(Change(*k, v, bv, None, "no value", f"no {v} in the current results"))
                 continue
             limit = max(abs_tol, rel_tol * abs(bv))
             status = "worse" if cv - bv > limit else "better" if bv - cv > limit else "same"
@@ -183,7 +221,7 @@ def _natural(s: str):
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
-    from slameval.output.markup import markdown_grid
+    from slameval.output.markup import markdown_grid, md_text
     from slameval.runs.tables import plus_minus
 
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]
@@ -201,6 +239,6 @@ def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4
     for c in changes:
         counts[c.status] = counts.get(c.status, 0) + 1
     summary = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
-    head = f"baseline: {base_name}\ncurrent:  {cur_name}\n\n"
+    head = f"baseline: {md_text(base_name)}\ncurrent:  {md_text(cur_name)}\n\n"
     table = markdown_grid(rows) if len(rows) > 1 else "(no differences)"
     return head + table + f"\n\n{len(changes)} comparisons: {summary or 'none'}\n"

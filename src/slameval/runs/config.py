@@ -24,6 +24,7 @@ line (YAML) or key path (TOML). See the README's "Benchmarks" section for the fo
       rel: {align: posyaw}
     gates: ["ape.rmse > 0.2"]
     labels: {robot: r2}
+    robustness: {success_ate: [0.1, 0.5], auc_limit: 0.5}  # optional: success rates, AUC, points
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from slameval.runs.gates import parse_gate
 from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec
 from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, substitute
 from slameval.runs.plan import Algorithm, BenchConfig, Sequence, Task
+from slameval.runs.robustness import RobustnessOptions, is_ate_metric
 from slameval.runs.rpg_tree import RPG_DEFAULT_EST_TYPES, RPG_SYNC, rpg_tasks, scan_rpg_tree
 
 __all__ = ["MAX_RUNS", "BenchConfig", "ConfigErrors", "load_config"]
@@ -52,7 +54,7 @@ MAX_TRIALS = 10**9  # a count of trials beyond this is not one (the runs' limit 
 """Most runs (trials x sequences x metrics, over the algorithms) a benchmark may make unless
 ``load_config(max_runs=...)`` (``slameval bench --max-runs N``) allows more."""
 
-CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels")
+CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels", "robustness")
 # the reading options of a sequence's ground truth or an algorithm's estimates: the ReadOptions
 # fields and drop_duplicates, the older name of duplicates first
 READ_KEYS = (*(o.name for o in option_fields(ReadOptions)), "drop_duplicates")
@@ -133,6 +135,7 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iter
             gates.append(parse_gate(g, metrics) if metrics else parse_gate(g))
         except SlamevalError as e:
             doc.errors.append(SlamevalError(f"--fail-if: {e.message}"))
+    robustness = _robustness(doc, data.get("robustness"), metrics) if "robustness" in data else None
     if rpg is not None:
         tasks = rpg_tasks(rpg, metrics, sync, use_eval_cfg="metrics" not in data)
     else:
@@ -147,7 +150,7 @@ def load_config(path: str | None, rpg_tree: str | None = None, extra_gates: Iter
     if not tasks:
         raise SlamevalError("the benchmark has no runs: no algorithm has a sequence", doc.path)
     return BenchConfig(path, title, sequences, algorithms, metrics, tasks, sync, gates, labels,
-                       "rpg" if rpg is not None else "config")
+                       "rpg" if rpg is not None else "config", robustness)
 
 
 def _expand(p: str) -> str:
@@ -167,6 +170,30 @@ def _labels(doc: Doc, raw) -> dict:
         else:
             out[str(k)] = str(v).lower() if isinstance(v, bool) else str(v)
     return out
+
+
+def _robustness(doc: Doc, raw, metrics: list[MetricSpec]) -> RobustnessOptions | None:
+    """The ``robustness:`` thresholds (``{}`` or null: the defaults), each checked by its
+    :class:`~slameval.runs.robustness.RobustnessOptions` field, then together (increasing
+    thresholds, one point per band); the benchmark needs an ape metric of relation trans."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        doc.error(("robustness",), "must be a mapping of thresholds ({} for the defaults): "
+                                   + ", ".join(o.name for o in option_fields(RobustnessOptions)))
+        return None
+    checked = _options(doc, ("robustness",), raw, RobustnessOptions)
+    if checked is None:
+        return None
+    try:
+        options = RobustnessOptions(**checked)
+    except OptionError as e:
+        doc.error(("robustness", e.field), e.reason)
+        return None
+    if metrics and not any(is_ate_metric(m) for m in metrics):
+        doc.error(("robustness",), "the scores need the ATE: add an ape metric of relation trans")
+        return None
+    return options
 
 
 def _options(doc: Doc, keypath: tuple, raw: dict, cls: type, kind: str | None = None,

@@ -19,7 +19,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.formats.write import atomic_write, safe_filename
-from slameval.output.markup import esc, html_table, page
+from slameval.output.markup import esc, figure_text, html_table, page
 from slameval.runs.results import BenchResults
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
         ok = [o.errors for o in runs if o.ok and o.errors is not None and len(o.errors)]
         data.append(np.concatenate(ok) if ok else np.array([np.nan]))
         n_fail = sum(1 for o in runs if not o.ok)
-        labels.append(label or alg)
+        labels.append(figure_text(label or alg))
         notes.append("n/a" if not runs else "failed" if not ok else f"{n_fail} failed" if n_fail else "")
     colours = _colours(len(data))
     bp = ax.boxplot(data, showfliers=False, patch_artist=True, medianprops={"color": "black"})
@@ -88,7 +88,7 @@ def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
                         fontsize=8, color="firebrick")
     unit = spec.pooled_unit()
     ax.set_ylabel(spec.metric.title + (f" [{unit}]" if unit else ""))
-    ax.set_title(f"{metric} on {results_label(results, sequence)} (trials pooled)")
+    ax.set_title(f"{figure_text(metric)} on {figure_text(results_label(results, sequence))} (trials pooled)")
     ax.grid(axis="y", alpha=0.3)
     return fig
 
@@ -128,12 +128,13 @@ def overview_figure(results: BenchResults, metric: str, stat: str | None = None)
             lo.append(t["mean"] - t["min"])
             hi.append(t["max"] - t["mean"])
         pos = x - 0.4 + width * (ai + 0.5)
-        ax.bar(pos, mean, width, yerr=[lo, hi], capsize=2, label=label or alg, color=colours[ai], alpha=0.85)
-    ax.set_xticks(x, [lab or name for name, lab in results.sequences], rotation=30 if n_s > 4 else 0,
+        ax.bar(pos, mean, width, yerr=[lo, hi], capsize=2, label=figure_text(label or alg), color=colours[ai],
+               alpha=0.85)
+    ax.set_xticks(x, [figure_text(lab or name) for name, lab in results.sequences], rotation=30 if n_s > 4 else 0,
                   ha="right" if n_s > 4 else "center")
     unit = spec.unit(key)
     ax.set_ylabel(key + (f" [{unit}]" if unit else ""))
-    ax.set_title(f"{metric}: {key}, mean over trials (bars: min..max)")
+    ax.set_title(f"{figure_text(metric)}: {key}, mean over trials (bars: min..max)")
     ax.grid(axis="y", alpha=0.3)
     if n_a > 1:
         ax.legend(fontsize=8)
@@ -274,7 +275,8 @@ def trend_figure(rows: list[dict], metric: str) -> Figure:
         y = [p["mean"] for p in pts if p["mean"] is not None]
         lo = [p["mean"] - p["min"] for p in pts if p["mean"] is not None]
         hi = [p["max"] - p["mean"] for p in pts if p["mean"] is not None]
-        ax.errorbar(x, y, yerr=[lo, hi], marker="o", ms=4, capsize=2, color=c, label=f"{alg} / {seq}: {name}")
+        ax.errorbar(x, y, yerr=[lo, hi], marker="o", ms=4, capsize=2, color=c,
+                    label=f"{figure_text(alg)} / {figure_text(seq)}: {figure_text(name)}")
         bad = [pos[p["bench_id"]] for p in pts if p["mean"] is None]
         if bad:
             ax.plot(bad, [0] * len(bad), "x", color=c)

@@ -27,6 +27,7 @@ import socket
 import sqlite3
 import time
 from collections.abc import Iterable
+from typing import Any
 
 from slameval.core.errors import SlamevalError
 
@@ -84,6 +85,34 @@ SIDE_SUFFIXES = ("-wal", "-shm", "-journal")
 def database_files(path: str) -> list[str]:
     """The database ``path`` and the side files SQLite may write beside it."""
     return [path] + [path + suffix for suffix in SIDE_SUFFIXES]
+
+
+# a stored time (s since 1970) this far from now is no time: a damaged or foreign database
+MAX_STORED_TIME_S = 1e11
+
+
+def _stored_json(text: object, path: str, what: str, kind: type = dict) -> Any:
+    """A JSON column of the history (``what``: "entry 3 labels") decoded, of type ``kind``;
+    a SlamevalError naming the database and the column otherwise (it is read from a file that
+    anyone may have written)."""
+    try:
+        value = json.loads(text) if isinstance(text, (str, bytes)) else None
+    except ValueError:
+        value = None
+    if not isinstance(value, kind):
+        shown = str(text)[:60]
+        raise SlamevalError(f"{what}: the stored {shown!r} is not a JSON {'object' if kind is dict else 'list'} "
+                            "(a damaged or foreign history database)", path)
+    return value
+
+
+def _stored_time(t: object, path: str, what: str) -> float | None:
+    """A stored time (s since 1970), finite and within MAX_STORED_TIME_S; None stays None."""
+    if t is None:
+        return None
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not abs(t) < MAX_STORED_TIME_S:
+        raise SlamevalError(f"{what}: the stored time {t!r} is not one (a damaged or foreign history database)", path)
+    return float(t)
 
 
 def result_key(ref_sha256: str, est_sha256: str, kind: str, options: dict, version: str) -> str:
@@ -220,7 +249,9 @@ class History:
         for r in rows:
             d = dict(zip(("id", "created", "finished", "status", "title", "config", "labels", "version", "host",
                           "n_runs", "n_failed"), r))
-            d["labels"] = json.loads(d["labels"])
+            d["labels"] = _stored_json(d["labels"], self.path, f"entry {d['id']} labels")
+            d["created"] = _stored_time(d["created"], self.path, f"entry {d['id']} created")
+            d["finished"] = _stored_time(d["finished"], self.path, f"entry {d['id']} finished")
             if labels and any(d["labels"].get(k) != v for k, v in labels.items()):
                 continue
             out.append(d)
@@ -253,10 +284,11 @@ class History:
             "ORDER BY br.algorithm, br.sequence, br.metric, br.trial", (bench_id,)).fetchall()
         out = []
         for alg, seq, trial, metric, error, kind, options, stats, ref, est, rsha, esha, version in rows:
-            opts = json.loads(options) if options else {}
+            opts = _stored_json(options, self.path, f"entry {bench_id} options") if options else {}
             out.append({"algorithm": alg, "sequence": seq, "trial": trial, "metric": metric,
                         "kind": kind, "status": "ok" if stats is not None else "failed",
-                        "error": error, "values": json.loads(stats) if stats else None,
+                        "error": error,
+                        "values": _stored_json(stats, self.path, f"entry {bench_id} stats") if stats else None,
                         "options": opts.get("metric", {}), "sync": opts.get("sync", {}), "ref": ref, "est": est,
                         "ref_sha256": rsha, "est_sha256": esha, "version": version})
         return out
@@ -284,7 +316,8 @@ class History:
         sql += " ORDER BY b.id, br.algorithm, br.sequence, br.metric, br.trial"
         groups: dict[tuple, dict] = {}
         for bid, created, blabels, alg, seq, mname, stats in self.db.execute(sql, args):
-            lab = json.loads(blabels)
+            lab = _stored_json(blabels, self.path, f"entry {bid} labels")
+            created = _stored_time(created, self.path, f"entry {bid} created")
             if labels and any(lab.get(k) != v for k, v in labels.items()):
                 continue
             g = groups.setdefault((bid, alg, seq, mname), {
@@ -294,7 +327,7 @@ class History:
             if stats is None:
                 g["n_failed"] += 1
                 continue
-            v = json.loads(stats).get(key)
+            v = _stored_json(stats, self.path, f"entry {bid} stats").get(key)
             if isinstance(v, (int, float)):
                 g["values"].append(float(v))
         out = []

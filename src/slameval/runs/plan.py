@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from slameval.runs.gates import Gate
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.robustness import RobustnessOptions
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,7 @@ class BenchConfig:
     gates: list[Gate] = field(default_factory=list)
     labels: dict = field(default_factory=dict)
     source: str = "config"
+    robustness: RobustnessOptions | None = None  # the robustness: key's thresholds; None: no scores
 
     @property
     def n_runs(self) -> int:

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.output.markup import csv_text, markdown_grid, tex_escape
+from slameval.output.markup import csv_text, figure_text, markdown_grid, md_text, tex_escape
 from slameval.runs.saved import SavedResult
 from slameval.runs.tables import check_digits, csv_number, fmt
 
@@ -98,7 +98,8 @@ def markdown(rows: list[dict[str, Any]], digits: int = 4) -> str:
     cols = _columns(rows)
     grid = [cols] + [[_text(r, c, digits) for c in cols] for r in rows]
     out = [markdown_grid(grid)]
-    notes = [f"- {r['label']}: {w.get('code', 'warning')}: {w.get('message', '')}" for r in rows for w in r["warnings"]]
+    notes = [f"- {md_text(r['label'])}: {md_text(w.get('code', 'warning'))}: {md_text(w.get('message', ''))}"
+             for r in rows for w in r["warnings"]]
     if notes:
         out.append("\nwarnings:\n" + "\n".join(notes))
     return "\n".join(out) + "\n"
@@ -196,7 +197,7 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     from slameval.output.view import histogram_edges
 
     Figure = require_matplotlib()
-    names = labels_of(results, labels)
+    names = [figure_text(name) for name in labels_of(results, labels)]
     units: dict[tuple[str, str], list[int]] = {}
     for i, r in enumerate(results):
         units.setdefault((r.kind, r.unit), []).append(i)
@@ -206,7 +207,7 @@ def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
         curves: Axes = fig.add_subplot(grid[row, 0])
         boxes: Axes = fig.add_subplot(grid[row, 1])
         hist: Axes = fig.add_subplot(grid[row, 2])
-        ylabel = f"{kind} error" + (f" ({unit})" if unit else "")
+        ylabel = f"{kind} error" + (f" ({figure_text(unit)})" if unit else "")
         drawn = [i for i in members if len(results[i].errors)]
         xlabel = "index"
         for i in drawn:

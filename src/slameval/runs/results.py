@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from slameval.core.stats import to_json_text
 from slameval.runs.gates import GateCheck
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.robustness import RobustnessOptions, Scores, bench_scores, is_ate_metric
 from slameval.runs.runner import Outcome, Summary, summarize
 
 FORMAT_TAG = "slameval-bench-results"
@@ -28,6 +29,7 @@ class BenchResults:
     seconds: float = 0.0
     created: float = field(default_factory=time.time)
     bench_id: int | None = None
+    robustness: RobustnessOptions | None = None  # the config's robustness: thresholds; None: no scores
 
     def __post_init__(self):
         if not self.summaries and self.outcomes:
@@ -51,6 +53,14 @@ class BenchResults:
                 return s
         return None
 
+    def robustness_scores(self) -> dict[str, list[Scores]]:
+        """{metric name: its :class:`~slameval.runs.robustness.Scores`} of every ATE metric (ape,
+        relation trans) when the config asks for robustness; empty otherwise."""
+        if self.robustness is None:
+            return {}
+        return {spec.name: bench_scores(self.outcomes, spec, self.algorithms, self.sequences, self.robustness)
+                for spec in self.metrics if is_ate_metric(spec)}
+
     def to_json(self) -> dict:
         from slameval.version import __version__
 
@@ -73,6 +83,10 @@ class BenchResults:
             "runs": self.runs,
             "summary": [s.to_dict() for s in self.summaries],
             "gates": [c.to_dict() for c in self.checks],
+            **({} if self.robustness is None else {"robustness": {
+                "options": self.robustness.to_dict(),
+                "scores": {name: [x.to_dict() for x in rows] for name, rows in self.robustness_scores().items()},
+            }}),
         }
 
     def dumps(self) -> str:

@@ -426,6 +426,9 @@ def _wait_for_a_worker(client: Any, scheduler: str, timeout: float) -> None:
 _ADDRESS_RE = re.compile(r"(?:(?P<protocol>[a-z][a-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]@]+)"
                          r":(?P<port>\d{1,5})")
 MAX_TIMEOUT_S = 86400.0
+# the shortest timeout: in less, looking the scheduler's name up and connecting to it may not be
+# done even when it answers at once, so the timeout would only ever say it did not
+MIN_TIMEOUT_S = 1.0
 MAX_LOCAL_WORKERS_PER_CORE = 4  # local:N: more processes than this only contend for the cores
 
 
@@ -454,10 +457,13 @@ def check_scheduler(scheduler: str) -> int | tuple[str, int] | None:
 
 
 def check_timeout(timeout: float) -> float:
-    """``timeout`` (seconds) as a float: finite, > 0 and at most a day."""
+    """``timeout`` (seconds) as a float: finite, at least MIN_TIMEOUT_S and at most a day."""
     if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
             or timeout <= 0:
         raise SlamevalError(f"--scheduler-timeout must be a finite number > 0, got {timeout}")
+    if timeout < MIN_TIMEOUT_S:
+        raise SlamevalError(f"--scheduler-timeout must be at least {MIN_TIMEOUT_S:g} s (less cannot tell a scheduler "
+                            f"that answers from one that does not), got {timeout:g}")
     if timeout > MAX_TIMEOUT_S:
         raise SlamevalError(f"--scheduler-timeout must be at most {MAX_TIMEOUT_S:g} s (a day), got {timeout:g}")
     return float(timeout)

@@ -45,6 +45,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.formats import default_label
+from slameval.formats.text.source import read_document
 
 FORMAT_TAG = "slameval-result"
 FORMAT_VERSION = 1
@@ -173,6 +174,11 @@ class SavedResult:
 # --------------------------------------------------------------------------- writing
 
 
+def is_finite_number(v: Any) -> bool:
+    """Whether ``v`` (a value read from JSON or a database) is a finite int or float (not a bool)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def _finite(v: Any) -> Any:
     if isinstance(v, (float, np.floating)):
         return float(v) if math.isfinite(v) else None
@@ -299,13 +305,20 @@ def _bounded_int(text: str) -> int:
     return int(text)
 
 
+MAX_ERROR = 1e12  # an error beyond this (m, deg, %) is no measurement: refused (its square would overflow too)
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a JSON number")  # Python's json reads NaN and Infinity; results hold none
+
+
 def read_json(path: str, what: str) -> Any:
     """The JSON document in ``path``; a SlamevalError naming the file ("not a ``what``: ...")
     when it cannot be read or is not JSON (too deeply nested, an integer of more than
     :data:`MAX_INT_DIGITS` digits included)."""
     try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f, parse_int=_bounded_int)
+        return json.loads(read_document(path, f"a {what}").decode("utf-8"), parse_int=_bounded_int,
+                          parse_constant=_no_constant)
     except (OSError, UnicodeDecodeError) as e:
         raise SlamevalError(f"cannot read: {e}", path) from None
     except json.JSONDecodeError as e:
@@ -364,6 +377,20 @@ def parse_result(data: Any, path: str) -> SavedResult:
             raise _refuse(path, f"{key} must be a JSON {'object' if typ is dict else 'list'}")
     errs = data["errors"]
     errors = _numbers(path, "errors.values", errs.get("values"), np.float64)
+    if len(errors) and float(np.abs(errors).max()) > MAX_ERROR:
+        raise _refuse(path, f"errors.values holds {float(np.abs(errors).max()):g}, beyond {MAX_ERROR:g}: not an error "
+                            "in m, deg or %")
+    recorded = data.get("options")
+    if recorded is not None:
+        from slameval.core.options import options_dict
+        from slameval.metrics.registry import METRICS
+
+        if not isinstance(recorded, dict):
+            raise _refuse(path, "options must be a JSON object")
+        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in recorded]
+        if lacking:
+            raise _refuse(path, f"options lacks {', '.join(lacking[:4])}{' ...' if len(lacking) > 4 else ''}: "
+                                f"every option of {kind} is recorded in a result file")
     stamps = None
     if errs.get("stamps_ns") is not None:
         stamps = _numbers(path, "errors.stamps_ns", errs["stamps_ns"], np.int64)
@@ -376,6 +403,15 @@ def parse_result(data: Any, path: str) -> SavedResult:
         raise _refuse(path, f"errors.columns is a {type(errs['columns']).__name__}, not an object of columns")
     if stats is not None and (isinstance(stats.get("n"), bool) or stats.get("n") != len(errors)):
         raise _refuse(path, f"stats.n is {stats.get('n')!r} for {len(errors)} errors in errors.values")
+    for where, numbers in (("stats", stats or {}), ("values", data["values"])):
+        for key, v in numbers.items():
+            if v is not None and not is_finite_number(v):
+                raise _refuse(path, f"{where}.{key} is {v!r}, not a finite number")
+    if stats is not None and len(errors) and is_finite_number(stats.get("rmse")):
+        # the statistics are of the errors beside them: the rmse must be theirs
+        rmse = float(np.sqrt(np.mean(errors * errors)))  # finite: |errors| <= MAX_ERROR
+        if abs(stats["rmse"] - rmse) > 1e-9 * max(abs(rmse), 1e-300) + 1e-300:
+            raise _refuse(path, f"stats.rmse is {stats['rmse']!r}, but the rmse of errors.values is {rmse!r}")
     inputs = data["inputs"]
     if not all(isinstance(p, dict) and isinstance(p.get("ref"), dict) and isinstance(p.get("est"), dict)
                for p in inputs):
@@ -388,6 +424,11 @@ def parse_result(data: Any, path: str) -> SavedResult:
 
 
 def load_result(path: str) -> SavedResult:
-    """The result file ``path`` (written by ``--save-results`` or :func:`save_result`) as a
-    :class:`SavedResult`; SlamevalError naming the file when it is not one this version reads."""
+    """The result file ``path`` (written by ``--save-results`` or :func:`save_result`, or an
+    evo ``--save_results`` zip: :mod:`slameval.runs.evo_results`) as a :class:`SavedResult`;
+    SlamevalError naming the file when it is not one this version reads."""
+    from slameval.runs.evo_results import is_zip, load_evo_result
+
+    if is_zip(path):
+        return load_evo_result(path)
     return parse_result(read_json(path, "slameval result file"), path)

@@ -13,6 +13,12 @@ rmse, t_err_pct, trans_pct.mean) summarised by ``--cell``:
 The best (lowest) cell of each column is bold. A cell whose runs all failed reads
 ``failed``; one where some failed adds ``(k/n ok)``; an algorithm not configured for a
 sequence reads ``n/a``.
+
+With the config's ``robustness:`` key (:mod:`slameval.runs.robustness`), each ATE metric (ape,
+relation trans) also gets a robustness table: per algorithm x sequence and per algorithm over
+all its sequences, the success rate at each threshold, the threshold score and the AUC of the
+cumulative error curve (the CSV gains those columns; JSON a ``robustness`` object). Without
+it the tables are unchanged.
 """
 
 from __future__ import annotations
@@ -26,6 +32,8 @@ from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
 from slameval.runs.metrics import STAT_KEYS, MetricSpec
 from slameval.runs.results import BenchResults
+from slameval.runs.robustness import ALL_SEQUENCES, RobustnessOptions, Scores, success_header
+from slameval.runs.robustness import describe as describe_robustness
 from slameval.runs.runner import Summary
 
 CELLS = ("rpg", "mean", "median", "min", "max", "std", "pooled")
@@ -246,6 +254,11 @@ def markdown(results: BenchResults, stat: str | None = None, cell: str = "rpg", 
         notes = grid_notes(results, rows)
         out.append(f"### {md_text(title_of(spec, key, cell, results))}\n\n{markdown_grid(grid)}\n"
                    + "".join(f"\n{md_text(n)}" for n in notes) + ("\n" if notes else ""))
+    for name, scores in results.robustness_scores().items():
+        assert results.robustness is not None
+        grid = robustness_grid(results, scores, results.robustness, digits)
+        out.append(f"### {md_text(robustness_title(name))}\n\n{markdown_grid(grid)}\n\n"
+                   f"{md_text(describe_robustness(results.robustness))}.\n")
     n = len(results.outcomes)
     out.append(f"{n} runs, {n - results.n_failed} ok, {results.n_failed} failed"
                + (f", in {results.seconds:.1f} s" if results.seconds else "") + ".")
@@ -279,7 +292,39 @@ def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", dig
                 rf"\label{{tab:{_label(spec.name)}}}",
                 rf"\begin{{tabular}}{{{cols}}}", r"\toprule", head + r" \\", r"\midrule", *body,
                 r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
+    for name, scores in results.robustness_scores().items():
+        assert results.robustness is not None
+        head_row, *rows_ = robustness_grid(results, scores, results.robustness, digits, "$\\le$")
+        caption = tex_escape(robustness_title(name) + ". " + describe_robustness(results.robustness) + ".")
+        out += [r"\begin{table}[t]", r"\centering",
+                rf"\caption{{{(tex_escape(results.title) + ': ') if results.title else ''}{caption}}}",
+                rf"\label{{tab:{_label(name)}-robustness}}",
+                rf"\begin{{tabular}}{{ll{'r' * (len(head_row) - 2)}}}", r"\toprule",
+                " & ".join(tex_escape(h).replace(r"\$\textbackslash{}le\$", r"$\le$") for h in head_row) + r" \\",
+                r"\midrule", *(" & ".join(tex_escape(c) for c in r) + r" \\" for r in rows_),
+                r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
     return "\n".join(out)
+
+
+def robustness_title(metric: str) -> str:
+    """The heading of a metric's robustness table."""
+    return f"{metric}: robustness over trials (ATE: rmse [m])"
+
+
+def robustness_grid(results: BenchResults, scores: list[Scores], options: RobustnessOptions, digits: int,
+                    at_most: str = "≤") -> list[list[str]]:
+    """The rows of a robustness table, header first: algorithm, sequence (``all sequences`` for
+    an algorithm's row over all of them), trials, counted, one success rate per threshold,
+    points and AUC. ``at_most`` is the sign of the headers (LaTeX gives ``$\\le$``)."""
+    algorithm_label = {name: label or name for name, label in results.algorithms}
+    sequence_label = {name: label or name for name, label in results.sequences}
+    sequence_label[ALL_SEQUENCES] = "all sequences"
+    head = ["algorithm", "sequence", "trials", "counted",
+            *(f"success {at_most} {t:g} m" for t in options.success_ate), "points", f"AUC {at_most} {options.auc_limit:g} m"]
+    rows = [[algorithm_label.get(x.algorithm, x.algorithm), sequence_label.get(x.sequence, x.sequence), str(x.n_runs),
+             str(x.n_counted), *(fmt(v, digits) for v in x.success), fmt(x.points, digits), fmt(x.auc, digits)]
+            for x in scores]
+    return [head, *rows]
 
 
 def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4) -> str:
@@ -290,7 +335,10 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["metric", "kind", "algorithm", "sequence", "value", "n_trials", "n_ok", "mean", "median", "min",
                 "max", "std", "pooled_rmse", "pooled_mean", "pooled_median", "pooled_n", "best", "failures",
-                "coverage_pct", "comparable", "n_warnings", "ci_lo", "ci_hi"])
+                "coverage_pct", "comparable", "n_warnings", "ci_lo", "ci_hi"]
+               + ([] if results.robustness is None else robustness_columns(results.robustness)))
+    robust = {(name, x.algorithm, x.sequence): x for name, scores in results.robustness_scores().items()
+              for x in scores}
     for spec in results.metrics:
         key, rows = metric_grid(results, spec, stat, cell, digits)
         for (alg, _), (_, row) in zip(results.algorithms, rows):
@@ -298,6 +346,8 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 s = results.summary(alg, seq, spec.name)
                 if s is None:
                     continue
+                more = [] if results.robustness is None else robustness_cells(
+                    robust.get((spec.name, alg, seq)), robust.get((spec.name, alg, ALL_SEQUENCES)), results.robustness)
                 t = s.trials.get(key) or {}
                 p = s.pooled or {}
                 fails = "; ".join(f"{f['trial']}: {f['error']}" for f in s.failures)
@@ -305,8 +355,23 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                            [csv_number(t.get(k)) for k in ("mean", "median", "min", "max", "std")] +
                            [csv_number(p.get(k)) for k in ("rmse", "mean", "median", "n")] +
                            [int(c.best), csv_text(fails), csv_number(c.coverage), int(c.comparable), len(c.warnings)] +
-                           [csv_number(x) for x in (interval_of(s, key) or (None, None))])
+                           [csv_number(x) for x in (interval_of(s, key) or (None, None))] + more)
     return buf.getvalue()
+
+
+def robustness_columns(options: RobustnessOptions) -> list[str]:
+    """The CSV columns of the robustness scores: a success rate per threshold, the points and
+    AUC of the cell, and the points and AUC of the algorithm over all its sequences."""
+    return [*(success_header(t) for t in options.success_ate), "score_points", "auc",
+            "score_points_all_sequences", "auc_all_sequences"]
+
+
+def robustness_cells(cell: Scores | None, overall: Scores | None, options: RobustnessOptions) -> list[str]:
+    """The CSV cells of :func:`robustness_columns` (empty for a metric without ATE)."""
+    if cell is None or overall is None:
+        return [""] * len(robustness_columns(options))
+    return [*(csv_number(v) for v in cell.success), csv_number(cell.points), csv_number(cell.auc),
+            csv_number(overall.points), csv_number(overall.auc)]
 
 
 def csv_number(v: object) -> str:

@@ -20,6 +20,7 @@ from slameval.formats.text.scan import (
     read_bytes,
     scan_head,
     split,
+    without_comment,
 )
 
 
@@ -97,6 +98,7 @@ def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str |
                 raise SlamevalError("blanks alone on a line (or before a comment): in a comma-separated file "
                                     "that is a row of one empty field; remove them", path, i)
             continue
+        line = without_comment(line)
         tokens = split(line, delimiter)
         if delimiter == ",":
             fields = [t.strip() for t in line.strip().split(b",")]
