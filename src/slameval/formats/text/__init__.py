@@ -51,8 +51,6 @@ def _read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_d
     if size > MAX_TRAJECTORY_BYTES:
         raise SlamevalError(f"{size >> 30} GiB, more than the {MAX_TRAJECTORY_BYTES >> 30} GiB a trajectory file may "
                             "have: not a trajectory (a device, a disk image?)", path)
-    if size > FIRST_BYTES:  # the head was looked at for binary data; the rest, in pieces
-        refuse_binary(path, local_path(path))
     if size >= ARROW_MIN_BYTES:
         from slameval.formats.text.arrow import read_table_arrow
 
@@ -60,6 +58,9 @@ def _read_table(path: str, layouts: Layouts, stamp_column: bool, what: str, ns_d
         if table is not None:
             return table
     columns = tuple(layouts)
+    # pyarrow read every byte (a zero one declines it), or the file is small: the slower readers,
+    # which read it whole and walk its lines, get none with zero bytes (found in pieces first)
+    refuse_binary(path, local_path(path))
     parsed = read_fast(path, columns, stamp_column, ns_digits)
     if parsed is None:
         parsed = read_table_loadtxt(path, columns, stamp_column, what, ns_digits)
