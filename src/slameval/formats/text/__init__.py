@@ -19,7 +19,7 @@ from slameval.core.errors import SlamevalError
 from slameval.formats.text.chunked import read_fast
 from slameval.formats.text.loadtxt import read_table_loadtxt, stamps_from_tokens
 from slameval.formats.text.scan import NS_DIGITS, Head, Layouts, Table, read_bytes, scan_head
-from slameval.formats.text.source import FIRST_BYTES, MAX_TRAJECTORY_BYTES, local_path, refuse_binary, unchanged
+from slameval.formats.text.source import MAX_TRAJECTORY_BYTES, local_path, refuse_binary, unchanged
 
 # files this large go to pyarrow's CSV reader first: below, importing it (~35 ms) costs more than it saves
 ARROW_MIN_BYTES = 4 << 20
