@@ -125,8 +125,11 @@ def test_missed_pairs_are_counted_apart_from_tracking_loss():
     paired = res.sync.n_est_paired
     assert c.gaps == () and c.ref_time_fraction > 0.99 and c.unmatched_est == 360 - paired and paired < 0.5 * 360
     (w,) = [w for w in res.warnings if w.code == "association_misses"]
-    assert w.numbers == {"unmatched_est": 360 - paired, "n_est": 360, "method": "nearest", "max_dt": 0.01}
-    assert w.message.startswith(f"{360 - paired} of the 360 estimate poses")
+    assert w.numbers == {"unmatched_est": 360 - paired, "n_est": 360, "in_reference_gaps": 0, "method": "nearest",
+                         "max_dt": 0.01}
+    assert w.message == (f"{360 - paired} of the 360 estimate poses ({100 * (360 - paired) / 360:.0f} %) inside the "
+                         "reference's span are in no pair, which is not tracking loss: they have no reference pose "
+                         "within max-dt 0.01 s: to pair them, give a larger --max-dt, or --sync interpolate")
     inter = ape(ref, est, sync=SyncOptions(method="interpolate"))
     assert inter.sync.n_matched == 360 and inter.coverage.unmatched_est == 0 and inter.warnings == ()
     # at 10 % of the estimate the warning comes, below it not

@@ -380,14 +380,23 @@ def test_real_runs_coverage_and_interpolation(real_runs):
     c = res.coverage
     assert len(c.gaps) <= 6 and c.unmatched_est >= 0.1 * len(est)
     (w,) = [w for w in res.warnings if w.code == "association_misses"]
-    assert w.numbers["unmatched_est"] == c.unmatched_est and "--sync interpolate" in w.message
+    # of the 3772 unpaired poses, 415 lie in gaps of the reference, 3357 within 3 of its periods:
+    # interpolation pairs those, 1667 + 3357 = 5024
+    assert (w.numbers["unmatched_est"], w.numbers["in_reference_gaps"]) == (c.unmatched_est, 415) == (3772, 415)
+    assert "3357 have no reference pose within max-dt 0.01 s: to pair them, give a larger --max-dt, or --sync " \
+           "interpolate" in w.message
     inter = ape(ref, est, align="se3", sync=SyncOptions(method="interpolate"))
-    assert inter.sync.n_matched >= 0.85 * 5439 and len(est) == 5439
+    assert inter.sync.n_matched == 1667 + 3357 >= 0.85 * 5439 and len(est) == 5439
     assert "association_misses" not in {w.code for w in inter.warnings}
-    # the fr2/desk motion capture loses the camera for 12 s: missed pairs, not lost tracking
+    # the fr2/desk motion capture loses the camera for 12 s: missed pairs, not lost tracking, and all
+    # in the reference's gaps: no setting pairs them, and the warning says so
     ref, est, _ = real_runs["fr2_desk"]
-    c = ape(ref, est, align="se3").coverage
+    res = ape(ref, est, align="se3")
+    c = res.coverage
     assert c.gaps == () and c.ref_time_fraction > 0.99 and c.unmatched_est == 719
+    (w,) = [w for w in res.warnings if w.code == "association_misses"]
+    assert w.message.endswith("all lie in gaps of the reference (its poses more than 3 median periods apart), "
+                              "which no association pairs")
 
 
 @pytest.mark.parametrize("name, found", [("V102_groundtruth.csv", []), ("fr2_desk_groundtruth.txt", []),

@@ -180,7 +180,8 @@ class SyncOptions:
 class SyncInfo:
     """What association did: method, options, how many pairs, and |dt| statistics (s);
     ``n_est_inside`` estimate poses lie within the reference's first .. last stamp, of which
-    ``n_est_paired`` are in a pair (by index: every pose; None when not measured)."""
+    ``n_est_paired`` are in a pair (by index: every pose; None when not measured) and
+    ``n_est_in_ref_gaps`` of the rest lie in gaps of the reference, where no pair can form."""
 
     method: str
     max_dt: float | None
@@ -192,6 +193,7 @@ class SyncInfo:
     dt_max: float | None = None
     n_est_inside: int | None = None
     n_est_paired: int | None = None
+    n_est_in_ref_gaps: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -295,13 +297,20 @@ def _interpolation_pairs(dense: np.ndarray, sparse: np.ndarray, nearest: np.ndar
 def _est_counts(ref_s: np.ndarray, est_s: np.ndarray, offset_ns: int, paired: np.ndarray) -> dict[str, int]:
     """``n_est_inside``: the estimate stamps (plus the offset) within the reference's first ..
     last stamp; ``n_est_paired``: how many of those are in ``paired`` (estimate indices, repeats
-    allowed)."""
+    allowed); ``n_est_in_ref_gaps``: how many of the others lie in a gap of the reference (its two
+    poses around them more than INTERPOLATION_GAP_PERIODS median periods apart), which no
+    association pairs."""
     shifted = est_s + offset_ns
     lo = int(np.searchsorted(shifted, ref_s[0], side="left"))
     hi = int(np.searchsorted(shifted, ref_s[-1], side="right"))
     used = np.zeros(len(est_s), dtype=bool)
     used[paired] = True
-    return {"n_est_inside": hi - lo, "n_est_paired": int(used[lo:hi].sum())}
+    unpaired = shifted[lo:hi][~used[lo:hi]]
+    nxt = np.clip(np.searchsorted(ref_s, unpaired, side="left"), 1, max(len(ref_s) - 1, 1))
+    in_gaps = 0
+    if len(ref_s) > 1 and unpaired.size:
+        in_gaps = int(np.count_nonzero(ref_s[nxt] - ref_s[nxt - 1] > INTERPOLATION_GAP_PERIODS * median_period(ref_s)))
+    return {"n_est_inside": hi - lo, "n_est_paired": int(used[lo:hi].sum()), "n_est_in_ref_gaps": in_gaps}
 
 
 def _stamps(traj: Trajectory) -> np.ndarray:

@@ -81,16 +81,26 @@ class Coverage:
         if not self.unmatched_est or self.unmatched_est < MISSES_WARN * self.n_est:
             return ()
         share = 100.0 * self.unmatched_est / self.n_est
-        if sync.method == "interpolate":
-            why, fix = "lie where the reference has gaps longer than max-gap", "give a larger --max-gap"
-        else:
-            why = f"have no reference pose within max-dt {sync.max_dt:g} s"
-            fix = "give a larger --max-dt, or --sync interpolate"
+        in_gaps = min(sync.n_est_in_ref_gaps or 0, self.unmatched_est)
+        rest = self.unmatched_est - in_gaps
+        said = []
+        if in_gaps:
+            said.append(f"{'all' if not rest else in_gaps} lie in gaps of the reference (its poses more than 3 median "
+                        "periods apart), which no association pairs")
+        if rest:
+            if sync.method == "interpolate":
+                fix = "give a larger --max-gap"
+                why = "lie where the reference's poses are further apart than max-gap"
+            else:
+                fix = "give a larger --max-dt, or --sync interpolate"
+                why = f"have no reference pose within max-dt {sync.max_dt:g} s"
+            said.append(f"{'they' if not in_gaps else rest} {why}: to pair them, {fix}")
         return (ResultWarning(
             "association_misses",
             f"{self.unmatched_est} of the {self.n_est} estimate poses ({share:.0f} %) inside the reference's span "
-            f"are in no pair: they {why}; this is not tracking loss; to pair them, {fix}",
-            unmatched_est=self.unmatched_est, n_est=self.n_est, method=sync.method, max_dt=sync.max_dt),)
+            f"are in no pair, which is not tracking loss: " + "; ".join(said),
+            unmatched_est=self.unmatched_est, n_est=self.n_est, in_reference_gaps=in_gaps, method=sync.method,
+            max_dt=sync.max_dt),)
 
 
 # the association_misses warning: unpaired estimate poses inside the reference's span, as a share
