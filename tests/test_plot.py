@@ -119,18 +119,19 @@ def test_ape_error_axis_by_distance_or_index(ape_result, x_axis, label):
     assert err.get_xlabel() == label
 
 
-def test_several_estimates_one_figure_one_colour_each_legend_by_name(tmp_path, ape_two):
+def test_several_estimates_one_figure_a_panel_each_on_one_colour_scale(tmp_path, ape_two):
     out = tmp_path / "two.svg"
     fig = plot.plot_results(ape_two, str(out))
     text = out.read_text()
     assert text.lstrip().startswith("<?xml") and "<svg" in text
-    traj = axes_by_label(fig, "trajectory")
-    lines = [by_gid(traj, Line2D, f"est:{i}") for i in range(2)]
-    assert all(len(x) == 1 for x in lines), "one line per trajectory"
-    assert lines[0][0].get_color() != lines[1][0].get_color()
-    assert not [c for c in traj.collections if getattr(c, "colorbar", None)], "no colorbar for several"
-    legend = [t.get_text() for t in traj.get_legend().get_texts()]
-    assert "est.txt" in legend and "orb.txt" in legend and "reference" in legend
+    panels = [axes_by_label(fig, f"trajectory:{i}") for i in range(2)]
+    lcs = [by_gid(ax, LineCollection, f"est:{i}") for i, ax in enumerate(panels)]
+    assert all(len(x) == 1 for x in lcs), "each estimate coloured by its error in its own panel"
+    assert lcs[0][0].norm is lcs[1][0].norm, "one colour scale"
+    assert len([x for x in lcs if x[0].colorbar is not None]) == 1, "one colorbar"
+    assert [ax.get_title() for ax in panels] == ["xy: est.txt", "xy: orb.txt"]
+    legend = [t.get_text() for t in panels[0].get_legend().get_texts()]
+    assert "est.txt" in legend and "reference" in legend
     err = axes_by_label(fig, "errors")
     assert len(by_gid(err, Line2D, "error:0")) == 1 and len(by_gid(err, Line2D, "error:1")) == 1
     assert len(axes_by_label(fig, "box").patches) == 2
@@ -182,7 +183,7 @@ def test_rpe_figure_has_boxes_against_delta(tmp_path, pair):
     res = rpe(ref, est, delta=2, delta_unit="m", align="se3")
     out = tmp_path / "rpe.png"
     fig = plot.plot_results([(res, {"path": "e.txt"})], str(out), x_axis="distance")
-    assert png_size(out) == (1400, 800)
+    assert png_size(out) == (1400, 1200), "a third row: the relative error per axis"
     traj = axes_by_label(fig, "trajectory")
     # the relative errors sit on the reference at each pair's start; no line joins the two frames
     (dots,) = [c for c in traj.collections if c.get_gid() == "est:0"]

@@ -8,6 +8,7 @@ import math
 import os
 import sys
 
+from slameval.cli import common
 from slameval.core.errors import SlamevalError
 
 
@@ -41,6 +42,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="cell over trials: rpg 'mean, median (min - max)' (default), one statistic, or pooled errors")
     g.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     g.add_argument("--plot", metavar="DIR", help="write box plots and overview figures (PNG) into DIR")
+    common.add_plot_range(g, "the value scale of every box plot")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report of the benchmark")
     g = p.add_argument_group("regression gates")
     g.add_argument("--fail-if", action="append", default=[], metavar="EXPR",
@@ -169,7 +171,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot or args.report:
         from slameval.runs.figures import figure_pngs
 
-        pngs = figure_pngs(results, args.stat)
+        pngs = figure_pngs(results, args.stat, args.plot_range)
     if args.plot:
         from slameval.runs.figures import write_plots
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -165,12 +166,42 @@ def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
                    help="trajectory projection (default auto: the plane the motion spans most)")
     g.add_argument("--plot-x", choices=("time", "distance", "index"), default="time",
                    help="x axis of error curves (default time)")
+    add_plot_range(g)
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")
     g.add_argument("--rerun", metavar="FILE.rrd",
                    help="write a Rerun recording: the reference, the aligned estimate, the error vectors and the error "
                         "over time (needs the extra: pip install 'slameval[rerun]')")
     g.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress")
     return g
+
+
+def add_plot_range(g: argparse._ArgumentGroup, what: str = "the error colour scale of every estimate") -> None:
+    """``--plot-range MIN MAX``: two finite numbers, MIN below MAX (else exit 2, one line)."""
+    g.add_argument("--plot-range", nargs=2, type=finite_number, metavar=("MIN", "MAX"), action=_PlotRange,
+                   help=f"fix {what} to MIN..MAX (default: the smallest to the largest value drawn), to compare "
+                        "figures")
+
+
+def finite_number(value: str) -> float:
+    """A finite number given on the command line."""
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a number") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"{value!r} is not a finite number")
+    return x
+
+
+class _PlotRange(StoreOnce):
+    """--plot-range MIN MAX, given once, with MIN below MAX."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        lo, hi = values
+        if not lo < hi:
+            parser.error(f"{option_string} {lo:g} {hi:g}: MIN must be below MAX")
+        super().__call__(parser, namespace, (lo, hi), option_string)
 
 
 def sync_options(args: argparse.Namespace) -> SyncOptions:
@@ -480,7 +511,8 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict
     if getattr(args, "plot", None):
         from slameval.output.figures import plot_results  # lazy: matplotlib only when a figure is asked for
 
-        plot_results(results, args.plot, mode=args.plot_mode, x_axis=args.plot_x)
+        plot_results(results, args.plot, mode=args.plot_mode, x_axis=args.plot_x,
+                     plot_range=getattr(args, "plot_range", None))
     if getattr(args, "report", None):
         from slameval.output.report import write_report
 

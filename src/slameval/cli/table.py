@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from slameval.runs.robustness import RobustnessOptions
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -21,6 +25,38 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     p.add_argument("--plot", metavar="FILE",
                    help="draw the error curves, box plots and histograms into FILE (.png, .pdf or .svg)")
+    from slameval.cli.options import add_options
+    from slameval.core.options import option_fields
+    from slameval.runs.robustness import RobustnessOptions
+
+    g = p.add_argument_group("robustness scores of the ape results (shown with --robustness or any of these "
+                             "flags; each result is one trial)")
+    g.add_argument("--robustness", action="store_true",
+                   help="add each ape result's success and points, and the success rates, points and AUC of "
+                        "the cumulative error curve over them all")
+    add_options(g, RobustnessOptions)
+    p.set_defaults(**{o.name: None for o in option_fields(RobustnessOptions)})  # None: not given
+
+
+def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
+    """The RobustnessOptions of the flags given (the others their defaults), or None when
+    neither --robustness nor any of its flags was given."""
+    from slameval.cli.options import command_flag
+    from slameval.core.errors import SlamevalError
+    from slameval.core.options import OptionError, option_fields
+    from slameval.runs.robustness import RobustnessOptions
+
+    fields = option_fields(RobustnessOptions)
+    given = {o.name: getattr(args, o.name) for o in fields if getattr(args, o.name) is not None}
+    if not given and not args.robustness:
+        return None
+    try:
+        return RobustnessOptions(**given)
+    except OptionError as e:
+        message = e.message
+        for o in fields:
+            message = message.replace(f"`{o.name}`", command_flag(o))
+        raise SlamevalError(message) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         figure_format(args.plot)
     results = [load_result(p) for p in args.results]
     labels_of(results, args.label)  # a count mismatch fails before any output
-    text = render(results, args.format, args.label, args.digits)
+    text = render(results, args.format, args.label, args.digits, robustness_options(args))
     if args.plot:
         write_table_figure(results, args.label, args.plot)
     sys.stdout.write(text)

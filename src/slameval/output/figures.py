@@ -48,6 +48,7 @@ from slameval.output.view import (
     common_t0,
     decimate_indices,
     display_origin,
+    error_components,
     histogram_edges,
     jumps_of,
     keep_run_ends,
@@ -77,7 +78,7 @@ DPI = 100
 CMAP = "viridis"
 AXES = {"x": 0, "y": 1, "z": 2}
 STAT_LINES: tuple[tuple[str, LineStyleType], ...] = (("rmse", "-"), ("median", "--"), ("mean", ":"))
-ROWS = {"ape": 3}  # rows of the figure's grid where not 2
+ROWS = {"ape": 3, "rpe": 3}  # rows of the figure's grid where not 2
 
 
 # --------------------------------------------------------------------------- drawing
@@ -102,10 +103,12 @@ def figure_format(path: str) -> str:
 
 
 def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "time", dpi: int = DPI,
-                 quiet: bool = False) -> Figure:
+                 quiet: bool = False, plot_range: tuple[float, float] | None = None) -> Figure:
     """Draw ``results`` [(result, est_info), ...] into ``path`` (.png, .pdf, .svg); returns the
-    matplotlib Figure (for tests). The file is written atomically."""
-    return write_figure(path, lambda: make_figure(results, mode=mode, x_axis=x_axis), dpi=dpi, quiet=quiet)
+    matplotlib Figure (for tests). The file is written atomically. ``plot_range`` (vmin, vmax)
+    fixes the error colour scale (default: the smallest and largest error drawn)."""
+    return write_figure(path, lambda: make_figure(results, mode=mode, x_axis=x_axis, plot_range=plot_range), dpi=dpi,
+                        quiet=quiet)
 
 
 def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet: bool = False) -> Figure:
@@ -139,12 +142,16 @@ def figure_metadata(fmt: str) -> dict:
     return {"Creator": creator}
 
 
-def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Figure:
-    """The matplotlib Figure of ``results`` (not saved)."""
+def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time",
+                plot_range: tuple[float, float] | None = None) -> Figure:
+    """The matplotlib Figure of ``results`` (not saved); ``plot_range`` (vmin, vmax): the error
+    colour scale of every estimate (default: over all the errors drawn)."""
     if mode not in PLOT_MODES:
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(PLOT_MODES)}")
     if x_axis not in X_AXES:
         raise SlamevalError(f"unknown --plot-x {x_axis!r}; choose one of {', '.join(X_AXES)}")
+    if plot_range is not None:
+        check_plot_range(plot_range)
     Figure = require_matplotlib()
     figs = views_of(results)
     for view in figs.views:  # as drawn: every title, legend and tick below shows it so
@@ -155,17 +162,26 @@ def make_figure(results: list, *, mode: str = "xy", x_axis: str = "time") -> Fig
     fig = Figure(figsize=figure_size(figs.metric), layout="constrained")
     several = len(figs.views) > 1
     note = result_note(figs.views[0].result) if not several else ""
-    fig.suptitle(f"{figs.title}, {figs.alignment}: " + (f"{len(figs.views)} estimates" if several
-                                                        else figs.views[0].label) + (f" ({note})" if note else ""))
+    fig.suptitle(f"{figs.title}, {figs.alignment}: {figure_text(figs.subject)}" + (f" ({note})" if note else ""))
     grid = fig.add_gridspec(rows, 3, width_ratios=(1.35, 1, 1))
-    _trajectory_panel(fig, grid[:2, 0], figs, mode)
+    _trajectory_panel(fig, grid[:2, 0], figs, mode, plot_range)
     PANELS[figs.metric](fig, grid, figs, x_axis)
     return fig
 
 
+def check_plot_range(plot_range: tuple[float, float]) -> tuple[float, float]:
+    """``--plot-range MIN MAX`` checked: two finite numbers, MIN below MAX."""
+    lo, hi = (float(x) for x in plot_range)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise SlamevalError(f"--plot-range {lo:g} {hi:g}: give two finite numbers")
+    if not lo < hi:
+        raise SlamevalError(f"--plot-range {lo:g} {hi:g}: MIN must be below MAX")
+    return lo, hi
+
+
 def figure_size(metric: str) -> tuple[float, float]:
     """The figure's size (inches) for a metric kind: :data:`FIGSIZE`, taller by a third row
-    where the kind has one (ape: the error's breakdown)."""
+    where the kind has one (ape, rpe: the error's breakdown)."""
     rows = ROWS.get(metric, 2)
     return (FIGSIZE[0], FIGSIZE[1] * rows / 2)
 
@@ -179,10 +195,12 @@ def _ape_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None
 
 
 def _rpe_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None:
-    """As ape, the distribution beside box plots against the delta."""
+    """As ape, the distribution beside box plots against the delta (one group per delta, a box
+    per estimate); the error's breakdown in the third row."""
     _error_panel(fig.add_subplot(grid[0, 1:]), figs, x_axis)
     _distribution_panel(fig, grid[1, 1], figs)
     _rpe_delta_panel(fig.add_subplot(grid[1, 2]), figs)
+    _breakdown_panels(fig, grid[2, 0], grid[2, 1:], figs, x_axis)
 
 
 def _colour(i: int, n: int) -> str:
@@ -475,15 +493,18 @@ def _isolated(ax: Axes, x: np.ndarray, y: np.ndarray, colour: str, gid: str) -> 
 
 def _breakdown_panels(fig: Figure, position: SubplotSpec, rotation: SubplotSpec, figs: Figures,
                       x_axis: str) -> None:
-    """The error's components over x: x, y, z of the position error (m, reference frame) and
-    roll, pitch, yaw of the rotation error (deg), from ``ApeResult.breakdown()``."""
+    """The error's components over x (:func:`~slameval.output.view.error_components`): ape, x,
+    y, z of the position error (m, reference frame); rpe, of the relative translation error (m,
+    frame of the pair's first pose); and roll, pitch, yaw of the rotation error (deg)."""
     views = figs.views
     several = len(views) > 1
     t0 = common_t0(views)
-    parts = [v.result.breakdown() for v in views]
+    parts = [error_components(v) for v in views]
     styles: tuple[LineStyleType, ...] = ("-", "--", ":")
+    moved = ("relative translation error per axis (pair's first pose frame)" if figs.metric == "rpe"
+             else "position error per axis (reference frame)")
     for spec, names, unit, label, what in (
-            (position, ("x", "y", "z"), "m", "breakdown-position", "position error per axis (reference frame)"),
+            (position, ("x", "y", "z"), "m", "breakdown-position", moved),
             (rotation, ("roll", "pitch", "yaw"), "deg", "breakdown-rotation", "rotation error: roll, pitch, yaw")):
         ax = fig.add_subplot(spec)
         ax.set_label(label)
@@ -558,20 +579,23 @@ def _horizontal() -> dict:
     return {"orientation": "horizontal"} if (major, minor) >= (3, 10) else {"vert": False}
 
 
-def _grouped_boxes(ax: Axes, groups: list[tuple[str, list[tuple[int, np.ndarray]]]], n_views: int,
+def _grouped_boxes(ax: Axes, groups: list[tuple[str, list[tuple[int, np.ndarray]]]], n_members: int,
                    ylabel: str, title: str, xlabel: str) -> None:
-    """Box plots: for each category (label, [(view index, values), ...]) one box per view."""
-    width = 0.8 / max(n_views, 1)
+    """Box plots as rpg draws them: for each group (label, [(member index, values), ...]) one
+    box per member (an estimate), at the member's place in the group and in its colour; each
+    box's patch has gid ``box:GROUP:MEMBER``."""
+    width = 0.8 / max(n_members, 1)
     for c, (_, members) in enumerate(groups):
-        for vi, values in members:
-            pos = c + (vi - (n_views - 1) / 2) * width
+        for m, values in members:
+            pos = c + (m - (n_members - 1) / 2) * width
             box = bxp_stats(values, "")
             if box is None:
                 continue
             bp = ax.bxp([box], positions=[pos], widths=width * 0.85, patch_artist=True,
                         flierprops={"markersize": 2, "alpha": 0.5}, manage_ticks=False)
-            bp["boxes"][0].set_facecolor(_colour(vi, n_views))
+            bp["boxes"][0].set_facecolor(_colour(m, n_members))
             bp["boxes"][0].set_alpha(0.6)
+            bp["boxes"][0].set_gid(f"box:{c}:{m}")
     ax.set_xticks(range(len(groups)), [g[0] for g in groups])
     ax.set_xlim(-0.6, len(groups) - 0.4)
     ax.set_xlabel(xlabel)
@@ -580,24 +604,27 @@ def _grouped_boxes(ax: Axes, groups: list[tuple[str, list[tuple[int, np.ndarray]
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
 
 
-def _legend_patches(ax: Axes, figs: Figures) -> None:
-    if len(figs.views) < 2:
+def _legend_patches(ax: Axes, names: list[str], always: bool = False) -> None:
+    """A legend of the box colours: member i, ``names[i]`` (not for one member unless ``always``)."""
+    if len(names) < 2 and not always:
         return
     from matplotlib.patches import Patch
 
-    ax.legend([Patch(facecolor=_colour(i, len(figs.views)), alpha=0.6) for i in range(len(figs.views))],
-              [v.label for v in figs.views], fontsize=8)
+    ax.legend([Patch(facecolor=_colour(i, len(names)), alpha=0.6) for i in range(len(names))], names, fontsize=8)
 
 
 def _rpe_delta_panel(ax: Axes, figs: Figures) -> None:
+    """Box plots grouped by delta (the deltas as given), one box per estimate in its colour."""
+    estimates = figs.estimates
     by_delta: dict[str, list[tuple[int, np.ndarray]]] = {}
-    for i, v in enumerate(figs.views):
+    for v in figs.views:
         r = v.result
-        by_delta.setdefault(f"{r.delta:g} {r.delta_unit}", []).append((i, v.errors))
-    _grouped_boxes(ax, list(by_delta.items()), len(figs.views), f"error ({figs.unit})",
+        by_delta.setdefault(f"{r.delta:g} {r.delta_unit}", []).append((estimates.index(v.estimate or v.label),
+                                                                        v.errors))
+    _grouped_boxes(ax, list(by_delta.items()), len(estimates), f"error ({figs.unit})",
                    f"{figs.title.split(',')[0]} against delta", "delta")
     ax.set_label("by-delta")
-    _legend_patches(ax, figs)
+    _legend_patches(ax, [figure_text(e) for e in estimates], always=True)
 
 
 def _group_xy(groups: list[GroupError], attr: str) -> tuple[np.ndarray, np.ndarray]:
@@ -651,7 +678,7 @@ def _rel_panels(fig: Figure, grid: GridSpec, figs: Figures, x_axis: str) -> None
                        "sub-trajectory length (m)")
         ax.set_label(f"by-length:{name}")
         if cell is cells[0]:
-            _legend_patches(ax, figs)
+            _legend_patches(ax, [v.label for v in figs.views])
 
 
 # the panels right of the trajectory, per metric kind: (figure, its 2 x 3 grid, views, x axis)

@@ -868,7 +868,7 @@ def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, qui
             "alignment": plain_text(plotted.title),
             "colourLabel": "", "valueLabel": "", "origin": [float(x) for x in origin],
             "originNote": origin_note(origin), "axisLabels": {a: axis_label(a, origin) for a in "xyz"},
-            "proj": plotted.options.plot_mode if plotted.options.plot_mode != "xyz" else "xy",
+            "proj": plotted.plane if plotted.plane != "xyz" else "xy",
             "refLabel": plain_text(first.label),
             "refLine": estimates[0]["ref"] if plotted.reference is not None else "",
             "refBreaks": estimates[0]["breaks"] if plotted.reference is not None else None,

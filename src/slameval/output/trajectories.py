@@ -26,6 +26,7 @@ from slameval.output.markup import figure_text
 from slameval.output.view import (
     MAX_DISPLAY_POINTS,
     axis_label,
+    best_plane,
     breaks_of,
     decimate_indices,
     display_origin,
@@ -40,6 +41,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 TRAJECTORY_MODES = ("xy", "xz", "yz", "xyz")
+PLOT_MODE_CHOICES = ("auto", *TRAJECTORY_MODES)  # auto: the plane the motion spans most, as ape --plot picks it
 TRAJECTORY_ALIGNMENTS = ("none", "origin", "se3", "sim3")
 
 
@@ -50,8 +52,8 @@ class TrajectoryPlotOptions:
 
     align: str = option("se3", "with --align-to: how each trajectory is aligned to the reference",
                         choices=TRAJECTORY_ALIGNMENTS, group="alignment")
-    plot_mode: str = option("xy", "the projection of the trajectory panel (xyz: 3D)", choices=TRAJECTORY_MODES,
-                            group="output")
+    plot_mode: str = option("auto", "the projection of the trajectory panel (xyz: 3D; auto: the plane the motion "
+                            "spans most, as ape --plot picks it: KITTI xz)", choices=PLOT_MODE_CHOICES, group="output")
 
     def __post_init__(self) -> None:
         check_options(self)
@@ -95,6 +97,17 @@ class PlottedSet:
         return ([self.reference] if self.reference is not None else []) + list(self.trajectories)
 
     @property
+    def plane(self) -> str:
+        """The projection drawn: ``options.plot_mode``, or for auto the plane the reference (else
+        the longest trajectory) spans most (:func:`~slameval.output.view.best_plane`, as ape's
+        figures pick it)."""
+        if self.options.plot_mode != "auto":
+            return self.options.plot_mode
+        longest = max(self.trajectories, key=lambda p: len(p.trajectory))
+        basis = self.reference if self.reference is not None else longest
+        return best_plane(basis.trajectory.positions)
+
+    @property
     def title(self) -> str:
         if self.reference is None:
             return "trajectories as given"
@@ -103,7 +116,7 @@ class PlottedSet:
 
     def to_dict(self) -> dict[str, Any]:
         return {"metric": self.metric, "align": self.options.align if self.reference is not None else "none",
-                "plot_mode": self.options.plot_mode,
+                "plot_mode": self.plane,
                 "reference": None if self.reference is None else self.reference.to_dict(),
                 "trajectories": [p.to_dict() for p in self.trajectories]}
 
@@ -205,7 +218,7 @@ def trajectory_figure(plotted: PlottedSet) -> Figure:
 
     Figure = require_matplotlib()
     plotted = as_drawn(plotted)
-    mode = plotted.options.plot_mode
+    mode = plotted.plane
     if mode not in TRAJECTORY_MODES:
         raise SlamevalError(f"unknown --plot-mode {mode!r}; choose one of {', '.join(TRAJECTORY_MODES)}")
     items = plotted.all

@@ -281,7 +281,9 @@ def views_of(results: list) -> Figures:
     if len(metrics) != 1:
         raise SlamevalError(f"cannot draw results of different metrics together: {sorted(metrics)}")
     kind = KINDS[metrics.pop()]
-    by_path = labels_for([str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)])
+    paths = [str(info.get("path", f"estimate {i + 1}")) for i, (_, info) in enumerate(results)]
+    unique = list(dict.fromkeys(paths))  # one estimate's results (rpe's deltas) share its path and its name
+    by_path = [dict(zip(unique, labels_for(unique)))[p] for p in paths]
     labels = [str(info.get("label") or label) for (_, info), label in zip(results, by_path)]  # --label, FILE:TOPIC
     views = [kind.view(res, info, label) for (res, info), label in zip(results, labels)]
     for view in views:

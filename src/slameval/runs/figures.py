@@ -25,6 +25,8 @@ from slameval.runs.results import BenchResults
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from slameval.runs.robustness import Scores
+
 DPI = 110
 
 
@@ -63,18 +65,50 @@ def _colours(n: int) -> list[tuple[float, float, float, float]]:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
+def _pooled_errors(results: BenchResults, algorithm: str, sequence: str, metric: str) -> tuple[np.ndarray, str]:
+    """The individual errors of ``algorithm`` on ``sequence`` under ``metric``, all its
+    successful trials pooled ([nan] when none), and the note the box gets: n/a (no run),
+    failed (none succeeded), N failed, or ""."""
+    runs = [o for o in results.outcomes if (o.algorithm, o.sequence, o.metric) == (algorithm, sequence, metric)]
+    ok = [o.errors for o in runs if o.ok and o.errors is not None and len(o.errors)]
+    n_fail = sum(1 for o in runs if not o.ok)
+    note = "n/a" if not runs else "failed" if not ok else f"{n_fail} failed" if n_fail else ""
+    return (np.concatenate(ok) if ok else np.array([np.nan])), note
+
+
+def box_range(results: BenchResults, metrics: list[str]) -> tuple[float, float] | None:
+    """The one value scale of the box plots of ``metrics`` on every sequence: from the lowest
+    to the highest whisker (1.5 IQR, as drawn; outliers are not), with a 5 % margin; None
+    without a finite error."""
+    from slameval.output.view import box_summary
+
+    lo, hi = np.inf, -np.inf
+    for metric in metrics:
+        for seq, _ in results.sequences:
+            for alg, _ in results.algorithms:
+                b = box_summary(_pooled_errors(results, alg, seq, metric)[0])
+                if b is not None:
+                    lo, hi = min(lo, b["lo"]), max(hi, b["hi"])
+    if not lo <= hi:
+        return None
+    pad = 0.05 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-12)
+    return float(lo - pad), float(hi + pad)
+
+
+def box_figure(results: BenchResults, metric: str, sequence: str,
+               value_range: tuple[float, float] | None = None) -> Figure:
+    """The box plot of ``metric`` on ``sequence``: a box per algorithm (trials pooled), on the
+    scale ``value_range`` (default: :func:`box_range` of the metric, shared by its figures of
+    every sequence)."""
     spec = next(m for m in results.metrics if m.name == metric)
     fig = _figure((max(4.0, 1.1 * len(results.algorithms) + 2), 4.0))
     ax = fig.add_subplot()
     data, labels, notes = [], [], []
     for alg, label in results.algorithms:
-        runs = [o for o in results.outcomes if (o.algorithm, o.sequence, o.metric) == (alg, sequence, metric)]
-        ok = [o.errors for o in runs if o.ok and o.errors is not None and len(o.errors)]
-        data.append(np.concatenate(ok) if ok else np.array([np.nan]))
-        n_fail = sum(1 for o in runs if not o.ok)
+        errors, note = _pooled_errors(results, alg, sequence, metric)
+        data.append(errors)
         labels.append(figure_text(label or alg))
-        notes.append("n/a" if not runs else "failed" if not ok else f"{n_fail} failed" if n_fail else "")
+        notes.append(note)
     colours = _colours(len(data))
     bp = ax.boxplot(data, showfliers=False, patch_artist=True, medianprops={"color": "black"})
     ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30 if len(labels) > 4 else 0, ha="right"
@@ -90,6 +124,73 @@ def box_figure(results: BenchResults, metric: str, sequence: str) -> Figure:
     ax.set_ylabel(spec.metric.title + (f" [{unit}]" if unit else ""))
     ax.set_title(f"{figure_text(metric)} on {figure_text(results_label(results, sequence))} (trials pooled)")
     ax.grid(axis="y", alpha=0.3)
+    scale = value_range if value_range is not None else box_range(results, [metric])
+    if scale is not None:
+        ax.set_ylim(*scale)
+    ax.set_label("box")
+    return fig
+
+
+def delta_groups(results: BenchResults) -> list[list[str]]:
+    """The rpe metrics that differ only in their delta, each group (of two or more) in the
+    config's order, sorted by delta within: what :func:`delta_box_figure` draws together."""
+    groups: dict[str, list[str]] = {}
+    for spec in results.metrics:
+        if spec.kind != "rpe":
+            continue
+        rest = {k: v for k, v in spec.options.items() if k != "delta"}
+        groups.setdefault(repr(sorted(rest.items())), []).append(spec.name)
+    delta = {spec.name: float(spec.options.get("delta", 0.0)) for spec in results.metrics}
+    return [sorted(names, key=lambda n: delta[n]) for names in groups.values()
+            if len({delta[n] for n in names}) > 1]
+
+
+def _delta_box_png(metrics: list[str], sequence: str) -> str:
+    return _box_png("_".join(metrics), sequence).replace("_box.png", "_by_delta_box.png")
+
+
+def delta_box_figure(results: BenchResults, metrics: list[str], sequence: str,
+                     value_range: tuple[float, float] | None = None) -> Figure:
+    """Box plots grouped as rpg draws them: one group per delta (the rpe ``metrics``, which
+    differ only in it), one box per algorithm in its colour (trials pooled, whiskers at 1.5
+    IQR, outliers not drawn), a legend of the algorithms; the scale ``value_range`` (default:
+    :func:`box_range` of the metrics). Each box's patch has gid ``box:GROUP:ALGORITHM``."""
+    from matplotlib.patches import Patch
+
+    specs = [next(m for m in results.metrics if m.name == name) for name in metrics]
+    n_alg = len(results.algorithms)
+    fig = _figure((max(5.0, 0.45 * n_alg * len(specs) + 3), 4.2))
+    ax = fig.add_subplot()
+    ax.set_label("by-delta")
+    colours = _colours(n_alg)
+    width = 0.8 / max(n_alg, 1)
+    for g, spec in enumerate(specs):
+        for a, (alg, _) in enumerate(results.algorithms):
+            errors, note = _pooled_errors(results, alg, sequence, spec.name)
+            pos = g + (a - (n_alg - 1) / 2) * width
+            if note in ("n/a", "failed"):
+                ax.annotate(note, (pos, 0.02), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
+                            color="firebrick", ha="center", va="bottom")
+                continue
+            bp = ax.boxplot([errors], positions=[pos], widths=width * 0.85, showfliers=False, patch_artist=True,
+                            medianprops={"color": "black"}, manage_ticks=False)
+            bp["boxes"][0].set_facecolor(colours[a])
+            bp["boxes"][0].set_alpha(0.7)
+            bp["boxes"][0].set_gid(f"box:{g}:{alg}")
+    ax.set_xticks(range(len(specs)), [f"{float(s.options['delta']):g} {s.options.get('delta_unit', '')}".strip()
+                                      for s in specs])
+    ax.set_xlim(-0.6, len(specs) - 0.4)
+    ax.set_xlabel("delta")
+    unit = specs[0].pooled_unit()
+    ax.set_ylabel(specs[0].metric.title + (f" [{unit}]" if unit else ""))
+    ax.set_title(f"{figure_text(', '.join(metrics))} on {figure_text(results_label(results, sequence))} "
+                 "by delta (trials pooled)")
+    ax.grid(axis="y", alpha=0.3)
+    scale = value_range if value_range is not None else box_range(results, metrics)
+    if scale is not None:
+        ax.set_ylim(*scale)
+    ax.legend([Patch(facecolor=c, alpha=0.7) for c in colours],
+              [figure_text(label or alg) for alg, label in results.algorithms], fontsize=8)
     return fig
 
 
@@ -141,19 +242,29 @@ def overview_figure(results: BenchResults, metric: str, stat: str | None = None)
     return fig
 
 
-def figures(results: BenchResults, stat: str | None = None) -> list[tuple[str, Figure]]:
-    """[(file name, Figure)] of the whole benchmark."""
+def figures(results: BenchResults, stat: str | None = None,
+            value_range: tuple[float, float] | None = None) -> list[tuple[str, Figure]]:
+    """[(file name, Figure)] of the whole benchmark: per metric the overview and a box plot per
+    sequence (one scale for the metric's box plots: ``value_range`` when given, ``--plot-range``),
+    and per group of rpe metrics that differ in their delta (:func:`delta_groups`) a box plot per
+    sequence grouped by delta."""
     out = []
     for spec in results.metrics:
         out.append((_overview_png(spec.name), overview_figure(results, spec.name, stat)))
+        scale = value_range or box_range(results, [spec.name])
         for seq, _ in results.sequences:
-            out.append((_box_png(spec.name, seq), box_figure(results, spec.name, seq)))
+            out.append((_box_png(spec.name, seq), box_figure(results, spec.name, seq, scale)))
+    for metrics in delta_groups(results):
+        scale = value_range or box_range(results, metrics)
+        for seq, _ in results.sequences:
+            out.append((_delta_box_png(metrics, seq), delta_box_figure(results, metrics, seq, scale)))
     return out
 
 
-def figure_pngs(results: BenchResults, stat: str | None = None) -> dict[str, bytes]:
+def figure_pngs(results: BenchResults, stat: str | None = None,
+                value_range: tuple[float, float] | None = None) -> dict[str, bytes]:
     """{file name: PNG} of every figure (drawn once for both --plot and --report)."""
-    return {name: _png(fig) for name, fig in figures(results, stat)}
+    return {name: _png(fig) for name, fig in figures(results, stat, value_range)}
 
 
 def write_plots(results: BenchResults, directory: str, stat: str | None = None,
@@ -244,6 +355,7 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
         for seq, _ in results.sequences:
             box = pngs.get(_box_png(spec.name, seq)) or box_figure(results, spec.name, seq)
             body.append(_img(box, f"{spec.name} on {seq}"))
+    body += robustness_section(results, digits)
     failed = [o for o in results.outcomes if not o.ok]
     if failed:
         body.append("<h2>Failed runs</h2>")
@@ -251,6 +363,50 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
                                 [[(o.algorithm, ""), (o.sequence, ""), (o.trial, ""), (o.metric, ""),
                                   (o.error or "", "failed")] for o in failed], "text"))
     return _page(title, body)
+
+
+def robustness_section(results: BenchResults, digits: int = 4) -> list[str]:
+    """The report's robustness section (the config's ``robustness:`` key; nothing without it):
+    per ATE metric the table of :func:`slameval.runs.tables.robustness_grid`, how it is
+    computed, and the cumulative error curve of each algorithm over all its runs."""
+    from slameval.runs.robustness import describe
+    from slameval.runs.tables import robustness_grid, robustness_title
+
+    options = results.robustness
+    if options is None:
+        return []
+    body = []
+    for name, scores in results.robustness_scores().items():
+        head, *rows = robustness_grid(results, scores, options, digits)
+        body.append(f"<h2>{esc(name)}: robustness</h2><h3>{esc(robustness_title(name))}</h3>")
+        body.append(html_table(head, [[(c, "") for c in row] for row in rows]))
+        body.append(f'<p class="meta">{esc(describe(options))}.</p>')
+        body.append(_img(curve_figure(results, [x for x in scores if x.sequence is None], options.auc_limit),
+                         f"{name} cumulative error curve"))
+    return body
+
+
+def curve_figure(results: BenchResults, overall: list[Scores], limit: float) -> Figure:
+    """The cumulative error curves F(e) of :class:`~slameval.runs.robustness.Scores` (one per
+    algorithm, over all its runs) from 0 to ``limit`` m, with each AUC in the legend."""
+    fig = _figure((6.5, 4.0))
+    ax = fig.add_subplot()
+    labels = {name: label or name for name, label in results.algorithms}
+    for x, colour in zip(overall, _colours(len(overall))):
+        ate = np.asarray(x.curve_ate, dtype=np.float64)
+        e = np.concatenate([[0.0], ate[ate <= limit], [limit]])
+        share = np.searchsorted(ate, e, side="right") / max(x.n_runs, 1)
+        ax.step(e, share, where="post", color=colour,
+                label=f"{figure_text(labels.get(x.algorithm, x.algorithm))} (AUC {x.auc:.3g})")
+    ax.set_xlim(0.0, limit)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_xlabel("ATE e [m]")
+    ax.set_ylabel("share of runs with ATE <= e")
+    ax.set_title("cumulative error curve (all sequences and trials)")
+    ax.grid(alpha=0.3)
+    if overall:
+        ax.legend(fontsize=8)
+    return fig
 
 
 def write_bench_report(results: BenchResults, path: str, **kw: Any) -> None:

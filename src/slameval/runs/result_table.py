@@ -7,6 +7,13 @@ per pair for rpe, per segment t_err in % for kitti, per sub-trajectory trans_pct
 ``rmse_ci`` (when a result has the RMSE's interval), ``coverage_pct`` (when a result knows its
 coverage), ``warnings`` (how many the result carries; listed below the Markdown table) and
 ``reference`` (its file name).
+
+With robustness options (``slameval table --robustness`` or any of its threshold flags, see
+:mod:`slameval.runs.robustness`), each ape result of relation trans (one trial: a saved result
+is a run that finished) also gets ``success_ate_T`` (1 when it covers at least
+``success_min_coverage`` % and its rmse is at most T m, else 0) and ``score_points``, and below
+the table the scores over all those results: success rates, points and the AUC of their
+cumulative error curve. Without them the table is unchanged.
 """
 
 from __future__ import annotations
@@ -21,6 +28,17 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, figure_text, markdown_grid, md_text, tex_escape
+from slameval.runs.robustness import (
+    RobustnessOptions,
+    Scores,
+    band_points,
+    counted_runs,
+    describe,
+    run_successes,
+    scores_of,
+    success_header,
+    tex_signs,
+)
 from slameval.runs.saved import SavedResult
 from slameval.runs.tables import check_digits, csv_number, fmt
 
@@ -54,9 +72,33 @@ def _setup(r: SavedResult) -> str:
     return METRICS[r.kind].describe(r.options)
 
 
-def table_rows(results: list[SavedResult], labels: list[str]) -> list[dict[str, Any]]:
+def is_ate_result(r: SavedResult) -> bool:
+    """Whether ``r`` is an ATE in metres: an ape result of relation trans."""
+    return r.kind == "ape" and r.options.get("relation", "trans") == "trans"
+
+
+def robustness_scores(results: list[SavedResult], options: RobustnessOptions) -> tuple[np.ndarray, np.ndarray, Scores]:
+    """(success per ATE result and threshold (n, thresholds) 0/1, points per ATE result, the
+    scores over all ATE results) of the saved results, each one finished trial."""
+    ate_results = [r for r in results if is_ate_result(r)]
+    ate = np.array([float(r.stats.get("rmse", np.nan)) for r in ate_results], dtype=np.float64)
+    coverage = np.array([np.nan if r.coverage_pct is None else r.coverage_pct for r in ate_results], dtype=np.float64)
+    finished = np.ones(ate.size, dtype=bool)
+    counted = counted_runs(finished, coverage, options.success_min_coverage)
+    success = run_successes(ate, counted, options.success_ate)
+    points = band_points(ate, counted, options.score_bands, options.score_points)
+    return success.astype(np.float64), points, scores_of("all", None, ate, coverage, finished, options)
+
+
+def table_rows(results: list[SavedResult], labels: list[str],
+               robustness: RobustnessOptions | None = None) -> list[dict[str, Any]]:
     """One dict per result: the table's columns with their exact values, plus ``file`` and
-    the ``warnings`` themselves (``n_warnings`` their count)."""
+    the ``warnings`` themselves (``n_warnings`` their count); with ``robustness`` each ATE
+    result's ``success_ate_T`` (1.0 or 0.0) and ``score_points`` (None for other results)."""
+    if robustness is not None:
+        success, points, _ = robustness_scores(results, robustness)
+        columns = [success_header(t) for t in robustness.success_ate]
+        ate_index = np.cumsum([is_ate_result(r) for r in results]) - 1
     rows = []
     for r, label in zip(results, labels_of(results, labels)):
         ref = r.ref_path
@@ -68,6 +110,11 @@ def table_rows(results: list[SavedResult], labels: list[str]) -> list[dict[str, 
             "n_warnings": len(r.warnings), "warnings": r.warnings,
             "reference": os.path.basename(ref) if ref else None, "file": r.path,
         })
+        if robustness is not None:
+            i = int(ate_index[len(rows) - 1])
+            scored = is_ate_result(r)
+            rows[-1].update({c: float(success[i, k]) if scored else None for k, c in enumerate(columns)})
+            rows[-1]["score_points"] = float(points[i]) if scored else None
     return rows
 
 
@@ -77,7 +124,16 @@ def _columns(rows: list[dict[str, Any]]) -> list[str]:
         cols.insert(cols.index("rmse") + 1, "rmse_ci")
     if any(r["coverage_pct"] is not None for r in rows):
         cols.append("coverage_pct")
-    return cols + ["warnings", "reference"]
+    robust = [k for k in (rows[0] if rows else {}) if k.startswith("success_ate_") or k == "score_points"]
+    return cols + robust + ["warnings", "reference"]
+
+
+def robustness_note(overall: Scores, options: RobustnessOptions, digits: int) -> str:
+    """The line below the table: the scores over all ATE results."""
+    rates = ", ".join(f"success ≤ {t:g} m {fmt(v, digits)}" for t, v in zip(options.success_ate, overall.success))
+    return (f"robustness over the {overall.n_runs} ape results ({overall.n_counted} counted): {rates}; points "
+            f"{fmt(overall.points, digits)}; AUC ≤ {options.auc_limit:g} m {fmt(overall.auc, digits)}. "
+            f"{describe(options)}.")
 
 
 def _text(row: dict[str, Any], col: str, digits: int) -> str:
@@ -93,11 +149,13 @@ def _text(row: dict[str, Any], col: str, digits: int) -> str:
     return str(v)
 
 
-def markdown(rows: list[dict[str, Any]], digits: int = 4) -> str:
-    """The Markdown table, and below it each result's warnings."""
+def markdown(rows: list[dict[str, Any]], digits: int = 4, note: str = "") -> str:
+    """The Markdown table, the ``note`` (the robustness over all results) and each result's warnings."""
     cols = _columns(rows)
     grid = [cols] + [[_text(r, c, digits) for c in cols] for r in rows]
     out = [markdown_grid(grid)]
+    if note:
+        out.append("\n" + md_text(note))
     notes = [f"- {md_text(r['label'])}: {md_text(w.get('code', 'warning'))}: {md_text(w.get('message', ''))}"
              for r in rows for w in r["warnings"]]
     if notes:
@@ -128,28 +186,37 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def latex(rows: list[dict[str, Any]], digits: int = 4) -> str:
-    """A booktabs table (needs \\usepackage{booktabs}); nothing is compiled."""
+def latex(rows: list[dict[str, Any]], digits: int = 4, note: str = "") -> str:
+    """A booktabs table (needs \\usepackage{booktabs}), captioned with the ``note`` when given;
+    nothing is compiled."""
     cols = [c for c in _columns(rows) if c != "reference"]
     body = [" & ".join(tex_escape(_text(r, c, digits)) for c in cols) + r" \\" for r in rows]
-    return "\n".join(["% slameval table; needs \\usepackage{booktabs}", r"\begin{table}[t]", r"\centering",
+    caption = [rf"\caption{{{tex_signs(tex_escape(note))}}}"] if note else []
+    return "\n".join(["% slameval table; needs \\usepackage{booktabs}", r"\begin{table}[t]", r"\centering", *caption,
                       rf"\begin{{tabular}}{{{'l' * 4 + 'r' * (len(cols) - 4)}}}", r"\toprule",
                       " & ".join(tex_escape(c) for c in cols) + r" \\", r"\midrule", *body, r"\bottomrule",
                       r"\end{tabular}", r"\end{table}", ""])
 
 
-def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None = None, digits: int = 4) -> str:
-    """The table of ``results`` as ``fmt_name`` (md, csv, latex or json)."""
+def render(results: list[SavedResult], fmt_name: str, labels: list[str] | None = None, digits: int = 4,
+           robustness: RobustnessOptions | None = None) -> str:
+    """The table of ``results`` as ``fmt_name`` (md, csv, latex or json), with the robustness
+    scores of :mod:`slameval.runs.robustness` when ``robustness`` is given (CSV: the per-result
+    columns only; JSON: also ``robustness`` with the options and the scores over all results)."""
     check_digits(digits, "--digits")
-    rows = table_rows(results, labels or [])
+    rows = table_rows(results, labels or [], robustness)
+    overall = None if robustness is None else robustness_scores(results, robustness)[2]
+    note = "" if overall is None or robustness is None else robustness_note(overall, robustness, digits)
     if fmt_name == "md":
-        return markdown(rows, digits)
+        return markdown(rows, digits, note)
     if fmt_name == "csv":
         return to_csv(rows)
     if fmt_name == "latex":
-        return latex(rows, digits)
+        return latex(rows, digits, note)
     if fmt_name == "json":
-        return json.dumps({"results": rows}, indent=1, allow_nan=False) + "\n"
+        extra = {} if overall is None or robustness is None else {
+            "robustness": {"options": robustness.to_dict(), "all": overall.to_dict()}}
+        return json.dumps({"results": rows, **extra}, indent=1, allow_nan=False) + "\n"
     raise ValueError(fmt_name)
 
 

@@ -37,8 +37,6 @@ if TYPE_CHECKING:  # runner imports plan, which holds these options
     from slameval.runs.metrics import MetricSpec
     from slameval.runs.runner import Outcome
 
-ALL_SEQUENCES = "(all)"  # the sequence column of an algorithm's row over all its sequences
-
 
 @dataclass(frozen=True)
 class RobustnessOptions:
@@ -46,17 +44,18 @@ class RobustnessOptions:
     ``slameval table``'s flags)."""
 
     success_ate: tuple[float, ...] = option(
-        (0.1, 0.2, 0.5), "ATE thresholds of the success rates, increasing", positive=True, unit="m", metavar="M")
+        (0.1, 0.2, 0.5), "ATE thresholds (m) of the success rates, increasing", positive=True, unit="m", metavar="M")
     success_min_coverage: float = option(
         90.0, "the coverage a run needs to count as a success, for the curve and for points", minimum=0.0,
         maximum=100.0, unit="%", metavar="PCT")
-    auc_limit: float = option(0.5, "upper end of the cumulative error curve's area", positive=True, unit="m",
-                              metavar="M")
+    auc_limit: float = option(0.5, "upper end (m) of the area under the cumulative error curve", positive=True,
+                              unit="m", metavar="M")
     score_bands: tuple[float, ...] = option(
-        (0.05, 0.1, 0.2, 0.5), "upper ATE edges of the score's bands, increasing", positive=True, unit="m",
+        (0.05, 0.1, 0.2, 0.5), "upper ATE edges (m) of the bands of the points, increasing", positive=True, unit="m",
         metavar="M")
     score_points: tuple[float, ...] = option(
-        (10.0, 6.0, 3.0, 1.0), "points of each band of score_bands", minimum=0.0, metavar="P")
+        (10.0, 6.0, 3.0, 1.0), "points of each band (the first band whose edge the ATE is at most)", minimum=0.0,
+        metavar="P")
 
     def __post_init__(self) -> None:
         check_options(self)
@@ -83,13 +82,17 @@ def counted_runs(finished: np.ndarray, coverage_pct: np.ndarray, min_coverage_pc
     return np.asarray(finished, dtype=bool) & (covered | (min_coverage_pct == 0))
 
 
-def success_rates(ate: np.ndarray, counted: np.ndarray, thresholds: Sequence[float]) -> np.ndarray:
-    """Per threshold t (m): ``#(counted AND ATE <= t) / #runs`` (NaN without runs)."""
+def run_successes(ate: np.ndarray, counted: np.ndarray, thresholds: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Boolean (runs, thresholds): the run counts and its ATE is at most the threshold (m)."""
     ate, counted = np.asarray(ate, dtype=np.float64), np.asarray(counted, dtype=bool)
-    if ate.size == 0:
+    return counted[:, None] & (ate[:, None] <= np.asarray(thresholds, dtype=np.float64)[None, :])
+
+
+def success_rates(ate: np.ndarray, counted: np.ndarray, thresholds: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Per threshold t (m): ``#(counted AND ATE <= t) / #runs`` (NaN without runs)."""
+    if np.size(ate) == 0:
         return np.full(len(thresholds), np.nan)
-    hits = counted[None, :] & (ate[None, :] <= np.asarray(thresholds, dtype=np.float64)[:, None])
-    return np.asarray(hits.sum(axis=1) / ate.size, dtype=np.float64)
+    return np.asarray(run_successes(ate, counted, thresholds).mean(axis=0), dtype=np.float64)
 
 
 def error_curve(ate: np.ndarray, counted: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -123,14 +126,14 @@ def band_points(ate: np.ndarray, counted: np.ndarray, bands: Sequence[float], po
 
 @dataclass(frozen=True)
 class Scores:
-    """The robustness of one algorithm on one sequence (``sequence`` :data:`ALL_SEQUENCES`: over
-    all its sequences): ``n_runs`` trials, ``n_counted`` of them counted, ``success`` one rate per
+    """The robustness of one algorithm on one sequence (``sequence`` None: over all its
+    sequences): ``n_runs`` trials, ``n_counted`` of them counted, ``success`` one rate per
     threshold, ``points`` the threshold score (sum over the runs), ``auc`` the area under the
     cumulative error curve, and ``curve_ate`` the counted runs' ATEs, sorted (m): F(e) is
     ``#(curve_ate <= e) / n_runs``."""
 
     algorithm: str
-    sequence: str
+    sequence: str | None
     n_runs: int
     n_counted: int
     success: tuple[float, ...]
@@ -144,7 +147,7 @@ class Scores:
                 "auc": self.auc, "curve_ate": list(self.curve_ate)}
 
 
-def scores_of(algorithm: str, sequence: str, ate: np.ndarray, coverage_pct: np.ndarray, finished: np.ndarray,
+def scores_of(algorithm: str, sequence: str | None, ate: np.ndarray, coverage_pct: np.ndarray, finished: np.ndarray,
               options: RobustnessOptions) -> Scores:
     """The :class:`Scores` of the runs given as arrays (``ate`` NaN where a run failed)."""
     counted = counted_runs(finished, coverage_pct, options.success_min_coverage)
@@ -179,7 +182,7 @@ def _number(v: object) -> float:
 def bench_scores(outcomes: list[Outcome], spec: MetricSpec, algorithms: list[tuple[str, str]],
                  sequences: list[tuple[str, str]], options: RobustnessOptions) -> list[Scores]:
     """The scores of the metric ``spec``: per algorithm (in table order) one row per sequence
-    it has runs on, then one over all its sequences (:data:`ALL_SEQUENCES`)."""
+    it has runs on, then one over all its sequences (``sequence`` None)."""
     alg, seq, ate, cov, ok = run_arrays(o for o in outcomes if o.metric == spec.name)
     out = []
     for a, _ in algorithms:
@@ -190,7 +193,7 @@ def bench_scores(outcomes: list[Outcome], spec: MetricSpec, algorithms: list[tup
             cell = mine & (seq == s)
             if cell.any():
                 out.append(scores_of(a, s, ate[cell], cov[cell], ok[cell], options))
-        out.append(scores_of(a, ALL_SEQUENCES, ate[mine], cov[mine], ok[mine], options))
+        out.append(scores_of(a, None, ate[mine], cov[mine], ok[mine], options))
     return out
 
 
@@ -200,8 +203,13 @@ def success_header(threshold: float) -> str:
 
 
 def describe(options: RobustnessOptions) -> str:
-    """One line saying how the scores were computed."""
-    bands = ", ".join(f"<= {b:g} m: {p:g}" for b, p in zip(options.score_bands, options.score_points))
-    return (f"a run counts when it finished with coverage >= {options.success_min_coverage:g} %; success: share of "
-            f"trials with ATE <= each threshold; AUC of the cumulative ATE curve up to {options.auc_limit:g} m "
+    """One line saying how the scores were computed (LaTeX: :func:`tex_signs` after escaping)."""
+    bands = ", ".join(f"≤ {b:g} m: {p:g}" for b, p in zip(options.score_bands, options.score_points))
+    return (f"a run counts when it finished with coverage ≥ {options.success_min_coverage:g} %; success: share of "
+            f"trials with ATE ≤ each threshold; AUC of the cumulative ATE curve up to {options.auc_limit:g} m "
             f"(1: perfect); points per run {bands}, else 0")
+
+
+def tex_signs(text: str) -> str:
+    """``≤`` and ``≥`` of escaped text as LaTeX math (``$\\le$``, ``$\\ge$``)."""
+    return text.replace("≤", r"$\le$").replace("≥", r"$\ge$")

@@ -32,7 +32,7 @@ from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
 from slameval.runs.metrics import STAT_KEYS, MetricSpec
 from slameval.runs.results import BenchResults
-from slameval.runs.robustness import ALL_SEQUENCES, RobustnessOptions, Scores, success_header
+from slameval.runs.robustness import RobustnessOptions, Scores, success_header, tex_signs
 from slameval.runs.robustness import describe as describe_robustness
 from slameval.runs.runner import Summary
 
@@ -294,13 +294,13 @@ def latex(results: BenchResults, stat: str | None = None, cell: str = "rpg", dig
                 r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
     for name, scores in results.robustness_scores().items():
         assert results.robustness is not None
-        head_row, *rows_ = robustness_grid(results, scores, results.robustness, digits, "$\\le$")
-        caption = tex_escape(robustness_title(name) + ". " + describe_robustness(results.robustness) + ".")
+        head_row, *rows_ = robustness_grid(results, scores, results.robustness, digits)
+        caption = tex_signs(tex_escape(robustness_title(name) + ". " + describe_robustness(results.robustness) + "."))
         out += [r"\begin{table}[t]", r"\centering",
                 rf"\caption{{{(tex_escape(results.title) + ': ') if results.title else ''}{caption}}}",
                 rf"\label{{tab:{_label(name)}-robustness}}",
                 rf"\begin{{tabular}}{{ll{'r' * (len(head_row) - 2)}}}", r"\toprule",
-                " & ".join(tex_escape(h).replace(r"\$\textbackslash{}le\$", r"$\le$") for h in head_row) + r" \\",
+                " & ".join(tex_signs(tex_escape(h)) for h in head_row) + r" \\",
                 r"\midrule", *(" & ".join(tex_escape(c) for c in r) + r" \\" for r in rows_),
                 r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
     return "\n".join(out)
@@ -311,17 +311,18 @@ def robustness_title(metric: str) -> str:
     return f"{metric}: robustness over trials (ATE: rmse [m])"
 
 
-def robustness_grid(results: BenchResults, scores: list[Scores], options: RobustnessOptions, digits: int,
-                    at_most: str = "≤") -> list[list[str]]:
+def robustness_grid(results: BenchResults, scores: list[Scores], options: RobustnessOptions,
+                    digits: int) -> list[list[str]]:
     """The rows of a robustness table, header first: algorithm, sequence (``all sequences`` for
     an algorithm's row over all of them), trials, counted, one success rate per threshold,
-    points and AUC. ``at_most`` is the sign of the headers (LaTeX gives ``$\\le$``)."""
+    points and AUC."""
     algorithm_label = {name: label or name for name, label in results.algorithms}
-    sequence_label = {name: label or name for name, label in results.sequences}
-    sequence_label[ALL_SEQUENCES] = "all sequences"
+    sequence_label: dict[str | None, str] = {name: label or name for name, label in results.sequences}
+    sequence_label[None] = "all sequences"
     head = ["algorithm", "sequence", "trials", "counted",
-            *(f"success {at_most} {t:g} m" for t in options.success_ate), "points", f"AUC {at_most} {options.auc_limit:g} m"]
-    rows = [[algorithm_label.get(x.algorithm, x.algorithm), sequence_label.get(x.sequence, x.sequence), str(x.n_runs),
+            *(f"success ≤ {t:g} m" for t in options.success_ate), "points", f"AUC ≤ {options.auc_limit:g} m"]
+    rows = [[algorithm_label.get(x.algorithm, x.algorithm), sequence_label.get(x.sequence, str(x.sequence)),
+             str(x.n_runs),
              str(x.n_counted), *(fmt(v, digits) for v in x.success), fmt(x.points, digits), fmt(x.auc, digits)]
             for x in scores]
     return [head, *rows]
@@ -347,7 +348,7 @@ def to_csv(results: BenchResults, stat: str | None = None, cell: str = "rpg", di
                 if s is None:
                     continue
                 more = [] if results.robustness is None else robustness_cells(
-                    robust.get((spec.name, alg, seq)), robust.get((spec.name, alg, ALL_SEQUENCES)), results.robustness)
+                    robust.get((spec.name, alg, seq)), robust.get((spec.name, alg, None)), results.robustness)
                 t = s.trials.get(key) or {}
                 p = s.pooled or {}
                 fails = "; ".join(f"{f['trial']}: {f['error']}" for f in s.failures)
