@@ -5,9 +5,6 @@ and ``slameval plot`` picking the plane and drawing the trajectories as read."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -23,16 +20,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from slameval.output import figures as plot  # noqa: E402
 from slameval.output.trajectories import TrajectoryPlotOptions, plotted_trajectories, trajectory_figure  # noqa: E402
-
-
-def run_cli(*args) -> subprocess.CompletedProcess:
-    code = "import sys; from slameval.cli import main; sys.exit(main())"
-    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True)
-
-
-def axes(fig, label):
-    (ax,) = [a for a in fig.axes if a.get_label() == label]
-    return ax
+from test_plot_command import axes, run_cli  # noqa: E402  (tests/test_plot_command.py: one copy)
 
 
 def artist(ax, kind, gid):
