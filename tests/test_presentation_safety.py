@@ -237,8 +237,8 @@ def test_figures_draw_labels_shown_and_cut(tmp_path, synthetic):
 
 def test_table_plot_draws_long_labels_cut(tmp_path, synthetic, capsys):
     pytest.importorskip("matplotlib")
+    from slameval.runs.result_files import load_result
     from slameval.runs.result_table import table_figure
-    from slameval.runs.saved import load_result
 
     path = str(tmp_path / "r.json")
     label = "L" * 100_000

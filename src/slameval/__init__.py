@@ -54,7 +54,7 @@ _EXPORTS = {
     "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
     "ErrorStats": "core.stats", "error_stats": "core.stats",
     "Trajectory": "core.trajectory",
-    "SavedResult": "runs.saved", "load_result": "runs.saved", "save_result": "runs.saved",
+    "SavedResult": "runs.saved", "load_result": "runs.result_files", "save_result": "runs.saved",
     "SlamevalError": "core.errors", "SlamevalWarning": "core.errors",
 }
 __all__ = [
@@ -75,7 +75,8 @@ if TYPE_CHECKING:
     from slameval.metrics.kitti import KittiResult, kitti_odometry, kitti_odometry_pooled
     from slameval.metrics.relative import RpeResult, rpe
     from slameval.metrics.subtrajectory import RelResult, rel
-    from slameval.runs.saved import SavedResult, load_result, save_result
+    from slameval.runs.result_files import load_result
+    from slameval.runs.saved import SavedResult, save_result
 
 
 def __getattr__(name: str):

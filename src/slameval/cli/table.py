@@ -61,8 +61,8 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
+    from slameval.runs.result_files import load_result
     from slameval.runs.result_table import labels_of, render, write_table_figure
-    from slameval.runs.saved import load_result
     from slameval.runs.tables import check_digits
 
     check_digits(args.digits, "--digits")

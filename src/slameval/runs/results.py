@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from slameval.core.stats import to_json_text
 from slameval.runs.gates import GateCheck
 from slameval.runs.metrics import MetricSpec
-from slameval.runs.robustness import RobustnessOptions, Scores, bench_scores, is_ate_metric
+from slameval.runs.robustness import RobustnessOptions, Scores, is_ate_metric, scores_of
 from slameval.runs.runner import Outcome, Summary, summarize
 
 FORMAT_TAG = "slameval-bench-results"
@@ -91,3 +94,38 @@ class BenchResults:
 
     def dumps(self) -> str:
         return to_json_text(self.to_json())
+
+
+def run_arrays(outcomes: Iterable[Outcome]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(algorithm, sequence, ATE, coverage %, finished) arrays of ``outcomes`` (NaN for a failed
+    run's ATE and for an unknown coverage)."""
+    rows = [(o.algorithm, o.sequence, _number((o.values or {}).get("rmse")) if o.ok else np.nan,
+             _number((o.values or {}).get("coverage_pct")), o.ok) for o in outcomes]
+    if not rows:
+        empty = np.array([], dtype=object)
+        return empty, empty, np.array([]), np.array([]), np.array([], dtype=bool)
+    alg, seq, ate, cov, ok = zip(*rows)
+    return (np.array(alg, dtype=object), np.array(seq, dtype=object), np.array(ate, dtype=np.float64),
+            np.array(cov, dtype=np.float64), np.array(ok, dtype=bool))
+
+
+def _number(v: object) -> float:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else np.nan
+
+
+def bench_scores(outcomes: list[Outcome], spec: MetricSpec, algorithms: list[tuple[str, str]],
+                 sequences: list[tuple[str, str]], options: RobustnessOptions) -> list[Scores]:
+    """The scores of the metric ``spec``: per algorithm (in table order) one row per sequence
+    it has runs on, then one over all its sequences (``sequence`` None)."""
+    alg, seq, ate, cov, ok = run_arrays(o for o in outcomes if o.metric == spec.name)
+    out = []
+    for a, _ in algorithms:
+        mine = alg == a
+        if not mine.any():
+            continue
+        for s, _ in sequences:
+            cell = mine & (seq == s)
+            if cell.any():
+                out.append(scores_of(a, s, ate[cell], cov[cell], ok[cell], options))
+        out.append(scores_of(a, None, ate[mine], cov[mine], ok[mine], options))
+    return out

@@ -25,7 +25,7 @@ Scores are shown only when asked for (the bench config's ``robustness:`` key, or
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -33,9 +33,8 @@ import numpy as np
 
 from slameval.core.options import OptionError, check_options, option, options_dict
 
-if TYPE_CHECKING:  # runner imports plan, which holds these options
+if TYPE_CHECKING:
     from slameval.runs.metrics import MetricSpec
-    from slameval.runs.runner import Outcome
 
 
 @dataclass(frozen=True)
@@ -160,41 +159,6 @@ def scores_of(algorithm: str, sequence: str | None, ate: np.ndarray, coverage_pc
 def is_ate_metric(spec: MetricSpec) -> bool:
     """Whether ``spec`` gives an ATE in metres: an ape metric of relation ``trans``."""
     return spec.kind == "ape" and spec.options.get("relation", "trans") == "trans"
-
-
-def run_arrays(outcomes: Iterable[Outcome]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(algorithm, sequence, ATE, coverage %, finished) arrays of ``outcomes`` (NaN for a failed
-    run's ATE and for an unknown coverage)."""
-    rows = [(o.algorithm, o.sequence, _number((o.values or {}).get("rmse")) if o.ok else np.nan,
-             _number((o.values or {}).get("coverage_pct")), o.ok) for o in outcomes]
-    if not rows:
-        empty = np.array([], dtype=object)
-        return empty, empty, np.array([]), np.array([]), np.array([], dtype=bool)
-    alg, seq, ate, cov, ok = zip(*rows)
-    return (np.array(alg, dtype=object), np.array(seq, dtype=object), np.array(ate, dtype=np.float64),
-            np.array(cov, dtype=np.float64), np.array(ok, dtype=bool))
-
-
-def _number(v: object) -> float:
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else np.nan
-
-
-def bench_scores(outcomes: list[Outcome], spec: MetricSpec, algorithms: list[tuple[str, str]],
-                 sequences: list[tuple[str, str]], options: RobustnessOptions) -> list[Scores]:
-    """The scores of the metric ``spec``: per algorithm (in table order) one row per sequence
-    it has runs on, then one over all its sequences (``sequence`` None)."""
-    alg, seq, ate, cov, ok = run_arrays(o for o in outcomes if o.metric == spec.name)
-    out = []
-    for a, _ in algorithms:
-        mine = alg == a
-        if not mine.any():
-            continue
-        for s, _ in sequences:
-            cell = mine & (seq == s)
-            if cell.any():
-                out.append(scores_of(a, s, ate[cell], cov[cell], ok[cell], options))
-        out.append(scores_of(a, None, ate[mine], cov[mine], ok[mine], options))
-    return out
 
 
 def success_header(threshold: float) -> str:

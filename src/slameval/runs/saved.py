@@ -422,13 +422,3 @@ def parse_result(data: Any, path: str) -> SavedResult:
         errors=errors, stamps_ns=stamps, unit=str(errs.get("unit", "")), what=str(errs.get("what", "")),
         inputs=inputs, argv=[str(a) for a in data["argv"]], raw=data)
 
-
-def load_result(path: str) -> SavedResult:
-    """The result file ``path`` (written by ``--save-results`` or :func:`save_result`, or an
-    evo ``--save_results`` zip: :mod:`slameval.runs.evo_results`) as a :class:`SavedResult`;
-    SlamevalError naming the file when it is not one this version reads."""
-    from slameval.runs.evo_results import is_zip, load_evo_result
-
-    if is_zip(path):
-        return load_evo_result(path)
-    return parse_result(read_json(path, "slameval result file"), path)
