@@ -526,3 +526,56 @@ def test_an_error_with_a_full_standard_error_is_still_exit_2(synthetic):
                              (["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt")], 0)):
             r = subprocess.run([str(SLAMEVAL), *argv], stdout=subprocess.DEVNULL, stderr=full, timeout=60)
             assert r.returncode == status, argv
+
+
+def test_a_bench_whose_last_worker_dies_fails_its_remaining_runs_within_the_timeout(tmp_path, synthetic):
+    """A scheduler and one worker (dask's own command lines); the worker killed mid-run: the runs
+    it had not done fail, each saying so, and bench ends within the timeout (it waited for ever)."""
+    import signal
+    import socket
+    import time
+
+    pytest.importorskip("distributed")
+    pytest.importorskip("yaml")
+    dask = Path(sys.executable).with_name("dask")
+    if not dask.exists():
+        pytest.skip("no dask command line beside python")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    ref, est, _ = make_pair(20_000, seed=5)
+    write_trajectory(str(tmp_path / "gt.txt"), ref, "tum")
+    write_trajectory(str(tmp_path / "e_0.txt"), est, "tum")
+    for k in range(1, 60):
+        (tmp_path / f"e_{k}.txt").symlink_to(tmp_path / "e_0.txt")
+    (tmp_path / "w.yaml").write_text("sequences: {s: gt.txt}\n"
+                                     "algorithms: {a: {estimate: 'e_{trial}.txt', trials: 60}}\n"
+                                     "metrics: {ape: {align: se3}, rpe: {delta: 1, delta_unit: m}}\n")
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                  "--no-dashboard"], **quiet)
+    worker = bench = None
+    try:
+        worker = subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-nanny"], **quiet)
+        bench = subprocess.Popen([str(SLAMEVAL), "bench", str(tmp_path / "w.yaml"), "--no-record", "--format", "json",
+                                  "--scheduler", address, "--scheduler-timeout", "20"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, cwd=tmp_path)
+        time.sleep(5)  # the worker connected, bench started: some of its 120 runs (~0.1 s each) done
+        worker.send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        out, err = bench.communicate(timeout=120)
+        ended = time.monotonic()
+    finally:
+        for p in (bench, worker, scheduler):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    if bench.returncode == 2 and b"has no workers" in err:
+        pytest.skip("the worker had not joined the scheduler when it was killed (a loaded machine)")
+    runs = json.loads(out)["runs"]
+    lost = [r for r in runs if r["status"] != "ok"]
+    if not lost:
+        pytest.skip("every run ended before the worker was killed (a fast machine): nothing was lost")
+    assert all("lost its last worker and none came within 20 s" in r["error"] for r in lost), lost[0]
+    assert ended - killed < 20 + 15, f"{ended - killed:.1f} s after the kill"  # the timeout, with room for load
