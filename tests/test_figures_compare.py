@@ -269,3 +269,11 @@ def test_bench_plot_range_fixes_every_box_plot(bench_results):
     for name in ("ape_seqA_box.png", "ape_seqB_box.png", "rpe_5m_seqA_box.png"):
         assert axes(figs[name], "box").get_ylim() == (0.0, 0.25)
     assert axes(figs["rpe_1m_rpe_5m_seqA_by_delta_box.png"], "by-delta").get_ylim() == (0.0, 0.25)
+
+
+def test_the_bench_report_shows_the_boxes_grouped_by_delta(bench_results):
+    from slameval.runs import figures as bench_figures
+
+    html = bench_figures.bench_report_html(bench_results)
+    assert "<h2>rpe_1m, rpe_5m by delta</h2>" in html
+    assert html.count('alt="rpe_1m, rpe_5m by delta on seq') == 2

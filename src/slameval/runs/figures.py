@@ -355,6 +355,11 @@ def bench_report_html(results: BenchResults, stat: str | None = None, cell: str 
         for seq, _ in results.sequences:
             box = pngs.get(_box_png(spec.name, seq)) or box_figure(results, spec.name, seq)
             body.append(_img(box, f"{spec.name} on {seq}"))
+    for metrics in delta_groups(results):  # rpe metrics that differ in their delta, grouped by it
+        body.append(f"<h2>{esc(', '.join(metrics))} by delta</h2>")
+        for seq, _ in results.sequences:
+            box = (pngs or {}).get(_delta_box_png(metrics, seq)) or delta_box_figure(results, metrics, seq)
+            body.append(_img(box, f"{', '.join(metrics)} by delta on {seq}"))
     body += robustness_section(results, digits)
     failed = [o for o in results.outcomes if not o.ok]
     if failed:
