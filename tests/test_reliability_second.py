@@ -579,3 +579,13 @@ def test_a_bench_whose_last_worker_dies_fails_its_remaining_runs_within_the_time
         pytest.skip("every run ended before the worker was killed (a fast machine): nothing was lost")
     assert all("lost its last worker and none came within 20 s" in r["error"] for r in lost), lost[0]
     assert ended - killed < 20 + 15, f"{ended - killed:.1f} s after the kill"  # the timeout, with room for load
+
+
+@pytest.mark.parametrize("command", ["table", "compare"])
+def test_a_device_as_a_results_file_is_one_clean_line(tmp_path, synthetic, capsys, command):
+    if not Path("/dev/zero").exists():
+        pytest.skip("no /dev/zero")
+    argv = [command, "/dev/zero"] + ([synthetic("tum_estimate.txt")] if command == "compare" else [])
+    said = one_error(argv, capsys)
+    assert said in ("/dev/zero: binary data (a zero byte at byte 0): not a slameval result file",
+                    "/dev/zero: is a character device, not a results file")

@@ -317,9 +317,12 @@ def read_json(path: str, what: str) -> Any:
     when it cannot be read or is not JSON (too deeply nested, an integer of more than
     :data:`MAX_INT_DIGITS` digits included)."""
     try:
-        return json.loads(read_document(path, f"a {what}").decode("utf-8"), parse_int=_bounded_int,
-                          parse_constant=_no_constant)
-    except (OSError, UnicodeDecodeError) as e:
+        raw = read_document(path, f"a {what}")
+    except OSError as e:
+        raise SlamevalError(f"cannot read: {e}", path) from None
+    try:
+        return json.loads(raw.decode("utf-8"), parse_int=_bounded_int, parse_constant=_no_constant)
+    except UnicodeDecodeError as e:
         raise SlamevalError(f"cannot read: {e}", path) from None
     except json.JSONDecodeError as e:
         raise SlamevalError(f"not a JSON results file: {e.msg}", path, e.lineno) from None
