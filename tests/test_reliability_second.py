@@ -547,10 +547,10 @@ def test_a_bench_whose_last_worker_dies_fails_its_remaining_runs_within_the_time
     ref, est, _ = make_pair(20_000, seed=5)
     write_trajectory(str(tmp_path / "gt.txt"), ref, "tum")
     write_trajectory(str(tmp_path / "e_0.txt"), est, "tum")
-    for k in range(1, 60):
+    for k in range(1, 150):
         (tmp_path / f"e_{k}.txt").symlink_to(tmp_path / "e_0.txt")
     (tmp_path / "w.yaml").write_text("sequences: {s: gt.txt}\n"
-                                     "algorithms: {a: {estimate: 'e_{trial}.txt', trials: 60}}\n"
+                                     "algorithms: {a: {estimate: 'e_{trial}.txt', trials: 150}}\n"
                                      "metrics: {ape: {align: se3}, rpe: {delta: 1, delta_unit: m}}\n")
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
@@ -558,10 +558,13 @@ def test_a_bench_whose_last_worker_dies_fails_its_remaining_runs_within_the_time
     worker = bench = None
     try:
         worker = subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-nanny"], **quiet)
+        distributed = pytest.importorskip("distributed")
+        with distributed.Client(address, timeout="60s") as client:  # the worker has joined before bench starts
+            client.wait_for_workers(1, timeout=60)
         bench = subprocess.Popen([str(SLAMEVAL), "bench", str(tmp_path / "w.yaml"), "--no-record", "--format", "json",
                                   "--scheduler", address, "--scheduler-timeout", "20"], stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, cwd=tmp_path)
-        time.sleep(5)  # the worker connected, bench started: some of its 120 runs (~0.1 s each) done
+        time.sleep(4)  # bench started and connected: some of its 300 runs (~0.1 s each) done, most not
         worker.send_signal(signal.SIGKILL)
         killed = time.monotonic()
         out, err = bench.communicate(timeout=120)
