@@ -174,8 +174,9 @@ def test_json_and_line():
     d = diagnosed(ref, est)
     out = d.to_dict()
     assert set(out) == {"dominant", "drift", "jumps", "noise", "explained"}
-    assert set(out["drift"]) == {"basis", "trans_pct", "rot_deg_per_100m", "trans_m_per_s", "rot_deg_per_s",
-                                 "lengths", "n_segments", "share", "trend", "scale_drift"}
+    assert set(out["drift"]) == {"basis", "trans_pct", "slope_pct", "rot_deg_per_100m", "trans_m_per_s",
+                                 "rot_deg_per_s", "lengths", "n_segments", "share", "trend", "scale_drift"}
+    assert out["drift"]["slope_pct"] == out["drift"]["trans_pct"]  # the earlier key of the drift rate
     assert set(out["drift"]["trend"]) == {"intercept_m", "slope_m_per_m", "slope_pct", "r2", "weak"}
     assert set(out["jumps"][0]) == {"stamp_s", "t_s", "index", "size_m", "size_deg", "kind", "error_before_m",
                                     "error_after_m", "step_ratio"}

@@ -194,7 +194,10 @@ class Drift:
     scale_drift: ScaleDrift | None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"basis": self.basis, "trans_pct": self.trans_pct, "rot_deg_per_100m": self.rot_deg_per_100m,
+        """The fields, and ``slope_pct``: the drift rate in % of distance (``trans_pct``) under the
+        key earlier versions gave it, for the scripts that read it."""
+        return {"basis": self.basis, "trans_pct": self.trans_pct, "slope_pct": self.trans_pct,
+                "rot_deg_per_100m": self.rot_deg_per_100m,
                 "trans_m_per_s": self.trans_m_per_s, "rot_deg_per_s": self.rot_deg_per_s,
                 "lengths": list(self.lengths), "n_segments": self.n_segments, "share": self.share,
                 "trend": self.trend.to_dict(),
