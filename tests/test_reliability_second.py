@@ -592,3 +592,23 @@ def test_a_device_as_a_results_file_is_one_clean_line(tmp_path, synthetic, capsy
     said = one_error(argv, capsys)
     assert said in ("/dev/zero: binary data (a zero byte at byte 0): not a slameval result file",
                     "/dev/zero: is a character device, not a results file")
+
+
+# ------------------------------------------------------------------------- the final review's findings
+
+
+def test_robustness_of_no_ape_result_is_refused_and_evo_zips_count(capsys):
+    zips = Path(__file__).parent / "data" / "evo_results"
+    msg = one_error(["table", zips / "euroc_rpe_1m.zip", "--robustness", "--format", "json"], capsys)
+    assert msg.startswith("--robustness scores ape results of relation trans (an ATE in m), and none of these")
+    # an evo zip has no coverage: it counts (the coverage floor cannot be applied to it)
+    ape_zips = sorted(str(z) for z in zips.glob("*ape*.zip"))
+    assert main(["table", *ape_zips, "--robustness", "--format", "json"]) == 0
+    scores = json.loads(capsys.readouterr().out)["robustness"]["all"]
+    assert scores["n_counted"] == scores["n_runs"] == len(ape_zips) > 0
+
+
+def test_evo_correct_scale_beside_align_se3_is_sim3(synthetic, capsys):
+    said = one_error(["ape", synthetic("tum_groundtruth.txt"), synthetic("tum_estimate.txt"), "--align", "se3",
+                      "--correct_scale"], capsys)
+    assert said == "evo's words: --correct_scale is --align sim3 (see: slameval ape --help)"

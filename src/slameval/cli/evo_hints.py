@@ -173,6 +173,8 @@ def _flag_hints(argv: list[str], command: str) -> list[str]:
         following = argv[i] if i < len(argv) and _is_value(argv[i]) else None
         value = inline if eq else following
         if not grouped and _slamevals_own(name, value):
+            # slameval's own --align se3 beside evo's --correct_scale: what is meant is sim3
+            aligned = aligned or (name == "--align" and value in ("se3", "sim3"))
             i += 0 if eq else 1
             continue
         if not grouped and name in _WITH_VALUE:

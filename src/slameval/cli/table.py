@@ -60,9 +60,10 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from slameval.core.errors import SlamevalError
     from slameval.formats.write import check_paths
     from slameval.runs.result_files import load_result
-    from slameval.runs.result_table import labels_of, render, write_table_figure
+    from slameval.runs.result_table import is_ate_result, labels_of, render, write_table_figure
     from slameval.runs.tables import check_digits
 
     check_digits(args.digits, "--digits")
@@ -73,7 +74,11 @@ def run(args: argparse.Namespace) -> int:
         figure_format(args.plot)
     results = [load_result(p) for p in args.results]
     labels_of(results, args.label)  # a count mismatch fails before any output
-    text = render(results, args.format, args.label, args.digits, robustness_options(args))
+    robustness = robustness_options(args)
+    if robustness is not None and not any(is_ate_result(r) for r in results):
+        raise SlamevalError("--robustness scores ape results of relation trans (an ATE in m), and none of these "
+                            "results is one: give ape results, or leave the robustness flags out")
+    text = render(results, args.format, args.label, args.digits, robustness)
     if args.plot:
         write_table_figure(results, args.label, args.plot)
     sys.stdout.write(text)

@@ -5,7 +5,8 @@ and trials, from the ATE of each run (the RMSE of an ``ape`` metric of relation 
 metres) and its coverage (``coverage_pct``, % of the reference's time):
 
 - a run *counts* when it finished (did not fail) and covers at least ``success_min_coverage``
-  % of the reference (a run of unknown coverage counts only when that is 0);
+  % of the reference (a run of unknown coverage, an evo zip's, counts: the floor cannot be
+  applied to it);
 - **success rate** at threshold t: ``#(runs that count AND ATE <= t) / #runs``, one per
   threshold of ``success_ate`` (m); failed runs are in the denominator, so they are failures;
 - **cumulative error curve** F(e) = ``#(runs that count AND ATE <= e) / #runs``: the share of
@@ -76,9 +77,9 @@ class RobustnessOptions:
 
 def counted_runs(finished: np.ndarray, coverage_pct: np.ndarray, min_coverage_pct: float) -> np.ndarray:
     """Boolean per run: it finished and covers at least ``min_coverage_pct`` % of the reference
-    (``coverage_pct`` NaN, unknown: only when ``min_coverage_pct`` is 0)."""
-    covered = np.asarray(coverage_pct, dtype=np.float64) >= min_coverage_pct
-    return np.asarray(finished, dtype=bool) & (covered | (min_coverage_pct == 0))
+    (``coverage_pct`` NaN, unknown as in an evo zip: it counts, the floor cannot be applied)."""
+    cov = np.asarray(coverage_pct, dtype=np.float64)
+    return np.asarray(finished, dtype=bool) & ((cov >= min_coverage_pct) | np.isnan(cov))
 
 
 def run_successes(ate: np.ndarray, counted: np.ndarray, thresholds: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -169,9 +170,9 @@ def success_header(threshold: float) -> str:
 def describe(options: RobustnessOptions) -> str:
     """One line saying how the scores were computed (LaTeX: :func:`tex_signs` after escaping)."""
     bands = ", ".join(f"≤ {b:g} m: {p:g}" for b, p in zip(options.score_bands, options.score_points))
-    return (f"a run counts when it finished with coverage ≥ {options.success_min_coverage:g} %; success: share of "
-            f"trials with ATE ≤ each threshold; AUC of the cumulative ATE curve up to {options.auc_limit:g} m "
-            f"(1: perfect); points per run {bands}, else 0")
+    return (f"a run counts when it finished with coverage ≥ {options.success_min_coverage:g} % (or unknown); "
+            "success: share of trials with ATE ≤ each threshold; AUC of the cumulative ATE curve up to "
+            f"{options.auc_limit:g} m (1: perfect); points per run {bands}, else 0")
 
 
 def tex_signs(text: str) -> str:
