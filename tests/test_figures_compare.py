@@ -277,3 +277,14 @@ def test_the_bench_report_shows_the_boxes_grouped_by_delta(bench_results):
     html = bench_figures.bench_report_html(bench_results)
     assert "<h2>rpe_1m, rpe_5m by delta</h2>" in html
     assert html.count('alt="rpe_1m, rpe_5m by delta on seq') == 2
+
+
+def test_a_plot_range_the_errors_leave_is_shown_by_the_colorbars_ends(ape_two):
+    errors = np.concatenate([r.errors for r, _ in ape_two])
+    lo, hi = float(errors.min()), float(errors.max())
+    cases = {(lo, hi): "neither", (lo + 0.5 * (hi - lo), hi + 1): "min", (lo - 1, lo + 0.5 * (hi - lo)): "max",
+             (lo + 0.2 * (hi - lo), lo + 0.8 * (hi - lo)): "both"}
+    for plot_range, extend in cases.items():
+        fig = plot.make_figure(ape_two, plot_range=plot_range)
+        (bar,) = [a for a in fig.axes if a.get_label() == "<colorbar>"]
+        assert bar._colorbar.extend == extend, (plot_range, extend)

@@ -232,12 +232,17 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str,
     views = figs.views
     clim = colour_range(views, plot_range)
     norm = None if clim is None else Normalize(*clim)
+    # a fixed --plot-range that the errors leave: the colorbar's ends say it (an arrow each way)
+    data = colour_range(views)
+    extend = "neither" if clim is None or data is None else {
+        (False, False): "neither", (True, False): "min", (False, True): "max", (True, True): "both"}[
+        (data[0] < clim[0], data[1] > clim[1])]
     several = len(views) > 1
     if not several or norm is None or len(views) > MAX_SMALL_MULTIPLES:
         ax = _trajectory_axes(fig, spec, mode, "trajectory")
         mappable = _draw_trajectory(ax, figs, list(enumerate(views)), mode, None if several else norm)
         if mappable is not None:
-            fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85)
+            fig.colorbar(mappable, ax=ax, label=figs.colour_label, shrink=0.85, extend=extend)
         return
     rows = math.ceil(math.sqrt(len(views)))
     cols = math.ceil(len(views) / rows)
@@ -249,7 +254,7 @@ def _trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str,
         axes.append(ax)
         mappable = _draw_trajectory(ax, figs, [(i, view)], mode, norm, title=view.label, legend=i == 0) or mappable
     if mappable is not None:
-        fig.colorbar(mappable, ax=axes, label=figs.colour_label, shrink=0.85)
+        fig.colorbar(mappable, ax=axes, label=figs.colour_label, shrink=0.85, extend=extend)
 
 
 def _trajectory_axes(fig: Figure, spec: SubplotSpec, mode: str, label: str, share: Any = None) -> Any:
