@@ -338,16 +338,13 @@ def _variance(x: np.ndarray) -> float:
     return float(np.einsum("ij,ij->", x, x)) / len(x) - float(mean @ mean)
 
 
-def _poses_per(stamps_ns: np.ndarray | None, seconds: float, lo: int, hi: int, no_stamps: int) -> int:
-    """How many poses ``seconds`` span at the median rate, within [lo, hi] (``no_stamps`` poses
-    without stamps)."""
-    if stamps_ns is None:
+def _poses_per(period_ns: float, seconds: float, lo: int, hi: int, no_stamps: int) -> int:
+    """How many poses ``seconds`` span at the median period ``period_ns``
+    (:func:`~slameval.core.timestamps.median_period`), within [lo, hi]; ``no_stamps`` poses when
+    there is no period (no stamps, or none increasing: 0)."""
+    if not period_ns > 0:
         return no_stamps
-    steps = np.diff(stamps_ns)
-    steps = steps[steps > 0]
-    if not steps.size:
-        return no_stamps
-    return int(np.clip(round(seconds * 1e9 / median(steps)), lo, hi))
+    return int(np.clip(round(seconds * 1e9 / period_ns), lo, hi))
 
 
 # ------------------------------------------------------------------------------ outstanding steps
@@ -593,13 +590,13 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
         middles = np.array([0.5 * (a + b) for a, b in tracking_gaps_s])
         k = np.searchsorted((ref_stamps - origin_ns) * 1e-9, middles) - 1  # the step over each gap's middle
         allowed[k[(k >= 0) & (k < n - 1)]] = False
+    period = 0.0 if stamps is None else median_period(stamps)
     hole = np.zeros(n - 1, dtype=bool)
     if stamps is not None:  # steps over a stretch without pairs: max(HOLE_PERIODS median intervals, HOLE_S)
-        dt = np.diff(stamps)
-        hole = dt > max(HOLE_PERIODS * median_period(stamps), HOLE_S * 1e9)
-    neighbours = _poses_per(stamps, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
-    level = _poses_per(stamps, LEVEL_S, *LEVEL_POSES, LEVEL_POSES[0])
-    far = _poses_per(stamps, LEVEL_FAR * LEVEL_S, level, LEVEL_FAR * LEVEL_POSES[1], LEVEL_FAR * LEVEL_POSES[0])
+        hole = np.diff(stamps) > max(HOLE_PERIODS * period, HOLE_S * 1e9)
+    neighbours = _poses_per(period, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
+    level = _poses_per(period, LEVEL_S, *LEVEL_POSES, LEVEL_POSES[0])
+    far = _poses_per(period, LEVEL_FAR * LEVEL_S, level, LEVEL_FAR * LEVEL_POSES[1], LEVEL_FAR * LEVEL_POSES[0])
     events = _level_shifts(e, allowed, hole, neighbours, level, far)
     rot_err = None
     q_ref, q_est = ref.orientations_xyzw, est_aligned.orientations_xyzw
@@ -736,13 +733,13 @@ def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None) -> Moti
         return MotionJumps((), (), ())
     d = np.diff(x, axis=0)
     allowed = np.ones(n - 1, dtype=bool)
+    period = 0.0
     if stamps_ns is not None:
         dt = np.diff(stamps_ns).astype(np.float64)
-        positive = dt[dt > 0]
-        period = median(positive) if positive.size else 1.0
-        h = np.maximum(dt, period) * 1e-9
+        period = median_period(stamps_ns)
+        h = np.maximum(dt, period or 1.0) * 1e-9
         # a gap is no motion to predict from: neither it nor its neighbours
-        gap = dt > GAP_PERIODS * period
+        gap = dt > GAP_PERIODS * (period or 1.0)
         allowed &= ~(gap | np.concatenate([[False], gap[:-1]]) | np.concatenate([gap[1:], [False]]))
         lo_pose, hi_pose = _window_bounds(stamps_ns, int(TREND_S * 1e9))
     else:
@@ -756,7 +753,7 @@ def motion_outliers(positions: np.ndarray, stamps_ns: np.ndarray | None) -> Moti
     sum_h = _moving_mean(h[:, None], lo, hi)[:, 0] * (hi - lo) - h
     r = d - sum_d * (h / np.where(sum_h > 0, sum_h, np.inf))[:, None]
     size = vector_norms(r)
-    neighbours = _poses_per(stamps_ns, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
+    neighbours = _poses_per(period, NEIGHBOUR_S, NEIGHBOUR_MIN_STEPS, 10**6, NEIGHBOUR_MIN_STEPS)
     step = vector_norms(d)
     change = np.abs(d[d != 0])
     speed = median(step / h)
