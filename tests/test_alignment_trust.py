@@ -15,6 +15,7 @@ from slameval import SlamevalError, SyncOptions, Trajectory, ape, rpe
 from slameval.cli import main
 from slameval.core.alignment import AlignOptions, align
 from slameval.core.associate import synchronize
+from slameval.core.options import build_options
 from slameval.core.rotations import axis_quat, quat_to_matrix
 from slameval.formats import read_trajectory
 from slameval.metrics.absolute import ApeOptions
@@ -48,7 +49,7 @@ HEALTHY = [
 
 
 def test_kitti_ten_frames_of_a_straight_road_warn(real):
-    res = ape(_read(real(KITTI[0])), _read(real(KITTI[1])), align="se3", align_first=10)
+    res = ape(_read(real(KITTI[0])), _read(real(KITTI[1])), align={"method": "se3", "first": 10})
     assert [w.code for w in res.warnings] == ["alignment_degenerate"]
     w = res.warnings[0].to_dict()
     assert w["undetermined"] == "rotation" and w["n_used"] == 10 and "on a line" in w["message"]
@@ -150,7 +151,7 @@ def test_posyaw_conditioning_is_about_z_only(real):
 
 def test_rpe_keeps_only_scale_warnings(real):
     ref, est = _read(real(KITTI[0])), _read(real(KITTI[1]))
-    res = rpe(ref, est, align="se3", align_first=10)
+    res = rpe(ref, est, align={"method": "se3", "first": 10})
     assert res.alignment.warnings and res.warnings == ()  # a rigid alignment leaves rpe unchanged
     assert res.to_dict()["warnings"] == []
 
@@ -206,7 +207,7 @@ def test_robust_fit_recovers_the_transform_despite_a_burst_of_outliers(method, k
 def test_robust_and_plain_agree_on_clean_runs(real, files, kernel):
     ref, est = _read(real(files[0])), _read(real(files[1]))
     for method in ("se3", "sim3"):
-        plain, robust = ape(ref, est, align=method), ape(ref, est, align=method, robust=kernel)
+        plain, robust = ape(ref, est, align=method), ape(ref, est, align={"method": method, "robust": kernel})
         assert robust.stats.rmse == pytest.approx(plain.stats.rmse, rel=0.01)
         assert robust.stats.n == plain.stats.n  # statistics over all matched poses
 
@@ -226,7 +227,7 @@ def test_a_robust_scale_below_every_residual_is_an_error_naming_it(method, kerne
     # the burst case's residuals are ~1 cm and more: such a scale calls every pose an outlier (at 1e-300 every
     # weight underflows to 0, which divided the weighted fit by 0)
     ref, est, _, _ = _burst_case(0, method if method != "scale" else "sim3")
-    with pytest.raises(SlamevalError, match=r"`robust_scale` .* m is too small for residuals of .* every pose a "
+    with pytest.raises(SlamevalError, match=r"`align.robust_scale` .* m is too small for residuals of .* every pose a "
                        + kernel + r" weight below 0\.5"):
         align(method, ref, est, robust=kernel, robust_scale=scale_m)
 
@@ -289,21 +290,21 @@ def _corrupted_outside(window_s, seed=0):
 
 def test_the_window_chooses_the_poses_the_fit_uses():
     ref, est = _corrupted_outside((5.0, 15.0))
-    res = ape(ref, est, align="se3", align_t_start=5.0, align_t_end=15.0, sync=SyncOptions(max_dt=1e-6))
+    res = ape(ref, est, align={"method": "se3", "t_start": 5.0, "t_end": 15.0}, sync=SyncOptions(max_dt=1e-6))
     w = res.alignment.window
     stamps_s = (res.ref.stamps_ns - ref.stamps_ns[0]) / 1e9
     inside = (stamps_s >= 5.0) & (stamps_s <= 15.0)
     assert w.n_used == res.alignment.n_used == inside.sum() and w.n_matched == res.sync.n_matched == res.stats.n
     assert w.start_s == pytest.approx(stamps_s[inside][0]) and w.end_s == pytest.approx(stamps_s[inside][-1])
     assert np.abs(res.errors[inside]).max() < 1e-9 < np.abs(res.errors[~inside]).max()  # exact where fitted
-    first = ape(ref, est, align="se3", align_t_start=5.0, align_t_end=15.0, align_first=20).alignment
+    first = ape(ref, est, align={"method": "se3", "t_start": 5.0, "t_end": 15.0, "first": 20}).alignment
     assert first.n_used == 20 and first.window.start_s == pytest.approx(w.start_s)
     assert ape(ref, est, align="se3").alignment.window.is_all
 
 
 def test_align_skip_leaves_the_bootstrap_out():
     ref, est = _corrupted_outside((3.0, 1e9))
-    res = ape(ref, est, align="sim3", align_skip=3.0, sync=SyncOptions(max_dt=1e-6))
+    res = ape(ref, est, align={"method": "sim3", "skip": 3.0}, sync=SyncOptions(max_dt=1e-6))
     t0 = res.ref.stamps_ns[0]
     assert res.alignment.window.start_s * 1e9 >= (t0 - ref.stamps_ns[0]) + 3e9 - 1
     assert res.stats.min < 1e-9 and res.stats.n == res.sync.n_matched
@@ -312,41 +313,44 @@ def test_align_skip_leaves_the_bootstrap_out():
 def test_the_window_counts_from_the_reference_as_read_not_the_crop():
     ref, est = _corrupted_outside((5.0, 15.0))
     t0 = ref.stamps_ns[0] / 1e9
-    res = ape(ref, est, align="se3", align_t_start=5.0, align_t_end=15.0,
+    res = ape(ref, est, align={"method": "se3", "t_start": 5.0, "t_end": 15.0},
               sync=SyncOptions(max_dt=1e-6, t_start=t0 + 4.0, t_end=t0 + 20.0))
     assert res.alignment.window.start_s == pytest.approx(5.0, abs=0.06)
     assert res.stats.n == res.sync.n_matched and res.stats.min < 1e-9
 
 
 @pytest.mark.parametrize("changes, match", [
-    ({"align_t_start": -1.0}, "`align_t_start` must be at least 0"),
-    ({"align_skip": -0.5}, "`align_skip` must be at least 0"),
-    ({"align_t_start": 5.0, "align_t_end": 5.0}, "`align_t_end` .* must be after `align_t_start`"),
-    ({"robust": "tukey"}, "`robust` must be one of none, huber, cauchy"),
-    ({"robust_scale": 0.0, "robust": "huber"}, "`robust_scale` must be positive"),
-    ({"robust_scale": 0.1}, "`robust_scale` is the scale of a robust kernel"),
-    ({"align": "origin", "robust": "huber"}, "`robust` shapes the alignment fit, but `align` origin fits nothing"),
+    ({"t_start": -1.0}, "`align.t_start` must be at least 0"),
+    ({"skip": -0.5}, "`align.skip` must be at least 0"),
+    ({"t_start": 5.0, "t_end": 5.0}, "`align.t_end` .* must be after `align.t_start`"),
+    ({"robust": "tukey"}, "`align.robust` must be one of none, huber, cauchy"),
+    ({"robust_scale": 0.0, "robust": "huber"}, "`align.robust_scale` must be positive"),
+    ({"robust_scale": 0.1}, "`align.robust_scale` is the scale of a robust kernel"),
+    ({"method": "origin", "robust": "huber"},
+     "`align.robust` shapes the alignment fit, but `align.method` origin fits nothing"),
 ])
 def test_bad_alignment_options_name_the_field(changes, match):
-    base = {"align": "se3", **changes}
-    for cls in (AlignOptions, ApeOptions, RpeOptions):
+    base = {"method": "se3", **changes}
+    with pytest.raises(SlamevalError, match=match):
+        build_options(AlignOptions, base, "align.")
+    for cls in (ApeOptions, RpeOptions):  # held as the metric's align, named by the same path
         with pytest.raises(SlamevalError, match=match):
-            cls(**base)
+            cls(align=base)
 
 
 def test_a_window_with_too_few_poses_is_an_error_naming_it():
     ref, est, _ = make_pair(200, seed=0)
-    with pytest.raises(SlamevalError, match=r"`align_t_start` 1000 s\) leaves 0 of the 200 .* needs at least 3"):
-        ape(ref, est, align="se3", align_t_start=1000.0)
-    with pytest.raises(SlamevalError, match=r"`align_t_start` 2 s, `align_t_end` 2.03 s.* leaves 1 .* at least 2"):
-        ape(ref, est, align="posyaw", align_t_start=2.0, align_t_end=2.03)
-    assert ape(ref, est, align="posyaw", align_t_start=2.0, align_t_end=2.08).alignment.n_used == 2
+    with pytest.raises(SlamevalError, match=r"`align.t_start` 1000 s\) leaves 0 of the 200 .* needs at least 3"):
+        ape(ref, est, align={"method": "se3", "t_start": 1000.0})
+    with pytest.raises(SlamevalError, match=r"`align.t_start` 2 s, `align.t_end` 2.03 s.* leaves 1 .* at least 2"):
+        ape(ref, est, align={"method": "posyaw", "t_start": 2.0, "t_end": 2.03})
+    assert ape(ref, est, align={"method": "posyaw", "t_start": 2.0, "t_end": 2.08}).alignment.n_used == 2
 
 
 def test_the_window_needs_stamps(synthetic):
     ref, est = read_trajectory(synthetic("kitti_groundtruth.txt")), read_trajectory(synthetic("kitti_estimate.txt"))
-    with pytest.raises(SlamevalError, match="`align_skip` need timestamps"):
-        ape(ref, est, align="se3", align_skip=1.0)
+    with pytest.raises(SlamevalError, match="`align.skip` need timestamps"):
+        ape(ref, est, align={"method": "se3", "skip": 1.0})
 
 
 def test_cli_window_errors_say_the_flags(synthetic, capsys):
@@ -393,7 +397,7 @@ def test_min_coverage_is_a_gate(synthetic, capsys):
 
 def test_check_results_orders_warnings_before_the_gate(real):
     ref, est = _read(real(KITTI[0])), _read(real(KITTI[1]))
-    bad = ape(ref, est, align="se3", align_first=10)
+    bad = ape(ref, est, align={"method": "se3", "first": 10})
     assert check_results([("x", bad)], ResultChecks()) is None
     status, line = check_results([("x", bad)], ResultChecks(fail_on_warning=True, min_coverage=100.0))
     assert status == 2 and line.startswith("x: warning alignment_degenerate")

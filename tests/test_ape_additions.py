@@ -74,7 +74,7 @@ def test_interval_and_diagnosis_in_the_result() -> None:
 
 def test_estimated_offset_is_applied() -> None:
     ref, est, _ = make_pair(2000, seed=0)  # the estimate is 4 ms late: the offset to add is -0.004 s
-    res = slameval.ape(ref, est, align="se3", estimate_offset=True)
+    res = slameval.ape(ref, est, align={"method": "se3"}, offset={"estimate": True})
     assert res.time_offset is not None and res.time_offset.applied
     assert res.time_offset.estimated_s == pytest.approx(-0.004, abs=0.002)
     assert res.sync.offset == res.time_offset.estimated_s
@@ -113,18 +113,18 @@ def test_cli_prints_the_additions(synthetic, capsys) -> None:
 
 
 @pytest.mark.parametrize(("name", "value", "companion", "message"), [
-    ("offset_range", 0.5, {"estimate_offset": True},
-     "`offset_range` is the half-width of the offset estimate's search, which is off: give `estimate_offset` too"),
+    ("offset", {"range": 0.5}, {"offset": {"estimate": True, "range": 0.5}},
+     "`offset.range` is the half-width of the offset estimate's search, which is off: give `offset.estimate` too"),
     ("seed", 5, {"ci": 95.0},
      "`seed` is the random seed of the RMSE interval's bootstrap, which is off: give `ci` too"),
 ])
 def test_an_option_without_its_companion_is_an_error(name, value, companion, message) -> None:
     with pytest.raises(slameval.SlamevalError, match=message):
         ApeOptions(**{name: value})
-    assert getattr(ApeOptions(**{name: value}, **companion), name) == value
+    given = ApeOptions(**{name: value, **companion})
+    assert (given.offset.range == 0.5) if name == "offset" else (given.seed == value)
     # the default given explicitly cannot be told from no value, and changes nothing: accepted
-    default = getattr(ApeOptions(), name)
-    assert default != value and getattr(ApeOptions(**{name: default}), name) == default
+    assert ApeOptions(offset={"range": 1.0}) == ApeOptions() and ApeOptions(seed=ApeOptions().seed) == ApeOptions()
 
 
 @pytest.mark.parametrize(("flags", "message"), [
@@ -144,8 +144,8 @@ def test_the_bench_title_names_every_option_that_shapes_the_result() -> None:
 
     describe = METRICS["ape"].describe
     assert describe(options_dict(ApeOptions())) == "APE trans, align none"
-    full = ApeOptions(align="se3", align_t_start=2.0, align_skip=1.5, align_first=40, robust="cauchy",
-                      robust_scale=0.1, project_to_plane="xy", estimate_offset=True, offset_range=0.5)
+    full = ApeOptions(align={"method": "se3", "t_start": 2.0, "skip": 1.5, "first": 40, "robust": "cauchy",
+                             "robust_scale": 0.1}, project_to_plane="xy", offset={"estimate": True, "range": 0.5})
     assert describe(options_dict(full)) == ("APE trans, align se3, window 2 s .. end, first 1.5 s skipped, "
                                             "first 40 poses, robust cauchy (scale 0.1 m), planar xy, offset estimated")
 

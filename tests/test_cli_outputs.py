@@ -22,7 +22,7 @@ from slameval import ape, read_trajectory, rpe
 from slameval.cli import build_parser, main
 from slameval.cli.options import add_options, command_flag, field_flags, options_from, with_flags
 from slameval.core.errors import SlamevalWarning
-from slameval.core.options import check_options, option, option_fields
+from slameval.core.options import check_options, option, option_paths
 from slameval.metrics.registry import COUNT_KEYS, METRICS
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -400,7 +400,7 @@ def test_an_option_on_by_default_is_turned_off_by_no_name():
     help_text = p.format_help()
     assert "--no-checked" in help_text and "turn off what is on by default: check the inputs first" in help_text
     assert "(default 0)" in help_text  # a zero default is still said
-    assert [command_flag(o) for o in option_fields(Switches)] == ["--no-checked", "--verbose", "--level", "--scales"]
+    assert [command_flag(o) for o in option_paths(Switches)] == ["--no-checked", "--verbose", "--level", "--scales"]
     p = argparse.ArgumentParser()
     add_options(p, Switches, repeat=("scales",))
     assert "may be repeated" in p.format_help()
@@ -432,10 +432,12 @@ def test_registry_knows_coverage_warnings_and_the_new_ape_values():
     res = ape(read_trajectory(GT), read_trajectory(EST), align="se3")
     assert all(a.knows(k) for k in res.values())
     assert all(r.knows(k) for k in rpe(read_trajectory(GT), read_trajectory(EST)).values())
-    opts = {"relation": "trans", "align": "se3", "align_first": None, "robust": "huber", "robust_scale": 0.5,
-            "align_t_start": 2.0, "align_t_end": None, "align_skip": None}
+    align = {"method": "se3", "first": None, "robust": "huber", "robust_scale": 0.5, "t_start": 2.0, "t_end": None,
+             "skip": None}
+    opts = {"relation": "trans", "align": align, "offset": {"estimate": False, "range": 1.0}}
     assert a.describe(opts) == "APE trans, align se3, window 2 s .. end, robust huber (scale 0.5 m)"
-    assert a.describe({**opts, "robust": "none", "align_t_start": None}) == "APE trans, align se3"
+    plain = {**align, "robust": "none", "robust_scale": None, "t_start": None}
+    assert a.describe({**opts, "align": plain}) == "APE trans, align se3"
 
 
 def test_to_without_save_aligned_is_exit_2(capsys):

@@ -303,7 +303,7 @@ def _read_real(real, spec: str, times: bool) -> Trajectory:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return read_trajectory(real(path), topic=topic or None,
-                               times_path=real("KITTI_00_gt_times.txt") if times else None)
+                               times=real("KITTI_00_gt_times.txt") if times else None)
 
 
 @pytest.fixture(scope="module")

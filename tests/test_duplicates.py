@@ -15,6 +15,7 @@ from slameval import SlamevalError, SyncOptions, ape, read_trajectory
 from slameval.core.options import OptionError, option_fields
 from slameval.formats import DUPLICATES, ReadOptions
 from slameval.formats.checks import checked_trajectory
+from slameval.formats.options import duplicates_mode
 
 
 def checked(stamps: list[int], duplicates: str, cov: bool = False):
@@ -58,12 +59,11 @@ def test_read_trajectory_modes_and_the_drop_duplicates_alias(tmp_path):
         assert read_trajectory(str(f), duplicates="last").positions[:, 0].tolist() == [0, 3, 4]
     with pytest.warns(UserWarning, match="the first pose of each stamp kept"):
         assert read_trajectory(str(f), duplicates="first").positions[:, 0].tolist() == [0, 1, 4]
-    with pytest.warns(UserWarning):
-        assert read_trajectory(str(f), drop_duplicates=True).positions[:, 0].tolist() == [0, 1, 4]
-    with pytest.warns(UserWarning):
-        assert read_trajectory(str(f), drop_duplicates=True, duplicates="first").positions[:, 0].tolist() == [0, 1, 4]
+    with pytest.raises(SlamevalError, match="read_trajectory has no option 'drop_duplicates'; its options: .*dupli"):
+        read_trajectory(str(f), drop_duplicates=True)  # the older name lives on in the CLI and configs only
+    assert duplicates_mode(None, True) == duplicates_mode("first", True) == "first"
     with pytest.raises(SlamevalError, match="`drop_duplicates` .* `duplicates` last"):
-        read_trajectory(str(f), drop_duplicates=True, duplicates="last")
+        duplicates_mode("last", True)
     with pytest.raises(OptionError, match="`duplicates` must be one of keep, first, last"):
         read_trajectory(str(f), duplicates="middle")
 

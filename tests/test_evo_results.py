@@ -22,6 +22,8 @@ import pytest
 import slameval
 from slameval import SyncOptions, ape, read_trajectory, rpe
 from slameval.cli import main
+from slameval.core.alignment import AlignOptions
+from slameval.core.options import options_dict
 from slameval.core.timestamps import ns_to_float_seconds
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -87,7 +89,7 @@ def test_committed_zip_gives_evos_numbers(cid):
     assert s.errors.dtype == np.float64 and np.array_equal(s.errors, npy(path, "error_array"))
     assert len(s.errors) == EVO[cid]["n_values"]
     o = s.options
-    assert (o["relation"], o["align"]) == (relation, align)
+    assert (o["relation"], o["align"]["method"]) == (relation, align)
     if delta is not None:
         assert (o["delta"], o["delta_unit"], o["all_pairs"]) == delta
     if cid.startswith("kitti"):
@@ -305,17 +307,17 @@ def test_zip_made_by_evo_gives_evos_numbers(evo_made, cid):
 
 def test_what_evos_titles_say(evo_made):
     o = {cid: slameval.load_result(evo_made[cid]).options for cid in MADE}
-    assert (o["tum_ape_sim3_first30"]["align"], o["tum_ape_sim3_first30"]["align_first"]) == ("sim3", 30)
-    assert (o["tum_ape_rot_deg_se3"]["relation"], o["tum_ape_rot_deg_se3"]["align"]) == ("rot", "se3")
-    assert o["tum_ape_origin"]["align"] == "origin"
+    assert o["tum_ape_sim3_first30"]["align"] == {**options_dict(AlignOptions()), "method": "sim3", "first": 30}
+    assert (o["tum_ape_rot_deg_se3"]["relation"], o["tum_ape_rot_deg_se3"]["align"]["method"]) == ("rot", "se3")
+    assert o["tum_ape_origin"]["align"]["method"] == "origin"
     assert (o["tum_rpe_1m_allpairs"]["delta"], o["tum_rpe_1m_allpairs"]["delta_unit"],
             o["tum_rpe_1m_allpairs"]["all_pairs"]) == (1.0, "m", True)
-    assert (o["kitti_rpe_100m"]["delta"], o["kitti_rpe_100m"]["align"]) == (100.0, "none")
+    assert (o["kitti_rpe_100m"]["delta"], o["kitti_rpe_100m"]["align"]["method"]) == (100.0, "none")
     bag = slameval.load_result(evo_made["bag_rpe_1frame_deg"])
     assert (bag.label, bag.ref_path, bag.unit) == ("estimate", "groundtruth", "deg")
     assert bag.options["delta_unit"] == "frames"
     planar = slameval.load_result(evo_made["planar"])
-    assert planar.options["project_to_plane"] == "xy" and planar.options["align"] == "se3"
+    assert planar.options["project_to_plane"] == "xy" and planar.options["align"]["method"] == "se3"
     mm = slameval.load_result(evo_made["mm"])
     metres = slameval.load_result(str(ZIPS / "tum_mono_ape_sim3.zip"))
     assert mm.unit == "mm" and metres.unit == "m"

@@ -172,7 +172,7 @@ def check_error(e: SlamevalError, *paths: str | None) -> None:
 
 def read_or_refuse(path: str, fmt: str | None, **kw) -> None:
     """Read ``path`` as the metric commands read it, and as ``info`` does."""
-    times = kw.get("times_path")
+    times = kw.get("times")
     try:
         check_trajectory(read_trajectory(path, fmt, **kw), path)
     except SlamevalError as e:
@@ -199,7 +199,7 @@ def test_fuzzed_text_files_read_clean_or_refused(fmt, data, tmp_path):
         times = str(tmp_path / "times.txt")
         with open(times, "w") as f:
             f.write("\n".join(data.draw(stamps(n, ns_integer=False))) + "\n")
-        read_or_refuse(path, "kitti", times_path=times)
+        read_or_refuse(path, "kitti", times=times)
 
 
 @st.composite

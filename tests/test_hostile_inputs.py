@@ -95,8 +95,8 @@ def test_anchors_and_merge_keys_still_work(tmp_path, tum):
     """)
     c = load_config(cfg)
     by_name = {m.name: m.options for m in c.metrics}
-    assert by_name["ape"]["align"] == "se3" and by_name["rpe"]["align"] == "se3"
-    assert by_name["rel"]["align"] == "posyaw"  # the mapping's own key wins over the merged one
+    assert by_name["ape"]["align"]["method"] == "se3" and by_name["rpe"]["align"]["method"] == "se3"
+    assert by_name["rel"]["align"]["method"] == "posyaw"  # the mapping's own key wins over the merged one
     assert c.labels == {"robot": "r2", "copy": "r2"}
 
 

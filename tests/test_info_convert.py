@@ -124,7 +124,7 @@ def test_real_files_have_no_false_jumps(real):
     for name in names:
         r = inspect_trajectory(read_trajectory(real(name)))
         assert r.n_jumps == 0, (name, r.jumps)
-    kitti = read_trajectory(real("KITTI_00_gt.txt"), times_path=real("KITTI_00_gt_times.txt"))
+    kitti = read_trajectory(real("KITTI_00_gt.txt"), times=real("KITTI_00_gt_times.txt"))
     assert inspect_trajectory(kitti).n_jumps == 0
 
 
@@ -242,7 +242,7 @@ def test_convert_bag_to_every_format_is_lossless(synthetic, tmp_path, capsys):
         assert code == 0, err
     tum = read_trajectory(str(tmp_path / "gt.tum"))
     euroc = read_trajectory(str(tmp_path / "gt.csv"))
-    kitti = read_trajectory(str(tmp_path / "gt.kitti"), "kitti", times_path=str(tmp_path / "t.txt"))
+    kitti = read_trajectory(str(tmp_path / "gt.kitti"), "kitti", times=str(tmp_path / "t.txt"))
     for t in (tum, euroc, kitti):
         assert np.array_equal(t.stamps_ns, raw.stamps_ns) and np.array_equal(t.positions, raw.positions)
     assert np.array_equal(tum.orientations_xyzw, raw.quats_xyzw)

@@ -39,7 +39,7 @@ def _evo_case_kwargs(case):
         if k == "-r":
             kw["relation"] = {"full": "full", "angle_deg": "rot", "trans_part": "trans"}[a[i + 1]]
         elif k == "--n_to_align":
-            kw["align_first"] = int(a[i + 1])
+            kw["align"] = {"method": kw["align"], "first": int(a[i + 1])}
         elif k == "--sync_method":
             kw["sync"] = SyncOptions(method="interpolate")
         elif k == "-d":
@@ -108,15 +108,15 @@ def test_rpg_absolute_and_relative(key, method, first, real, reference):
     ref = read_trajectory(real("rpg_MH_04/stamped_groundtruth.txt"))
     est = read_trajectory(real("rpg_MH_04/stamped_traj_estimate0.txt"))
     sync = SyncOptions(max_dt=0.02, one_to_one=True)
-    t = ape(ref, est, align=method, align_first=first, sync=sync)
-    r = ape(ref, est, relation="rot", align=method, align_first=first, sync=sync)
+    t = ape(ref, est, align={"method": method, "first": first}, sync=sync)
+    r = ape(ref, est, relation="rot", align={"method": method, "first": first}, sync=sync)
     assert t.stats.n == r.stats.n == case["n_matches"]
     _assert_stats(t.stats.to_dict(), case["ate"]["trans_m"], 1e-9)
     _assert_stats(r.stats.to_dict(), case["ate"]["rot_deg"], 1e-9)
     assert _close(t.alignment.scale, case["alignment"]["scale"], 1e-12)
     for got_row, ref_row in zip(t.alignment.rotation.tolist(), case["alignment"]["R"]):
         assert all(abs(a - b) < 1e-9 for a, b in zip(got_row, ref_row))
-    res = rel(ref, est, align=method, align_first=first, sync=sync)
+    res = rel(ref, est, align={"method": method, "first": first}, sync=sync)
     assert [x.length for x in res.lengths] == [float(k) for k in case["relative"]]
     names = {"trans": "trans", "trans_pct": "trans_perc", "rot": "rot", "rot_per_m": "rot_deg_per_m",
              "yaw": "yaw", "gravity": "gravity"}

@@ -455,7 +455,7 @@ def test_breakdown_of_a_known_error():
 
 def test_coverage_and_warnings_beside_the_number(pair):
     ref, est, _ = pair
-    part = ape(ref, est.subset(slice(0, 1200)), align="se3", align_first=3)
+    part = ape(ref, est.subset(slice(0, 1200)), align={"method": "se3", "first": 3})
     assert [w.code for w in part.warnings] == ["alignment_degenerate"]
     note = f"coverage {part.coverage.percent:.3g} %, warning alignment_degenerate"
     assert view.result_note(part) == note

@@ -212,16 +212,12 @@ def _texts(fig) -> list[str]:
 
 def test_figures_draw_labels_shown_and_cut(tmp_path, synthetic):
     pytest.importorskip("matplotlib")
-    from slameval.cli.common import load
+    from slameval.formats import read_trajectory
     from slameval.metrics.absolute import ape
     from slameval.output.figures import plot_results
 
-    class Args:
-        ref_format = est_format = ref_times = est_times = ref_topic = est_topic = ref_frames = est_frames = None
-        duplicates, ignore_covariances, use_record_time = "keep", False, False
-
-    ref, ref_info = load(synthetic("tum_groundtruth.txt"), "ref", Args())
-    est, est_info = load(synthetic("tum_estimate.txt"), "est", Args())
+    ref, est = read_trajectory(synthetic("tum_groundtruth.txt")), read_trajectory(synthetic("tum_estimate.txt"))
+    est_info = {"path": synthetic("tum_estimate.txt"), "format": "tum", "n": len(est)}
     results = [(ape(ref, est), dict(est_info, label=HOSTILE + "L" * 100_000)),
                (ape(ref, est), dict(est_info, label="$\\frac{1}{0}$"))]
     with warnings.catch_warnings(record=True) as caught:
@@ -265,9 +261,8 @@ def test_an_empty_topic_is_said_so(synthetic, tmp_path, capsys, argv, flag, comm
     bag = synthetic("poses.bag")
     argv = [bag if a == "BAG" else str(tmp_path / "o.txt") if a == "OUT" else a for a in argv]
     assert main(argv) == 2
-    assert lines_of(capsys) == ([], [f"slameval: error: argument {flag}: the topic is empty; name one of the bag's "
-                                     f"topics (slameval info FILE --topics lists them) (see: slameval {command} "
-                                     "--help)"])
+    assert lines_of(capsys) == ([], [f"slameval: error: {flag} is empty; name one of the bag's topics (slameval info "
+                                     "FILE --topics lists them)"])
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/null"), reason="no /dev/null")

@@ -455,8 +455,8 @@ def test_a_missing_current_rmse_is_a_regression(saved, capsys):
     (lambda d: d["values"].update(rmse=[1]), "values.rmse is [1], not a finite number"),
     (lambda d: d["errors"].update(values=[1e308] * len(d["errors"]["values"])),
      "errors.values holds 1e+308, beyond 1e+12: not an error in m, deg or %"),
-    (lambda d: d.update(options={}), "options lacks relation, align, align_first, robust ...: every option of ape "
-                                     "is recorded in a result file"),
+    (lambda d: d.update(options={}), "options lacks relation, align, offset, project_to_plane ...: every option of "
+                                     "ape is recorded in a result file"),
     (lambda d: d.update(kind="ate"), "kind 'ate' is not one of ape, rpe, kitti, rel")])
 def test_a_saved_result_whose_numbers_do_not_hold_is_refused(saved, capsys, change, said):
     real = json.loads((saved / "s.json").read_text())

@@ -568,7 +568,7 @@ def test_best_ranks_comparable_coverage_and_warnings_sit_beside_the_number(tmp_p
     _, est2, _ = make_pair(3000, seed=2, noise_m=0.005)
     full = ape(ref, est, align="se3")
     part = ape(ref, est2.subset(slice(0, 1200)), align="se3")  # better rmse, 40 % of the run
-    warned = ape(ref, est, align="se3", align_first=3)
+    warned = ape(ref, est, align={"method": "se3", "first": 3})
     assert part.stats.rmse < full.stats.rmse and part.coverage.percent < full.coverage.percent - 5
     assert [w.code for w in warned.warnings] == ["alignment_degenerate"]
     results = [(full, {"path": "full.txt"}), (part, {"path": "part.txt"}), (warned, {"path": "warned.txt"})]

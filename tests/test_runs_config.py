@@ -3,6 +3,7 @@ patterns, rpg_trajectory_evaluation result trees, gate expressions."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import textwrap
 
@@ -10,7 +11,7 @@ import pytest
 
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
-from slameval.core.options import option_fields, options_dict
+from slameval.core.options import options_dict
 from slameval.metrics.absolute import ApeOptions
 from slameval.runs import ConfigErrors, load_config, parse_gate
 from slameval.runs.gates import evaluate_gates
@@ -161,7 +162,7 @@ def test_toml_errors_name_the_key_path(tmp_path, fr2, capsys):
     assert main(["bench", cfg, "--no-record"]) == 2
     assert capsys.readouterr().err.strip() == (
         f"slameval: error: {cfg}: metrics.ape.aling: unknown ape option 'aling'; known: "
-        + ", ".join(o.name for o in option_fields(ApeOptions)))
+        + ", ".join(f.name for f in dataclasses.fields(ApeOptions)))
     bad = write(tmp_path / "broken.toml", "[sequences\n")
     with pytest.raises(SlamevalError) as e:
         load_config(bad)
@@ -226,11 +227,11 @@ def test_rpg_tree_is_read_as_it_is(tmp_path, synthetic):
     assert [m.name for m in c.metrics] == ["ape", "rel"]
     vio = [t for t in c.tasks if t.algorithm == "vio"]
     assert [t.trial for t in vio] == ["0", "1"]
-    assert {m.options["align"] for t in vio for m in t.metrics} == {"posyaw"}
+    assert {m.options["align"]["method"] for t in vio for m in t.metrics} == {"posyaw"}
     assert vio[0].sync == {"max_dt": 0.02, "one_to_one": True}
     okvis = [t for t in c.tasks if t.algorithm == "okvis"]
     assert len(okvis) == 1 and "no stamped_traj_estimate" in okvis[0].error
-    assert {m.options["align"] for m in okvis[0].metrics} == {"sim3"}  # rpg's default without eval_cfg.yaml
+    assert {m.options["align"]["method"] for m in okvis[0].metrics} == {"sim3"}  # rpg's default without eval_cfg.yaml
 
 
 def test_rpg_tree_bench_numbers(tmp_path, synthetic, capsys):

@@ -88,7 +88,7 @@ def test_kitti_round_trip_with_and_without_stamps(tmp_path):
     assert np.array_equal(s.errors, 100.0 * res.segments.t_err.astype(np.float64))
     cols = s.raw["errors"]["columns"]
     assert cols["first_frame"] == res.segments.first_frame.tolist()
-    ref_t, e_t = read_trajectory(gt, times_path=times), read_trajectory(est, times_path=times)
+    ref_t, e_t = read_trajectory(gt, times=times), read_trajectory(est, times=times)
     res_t = kitti_odometry(ref_t, e_t)
     s_t = slameval.load_result(save(tmp_path, "kt.json", res_t, gt, est, ref_t, e_t))
     assert np.array_equal(s_t.stamps_ns, e_t.stamps_ns[res_t.segments.first_frame])
@@ -248,12 +248,12 @@ def test_compare_two_saved_results(saved_pair, capsys):
 
 
 @pytest.mark.parametrize(("extra", "differ"), [
-    (["--align-first", "50"], "align_first"),
-    (["--align-t-start", "2"], "align_t_start"),
-    (["--robust", "huber"], "robust"),
-    (["--robust", "huber", "--robust-scale", "0.05"], "robust, robust_scale"),
+    (["--align-first", "50"], "align.first"),
+    (["--align-t-start", "2"], "align.t_start"),
+    (["--robust", "huber"], "align.robust"),
+    (["--robust", "huber", "--robust-scale", "0.05"], "align.robust, align.robust_scale"),
     (["--project-to-plane", "xy"], "project_to_plane"),
-    (["--estimate-offset"], "estimate_offset"),
+    (["--estimate-offset"], "offset.estimate"),
     (["--ci", "95"], "ci"),
     (["--duplicates", "first"], "read.duplicates"),
     (["--max-dt", "0.02"], "sync.max_dt"),
@@ -393,7 +393,7 @@ def test_a_file_without_warnings_or_coverage_still_reads(saved_pair, tmp_path, c
 
 def test_table_lists_a_results_warnings(tmp_path, tum, capsys):
     ref, est, _ = tum
-    res = ape(ref, est, align="se3", align_first=3)  # three poses lie on a line: the rotation about it is free
+    res = ape(ref, est, align={"method": "se3", "first": 3})  # three poses lie on a line: the rotation about it is free
     assert res.to_dict()["warnings"], "the degenerate fit warns"
     path = save(tmp_path, "w.json", res, GT, EST, ref, est)
     assert main(["table", path]) == 0

@@ -22,7 +22,7 @@ from slameval.synthetic import make_pair
 
 TOLERANCE_S = 0.002
 # the error line names the option by its flag once an options class of the metrics declares it
-RANGE_NAME = r"(--offset-range|`offset_range`)"
+RANGE_NAME = r"(--offset-range|`offset.range`)"
 
 
 @settings(max_examples=12, deadline=None, derandomize=True)
@@ -62,16 +62,16 @@ def test_scaled_estimate_with_sim3():
 
 def test_the_search_is_centred_on_the_given_offset():
     ref, est, _ = make_pair(2000, time_offset_s=0.8, seed=1)
-    found = estimate_time_offset(ref, est, range_s=0.02, sync=SyncOptions(offset=-0.79))
+    found = estimate_time_offset(ref, est, offset_range=0.02, sync=SyncOptions(offset=-0.79))
     assert abs(found.estimated_s + 0.8) < TOLERANCE_S and found.start_s == -0.79 and found.range_s == 0.02
     assert found.correlation is None  # a range this narrow needs no coarse search
 
 
 def test_an_offset_beyond_the_range_is_an_error_not_a_number():
     ref, est, _ = make_pair(2000, time_offset_s=0.8, seed=1)
-    with pytest.raises(SlamevalError, match="at the end of the search.*`offset_range`"):
-        estimate_time_offset(ref, est, range_s=0.5)
-    assert abs(estimate_time_offset(ref, est, range_s=2.0).estimated_s + 0.8) < TOLERANCE_S
+    with pytest.raises(SlamevalError, match="at the end of the search.*`offset.range`"):
+        estimate_time_offset(ref, est, offset_range=0.5)
+    assert abs(estimate_time_offset(ref, est, offset_range=2.0).estimated_s + 0.8) < TOLERANCE_S
 
 
 @pytest.mark.parametrize("n", [400, 2000])
@@ -79,12 +79,12 @@ def test_a_huge_range_is_clipped_to_the_offsets_where_the_runs_can_overlap(n):
     # 1e9 s would be a lag grid of 4e10 steps: clipped to the spans' overlap, it finds what a range of 2 s finds
     # (and not one of the near-repeats of make_pair's 60 s loop, which short overlaps of the runs would match)
     ref, est, _ = make_pair(n, time_offset_s=0.8, seed=1)
-    huge, near = estimate_time_offset(ref, est, range_s=1e9), estimate_time_offset(ref, est, range_s=2.0)
+    huge, near = estimate_time_offset(ref, est, offset_range=1e9), estimate_time_offset(ref, est, offset_range=2.0)
     assert abs(huge.estimated_s + 0.8) < 0.01 and huge.range_s == 1e9
     assert huge.estimated_s == pytest.approx(near.estimated_s, abs=1e-4)
     far = Trajectory(est.positions, est.orientations_xyzw, est.stamps_ns + 10**18)  # 1e9 s later
-    with pytest.raises(SlamevalError, match="overlap over no time.*`offset_range`"):
-        estimate_time_offset(ref, far, range_s=1e8)
+    with pytest.raises(SlamevalError, match="overlap over no time.*`offset.range`"):
+        estimate_time_offset(ref, far, offset_range=1e8)
 
 
 @pytest.mark.parametrize("command, extra", [("offset", []), ("ape", ["--align", "se3", "--estimate-offset"])])
@@ -105,7 +105,7 @@ def test_cli_huge_range(synthetic, capsys, command, extra):
 def test_failures_name_the_option():
     ref, est, _ = make_pair(400, time_offset_s=0.0)
     far = Trajectory(est.positions, est.orientations_xyzw, est.stamps_ns + 1000 * 10**9)
-    with pytest.raises(SlamevalError, match="overlap over no time.*`offset_range`"):
+    with pytest.raises(SlamevalError, match="overlap over no time.*`offset.range`"):
         estimate_time_offset(ref, far)
     still = Trajectory(np.zeros((len(est), 3)), None, est.stamps_ns)
     with pytest.raises(SlamevalError, match="no motion"):
@@ -114,9 +114,9 @@ def test_failures_name_the_option():
         estimate_time_offset(ref, est.subset(np.arange(10)))
     with pytest.raises(SlamevalError, match="timestamps"):
         estimate_time_offset(ref, Trajectory(est.positions))
-    with pytest.raises(SlamevalError, match="`offset_range` must be positive"):
-        estimate_time_offset(ref, est, range_s=0.0)
-    with pytest.raises(SlamevalError, match="`align` origin"):
+    with pytest.raises(SlamevalError, match="`offset.range` must be positive"):
+        estimate_time_offset(ref, est, offset_range=0.0)
+    with pytest.raises(SlamevalError, match="`align.method` origin"):
         estimate_time_offset(ref, est, align="origin")
 
 
@@ -128,7 +128,7 @@ def test_result_dict_and_applied():
     assert d["ci95_s"] == list(found.ci95_s) and d["ci95_s"][0] < d["estimated_s"] < d["ci95_s"][1]
     assert dataclasses.replace(found, applied=True).to_dict()["applied"] is True
     assert json.loads(json.dumps(d)) == d
-    assert OffsetOptions().offset_range == 1.0 and OffsetOptions().align == "se3"
+    assert OffsetOptions().range == 1.0 and OffsetOptions().estimate is False
 
 
 def test_the_demo_estimate_is_4_ms_late(tmp_path, capsys):

@@ -90,7 +90,7 @@ def test_fixture_files_are_detected_and_read(synthetic):
     k = read_trajectory(synthetic("kitti_groundtruth.txt"))
     assert k.stamps_ns is None and len(k) == 260
     assert np.abs(np.linalg.det(k.rotation_matrices) - 1).max() < 1e-5
-    kt = read_trajectory(synthetic("kitti_groundtruth.txt"), times_path=synthetic("kitti_times.txt"))
+    kt = read_trajectory(synthetic("kitti_groundtruth.txt"), times=synthetic("kitti_times.txt"))
     assert kt.stamps_ns[1] == 103756000
     tum = read_trajectory(synthetic("tum_groundtruth.txt"))  # two comment lines first
     assert len(tum) == 381 and tum.stamps_ns[0] == 1700000000 * 10**9
@@ -131,7 +131,7 @@ def test_unsorted_and_duplicate_stamps(tmp_path):
     assert any("repeat the timestamp before; kept" in m for m in msgs)
     assert t.positions[:, 0].tolist() == [0, 1, 2, 9]
     with pytest.warns(UserWarning):
-        d = read_trajectory(str(p), drop_duplicates=True)
+        d = read_trajectory(str(p), duplicates="first")
     assert d.positions[:, 0].tolist() == [0, 1, 2]
 
 

@@ -16,8 +16,9 @@ from slameval.cli.options import add_options, options_from, with_flags
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
+from slameval.core.options import build_options, option_fields
 from slameval.core.trajectory import Trajectory
-from slameval.formats import FORMATS, TEXT_FORMATS, read_trajectory
+from slameval.formats import TEXT_FORMATS, read_trajectory
 from slameval.output.markup import FIGURE_TEXT_CHARS, plain_text
 
 if TYPE_CHECKING:
@@ -73,35 +74,17 @@ def add_metric_arguments(p: argparse.ArgumentParser, options: type, several_topi
 
 
 def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) -> None:
-    """The input group of the REF EST commands; ``several_topics``: --est-topic may repeat
-    (one estimate per topic of each EST, see :func:`estimate_specs`)."""
+    """The input group of the REF EST commands: the per-input reading options once per role
+    (``ref.format`` is --ref-format, ``est.topic`` --est-topic...) and the others once
+    (:func:`add_read_options`); ``several_topics``: --est-topic may repeat (one estimate per
+    topic of each EST, see :func:`estimate_specs`)."""
+    from slameval.formats.options import PER_INPUT, ReadOptions
+
     g = p.add_argument_group("input")
-    g.add_argument("--ref-format", choices=FORMATS, help="reference format (default: detected)")
-    g.add_argument("--est-format", choices=FORMATS, help="estimate format (default: detected)")
-    g.add_argument("--ref-times", metavar="FILE", help="KITTI times file for the reference")
-    g.add_argument("--est-times", metavar="FILE", help="KITTI times file for the estimate(s)")
+    for role, what in (("ref", "the reference"), ("est", "the estimate(s)")):
+        add_options(g, ReadOptions, only=tuple(f"{role}.{f}" for f in PER_INPUT), prefix=f"{role}.",
+                    repeat=("est.topic",) if several_topics and role == "est" else (), label=what)
     add_read_options(g)
-    g.add_argument("--ref-topic", metavar="TOPIC", type=topic_name,
-                   help="bag/MCAP topic of the reference (/tf:PARENT.CHILD for TF)")
-    if several_topics:
-        g.add_argument("--est-topic", metavar="TOPIC", action="append", type=topic_name,
-                       help="bag/MCAP topic of the estimate; may repeat: one estimate per topic of each EST, "
-                            "labelled FILE:TOPIC (the EST file name and the topic)")
-    else:
-        g.add_argument("--est-topic", metavar="TOPIC", type=topic_name, help="bag/MCAP topic of the estimate")
-    g.add_argument("--ref-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the reference")
-    g.add_argument("--est-frames", nargs=2, metavar=("PARENT", "CHILD"), help="TF frames of the estimate")
-    g.add_argument("--use-record-time", action="store_true",
-                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
-
-
-def topic_name(value: str) -> str:
-    """A bag topic given on the command line (--topic, --ref-topic, --est-topic): refused
-    when empty, which no topic is."""
-    if not value:
-        raise argparse.ArgumentTypeError("the topic is empty; name one of the bag's topics (slameval info FILE "
-                                         "--topics lists them)")
-    return value
 
 
 class _AliasOnce(StoreOnce):
@@ -122,33 +105,37 @@ class _AliasOnce(StoreOnce):
 
 
 def add_read_options(g: argparse._ArgumentGroup) -> None:
-    """The reading options (:class:`~slameval.formats.options.ReadOptions`: --duplicates,
-    --ignore-covariances) and --drop-duplicates, the older name of --duplicates first."""
-    from slameval.formats.options import ReadOptions
+    """The reading options set once for every input (:class:`~slameval.formats.options.ReadOptions`:
+    --duplicates, --ignore-covariances, --use-record-time) and --drop-duplicates, the older
+    name of --duplicates first."""
+    from slameval.formats.options import PER_INPUT, ReadOptions
 
-    add_options(g, ReadOptions)
+    add_options(g, ReadOptions, only=tuple(o.name for o in option_fields(ReadOptions) if o.name not in PER_INPUT))
     g.add_argument("--drop-duplicates", action=_AliasOnce, dest="duplicates", const="first",
                    help="the same as --duplicates first")
 
 
-def read_options(args: argparse.Namespace) -> ReadOptions:
-    """The reading options parsed by :func:`add_read_options`."""
-    from slameval.formats.options import ReadOptions
+def read_options(args: argparse.Namespace, role: str | None = None, **changes: Any) -> ReadOptions:
+    """The reading options of the input ``role`` ('ref', 'est'; None for the one-input
+    commands) as parsed by :func:`add_input_options` or :func:`add_single_input_options`,
+    with ``changes`` (one --est-topic of several)."""
+    from slameval.formats.options import PER_INPUT, ReadOptions
 
-    return options_from(ReadOptions, args)
+    prefix = "" if role is None else role + "."
+    values = {o.name: getattr(args, (prefix if o.name in PER_INPUT else "") + o.name)
+              for o in option_fields(ReadOptions)}
+    return build_options(ReadOptions, {**values, **changes}, prefix)
 
 
-def add_single_input_options(p: argparse.ArgumentParser, topic_help: str) -> argparse._ArgumentGroup:
-    """The input group of the one-input commands (info, convert), the reading options
-    (:func:`add_read_options`) included; returns it for more options."""
+def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    """The input group of the one-input commands (info, convert): every reading option
+    (:class:`~slameval.formats.options.ReadOptions`) by its own name (--format, --topic...);
+    returns it for more options."""
+    from slameval.formats.options import PER_INPUT, ReadOptions
+
     g = p.add_argument_group("input")
-    g.add_argument("--format", choices=FORMATS, help="input format (default: detected)")
-    g.add_argument("--times", metavar="FILE", help="KITTI times file of the input")
+    add_options(g, ReadOptions, only=PER_INPUT)
     add_read_options(g)
-    g.add_argument("--topic", metavar="TOPIC", type=topic_name, help=topic_help)
-    g.add_argument("--frames", nargs=2, metavar=("PARENT", "CHILD"), help="bag/MCAP: the TF frames")
-    g.add_argument("--use-record-time", action="store_true",
-                   help="bag/MCAP: stamp poses by record time instead of message header stamps")
     return g
 
 
@@ -214,16 +201,10 @@ def load(path: str, role: str, args: argparse.Namespace, topic: str | None = Non
     and its description for the output."""
     from slameval.formats import detect_format
 
-    fmt = getattr(args, f"{role}_format") or detect_format(path)
-    if topic is None:
-        topic = getattr(args, f"{role}_topic", None)
-    frames = getattr(args, f"{role}_frames", None)
-    reading = read_options(args)
-    traj = read_trajectory(
-        path, fmt, getattr(args, f"{role}_times", None), duplicates=reading.duplicates,
-        ignore_covariances=reading.ignore_covariances, topic=topic, frames=tuple(frames) if frames else None,
-        use_record_time=getattr(args, "use_record_time", False),
-    )
+    reading = read_options(args, role, **({} if topic is None else {"topic": topic}))
+    fmt = reading.format or detect_format(path)
+    topic, frames = reading.topic, reading.frames
+    traj = read_trajectory(path, reading, format=fmt)
     info = {"path": path, "format": fmt, "n": len(traj)}
     if topic or frames:
         info["topic"] = topic or "/tf:" + ".".join(frames or ())
@@ -236,7 +217,7 @@ def metric_inputs(args: argparse.Namespace, pairs: list[tuple[str, str]]) -> lis
     named: list[tuple[str, str | None]] = []
     for ref, est in pairs:
         named += [("REF", ref), ("EST", est)]
-    return named + [("--ref-times", args.ref_times), ("--est-times", args.est_times)]
+    return named + [("--ref-times", getattr(args, "ref.times")), ("--est-times", getattr(args, "est.times"))]
 
 
 @dataclass(frozen=True)
@@ -262,7 +243,7 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
     from slameval.formats.write import safe_filename
 
     refuse_repeats(args)
-    topics: list[str | None] = list(getattr(args, "est_topic", None) or [None])
+    topics: list[str | None] = list(getattr(args, "est.topic", None) or [None])
     pairs = [(path, topic) for path in args.est for topic in topics]
     labels = [default_label({"path": path, "topic": topic}) for path, topic in pairs]
     labels = [(f"{path}:{topic}" if topic else path) if labels.count(lab) > 1 else lab
@@ -285,7 +266,7 @@ def refuse_repeats(args: argparse.Namespace) -> None:
     """Refuse a value given twice to a repeatable option of a REF EST [EST ...] command
     (--est-topic, --label, and the metric's repeatable options such as rpe's --delta): it would
     evaluate (or name) the same thing twice. The error names the option and the value."""
-    names = ["est_topic", "label", *getattr(args, "_repeatable", ())]
+    names = ["est.topic", "label", *getattr(args, "_repeatable", ())]
     for name in names:
         values = getattr(args, name, None)
         if not isinstance(values, list):
@@ -294,7 +275,8 @@ def refuse_repeats(args: argparse.Namespace) -> None:
         for v in values:
             if v in seen:
                 shown = f"{v:g}" if isinstance(v, float) else str(v)
-                raise SlamevalError(f"--{name.replace('_', '-')} {shown} is given twice: give each value once")
+                raise SlamevalError(f"--{name.replace('.', '-').replace('_', '-')} {shown} is given twice: give each "
+                                    "value once")
             seen.add(v)
 
 
@@ -416,12 +398,15 @@ def result_options(args: argparse.Namespace, result: Any) -> dict:
     """The evaluation options of ``result`` as parsed into ``args``
     (:func:`slameval.runs.saved.evaluation_options`: the metric's options, sync and read); a
     repeatable option (rpe's --delta) takes the result's own value."""
+    from slameval.core.options import options_dict
+    from slameval.formats.options import PER_INPUT
     from slameval.metrics.registry import METRICS
     from slameval.runs.saved import evaluation_options
 
     own = {name: getattr(result, name) for name in getattr(args, "_repeatable", ())}
-    return evaluation_options(options_from(METRICS[result.metric].options, args, **own), sync_options(args),
-                              read_options(args))
+    out = evaluation_options(options_from(METRICS[result.metric].options, args, **own), sync_options(args))
+    read = options_dict(read_options(args, "ref", topic=None))  # the options every input shares
+    return {**out, "read": {k: v for k, v in read.items() if k not in PER_INPUT}}
 
 
 def trajectory_format(path: str) -> str:

@@ -28,7 +28,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT", help="the file to write")
     p.add_argument("--to", choices=OUT_FORMATS,
                    help="output format (default: euroc for a .csv OUT, kitti for .kitti, else tum)")
-    common.add_single_input_options(p, "bag/MCAP topic (/tf:PARENT.CHILD for TF)")
+    common.add_single_input_options(p)
     t = p.add_argument_group("frames")
     t.add_argument("--transform-left", metavar="FILE",
                    help="new world frame: each pose T becomes L T (a 4x4 or 3x4 matrix, 'x y z qx qy qz qw', or a "
@@ -55,17 +55,13 @@ def run(args: argparse.Namespace) -> int:
          ("--transform-right", args.transform_right)],
         [("OUT", args.output), ("--save-times", args.save_times), ("--json", "-" if args.json else None)],
         stdout_ok=("OUT", "--save-times", "--json"))
-    fmt = args.format or detect_format(args.input)
+    reading = common.read_options(args)
+    fmt = reading.format or detect_format(args.input)
     left = read_transform(args.transform_left) if args.transform_left else None
     right = read_transform(args.transform_right) if args.transform_right else None
     left = left.inverse() if left is not None and args.invert_left else left
     right = right.inverse() if right is not None and args.invert_right else right
-    reading = common.read_options(args)
-    traj = read_trajectory(
-        args.input, fmt, args.times, duplicates=reading.duplicates, ignore_covariances=reading.ignore_covariances,
-        topic=args.topic,
-        frames=tuple(args.frames) if args.frames else None, use_record_time=args.use_record_time,
-    )
+    traj = read_trajectory(args.input, reading, format=fmt)
     traj = transform_trajectory(traj, left, right)
     common.require_writable(traj, to, args.input)
     if to == "kitti" and traj.has_stamps and not args.save_times:

@@ -12,6 +12,7 @@ TF tree; ``--topics`` lists the topics only.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -32,8 +33,7 @@ FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "RO
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", metavar="FILE", nargs="+",
                    help="trajectory files, ROS 1 bags, ROS 2 bag folders or MCAP files")
-    g = common.add_single_input_options(
-        p, "bag/MCAP: the topic to inspect, /tf:PARENT.CHILD for TF (default: every pose topic)")
+    g = common.add_single_input_options(p)
     g.add_argument("--topics", action="store_true",
                    help="bag/MCAP: list the topics with their types and message counts, nothing else")
     c = p.add_argument_group("checks")
@@ -62,14 +62,15 @@ def run(args: argparse.Namespace) -> int:
 
 def describe(path: str, args: argparse.Namespace) -> dict:
     """The JSON-ready description of one input."""
-    fmt = args.format or detect_format(path)
+    reading = common.read_options(args)
+    fmt = reading.format or detect_format(path)
     out: dict = {"path": path, "format": fmt}
-    frames = tuple(args.frames) if args.frames else None
+    frames, topic = reading.frames, reading.topic
     if fmt not in BAG_FORMATS:
-        if args.topics or args.topic or frames:
+        if args.topics or topic or frames:
             raise SlamevalError(f"--topics, --topic and --frames are for bags and MCAP files; this is a "
                                 f"{FORMAT_NAMES[fmt]} file", path)
-        traj = read_raw(path, fmt, args.times, common.read_options(args))
+        traj = read_raw(path, replace(reading, format=fmt))
         out["trajectories"] = [{"info": _inspect(traj, args).to_dict()}]
         return out
     from slameval.formats.bag import list_topics, read_bag_columns, read_tf_tree
@@ -78,24 +79,24 @@ def describe(path: str, args: argparse.Namespace) -> dict:
     out["topics"] = [t.to_dict() for t in topics]
     if args.topics:
         return out
-    if args.topic or frames:
-        wanted = [(args.topic, frames)]
+    if topic or frames:
+        wanted = [(topic, frames)]
     else:
         wanted = [(t.name, None) for t in topics if t.kind in ("pose", "position") and t.count]
     out["trajectories"] = []
-    for topic, fr in wanted:
-        cols = read_bag_columns(path, fmt, topic, fr, args.use_record_time)
+    duplicates = reading.duplicates
+    for name, fr in wanted:
+        cols = read_bag_columns(path, fmt, name, fr, reading.use_record_time)
         # as stored, but values beyond what the statistics can hold are refused, as for text files
-        duplicates = common.read_options(args).duplicates
         traj = checked_trajectory(cols.positions, cols.quats_xyzw, cols.stamps_ns, path, lambda row: row + 1,
                                   f"{_base(path)}:{cols.topic}", as_stored=duplicates == "keep", duplicates=duplicates)
         out["trajectories"].append({"topic": cols.topic, "type": cols.msgtype, "frame_id": cols.frame_id,
                                     "child_frame_id": cols.child_frame_id, "info": _inspect(traj, args).to_dict()})
-    if not (args.topic or frames):
+    if not (topic or frames):
         tf_topics = [t.name for t in topics if t.kind == "tf" and t.count and not t.name.endswith("_static")]
         out["tf"] = []
         for name in tf_topics:
-            tree = read_tf_tree(path, fmt, name, args.use_record_time)
+            tree = read_tf_tree(path, fmt, name, reading.use_record_time)
             edges = []
             for e in sorted(tree.edges.values(), key=lambda e: (e.parent, e.child)):
                 edges.append({"parent": e.parent, "child": e.child, "static": e.static, "count": len(e),
@@ -105,13 +106,12 @@ def describe(path: str, args: argparse.Namespace) -> dict:
     return out
 
 
-def read_raw(path: str, fmt: str, times: str | None, reading: ReadOptions = ReadOptions()) -> Trajectory:
+def read_raw(path: str, reading: ReadOptions) -> Trajectory:
     """The poses of a text file as stored (file order, quaternions not normalised), or, with
     ``reading.duplicates`` first or last, as the readers give them with it."""
-    if times is not None and fmt != "kitti":
+    if reading.times is not None and reading.format != "kitti":
         raise SlamevalError("--times is for KITTI files", path)
-    return read_trajectory(path, fmt, times, name=_base(path), as_stored=reading.duplicates == "keep",
-                           duplicates=reading.duplicates, ignore_covariances=reading.ignore_covariances)
+    return read_trajectory(path, reading, name=_base(path), as_stored=reading.duplicates == "keep")
 
 
 def _inspect(traj: Trajectory, args: argparse.Namespace) -> TrajectoryInfo:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from slameval.cli import common
-from slameval.cli.options import add_options, options_from
+from slameval.cli.options import add_options
+from slameval.core.alignment import AlignOptions
 from slameval.core.associate import SyncOptions
 from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
 
@@ -15,7 +16,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("est", metavar="EST", help="estimated trajectory")
     common.add_input_options(p)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment")}
-    add_options(p, OffsetOptions, groups)
+    add_options(p, OffsetOptions, groups, only=("offset.range",), prefix="offset.")
+    add_options(p, AlignOptions, groups, only=("align.method",), prefix="align.", defaults=AlignOptions("se3"))
     add_options(p, SyncOptions, groups)
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -23,12 +25,12 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    options = options_from(OffsetOptions, args)
     sync = common.sync_options(args)
     common.check_outputs(args, common.metric_inputs(args, [(args.ref, args.est)]))
     ref, ref_info = common.load(args.ref, "ref", args)
     est, est_info = common.load(args.est, "est", args)
-    found = estimate_time_offset(ref, est, range_s=options.offset_range, align=options.align, sync=sync)
+    found = estimate_time_offset(ref, est, offset_range=getattr(args, "offset.range"),
+                                 align=getattr(args, "align.method"), sync=sync)
     if args.json:
         common.emit_json(dict(found.to_dict(), ref=ref_info, est=est_info))
     else:

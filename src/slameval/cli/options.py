@@ -7,101 +7,130 @@ from __future__ import annotations
 
 import argparse
 import re
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from slameval.core.options import OptionField, base_type, option_fields
+from slameval.core.options import (
+    OptionField,
+    OptionPath,
+    base_type,
+    build_options,
+    nested_fields,
+    option_fields,
+    option_paths,
+    tuple_items,
+)
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
-_FIELD_RE = re.compile(r"`([a-z_][a-z0-9_]*)`")
+T = TypeVar("T", bound="DataclassInstance")
+
+_FIELD_RE = re.compile(r"`([a-z_][a-z0-9_.]*)`")
 
 
 def _default_text(default: Any) -> str:
-    if isinstance(default, tuple):
+    if isinstance(default, tuple) and all(isinstance(x, float) for x in default):
         return " ".join(f"{x:g}" for x in default)
     return f"{default:g}" if isinstance(default, float) else str(default)
 
 
-def _is_on_by_default(opt: OptionField) -> bool:
-    return base_type(opt.type) is bool and opt.default is True
+def _is_on_by_default(opt: OptionField, default: Any) -> bool:
+    return base_type(opt.type) is bool and default is True
 
 
-def command_flag(opt: OptionField) -> str:
-    """The flag :func:`add_options` makes for ``opt``: its declared flag, or ``--no-NAME`` for
-    a bool that is on by default (the switch turns it off)."""
-    return "--no-" + opt.flag.removeprefix("--") if _is_on_by_default(opt) else opt.flag
+def command_flag(p: OptionPath) -> str:
+    """The flag :func:`add_options` makes for the option at ``p``: its declared flag or its
+    path with dashes (``align.t_start`` -> ``--align-t-start``), as ``--no-NAME`` for a bool
+    that is on by default (the switch turns it off)."""
+    return "--no-" + p.flag.removeprefix("--") if _is_on_by_default(p.option, p.default) else p.flag
 
 
 def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str, Any] | None = None,
-                repeat: tuple[str, ...] = ()) -> None:
-    """Add a flag for every option of ``cls`` to ``parser`` (a parser or an argument group), or
-    to ``groups[spec.group]`` for an option declared in a group that ``groups`` holds.
+                repeat: tuple[str, ...] = (), only: tuple[str, ...] | None = None, prefix: str = "",
+                defaults: Any = None, label: str = "") -> None:
+    """Add a flag for every option of ``cls`` and of the options it holds (by path:
+    :func:`~slameval.core.options.option_paths`) to ``parser`` (a parser or an argument
+    group), or to ``groups[spec.group]`` for an option declared in a group that ``groups``
+    holds. The namespace's attribute is the option's path (``align.t_start``). ``only``:
+    the paths to add (all when None); ``prefix``: where ``cls`` sits (``"align."``), and
+    ``defaults`` its value there (a nested default that differs from the class's);
+    ``label``: whose options they are, said in their help (``the reference``).
 
     A bool option is a switch: ``--name`` (store true) when its default is False,
     ``--no-name`` (store false into the same field) when its default is True. The options
     named in ``repeat`` may be given several times: the namespace holds the list of the
     values given, or None when none was (the command then makes one options object per
     value, see :func:`options_from`)."""
-    for opt in option_fields(cls):
-        spec = opt.spec
+    for p in option_paths(cls, prefix, defaults):
+        if only is not None and p.path not in only:
+            continue
+        opt, spec = p.option, p.option.spec
         target = (groups or {}).get(spec.group or "", parser)
-        help_text = spec.help
-        kw: dict[str, Any] = {"dest": opt.name, "default": opt.default}
+        help_text = f"{label}: {spec.help}" if label else spec.help
+        kw: dict[str, Any] = {"dest": p.path, "default": p.default}
         kind = base_type(opt.type)
-        if _is_on_by_default(opt):
+        if _is_on_by_default(opt, p.default):
             help_text = f"turn off what is on by default: {help_text}"
             kw["action"] = "store_false"
         elif kind is bool:
             kw["action"] = "store_true"
         else:
-            if opt.default is not None:
-                help_text += f" (default {_default_text(opt.default)})"
+            if p.default is not None:
+                help_text += f" (default {_default_text(p.default)})"
             if kind is tuple:
-                kw.update(nargs="+", type=float)
+                items, size = tuple_items(opt.type)
+                kw.update(nargs="+" if size is None else size, type=items)
             else:
                 kw["type"] = kind
             if spec.choices is not None:
                 kw["choices"] = spec.choices
             if spec.metavar is not None:
                 kw["metavar"] = spec.metavar
-            if opt.name in repeat:
+            if p.path in repeat:
                 help_text += "; may be repeated: one result per value"
                 kw.update(action="append", default=None)
         kw["help"] = help_text.replace("%", "%%")
-        target.add_argument(command_flag(opt), **kw)
+        target.add_argument(command_flag(p), **kw)
 
 
-def options_from(cls: type[T], args: argparse.Namespace, **changes: Any) -> T:
-    """The options ``cls`` as parsed into ``args`` by :func:`add_options`, with the fields
-    named in ``changes`` given those values instead (one value of a repeated option)."""
-    return cls(**{opt.name: changes[opt.name] if opt.name in changes else getattr(args, opt.name)
-                  for opt in option_fields(cls)})
+def options_from(cls: type[T], args: argparse.Namespace, prefix: str = "", **changes: Any) -> T:
+    """The options ``cls`` as parsed into ``args`` by :func:`add_options` (``prefix``: where
+    ``cls`` sits), with the fields named in ``changes`` given those values instead (one value
+    of a repeated option); a nested options value is made from its own flags, and an error
+    names the option by its path."""
+    values: dict[str, Any] = {}
+    for opt in option_fields(cls):
+        values[opt.name] = changes[opt.name] if opt.name in changes else getattr(args, prefix + opt.name)
+    for n in nested_fields(cls):
+        values[n.name] = options_from(n.cls, args, f"{prefix}{n.name}.")
+    return build_options(cls, values, prefix)
 
 
-
-# the reading parameters (of read_trajectory, transform_trajectory) as the commands spell them:
-# per role for the REF EST commands, plain for the one-input commands (info, convert)
-_READ_FLAGS = {"drop_duplicates": "--drop-duplicates", "use_record_time": "--use-record-time",
-               "left": "--transform-left", "right": "--transform-right"}
-_ROLE_FLAGS = {"fmt": "--ref-format / --est-format", "topic": "--ref-topic / --est-topic",
-               "frames": "--ref-frames / --est-frames", "times_path": "--ref-times / --est-times"}
-_SINGLE_FLAGS = {"fmt": "--format", "topic": "--topic", "frames": "--frames", "times_path": "--times"}
+# the transform parameters (of transform_trajectory) and --drop-duplicates (an older spelling of
+# --duplicates first) as the commands spell them
+_OTHER_FLAGS = {"drop_duplicates": "--drop-duplicates", "left": "--transform-left", "right": "--transform-right"}
 SINGLE_INPUT_COMMANDS = ("info", "convert")
 
 
 def field_flags(command: str | None = None) -> dict[str, str]:
-    """Every option field's name -> its flag, over the sync, alignment, check, reading
-    (:class:`~slameval.formats.options.ReadOptions`) and metric options and the reading
-    parameters (as ``command`` spells them)."""
+    """Every option's path -> its flag, over the sync, alignment, check, reading
+    (:class:`~slameval.formats.options.ReadOptions`) and metric options, as ``command``
+    spells them: a reading option set per input (``format``) is ``--format`` for the
+    one-input commands, ``--ref-format / --est-format`` for the others."""
     from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
-    from slameval.formats.options import ReadOptions
+    from slameval.formats.options import PER_INPUT, ReadOptions
     from slameval.metrics.checks import ResultChecks
     from slameval.metrics.registry import METRICS
 
-    classes = (SyncOptions, AlignOptions, ResultChecks, ReadOptions, *(m.options for m in METRICS.values()))
-    names = {opt.name: command_flag(opt) for cls in classes for opt in option_fields(cls)}
-    return {**names, **_READ_FLAGS, **(_SINGLE_FLAGS if command in SINGLE_INPUT_COMMANDS else _ROLE_FLAGS)}
+    classes = (SyncOptions, ResultChecks, ReadOptions, *(m.options for m in METRICS.values()))
+    names = {p.path: command_flag(p) for cls in classes for p in option_paths(cls)}
+    names.update({p.path: command_flag(p) for p in option_paths(AlignOptions, "align.")})
+    for role in ("ref", "est"):
+        names.update({p.path: command_flag(p) for p in option_paths(ReadOptions, role + ".")})
+    if command not in SINGLE_INPUT_COMMANDS:
+        names.update({f: f"{names['ref.' + f]} / {names['est.' + f]}" for f in PER_INPUT})
+    return {**names, **_OTHER_FLAGS}
 
 
 def with_flags(message: str, command: str | None = None) -> str:

@@ -34,8 +34,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.plot and not args.report:
         raise SlamevalError("plot needs an output: give --plot FILE.png|pdf|svg or --report FILE.html")
-    inputs = [("FILE", f) for f in args.files] + [("--align-to", args.align_to), ("--ref-times", args.ref_times),
-                                                  ("--est-times", args.est_times)]
+    inputs = [("FILE", f) for f in args.files] + [("--align-to", args.align_to),
+                                                  ("--ref-times", getattr(args, "ref.times")),
+                                                  ("--est-times", getattr(args, "est.times"))]
     check_paths(inputs, [("--plot", args.plot), ("--report", args.report), ("--json", "-" if args.json else None)],
                 stdout_ok=("--report", "--json"))
     if args.plot:

@@ -43,7 +43,7 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
     neither --robustness nor any of its flags was given."""
     from slameval.cli.options import command_flag
     from slameval.core.errors import SlamevalError
-    from slameval.core.options import OptionError, option_fields
+    from slameval.core.options import OptionError, option_fields, option_paths
     from slameval.runs.robustness import RobustnessOptions
 
     fields = option_fields(RobustnessOptions)
@@ -54,8 +54,8 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
         return RobustnessOptions(**given)
     except OptionError as e:
         message = e.message
-        for o in fields:
-            message = message.replace(f"`{o.name}`", command_flag(o))
+        for p in option_paths(RobustnessOptions):
+            message = message.replace(f"`{p.path}`", command_flag(p))
         raise SlamevalError(message) from None
 
 

@@ -11,9 +11,9 @@ the estimate (orientations -> R q), with the number of pose pairs it was estimat
 
 Beyond evo (all off by default, so evo's numbers are unchanged):
 
-- a window: the fit uses only the matched poses within ``align_t_start`` .. ``align_t_end``
+- a window: the fit uses only the matched poses within ``t_start`` .. ``t_end``
   (seconds from the reference's first stamp as read, before any ``t_start`` / ``t_end`` crop),
-  from ``align_skip`` seconds after the first matched pose on, then the first ``align_first``
+  from ``skip`` seconds after the first matched pose on, then the first ``first``
   of them; the errors are still measured on all matched poses;
 - a robust kernel (``robust`` huber or cauchy): iteratively reweighted least squares around the
   weighted fit (:func:`fit_robust`);
@@ -24,7 +24,7 @@ Beyond evo (all off by default, so evo's numbers are unchanged):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -276,9 +276,9 @@ def fit_choices(t_start: float | None = None, t_end: float | None = None, skip: 
                 first: int | None = None, robust: str | None = "none", robust_scale: float | None = None
                 ) -> list[str]:
     """Short phrases of the alignment options that shape the fit, those set, in the order they
-    apply: ``window 2 s .. end`` (``align_t_start`` .. ``align_t_end``, seconds from the
-    reference's first stamp), ``first 3 s skipped`` (``align_skip``), ``first 50 poses``
-    (``align_first``, of those), ``robust huber (scale 0.5 m)``. The bench's titles and
+    apply: ``window 2 s .. end`` (``t_start`` .. ``t_end``, seconds from the
+    reference's first stamp), ``first 3 s skipped`` (``skip``), ``first 50 poses``
+    (``first``, of those), ``robust huber (scale 0.5 m)``. The bench's titles and
     :meth:`Alignment.describe_fit` both say them so."""
     parts = []
     if t_start is not None or t_end is not None:
@@ -409,7 +409,8 @@ def fit_alignment(method: str, est: np.ndarray, ref: np.ndarray) -> Alignment:
     if method == "none":
         return identity(len(est))
     if method not in FITTED_METHODS:
-        raise SlamevalError(f"`align` {method} is not a least-squares fit: give none or {', '.join(FITTED_METHODS)}")
+        raise SlamevalError(f"`align.method` {method} is not a least-squares fit: give none or "
+                            f"{', '.join(FITTED_METHODS)}")
     _check_pairs(method, len(est))
     return _fitted(method, _fit(method, est, ref, None), len(est))
 
@@ -460,7 +461,7 @@ def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale
         if not new.max() >= DOWNWEIGHTED:
             default = max(MAD_TO_SIGMA * median(r), floor)
             raise SlamevalError(
-                f"`robust_scale` {c:.3g} m is too small for residuals of {float(r.min()):.3g} .. "
+                f"`align.robust_scale` {c:.3g} m is too small for residuals of {float(r.min()):.3g} .. "
                 f"{float(r.max()):.3g} m: it gives every pose a {kernel} weight below {DOWNWEIGHTED:g} (the "
                 f"largest {float(new.max()):.3g}), as if all were outliers; give a scale near the good poses' "
                 f"residuals, or leave it out (the default, {MAD_TO_SIGMA:g} x the median residual, is "
@@ -537,107 +538,72 @@ def degeneracy_warnings(method: str, c: Conditioning, n: int) -> tuple[ResultWar
     return tuple(out)
 
 
-def align_option(default: str = "none") -> Any:
-    """The ``align`` option of a metric (its default is the metric's)."""
-    return option(default, "how the estimate is aligned to the reference", choices=ALIGN_METHODS, group="alignment")
-
-
-def align_first_option() -> Any:
-    """The ``align_first`` option of a metric."""
-    return option(None, "estimate the alignment from the first N matched poses only (of the window)", minimum=1,
-                  metavar="N", group="alignment")
-
-
-def robust_option() -> Any:
-    """The ``robust`` option of a metric: the IRLS kernel of the alignment."""
-    return option("none", "robust kernel of the alignment fit (IRLS); the errors still cover every matched pose",
-                  choices=ROBUST_KERNELS, group="alignment")
-
-
-def robust_scale_option() -> Any:
-    """The ``robust_scale`` option of a metric: the kernel's residual scale."""
-    return option(None, "the robust kernel's residual scale (default: 1.4826 x the median residual norm)",
-                  positive=True, maximum=1e12, unit="m", metavar="M", group="alignment")
-
-
-def align_t_start_option() -> Any:
-    """The ``align_t_start`` option: seconds from the reference's first stamp as read."""
-    return option(None, "fit the alignment to poses from S seconds after the reference's first stamp (as read, "
-                  "before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S",
-                  group="alignment")
-
-
-def align_t_end_option() -> Any:
-    """The ``align_t_end`` option: seconds from the reference's first stamp as read."""
-    return option(None, "fit the alignment to poses up to S seconds after the reference's first stamp (as read, "
-                  "before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S",
-                  group="alignment")
-
-
-def align_skip_option() -> Any:
-    """The ``align_skip`` option: a bootstrap period left out of the fit."""
-    return option(None, "leave the first S seconds of the matched poses (a bootstrap) out of the alignment fit",
-                  minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S", group="alignment")
-
-
-ALIGN_FIELDS = ("align", "align_first", "robust", "robust_scale", "align_t_start", "align_t_end", "align_skip")
-_WINDOW_FIELDS = ("align_t_start", "align_t_end", "align_skip")
-
-
-def check_align_options(o: Any) -> None:
-    """The checks across the alignment fields of an options object ``o`` (which declares
-    them with the helpers above): a window that ends after it starts, and a kernel, scale or
-    window only for a method that is fitted."""
-    start, end = getattr(o, "align_t_start", None), getattr(o, "align_t_end", None)
-    if start is not None and end is not None and end <= start:
-        raise SlamevalError(f"`align_t_end` ({end:g} s) must be after `align_t_start` ({start:g} s)")
-    robust = getattr(o, "robust", "none")
-    if getattr(o, "robust_scale", None) is not None and robust == "none":
-        raise SlamevalError("`robust_scale` is the scale of a robust kernel: give `robust` huber or cauchy too")
-    if o.align not in FITTED_METHODS:
-        used = [f"`{f}`" for f in ("robust", *_WINDOW_FIELDS)
-                if getattr(o, f, None) not in (None, "none")]
-        if used:
-            verb = "shapes" if len(used) == 1 else "shape"
-            raise SlamevalError(f"{' and '.join(used)} {verb} the alignment fit, but `align` {o.align} fits nothing; "
-                                f"use `align` {', '.join(FITTED_METHODS)}")
-
-
 @dataclass(frozen=True)
 class AlignOptions:
-    """How the estimate is aligned: ``align`` the method, ``align_first`` the number of
-    matched poses (of the window) the fit uses (all when None), ``robust`` its kernel and
-    ``robust_scale`` the kernel's residual scale (m), and the window of the fit:
-    ``align_t_start`` / ``align_t_end`` in seconds from the reference's first stamp as read
-    (before any ``t_start`` / ``t_end`` crop), ``align_skip`` seconds after the first matched
-    pose left out (a bootstrap)."""
+    """How the estimate is aligned: ``method``, fitted to the matched pairs of a window:
+    ``t_start`` / ``t_end`` in seconds from the reference's first stamp as read (before any
+    ``sync.t_start`` / ``sync.t_end`` crop), from ``skip`` seconds after the first matched
+    pose (a bootstrap), of those the ``first`` N (all when None), with the IRLS kernel
+    ``robust`` and its residual scale ``robust_scale`` (m). A metric's options hold one as
+    ``align``; ``align="se3"`` is short for ``align={"method": "se3"}``."""
 
-    align: str = align_option()
-    align_first: int | None = align_first_option()
-    robust: str = robust_option()
-    robust_scale: float | None = robust_scale_option()
-    align_t_start: float | None = align_t_start_option()
-    align_t_end: float | None = align_t_end_option()
-    align_skip: float | None = align_skip_option()
+    SHORTHAND: ClassVar[str] = "method"
+
+    method: str = option("none", "how the estimate is aligned to the reference", choices=ALIGN_METHODS,
+                         flag="--align", group="alignment")
+    first: int | None = option(None, "estimate the alignment from the first N matched poses only (of the window)",
+                               minimum=1, maximum=2**62, metavar="N", group="alignment")
+    robust: str = option("none", "robust kernel of the alignment fit (IRLS); the errors still cover every matched "
+                         "pose", choices=ROBUST_KERNELS, flag="--robust", group="alignment")
+    robust_scale: float | None = option(None, "the robust kernel's residual scale (default: 1.4826 x the median "
+                                        "residual norm)", positive=True, maximum=1e12, unit="m", metavar="M",
+                                        flag="--robust-scale", group="alignment")
+    t_start: float | None = option(None, "fit the alignment to poses from S seconds after the reference's first "
+                                   "stamp (as read, before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS,
+                                   unit="s", metavar="S", group="alignment")
+    t_end: float | None = option(None, "fit the alignment to poses up to S seconds after the reference's first "
+                                 "stamp (as read, before any --t-start crop)", minimum=0.0, maximum=MAX_SECONDS,
+                                 unit="s", metavar="S", group="alignment")
+    skip: float | None = option(None, "leave the first S seconds of the matched poses (a bootstrap) out of the "
+                                "alignment fit", minimum=0.0, maximum=MAX_SECONDS, unit="s", metavar="S",
+                                group="alignment")
 
     def __post_init__(self) -> None:
         check_options(self)
-        check_align_options(self)
+        if self.t_start is not None and self.t_end is not None and self.t_end <= self.t_start:
+            raise SlamevalError(f"`align.t_end` ({self.t_end:g} s) must be after `align.t_start` ({self.t_start:g} s)")
+        if self.robust_scale is not None and self.robust == "none":
+            raise SlamevalError("`align.robust_scale` is the scale of a robust kernel: give `align.robust` huber or "
+                                "cauchy too")
+        if self.method not in FITTED_METHODS:
+            used = [f"`align.{f}`" for f in ("robust", *_WINDOW_FIELDS) if getattr(self, f) not in (None, "none")]
+            if used:
+                verb = "shapes" if len(used) == 1 else "shape"
+                raise SlamevalError(f"{' and '.join(used)} {verb} the alignment fit, but `align.method` {self.method} "
+                                    f"fits nothing; use `align.method` {', '.join(FITTED_METHODS)}")
+
+    @property
+    def windowed(self) -> bool:
+        """Whether a time window (t_start, t_end or skip) limits the fit."""
+        return any(getattr(self, f) is not None for f in _WINDOW_FIELDS)
+
+
+_WINDOW_FIELDS = ("t_start", "t_end", "skip")
 
 
 def _fit_index(method: str, ref: Trajectory, o: AlignOptions, mask: np.ndarray | None,
                time_origin_ns: int | None) -> tuple[np.ndarray | None, AlignWindow]:
     """The indices of the matched pairs the fit uses (None: the first n, a slice) and the window."""
     n = len(ref)
-    windowed = any(getattr(o, f) is not None for f in _WINDOW_FIELDS)
+    windowed = o.windowed
     stamps = ref.stamps_ns
     origin = None
     if stamps is not None and n:
         origin = int(stamps[0]) if time_origin_ns is None else int(time_origin_ns)
     if windowed and stamps is None:
-        named = " and ".join(f"`{f}`" for f in _WINDOW_FIELDS if getattr(o, f) is not None)
+        named = " and ".join(f"`align.{f}`" for f in _WINDOW_FIELDS if getattr(o, f) is not None)
         raise SlamevalError(f"{named} need timestamps, but the poses are matched by index (KITTI files without "
-                            "times files); give the times files or use `align_first`")
+                            "times files); give the times files or use `align.first`")
     index: np.ndarray | None = None
     if windowed or mask is not None:
         keep = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
@@ -645,34 +611,34 @@ def _fit_index(method: str, ref: Trajectory, o: AlignOptions, mask: np.ndarray |
             raise SlamevalError(f"the alignment mask has shape {keep.shape}, the matched poses are {n}")
         if windowed and stamps is not None and origin is not None:
             rel = stamps - origin
-            if o.align_t_start is not None:
-                keep = keep & (rel >= seconds_to_ns(o.align_t_start))
-            if o.align_t_end is not None:
-                keep = keep & (rel <= seconds_to_ns(o.align_t_end))
-            if o.align_skip is not None:
-                keep = keep & (stamps >= saturating_add(stamps[:1], seconds_to_ns(o.align_skip))[0])
+            if o.t_start is not None:
+                keep = keep & (rel >= seconds_to_ns(o.t_start))
+            if o.t_end is not None:
+                keep = keep & (rel <= seconds_to_ns(o.t_end))
+            if o.skip is not None:
+                keep = keep & (stamps >= saturating_add(stamps[:1], seconds_to_ns(o.skip))[0])
         index = np.flatnonzero(keep)
-        if o.align_first is not None:
-            index = index[: o.align_first]
+        if o.first is not None:
+            index = index[: o.first]
         n_used = len(index)
     else:
-        n_used = n if o.align_first is None else min(o.align_first, n)
+        n_used = n if o.first is None else min(o.first, n)
     if (windowed or mask is not None) and n_used < MIN_PAIRS[method]:
         raise SlamevalError(_window_message(o, mask is not None, n_used, n, method, ref, origin))
     span: tuple[float | None, float | None] = (None, None)
     if stamps is not None and origin is not None and n_used:
         a, b = (index[0], index[-1]) if index is not None else (0, n_used - 1)
         span = ((int(stamps[a]) - origin) / 1e9, (int(stamps[b]) - origin) / 1e9)
-    window = AlignWindow(o.align_t_start, o.align_t_end, o.align_skip, o.align_first, mask is not None, n_used, n,
+    window = AlignWindow(o.t_start, o.t_end, o.skip, o.first, mask is not None, n_used, n,
                          *span)
     return index, window
 
 
 def _window_message(o: AlignOptions, masked: bool, n_used: int, n: int, method: str, ref: Trajectory,
                     origin: int | None) -> str:
-    named = [f"`{f}` {getattr(o, f):g} s" for f in _WINDOW_FIELDS if getattr(o, f) is not None]
-    if o.align_first is not None:
-        named.append(f"`align_first` {o.align_first}")
+    named = [f"`align.{f}` {getattr(o, f):g} s" for f in _WINDOW_FIELDS if getattr(o, f) is not None]
+    if o.first is not None:
+        named.append(f"`align.first` {o.first}")
     if masked:
         named.append("the mask")
     span = ""
@@ -683,29 +649,33 @@ def _window_message(o: AlignOptions, masked: bool, n_used: int, n: int, method: 
             f"{method} alignment needs at least {MIN_PAIRS[method]}")
 
 
-def align(method: str, ref: Trajectory, est: Trajectory, first_n: int | None = None, *, robust: str = "none",
+def first_stamp(traj: Trajectory) -> int | None:
+    """The first stamp of ``traj`` (ns; None without stamps): the origin of the alignment
+    window's seconds."""
+    return None if traj.stamps_ns is None or len(traj) == 0 else int(traj.stamps_ns[0])
+
+
+def align(method: str, ref: Trajectory, est: Trajectory, first: int | None = None, *, robust: str = "none",
           robust_scale: float | None = None, t_start: float | None = None, t_end: float | None = None,
           skip: float | None = None, mask: np.ndarray | None = None, time_origin_ns: int | None = None) -> Alignment:
-    """The alignment ``method`` of matched ``est`` onto ``ref``.
+    """The alignment ``method`` of matched ``est`` onto ``ref`` (the parameters are the fields
+    of :class:`AlignOptions`; :func:`align_with` takes one whole).
 
     The fit uses the matched pairs within ``t_start`` .. ``t_end`` (seconds from
     ``time_origin_ns``, the reference's first stamp as read; default: the first matched
     reference stamp), from ``skip`` seconds after the first matched pose on, where ``mask``
-    (boolean, one per pair) holds, and of those the first ``first_n`` (all when None).
-    ``robust`` huber or cauchy fits by IRLS (:func:`fit_robust`) with the residual scale
-    ``robust_scale`` (m; default from the MAD). The result carries the fit's conditioning and
-    its ``alignment_degenerate`` warnings."""
-    o = AlignOptions(method, first_n, robust, robust_scale, t_start, t_end, skip)  # validates all
+    (boolean, one per pair) holds, and of those the ``first`` N (all when None). ``robust``
+    huber or cauchy fits by IRLS (:func:`fit_robust`) with the residual scale ``robust_scale``
+    (m; default from the MAD). The result carries the fit's conditioning and its
+    ``alignment_degenerate`` warnings."""
+    o = AlignOptions(method, first, robust, robust_scale, t_start, t_end, skip)  # validates all
     return align_with(o, ref, est, mask=mask, time_origin_ns=time_origin_ns)
 
 
-def align_with(options: Any, ref: Trajectory, est: Trajectory, *, mask: np.ndarray | None = None,
+def align_with(o: AlignOptions, ref: Trajectory, est: Trajectory, *, mask: np.ndarray | None = None,
                time_origin_ns: int | None = None) -> Alignment:
-    """:func:`align` with the alignment fields of an options object (AlignOptions, ApeOptions,
-    RpeOptions...: the fields it lacks take their defaults)."""
-    o = options if isinstance(options, AlignOptions) else AlignOptions(
-        **{f: getattr(options, f) for f in ALIGN_FIELDS if hasattr(options, f)})
-    method = o.align
+    """:func:`align` by the options ``o``."""
+    method = o.method
     if method == "none":
         return identity(len(ref))
     if method == "origin":

@@ -6,13 +6,14 @@ on sorted stamp arrays with ``searchsorted``; none scans pairs.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.options import MAX_SECONDS, check_options, option
+from slameval.core.options import MAX_SECONDS, build_options, check_options, option
 from slameval.core.rotations import interpolate_poses
 from slameval.core.timestamps import (
     check_span,
@@ -174,6 +175,15 @@ class SyncOptions:
 
     def __post_init__(self) -> None:
         check_options(self)
+
+
+SyncArg = SyncOptions | Mapping[str, Any]  # what the metrics take as ``sync``
+
+
+def sync_options(sync: SyncArg) -> SyncOptions:
+    """``sync`` as :class:`SyncOptions`: itself, or a mapping of its fields (``{"max_dt":
+    0.02}``), validated like the class."""
+    return sync if isinstance(sync, SyncOptions) else build_options(SyncOptions, sync)
 
 
 @dataclass(frozen=True)

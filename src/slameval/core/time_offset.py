@@ -10,11 +10,11 @@ estimate stamped 4 ms late has d = -0.004.
    profiles speed |dp/dt| and (when both have orientations) angular rate angle(q_i^-1 q_i+1)/dt,
    from consecutive poses at their midpoint stamps, resampled to a uniform grid of step h (the
    larger median period of the two), box-filtered over SMOOTH_STEPS h and cross-correlated
-   (FFT, Pearson per overlap) over the lags within ``offset`` +- ``offset_range``; the peak
+   (FFT, Pearson per overlap) over the lags within ``offset`` +- ``offset.range``; the peak
    (the mean of the profiles' correlations) is located to a fraction of h by a parabola
    through its neighbours. Skipped when the range is within +- 4 h. The range searched (here
    and below) is first clipped to the offsets at which the two time spans can overlap at all,
-   ref_start - est_end .. ref_end - est_start, so a huge ``offset_range`` costs no more than
+   ref_start - est_end .. ref_end - est_start, so a huge ``offset.range`` costs no more than
    one covering both runs; a range within which they cannot overlap enough is an error. Lags
    whose overlap is under half the largest overlap within the range are not compared (over
    a wide range the best of many noisy short-overlap correlations would beat the true one).
@@ -62,10 +62,10 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import ALIGN_METHODS, align_option, fit_alignment
+from slameval.core.alignment import ALIGN_METHODS, AlignOptions, fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.options import MAX_SECONDS, check_options, option
+from slameval.core.options import MAX_SECONDS, build_options, check_options, option
 from slameval.core.rotations import step_angles, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import median_period, seconds_to_ns
@@ -82,28 +82,25 @@ MAX_RECENTRES = 3  # brackets moved to a minimum found at their end
 OFFSET_ALIGN_METHODS = tuple(m for m in ALIGN_METHODS if m != "origin")
 
 
-def estimate_offset_option() -> Any:
-    """The ``estimate_offset`` option of a metric."""
-    return option(False, "estimate the constant offset to add to the estimate's stamps, then use it",
-                  group="association")
-
-
-def offset_range_option() -> Any:
-    """The ``offset_range`` option: the half-width of the offset search."""
-    return option(1.0, "with the offset estimate: search the given offset +- S", positive=True, maximum=MAX_SECONDS,
-                  unit="s", metavar="S", group="association")
+DEFAULT_RANGE_S = 1.0
 
 
 @dataclass(frozen=True)
 class OffsetOptions:
-    """How the time offset is estimated: ``offset_range`` (s) around the start offset, and the
-    ``align`` method fitted to the motion."""
+    """Whether a metric first estimates the clock offset (``estimate``), searching
+    ``sync.offset`` +- ``range`` seconds; the motion is fitted by the metric's alignment method
+    when that is se3, sim3 or posyaw, else by se3. A metric's options hold one as ``offset``."""
 
-    offset_range: float = offset_range_option()
-    align: str = align_option("se3")
+    estimate: bool = option(False, "estimate the constant offset to add to the estimate's stamps, then use it",
+                            flag="--estimate-offset", group="association")
+    range: float = option(DEFAULT_RANGE_S, "with the offset estimate: search the given offset +- S", positive=True,
+                          maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
 
     def __post_init__(self) -> None:
         check_options(self)
+        if self.range != DEFAULT_RANGE_S and not self.estimate:
+            raise SlamevalError("`offset.range` is the half-width of the offset estimate's search, which is off: give "
+                                "`offset.estimate` too, or leave `offset.range` out")
 
 
 @dataclass(frozen=True)
@@ -161,13 +158,13 @@ def estimate_time_offset(
     ref: Trajectory,
     est: Trajectory,
     *,
-    range_s: float = 1.0,
+    offset_range: float = DEFAULT_RANGE_S,
     align: str = "se3",
     sync: SyncOptions | None = None,
 ) -> TimeOffset:
     """The constant offset to add to ``est``'s stamps, searched within ``sync.offset`` +-
-    ``range_s`` (see the module for the method). Of ``sync``: ``offset`` (the start),
-    ``t_start`` / ``t_end`` (crop the reference), ``max_gap`` (the longest reference
+    ``offset_range`` (s; the ``offset.range`` option; see the module for the method). Of
+    ``sync``: ``offset`` (the start), ``t_start`` / ``t_end`` (crop the reference), ``max_gap`` (the longest reference
     interval interpolated across; default max(2 ``max_dt``, 3 of its median periods)); the
     reference is always interpolated at the estimate's stamps, whatever ``method`` says.
     ``align``: any method but origin (fitted to displacements, which it would not move). The
@@ -175,9 +172,9 @@ def estimate_time_offset(
     (``range_s`` in the result is the half-width as given). Raises :class:`SlamevalError`
     when the runs do not overlap within the range, have too few poses, or do not move."""
     sync = SyncOptions() if sync is None else sync
-    OffsetOptions(range_s, align)  # validates both
-    if align == "origin":
-        raise SlamevalError("`align` origin cannot be fitted to the motion for the offset estimate: "
+    range_s = build_options(OffsetOptions, {"estimate": True, "range": offset_range}, "offset.").range  # validated
+    if build_options(AlignOptions, {"method": align}, "align.").method == "origin":
+        raise SlamevalError("`align.method` origin cannot be fitted to the motion for the offset estimate: "
                             f"give one of {', '.join(OFFSET_ALIGN_METHODS)}")
     if sync.one_to_one:
         warn("`one_to_one` does not apply to the offset estimate, which interpolates")
@@ -214,14 +211,14 @@ def estimate_time_offset(
         if (at_a and a <= lo) or (at_b and b >= hi):
             raise SlamevalError(
                 f"the best time offset found, {d_star:+.4f} s, is at the end of the search {lo:+.4f} .. "
-                f"{hi:+.4f} s: the offset may lie beyond it; give a larger `offset_range` (or an `offset` near it)"
+                f"{hi:+.4f} s: the offset may lie beyond it; give a larger `offset.range` (or an `offset` near it)"
             )
         if not (at_a or at_b):
             break
     else:
         raise SlamevalError(f"the motion fit has no minimum near the motion profiles' offset {coarse:+.4f} s "
-                            "(the motion ambiguous, or `align` unable to bring the frames together?): give a smaller "
-                            "`offset_range` around a known `offset`, or another `align`")
+                            "(the motion ambiguous, or `align.method` unable to bring the frames together?): give a "
+                            "smaller `offset.range` around a known `offset`, or another `align.method`")
     half = fit.half_interval(d_star)
     return TimeOffset(
         float(d_star), (float(d_star - half), float(d_star + half)), fit.n_used, float(coarse),
@@ -266,7 +263,7 @@ def _check_overlap(t_ref: np.ndarray, t_est: np.ndarray, lo: float, hi: float) -
             f"within the offset search {lo:+.6g} .. {hi:+.6g} s the estimate ({e0:.3f} .. {e1:.3f} s) and the "
             f"reference ({r0:.3f} .. {r1:.3f} s, times from the reference's start) overlap over {what} at best "
             f"(at least {2 * LAG_S:g} s with {MIN_POSES} poses of each are needed): give a larger "
-            "`offset_range`, or an `offset` that brings them together"
+            "`offset.range`, or an `offset` that brings them together"
         )
 
 
@@ -331,8 +328,8 @@ def _coarse_offset(ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: n
     min_count = max(int(2 * LAG_S / h), MIN_POSES, int(count.max()) // 2)
     valid = count >= min_count
     if not valid.any():
-        raise SlamevalError("within `offset_range` the motion profiles never overlap enough to compare; "
-                            "give a larger `offset_range`, or an `offset` that brings them together")
+        raise SlamevalError("within `offset.range` the motion profiles never overlap enough to compare; "
+                            "give a larger `offset.range`, or an `offset` that brings them together")
     total = np.zeros(len(lags))
     moving = False
     for x, y in zip(xs, ys):
@@ -342,7 +339,7 @@ def _coarse_offset(ref: Trajectory, est: Trajectory, t_ref: np.ndarray, t_est: n
     if not moving:
         raise SlamevalError("no motion to correlate: the speed and angular rate are constant over the "
                             "overlap, so the time offset is not observable; check the inputs or set `offset` "
-                            "and a small `offset_range`")
+                            "and a small `offset.range`")
     score = np.where(valid, total / len(xs), -np.inf)
     i = int(np.argmax(score))
     frac = 0.0
@@ -456,7 +453,7 @@ class _MotionFit:
             raise SlamevalError(
                 f"only {len(self.usable)} estimate poses fall inside the reference (off its gaps > {limit:.3g} s) "
                 f"for the offsets {a:+.4f} .. {b:+.4f} s; at least {MIN_POSES} are needed: check the inputs, "
-                "`max_gap`, or give a larger `offset_range`"
+                "`max_gap`, or give a larger `offset.range`"
             )
         tu = t_est[self.usable]
         lag = min(LAG_S, (tu[-1] - tu[0]) / 4)
@@ -469,7 +466,7 @@ class _MotionFit:
         i = i[:: self.stride]
         if len(i) < MIN_POSES:
             raise SlamevalError(f"too few estimate poses {lag:.3g} s apart in the overlap ({len(i)}) for the offset "
-                                f"estimate, at least {MIN_POSES} are needed: give a larger `offset_range` if the "
+                                f"estimate, at least {MIN_POSES} are needed: give a larger `offset.range` if the "
                                 "runs barely overlap")
         # the refinement reads the reference at the pairs' poses only (sorted, each once)
         read = np.zeros(len(tu), dtype=bool)

@@ -1,8 +1,9 @@
 """Trajectory files: reading with format detection, and writing.
 
 ``read_trajectory(path)`` detects TUM, KITTI and EuRoC from the extension and the content;
-``fmt=`` overrides the detection. Its reading options that commands and bench configs set are
-declared once, in :class:`slameval.formats.options.ReadOptions`.
+``format=`` overrides the detection. Its reading options (format, times, topic, frames,
+duplicates...), which the commands and the bench configs set too, are declared once, in
+:class:`slameval.formats.options.ReadOptions`.
 """
 
 from __future__ import annotations
@@ -11,17 +12,14 @@ import os
 from typing import Any
 
 from slameval.core.errors import SlamevalError, warn
+from slameval.core.options import build_options, with_fields
 from slameval.core.trajectory import Trajectory
 from slameval.formats.euroc import read_euroc, write_euroc
 from slameval.formats.kitti import read_kitti, write_kitti
-from slameval.formats.options import DUPLICATES, ReadOptions, duplicates_mode
+from slameval.formats.options import BAG_FORMATS, DUPLICATES, FORMATS, TEXT_FORMATS, ReadOptions
 from slameval.formats.text import read_bytes, scan_head
 from slameval.formats.text.source import container_of, local_path
 from slameval.formats.tum import read_tum, write_tum
-
-TEXT_FORMATS = ("tum", "kitti", "euroc")
-BAG_FORMATS = ("bag", "bag2", "mcap")
-FORMATS = TEXT_FORMATS + BAG_FORMATS
 
 
 def default_label(est_info: dict[str, Any]) -> str:
@@ -66,17 +64,17 @@ def detect_format(path: str) -> str:
     if comma and n in (8, 11, 14, 17) and (ns_stamps or n > 8):
         if n == 8:
             warn("no header names the columns: read as EuRoC (ns stamps, then x y z, qw qx qy qz); "
-                 "if the quaternion is x y z w give `fmt` tum", path)
+                 "if the quaternion is x y z w give `format` tum", path)
         return "euroc"
     if n in (4, 8, 20):  # 20: ov_eval's TUM rows with covariances
         if comma and n == 8:
             warn("no header names the columns: read as TUM (stamp, x y z, qx qy qz qw); if the "
-                 "quaternion is w x y z give `fmt` euroc", path)
+                 "quaternion is w x y z give `format` euroc", path)
         return "tum"
     raise SlamevalError(
         f"cannot tell the format from a first row of {n} numbers (TUM has 8 or 4, or 20 with "
         "covariances, KITTI 12, "
-        "EuRoC CSV 8 to 17, comma-separated); give `fmt`",
+        "EuRoC CSV 8 to 17, comma-separated); give `format`",
         path,
     )
 
@@ -91,48 +89,40 @@ def _order_from_header(header: str) -> str | None:
     return "euroc" if iw < ix else "tum"
 
 
-def read_trajectory(
-    path: str,
-    fmt: str | None = None,
-    times_path: str | None = None,
-    name: str | None = None,
-    drop_duplicates: bool = False,
-    topic: str | None = None,
-    frames: tuple[str, str] | None = None,
-    use_record_time: bool = False,
-    as_stored: bool = False,
-    *,
-    duplicates: str | None = None,
-    ignore_covariances: bool = False,
-) -> Trajectory:
-    """Read a trajectory file; ``fmt`` is one of FORMATS or None to detect.
+def read_trajectory(path: str, options: ReadOptions | str | None = None, *, name: str | None = None,
+                    as_stored: bool = False, **changes: Any) -> Trajectory:
+    """Read a trajectory file by ``options`` (:class:`ReadOptions`, or its ``format`` alone;
+    its fields may also be given by name: ``read_trajectory(path, "kitti", times="t.txt")``,
+    ``read_trajectory(bag, topic="/odom")``).
 
-    ``times_path``: a KITTI times file. ``duplicates``: of poses that repeat a stamp, 'keep'
-    all (the default, as evo), the 'first' (``drop_duplicates=True`` is this) or the 'last' (as
-    the TUM benchmark scripts). For bags and MCAP: ``topic`` (or ``/tf`` with
-    ``frames=(parent, child)``) and ``use_record_time`` instead of header stamps.
-    ``as_stored``: text files' poses as stored, without sorting, dropping or normalising.
+    The format is detected when None. ``times``: a KITTI times file. ``duplicates``: of poses
+    that repeat a stamp, 'keep' all (the default, as evo), the 'first' or the 'last' (as the
+    TUM benchmark scripts). For bags and MCAP: ``topic`` (or ``/tf`` with ``frames=(parent,
+    child)``) and ``use_record_time`` instead of header stamps. ``name``: the trajectory's
+    name (default the file's); ``as_stored``: text files' poses as stored, without sorting,
+    dropping or normalising.
 
     Covariances are read from ov_eval's 20-column TUM rows and from PoseWithCovarianceStamped
     and Odometry messages (see :class:`slameval.core.trajectory.Trajectory` for their frames),
     unless ``ignore_covariances``.
     """
-    duplicates = duplicates_mode(duplicates, drop_duplicates)
-    fmt = fmt or detect_format(path)
+    o = options if isinstance(options, ReadOptions) else build_options(ReadOptions, {"format": options})
+    o = with_fields(o, changes, "read_trajectory")
+    fmt = o.format or detect_format(path)
     name = os.path.basename(path.rstrip("/")) if name is None else name
     if fmt in BAG_FORMATS:
         from slameval.formats.bag import read_bag  # lazy: the bag readers are an optional extra
 
-        return read_bag(path, fmt, topic, frames=frames, use_record_time=use_record_time,
-                        name=name, duplicates=duplicates, covariances=not ignore_covariances)
-    if topic is not None or frames is not None:
+        return read_bag(path, fmt, o.topic, frames=o.frames, use_record_time=o.use_record_time,
+                        name=name, duplicates=o.duplicates, covariances=not o.ignore_covariances)
+    if o.topic is not None or o.frames is not None:
         raise SlamevalError(f"a topic was given but this is a {fmt} file, not a bag or MCAP", path)
     if fmt == "tum":
-        return read_tum(path, name, as_stored=as_stored, duplicates=duplicates, covariances=not ignore_covariances)
+        return read_tum(path, name, as_stored=as_stored, duplicates=o.duplicates, covariances=not o.ignore_covariances)
     if fmt == "kitti":
-        return read_kitti(path, name, times_path, as_stored=as_stored, duplicates=duplicates)
+        return read_kitti(path, name, o.times, as_stored=as_stored, duplicates=o.duplicates)
     if fmt == "euroc":
-        return read_euroc(path, name, as_stored=as_stored, duplicates=duplicates)
+        return read_euroc(path, name, as_stored=as_stored, duplicates=o.duplicates)
     raise SlamevalError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
 
 

@@ -29,24 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import (
-    Alignment,
-    align_first_option,
-    align_option,
-    align_skip_option,
-    align_t_end_option,
-    align_t_start_option,
-    align_with,
-    check_align_options,
-    robust_option,
-    robust_scale_option,
-)
-from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.alignment import Alignment, AlignOptions, align_with, first_stamp
+from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.nees import Nees, nees
-from slameval.core.options import check_options, option_fields, with_fields
+from slameval.core.options import check_options, nested, option_fields, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
 from slameval.core.rotations import (
     euler_sxyz,
@@ -57,7 +46,7 @@ from slameval.core.rotations import (
     vector_norms,
 )
 from slameval.core.stats import ErrorStats, error_stats
-from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
+from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
 from slameval.metrics.motion import UNITS, relation_option, rotation_error_matrix
@@ -192,19 +181,13 @@ def error_breakdown(ref: Trajectory, est: Trajectory) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class ApeOptions:
-    """What ape measures (``relation``) and how the estimate is aligned first (the fields of
-    :class:`slameval.core.alignment.AlignOptions`)."""
+    """What ape measures (``relation``), how the estimate is aligned first (``align``), whether
+    the clock offset is estimated first (``offset``), the plane of a planar ATE, the diagnosis
+    and the RMSE interval."""
 
     relation: str = relation_option()
-    align: str = align_option()
-    align_first: int | None = align_first_option()
-    robust: str = robust_option()
-    robust_scale: float | None = robust_scale_option()
-    align_t_start: float | None = align_t_start_option()
-    align_t_end: float | None = align_t_end_option()
-    align_skip: float | None = align_skip_option()
-    estimate_offset: bool = estimate_offset_option()
-    offset_range: float = offset_range_option()
+    align: AlignOptions = nested(AlignOptions)
+    offset: OffsetOptions = nested(OffsetOptions)
     project_to_plane: str | None = project_to_plane_option()
     diagnosis: bool = diagnosis_option()
     ci: float | None = ci_option()
@@ -212,14 +195,12 @@ class ApeOptions:
 
     def __post_init__(self) -> None:
         check_options(self)
-        check_align_options(self)
         check_companions(self, COMPANIONS)
 
 
 # options that only act with another one: (field, its companion, what the field is); a field
 # set to other than its default while its companion is off is an error, not silently ignored
 COMPANIONS = (
-    ("offset_range", "estimate_offset", "the half-width of the offset estimate's search"),
     ("seed", "ci", "the random seed of the RMSE interval's bootstrap"),
 )
 
@@ -238,25 +219,28 @@ def ape(
     est: Trajectory,
     options: ApeOptions = ApeOptions(),
     *,
-    sync: SyncOptions = SyncOptions(),
+    sync: SyncArg = SyncOptions(),
     **changes: Any,
 ) -> ApeResult:
     """Absolute pose error of ``est`` against ``ref``.
 
-    Poses are paired by ``sync``, the estimate is aligned by ``options.align`` (fitted to the
-    pairs of the alignment window, the first ``align_first`` of them, with the ``robust``
-    kernel: see :func:`slameval.core.alignment.align`), then each pair's error is measured, over
-    all matched pairs. Options may also be given by name: ``ape(ref, est, relation="rot",
-    align="se3", robust="huber")``.
+    Poses are paired by ``sync`` (a :class:`SyncOptions` or a mapping of its fields), the
+    estimate is aligned by ``options.align`` (fitted to the pairs of the alignment window, the
+    first ``align.first`` of them, with the ``align.robust`` kernel: see
+    :func:`slameval.core.alignment.align`), then each pair's error is measured, over all
+    matched pairs. Options may also be given by name, a nested one as a mapping of its fields
+    or its method alone: ``ape(ref, est, relation="rot", align={"method": "se3", "robust":
+    "huber"}, sync={"max_dt": 0.02})``, ``ape(ref, est, align="se3")``.
     """
-    o = with_fields(options, changes, "ape")
+    o = with_fields(options, changes, "ape", {"sync": SyncOptions})
+    sync = sync_options(sync)
     if o.relation != "trans":
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
     offset, untrusted = None, None
-    if o.estimate_offset:
-        fit = o.align if o.align in ("se3", "sim3", "posyaw") else "se3"
-        offset = estimate_time_offset(ref, est, range_s=o.offset_range, align=fit, sync=sync)
+    if o.offset.estimate:
+        fit = o.align.method if o.align.method in ("se3", "sim3", "posyaw") else "se3"
+        offset = estimate_time_offset(ref, est, offset_range=o.offset.range, align=fit, sync=sync)
         if offset.trusted:
             offset = replace(offset, applied=True)
             sync = replace(sync, offset=offset.estimated_s)
@@ -265,7 +249,7 @@ def ape(
                                       estimated_s=offset.estimated_s, rmse_m=offset.rmse_m,
                                       rmse_start_m=offset.rmse_start_m)
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
+    alignment = align_with(o.align, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
     nees_found = None
     if est_a.has_covariances:
@@ -280,15 +264,10 @@ def ape(
     ci = None if o.ci is None else rmse_interval(errors, o.ci, o.seed)
     found, skipped = None, skipped_warning(len(errors)) if o.diagnosis else None
     if o.diagnosis and skipped is None:
-        found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation, time_origin_ns=first_stamp(ref),
+        found = diagnose(ref_m, est_a, errors, align=o.align.method, relation=o.relation,
+                         time_origin_ns=first_stamp(ref),
                          tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())
     warnings = (alignment.warnings + coverage.warnings(info) + tuple(w for w in (skipped, untrusted) if w is not None)
                 + (() if nees_found is None else tuple(nees_found.warnings)))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
                      warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref))
-
-
-def first_stamp(traj: Trajectory) -> int | None:
-    """The first stamp of ``traj`` (ns; None without stamps): the origin of the alignment
-    window's seconds."""
-    return None if traj.stamps_ns is None or len(traj) == 0 else int(traj.stamps_ns[0])

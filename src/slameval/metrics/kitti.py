@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fields
 from slameval.core.trajectory import Trajectory
@@ -212,13 +212,14 @@ def kitti_odometry_pooled(
     pairs: list[tuple[Trajectory, Trajectory]],
     options: KittiOptions = KittiOptions(),
     *,
-    sync: SyncOptions = SyncOptions(),
+    sync: SyncArg = SyncOptions(),
     **changes: Any,
 ) -> KittiResult:
     """KITTI segment errors of several (ground truth, estimate) sequences pooled as the
     devkit pools them (segments concatenated in sequence order). Timestamped inputs are
     associated first as in :func:`slameval.ape`."""
-    o = with_fields(options, changes, "kitti_odometry")
+    o = with_fields(options, changes, "kitti_odometry", {"sync": SyncOptions})
+    sync = sync_options(sync)
     lengths, step = o.lengths, o.step
     parts, syncs, refs, ests = [], [], [], []
     for k, (ref, est) in enumerate(pairs):
@@ -254,7 +255,7 @@ def kitti_odometry(
     est: Trajectory,
     options: KittiOptions = KittiOptions(),
     *,
-    sync: SyncOptions = SyncOptions(),
+    sync: SyncArg = SyncOptions(),
     **changes: Any,
 ) -> KittiResult:
     """KITTI odometry segment errors of one sequence (see :func:`kitti_odometry_pooled`)."""

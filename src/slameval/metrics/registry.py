@@ -108,18 +108,19 @@ def _describe_ape(o: dict[str, Any]) -> str:
     """``APE trans, align se3, window 2 s .. end, robust huber, planar xy, offset estimated``:
     the relation, the alignment and what shapes its fit (:func:`fit_choices`), the projection
     and the estimated time offset, those set."""
-    parts = fit_choices(o.get("align_t_start"), o.get("align_t_end"), o.get("align_skip"), o.get("align_first"),
-                        o.get("robust"), o.get("robust_scale"))
+    a = o["align"]
+    parts = fit_choices(a["t_start"], a["t_end"], a["skip"], a["first"], a["robust"], a["robust_scale"])
     if o.get("project_to_plane") is not None:
         parts.append(f"planar {o['project_to_plane']}")
-    if o.get("estimate_offset"):
+    if o["offset"]["estimate"]:
         parts.append("offset estimated")
-    return f"APE {o['relation']}, align {o['align']}" + "".join(f", {p}" for p in parts)
+    return f"APE {o['relation']}, align {a['method']}" + "".join(f", {p}" for p in parts)
 
 
 def _describe_rpe(o: dict[str, Any]) -> str:
+    method = o["align"]["method"]
     return (f"RPE {o['relation']}, delta {o['delta']:g} {o['delta_unit']}"
-            + (", all pairs" if o["all_pairs"] else "") + (f", align {o['align']}" if o["align"] != "none" else ""))
+            + (", all pairs" if o["all_pairs"] else "") + (f", align {method}" if method != "none" else ""))
 
 
 def _describe_kitti(o: dict[str, Any]) -> str:
@@ -129,7 +130,7 @@ def _describe_kitti(o: dict[str, Any]) -> str:
 
 def _describe_rel(o: dict[str, Any]) -> str:
     lengths = _lengths(o["lengths"], "10..50 % of the path")
-    return f"relative error (rpg), sub-trajectories {lengths}, align {o['align']}"
+    return f"relative error (rpg), sub-trajectories {lengths}, align {o['align']['method']}"
 
 
 _STATS = "|".join(STAT_KEYS)

@@ -17,27 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import (
-    Alignment,
-    align_first_option,
-    align_option,
-    align_skip_option,
-    align_t_end_option,
-    align_t_start_option,
-    align_with,
-    check_align_options,
-    robust_option,
-    robust_scale_option,
-)
-from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.alignment import Alignment, AlignOptions, align_with, first_stamp
+from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import check_options, option, with_fields
+from slameval.core.options import check_options, nested, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.absolute import first_stamp
 from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
 
 
@@ -130,17 +118,10 @@ class RpeOptions:
     all_pairs: bool = option(False, "every start pose, not a chain of consecutive pairs")
     delta_tol: float = option(0.1, "with all_pairs: relative tolerance on the delta", minimum=0.0, metavar="TOL")
     pairs_from_ref: bool = option(False, "choose pairs along the reference instead of the estimate")
-    align: str = align_option()
-    align_first: int | None = align_first_option()
-    robust: str = robust_option()
-    robust_scale: float | None = robust_scale_option()
-    align_t_start: float | None = align_t_start_option()
-    align_t_end: float | None = align_t_end_option()
-    align_skip: float | None = align_skip_option()
+    align: AlignOptions = nested(AlignOptions)
 
     def __post_init__(self) -> None:
         check_options(self)
-        check_align_options(self)
 
 
 def rpe(
@@ -148,18 +129,19 @@ def rpe(
     est: Trajectory,
     options: RpeOptions = RpeOptions(),
     *,
-    sync: SyncOptions = SyncOptions(),
+    sync: SyncArg = SyncOptions(),
     **changes: Any,
 ) -> RpeResult:
     """Relative pose error of ``est`` against ``ref`` over pairs ``delta`` ``delta_unit``
     apart (frames, m, s, deg, rad); the estimate is first associated and aligned as in
     :func:`slameval.ape`. Options may also be given by name: ``rpe(ref, est, delta=1,
     delta_unit="m")``."""
-    o = with_fields(options, changes, "rpe")
+    o = with_fields(options, changes, "rpe", {"sync": SyncOptions})
+    sync = sync_options(sync)
     ref.require_orientations("rpe")
     est.require_orientations("rpe")
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
+    alignment = align_with(o.align, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
     basis = ref_m if o.pairs_from_ref else est_a
     i, j = pairs_by_delta(basis, o.delta, o.delta_unit, o.all_pairs, o.delta_tol)

@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, align, align_first_option, align_option
-from slameval.core.associate import SyncInfo, SyncOptions, synchronize
+from slameval.core.alignment import Alignment, AlignOptions, align_with, first_stamp
+from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import MAX_LENGTH_M, check_options, option, with_fields
+from slameval.core.options import MAX_LENGTH_M, check_options, nested, option, with_fields
 from slameval.core.pairs import nearest_pairs
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
@@ -131,13 +131,12 @@ def subtrajectory_errors(
 @dataclass(frozen=True)
 class RelOptions:
     """The sub-trajectory ``lengths`` (m; None: 10..50 % of the reference path) and the
-    alignment (only a sim3 scale enters the errors)."""
+    alignment (posyaw by default, as rpg; only a sim3 scale enters the errors)."""
 
     lengths: tuple[float, ...] | None = option(
         None, "sub-trajectory lengths in m (default 10, 20, 30, 40, 50 % of the reference path)", minimum=0.001,
         maximum=MAX_LENGTH_M, unit="m", metavar="M")
-    align: str = align_option("posyaw")
-    align_first: int | None = align_first_option()
+    align: AlignOptions = nested(AlignOptions, method="posyaw")
 
     def __post_init__(self) -> None:
         check_options(self)
@@ -148,7 +147,7 @@ def rel(
     est: Trajectory,
     options: RelOptions = RelOptions(),
     *,
-    sync: SyncOptions = SyncOptions(),
+    sync: SyncArg = SyncOptions(),
     **changes: Any,
 ) -> RelResult:
     """Sub-trajectory relative errors of ``est`` against the whole reference ``ref``.
@@ -156,12 +155,13 @@ def rel(
     ``lengths`` in metres; default 10..50 % of the reference's full path length. The
     alignment only contributes its scale (sim3) to the errors; the aligned estimate is kept
     for display."""
-    o = with_fields(options, changes, "rel")
+    o = with_fields(options, changes, "rel", {"sync": SyncOptions})
+    sync = sync_options(sync)
     ref.require_orientations("rel")
     est.require_orientations("rel")
     full_length = ref.path_length()
     ref_m, est_m, info = synchronize(ref, est, sync)
-    alignment = align(o.align, ref_m, est_m, o.align_first)
+    alignment = align_with(o.align, ref_m, est_m, time_origin_ns=first_stamp(ref))
     lengths = default_lengths(full_length) if o.lengths is None else list(o.lengths)
     acc = ref_m.distances()
     out = []

@@ -17,10 +17,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, align
+from slameval.core.alignment import Alignment, AlignOptions, align_with
+from slameval.core.alignment import first_stamp as reference_start
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
-from slameval.core.options import check_options, option
+from slameval.core.options import check_options, nested, option
 from slameval.core.trajectory import Trajectory
 from slameval.output.markup import figure_text
 from slameval.output.view import (
@@ -42,7 +43,6 @@ if TYPE_CHECKING:
 
 TRAJECTORY_MODES = ("xy", "xz", "yz", "xyz")
 PLOT_MODE_CHOICES = ("auto", *TRAJECTORY_MODES)  # auto: the plane the motion spans most, as ape --plot picks it
-TRAJECTORY_ALIGNMENTS = ("none", "origin", "se3", "sim3")
 
 
 @dataclass(frozen=True)
@@ -50,8 +50,7 @@ class TrajectoryPlotOptions:
     """How ``slameval plot`` draws: the projection, and how each trajectory is aligned to the
     reference when one is given (``--align-to``)."""
 
-    align: str = option("se3", "with --align-to: how each trajectory is aligned to the reference",
-                        choices=TRAJECTORY_ALIGNMENTS, group="alignment")
+    align: AlignOptions = nested(AlignOptions, method="se3")
     plot_mode: str = option("auto", "the projection of the trajectory panel (xyz: 3D; auto: the plane the motion "
                             "spans most, as ape --plot picks it: KITTI xz)", choices=PLOT_MODE_CHOICES, group="output")
 
@@ -115,7 +114,7 @@ class PlottedSet:
         return f"trajectories, {', '.join(sorted(titles))} to {self.reference.label}"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"metric": self.metric, "align": self.options.align if self.reference is not None else "none",
+        return {"metric": self.metric, "align": self.options.align.method if self.reference is not None else "none",
                 "plot_mode": self.plane,
                 "reference": None if self.reference is None else self.reference.to_dict(),
                 "trajectories": [p.to_dict() for p in self.trajectories]}
@@ -140,7 +139,7 @@ def plotted_trajectories(trajectories: list[tuple[Trajectory, dict]], reference:
             out.append(PlottedTrajectory(label, info, traj))
             continue
         ref_m, est_m, found = synchronize(ref_item.trajectory, traj, sync)
-        alignment = align(options.align, ref_m, est_m)
+        alignment = align_with(options.align, ref_m, est_m, time_origin_ns=reference_start(ref_item.trajectory))
         out.append(PlottedTrajectory(label, info, alignment.apply(traj), alignment, found))
     return PlottedSet(tuple(out), ref_item, options)
 

@@ -31,12 +31,13 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
+from dataclasses import fields
 from functools import partial
 from typing import Any
 
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
-from slameval.core.options import OptionError, check_value, option_fields, options_dict
+from slameval.core.options import OptionError, check_value, flat_names, nested_fields, option_fields, options_dict
 from slameval.formats.options import ReadOptions, duplicates_mode
 from slameval.metrics.registry import METRICS
 from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
@@ -57,7 +58,7 @@ MAX_TRIALS = 10**9  # a count of trials beyond this is not one (the runs' limit 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels", "robustness")
 # the reading options of a sequence's ground truth or an algorithm's estimates: the ReadOptions
 # fields and drop_duplicates, the older name of duplicates first
-READ_KEYS = (*(o.name for o in option_fields(ReadOptions)), "drop_duplicates")
+READ_KEYS = ("duplicates", "ignore_covariances", "drop_duplicates")
 SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", *READ_KEYS)
 ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "sync", "sequences", *READ_KEYS)
 
@@ -199,28 +200,66 @@ def _robustness(doc: Doc, raw, metrics: list[MetricSpec]) -> RobustnessOptions |
 def _options(doc: Doc, keypath: tuple, raw: dict, cls: type, kind: str | None = None,
              skip: tuple[str, ...] = ()) -> dict | None:
     """The options ``raw`` (a config mapping) of the options class ``cls`` (of the metric
-    ``kind``), each checked by its own field; None when any is wrong (each error is in
-    ``doc``). Keys in ``skip`` are the caller's."""
+    ``kind``), each checked by its own field, as keyword arguments of ``cls``; None when any
+    is wrong (each error is in ``doc``). Keys in ``skip`` are the caller's.
+
+    A nested field (``align``) is a mapping of its class's options, or its shorthand alone
+    (``align: se3``); one of its options may also be written flat as the command line spells
+    it, with underscores (``align_first: 50`` for ``align: {first: 50}``, ``robust``,
+    ``estimate_offset``)."""
     known = {o.name: o for o in option_fields(cls)}
+    held = {n.name: n for n in nested_fields(cls)}
+    flat = flat_names(cls)
     out: dict[str, Any] = {}
     ok = True
     for k, v in raw.items():
         if k in skip:
             continue
         kp = keypath + (str(k),)
-        if k not in known:
-            known_text = ", ".join(known)
+        if k in held:
+            n = held[k]
+            shorthand = getattr(n.cls, "SHORTHAND", None)
+            if isinstance(v, str) and shorthand is not None:  # align: se3, its error said at align
+                try:
+                    out[k] = {shorthand: check_value(next(o for o in option_fields(n.cls) if o.name == shorthand), v)}
+                except OptionError as e:
+                    doc.error(kp, e.reason)
+                    ok = False
+                continue
+            if not isinstance(v, dict):
+                alone = f", or its {shorthand} alone" if shorthand else ""
+                doc.error(kp, f"must be a mapping of the {k} options "
+                              f"({', '.join(o.name for o in option_fields(n.cls))}){alone}")
+                ok = False
+                continue
+            sub = _options(doc, kp, v, n.cls, kind)
+            if sub is None:
+                ok = False
+            else:
+                out[k] = {**out.get(k, {}), **sub}
+            continue
+        if k in flat:
+            name, leaf = flat[k]
+            opt = next(o for o in option_fields(held[name].cls) if o.name == leaf)
+        elif k in known:
+            name, leaf, opt = k, None, known[k]
+        else:
+            known_text = ", ".join(f.name for f in fields(cls))  # the flat spellings work, but are not offered
             doc.error(kp, f"unknown {kind} option {k!r}; known: {known_text}" if kind
                       else f"unknown key {k!r}; known keys: {known_text}")
             ok = False
             continue
         try:
-            value = check_value(known[k], v)
+            value = check_value(opt, v)
         except OptionError as e:
             doc.error(kp, e.reason)
             ok = False
             continue
-        out[k] = list(value) if isinstance(value, tuple) else value
+        value = list(value) if isinstance(value, tuple) else value
+        if leaf is None:
+            out[k] = value
+        else:
+            out.setdefault(name, {})[leaf] = value
     return out if ok else None
 
 

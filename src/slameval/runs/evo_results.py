@@ -19,7 +19,7 @@ Read: the statistics exactly as evo wrote them, with ``n`` (the number of errors
 errors; the stamps as the int64 ns nearest to evo's float seconds; from the title the kind,
 the relation (``trans``, ``rot``, ``full``, ape's ``point distance`` as ``trans``, which it
 equals; evo's own words for the others), the unit, rpe's delta, delta unit and pairs, the
-alignment (method, ``align_first``) and the plane; the label is the estimate's file name (or
+alignment (method, ``align.first``) and the plane; the label is the estimate's file name (or
 topic). ``raw`` holds ``info`` and ``stats`` as evo wrote them, ``result`` (those fields, the
 statistics with ``n``, the alignment's ``sim3`` matrix) and ``errors`` (``what``, ``unit``,
 ``columns``: ``seconds_from_start``, ``distances``, ``distances_from_start`` as numpy arrays).

@@ -102,7 +102,7 @@ def scan_rpg_tree(root: str, est_types: tuple[str, ...] = RPG_DEFAULT_EST_TYPES)
 
 
 def _eval_cfg(folder: str) -> dict:
-    """rpg's per-folder eval_cfg.yaml: {'align': ..., 'align_first': ...} or {}."""
+    """rpg's per-folder eval_cfg.yaml as alignment options: {'method': ..., 'first': ...} or {}."""
     p = os.path.join(folder, "eval_cfg.yaml")
     if not os.path.exists(p):
         return {}
@@ -117,10 +117,10 @@ def _eval_cfg(folder: str) -> dict:
     if "align_type" in cfg:
         if cfg["align_type"] not in RPG_ALIGN:
             raise SlamevalError(f"unknown align_type {cfg['align_type']!r}", p)
-        out["align"] = RPG_ALIGN[cfg["align_type"]]
+        out["method"] = RPG_ALIGN[cfg["align_type"]]
     n = cfg.get("align_num_frames", -1)
     if isinstance(n, int) and n > 0:
-        out["align_first"] = n
+        out["first"] = n
     return out
 
 
@@ -135,7 +135,8 @@ def rpg_tasks(rpg: dict, metrics: list[MetricSpec], sync: dict, use_eval_cfg: bo
                 over = _eval_cfg(folder)
             except SlamevalError as e:
                 over, err = {}, str(e)
-            mets = tuple(replace(m, options={**m.options, **over}) if "align" in m.options else m for m in metrics)
+            mets = tuple(replace(m, options={**m.options, "align": {**m.options["align"], **over}})
+                         if "align" in m.options else m for m in metrics)
         gt = os.path.join(folder, RPG_GT)
         task = partial(Task, metrics=mets, sync=sync, ref_format="tum", est_format="tum")
         names = os.listdir(folder)

@@ -91,7 +91,7 @@ def _read(path: str, fmt: str | None, times: str | None, duplicates: str, ignore
         return _CACHE[key]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        traj = read_trajectory(path, fmt, times, duplicates=duplicates, ignore_covariances=ignore_covariances)
+        traj = read_trajectory(path, fmt, times=times, duplicates=duplicates, ignore_covariances=ignore_covariances)
     sha = file_sha256(path)
     if times:
         sha = hashlib.sha256((sha + file_sha256(times)).encode()).hexdigest()

@@ -130,11 +130,13 @@ class SavedResult:
         those the result shows (relation, delta, segment lengths, the alignment's method,
         window and robust kernel, the plane, whether an offset was estimated, the interval's
         level) over the kind's defaults."""
-        recorded = self.raw.get("options")
-        if isinstance(recorded, dict):
-            return dict(recorded)
-        from slameval.core.options import options_dict
+        from slameval.core.options import nest_flat, options_dict
         from slameval.metrics.registry import METRICS
+
+        cls = METRICS[self.kind].options
+        recorded = self.raw.get("options")
+        if isinstance(recorded, dict):  # an earlier file's flat alignment and offset names nested
+            return nest_flat(cls, recorded)
 
         res = self.result
         shown: dict[str, Any] = {k: res[k] for k in ("relation", "delta", "delta_unit", "all_pairs", "step")
@@ -160,8 +162,10 @@ class SavedResult:
                          diagnosis="diagnosis" in res)
             stats = res.get("stats")
             shown["ci"] = stats.get("ci_level") if isinstance(stats, dict) else None
-        options = options_dict(METRICS[self.kind].options())
-        return {**options, **{k: v for k, v in shown.items() if k in options}}
+        options = options_dict(cls())
+        shown = nest_flat(cls, shown)
+        return {**options, **{k: {**options[k], **v} if isinstance(v, dict) else v
+                              for k, v in shown.items() if k in options}}
 
     def input_sha256(self, role: str) -> str | None:
         """The sha256 of the ``role`` ("ref" or "est") inputs, joined when there are several."""
@@ -385,12 +389,13 @@ def parse_result(data: Any, path: str) -> SavedResult:
                             "in m, deg or %")
     recorded = data.get("options")
     if recorded is not None:
-        from slameval.core.options import options_dict
+        from slameval.core.options import nest_flat, options_dict
         from slameval.metrics.registry import METRICS
 
         if not isinstance(recorded, dict):
             raise _refuse(path, "options must be a JSON object")
-        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in recorded]
+        nested = nest_flat(METRICS[kind].options, recorded)
+        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in nested]
         if lacking:
             raise _refuse(path, f"options lacks {', '.join(lacking[:4])}{' ...' if len(lacking) > 4 else ''}: "
                                 f"every option of {kind} is recorded in a result file")

@@ -46,10 +46,10 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
     which can differ per folder of an rpg tree)."""
     o = dict(spec.options)
     if results is not None and "align" in o:
-        aligns = {r.options.get("align") for r in results.outcomes if r.metric == spec.name and r.ok}
-        used = sorted(a for a in aligns if a is not None)
-        if used:
-            o["align"] = "/".join(used)
+        aligns = {a["method"] for r in results.outcomes if r.metric == spec.name and r.ok
+                  and isinstance(a := r.options.get("align"), dict)}
+        if aligns:
+            o["align"] = {**o["align"], "method": "/".join(sorted(aligns))}
     return spec.metric.describe(o)
 
 

@@ -110,7 +110,7 @@ def _diagnose(path: str, data: bytes, columns: tuple[int, ...], delimiter: str |
             raise SlamevalError(
                 f"{len(tokens)} columns, a {what} row has {expected}"
                 + (f" (earlier rows have {ncols_first})" if ncols_first and ncols_first != len(tokens) else "")
-                + "; check the format (`fmt`)",
+                + "; check the format (`format`)",
                 path,
                 i,
             )
