@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from slameval import SlamevalError, SyncOptions, ape, read_trajectory
-from slameval.core.nees import CHI2_3_BOUNDS_95, chi2_3_cdf, nees
+from slameval.core.nees import CHI2_3_BOUNDS_95, anees_bounds_95, chi2_cdf, chi2_quantile, nees
 from slameval.core.trajectory import Trajectory
 from slameval.formats import detect_format
 
@@ -117,7 +117,7 @@ def test_an_overconfident_estimate_has_a_large_nees():
 
 def test_chi2_bounds_solve_the_cdf():
     lo, hi = CHI2_3_BOUNDS_95
-    assert abs(chi2_3_cdf(lo) - 0.025) < 1e-14 and abs(chi2_3_cdf(hi) - 0.975) < 1e-14
+    assert abs(chi2_cdf(lo, 3) - 0.025) < 1e-14 and abs(chi2_cdf(hi, 3) - 0.975) < 1e-14
     assert abs(lo - 0.215795) < 1e-6 and abs(hi - 9.348404) < 1e-6  # the tables' chi2(3) quantiles
     # the CDF by numerical integration of the density sqrt(x / (2 pi)) exp(-x / 2)
     x = np.linspace(0.0, hi, 200_001)
@@ -323,6 +323,86 @@ def test_all_zero_ros_covariance_is_unknown(real):
     got = nees(res.ref, res.est_aligned, res.alignment.rotation, res.alignment.scale)
     assert got is not None and got.position is None and got.orientation is None  # all singular: no 3-dof NEES
     assert {w.code for w in got.warnings} == {"nees_singular_position", "nees_singular_orientation"}
+    # ... but the planar NEES in (x, y, yaw), here by hand: yaw angles from the quaternions
+    assert got.planar is not None and (got.planar.n, got.planar.n_singular, got.planar.dof) == (134, 0, 3)
+    r = res.alignment.rotation
+    assert np.allclose(r[2], [0, 0, 1]) and np.allclose(r[:, 2], [0, 0, 1])  # a turn about z: the plane kept
+    e_xy = (res.est_aligned.positions - res.ref.positions)[:, :2]
+    p_xy = (r @ amcl_matched_cov(res, amcl, "position_cov") @ r.T)[:, :2, :2]
+
+    def yaw(q):
+        return np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+
+    e_yaw = np.angle(np.exp(1j * (yaw(res.ref.orientations_xyzw) - yaw(res.est_aligned.orientations_xyzw))))
+    by_hand = (np.einsum("ni,ni->n", e_xy, np.linalg.solve(p_xy, e_xy[:, :, None])[:, :, 0])
+               + e_yaw ** 2 / amcl_matched_cov(res, amcl, "orientation_cov")[:, 2, 2])
+    np.testing.assert_allclose(got.planar.values, by_hand, rtol=1e-6)
+    assert got.planar.mean == pytest.approx(by_hand.mean(), rel=1e-6)
+    lo, hi = CHI2_3_BOUNDS_95
+    assert got.planar.frac_outside_95 == pytest.approx(((by_hand < lo) | (by_hand > hi)).mean())
+    assert res.to_dict()["nees"]["planar"]["dof"] == 3 and res.values()["nees_planar_mean"] == got.planar.mean
+
+
+def amcl_matched_cov(res, amcl: Trajectory, attr: str) -> np.ndarray:
+    """The covariances of the AMCL poses that ape matched (by stamp)."""
+    return getattr(amcl, attr)[np.searchsorted(amcl.stamps_ns, res.est_aligned.stamps_ns)]
+
+
+def test_planar_estimates_drawn_from_their_covariances_have_planar_nees_3():
+    """A ground robot: x, y, yaw errors drawn from covariances with no z, roll or pitch variance;
+    the 3-D NEES is singular, the planar one has mean 3 and 5 % of its poses outside."""
+    rng = np.random.default_rng(11)
+    n = 4000
+    stamps = np.arange(n, dtype=np.int64) * 100_000_000
+    p_ref = np.column_stack([np.cumsum(rng.normal(size=(n, 2)) * 0.1, axis=0), np.zeros(n)])
+    yaw_ref = np.cumsum(rng.normal(size=n) * 0.05)
+    q_ref = qexp(np.column_stack([np.zeros((n, 2)), yaw_ref]))
+    joint = random_psd(n, 3, 1.0, rng) * np.outer([0.2, 0.2, 0.05], [0.2, 0.2, 0.05])  # x, y, yaw correlated
+    e = draws(joint, rng)
+    pos_cov = np.zeros((n, 3, 3))
+    pos_cov[:, :2, :2] = joint[:, :2, :2]
+    rot_cov = np.zeros((n, 3, 3))
+    rot_cov[:, 2, 2] = joint[:, 2, 2]
+    # the block between x y and yaw is not kept (as the readers): draw yaw alone from its variance
+    e[:, 2] = rng.normal(size=n) * np.sqrt(joint[:, 2, 2])
+    est = Trajectory(p_ref + np.column_stack([e[:, :2], np.zeros(n)]), qexp(np.column_stack(
+        [np.zeros((n, 2)), yaw_ref - e[:, 2]])), stamps, "est", position_cov=pos_cov, orientation_cov=rot_cov)
+    got = nees(Trajectory(p_ref, q_ref, stamps), est, np.eye(3), 1.0)
+    assert got is not None and got.position is None and got.orientation is None and got.planar is not None
+    assert abs(got.planar.mean - 3.0) < 0.2 and 0.035 < got.planar.frac_outside_95 < 0.065
+    assert "the planar NEES in x, y, yaw is given" in got.warnings[0].message
+    # 3-D NEES where it exists: the regular poses keep their 3-dof NEES beside the planar one
+    full = est.position_cov.copy()
+    full[: n // 2, 2, 2] = 0.01
+    mixed = nees(Trajectory(p_ref, q_ref, stamps), Trajectory(est.positions, est.orientations_xyzw, stamps,
+                 position_cov=full, orientation_cov=rot_cov), np.eye(3), 1.0)
+    assert mixed is not None and mixed.position is not None and mixed.planar is not None
+    assert (mixed.position.n, mixed.position.n_singular, mixed.planar.n) == (n // 2, n - n // 2, n)
+    assert np.isnan(mixed.position.values[n // 2:]).all()
+
+
+def test_no_planar_nees_when_every_covariance_is_regular():
+    ref, p, q, pos_cov, rot_cov, stamps, _ = synthetic(50, seed=12)
+    got = nees_of(ref, Trajectory(p, q, stamps, "est", position_cov=pos_cov, orientation_cov=rot_cov), "se3")
+    assert got is not None and got.planar is None and "planar" not in got.to_dict()
+
+
+def test_chi2_of_any_degrees_of_freedom():
+    # the closed forms of 2 and 3 degrees of freedom
+    for x in (0.01, 0.5, 3.0, 9.0, 40.0):
+        assert chi2_cdf(x, 2) == pytest.approx(1 - math.exp(-x / 2), abs=1e-14)
+        closed_3 = math.erf(math.sqrt(x / 2)) - math.sqrt(2 * x / math.pi) * math.exp(-x / 2)
+        assert chi2_cdf(x, 3) == pytest.approx(closed_3, abs=1e-14)
+    # the tables' quantiles (NIST / Abramowitz and Stegun), and a large dof by the Wilson-Hilferty approximation
+    assert chi2_quantile(0.975, 1) == pytest.approx(5.023886, abs=1e-6)
+    assert chi2_quantile(0.025, 30) == pytest.approx(16.790772, abs=1e-6)
+    assert chi2_quantile(0.975, 30) == pytest.approx(46.979242, abs=1e-6)
+    k, z = 3000, 1.959963984540054
+    assert chi2_quantile(0.975, k) == pytest.approx(k * (1 - 2 / (9 * k) + z * math.sqrt(2 / (9 * k))) ** 3, rel=1e-5)
+    # N runs of d dof: the bounds of the average, chi2(N d) / N
+    lo, hi = anees_bounds_95(3, 10)
+    assert lo == pytest.approx(chi2_quantile(0.025, 30) / 10) and hi == pytest.approx(chi2_quantile(0.975, 30) / 10)
+    assert anees_bounds_95(3) == CHI2_3_BOUNDS_95
 
 
 def test_interpolated_association_takes_the_nearer_poses_covariance() -> None:

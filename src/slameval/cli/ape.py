@@ -67,8 +67,9 @@ def describe_additions(res: ApeResult) -> list[str]:
         lines.append(f"rmse {res.stats.rmse:.6g} {res.unit}, {res.ci_level:g} % interval {res.rmse_ci[0]:.6g} .. "
                      f"{res.rmse_ci[1]:.6g} (moving block bootstrap)")
     if res.nees is not None:
-        parts = [f"{name} mean {d['mean']:.3g} ({100 * d['frac_outside_95']:.1f} % outside the 95 % bounds)"
-                 for name, d in ((k, res.nees.to_dict()[k]) for k in ("position", "orientation")) if d is not None]
+        names = {"planar": "planar (x, y, yaw)"}
+        parts = [f"{names.get(name, name)} mean {d.mean:.3g} ({100 * d.frac_outside_95:.1f} % outside the 95 % bounds)"
+                 for name, d in res.nees.parts().items()]
         if parts:
             lines.append("NEES (3 for a consistent estimator): " + "; ".join(parts))
     if res.diagnosis is not None:

@@ -135,7 +135,7 @@ class ApeResult:
     def values(self) -> dict[str, float | int | None]:
         """The flat values that bench tables, gates and the history read (``coverage_pct``:
         100 x the coverage's ref_time_fraction; ``rmse_ci_lo`` / ``_hi``, ``time_offset_s``,
-        ``nees_position_mean`` / ``nees_orientation_mean`` when computed)."""
+        ``nees_position_mean`` / ``nees_orientation_mean`` / ``nees_planar_mean`` when computed)."""
         out: dict[str, float | int | None] = {
             **self.stats.to_dict(), "rmse_pct": self.rmse_pct, "path_length": self.path_length,
             "n_matched": self.sync.n_matched,
@@ -146,10 +146,8 @@ class ApeResult:
         if self.time_offset is not None:
             out["time_offset_s"] = self.time_offset.estimated_s
         if self.nees is not None:
-            for part in ("position", "orientation"):
-                got = self.nees.to_dict()[part]
-                if got is not None:
-                    out[f"nees_{part}_mean"] = got["mean"]
+            for part, got in self.nees.parts().items():
+                out[f"nees_{part}_mean"] = got.mean
         return out
 
     def pooled_errors(self) -> np.ndarray:

@@ -6,7 +6,7 @@ history read).
   RMSE in % of the matched reference path), ``path_length`` (m), ``n_matched``,
   ``coverage_pct`` (% of the reference's time), ``n_warnings``, ``rmse_ci_lo`` /
   ``rmse_ci_hi`` (the RMSE's confidence interval, in the RMSE's unit), ``time_offset_s`` (s),
-  ``nees_position_mean`` / ``nees_orientation_mean`` (unitless);
+  ``nees_position_mean`` / ``nees_orientation_mean`` / ``nees_planar_mean`` (unitless);
 - rpe: ``rmse mean median std min max sse n``, ``n_matched``, ``coverage_pct``, ``n_warnings``;
 - kitti: ``t_err_pct`` (%), ``r_err_deg_per_100m``, ``n_segments``, and per segment length
   ``<L>m.t_err_pct`` / ``<L>m.r_err_deg_per_100m`` (lengths with at least 3 segments);
@@ -34,7 +34,7 @@ from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions,
 STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 COUNT_KEYS = ("n", "n_matched", "n_segments", "n_lengths", "n_warnings")
 # values without a unit that are not counts
-UNITLESS_KEYS = ("nees_position_mean", "nees_orientation_mean")
+UNITLESS_KEYS = ("nees_position_mean", "nees_orientation_mean", "nees_planar_mean")
 APE_EXTRA = ("rmse_pct", "path_length", "n_matched", "coverage_pct", "n_warnings", "rmse_ci_lo", "rmse_ci_hi",
              "time_offset_s", *UNITLESS_KEYS)
 RPE_EXTRA = ("n_matched", "coverage_pct", "n_warnings")
