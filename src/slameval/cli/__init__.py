@@ -31,6 +31,7 @@ COMMANDS = {
     "kitti": "KITTI odometry segment errors, as the official devkit",
     "rel": "relative errors over sub-trajectory lengths, as rpg_trajectory_evaluation",
     "demo": "evaluate a built-in synthetic example",
+    "nees": "is the covariance honest? the average NEES of N runs against chi-square bounds",
     "offset": "estimate the time offset between an estimate's clock and the reference's",
     "info": "what a trajectory file or bag holds: statistics and checks",
     "convert": "convert any readable input (bags included) to TUM, KITTI or EuRoC, optionally re-framed",

@@ -97,9 +97,11 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import ReadOptions
     from slameval.metrics.checks import ResultChecks
+    from slameval.metrics.consistency import ConsistencyOptions
     from slameval.metrics.registry import METRICS
 
-    classes = (SyncOptions, AlignOptions, ResultChecks, ReadOptions, *(m.options for m in METRICS.values()))
+    classes = (SyncOptions, AlignOptions, ResultChecks, ReadOptions, ConsistencyOptions,
+               *(m.options for m in METRICS.values()))
     names = {opt.name: command_flag(opt) for cls in classes for opt in option_fields(cls)}
     return {**names, **_READ_FLAGS, **(_SINGLE_FLAGS if command in SINGLE_INPUT_COMMANDS else _ROLE_FLAGS)}
 

@@ -174,19 +174,14 @@ def nees(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np.ndarra
         return None
     warnings: list[ResultWarning] = []
     found: dict[str, np.ndarray] = {}  # the NEES values of each part
-    position_error = position_cov = orientation_error = None
-    if est_aligned.position_cov is not None:
-        r = np.asarray(alignment_rotation, dtype=np.float64)
-        position_cov = (alignment_scale ** 2) * (r @ est_aligned.position_cov @ r.T)
-        position_error = est_aligned.positions - ref.positions
+    position_error, position_cov, orientation_error = _errors(ref, est_aligned, alignment_rotation, alignment_scale)
+    if position_error is not None and position_cov is not None:
         found["position"] = nees_values(position_error, position_cov)
-    q_est, q_ref = est_aligned.orientations_xyzw, ref.orientations_xyzw
-    if est_aligned.orientation_cov is not None and q_est is not None:
-        if q_ref is None:
+    if est_aligned.orientation_cov is not None and est_aligned.orientations_xyzw is not None:
+        if orientation_error is None:
             warnings.append(ResultWarning("nees_no_reference_orientation", "the reference has positions only: no "
                                           "orientation NEES"))
         else:
-            orientation_error = rotation_vectors(quat_multiply(quat_conjugate(q_est), q_ref))
             found["orientation"] = nees_values(orientation_error, est_aligned.orientation_cov)
     if (position_error is not None and position_cov is not None and orientation_error is not None
             and est_aligned.orientation_cov is not None and any(np.isnan(v).any() for v in found.values())):
@@ -198,6 +193,44 @@ def nees(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np.ndarra
     note = "; the planar NEES in x, y, yaw is given" if "planar" in found else ""
     stats = {part: _stats(values, part, warnings, note if part != "planar" else "") for part, values in found.items()}
     return Nees(stats.get("position"), stats.get("orientation"), tuple(warnings), stats.get("planar"))
+
+
+def _errors(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np.ndarray, alignment_scale: float
+            ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """(position error (N, 3) and its covariance in the reference frame, orientation error
+    (N, 3) in the body frame), each None where the estimate has no such covariance (the
+    orientation error also when the reference has no orientations). Frames: the module's."""
+    position_error = position_cov = orientation_error = None
+    if est_aligned.position_cov is not None:
+        r = np.asarray(alignment_rotation, dtype=np.float64)
+        position_cov = (alignment_scale ** 2) * (r @ est_aligned.position_cov @ r.T)
+        position_error = est_aligned.positions - ref.positions
+    q_est, q_ref = est_aligned.orientations_xyzw, ref.orientations_xyzw
+    if est_aligned.orientation_cov is not None and q_est is not None and q_ref is not None:
+        orientation_error = rotation_vectors(quat_multiply(quat_conjugate(q_est), q_ref))
+    return position_error, position_cov, orientation_error
+
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def axis_errors(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np.ndarray,
+                alignment_scale: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per axis, (error, standard deviation) (N,) each, of the matched, aligned estimate: x, y, z
+    the position error p_est - p_ref (m) in the reference frame with sqrt of the diagonal of the
+    rotated covariance; roll, pitch, yaw the components (rad) of the body-frame rotation error
+    Log(R_est^T R_ref) about the body's x, y, z axes (the roll, pitch and yaw errors for small
+    errors) with sqrt of the diagonal of ``orientation_cov``. Axes without a covariance are left
+    out (empty without covariances)."""
+    position_error, position_cov, orientation_error = _errors(ref, est_aligned, alignment_rotation, alignment_scale)
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    if position_error is not None and position_cov is not None:
+        for k in range(3):
+            out[AXES[k]] = (position_error[:, k], np.sqrt(np.maximum(position_cov[:, k, k], 0.0)))
+    if orientation_error is not None and est_aligned.orientation_cov is not None:
+        for k in range(3):
+            out[AXES[3 + k]] = (orientation_error[:, k], np.sqrt(np.maximum(est_aligned.orientation_cov[:, k, k], 0.0)))
+    return out
 
 
 def rotation_vectors(q_xyzw: np.ndarray) -> np.ndarray:

@@ -1,0 +1,209 @@
+"""Consistency over runs: the average NEES per timestep (ANEES) of N runs of one estimator.
+
+One run's NEES (:mod:`slameval.core.nees`) says little: it is one draw per pose, and a filter's
+errors are correlated in time. Over N independent runs (Monte Carlo trials of one system on one
+sequence), the average at each timestep t, ANEES_t = (1/N) sum_i NEES_i,t, follows
+chi2(N d) / N for a consistent estimator (d degrees of freedom: 3 for position, orientation and
+the planar x, y, yaw), whose two-sided 95 % bounds are chi2.ppf(0.025, N d) / N and
+chi2.ppf(0.975, N d) / N (:func:`slameval.core.nees.anees_bounds_95`).
+
+Each run is evaluated as ape evaluates it (the same association ``sync``, the same alignment
+``align``: the NEES of :func:`slameval.metrics.absolute.ape`). The timesteps are the reference's:
+the stamps of the reference poses each run was matched to (with the default nearest
+association, the reference's own stamps; index-matched files: the pose index). ANEES_t is
+taken at the timesteps where every run has a NEES (a matched pose whose covariance is regular),
+so that each ANEES_t averages exactly N values and the bounds hold; a run's pose matched to no
+reference timestep that the others share is left out (ov_eval, instead, requires every run to
+have the same timesteps).
+
+Verdict of a part: ``consistent`` when at most ``max_outside`` of its timesteps (10 % by
+default, against the 5 % a consistent estimator has) lie outside the bounds; else
+``overconfident`` (its covariance too small) when more timesteps lie above the upper bound than
+below the lower, ``underconfident`` otherwise. The overall verdict: overconfident when a part
+is (the failure that misleads a fusion), else underconfident when a part is, else consistent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from functools import reduce
+from typing import Any
+
+import numpy as np
+
+from slameval.core.alignment import AlignOptions
+from slameval.core.associate import SyncOptions
+from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.nees import anees_bounds_95
+from slameval.core.options import check_options, option
+from slameval.core.trajectory import Trajectory
+from slameval.metrics.absolute import ApeOptions, ApeResult, ape
+
+PARTS = ("position", "orientation", "planar")
+VERDICTS = ("consistent", "overconfident", "underconfident")
+
+
+@dataclass(frozen=True)
+class ConsistencyOptions:
+    """How the ANEES is judged: ``max_outside``, the share of timesteps that may lie outside
+    the 95 % bounds of a consistent estimator."""
+
+    max_outside: float = option(0.1, "the share of timesteps whose ANEES may lie outside the 95 % chi-square "
+                                     "bounds for the verdict consistent (a consistent estimator has 5 %)",
+                                minimum=0.0, maximum=1.0, metavar="SHARE")
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
+@dataclass(frozen=True)
+class AneesPart:
+    """The ANEES of one part over the common timesteps: ``stamps_ns`` (T,) the reference's
+    stamps (None for index-matched runs: ``index``), ``anees`` (T,), the 95 % ``bounds`` for
+    ``n_runs`` runs of ``dof`` degrees of freedom, ``mean`` the mean ANEES over the timesteps
+    (``dof`` when consistent), the shares of timesteps above, below and outside the bounds, and
+    the ``verdict``."""
+
+    name: str
+    dof: int
+    n_runs: int
+    index: np.ndarray = field(repr=False)
+    stamps_ns: np.ndarray | None = field(repr=False)
+    anees: np.ndarray = field(repr=False)
+    bounds: tuple[float, float]
+    mean: float
+    frac_above: float
+    frac_below: float
+    verdict: str
+
+    @property
+    def frac_outside(self) -> float:
+        return self.frac_above + self.frac_below
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"dof": self.dof, "n_runs": self.n_runs, "n_timesteps": int(self.anees.size), "mean": self.mean,
+                "bounds_95": list(self.bounds), "frac_outside_95": self.frac_outside, "frac_above": self.frac_above,
+                "frac_below": self.frac_below, "verdict": self.verdict}
+
+
+@dataclass(frozen=True)
+class ConsistencyResult:
+    """The ANEES of each part that every run has (``parts``: position, orientation, planar),
+    the overall ``verdict``, each run's ape result (``runs``, its ``nees`` per pose) and the
+    warnings that apply."""
+
+    parts: dict[str, AneesPart]
+    verdict: str
+    runs: tuple[ApeResult, ...] = field(repr=False)
+    max_outside: float
+    warnings: tuple[ResultWarning, ...] = ()
+
+    metric = "nees"
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.runs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """What --json prints: the verdict, each part's numbers, and each run's NEES."""
+        return {"metric": self.metric, "n_runs": self.n_runs, "verdict": self.verdict,
+                "max_outside": self.max_outside, "anees": {k: v.to_dict() for k, v in self.parts.items()},
+                "runs": [{"n_matched": r.sync.n_matched, "nees": None if r.nees is None else r.nees.to_dict()}
+                         for r in self.runs],
+                "warnings": [w.to_dict() for w in self.warnings]}
+
+    def values(self) -> dict[str, float | int | None]:
+        """The flat values: ``anees_<part>_mean`` and ``anees_<part>_frac_outside`` per part."""
+        out: dict[str, float | int | None] = {"n_runs": self.n_runs}
+        for name, part in self.parts.items():
+            out[f"anees_{name}_mean"] = part.mean
+            out[f"anees_{name}_frac_outside"] = part.frac_outside
+        return out
+
+
+def ape_options_for(align: AlignOptions) -> ApeOptions:
+    """The ape options of each run: the alignment ``align``, no diagnosis."""
+    return ApeOptions(diagnosis=False, **asdict(align))
+
+
+def nees_consistency(
+    ref: Trajectory,
+    runs: Sequence[Trajectory],
+    options: ConsistencyOptions = ConsistencyOptions(),
+    align: AlignOptions = AlignOptions(),
+    *,
+    sync: SyncOptions = SyncOptions(),
+) -> ConsistencyResult:
+    """The ANEES of the estimates ``runs`` (N runs of one system, each with covariances) against
+    ``ref``, each aligned by ``align`` and associated by ``sync`` as ape does; see the module
+    docstring for the timesteps, bounds and verdicts."""
+    if not runs:
+        raise SlamevalError("no runs given: the ANEES needs at least one estimate with covariances")
+    for i, est in enumerate(runs):
+        if not est.has_covariances:
+            raise SlamevalError(f"run {i + 1} ({est.name or 'unnamed'}) has no covariances: give estimates with "
+                                "covariances (ov_eval's 20-column files, PoseWithCovarianceStamped or Odometry "
+                                "topics), and not `ignore_covariances`")
+    ape_options = ape_options_for(align)
+    return anees_of_results([ape(ref, est, ape_options, sync=sync) for est in runs], options)
+
+
+def anees_of_results(results: Sequence[ApeResult], options: ConsistencyOptions = ConsistencyOptions()
+                     ) -> ConsistencyResult:
+    """The ANEES of ape results of N runs (each with its NEES): see the module docstring."""
+    warnings: list[ResultWarning] = []
+    parts: dict[str, AneesPart] = {}
+    for name in PARTS:
+        found = [None if r.nees is None else r.nees.parts().get(name) for r in results]
+        present = [s for s in found if s is not None]
+        if not present:
+            continue
+        if len(present) < len(found):
+            warnings.append(ResultWarning(f"anees_{name}_missing", f"{len(found) - len(present)} of {len(found)} "
+                                          f"runs have no {name} NEES: no {name} ANEES"))
+            continue
+        steps = [_timesteps(r, st.values) for r, st in zip(results, present)]
+        common = reduce(np.intersect1d, [k for k, _ in steps])
+        if common.size == 0:
+            warnings.append(ResultWarning(f"anees_{name}_no_common_timesteps", f"the runs share no reference timestep "
+                                          f"with a {name} NEES: no {name} ANEES (with `method` interpolate, each run "
+                                          "is matched at its own stamps: use nearest)"))
+            continue
+        largest = max(k.size for k, _ in steps)
+        if common.size < largest:
+            warnings.append(ResultWarning(f"anees_{name}_timesteps_left_out", f"{name}: {common.size} reference "
+                                          f"timesteps have a NEES in every run, of up to {largest} in one run; the "
+                                          "others are left out", n_common=int(common.size), n_largest=int(largest)))
+        values = np.stack([v[np.searchsorted(k, common)] for k, v in steps])
+        parts[name] = _part(name, common, results[0].ref.stamps_ns is not None, values.mean(axis=0), len(results),
+                            options.max_outside)
+    if not parts:
+        raise SlamevalError("no NEES part is common to every run (every covariance singular, or runs without "
+                            "covariances): no ANEES")
+    verdicts = {p.verdict for p in parts.values()}
+    verdict = next((v for v in ("overconfident", "underconfident") if v in verdicts), "consistent")
+    return ConsistencyResult(parts, verdict, tuple(results), options.max_outside, tuple(warnings))
+
+
+def _timesteps(res: ApeResult, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sorted keys of a run's matched poses with a finite NEES (the reference stamps in ns,
+    or the pose index when matched by index) and the NEES there; a reference pose that two
+    estimate poses took (nearest association may pair it twice) keeps the first."""
+    stamps = res.ref.stamps_ns
+    keys = np.arange(len(res.ref), dtype=np.int64) if stamps is None else stamps
+    finite = np.isfinite(values)
+    keys, first = np.unique(keys[finite], return_index=True)
+    return keys, values[finite][first]
+
+
+def _part(name: str, keys: np.ndarray, stamped: bool, anees: np.ndarray, n_runs: int, max_outside: float) -> AneesPart:
+    dof = 3
+    lo, hi = anees_bounds_95(dof, n_runs)
+    above, below = float((anees > hi).mean()), float((anees < lo).mean())
+    if above + below <= max_outside:
+        verdict = "consistent"
+    else:
+        verdict = "overconfident" if above >= below else "underconfident"
+    return AneesPart(name, dof, n_runs, keys, keys if stamped else None, anees, (lo, hi), float(anees.mean()), above,
+                     below, verdict)
