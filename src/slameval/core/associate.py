@@ -125,7 +125,8 @@ def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray) -> Trajectory:
     """Poses of ``traj`` at ``stamps_ns``: linear in position, slerp in rotation.
 
     Stamps before the first or after the last pose take that end pose (never extrapolated).
-    Covariances are not interpolated: each stamp takes the nearer bracketing pose's.
+    Covariances are not interpolated: each stamp takes the nearer bracketing pose's; velocities
+    are, linearly.
     ``traj`` must have stamps.
     """
     s = _stamps(traj)
@@ -145,7 +146,10 @@ def interpolate_at(traj: Trajectory, stamps_ns: np.ndarray) -> Trajectory:
         near = np.where(frac <= 0.5, prv, nxt)
         pos_cov = None if traj.position_cov is None else traj.position_cov.take(near, axis=0)
         ori_cov = None if traj.orientation_cov is None else traj.orientation_cov.take(near, axis=0)
-    return Trajectory(p, q, stamps_ns, traj.name, position_cov=pos_cov, orientation_cov=ori_cov)
+    v = None
+    if traj.velocities is not None:  # linear, as the positions
+        v = traj.velocities[prv] + frac[:, None] * (traj.velocities[nxt] - traj.velocities[prv])
+    return Trajectory(p, q, stamps_ns, traj.name, position_cov=pos_cov, orientation_cov=ori_cov, velocities=v)
 
 
 SYNC_METHODS = ("nearest", "interpolate")

@@ -11,6 +11,11 @@ Optional per-pose covariances (N, 3, 3), as the estimator reported them:
 d ~ N(0, orientation_cov) (ov_eval's convention; the readers turn ROS's fixed-axes,
 parent-frame covariance into it). They stay as read when poses are moved (``with_poses``,
 an alignment): :func:`slameval.core.nees.nees` rotates them by the alignment.
+
+Optional ``velocities`` (N, 3), m/s, of the body's origin in the world frame of the positions,
+as a file stored them (EuRoC ground truth's v_RS_R, nav_msgs/Odometry's twist turned into the
+parent frame); as the covariances, they stay as read when poses are moved
+(:mod:`slameval.metrics.velocity` applies the alignment).
 """
 
 from __future__ import annotations
@@ -33,8 +38,9 @@ class Trajectory:
     their nearest rotation. Error metrics compose the stored matrices, as evo and the KITTI
     devkit do, so that their numbers are reproduced.
 
-    ``position_cov`` and ``orientation_cov`` (N, 3, 3) or None: see the module docstring;
-    every selection of poses (``subset``) takes their rows, ``with_poses`` keeps them."""
+    ``position_cov`` and ``orientation_cov`` (N, 3, 3) and ``velocities`` (N, 3) or None: see
+    the module docstring; every selection of poses (``subset``) takes their rows,
+    ``with_poses`` keeps them."""
 
     positions: np.ndarray
     orientations_xyzw: np.ndarray | None = None
@@ -43,6 +49,7 @@ class Trajectory:
     rotation_matrices: np.ndarray | None = None
     position_cov: np.ndarray | None = None
     orientation_cov: np.ndarray | None = None
+    velocities: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -72,6 +79,11 @@ class Trajectory:
                 object.__setattr__(self, attr, c)
         if self.orientation_cov is not None and self.orientations_xyzw is None:
             raise ValueError("orientation_cov needs orientations")
+        if self.velocities is not None:
+            v = np.ascontiguousarray(self.velocities, dtype=np.float64)
+            if v.shape != (n, 3):
+                raise ValueError(f"velocities must have shape ({n}, 3), got {v.shape}")
+            object.__setattr__(self, "velocities", v)
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -117,7 +129,8 @@ class Trajectory:
             return None if a is None else rows(a)
 
         return Trajectory(rows(self.positions), rows_of(self.orientations_xyzw), rows_of(self.stamps_ns), self.name,
-                          rows_of(self.rotation_matrices), rows_of(self.position_cov), rows_of(self.orientation_cov))
+                          rows_of(self.rotation_matrices), rows_of(self.position_cov), rows_of(self.orientation_cov),
+                          rows_of(self.velocities))
 
     def with_poses(
         self,
@@ -125,10 +138,11 @@ class Trajectory:
         orientations_xyzw: np.ndarray | None,
         rotation_matrices: np.ndarray | None = None,
     ) -> Trajectory:
-        """The same stamps, name and covariances (as they are: see the module docstring) with
-        other poses."""
+        """The same stamps, name, covariances and velocities (as they are: see the module
+        docstring) with other poses."""
         return Trajectory(positions, orientations_xyzw, self.stamps_ns, self.name, rotation_matrices,
-                          self.position_cov, self.orientation_cov if orientations_xyzw is not None else None)
+                          self.position_cov, self.orientation_cov if orientations_xyzw is not None else None,
+                          self.velocities)
 
     def rotations(self, why: str = "this metric") -> np.ndarray:
         """Rotation matrices (N, 3, 3): as stored in the file when it stored matrices."""

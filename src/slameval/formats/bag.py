@@ -9,6 +9,9 @@ imported only when a bag is read. Message types read:
   then rotations about the fixed X Y Z axes of the parent frame, header.frame_id): its position
   block in the parent frame, its rotation block turned into the body frame the Trajectory holds
   (C_body = R^T C_parent R); the cross terms are not kept; all zeros (ROS: unknown) is none;
+- the linear velocity of Odometry's twist (m/s, in the child frame, child_frame_id), turned into
+  the parent frame as the positions: v = R v_child (the Trajectory's ``velocities``); a topic
+  whose twists are all zero (not filled in) has none;
 - TF (tf2_msgs/TFMessage on ``/tf`` and ``/tf_static``): the pose of a child frame in a parent
   frame composed along the TF tree (see :mod:`slameval.formats.tf`), asked for as the topic
   ``/tf:PARENT.CHILD`` or with ``frames=(PARENT, CHILD)``.
@@ -52,20 +55,27 @@ INSTALL_HINT = "pip install 'slameval[bag]'  (or: pip install rosbags)"
 class _Layout:
     """A stamped message after its std_msgs/Header: an optional child_frame_id string, then
     ``n_values`` float64 (x y z [qx qy qz qw]), the 36 float64 of a pose covariance when
-    ``covariance``, and ``tail`` more bytes (twist)."""
+    ``covariance``, the 6 of a twist (linear x y z, angular x y z) when ``twist``, and ``tail``
+    more bytes (the twist's covariance)."""
 
     child_string: bool
     n_values: int
     tail: int
     fields: tuple[str, ...]  # attribute path to the pose (or point) in the deserialized message
     covariance: bool = False
+    twist: bool = False
+
+    @property
+    def width(self) -> int:
+        """The float64 values read after the header: the pose, its covariance, the twist."""
+        return self.n_values + 36 * self.covariance + 6 * self.twist
 
 
 POSE_TYPES: dict[str, _Layout] = {
     "geometry_msgs/msg/PoseStamped": _Layout(False, 7, 0, ("pose",)),
     "geometry_msgs/msg/PoseWithCovarianceStamped": _Layout(False, 7, 0, ("pose", "pose"), True),
     "geometry_msgs/msg/TransformStamped": _Layout(True, 7, 0, ("transform",)),
-    "nav_msgs/msg/Odometry": _Layout(True, 7, (6 + 36) * 8, ("pose", "pose"), True),
+    "nav_msgs/msg/Odometry": _Layout(True, 7, 36 * 8, ("pose", "pose"), True, True),
     "geometry_msgs/msg/PointStamped": _Layout(False, 3, 0, ("point",)),
 }
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
@@ -95,7 +105,9 @@ class TopicSummary:
 class BagColumns:
     """The poses of one topic as read, before the checks of :func:`checked_trajectory`
     (message order, quaternions as stored): ``messages`` (N,) 1-based message numbers,
-    ``covariance`` (N, 6, 6) the pose covariances as stored (None for types without)."""
+    ``covariance`` (N, 6, 6) the pose covariances as stored (None for types without),
+    ``twist_linear`` (N, 3) the twists' linear velocities as stored (child frame; None for
+    types without)."""
 
     positions: np.ndarray
     quats_xyzw: np.ndarray | None
@@ -106,6 +118,7 @@ class BagColumns:
     frame_id: str
     child_frame_id: str
     covariance: np.ndarray | None = None
+    twist_linear: np.ndarray | None = None
 
 
 # ---------------------------------------------------------------------------------- public API
@@ -128,11 +141,12 @@ def read_bag(
     if name == Path(path.rstrip("/")).name:  # the default name: say which topic
         name = f"{name}:{cols.topic}"
     cov = cols.covariance if covariances else None
+    twist = cols.twist_linear if cols.twist_linear is not None and cols.twist_linear.any() else None
     return checked_trajectory(
         cols.positions, cols.quats_xyzw, cols.stamps_ns, path,
         lambda row: int(cols.messages[row]), name, duplicates=duplicates,
         position_cov=None if cov is None else cov[:, :3, :3], orientation_cov=None if cov is None else cov[:, 3:, 3:],
-        orientation_cov_frame="world",
+        orientation_cov_frame="world", velocities=twist, velocity_frame="body",
     )
 
 
@@ -384,7 +398,7 @@ def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use
         raise SlamevalError(f"topic {topic} mixes message types: {', '.join(sorted({c.msgtype for c in conns}))}",
                             path)
     cdr = bool(reader.is2)
-    width = layout.n_values + 36 * layout.covariance  # the pose (or point), then its covariance
+    width = layout.width  # the pose (or point), then its covariance and twist
     if _standard_definition(reader, msgtype):
         stamps, values, ok = _decode_fixed(msgs, layout, cdr)
     else:
@@ -404,11 +418,12 @@ def _read_pose_topic(reader: AnyReader, path: str, topic: str, msgtype: str, use
     elif n > 1 and not stamps.any():
         raise SlamevalError(f"every header stamp of topic {topic} is 0 (the publisher did not stamp its messages); "
                             "use `use_record_time` to stamp them by record time", path)
-    cov = values[:, 7:].reshape(n, 6, 6) if layout.covariance else None  # checked by checked_trajectory
+    cov = values[:, 7:43].reshape(n, 6, 6) if layout.covariance else None  # checked by checked_trajectory
+    twist = _finite(values[:, 43:46], path, topic) if layout.twist else None
     values = _finite(values[:, :layout.n_values], path, topic)
     quats = values[:, 3:7].copy() if layout.n_values == 7 else None
     return BagColumns(np.ascontiguousarray(values[:, :3]), quats, stamps, np.arange(1, n + 1), topic, msgtype,
-                      frame_id, child, cov)
+                      frame_id, child, cov, twist)
 
 
 def _finite(values: np.ndarray, path: str, topic: str) -> np.ndarray:
@@ -434,7 +449,7 @@ def _stamp_of(msg: Any) -> int:
 
 
 def _values_of(msg: Any, layout: _Layout) -> list[float]:
-    """x y z [qx qy qz qw] [the 36 of the pose covariance] of a deserialized message."""
+    """x y z [qx qy qz qw] [the 36 of the pose covariance] [the twist's 6] of a deserialized message."""
     obj = msg
     for f in layout.fields:
         obj = getattr(obj, f)
@@ -443,7 +458,11 @@ def _values_of(msg: Any, layout: _Layout) -> list[float]:
     p = obj.translation if hasattr(obj, "translation") else obj.position
     q = obj.rotation if hasattr(obj, "rotation") else obj.orientation
     cov = [float(x) for x in msg.pose.covariance] if layout.covariance else []
-    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w, *cov]
+    twist = []
+    if layout.twist:
+        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+        twist = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
+    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w, *cov, *twist]
 
 
 def _decode_fixed(msgs: _Messages, layout: _Layout, cdr: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -452,13 +471,13 @@ def _decode_fixed(msgs: _Messages, layout: _Layout, cdr: bool) -> tuple[np.ndarr
     the full deserializer.
 
     ROS 1: seq u32, sec u32, nsec u32, frame_id (u32 length + bytes) [, child_frame_id], values
-    (with a covariance: its 36 float64 follow the pose's 7).
+    (with a covariance: its 36 float64 follow the pose's 7; then a twist's 6).
     CDR: a 4-byte encapsulation header (00 01 = little endian), then sec i32, nanosec u32,
     frame_id (u32 length with the NUL + bytes), [4-aligned child_frame_id], 8-aligned values;
     alignment counts from the end of the encapsulation header.
     """
     n = len(msgs)
-    k = layout.n_values + 36 * layout.covariance
+    k = layout.width
     width = 8 * k
     buf, starts, lengths = msgs.buf, msgs.starts, msgs.lengths
     ends = starts + lengths

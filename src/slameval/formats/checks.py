@@ -45,6 +45,8 @@ def checked_trajectory(
     position_cov: np.ndarray | None = None,
     orientation_cov: np.ndarray | None = None,
     orientation_cov_frame: str = "body",
+    velocities: np.ndarray | None = None,
+    velocity_frame: str = "world",
 ) -> Trajectory:
     """A validated Trajectory from raw columns; ``line_of(row)`` locates rows in the file.
     ``rotation_matrices``: the matrices as stored, kept beside the quaternions (KITTI).
@@ -55,7 +57,9 @@ def checked_trajectory(
     which poses of a repeated stamp are kept. ``position_cov`` / ``orientation_cov`` (N, 3, 3): checked by
     :func:`checked_covariances`; ``orientation_cov_frame`` 'world' (ROS: rotations about the fixed
     axes of the parent frame) is turned into the body frame the Trajectory holds,
-    C_body = R^T C_world R."""
+    C_body = R^T C_world R. ``velocities`` (N, 3) m/s, kept row by row with the poses, in the
+    world frame; ``velocity_frame`` 'body' (ROS's twist, in the child frame) is turned into it,
+    v_world = R v_body (not by ``as_stored``, which leaves them out)."""
     if len(positions) and max(positions.max(), -positions.min()) > MAX_COORDINATE_M:
         row = int(np.argmax((np.abs(positions) > MAX_COORDINATE_M).any(axis=1)))
         raise SlamevalError(
@@ -74,7 +78,8 @@ def checked_trajectory(
     orientation_cov = checked_covariances(orientation_cov if quats_xyzw is not None else None, "orientation", path,
                                           line_of)
     if as_stored:
-        return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov)
+        return Trajectory(positions, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov,
+                          velocities if velocity_frame == "world" else None)
     if quats_xyzw is not None and norm2 is not None:
         # sqrt is monotonic: the extremes of |q|^2 give the worst norm without a (N,) pass more
         low, high = np.sqrt(norm2.min()), np.sqrt(high2)
@@ -83,7 +88,12 @@ def checked_trajectory(
     if orientation_cov is not None and quats_xyzw is not None and orientation_cov_frame == "world":
         r = quat_to_matrix(quats_xyzw) if rotation_matrices is None else rotation_matrices
         orientation_cov = np.swapaxes(r, 1, 2) @ orientation_cov @ r
-    rows = [positions, quats_xyzw, rotation_matrices, position_cov, orientation_cov]
+    if velocities is not None and velocity_frame == "body":
+        if quats_xyzw is None:
+            raise ValueError("body-frame velocities need orientations")
+        r = quat_to_matrix(quats_xyzw) if rotation_matrices is None else rotation_matrices
+        velocities = np.einsum("nij,nj->ni", r, velocities)
+    rows = [positions, quats_xyzw, rotation_matrices, position_cov, orientation_cov, velocities]
     # strictly increasing stamps (the usual case) need nothing more
     if stamps_ns is not None and stamps_ns.size > 1 and (step := np.diff(stamps_ns)).min() <= 0:
         if (step < 0).any():
@@ -109,9 +119,9 @@ def checked_trajectory(
                 keep = np.concatenate([[True], ~same]) if duplicates == "first" else np.concatenate([~same, [True]])
                 stamps_ns = stamps_ns[keep]
                 rows = [None if a is None else a[keep] for a in rows]
-    kept, quats_xyzw, rotation_matrices, position_cov, orientation_cov = rows
+    kept, quats_xyzw, rotation_matrices, position_cov, orientation_cov, velocities = rows
     assert kept is not None  # the positions (typed Optional by the list)
-    return Trajectory(kept, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov)
+    return Trajectory(kept, quats_xyzw, stamps_ns, name, rotation_matrices, position_cov, orientation_cov, velocities)
 
 
 # a covariance may be off symmetric and below zero by this much of its largest value (rounding)

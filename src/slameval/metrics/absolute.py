@@ -3,7 +3,8 @@
 With E_i = inv(Q_i) P_i (Q reference, P aligned estimate):
 - ``trans``: |t(E_i)| = |p_i - q_i| in metres;
 - ``rot``: the rotation angle of E_i in degrees;
-- ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``.
+- ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``;
+- ``velocity`` (beyond evo): |v_est - v_ref| in m/s (:mod:`slameval.metrics.velocity`).
 
 Beyond evo (each off unless asked, the diagnosis on by default):
 - ``estimate_offset``: the estimate's clock offset is estimated first
@@ -60,7 +61,13 @@ from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.time_offset import TimeOffset, estimate_offset_option, estimate_time_offset, offset_range_option
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
-from slameval.metrics.motion import UNITS, relation_option, rotation_error_matrix
+from slameval.metrics.motion import UNITS, rotation_error_matrix
+from slameval.metrics.velocity import (
+    ape_relation_option,
+    check_velocity_options,
+    velocity_errors,
+    velocity_source_option,
+)
 
 
 @dataclass(frozen=True)
@@ -193,7 +200,7 @@ class ApeOptions:
     """What ape measures (``relation``) and how the estimate is aligned first (the fields of
     :class:`slameval.core.alignment.AlignOptions`)."""
 
-    relation: str = relation_option()
+    relation: str = ape_relation_option()
     align: str = align_option()
     align_first: int | None = align_first_option()
     robust: str = robust_option()
@@ -207,11 +214,13 @@ class ApeOptions:
     diagnosis: bool = diagnosis_option()
     ci: float | None = ci_option()
     seed: int = seed_option()
+    velocity_source: str = velocity_source_option()
 
     def __post_init__(self) -> None:
         check_options(self)
         check_align_options(self)
         check_companions(self, COMPANIONS)
+        check_velocity_options(self)
 
 
 # options that only act with another one: (field, its companion, what the field is); a field
@@ -248,7 +257,7 @@ def ape(
     align="se3", robust="huber")``.
     """
     o = with_fields(options, changes, "ape")
-    if o.relation != "trans":
+    if o.relation not in ("trans", "velocity"):
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
     offset, untrusted = None, None
@@ -271,7 +280,10 @@ def ape(
     coverage = trajectory_coverage(ref, est, info, sync)
     if o.project_to_plane is not None:
         ref_m, est_a = project_to_plane(ref_m, o.project_to_plane), project_to_plane(est_a, o.project_to_plane)
-    errors = pose_errors(ref_m, est_a, o.relation)
+    if o.relation == "velocity":
+        errors = velocity_errors(ref_m, est_a, alignment, o.velocity_source)
+    else:
+        errors = pose_errors(ref_m, est_a, o.relation)
     stats = error_stats(errors)
     length = ref_m.path_length()
     pct = 100.0 * stats.rmse / length if o.relation == "trans" and length > 0 else None

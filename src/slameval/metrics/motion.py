@@ -19,8 +19,8 @@ RELATIONS = ("trans", "rot", "full")
 # reference's path (kitti, rel, and the diagnosis's drift use them)
 KITTI_LENGTHS = (100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0)
 PATH_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5)
-UNITS = {"trans": "m", "rot": "deg", "full": "unitless"}
-RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose"}
+UNITS = {"trans": "m", "rot": "deg", "full": "unitless", "velocity": "m/s"}  # velocity: ape's alone
+RELATION_TITLES = {"trans": "translation", "rot": "rotation angle", "full": "full pose", "velocity": "velocity"}
 
 
 def relation_option() -> Any:
