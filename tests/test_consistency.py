@@ -233,3 +233,25 @@ def test_amcl_planar_run_of_the_real_recording(real):
     assert set(obj["anees"]) == {"planar"} and planar["n_runs"] == 1 and planar["n_timesteps"] == 134
     assert planar["mean"] == pytest.approx(obj["runs"][0]["nees"]["planar"]["mean"], rel=1e-12)  # one run: its NEES
     assert planar["bounds_95"] == pytest.approx(list(anees_bounds_95(3)))
+
+
+def test_bench_gives_the_anees_over_trials(ov_eval_runs, tmp_path):
+    """bench over 6 trials with covariances: the summary's consistency is the nees command's."""
+    from slameval import read_trajectory
+    from slameval.runs import load_config, run_bench
+
+    ref, honest, _ = ov_eval_runs
+    pattern = honest[0].replace("run0_", "run{trial}_")
+    config = tmp_path / "bench.yaml"
+    config.write_text(f"sequences: {{s: {ref}}}\nalgorithms:\n  a: {{estimate: \"{pattern}\", trials: 6}}\n"
+                      "metrics:\n  ape: {align: se3}\n")
+    results = run_bench(load_config(str(config)), jobs=1, progress=False)
+    (summary,) = results.summaries
+    got = summary.to_dict()["consistency"]
+    direct = nees_consistency(read_trajectory(ref), [read_trajectory(f) for f in honest],
+                              align=AlignOptions(align="se3"))
+    assert got["verdict"] == direct.verdict == "consistent" and got["n_runs"] == 6
+    for name, part in direct.parts.items():
+        assert got["anees"][name]["mean"] == pytest.approx(part.mean, rel=1e-12)
+        assert got["anees"][name]["frac_outside_95"] == part.frac_outside
+    assert json.loads(results.dumps())["summary"][0]["consistency"]["verdict"] == "consistent"

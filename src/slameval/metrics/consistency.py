@@ -26,7 +26,7 @@ is (the failure that misleads a fusion), else underconfident when a part is, els
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import reduce
 from typing import Any
 
@@ -90,28 +90,29 @@ class AneesPart:
 @dataclass(frozen=True)
 class ConsistencyResult:
     """The ANEES of each part that every run has (``parts``: position, orientation, planar),
-    the overall ``verdict``, each run's ape result (``runs``, its ``nees`` per pose) and the
-    warnings that apply."""
+    the overall ``verdict``, the number of runs, each run's ape result (``runs``, its ``nees``
+    per pose; empty when computed from the runs' NEES alone, as bench does) and the warnings
+    that apply."""
 
     parts: dict[str, AneesPart]
     verdict: str
-    runs: tuple[ApeResult, ...] = field(repr=False)
+    n_runs: int
     max_outside: float
+    runs: tuple[ApeResult, ...] = field(default=(), repr=False)
     warnings: tuple[ResultWarning, ...] = ()
 
     metric = "nees"
 
-    @property
-    def n_runs(self) -> int:
-        return len(self.runs)
-
     def to_dict(self) -> dict[str, Any]:
-        """What --json prints: the verdict, each part's numbers, and each run's NEES."""
-        return {"metric": self.metric, "n_runs": self.n_runs, "verdict": self.verdict,
-                "max_outside": self.max_outside, "anees": {k: v.to_dict() for k, v in self.parts.items()},
-                "runs": [{"n_matched": r.sync.n_matched, "nees": None if r.nees is None else r.nees.to_dict()}
-                         for r in self.runs],
-                "warnings": [w.to_dict() for w in self.warnings]}
+        """What --json prints: the verdict, each part's numbers, and each run's NEES (when
+        its results are held)."""
+        out = {"metric": self.metric, "n_runs": self.n_runs, "verdict": self.verdict,
+               "max_outside": self.max_outside, "anees": {k: v.to_dict() for k, v in self.parts.items()},
+               "warnings": [w.to_dict() for w in self.warnings]}
+        if self.runs:
+            out["runs"] = [{"n_matched": r.sync.n_matched, "nees": None if r.nees is None else r.nees.to_dict()}
+                           for r in self.runs]
+        return out
 
     def values(self) -> dict[str, float | int | None]:
         """The flat values: ``anees_<part>_mean`` and ``anees_<part>_frac_outside`` per part."""
@@ -120,6 +121,10 @@ class ConsistencyResult:
             out[f"anees_{name}_mean"] = part.mean
             out[f"anees_{name}_frac_outside"] = part.frac_outside
         return out
+
+
+# one run's NEES per part: (the sorted keys of its timesteps with a NEES, the NEES there)
+RunSteps = dict[str, tuple[np.ndarray, np.ndarray]]
 
 
 def ape_options_for(align: AlignOptions) -> ApeOptions:
@@ -152,49 +157,61 @@ def nees_consistency(
 def anees_of_results(results: Sequence[ApeResult], options: ConsistencyOptions = ConsistencyOptions()
                      ) -> ConsistencyResult:
     """The ANEES of ape results of N runs (each with its NEES): see the module docstring."""
+    stamped = bool(results) and results[0].ref.stamps_ns is not None
+    found = anees_of_steps([run_steps(r) for r in results], options, stamped)
+    return replace(found, runs=tuple(results))
+
+
+def run_steps(res: ApeResult) -> RunSteps:
+    """The NEES of one run per part at its timesteps: the keys are the reference stamps of the
+    matched poses (ns), or the pose index when matched by index, those with a finite NEES only,
+    sorted; a reference pose that two estimate poses took (nearest association may pair it
+    twice) keeps the first."""
+    if res.nees is None:
+        return {}
+    stamps = res.ref.stamps_ns
+    keys = np.arange(len(res.ref), dtype=np.int64) if stamps is None else stamps
+    out: RunSteps = {}
+    for name, stats in res.nees.parts().items():
+        finite = np.isfinite(stats.values)
+        unique, first = np.unique(keys[finite], return_index=True)
+        out[name] = (unique, stats.values[finite][first])
+    return out
+
+
+def anees_of_steps(steps: Sequence[RunSteps], options: ConsistencyOptions = ConsistencyOptions(),
+                   stamped: bool = True) -> ConsistencyResult:
+    """The ANEES of N runs given as their NEES per timestep (:func:`run_steps`); ``stamped``:
+    the keys are stamps (ns), not pose indices. See the module docstring."""
     warnings: list[ResultWarning] = []
     parts: dict[str, AneesPart] = {}
     for name in PARTS:
-        found = [None if r.nees is None else r.nees.parts().get(name) for r in results]
-        present = [s for s in found if s is not None]
+        present = [s[name] for s in steps if name in s]
         if not present:
             continue
-        if len(present) < len(found):
-            warnings.append(ResultWarning(f"anees_{name}_missing", f"{len(found) - len(present)} of {len(found)} "
+        if len(present) < len(steps):
+            warnings.append(ResultWarning(f"anees_{name}_missing", f"{len(steps) - len(present)} of {len(steps)} "
                                           f"runs have no {name} NEES: no {name} ANEES"))
             continue
-        steps = [_timesteps(r, st.values) for r, st in zip(results, present)]
-        common = reduce(np.intersect1d, [k for k, _ in steps])
+        common = reduce(np.intersect1d, [k for k, _ in present])
         if common.size == 0:
             warnings.append(ResultWarning(f"anees_{name}_no_common_timesteps", f"the runs share no reference timestep "
                                           f"with a {name} NEES: no {name} ANEES (with `method` interpolate, each run "
                                           "is matched at its own stamps: use nearest)"))
             continue
-        largest = max(k.size for k, _ in steps)
+        largest = max(k.size for k, _ in present)
         if common.size < largest:
             warnings.append(ResultWarning(f"anees_{name}_timesteps_left_out", f"{name}: {common.size} reference "
                                           f"timesteps have a NEES in every run, of up to {largest} in one run; the "
                                           "others are left out", n_common=int(common.size), n_largest=int(largest)))
-        values = np.stack([v[np.searchsorted(k, common)] for k, v in steps])
-        parts[name] = _part(name, common, results[0].ref.stamps_ns is not None, values.mean(axis=0), len(results),
-                            options.max_outside)
+        values = np.stack([v[np.searchsorted(k, common)] for k, v in present])
+        parts[name] = _part(name, common, stamped, values.mean(axis=0), len(steps), options.max_outside)
     if not parts:
         raise SlamevalError("no NEES part is common to every run (every covariance singular, or runs without "
                             "covariances): no ANEES")
     verdicts = {p.verdict for p in parts.values()}
     verdict = next((v for v in ("overconfident", "underconfident") if v in verdicts), "consistent")
-    return ConsistencyResult(parts, verdict, tuple(results), options.max_outside, tuple(warnings))
-
-
-def _timesteps(res: ApeResult, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The sorted keys of a run's matched poses with a finite NEES (the reference stamps in ns,
-    or the pose index when matched by index) and the NEES there; a reference pose that two
-    estimate poses took (nearest association may pair it twice) keeps the first."""
-    stamps = res.ref.stamps_ns
-    keys = np.arange(len(res.ref), dtype=np.int64) if stamps is None else stamps
-    finite = np.isfinite(values)
-    keys, first = np.unique(keys[finite], return_index=True)
-    return keys, values[finite][first]
+    return ConsistencyResult(parts, verdict, len(steps), options.max_outside, (), tuple(warnings))
 
 
 def _part(name: str, keys: np.ndarray, stamped: bool, anees: np.ndarray, n_runs: int, max_outside: float) -> AneesPart:

@@ -57,13 +57,16 @@ def value_names(spec: MetricSpec) -> list[str]:
     return list(spec.metric.value_names)
 
 
-def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray]:
-    """(values, individual errors) of ``spec`` on one pair; raises SlamevalError on bad input.
-    The result's own warnings (``alignment_degenerate``...) are issued as SlamevalWarnings
-    ``CODE: message``, which the runner keeps with the run (``Outcome.warnings``)."""
+def evaluate(spec: MetricSpec, ref, est, sync: dict) -> tuple[dict, np.ndarray, dict | None]:
+    """(values, individual errors, NEES per timestep or None: see
+    :func:`slameval.runs.consistency.nees_steps`) of ``spec`` on one pair; raises
+    SlamevalError on bad input. The result's own warnings (``alignment_degenerate``...) are
+    issued as SlamevalWarnings ``CODE: message``, which the runner keeps with the run
+    (``Outcome.warnings``)."""
     from slameval.core.errors import warn
+    from slameval.runs.consistency import nees_steps
 
     result = spec.metric.evaluate(ref, est, spec.options, SyncOptions(**sync))
     for w in getattr(result, "warnings", ()):
         warn(f"{w.code}: {w.message}")
-    return result.values(), result.pooled_errors()
+    return result.values(), result.pooled_errors(), nees_steps(result)

@@ -52,6 +52,7 @@ class Outcome:
     seconds: float = 0.0
     warnings: list = field(default_factory=list)
     read: dict = field(default_factory=dict)
+    nees_steps: dict | None = field(default=None, repr=False)  # the NEES per timestep (runs/consistency.py)
 
     @property
     def ok(self) -> bool:
@@ -139,9 +140,10 @@ def evaluate_task(task: Task) -> list[Outcome]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                values, errs = evaluate(spec, ref, est, task.sync)
+                values, errs, steps = evaluate(spec, ref, est, task.sync)
                 values = {k: _finite(v) for k, v in values.items()}
-                o = outcome(spec, status="ok", values=values, errors=np.asarray(errs, dtype=np.float64))
+                o = outcome(spec, status="ok", values=values, errors=np.asarray(errs, dtype=np.float64),
+                            nees_steps=steps)
             except Exception as e:  # noqa: BLE001
                 o = outcome(spec, status="failed", error=_describe(e))
         o.ref_sha256, o.est_sha256 = ref_sha, est_sha
@@ -767,11 +769,15 @@ class Summary:
     trials: dict
     pooled: dict | None
     failures: list
+    consistency: dict | None = None  # the ANEES over the trials (runs/consistency.py)
 
     def to_dict(self) -> dict:
-        return {"algorithm": self.algorithm, "sequence": self.sequence, "metric": self.metric, "kind": self.kind,
-                "n_trials": self.n_trials, "n_ok": self.n_ok, "n_failed": self.n_trials - self.n_ok,
-                "trials": self.trials, "pooled": self.pooled, "failures": self.failures}
+        out = {"algorithm": self.algorithm, "sequence": self.sequence, "metric": self.metric, "kind": self.kind,
+               "n_trials": self.n_trials, "n_ok": self.n_ok, "n_failed": self.n_trials - self.n_ok,
+               "trials": self.trials, "pooled": self.pooled, "failures": self.failures}
+        if self.consistency is not None:
+            out["consistency"] = self.consistency
+        return out
 
 
 def trial_stats(values: list[float]) -> dict:
@@ -782,6 +788,7 @@ def trial_stats(values: list[float]) -> dict:
 
 def summarize(outcomes: list[Outcome]) -> list[Summary]:
     from slameval.core.stats import error_stats
+    from slameval.runs.consistency import trial_consistency
 
     groups: dict[tuple, list[Outcome]] = {}
     for o in outcomes:
@@ -803,5 +810,6 @@ def summarize(outcomes: list[Outcome]) -> list[Summary]:
         if arrays:
             pooled = error_stats(np.concatenate(arrays)).to_dict()
         failures = [{"trial": o.trial, "error": o.error} for o in group if not o.ok]
-        out.append(Summary(alg, seq, metric, group[0].kind, len(group), len(ok), trials, pooled, failures))
+        consistency = trial_consistency([o.nees_steps for o in ok])
+        out.append(Summary(alg, seq, metric, group[0].kind, len(group), len(ok), trials, pooled, failures, consistency))
     return out
