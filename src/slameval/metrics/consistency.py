@@ -13,8 +13,8 @@ the stamps of the reference poses each run was matched to (with the default near
 association, the reference's own stamps; index-matched files: the pose index). ANEES_t is
 taken at the timesteps where every run has a NEES (a matched pose whose covariance is regular),
 so that each ANEES_t averages exactly N values and the bounds hold; a run's pose matched to no
-reference timestep that the others share is left out (ov_eval, instead, requires every run to
-have the same timesteps).
+reference timestep that the others share is left out (ov_eval's tools evaluate one run at a
+time: an average over its runs needs them on the same timesteps).
 
 Verdict of a part: ``consistent`` when at most ``max_outside`` of its timesteps (10 % by
 default, against the 5 % a consistent estimator has) lie outside the bounds; else
@@ -112,14 +112,6 @@ class ConsistencyResult:
         if self.runs:
             out["runs"] = [{"n_matched": r.sync.n_matched, "nees": None if r.nees is None else r.nees.to_dict()}
                            for r in self.runs]
-        return out
-
-    def values(self) -> dict[str, float | int | None]:
-        """The flat values: ``anees_<part>_mean`` and ``anees_<part>_frac_outside`` per part."""
-        out: dict[str, float | int | None] = {"n_runs": self.n_runs}
-        for name, part in self.parts.items():
-            out[f"anees_{name}_mean"] = part.mean
-            out[f"anees_{name}_frac_outside"] = part.frac_outside
         return out
 
 
