@@ -121,9 +121,10 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import PER_INPUT, ReadOptions
     from slameval.metrics.checks import ResultChecks
+    from slameval.metrics.consistency import ConsistencyOptions
     from slameval.metrics.registry import METRICS
 
-    classes = (SyncOptions, ResultChecks, ReadOptions, *(m.options for m in METRICS.values()))
+    classes = (SyncOptions, ResultChecks, ReadOptions, ConsistencyOptions, *(m.options for m in METRICS.values()))
     names = {p.path: command_flag(p) for cls in classes for p in option_paths(cls)}
     names.update({p.path: command_flag(p) for p in option_paths(AlignOptions, "align.")})
     for role in ("ref", "est"):

@@ -3,7 +3,8 @@
 With E_i = inv(Q_i) P_i (Q reference, P aligned estimate):
 - ``trans``: |t(E_i)| = |p_i - q_i| in metres;
 - ``rot``: the rotation angle of E_i in degrees;
-- ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``.
+- ``full``: ||E_i - I||_F (unitless) = sqrt(||R_E - I||_F^2 + |p_i - q_i|^2), evo's ``full``;
+- ``velocity`` (beyond evo): |v_est - v_ref| in m/s (:mod:`slameval.metrics.velocity`).
 
 Beyond evo (each off unless asked, the diagnosis on by default):
 - ``estimate_offset``: the estimate's clock offset is estimated first
@@ -49,7 +50,13 @@ from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
-from slameval.metrics.motion import UNITS, relation_option, rotation_error_matrix
+from slameval.metrics.motion import UNITS, rotation_error_matrix
+from slameval.metrics.velocity import (
+    ape_relation_option,
+    check_velocity_options,
+    velocity_errors,
+    velocity_source_option,
+)
 
 
 @dataclass(frozen=True)
@@ -124,7 +131,7 @@ class ApeResult:
     def values(self) -> dict[str, float | int | None]:
         """The flat values that bench tables, gates and the history read (``coverage_pct``:
         100 x the coverage's ref_time_fraction; ``rmse_ci_lo`` / ``_hi``, ``time_offset_s``,
-        ``nees_position_mean`` / ``nees_orientation_mean`` when computed)."""
+        ``nees_position_mean`` / ``nees_orientation_mean`` / ``nees_planar_mean`` when computed)."""
         out: dict[str, float | int | None] = {
             **self.stats.to_dict(), "rmse_pct": self.rmse_pct, "path_length": self.path_length,
             "n_matched": self.sync.n_matched,
@@ -135,10 +142,8 @@ class ApeResult:
         if self.time_offset is not None:
             out["time_offset_s"] = self.time_offset.estimated_s
         if self.nees is not None:
-            for part in ("position", "orientation"):
-                got = self.nees.to_dict()[part]
-                if got is not None:
-                    out[f"nees_{part}_mean"] = got["mean"]
+            for part, got in self.nees.parts().items():
+                out[f"nees_{part}_mean"] = got.mean
         return out
 
     def pooled_errors(self) -> np.ndarray:
@@ -185,17 +190,19 @@ class ApeOptions:
     the clock offset is estimated first (``offset``), the plane of a planar ATE, the diagnosis
     and the RMSE interval."""
 
-    relation: str = relation_option()
+    relation: str = ape_relation_option()
     align: AlignOptions = nested(AlignOptions)
     offset: OffsetOptions = nested(OffsetOptions)
     project_to_plane: str | None = project_to_plane_option()
     diagnosis: bool = diagnosis_option()
     ci: float | None = ci_option()
     seed: int = seed_option()
+    velocity_source: str = velocity_source_option()
 
     def __post_init__(self) -> None:
         check_options(self)
         check_companions(self, COMPANIONS)
+        check_velocity_options(self)
 
 
 # options that only act with another one: (field, its companion, what the field is); a field
@@ -234,7 +241,7 @@ def ape(
     """
     o = with_fields(options, changes, "ape", {"sync": SyncOptions})
     sync = sync_options(sync)
-    if o.relation != "trans":
+    if o.relation not in ("trans", "velocity"):
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
     offset, untrusted = None, None
@@ -257,7 +264,10 @@ def ape(
     coverage = trajectory_coverage(ref, est, info, sync)
     if o.project_to_plane is not None:
         ref_m, est_a = project_to_plane(ref_m, o.project_to_plane), project_to_plane(est_a, o.project_to_plane)
-    errors = pose_errors(ref_m, est_a, o.relation)
+    if o.relation == "velocity":
+        errors = velocity_errors(ref_m, est_a, alignment, o.velocity_source)
+    else:
+        errors = pose_errors(ref_m, est_a, o.relation)
     stats = error_stats(errors)
     length = ref_m.path_length()
     pct = 100.0 * stats.rmse / length if o.relation == "trans" and length > 0 else None
