@@ -44,37 +44,41 @@ from slameval.version import __version__ as __version__  # noqa: E402  (re-expor
 # The public API by the module that defines it, imported on first use: ``import slameval``
 # does not import numpy, so the command line can settle its process first (cli.entry).
 _EXPORTS = {
-    "Alignment": "core.alignment", "align": "core.alignment",
-    "ApeResult": "metrics.absolute", "ape": "metrics.absolute",
-    "RpeResult": "metrics.relative", "rpe": "metrics.relative",
-    "KittiResult": "metrics.kitti", "kitti_odometry": "metrics.kitti", "kitti_odometry_pooled": "metrics.kitti",
-    "RelResult": "metrics.subtrajectory", "rel": "metrics.subtrajectory",
+    "Alignment": "core.alignment", "AlignOptions": "core.alignment", "align": "core.alignment",
+    "OffsetOptions": "core.time_offset",
+    "ApeOptions": "metrics.absolute", "ApeResult": "metrics.absolute", "ape": "metrics.absolute",
+    "RpeOptions": "metrics.relative", "RpeResult": "metrics.relative", "rpe": "metrics.relative",
+    "KittiOptions": "metrics.kitti", "KittiResult": "metrics.kitti", "kitti_odometry": "metrics.kitti",
+    "kitti_odometry_pooled": "metrics.kitti",
+    "RelOptions": "metrics.subtrajectory", "RelResult": "metrics.subtrajectory", "rel": "metrics.subtrajectory",
     "SyncInfo": "core.associate", "SyncOptions": "core.associate", "associate_nearest": "core.associate",
     "associate_one_to_one": "core.associate", "synchronize": "core.associate",
-    "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
+    "ReadOptions": "formats", "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
     "ErrorStats": "core.stats", "error_stats": "core.stats",
     "Trajectory": "core.trajectory",
     "SavedResult": "runs.saved", "load_result": "runs.result_files", "save_result": "runs.saved",
     "SlamevalError": "core.errors", "SlamevalWarning": "core.errors",
 }
 __all__ = [
-    "Alignment", "ApeResult", "ErrorStats", "KittiResult", "RelResult", "RpeResult", "SavedResult",
+    "AlignOptions", "Alignment", "ApeOptions", "ApeResult", "ErrorStats", "KittiOptions", "KittiResult",
+    "OffsetOptions", "ReadOptions", "RelOptions", "RelResult", "RpeOptions", "RpeResult", "SavedResult",
     "SlamevalError", "SlamevalWarning", "SyncInfo", "SyncOptions", "Trajectory", "align", "ape", "associate_nearest",
     "associate_one_to_one", "detect_format", "error_stats", "kitti_odometry", "kitti_odometry_pooled",
     "load_result", "read_trajectory", "rel", "rpe", "save_result", "synchronize", "write_trajectory",
 ]
 
 if TYPE_CHECKING:
-    from slameval.core.alignment import Alignment, align
+    from slameval.core.alignment import Alignment, AlignOptions, align
     from slameval.core.associate import SyncInfo, SyncOptions, associate_nearest, associate_one_to_one, synchronize
     from slameval.core.errors import SlamevalError, SlamevalWarning
     from slameval.core.stats import ErrorStats, error_stats
+    from slameval.core.time_offset import OffsetOptions
     from slameval.core.trajectory import Trajectory
-    from slameval.formats import detect_format, read_trajectory, write_trajectory
-    from slameval.metrics.absolute import ApeResult, ape
-    from slameval.metrics.kitti import KittiResult, kitti_odometry, kitti_odometry_pooled
-    from slameval.metrics.relative import RpeResult, rpe
-    from slameval.metrics.subtrajectory import RelResult, rel
+    from slameval.formats import ReadOptions, detect_format, read_trajectory, write_trajectory
+    from slameval.metrics.absolute import ApeOptions, ApeResult, ape
+    from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry, kitti_odometry_pooled
+    from slameval.metrics.relative import RpeOptions, RpeResult, rpe
+    from slameval.metrics.subtrajectory import RelOptions, RelResult, rel
     from slameval.runs.result_files import load_result
     from slameval.runs.saved import SavedResult, save_result
 

@@ -6,8 +6,13 @@ it concerns, so the command line can print ``slameval: error: FILE:LINE: message
 
 from __future__ import annotations
 
+import os
+import sys
 import warnings
 from typing import Any
+
+# the package's folder: a warning points at the first frame outside it (the caller's own line)
+_PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
 
 
 class SlamevalError(ValueError):
@@ -31,8 +36,12 @@ class SlamevalWarning(UserWarning):
 
 
 def warn(message: str, path: str | None = None, line: int | None = None) -> None:
-    """Issue a :class:`SlamevalWarning` located at ``path:line`` when given."""
-    warnings.warn(str(SlamevalError(message, path, line)), SlamevalWarning, stacklevel=3)
+    """Issue a :class:`SlamevalWarning` located at ``path:line`` when given, attributed to the
+    caller's line (the first frame outside the package), as a library's warnings are."""
+    level, frame = 2, sys._getframe(1)
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE):
+        level, frame = level + 1, frame.f_back
+    warnings.warn(str(SlamevalError(message, path, line)), SlamevalWarning, stacklevel=level)
 
 
 class ResultWarning:

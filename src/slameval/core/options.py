@@ -327,12 +327,13 @@ def check_options(obj: object) -> None:
 
 def nested_value(n: NestedField, value: Any) -> Any:
     """``value`` given for the nested field ``n`` as its class's value: a mapping of its
-    fields, or the value of the class's ``SHORTHAND`` field; errors name the field's path."""
+    fields, or the value of the class's ``SHORTHAND`` field, over the field's defaults; errors
+    name the field's path."""
     shorthand = getattr(n.cls, "SHORTHAND", None)
-    if isinstance(value, Mapping):
-        return build_options(n.cls, value, n.name + ".")
     if shorthand is not None and isinstance(value, str):
-        return build_options(n.cls, {shorthand: value}, n.name + ".")
+        value = {shorthand: value}
+    if isinstance(value, Mapping):  # over the field's own defaults (rel's align is posyaw)
+        return _merged(n.name, n.default, value)
     alone = f", or its `{n.name}.{shorthand}` alone" if shorthand else ""
     raise OptionError(n.name, f"must be a {n.cls.__name__} or a mapping of its fields{alone}, got {_got(value)}")
 
