@@ -1,6 +1,6 @@
 """Checks every reader applies: unit quaternions, increasing unique stamps.
 
-Defined behaviour (documented in the README):
+Defined behaviour (documented in docs/conventions.md, "Checks on load"):
 - every quaternion is normalised (one already unit to 1e-15 keeps its bits); one whose norm
   is off by more than 1e-3 gives a warning; a norm below 1e-6 is an error, and so is one
   beyond float64 (components of ~1e308: the norm overflows); components so large that their

@@ -2,7 +2,7 @@
 
 The whole configuration is validated, and every estimate pattern resolved to files, before
 any work starts; every problem found is reported, one line each, with the config file and
-line (YAML) or key path (TOML). See the README's "Benchmarks" section for the format::
+line (YAML) or key path (TOML). See docs/bench.md for the format::
 
     title: VIO on EuRoC                 # optional: table caption
     root: ../data                       # optional: base of relative paths (default: the config's folder)
