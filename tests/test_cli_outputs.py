@@ -164,7 +164,10 @@ def test_save_aligned_of_an_estimate_without_stamps_as_tum_or_euroc_is_exit_2(to
     assert not out.exists()
     assert main(["ape", KGT, KEST, "--save-aligned", str(out), "--to", to, "--ref-times", KTIMES, "--est-times",
                  KTIMES, "-q"]) == 0
-    assert read_trajectory(str(out), to).stamps_ns is not None
+    written = read_trajectory(str(out), to)
+    # not aligned: the estimate's poses as given, at the stamps of the times file
+    assert np.array_equal(written.stamps_ns, np.round(np.loadtxt(KTIMES) * 1e9).astype(np.int64))
+    np.testing.assert_allclose(written.positions, np.loadtxt(KEST).reshape(-1, 3, 4)[:, :, 3], rtol=0, atol=1e-9)
 
 
 def test_rpe_save_aligned_keeps_the_sim3_scale(tmp_path, capsys):
@@ -373,7 +376,14 @@ def test_ignore_covariances(tmp_path, capsys):
     with_cov = run_json(capsys, "ape", str(ref), str(est))
     without = run_json(capsys, "ape", str(ref), str(est), "--ignore-covariances")
     assert with_cov["stats"] == without["stats"]
-    assert with_cov.get("nees") is not None and without.get("nees") is None
+    assert without.get("nees") is None
+    # no alignment: the position NEES is |p_est - p_ref|^2 / 1e-4 per pose; the orientations are equal
+    nees_p = np.sum((noisy - p) ** 2, axis=1) / 1e-4
+    lo, hi = with_cov["nees"]["bounds_95"]
+    assert (lo, hi) == pytest.approx((0.2158, 9.3484), abs=1e-4)  # chi2(3)'s 2.5 and 97.5 % quantiles
+    assert with_cov["nees"]["position"]["mean"] == pytest.approx(float(np.mean(nees_p)), rel=1e-9)
+    assert with_cov["nees"]["position"]["frac_outside_95"] == float(np.mean((nees_p < lo) | (nees_p > hi)))
+    assert with_cov["nees"]["position"]["n"] == n and with_cov["nees"]["orientation"]["mean"] == 0.0
 
 
 # ------------------------------------------------------------------------------------ --no-NAME

@@ -197,11 +197,10 @@ def test_json_and_line():
     assert d.drift.rot_deg_per_100m == pytest.approx(float(np.degrees(np.mean(seg.r_err))) * 100, rel=1e-3)
     assert d.drift.lengths[0] == pytest.approx(0.1 * res.path_length, rel=1e-9)
     assert d.dominant == "jumps" and sum(out["explained"].values()) == pytest.approx(1.0, abs=1e-12)
-    line = d.line()
-    assert line.startswith(f"diagnosis: 1 jump at {jump.t_s:.2f} s (0.3 m, ")
-    assert ("explains 63 % of the error variance; drift 1.1 % of distance, 2.6 deg/100 m (segments 4.99-25 m) "
-            "(35 %); noise 0.017 m RMS (2 %); error trend +0.19 m per 100 m (R^2 0.32)") in line
-    assert "% of distance" in line and "noise 0.01" in line and "error trend +" in line
+    # the jump at 66.70 s (the truth: 200/3 s), the whole line as printed
+    assert d.line() == ("diagnosis: 1 jump at 66.70 s (0.3 m, 0.19 deg, unknown) explains 63 % of the error variance; "
+                        "drift 1.1 % of distance, 2.6 deg/100 m (segments 4.99-25 m) (35 %); noise 0.017 m RMS (2 %); "
+                        "error trend +0.19 m per 100 m (R^2 0.32)")
 
 
 def test_the_line_names_at_most_three_jumps_the_largest():

@@ -542,4 +542,6 @@ def test_pyarrow_reader_interrupted_raises_the_interrupt_not_a_decline(tmp_path,
         _arrow(path)
     assert threading.active_count() == before, "the helper thread outlived the call"
     monkeypatch.undo()
-    assert _arrow(path) is not None  # and the reader works on
+    again = _arrow(path)  # and the reader works on: loadtxt's table
+    assert again is not None
+    _same(again, _both(path, (8, 4), True)[1])

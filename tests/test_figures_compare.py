@@ -146,8 +146,9 @@ def independent_rpe_components(res):
 
 
 @pytest.mark.parametrize("which", ["synthetic", "kitti"])
-def test_rpe_per_axis_panels_equal_an_independent_computation(pairs, real, which):
+def test_rpe_per_axis_panels_equal_an_independent_computation(pairs, request, which):
     if which == "kitti":
+        real = request.getfixturevalue("real")  # the synthetic case needs no reference data
         ref = read_trajectory(real("KITTI_00_gt.txt"))
         est = read_trajectory(real("KITTI_00_ORB.txt"))
         res = rpe(ref, est, delta=10, delta_unit="m", align="se3")

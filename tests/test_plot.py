@@ -457,14 +457,14 @@ def test_coverage_and_warnings_beside_the_number(pair):
     ref, est, _ = pair
     part = ape(ref, est.subset(slice(0, 1200)), align="se3", align_first=3)
     assert [w.code for w in part.warnings] == ["alignment_degenerate"]
-    note = f"coverage {part.coverage.percent:.3g} %, warning alignment_degenerate"
+    note = "coverage 40 %, warning alignment_degenerate"  # 1200 of the estimate's 3000 poses: 40 % of the time
     assert view.result_note(part) == note
     fig = plot.make_figure([(part, {"path": "part.txt"})])
     assert fig.get_suptitle().endswith(f"part.txt ({note})")
     full = ape(ref, est, align="se3")
     fig = plot.make_figure([(full, {"path": "a/e.txt"}), (part, {"path": "b/e.txt"})])
     labels = [t.get_text() for t in axes_by_label(fig, "errors").get_legend().get_texts()]
-    assert labels[:2] == [f"a/e.txt (coverage {full.coverage.percent:.3g} %)", f"b/e.txt ({note})"]
+    assert labels[:2] == ["a/e.txt (coverage 99.9 %)", f"b/e.txt ({note})"]
 
 
 def test_diagnosed_jumps_are_marked_on_the_trajectory_and_the_error_curve():
@@ -508,7 +508,7 @@ def test_the_trend_line_is_the_fit_of_the_drawn_curve_or_not_drawn(ape_result):
     assert trend.slope_m_per_m == pytest.approx(slope, rel=1e-9)
     r = np.corrcoef(res.ref.distances(), res.errors)[0, 1]
     assert trend.r2 == pytest.approx(r * r, rel=1e-9)
-    assert fit.get_label() == f"least-squares line {100 * slope:+.2g} m per 100 m (R^2 {trend.r2:.2f})"
+    assert fit.get_label() == f"least-squares line {100 * slope:+.2g} m per 100 m (R^2 {r * r:.2f})"
     timed = axes_by_label(plot.make_figure([(res, {"path": "e.txt"})], x_axis="time"), "errors")
     assert not by_gid(timed, Line2D, "trend-line:0")
     assert ape_result.diagnosis.drift.trend.weak  # the plain pair: its error does not grow

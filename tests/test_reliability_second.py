@@ -584,14 +584,15 @@ def test_a_bench_whose_last_worker_dies_fails_its_remaining_runs_within_the_time
     assert ended - killed < 20 + 15, f"{ended - killed:.1f} s after the kill"  # the timeout, with room for load
 
 
-@pytest.mark.parametrize("command", ["table", "compare"])
-def test_a_device_as_a_results_file_is_one_clean_line(tmp_path, synthetic, capsys, command):
+@pytest.mark.parametrize("command, said", [
+    ("table", "/dev/zero: binary data (a zero byte at byte 0): not a slameval result file"),
+    ("compare", "/dev/zero: is a character device, not a results file"),
+])
+def test_a_device_as_a_results_file_is_one_clean_line(tmp_path, synthetic, capsys, command, said):
     if not Path("/dev/zero").exists():
         pytest.skip("no /dev/zero")
     argv = [command, "/dev/zero"] + ([synthetic("tum_estimate.txt")] if command == "compare" else [])
-    said = one_error(argv, capsys)
-    assert said in ("/dev/zero: binary data (a zero byte at byte 0): not a slameval result file",
-                    "/dev/zero: is a character device, not a results file")
+    assert one_error(argv, capsys) == said
 
 
 # ------------------------------------------------------------------------- the final review's findings

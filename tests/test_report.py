@@ -582,8 +582,7 @@ def test_best_ranks_comparable_coverage_and_warnings_sit_beside_the_number(tmp_p
     heads = page.eval_on_selector_all("#stats thead th", "els => els.map(e => e.textContent)")
     assert heads[:4] == ["estimate", "rmse", "coverage", "warnings"], "coverage and warnings beside the rmse"
     cov = heads.index("coverage")
-    assert rows[0]["cells"][cov] == f"{full.coverage.percent:.3g} %"
-    assert rows[1]["cells"][cov] == f"{part.coverage.percent:.3g} %"
+    assert [r["cells"][cov] for r in rows[:2]] == ["99.9 %", "40 %"]  # part: 1200 of 3000 poses
     best = min(full.stats.rmse, warned.stats.rmse)
     assert [("best" in r["cls"]) for r in rows] == [full.stats.rmse == best, False, warned.stats.rmse == best]
     assert rows[1]["cells"][-1] == "not comparable" and "not-comparable" in rows[1]["cls"]
@@ -656,15 +655,16 @@ def test_the_report_lists_ten_jumps_and_folds_the_rest(tmp_path):
     ref = Trajectory(pos, None, 10**12 + np.round(t * 1e9).astype(np.int64))
     rng = np.random.default_rng(3)
     e = pos + rng.normal(scale=0.002, size=pos.shape)
-    for k, size in enumerate(rng.permutation(0.1 + 0.02 * np.arange(14))):
-        e[200 + 400 * k:, 1] += size
+    sizes = rng.permutation(0.1 + 0.02 * np.arange(14))
+    for k, size in enumerate(sizes):
+        e[200 + 400 * k:, 1] += size  # a jump at pose 200 + 400 k: at 10 + 20 k s
     res = ape(ref, ref.with_poses(e, None), align="none")
     out = tmp_path / "many.html"
     write_report([(res, {"path": "many.txt"})], str(out), quiet=True)
     html = out.read_text()
     listed = re.findall(r'<a href="#panel-trajectory" class="event"[^>]*>(J\d+) ([\d.]+) s:', html)
-    big = sorted(sorted(res.diagnosis.jumps, key=lambda j: -j.size_m)[:10], key=lambda j: j.index)
-    assert listed == [(f"J{k + 1}", f"{j.t_s:.2f}") for k, j in enumerate(big)]
+    big = sorted(np.argsort(-sizes)[:10])  # the ten largest jumps made, in time order
+    assert listed == [(f"J{n + 1}", f"{10 + 20 * k:.2f}") for n, k in enumerate(big)]
     folded = re.search(r'<details class="more-events" data-est="0"><summary>4 smaller jumps, not marked</summary>'
                        r"<ul>(.*?)</ul></details>", html)
     assert folded and folded.group(1).count("<li>") == 4
