@@ -10,16 +10,44 @@ Two kinds of input data:
   slameval's numbers against the reference tools on real recordings. Outside CI a missing
   data folder skips those tests (the run ends with one line saying how many and why); with
   CI=true it fails them.
+
+The suite writes nothing outside its temporary folders: the per-user folders that matplotlib,
+Chromium (and the dconf it loads), Rerun and Hypothesis write to are pointed into one temporary
+folder for the session, for the tests and every process they start (``USER_FOLDERS``).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 
+# where each writer puts its per-user files unless told otherwise: matplotlib's font cache and
+# config under ~/.config and ~/.cache, Chromium's crash reports under ~/.config/chromium and
+# dconf's under ~/.cache, Rerun's analytics under ~/.config/rerun and ~/.local/share/rerun
+USER_FOLDER_VARIABLES = ("MPLCONFIGDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME", "XDG_DATA_HOME", "XDG_STATE_HOME")
+
+
+def _user_folders() -> Path:
+    """A fresh temporary folder holding one folder per variable of USER_FOLDER_VARIABLES, set in
+    this process's environment (so inherited by every process a test starts), and Hypothesis's
+    example database (else ./.hypothesis in the checkout)."""
+    root = Path(tempfile.mkdtemp(prefix="slameval-tests-user-"))
+    for name in USER_FOLDER_VARIABLES:
+        folder = root / name.lower()
+        folder.mkdir()
+        os.environ[name] = str(folder)
+    from hypothesis import configuration
+
+    configuration.set_hypothesis_home_dir(root / "hypothesis")
+    return root
+
+
+USER_FOLDERS = _user_folders()
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).resolve().parent / "data"
 MISSING = "reference data not found"
@@ -105,6 +133,10 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
         terminalreporter.write_line(
             f"{len(skipped)} tests skipped: {MISSING} at {where} (set SLAMEVAL_DATA; CI=true makes them fail)",
             yellow=True)
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(USER_FOLDERS, ignore_errors=True)
 
 
 @pytest.fixture
