@@ -107,7 +107,9 @@ def test_cli_prints_the_additions(synthetic, capsys) -> None:
     assert "diagnosis:" in out
     assert main(args + ["--json", "--ci", "95"]) == 0
     obj = json.loads(capsys.readouterr().out)
-    assert len(obj["stats"]["rmse_ci"]) == 2 and "diagnosis" in obj and "breakdown" in obj
+    api = slameval.ape(slameval.read_trajectory(args[1]), slameval.read_trajectory(args[2]), align="se3", ci=95)
+    assert obj["stats"]["rmse_ci"] == list(api.rmse_ci) and obj["diagnosis"] == api.diagnosis.to_dict()
+    assert obj["breakdown"]["z"]["rmse"] == pytest.approx(float(np.sqrt(np.mean(api.breakdown()["z"] ** 2))))
     assert main(args + ["--ci", "100"]) == 2
     assert "--ci" in capsys.readouterr().err
 

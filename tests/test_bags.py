@@ -450,7 +450,8 @@ def test_single_pose_topic_is_picked_without_a_topic(tmp_path):
     msgs = [(10**9 * (i + 1), make_msg(TS1, POSE, 10**9 * (i + 1), [i, 0, 0, 0, 0, 0, 1])) for i in range(3)]
     imu = [(10**9, make_msg(TS1, IMU, 10**9, [0, 0, 0]))]
     path = write_bag(tmp_path / "rec", "bag", {"/pose": (POSE, msgs), "/imu": (IMU, imu)})
-    assert len(read_trajectory(path)) == 3
+    got = read_trajectory(path)  # the pose topic's three poses, not the IMU's message
+    assert got.stamps_ns.tolist() == [10**9, 2 * 10**9, 3 * 10**9] and got.positions[:, 0].tolist() == [0, 1, 2]
 
 
 # ------------------------------------------------------------------------- TF, synthetic
