@@ -74,9 +74,9 @@ def test_lone_matched_poses_cover_no_time():
     est = _straight(1201, 20.0)
     keep = np.ones(len(est), bool)
     keep[200:1000] = False  # from 9.95 s to 50 s
-    keep[600] = True  # but one pose at 30 s
+    keep[600] = True  # but one pose at 30 s: it covers no time, and no gap holds it
     c = ape(ref, est.subset(keep), align="se3").coverage
-    assert c.gaps == ((9.95, 50.0),) and c.ref_time_fraction == pytest.approx((9.95 + 10.0) / 60)
+    assert c.gaps == ((9.95, 30.0), (30.0, 50.0)) and c.ref_time_fraction == pytest.approx((9.95 + 10.0) / 60)
 
 
 def test_the_crop_is_the_reference_span():

@@ -135,10 +135,7 @@ def measure_coverage(
     breaks = np.flatnonzero(np.diff(m) > limit)
     seg_start = np.concatenate([m[:1], m[breaks + 1]])
     seg_end = np.concatenate([m[breaks], m[-1:]])
-    # a lone pose covers no time: its neighbouring gaps are one
-    lasting = seg_end > seg_start
-    if lasting.any():
-        seg_start, seg_end = seg_start[lasting], seg_end[lasting]
+    # a lone pose covers no time, but it splits the gap around it: a gap holds no estimate pose
     span = r1 - r0
     time_fraction = float(np.sum(seg_end - seg_start) / span) if span > 0 else None
     path = float(ref_distance[-1])
