@@ -250,7 +250,8 @@ def test_cli_tiny_robust_scale(synthetic, capsys, scale_m, status):
 @example(seed=1, exponent=308)  # a sum of weights that overflows
 def test_weighted_fits_do_not_depend_on_the_weights_magnitude(seed, exponent):
     # W_i = w_i / sum w: weights times 10^exponent (whose sum would underflow or overflow) give the same fit
-    from slameval.core.alignment import _fit, conditioning
+    from slameval.core.conditioning import conditioning
+    from slameval.core.fits import fit_positions
 
     rng = np.random.default_rng(seed)
     ref = rng.normal(size=(30, 3)) * [3.0, 2.0, 1.0]
@@ -258,7 +259,7 @@ def test_weighted_fits_do_not_depend_on_the_weights_magnitude(seed, exponent):
     weights = rng.uniform(0.2, 1.0, size=30)
     tiny = weights * 10.0**exponent
     for method in ("se3", "sim3", "posyaw"):
-        a, b = _fit(method, est, ref, weights), _fit(method, est, ref, tiny)
+        a, b = fit_positions(method, est, ref, weights), fit_positions(method, est, ref, tiny)
         np.testing.assert_allclose(a[0], b[0], atol=1e-12)
         assert a[1] == pytest.approx(b[1], rel=1e-12)
         np.testing.assert_allclose(a[3], b[3], atol=1e-12)

@@ -5,20 +5,22 @@ the estimate (orientations -> R q), with the number of pose pairs it was estimat
 
 - ``none``: identity.
 - ``origin``: the estimate's first pose moved onto the reference's first pose (T = Q_0 P_0^-1).
-- ``scale``: only the Sim(3) scale of Umeyama's solution, p -> s p (evo's ``-s`` alone).
-- ``se3`` / ``sim3``: Umeyama (1991) least squares, with the reflection fix.
-- ``posyaw``: rotation about z (gravity) and translation, 4 DoF, as rpg_trajectory_evaluation.
+- ``scale``, ``se3``, ``sim3``, ``posyaw``: least-squares fits of the matched positions
+  (:mod:`slameval.core.fits`).
 
 Beyond evo (all off by default, so evo's numbers are unchanged):
 
 - a window: the fit uses only the matched poses within ``t_start`` .. ``t_end``
-  (seconds from the reference's first stamp as read, before any ``t_start`` / ``t_end`` crop),
+  (seconds from the reference's first stamp as read, before any ``sync.t_start`` / ``sync.t_end`` crop),
   from ``skip`` seconds after the first matched pose on, then the first ``first``
   of them; the errors are still measured on all matched poses;
 - a robust kernel (``robust`` huber or cauchy): iteratively reweighted least squares around the
-  weighted fit (:func:`fit_robust`);
-- the fit's conditioning (:class:`Conditioning`) and, when the poses leave the rotation or the
-  scale undetermined within the noise, an ``alignment_degenerate`` :class:`ResultWarning`.
+  weighted fit (:mod:`slameval.core.robust_fit`);
+- the fit's conditioning and, when the poses leave the rotation or the scale undetermined
+  within the noise, an ``alignment_degenerate`` warning (:mod:`slameval.core.conditioning`).
+
+This module holds the :class:`Alignment` value, its options (:class:`AlignOptions`), the fit's
+window and :func:`align`.
 """
 
 from __future__ import annotations
@@ -28,10 +30,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from slameval.core.conditioning import Conditioning, conditioning, degeneracy_warnings
 from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.fits import FITTED_METHODS, MIN_PAIRS, check_pairs, fit_positions
 from slameval.core.options import MAX_SECONDS, check_options, option
+from slameval.core.robust_fit import ROBUST_KERNELS, ROBUST_TUNING, RobustSummary, fit_robust
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
-from slameval.core.stats import MAD_TO_SIGMA, median
 from slameval.core.timestamps import saturating_add, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
@@ -44,120 +48,6 @@ METHOD_TITLES = {
     "sim3": "Sim(3) Umeyama alignment",
     "posyaw": "position + yaw alignment",
 }
-FITTED_METHODS = ("scale", "se3", "sim3", "posyaw")
-MIN_PAIRS = {"scale": 3, "se3": 3, "sim3": 3, "posyaw": 2}
-
-ROBUST_KERNELS = ("none", "huber", "cauchy")
-# tuning constants in units of the residual scale (95 % efficiency under Gaussian noise)
-ROBUST_TUNING = {"huber": 1.345, "cauchy": 2.3849}
-ROBUST_MAX_ITERATIONS = 50
-ROBUST_WEIGHT_TOL = 1e-6
-DOWNWEIGHTED = 0.5  # a pose whose final weight is below this is reported as down-weighted
-
-# A fit is degenerate when its poses lie closer (RMS) to a rotation axis than DEGENERACY_FACTOR
-# times the fit's residual noise, or span less than that about their centroid for the scale:
-# a turn of 1 / DEGENERACY_FACTOR rad (29 deg), or a scale change of 50 %, would then only
-# double the fit's mean squared residual.
-DEGENERACY_FACTOR = 2.0
-SLACK_LIMIT_DEG = float(np.degrees(1.0 / DEGENERACY_FACTOR))
-# the resolution of float64 coordinates, relative to their magnitude: the noise of an exact fit
-FLOAT_RESOLUTION = 1e-12
-
-
-@dataclass(frozen=True)
-class Conditioning:
-    """How well the fit's poses determine it.
-
-    ``singular_values_m``: the singular values of the centred reference positions the fit used,
-    divided by sqrt(n) (sigma_k, the RMS extent along each principal axis, in m); with robust
-    weights, of the weighted positions. ``extent_m`` = sqrt(sum sigma_k^2), their RMS distance
-    from the centroid. ``residual_rms_m``: the fit's RMS residual |ref_i - (s R est_i + t)|
-    (weighted likewise); ``noise_m`` the same, at least the float resolution of the coordinates.
-    ``rotation_slack_deg``: for each principal axis (posyaw: for z only), the turn about it that
-    doubles the fit's mean squared residual, noise / d_k with d_k the RMS distance of the
-    positions from that axis (sqrt(extent^2 - sigma_k^2); posyaw: the horizontal extent),
-    capped at 180 deg. ``extent_to_noise`` = extent_m / noise_m: a relative scale change of
-    1 / extent_to_noise doubles the mean squared residual."""
-
-    singular_values_m: tuple[float, float, float]
-    extent_m: float
-    residual_rms_m: float
-    noise_m: float
-    rotation_slack_deg: tuple[float, ...]
-    axis_distance_m: tuple[float, ...]
-
-    @property
-    def sv_ratios(self) -> tuple[float, float]:
-        """sigma_2 / sigma_1 and sigma_3 / sigma_1 (0 when all positions are equal)."""
-        s1, s2, s3 = self.singular_values_m
-        return (s2 / s1, s3 / s1) if s1 > 0 else (0.0, 0.0)
-
-    @property
-    def extent_to_noise(self) -> float:
-        return self.extent_m / self.noise_m
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "singular_values_m": list(self.singular_values_m),
-            "sv_ratios": list(self.sv_ratios),
-            "extent_m": self.extent_m,
-            "residual_rms_m": self.residual_rms_m,
-            "noise_m": self.noise_m,
-            "axis_distance_m": list(self.axis_distance_m),
-            "rotation_slack_deg": list(self.rotation_slack_deg),
-            "extent_to_noise": self.extent_to_noise,
-        }
-
-
-@dataclass(frozen=True)
-class RobustSummary:
-    """What the robust fit did: ``kernel`` and its ``tuning`` constant k, the residual scale c
-    (m; ``scale_from`` "mad": 1.4826 median_i |r_i|, the MAD of the residual norms about their
-    ideal zero, else "given"), the ``iterations`` and whether the weights ``converged``; the final
-    ``weights`` of the fit's poses and their indices into the matched poses, ``used_index``.
-    Weights: Huber min(1, k c / |r|), Cauchy 1 / (1 + (|r| / (k c))^2)."""
-
-    kernel: str
-    tuning: float
-    scale_m: float
-    scale_from: str
-    iterations: int
-    converged: bool
-    weights: np.ndarray = field(repr=False)
-    used_index: np.ndarray = field(repr=False)
-    used_stamps_s: np.ndarray | None = field(default=None, repr=False)
-
-    @property
-    def frac_weight_below_0_5(self) -> float:
-        return float(np.mean(self.weights < DOWNWEIGHTED))
-
-    def downweighted_runs(self) -> list[dict[str, Any]]:
-        """The down-weighted poses as runs of consecutive fit poses: ``first``, ``last``
-        (indices into the matched poses) and, with stamps, ``start_s`` / ``end_s`` (seconds
-        from the reference's first stamp)."""
-        low = self.weights < DOWNWEIGHTED
-        edges = np.diff(np.concatenate([[False], low, [False]]).astype(np.int8))
-        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-        runs = []
-        for a, b in zip(starts.tolist(), ends.tolist()):
-            run: dict[str, Any] = {"first": int(self.used_index[a]), "last": int(self.used_index[b])}
-            if self.used_stamps_s is not None:
-                run.update(start_s=float(self.used_stamps_s[a]), end_s=float(self.used_stamps_s[b]))
-            runs.append(run)
-        return runs
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "kernel": self.kernel,
-            "tuning": self.tuning,
-            "scale_m": self.scale_m,
-            "scale_from": self.scale_from,
-            "iterations": self.iterations,
-            "converged": self.converged,
-            "frac_weight_below_0_5": self.frac_weight_below_0_5,
-            "n_downweighted": int(np.count_nonzero(self.weights < DOWNWEIGHTED)),
-            "downweighted": self.downweighted_runs(),
-        }
 
 
 @dataclass(frozen=True)
@@ -299,71 +189,6 @@ def identity(n_used: int = 0) -> Alignment:
     return Alignment("none", np.eye(3), np.zeros(3), 1.0, n_used)
 
 
-def _normalised(weights: np.ndarray) -> np.ndarray:
-    """W_i = w_i / sum w, divided by the largest weight first so that tiny weights (a robust
-    kernel's, far beyond its scale) neither underflow the sum nor divide by zero."""
-    top = float(weights.max())
-    if not top > 0:
-        raise SlamevalError("every weight of the alignment fit is 0: nothing to fit")
-    w: np.ndarray = weights / top
-    normalised: np.ndarray = w / w.sum()
-    return normalised
-
-
-def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None
-             ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(R, s, mu_est, mu_ref) of Umeyama's closed form: argmin over (s, R, t) of
-    sum w_i |ref_i - (s R est_i + t)|^2 (w_i = 1 without ``weights``).
-
-    With W_i = w_i / sum w: mu = sum W_i x_i, cov = sum W_i (ref_i - mu_ref)(est_i - mu_est)^T
-    = U D V^T, R = U S V^T with S = diag(1, 1, sign(det U det V)), s = tr(D S) / var(est)
-    (var = sum W_i |est_i - mu_est|^2), t = mu_ref - s R mu_est."""
-    n = len(est)
-    method = "sim3" if with_scale else "se3"
-    if weights is None:
-        mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
-        de, dr = est - mu_e, ref - mu_r
-        var_e = float(np.mean(np.einsum("ij,ij->i", de, de)))
-        cov = dr.T @ de / n
-    else:
-        w = _normalised(weights)
-        mu_e, mu_r = w @ est, w @ ref
-        de, dr = est - mu_e, ref - mu_r
-        var_e = float(w @ np.einsum("ij,ij->i", de, de))
-        cov = (dr * w[:, None]).T @ de
-    if var_e == 0.0:
-        raise SlamevalError(f"{method} alignment is undefined: all {n} estimate positions are equal")
-    u, d, vt = np.linalg.svd(cov)
-    s_diag = np.ones(3)
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:
-        s_diag[2] = -1.0
-    rot = (u * s_diag) @ vt
-    scale = float((d * s_diag).sum() / var_e) if with_scale else 1.0
-    return rot, scale, mu_e, mu_r
-
-
-def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
-            ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(R, 1, mu_est, mu_ref) of the rotation about z plus translation (no scale), (weighted)
-    least squares over the positions: theta = atan2(sum w (de_x dr_y - de_y dr_x),
-    sum w (de_x dr_x + de_y dr_y)) on centred positions (weighted centroids with ``weights``)."""
-    if weights is None:
-        mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
-        w: np.ndarray | float = 1.0
-    else:
-        w = _normalised(weights)
-        mu_e, mu_r = w @ est, w @ ref
-    de, dr = est - mu_e, ref - mu_r
-    a = float(np.sum(w * (de[:, 0] * dr[:, 1] - de[:, 1] * dr[:, 0])))
-    b = float(np.sum(w * (de[:, 0] * dr[:, 0] + de[:, 1] * dr[:, 1])))
-    if a == 0.0 and b == 0.0:
-        raise SlamevalError("posyaw alignment is undefined: no horizontal motion in the matched poses")
-    theta = np.arctan2(a, b)
-    c, s = np.cos(theta), np.sin(theta)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return rot, 1.0, mu_e, mu_r
-
-
 def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
     """T = Q_0 P_0^-1 (rotation and translation), so the estimate's first pose lands on the
     reference's first pose; positions only: a translation."""
@@ -376,19 +201,6 @@ def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
         rot = np.eye(3)
     return Alignment("origin", rot, ref.positions[0] - rot @ est.positions[0], 1.0, 1,
                      est.positions[0].copy(), ref.positions[0].copy())
-
-
-def _fit(method: str, est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
-         ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    if method == "posyaw":
-        return _posyaw(est, ref, weights)
-    return _umeyama(est, ref, method in ("sim3", "scale"), weights)
-
-
-def _check_pairs(method: str, n: int) -> None:
-    if n < MIN_PAIRS[method]:
-        raise SlamevalError(f"{'sim3' if method == 'scale' else method} alignment needs at least "
-                            f"{MIN_PAIRS[method]} matched poses, got {n}")
 
 
 def _fitted(method: str, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], n: int, **described: Any
@@ -411,131 +223,8 @@ def fit_alignment(method: str, est: np.ndarray, ref: np.ndarray) -> Alignment:
     if method not in FITTED_METHODS:
         raise SlamevalError(f"`align.method` {method} is not a least-squares fit: give none or "
                             f"{', '.join(FITTED_METHODS)}")
-    _check_pairs(method, len(est))
-    return _fitted(method, _fit(method, est, ref, None), len(est))
-
-
-def _residual_norms(fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], est: np.ndarray, ref: np.ndarray
-                    ) -> np.ndarray:
-    """|ref_i - (s R (est_i - mu_est) + mu_ref)| of a fit (R, s, mu_est, mu_ref)."""
-    rot, scale, mu_e, mu_r = fit
-    d = (est - mu_e) @ (scale * rot).T + (mu_r - ref)
-    norms: np.ndarray = np.sqrt(np.einsum("ij,ij->i", d, d))
-    return norms
-
-
-def _resolution(est: np.ndarray, ref: np.ndarray, scale: float) -> float:
-    """The float resolution of the fit's coordinates (the residual of an exact fit):
-    FLOAT_RESOLUTION times the largest |coordinate| of ``ref`` and of ``scale`` x ``est``."""
-    return FLOAT_RESOLUTION * max(float(np.abs(ref).max()), float(np.abs(est).max() * scale), 1e-300)
-
-
-def kernel_weights(kernel: str, u: np.ndarray) -> np.ndarray:
-    """IRLS weights of residuals ``u`` = |r| / c: Huber min(1, k / u), Cauchy 1 / (1 + (u / k)^2)."""
-    k = ROBUST_TUNING[kernel]
-    if kernel == "huber":
-        w: np.ndarray = np.minimum(1.0, k / np.maximum(u, 1e-300))
-        return w
-    with np.errstate(over="ignore"):  # u far beyond k: the weight is 0
-        cauchy: np.ndarray = 1.0 / (1.0 + (u / k) ** 2)
-    return cauchy
-
-
-def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale_m: float | None
-               ) -> tuple[tuple[np.ndarray, float, np.ndarray, np.ndarray], np.ndarray, float, int, bool]:
-    """Iteratively reweighted least squares: from the plain fit, weights from the residual norms
-    of the current fit (:func:`kernel_weights`, c = ``scale_m`` or 1.4826 median |r_i|), the
-    weighted fit again, until no weight changes by more than 1e-6 (at most 50 fits).
-    Returns (fit, weights, c, iterations, converged). Raises :class:`SlamevalError` naming
-    ``robust_scale`` when every weight falls below 0.5: a scale that small calls every pose an
-    outlier, and the fit would only reweight them all by their residuals."""
-    fit = _fit(method, est, ref, None)
-    floor = _resolution(est, ref, 1.0)
-    weights = np.ones(len(est))
-    c = scale_m or 0.0
-    for iteration in range(1, ROBUST_MAX_ITERATIONS + 1):
-        r = _residual_norms(fit, est, ref)
-        c = scale_m if scale_m is not None else max(MAD_TO_SIGMA * median(r), floor)
-        with np.errstate(over="ignore"):
-            new = kernel_weights(kernel, r / c)
-        if not new.max() >= DOWNWEIGHTED:
-            default = max(MAD_TO_SIGMA * median(r), floor)
-            raise SlamevalError(
-                f"`align.robust_scale` {c:.3g} m is too small for residuals of {float(r.min()):.3g} .. "
-                f"{float(r.max()):.3g} m: it gives every pose a {kernel} weight below {DOWNWEIGHTED:g} (the "
-                f"largest {float(new.max()):.3g}), as if all were outliers; give a scale near the good poses' "
-                f"residuals, or leave it out (the default, {MAD_TO_SIGMA:g} x the median residual, is "
-                f"{default:.3g} m here)")
-        change = float(np.abs(new - weights).max())
-        weights = new
-        if change < ROBUST_WEIGHT_TOL:
-            return fit, weights, c, iteration, True
-        fit = _fit(method, est, ref, weights)
-    return fit, weights, c, ROBUST_MAX_ITERATIONS, False
-
-
-def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray],
-                 weights: np.ndarray | None = None) -> Conditioning:
-    """The :class:`Conditioning` of ``fit`` (R, s, mu_est, mu_ref) on the positions it used."""
-    n = len(ref)
-    w = np.full(n, 1.0 / n) if weights is None else _normalised(weights)
-    mu = w @ ref
-    dr = ref - mu
-    sv = np.zeros(3)  # fewer than 3 poses (posyaw) have fewer singular values: the others are 0
-    found = np.linalg.svd(dr * np.sqrt(w)[:, None], compute_uv=False)
-    sv[: len(found)] = found
-    extent = float(np.sqrt(np.sum(sv**2)))
-    r = _residual_norms(fit, est, ref)
-    residual = float(np.sqrt(w @ (r * r)))
-    floor = _resolution(est, ref, fit[1])
-    noise = max(residual, floor)
-    if method == "posyaw":
-        dist = np.array([np.sqrt(w @ (dr[:, 0] ** 2 + dr[:, 1] ** 2))])
-    else:
-        dist = np.sqrt(np.maximum(extent**2 - sv**2, 0.0))
-    with np.errstate(divide="ignore"):
-        slack = np.minimum(np.degrees(noise / dist), 180.0)
-    return Conditioning((float(sv[0]), float(sv[1]), float(sv[2])), extent, residual, noise,
-                        tuple(float(x) for x in slack), tuple(float(x) for x in dist))
-
-
-def degeneracy_warnings(method: str, c: Conditioning, n: int) -> tuple[ResultWarning, ...]:
-    """``alignment_degenerate`` warnings of a fit of ``method`` on ``n`` poses with conditioning
-    ``c``: the rotation is undetermined about an axis when the positions lie closer to it (RMS)
-    than twice the noise (its rotation slack exceeds 28.6 deg); the scale (sim3, scale) when
-    the positions span less than twice the noise about their centroid."""
-    out = []
-    eps = c.residual_rms_m
-    common = {"method": method, "n_used": n, "sv_ratios": list(c.sv_ratios), "extent_m": c.extent_m,
-              "residual_rms_m": eps}
-    limit = DEGENERACY_FACTOR * c.noise_m
-    if method != "scale" and c.axis_distance_m[0] < limit:
-        slack = max(c.rotation_slack_deg)
-        turn = "any turn" if slack >= 180.0 else f"a turn of {slack:.3g} deg"
-        if method == "posyaw":
-            what = (f"the horizontal extent of its {n} reference positions ({c.axis_distance_m[0]:.3g} m RMS) is "
-                    f"within twice the fit's residual ({eps:.3g} m RMS), so the yaw is undetermined")
-        elif c.axis_distance_m[1] < limit:
-            what = (f"its {n} reference positions span only {c.extent_m:.3g} m (RMS about their centroid), "
-                    f"within twice the fit's residual ({eps:.3g} m RMS), so the rotation is undetermined")
-        else:
-            what = (f"its {n} reference positions lie on a line within the noise ({c.axis_distance_m[0]:.3g} m RMS "
-                    f"off it, the fit's residual {eps:.3g} m RMS), so the rotation about that line is undetermined")
-        out.append(ResultWarning(
-            "alignment_degenerate",
-            f"{method} alignment is degenerate: {what} ({turn} would only double the mean squared residual); "
-            "fit on more poses or a wider window",
-            undetermined="rotation", **common, axis_distance_m=c.axis_distance_m[0], rotation_slack_deg=slack,
-            limit_deg=SLACK_LIMIT_DEG))
-    if method in ("sim3", "scale") and c.extent_m < limit:
-        out.append(ResultWarning(
-            "alignment_degenerate",
-            f"{method} alignment is degenerate: its {n} reference positions span only {c.extent_m:.3g} m (RMS about "
-            f"their centroid), within twice the fit's residual ({eps:.3g} m RMS), so the scale is undetermined "
-            f"(a change of {100.0 / c.extent_to_noise:.3g} % would only double the mean squared residual); "
-            "fit on more poses or a wider window",
-            undetermined="scale", **common, extent_to_noise=c.extent_to_noise, limit=DEGENERACY_FACTOR))
-    return tuple(out)
+    check_pairs(method, len(est))
+    return _fitted(method, fit_positions(method, est, ref, None), len(est))
 
 
 @dataclass(frozen=True)
@@ -686,11 +375,11 @@ def align_with(o: AlignOptions, ref: Trajectory, est: Trajectory, *, mask: np.nd
     else:
         e, r = est.positions[index], ref.positions[index]
     n = len(e)
-    _check_pairs(method, n)
+    check_pairs(method, n)
     summary = None
     weights = None
     if o.robust == "none":
-        fit = _fit(method, e, r, None)
+        fit = fit_positions(method, e, r, None)
     else:
         fit, weights, c, iterations, converged = fit_robust(method, e, r, o.robust, o.robust_scale)
         used = np.arange(n) if index is None else index
