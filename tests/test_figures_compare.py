@@ -272,9 +272,9 @@ def test_bench_plot_range_fixes_every_box_plot(bench_results):
 
 
 def test_the_bench_report_shows_the_boxes_grouped_by_delta(bench_results):
-    from slameval.runs import figures as bench_figures
+    from slameval.runs.report import bench_page
 
-    html = bench_figures.bench_report_html(bench_results)
+    html = bench_page(bench_results).html()
     assert "<h2>rpe_1m, rpe_5m by delta</h2>" in html
     assert html.count('alt="rpe_1m, rpe_5m by delta on seq') == 2
 

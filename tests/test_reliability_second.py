@@ -179,12 +179,12 @@ def test_a_repeated_trial_id_is_an_error_at_its_line(tmp_path, synthetic, capsys
 
 
 def test_box_plots_of_sequences_whose_names_share_a_file_name_stay_apart():
-    from slameval.runs.figures import _box_png
+    from slameval.runs.figures import box_png_name
 
-    names = [_box_png("ape", s) for s in ("a b", "a_b", "a/b", "a-b")]
+    names = [box_png_name("ape", s) for s in ("a b", "a_b", "a/b", "a-b")]
     assert len(set(names)) == 4 and names[1] == "ape_a_b_box.png" and names[3] == "ape_a-b_box.png"
     assert all(n.startswith("ape_a_b-") for n in (names[0], names[2]))
-    assert _box_png("ape", "a b") == names[0]  # the same name, the same file, from run to run
+    assert box_png_name("ape", "a b") == names[0]  # the same name, the same file, from run to run
 
 
 # ------------------------------------------------------------------------- 9. the offset search is bounded

@@ -18,8 +18,8 @@ from slameval.cli import main
 from slameval.core.options import OptionError, options_dict
 from slameval.metrics.absolute import ApeOptions
 from slameval.runs import load_config, tables
-from slameval.runs.figures import bench_report_html
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.report import bench_page
 from slameval.runs.results import BenchResults
 from slameval.runs.robustness import (
     RobustnessOptions,
@@ -140,10 +140,10 @@ def test_tables_show_the_scores_only_when_asked():
 
 def test_report_has_the_robustness_section():
     pytest.importorskip("matplotlib")
-    html = bench_report_html(hand_made(RobustnessOptions()), pngs={})
+    html = bench_page(hand_made(RobustnessOptions()), pngs={}).html()
     assert "ape: robustness</h2>" in html and "all sequences" in html and "0.492" in html
     assert 'alt="ape cumulative error curve"' in html
-    assert "robustness</h2>" not in bench_report_html(hand_made(None), pngs={})
+    assert "robustness</h2>" not in bench_page(hand_made(None), pngs={}).html()
 
 
 def write(path, text: str) -> str:

@@ -177,7 +177,7 @@ def _run(args: argparse.Namespace) -> int:
 
         write_plots(results, args.plot, args.stat, pngs)
     if args.report:
-        from slameval.runs.figures import write_bench_report
+        from slameval.runs.report import write_bench_report
 
         write_bench_report(results, args.report, stat=args.stat, cell=args.cell, digits=args.digits,
                            argv=sys.argv[1:], pngs=pngs)

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
         write_trend_plot(points, args.metric, args.plot)
     if args.report:
-        from slameval.runs.figures import trend_report_html
+        from slameval.runs.report import trend_page
 
-        atomic_write(args.report, trend_report_html(points, args.metric, rows))
+        atomic_write(args.report, trend_page(points, args.metric, rows).html())
     return 0

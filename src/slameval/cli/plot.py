@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
         write_trajectory_figure(plotted, args.plot, quiet=args.quiet)
     if args.report:
-        from slameval.output.report import write_trajectory_report
+        from slameval.output.trajectory_report import write_trajectory_report
 
         write_trajectory_report(plotted, args.report, argv=sys.argv[1:], quiet=args.quiet)
     if args.json:

@@ -1,6 +1,6 @@
 """Markup shared by everything slameval writes for people: terminal text, HTML escaping, the
 skeleton of a self-contained page and its tables (the report of a command,
-:mod:`slameval.output.report`; the benchmark and history pages, :mod:`slameval.runs.figures`),
+:mod:`slameval.output.report`; the benchmark and history pages, :mod:`slameval.output.plain_page`),
 the plain-text tables (Markdown grids, LaTeX escaping) of the benchmark, gates, compare and
 history commands, and the text of figures.
 

@@ -1,4 +1,5 @@
-"""Benchmark figures (``--plot DIR``) and the benchmark's HTML report (``--report FILE.html``).
+"""Benchmark and history figures: ``bench --plot DIR``, the figures of ``bench --report`` (whose page
+:mod:`slameval.runs.report` composes) and ``history --plot``.
 
 Figures, per metric: one box plot per sequence with a box per algorithm (the individual
 errors of all its trials pooled; whiskers at 1.5 IQR, outliers not drawn), and an overview:
@@ -8,18 +9,16 @@ min..max as error bar. matplotlib is imported only here, without pyplot (no glob
 
 from __future__ import annotations
 
-import base64
 import hashlib
 import io
 import os
-import time
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.formats.write import atomic_write, safe_filename
-from slameval.output.markup import esc, figure_text, html_table, page
+from slameval.output.markup import figure_text
 from slameval.runs.results import BenchResults
 
 if TYPE_CHECKING:
@@ -38,13 +37,13 @@ def _figure(size: tuple[float, float]) -> Figure:
     return Figure(figsize=size, layout="constrained")
 
 
-def _png(fig: Figure) -> bytes:
+def png_bytes(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": "slameval"})
     return buf.getvalue()
 
 
-def _box_png(metric: str, sequence: str) -> str:
+def box_png_name(metric: str, sequence: str) -> str:
     """The box plot's file name: the safe names of the metric and the sequence, and where that
     loses characters (``a b``, ``a/b`` and ``a_b`` are all ``a_b``) 6 hex digits of the sha256 of
     the names as given, so that sequences whose names differ never share a file."""
@@ -54,7 +53,7 @@ def _box_png(metric: str, sequence: str) -> str:
     return f"{name}_box.png"
 
 
-def _overview_png(metric: str) -> str:
+def overview_png_name(metric: str) -> str:
     return f"{safe_filename(metric)}_overview.png"
 
 
@@ -145,8 +144,8 @@ def delta_groups(results: BenchResults) -> list[list[str]]:
             if len({delta[n] for n in names}) > 1]
 
 
-def _delta_box_png(metrics: list[str], sequence: str) -> str:
-    return _box_png("_".join(metrics), sequence).replace("_box.png", "_by_delta_box.png")
+def delta_box_png_name(metrics: list[str], sequence: str) -> str:
+    return box_png_name("_".join(metrics), sequence).replace("_box.png", "_by_delta_box.png")
 
 
 def delta_box_figure(results: BenchResults, metrics: list[str], sequence: str,
@@ -250,21 +249,21 @@ def figures(results: BenchResults, stat: str | None = None,
     sequence grouped by delta."""
     out = []
     for spec in results.metrics:
-        out.append((_overview_png(spec.name), overview_figure(results, spec.name, stat)))
+        out.append((overview_png_name(spec.name), overview_figure(results, spec.name, stat)))
         scale = value_range or box_range(results, [spec.name])
         for seq, _ in results.sequences:
-            out.append((_box_png(spec.name, seq), box_figure(results, spec.name, seq, scale)))
+            out.append((box_png_name(spec.name, seq), box_figure(results, spec.name, seq, scale)))
     for metrics in delta_groups(results):
         scale = value_range or box_range(results, metrics)
         for seq, _ in results.sequences:
-            out.append((_delta_box_png(metrics, seq), delta_box_figure(results, metrics, seq, scale)))
+            out.append((delta_box_png_name(metrics, seq), delta_box_figure(results, metrics, seq, scale)))
     return out
 
 
 def figure_pngs(results: BenchResults, stat: str | None = None,
                 value_range: tuple[float, float] | None = None) -> dict[str, bytes]:
     """{file name: PNG} of every figure (drawn once for both --plot and --report)."""
-    return {name: _png(fig) for name, fig in figures(results, stat, value_range)}
+    return {name: png_bytes(fig) for name, fig in figures(results, stat, value_range)}
 
 
 def write_plots(results: BenchResults, directory: str, stat: str | None = None,
@@ -280,115 +279,6 @@ def write_plots(results: BenchResults, directory: str, stat: str | None = None,
         atomic_write(p, png)
         paths.append(p)
     return paths
-
-
-# --------------------------------------------------------------------------------------
-# HTML
-
-CSS = """
-body{font:14px/1.45 system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;max-width:1200px;
-padding:0 1em;color:#222}
-h1{font-size:1.6em}h2{font-size:1.25em;margin-top:2em;border-bottom:1px solid #ddd}h3{font-size:1.05em}
-table{border-collapse:collapse;margin:.6em 0 1.2em}th,td{padding:.25em .7em;border-bottom:1px solid #e3e3e3;
-text-align:right}th:first-child,td:first-child{text-align:left}thead th{border-bottom:2px solid #999}
-td.best{font-weight:700}td.failed,.bad{color:#b00020;font-weight:600}td.partial{color:#a65e00}
-.meta{color:#555}img{max-width:100%;height:auto;border:1px solid #eee;margin:.3em 0}
-code{background:#f4f4f4;padding:0 .25em}table.text td,table.text th{text-align:left}
-"""
-
-
-def _img(fig: Figure | bytes, alt: str) -> str:
-    png = fig if isinstance(fig, bytes) else _png(fig)
-    return f'<img alt="{esc(alt)}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
-
-
-CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
-
-
-def _page(title: str, body: list[str]) -> str:
-    return page(title, ["\n".join(body)], csp=CSP, css=CSS, sep="", viewport="width=device-width,initial-scale=1")
-
-
-def bench_report_html(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
-                      argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> str:
-    from slameval.runs.tables import grid_notes, metric_grid, title_of
-    from slameval.version import __version__
-
-    title = results.title or "slameval benchmark"
-    n = len(results.outcomes)
-    meta = [f"slameval {__version__}", time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(results.created)),
-            f"{n} runs, {n - results.n_failed} ok, {results.n_failed} failed"]
-    if results.config:
-        meta.append(f"config {results.config}")
-    if results.labels:
-        meta.append("labels " + ", ".join(f"{k}={v}" for k, v in results.labels.items()))
-    if results.bench_id is not None:
-        meta.append(f"history entry {results.bench_id}")
-    body = [f"<h1>{esc(title)}</h1>", f"<p class=\"meta\">{esc(' · '.join(meta))}</p>"]
-    if argv:
-        body.append(f"<p class=\"meta\"><code>slameval {esc(' '.join(argv))}</code></p>")
-    if results.checks:
-        bad = results.failed_checks
-        body.append("<h2>Regression gates</h2>")
-        body.append(f"<p class=\"{'bad' if bad else ''}\">{len(results.checks) - len(bad)} of "
-                    f"{len(results.checks)} checks passed</p>")
-        if bad:
-            body.append(html_table(["gate", "metric", "algorithm", "sequence", "trial", "why"],
-                                    [[(c.gate.text, ""), (c.metric, ""), (c.algorithm, ""), (c.sequence, ""),
-                                      (c.trial, ""), (c.message, "failed")] for c in bad], "text"))
-    for spec in results.metrics:
-        key, rows = metric_grid(results, spec, stat, cell, digits)
-        body.append(f"<h2>{esc(spec.name)}</h2><h3>{esc(title_of(spec, key, cell, results))}</h3>")
-        hrows = []
-        for label, row in rows:
-            cells = [(label, "")]
-            for c in row:
-                cls = ("failed" if c.text == "failed" else "best" if c.best else "partial" if c.partial else
-                       "" if c.comparable else "partial")
-                cells.append((c.marked(), cls))
-            hrows.append(cells)
-        body.append(html_table(["algorithm"] + [lab or name for name, lab in results.sequences], hrows))
-        body += [f'<p class="meta">{esc(n)}</p>' for n in grid_notes(results, rows)]
-        pngs = pngs if pngs is not None else {}
-        over = pngs.get(_overview_png(spec.name)) or overview_figure(results, spec.name, stat)
-        body.append(_img(over, f"{spec.name} overview"))
-        for seq, _ in results.sequences:
-            box = pngs.get(_box_png(spec.name, seq)) or box_figure(results, spec.name, seq)
-            body.append(_img(box, f"{spec.name} on {seq}"))
-    for metrics in delta_groups(results):  # rpe metrics that differ in their delta, grouped by it
-        body.append(f"<h2>{esc(', '.join(metrics))} by delta</h2>")
-        for seq, _ in results.sequences:
-            box = (pngs or {}).get(_delta_box_png(metrics, seq)) or delta_box_figure(results, metrics, seq)
-            body.append(_img(box, f"{', '.join(metrics)} by delta on {seq}"))
-    body += robustness_section(results, digits)
-    failed = [o for o in results.outcomes if not o.ok]
-    if failed:
-        body.append("<h2>Failed runs</h2>")
-        body.append(html_table(["algorithm", "sequence", "trial", "metric", "why it failed"],
-                                [[(o.algorithm, ""), (o.sequence, ""), (o.trial, ""), (o.metric, ""),
-                                  (o.error or "", "failed")] for o in failed], "text"))
-    return _page(title, body)
-
-
-def robustness_section(results: BenchResults, digits: int = 4) -> list[str]:
-    """The report's robustness section (the config's ``robustness:`` key; nothing without it):
-    per ATE metric the table of :func:`slameval.runs.tables.robustness_grid`, how it is
-    computed, and the cumulative error curve of each algorithm over all its runs."""
-    from slameval.runs.robustness import describe
-    from slameval.runs.tables import robustness_grid, robustness_title
-
-    options = results.robustness
-    if options is None:
-        return []
-    body = []
-    for name, scores in results.robustness_scores().items():
-        head, *rows = robustness_grid(results, scores, options, digits)
-        body.append(f"<h2>{esc(name)}: robustness</h2><h3>{esc(robustness_title(name))}</h3>")
-        body.append(html_table(head, [[(c, "") for c in row] for row in rows]))
-        body.append(f'<p class="meta">{esc(describe(options))}.</p>')
-        body.append(_img(curve_figure(results, [x for x in scores if x.sequence is None], options.auc_limit),
-                         f"{name} cumulative error curve"))
-    return body
 
 
 def curve_figure(results: BenchResults, overall: list[Scores], limit: float) -> Figure:
@@ -412,10 +302,6 @@ def curve_figure(results: BenchResults, overall: list[Scores], limit: float) -> 
     if overall:
         ax.legend(fontsize=8)
     return fig
-
-
-def write_bench_report(results: BenchResults, path: str, **kw: Any) -> None:
-    atomic_write(path, bench_report_html(results, **kw))
 
 
 # --------------------------------------------------------------------------------------
@@ -459,13 +345,3 @@ def write_trend_plot(rows: list[dict], metric: str, path: str) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format=ext[1:], dpi=DPI)
     atomic_write(path, buf.getvalue())
-
-
-def trend_report_html(rows: list[dict], metric: str, table_rows: list[list[str]]) -> str:
-    header, body_rows = table_rows[0], table_rows[1:]
-    body = [f"<h1>slameval history: {esc(metric)}</h1>",
-            f"<p class=\"meta\">{len({r['bench_id'] for r in rows})} entries, {len(rows)} points</p>",
-            "<section><h2>Trend</h2>", _img(trend_figure(rows, metric), "trend") if rows else "<p>no data</p>",
-            html_table(header, [[(c, "failed" if c == "failed" else "") for c in r] for r in body_rows], "text"),
-            "</section>"]
-    return _page(f"slameval history {metric}", body)

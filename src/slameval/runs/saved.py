@@ -188,7 +188,7 @@ def _finite(v: Any) -> Any:
 
 
 def _with_hash(info: dict[str, Any]) -> dict[str, Any]:
-    from slameval.output.report import sha256_of
+    from slameval.output.report_page import sha256_of
 
     path = info.get("path")
     return {**info, "sha256": sha256_of(path) if isinstance(path, str) else None}
