@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from slameval.formats import read_trajectory  # noqa: E402
 from slameval.output import figures as plot  # noqa: E402
-from slameval.output import progress, view  # noqa: E402
+from slameval.output import progress, trajectory_panel, view  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore::slameval.core.errors.SlamevalWarning")  # fr2's repeated stamp
 
@@ -83,7 +83,7 @@ def test_ape_png_has_its_pixel_size_and_the_expected_artists(tmp_path, ape_resul
     assert lc.colorbar is not None and "APE translation (m)" in lc.colorbar.ax.get_ylabel()
     assert lc.get_clim() == (ape_result.stats.min, ape_result.stats.max)
     vectors = by_gid(traj, LineCollection, "error-vectors")
-    assert len(vectors) == 1 and 2 <= len(vectors[0].get_segments()) <= plot.MAX_ERROR_VECTORS
+    assert len(vectors) == 1 and 2 <= len(vectors[0].get_segments()) <= trajectory_panel.MAX_ERROR_VECTORS
     assert len(by_gid(traj, Line2D, "start")) == 1 and len(by_gid(traj, Line2D, "end")) == 1
     assert traj.get_aspect() == 1.0, "equal axis scale"
     assert traj.get_xlabel() == "x (m)" and traj.get_ylabel() == "y (m)"
@@ -163,16 +163,16 @@ def test_2d_projections(ape_result, mode):
     traj = axes_by_label(fig, "trajectory")
     assert traj.get_xlabel() == f"{mode[0]} (m)" and traj.get_ylabel() == f"{mode[1]} (m)"
     seg = by_gid(traj, LineCollection, "est:0")[0].get_segments()
-    a, b = plot.AXES[mode[0]], plot.AXES[mode[1]]
+    a, b = trajectory_panel.AXES[mode[0]], trajectory_panel.AXES[mode[1]]
     assert seg[0][0][0] == ape_result.est_aligned.positions[0, a]
     assert seg[0][0][1] == ape_result.est_aligned.positions[0, b]
 
 
 def test_auto_mode_picks_the_plane_the_motion_spans():
     flat_xz = np.array([[0, 0, 0], [100, 1, 0], [100, 2, 300], [0, 1, 300]], dtype=float)
-    assert plot.best_plane(flat_xz) == "xz"
-    assert plot.best_plane(flat_xz[:, [0, 2, 1]]) == "xy"
-    assert plot.best_plane(flat_xz[:, [1, 0, 2]]) == "yz"
+    assert view.best_plane(flat_xz) == "xz"
+    assert view.best_plane(flat_xz[:, [0, 2, 1]]) == "xy"
+    assert view.best_plane(flat_xz[:, [1, 0, 2]]) == "yz"
 
 
 # --------------------------------------------------------------------------- rpe, kitti, rel
@@ -239,7 +239,7 @@ def test_rel_figure(tmp_path, synthetic):
     assert png_size(out) == (1400, 800)
     traj = axes_by_label(fig, "trajectory")
     assert by_gid(traj, LineCollection, "est:0")[0].colorbar is not None
-    for name, _ in plot.REL_ERRORS:
+    for name, _ in view.REL_ERRORS:
         ax = axes_by_label(fig, f"by-length:{name}")
         assert len(ax.patches) == len(res.lengths)
         assert [t.get_text() for t in ax.get_xticklabels()] == [f"{x.length:g}" for x in res.lengths]
@@ -252,14 +252,14 @@ def test_decimation_keeps_extremes_and_changes_no_number():
     rng = np.random.default_rng(0)
     v = rng.normal(size=100_000)
     v[12345], v[67890] = 50.0, -50.0
-    k = plot.decimate_indices(v, 20_000)
+    k = view.decimate_indices(v, 20_000)
     assert len(k) <= 20_001 and np.all(np.diff(k) > 0)
     assert {0, 99_999, 12345, 67890} <= set(k.tolist())
     for a in range(0, 100_000, 10_000):  # every stretch keeps its own min and max
         seg = v[a:a + 10_000]
         kk = k[(k >= a) & (k < a + 10_000)]
         assert v[kk].max() == seg.max() and v[kk].min() == seg.min()
-    assert len(plot.decimate_indices(v[:500])) == 500
+    assert len(view.decimate_indices(v[:500])) == 500
 
 
 def test_100k_pose_figure_is_decimated_for_display(tmp_path):
@@ -271,7 +271,7 @@ def test_100k_pose_figure_is_decimated_for_display(tmp_path):
     assert png_size(out) == (1400, 1200)
     traj = axes_by_label(fig, "trajectory")
     (lc,) = by_gid(traj, LineCollection, "est:0")
-    assert len(lc.get_segments()) <= plot.MAX_DISPLAY_POINTS
+    assert len(lc.get_segments()) <= view.MAX_DISPLAY_POINTS
     assert lc.get_clim() == (res.stats.min, res.stats.max), "the colour scale spans every value"
     err = axes_by_label(fig, "errors")
     (curve,) = by_gid(err, Line2D, "error:0")

@@ -214,7 +214,8 @@ def as_drawn(plotted: PlottedSet) -> PlottedSet:
 def trajectory_figure(plotted: PlottedSet) -> Figure:
     """The matplotlib Figure of ``plotted`` (not saved): the trajectories in the projection
     ``plot_mode`` on the left, x / y / z over time in the middle, roll / pitch / yaw on the right."""
-    from slameval.output.figures import DPI, equal_3d_axes, require_matplotlib
+    from slameval.output.figures import DPI, require_matplotlib
+    from slameval.output.trajectory_panel import equal_3d_axes
 
     Figure = require_matplotlib()
     plotted = as_drawn(plotted)

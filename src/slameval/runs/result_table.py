@@ -260,7 +260,8 @@ def curve(r: SavedResult) -> tuple[np.ndarray, np.ndarray, str]:
 def table_figure(results: list[SavedResult], labels: list[str]) -> Figure:
     """One row of panels per error unit: the errors over time (or index), their box plots
     side by side, and their histograms."""
-    from slameval.output.figures import bxp_stats, require_matplotlib
+    from slameval.output.box_panels import bxp_stats
+    from slameval.output.figures import require_matplotlib
     from slameval.output.view import histogram_edges
 
     Figure = require_matplotlib()
