@@ -22,7 +22,10 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E
 from slameval import SlamevalError, SyncOptions, ape, read_trajectory  # noqa: E402
 from slameval.cli import main  # noqa: E402
 from slameval.formats import bag as bagmod  # noqa: E402
-from slameval.formats.bag import list_topics, open_bag, read_bag_columns, read_tf_tree  # noqa: E402
+from slameval.formats import bag_storage  # noqa: E402
+from slameval.formats.bag import list_topics, read_bag_columns, read_tf_tree  # noqa: E402
+from slameval.formats.bag_open import open_bag  # noqa: E402
+from slameval.formats.mcap_index import read_mcap_topic  # noqa: E402
 from slameval.synthetic import BAG_CAMERA  # noqa: E402
 
 EVO = {c["id"]: c for c in json.loads((Path(__file__).parent / "data" / "expected_evo.json").read_text())["cases"]}
@@ -393,8 +396,8 @@ def test_fast_paths_equal_full_deserializer(kind, tmp_path, monkeypatch):
             for i, (s, p, r) in enumerate(zip(stamps, pos, q))]
     path = write_bag(tmp_path / "rec", kind, {"/odom": (ODOM, msgs)})
     fast = read_bag_columns(path, FMT[kind], "/odom")
-    monkeypatch.setattr(bagmod, "_standard_definition", lambda reader, msgtype: False)
-    monkeypatch.setattr(bagmod, "_storage_files", lambda reader: None)
+    monkeypatch.setattr(bagmod, "standard_definition", lambda reader, msgtype: False)
+    monkeypatch.setattr(bag_storage, "_storage_files", lambda reader: None)
     slow = read_bag_columns(path, FMT[kind], "/odom")
     assert np.array_equal(fast.stamps_ns, slow.stamps_ns) and np.array_equal(fast.positions, slow.positions)
     assert np.array_equal(fast.quats_xyzw, slow.quats_xyzw)
@@ -413,10 +416,10 @@ def test_compressed_ros2_bags(mode, tmp_path):
 def test_mcap_index_reader_matches_rosbags(synthetic):
     path = synthetic("poses.mcap")
     with open_bag(path, "mcap") as r:
-        kind, files = bagmod._storage_files(r)
+        kind, files = bag_storage._storage_files(r)
         assert kind == "mcap"
         for topic in ("/odom", "/amcl_pose"):
-            fast = bagmod._mcap_read(files, topic)
+            fast = read_mcap_topic(files, topic)
             conns = [c for c in r.connections if c.topic == topic]
             raws = [(t, raw) for _, t, raw in r.messages(connections=conns)]
             assert len(fast) == len(raws)

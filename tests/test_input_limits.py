@@ -323,7 +323,7 @@ def test_f10_mcap_is_read_by_offset_and_a_shortened_one_is_refused(tmp_path, mon
     import mmap
     import shutil
 
-    from slameval.formats import bag
+    from slameval.formats.mcap_index import ByOffset
 
     path = tmp_path / "poses.mcap"
     shutil.copy(FIXTURES / "poses.mcap", path)
@@ -332,7 +332,7 @@ def test_f10_mcap_is_read_by_offset_and_a_shortened_one_is_refused(tmp_path, mon
     monkeypatch.setattr(mmap, "mmap", lambda fileno, *a, **kw: maps.append(fileno) or real_mmap(fileno, *a, **kw))
     whole = read_trajectory(str(path), "mcap", topic="/odom")
     assert len(whole) == 49 and [m for m in maps if m != -1] == []  # the file is never mapped
-    real_get = bag._ByOffset.__getitem__
+    real_get = ByOffset.__getitem__
     reads = []
 
     def shortening(self, key):
@@ -341,7 +341,7 @@ def test_f10_mcap_is_read_by_offset_and_a_shortened_one_is_refused(tmp_path, mon
             os.truncate(path, self.size // 2)
         return real_get(self, key)
 
-    monkeypatch.setattr(bag._ByOffset, "__getitem__", shortening)
+    monkeypatch.setattr(ByOffset, "__getitem__", shortening)
     with pytest.raises(SlamevalError, match=r"poses.mcap: changed while reading"):
         read_trajectory(str(path), "mcap", topic="/odom")
 
