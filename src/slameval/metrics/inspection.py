@@ -18,7 +18,7 @@ close together from looking like speed. The same rule applies to the rotation an
 consecutive orientations. Without stamps, steps are compared with the usual step.
 
 A motion jump is the same trajectory's motion departing from itself
-(:func:`slameval.metrics.diagnosis.motion_outliers`): a step whose residual against the velocity
+(:func:`slameval.metrics.motion_jumps.motion_outliers`): a step whose residual against the velocity
 of the steps within +-0.5 s stands out (over 5 times the median residual and 2.5 times the second
 largest within +-1 s, one step dominating its event), is at least twice the median step length,
 what the median speed covers in 0.1 s, and ten times the data's resolution (its smallest
@@ -36,7 +36,7 @@ import numpy as np
 from slameval.core.rotations import QUAT_NORM_TOL, quat_norm, quat_normalize, step_angles, vector_norms
 from slameval.core.stats import median, quantile
 from slameval.core.trajectory import Trajectory
-from slameval.metrics.diagnosis import motion_outliers
+from slameval.metrics.motion_jumps import motion_outliers
 
 JUMP_FACTOR = 10.0
 USUAL_PERCENTILE = 90.0

@@ -83,7 +83,7 @@ def error_panel(ax: Axes, figs: Figures, x_axis: str) -> None:
 
 def _trend_line(ax: Axes, view: View, x_axis: str, x: np.ndarray, colour: Any, i: int, several: bool) -> None:
     """On the error-over-distance panel of a trans ape result with a diagnosis: the least-squares
-    line through the errors drawn there (:class:`~slameval.metrics.diagnosis.ErrorTrend`), dashed;
+    line through the errors drawn there (:class:`~slameval.metrics.diagnosis_results.ErrorTrend`), dashed;
     not drawn when the trend is weak (R^2 under 0.3)."""
     diagnosis = getattr(view.result, "diagnosis", None)
     if x_axis != "distance" or diagnosis is None or getattr(view.result, "relation", None) != "trans":

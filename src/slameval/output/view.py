@@ -24,7 +24,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.core.rotations import vector_norms
 from slameval.core.timestamps import median_period
-from slameval.metrics.diagnosis import largest
+from slameval.metrics.diagnosis_results import largest
 
 if TYPE_CHECKING:
     from slameval.metrics.absolute import ApeResult
@@ -134,7 +134,7 @@ MARKED_JUMPS = 10  # figures and the report mark the largest jumps, at most this
 
 def jumps_of(view: View) -> tuple[Any, ...]:
     """The jumps the diagnosis found in the view's result that figures mark (``ApeResult.diagnosis``,
-    :class:`~slameval.metrics.diagnosis.JumpEvent`: ``index`` is the matched pose after the jump):
+    :class:`~slameval.metrics.diagnosis_results.JumpEvent`: ``index`` is the matched pose after the jump):
     the MARKED_JUMPS largest, in time order; none without a diagnosis."""
     diagnosis = getattr(view.result, "diagnosis", None)
     if diagnosis is None:
