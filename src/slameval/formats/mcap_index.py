@@ -1,6 +1,7 @@
 """Reading a topic's messages from indexed, chunked MCAP files through the chunk and message
-indexes of the summary section, gathered with numpy (the ``mcap`` package reads the same
-messages 6 to 27 times slower, see perf/RESULTS.md). The file is read by offset, never mapped."""
+indexes of the summary section, gathered with numpy; the ``mcap`` package reads the same
+messages 5 to 60 times slower (perf/bench_mcap.py, perf/RESULTS.md), so it is not used. The file
+is read by offset, never mapped."""
 
 from __future__ import annotations
 
