@@ -78,11 +78,11 @@ class PlainPage:
 
     def html(self) -> str:
         """The whole page, self-contained."""
-        return page(self.title, ["\n".join(block_html(b) for b in self.blocks)], csp=CSP, css=CSS, sep="",
+        return page(self.title, ["\n".join(_block_html(b) for b in self.blocks)], csp=CSP, css=CSS, sep="",
                     viewport="width=device-width,initial-scale=1")
 
 
-def block_html(block: Block) -> str:
+def _block_html(block: Block) -> str:
     """The HTML of one block."""
     if isinstance(block, Heading):
         return f"<h{block.level}>{esc(block.text)}</h{block.level}>"
@@ -93,4 +93,4 @@ def block_html(block: Block) -> str:
         return html_table(block.header, block.rows, block.cls)
     if isinstance(block, Figure):
         return f'<img alt="{esc(block.alt)}" src="data:image/png;base64,{base64.b64encode(block.png).decode()}">'
-    return "<section>" + "\n".join(block_html(b) for b in block.blocks) + "\n</section>"
+    return "<section>" + "\n".join(_block_html(b) for b in block.blocks) + "\n</section>"

@@ -29,7 +29,7 @@ def num_text(v: Any) -> str:
     return f"{f:.6g}"
 
 
-def exact_text(v: Any) -> str:
+def _exact_text(v: Any) -> str:
     if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
         return str(int(v))
     return repr(float(v))
@@ -42,7 +42,7 @@ def cell(value: Any, path: str | None = None, cls: str = "num") -> str:
         return f"<td>{esc(value)}</td>"
     attrs = f' class="{cls}"'
     if path is not None:
-        attrs += f' data-path="{esc(path)}" data-value="{esc(exact_text(value))}" title="{esc(exact_text(value))}"'
+        attrs += f' data-path="{esc(path)}" data-value="{esc(_exact_text(value))}" title="{esc(_exact_text(value))}"'
     return f"<td{attrs}>{esc(num_text(value))}</td>"
 
 
