@@ -140,6 +140,9 @@ def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGr
 
 
 def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    from slameval.output.trajectories import TrajectoryPlotOptions
+    from slameval.output.view import X_AXES
+
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv",
@@ -149,9 +152,8 @@ def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
                         "hashes, the command line) that slameval table and compare and slameval.load_result read; "
                         "several results: one file each, FILE_<i>_<name>.json")
     g.add_argument("--plot", metavar="FILE", help="draw figures to FILE (.png, .pdf or .svg)")
-    g.add_argument("--plot-mode", choices=("auto", "xy", "xz", "yz", "xyz"), default="auto",
-                   help="trajectory projection (default auto: the plane the motion spans most)")
-    g.add_argument("--plot-x", choices=("time", "distance", "index"), default="time",
+    add_options(g, TrajectoryPlotOptions, only=("plot_mode",))  # the projection, declared once with plot's
+    g.add_argument("--plot-x", choices=X_AXES, default="time",
                    help="x axis of error curves (default time)")
     add_plot_range(g)
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report")

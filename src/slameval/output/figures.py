@@ -41,6 +41,7 @@ from slameval.output.markup import figure_text
 from slameval.output.series_panels import breakdown_panels, error_panel
 from slameval.output.trajectory_panel import estimate_colour, trajectory_panel
 from slameval.output.view import (
+    PLOT_MODES,
     REL_ERRORS,
     X_AXES,
     Figures,
@@ -61,7 +62,6 @@ if TYPE_CHECKING:
 
 
 FIGURE_FORMATS = ("png", "pdf", "svg")
-PLOT_MODES = ("xy", "xz", "yz", "xyz", "auto")  # auto: the plane the motion spans most (KITTI: xz)
 FIGSIZE = (14.0, 8.0)
 DPI = 100
 ROWS = {"ape": 3, "rpe": 3}  # rows of the figure's grid where not 2

@@ -26,6 +26,7 @@ from slameval.core.trajectory import Trajectory
 from slameval.output.markup import figure_text
 from slameval.output.view import (
     MAX_DISPLAY_POINTS,
+    PLOT_MODES,
     axis_label,
     best_plane,
     breaks_of,
@@ -41,18 +42,18 @@ from slameval.output.view import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-TRAJECTORY_MODES = ("xy", "xz", "yz", "xyz")
-PLOT_MODE_CHOICES = ("auto", *TRAJECTORY_MODES)  # auto: the plane the motion spans most, as ape --plot picks it
+TRAJECTORY_MODES = tuple(m for m in PLOT_MODES if m != "auto")  # the projections drawn
 
 
 @dataclass(frozen=True)
 class TrajectoryPlotOptions:
-    """How ``slameval plot`` draws: the projection, and how each trajectory is aligned to the
-    reference when one is given (``--align-to``)."""
+    """How ``slameval plot`` draws: the projection (``plot_mode``, which the metric commands'
+    ``--plot`` figures take too), and how each trajectory is aligned to the reference when one
+    is given (``--align-to``)."""
 
     align: AlignOptions = nested(AlignOptions, method="se3")
     plot_mode: str = option("auto", "the projection of the trajectory panel (xyz: 3D; auto: the plane the motion "
-                            "spans most, as ape --plot picks it: KITTI xz)", choices=PLOT_MODE_CHOICES, group="output")
+                            "spans most: KITTI xz)", choices=PLOT_MODES, group="output")
 
     def __post_init__(self) -> None:
         check_options(self)

@@ -32,6 +32,8 @@ if TYPE_CHECKING:
     from slameval.metrics.relative import RpeResult
     from slameval.metrics.subtrajectory import RelResult
 
+# the projections of a trajectory panel; auto: the plane the motion spans most (KITTI: xz)
+PLOT_MODES = ("auto", "xy", "xz", "yz", "xyz")
 X_AXES = ("time", "distance", "index")
 GAP_FACTOR = 5.0  # a line breaks where consecutive stamps are further apart than this x the median period
 SMALL_COORDINATE = 1e4  # m: coordinates up to this are shown as they are (float32 keeps ~1 mm there)
