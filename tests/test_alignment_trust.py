@@ -13,13 +13,13 @@ from hypothesis import strategies as st
 
 from slameval import SlamevalError, SyncOptions, Trajectory, ape, rpe
 from slameval.cli import main
+from slameval.cli.result_checks import ResultChecks, check_results
 from slameval.core.alignment import AlignOptions, align
 from slameval.core.associate import synchronize
 from slameval.core.options import build_options
 from slameval.core.rotations import axis_quat, quat_to_matrix
 from slameval.formats import read_trajectory
 from slameval.metrics.absolute import ApeOptions
-from slameval.metrics.checks import ResultChecks, check_results
 from slameval.metrics.relative import RpeOptions
 from slameval.synthetic import make_pair
 
@@ -400,6 +400,8 @@ def test_check_results_orders_warnings_before_the_gate(real):
     ref, est = _read(real(KITTI[0])), _read(real(KITTI[1]))
     bad = ape(ref, est, align={"method": "se3", "first": 10})
     assert check_results([("x", bad)], ResultChecks()) is None
-    status, line = check_results([("x", bad)], ResultChecks(fail_on_warning=True, min_coverage=100.0))
-    assert status == 2 and line.startswith("x: warning alignment_degenerate")
+    with pytest.raises(SlamevalError, match="^x: warning alignment_degenerate"):  # exit 2, before the gate
+        check_results([("x", bad)], ResultChecks(fail_on_warning=True, min_coverage=100.0))
     assert check_results([("x", bad)], ResultChecks(min_coverage=100.0)) is None  # index-matched: 100 %
+    assert ResultChecks(min_coverage=90.0).coverage_gate("ape").fails(89.9)  # the bench's gate: ape.coverage_pct < 90
+    assert check_results([("x", bad)], ResultChecks(min_coverage=100.0 - 1e-9)) is None

@@ -28,9 +28,9 @@ FLAG_EXCEPTIONS = {
 
 
 def _classes() -> dict[str, type]:
+    from slameval.cli.result_checks import ResultChecks
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import ReadOptions
-    from slameval.metrics.checks import ResultChecks
     from slameval.metrics.consistency import ConsistencyOptions
     from slameval.output.trajectories import TrajectoryPlotOptions
     from slameval.runs.robustness import RobustnessOptions

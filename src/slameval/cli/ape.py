@@ -18,7 +18,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.metrics.checks import ResultChecks
+    from slameval.cli.result_checks import ResultChecks
 
     options = options_from(ApeOptions, args)
     return common.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync), save_errors, render,

@@ -24,8 +24,8 @@ from slameval.output.markup import FIGURE_TEXT_CHARS, plain_text
 if TYPE_CHECKING:
     from collections.abc import Callable
 
+    from slameval.cli.result_checks import ResultChecks
     from slameval.formats.options import ReadOptions
-    from slameval.metrics.checks import ResultChecks
 
     # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
     Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
@@ -35,7 +35,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                                repeat: tuple[str, ...] = ()) -> None:
     """REF EST [EST ...] and the option groups of a per-estimate metric command whose metric
     options are the class ``options`` (those named in ``repeat`` may be given several times);
-    with ``checks``, the result checks too (:class:`~slameval.metrics.checks.ResultChecks`:
+    with ``checks``, the result checks too (:class:`~slameval.cli.result_checks.ResultChecks`:
     --fail-on-warning, --min-coverage). --est-topic may repeat and --label names each
     estimate (see :func:`estimate_specs`); --save-aligned writes each aligned estimate."""
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
@@ -56,7 +56,7 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                      help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
                           "FILE, kitti for .kitti, else tum)")
     if checks:
-        from slameval.metrics.checks import ResultChecks
+        from slameval.cli.result_checks import ResultChecks
 
         add_options(p, ResultChecks, {"checks": p.add_argument_group("checks")})
 
@@ -480,16 +480,13 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
     line and gives 1."""
     if checks is None:
         return 0
-    from slameval.metrics.checks import GATE_STATUS, check_results
+    from slameval.cli.result_checks import check_results
 
-    failed = check_results(results, checks)
-    if failed is None:
+    line = check_results(results, checks)
+    if line is None:
         return 0
-    status, line = failed
-    if status != GATE_STATUS:
-        raise SlamevalError(line)
     print(f"slameval: {plain_text(with_flags(line, command))}", file=sys.stderr)
-    return status
+    return 1  # a gate failed, as bench --fail-if
 
 
 def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict | None) -> None:

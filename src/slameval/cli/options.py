@@ -117,10 +117,10 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     (:class:`~slameval.formats.options.ReadOptions`) and metric options, as ``command``
     spells them: a reading option set per input (``format``) is ``--format`` for the
     one-input commands, ``--ref-format / --est-format`` for the others."""
+    from slameval.cli.result_checks import ResultChecks
     from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import PER_INPUT, ReadOptions
-    from slameval.metrics.checks import ResultChecks
     from slameval.metrics.consistency import ConsistencyOptions
     from slameval.metrics.registry import METRICS
 

@@ -21,7 +21,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.metrics.checks import ResultChecks
+    from slameval.cli.result_checks import ResultChecks
 
     deltas = args.delta if args.delta is not None else [RpeOptions.delta]
     options = [options_from(RpeOptions, args, delta=d) for d in deltas]

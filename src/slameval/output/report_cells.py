@@ -12,6 +12,8 @@ import numpy as np
 
 from slameval.output.markup import esc
 
+CURVE_POINTS = 5_000  # per estimate and line of a curve panel (error components, trajectory page)
+
 MAX_LIST_NUMBERS = 64  # longer number lists of the JSON are not spread over the numbers table
 
 

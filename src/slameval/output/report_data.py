@@ -41,7 +41,6 @@ SERIES_POINTS = 40_000
 ERROR_VECTORS = 60
 
 
-CURVE_POINTS = 5_000  # per estimate and line of a curve panel (error components, trajectory page)
 
 
 def payload_of(figs: Figures, kind: ReportKind) -> dict:

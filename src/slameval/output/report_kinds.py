@@ -15,8 +15,7 @@ from typing import Any
 import numpy as np
 
 from slameval.output.markup import esc, header_cells
-from slameval.output.report_cells import cell, result_prefix, to_jsonable
-from slameval.output.report_data import CURVE_POINTS
+from slameval.output.report_cells import CURVE_POINTS, cell, result_prefix, to_jsonable
 from slameval.output.view import (
     REL_ERRORS,
     Figures,

@@ -8,8 +8,8 @@ from __future__ import annotations
 from typing import Any
 
 from slameval.output.markup import esc, header_cells, plain_text
-from slameval.output.report_cells import cell, to_jsonable
-from slameval.output.report_data import CURVE_POINTS, TRAJECTORY_POINTS, b64, breaks_data, stamps_data
+from slameval.output.report_cells import CURVE_POINTS, cell, to_jsonable
+from slameval.output.report_data import TRAJECTORY_POINTS, b64, breaks_data, stamps_data
 from slameval.output.report_page import VIEWS_SECTION, input_hashes, inputs_section, report_page, write_page
 from slameval.output.view import axis_label, breaks_of, decimate_indices, keep_run_ends, origin_note, run_labels
 
