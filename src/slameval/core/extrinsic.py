@@ -1,0 +1,548 @@
+"""The body extrinsic X: the estimate's body frame in the reference's body frame (issue 21).
+
+Model: an estimate that tracks another body (a camera, an IMU) than the reference (a marker
+body, a GNSS antenna) is, up to noise, ``est(t) = W ref(t + d) X``, with W the world alignment
+(a similarity for sim3), d the clock offset (added to the estimate's stamps, as ``--offset``)
+and X = (R_x, t_x) constant: R_x the rotation from the estimate's body axes to the
+reference's body axes, t_x the estimate body's origin in the reference body's frame (m, the
+lever arm). Written with the alignment S = W^-1 that slameval applies to the estimate
+(p -> s R p + t), each matched pose i gives six residuals:
+
+- position (m): r_p = s R p_est,i + t - p_ref(t_i + d) - R_ref(t_i + d) t_x;
+- rotation (rad): r_R = Log(R_x^T R_ref(t_i + d)^T R R_est,i).
+
+:func:`estimate_extrinsic` fits (R, t, s, R_x, t_x, d) by weighted least squares on both:
+
+1. a closed-form start: S from Umeyama on the positions (the lever arm is small against the
+   trajectory), R_x the chordal mean of R_ref,i^T R R_est,i, then (s, t, t_x) linear least
+   squares with R and R_x fixed;
+2. Levenberg-Marquardt on all of them (left perturbations of R, right of R_x, s -> s e^sigma),
+   the reference read at the estimate's stamps + d by linear / slerp interpolation (d's
+   column by central differences of that), the position and rotation residuals weighted by
+   1 / their RMS, re-estimated twice;
+3. observability: the information (normal) matrix of X after the other parameters are
+   eliminated (its Schur complement), in units of SLACK_RAD rad and SLACK_M m. An eigen-
+   direction u with eigenvalue below the fit's weighted sum of squares is one along which X
+   can move by one such unit (0.5 rad or 0.5 m) and at most double the sum of squares: it is
+   reported as unobservable (an ``extrinsic_degenerate`` warning naming it, e.g. the lever
+   arm along the axis the reference turns about, the vertical of planar driving), held at
+   its start (0 for the lever arm) and the rest is estimated;
+4. 95 % intervals: a sandwich (batch means) covariance H^-1 V H^-1, V from the gradient's
+   sums over N_BLOCKS contiguous blocks of poses (errors correlated over a few seconds
+   widen it), t_{N_BLOCKS - 1} quantile; per axis: the rotation about each axis of the
+   estimate's body frame (R_x Exp(delta)), the lever arm along each axis of the reference's
+   body frame, and the offset.
+
+Given X (``extrinsic`` x y z qx qy qz qw) only S is fitted (for the scale of the lever arm
+with sim3). :meth:`Extrinsic.apply` moves the estimate onto the reference's body:
+est_i X^-1, i.e. R' = R_est R_x^T, p' = p_est - (1/s) R' t_x (the lever arm in the estimate's
+units), after which the metric's own alignment runs as usual.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from slameval.core.alignment import fit_alignment
+from slameval.core.associate import SyncOptions, interpolate_at, synchronize
+from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.options import option
+from slameval.core.rotations import (
+    matrix_to_quat,
+    quat_angle,
+    quat_conjugate,
+    quat_multiply,
+    quat_normalize,
+    quat_premultiply,
+    quat_rotate,
+    quat_to_matrix,
+)
+from slameval.core.timestamps import median_period
+from slameval.core.trajectory import Trajectory
+
+MIN_POSES = 20  # the fewest matched poses the fit takes
+MAX_POSES = 20_000  # beyond, an evenly strided subsample of the matched poses is fitted
+N_BLOCKS = 40  # blocks of the batch-means covariance
+T_975_39 = 2.023  # Student t, 97.5 % quantile, 39 degrees of freedom (N_BLOCKS - 1)
+SLACK_RAD = 0.5  # the units of the observability test: a rotation of X by 0.5 rad (28.6 deg) ...
+SLACK_M = 0.5  # ... or a lever arm change of 0.5 m that at most doubles the sum of squares is unobservable
+MAX_ITERATIONS = 50
+REWEIGHTS = 3  # the residual weights are estimated this many times
+STEP_TOL = 1e-10  # the LM stops when the scaled step is below this ...
+COST_TOL = 1e-9  # ... or a step lowers the cost by less than this fraction
+OFFSET_STEP_S = 1e-3  # the central difference of the offset's column (s)
+QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
+AXIS_NAMES = ("x", "y", "z")
+
+
+def estimate_extrinsic_option() -> Any:
+    """The ``estimate_extrinsic`` option of a metric."""
+    return option(False, "estimate the estimate's body frame in the reference's (rotation and lever arm) jointly with "
+                         "the alignment (and, with --estimate-offset, the clock offset), then apply it",
+                  group="alignment")
+
+
+def extrinsic_option() -> Any:
+    """The ``extrinsic`` option: a known X, x y z qx qy qz qw."""
+    return option(None, "a known extrinsic to apply: the estimate's body frame in the reference's body frame, "
+                        "x y z (m) qx qy qz qw", metavar="V", group="alignment")
+
+
+@dataclass(frozen=True)
+class Extrinsic:
+    """X: ``rotation_xyzw`` R_x (estimate body axes -> reference body axes) and
+    ``translation_m`` t_x (the estimate body's origin in the reference body's frame, m), so
+    that est = W ref X. ``estimated`` False: given, not fitted (no intervals). ``scale``: the
+    fit's s (estimate units -> m; 1 for se3). ``rotation_ci95_deg`` / ``translation_ci95_m``:
+    95 % half-widths per axis (rotation about the estimate body's axes, lever arm along the
+    reference body's), 0 along an unobservable part; ``offset_s`` / ``offset_ci95_s`` the
+    jointly fitted clock offset (None when it was not fitted); ``unobservable`` the names of
+    the parts the motion leaves undetermined; ``residual_rms_m`` / ``residual_rms_deg`` the
+    fit's RMS position / rotation residual; ``n_used`` the poses fitted (every
+    ``stride``-th matched one)."""
+
+    rotation_xyzw: np.ndarray
+    translation_m: np.ndarray
+    estimated: bool
+    scale: float = 1.0
+    rotation_ci95_deg: tuple[float, float, float] | None = None
+    translation_ci95_m: tuple[float, float, float] | None = None
+    offset_s: float | None = None
+    offset_ci95_s: tuple[float, float] | None = None
+    unobservable: tuple[str, ...] = ()
+    residual_rms_m: float | None = None
+    residual_rms_deg: float | None = None
+    n_used: int = 0
+    stride: int = 1
+    iterations: int = 0
+    method: str = "se3"
+    warnings: tuple[ResultWarning, ...] = field(default=(), repr=False)
+    applied: bool = True
+
+    @property
+    def rotation_deg(self) -> float:
+        """The angle of R_x (deg)."""
+        return float(np.degrees(quat_angle(self.rotation_xyzw)))
+
+    def apply(self, traj: Trajectory) -> Trajectory:
+        """``traj`` (an estimate) moved onto the reference's body: each pose times X^-1,
+        R' = R R_x^T, p' = p - (1 / scale) R' t_x."""
+        q_inv = quat_conjugate(self.rotation_xyzw)
+        q = quat_multiply(traj.require_orientations("`extrinsic`"), q_inv[None])
+        p = traj.positions - quat_rotate(q, np.broadcast_to(self.translation_m / self.scale, traj.positions.shape))
+        m = None
+        if traj.rotation_matrices is not None:
+            m = traj.rotation_matrices @ quat_to_matrix(q_inv[None])[0]
+        return traj.with_poses(p, q, m)
+
+    def line(self) -> str:
+        """One line: X with its intervals, the offset fitted with it, what is unobservable."""
+        t = self.translation_m
+        ci_r = ci_t = ""
+        if self.rotation_ci95_deg is not None and self.translation_ci95_m is not None:
+            ci_r = " (95 % +-" + "/".join(f"{x:.2g}" for x in self.rotation_ci95_deg) + " deg about x/y/z)"
+            ci_t = " (95 % +-" + "/".join(f"{100 * x:.2g}" for x in self.translation_ci95_m) + " cm)"
+        q = self.rotation_xyzw
+        how = "estimated" if self.estimated else "given"
+        out = (f"extrinsic ({how}, applied): rotation {self.rotation_deg:.4g} deg{ci_r}, lever arm "
+               f"{t[0]:+.4f} {t[1]:+.4f} {t[2]:+.4f} m{ci_t}; "
+               f"--extrinsic \"{t[0]:.5g} {t[1]:.5g} {t[2]:.5g} {q[0]:.6g} {q[1]:.6g} {q[2]:.6g} {q[3]:.6g}\"")
+        if self.offset_s is not None and self.offset_ci95_s is not None:
+            lo, hi = self.offset_ci95_s
+            out += f"; jointly fitted offset {self.offset_s:+.5f} s (95 % {lo:+.5f} .. {hi:+.5f})"
+        if self.unobservable:
+            out += f"; unobservable: {', '.join(self.unobservable)}"
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "rotation_xyzw": self.rotation_xyzw.tolist(), "rotation_deg": self.rotation_deg,
+            "translation_m": self.translation_m.tolist(),
+            "rotation_ci95_deg": None if self.rotation_ci95_deg is None else list(self.rotation_ci95_deg),
+            "translation_ci95_m": None if self.translation_ci95_m is None else list(self.translation_ci95_m),
+            "estimated": self.estimated, "applied": self.applied, "scale": self.scale,
+            "offset_s": self.offset_s,
+            "offset_ci95_s": None if self.offset_ci95_s is None else list(self.offset_ci95_s),
+            "unobservable": list(self.unobservable), "residual_rms_m": self.residual_rms_m,
+            "residual_rms_deg": self.residual_rms_deg, "n_used": self.n_used, "stride": self.stride,
+            "iterations": self.iterations, "method": self.method,
+        }
+
+
+def given_extrinsic(values: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(q_xyzw, t) of the ``extrinsic`` option's seven numbers x y z qx qy qz qw."""
+    if len(values) != 7:
+        raise SlamevalError(f"`extrinsic` takes 7 numbers, x y z qx qy qz qw; got {len(values)}")
+    v = np.asarray(values, dtype=np.float64)
+    norm = float(np.linalg.norm(v[3:]))
+    if not abs(norm - 1.0) <= QUAT_TOL:
+        raise SlamevalError(f"`extrinsic`'s quaternion qx qy qz qw has norm {norm:.6g}, not 1: give a unit quaternion")
+    return quat_normalize(v[3:]), v[:3]
+
+
+def _rotvec(q: np.ndarray) -> np.ndarray:
+    """Log of unit quaternions (N, 4): the rotation vectors (N, 3), angle in [0, pi]."""
+    q = np.where(q[..., 3:4] < 0, -q, q)
+    v = q[..., :3]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    # angle / s -> 2 as s -> 0
+    factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    out: np.ndarray = v * factor
+    return out
+
+
+def _quat_exp(w: np.ndarray) -> np.ndarray:
+    """Exp of one rotation vector (3,) as a unit quaternion (4,)."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return quat_normalize(np.concatenate([w / 2, [1.0]]))
+    return np.concatenate([np.sin(angle / 2) * w / angle, [np.cos(angle / 2)]])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]x for vectors (N, 3): (N, 3, 3)."""
+    z = np.zeros(len(v))
+    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
+                     np.stack([-v[:, 1], v[:, 0], z], -1)], axis=1)
+
+
+class _Problem:
+    """The matched poses of the fit and the reference read at their stamps + d."""
+
+    def __init__(self, ref: Trajectory, est: Trajectory, sync: SyncOptions, fit_offset: bool):
+        why = "`estimate_extrinsic`"
+        ref.require_orientations(why)
+        est.require_orientations(why)
+        self.fit_offset = fit_offset
+        if fit_offset:
+            if ref.stamps_ns is None or est.stamps_ns is None:
+                raise SlamevalError("the joint clock offset needs timestamps: give the times files, or leave "
+                                    "`estimate_offset` out")
+            self.ref = Trajectory(ref.positions, ref.orientations_xyzw, ref.stamps_ns)
+            s, e = ref.stamps_ns, est.stamps_ns
+            offset_ns = int(round(sync.offset * 1e9))
+            limit_ns = int(round(1e9 * (sync.max_gap if sync.max_gap is not None
+                                        else 3 * median_period((s - s[0]) / 1e9))))
+            margin_ns = max(limit_ns, 100_000_000)  # d may move this far before a stamp leaves the reference
+            x = e + offset_ns
+            nxt = np.clip(np.searchsorted(s, x), 1, len(s) - 1)
+            keep = (x >= s[0] + margin_ns) & (x <= s[-1] - margin_ns) & (s[nxt] - s[nxt - 1] <= limit_ns)
+            if sync.t_start is not None:
+                keep &= x >= int(round(sync.t_start * 1e9))
+            if sync.t_end is not None:
+                keep &= x <= int(round(sync.t_end * 1e9))
+            index = np.flatnonzero(keep)
+            self.est = est.subset(index)
+        else:
+            ref_m, est_m, _ = synchronize(ref, est, sync)
+            self.ref_m = ref_m
+            self.est = est_m
+        n = len(self.est)
+        if n < MIN_POSES:
+            raise SlamevalError(f"the extrinsic fit needs at least {MIN_POSES} matched poses with orientations, "
+                                f"it has {n}: check the association (`max_dt`, `offset`)")
+        self.stride = max(1, -(-n // MAX_POSES))
+        if self.stride > 1:
+            self.est = self.est.subset(np.arange(0, n, self.stride))
+            if not fit_offset:
+                self.ref_m = self.ref_m.subset(np.arange(0, n, self.stride))
+        self.q_e = self.est.require_orientations(why)
+        self.centre_e = self.est.positions.mean(axis=0)
+        self.p_e = self.est.positions - self.centre_e
+        self.d0 = float(sync.offset)
+        self.centre_r = np.zeros(3)
+        ref_p, _ = self.read(self.d0)
+        self.centre_r = ref_p.mean(axis=0)
+
+    def read(self, d: float) -> tuple[np.ndarray, np.ndarray]:
+        """The reference's positions (less its centre, once set) and quaternions at the fitted
+        estimate poses, at offset d."""
+        if self.fit_offset:
+            assert self.est.stamps_ns is not None
+            got = interpolate_at(self.ref, self.est.stamps_ns + np.int64(round(d * 1e9)))
+            p, q = got.positions, got.require_orientations("")
+        else:
+            p, q = self.ref_m.positions, self.ref_m.require_orientations("")
+        return p - self.centre_r, q
+
+
+@dataclass
+class _State:
+    q_w: np.ndarray  # R of the alignment S (est -> ref)
+    t: np.ndarray
+    scale: float
+    q_x: np.ndarray
+    t_x: np.ndarray
+    d: float
+
+
+def _residuals(pb: _Problem, st: _State, d: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                          np.ndarray]:
+    """(r_p (N, 3), r_R (N, 3), q_ref, q_E) at the state (offset ``d`` instead of the state's)."""
+    p_r, q_r = pb.read(st.d if d is None else d)
+    q_we = quat_premultiply(st.q_w, pb.q_e)
+    p_pred = st.scale * quat_rotate(np.broadcast_to(st.q_w, (len(pb.p_e), 4)), pb.p_e) + st.t
+    r_p = p_pred - p_r - quat_rotate(q_r, np.broadcast_to(st.t_x, p_r.shape))
+    q_e = quat_multiply(quat_conjugate(st.q_x)[None], quat_multiply(quat_conjugate(q_r), q_we))
+    return r_p, _rotvec(q_e), q_r, q_e
+
+
+def _columns(pb: _Problem, with_scale: bool) -> list[str]:
+    cols = ["R"] * 3 + ["t"] * 3 + ["Rx"] * 3 + ["tx"] * 3
+    return cols + (["s"] if with_scale else []) + (["d"] if pb.fit_offset else [])
+
+
+def _jacobian(pb: _Problem, st: _State, with_scale: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(J (N, 6, k), r (N, 6)) of the stacked residuals [r_p, r_R] in the columns of
+    :func:`_columns` (left perturbation of R, right of R_x, s -> s e^sigma, d + delta)."""
+    r_p, r_r, q_r, q_err = _residuals(pb, st)
+    n = len(r_p)
+    k = 12 + with_scale + pb.fit_offset
+    jac = np.zeros((n, 6, k))
+    srp = st.scale * quat_rotate(np.broadcast_to(st.q_w, (n, 4)), pb.p_e)
+    jac[:, :3, 0:3] = -_skew(srp)
+    jac[:, :3, 3:6] = np.eye(3)
+    jac[:, :3, 9:12] = -quat_to_matrix(q_r)
+    jac[:, 3:, 0:3] = quat_to_matrix(quat_conjugate(quat_premultiply(st.q_w, pb.q_e)))
+    jac[:, 3:, 6:9] = -quat_to_matrix(quat_conjugate(q_err))
+    col = 12
+    if with_scale:
+        jac[:, :3, col] = srp
+        col += 1
+    if pb.fit_offset:
+        h = OFFSET_STEP_S
+        rp_hi, rr_hi, _, _ = _residuals(pb, st, st.d + h)
+        rp_lo, rr_lo, _, _ = _residuals(pb, st, st.d - h)
+        jac[:, :3, col] = (rp_hi - rp_lo) / (2 * h)
+        jac[:, 3:, col] = (rr_hi - rr_lo) / (2 * h)
+    return jac, np.concatenate([r_p, r_r], axis=1)
+
+
+def _moved(st: _State, step: np.ndarray, with_scale: bool, fit_offset: bool) -> _State:
+    new = replace(st, q_w=quat_multiply(_quat_exp(step[0:3]), st.q_w), t=st.t + step[3:6],
+                  q_x=quat_multiply(st.q_x, _quat_exp(step[6:9])), t_x=st.t_x + step[9:12])
+    col = 12
+    if with_scale:
+        new.scale = st.scale * float(np.exp(step[col]))
+        col += 1
+    if fit_offset:
+        new.d = st.d + float(step[col])
+    return new
+
+
+def _start(pb: _Problem, method: str, given: tuple[np.ndarray, np.ndarray] | None) -> _State:
+    """The closed-form start (module, step 1); with ``given`` X, its R_x and t_x."""
+    p_r, q_r = pb.read(pb.d0)
+    a = fit_alignment(method, pb.p_e, p_r)
+    q_w = matrix_to_quat(a.rotation[None])[0]
+    if given is not None:
+        q_x, t_x = given
+    else:
+        m = quat_to_matrix(quat_multiply(quat_conjugate(q_r), quat_premultiply(q_w, pb.q_e))).sum(axis=0)
+        u, _, vt = np.linalg.svd(m)
+        fix = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
+        q_x = matrix_to_quat((u @ fix @ vt)[None])[0]
+        t_x = np.zeros(3)
+    # (s, t, t_x) linear in  s R p_e + t - R_ref t_x = p_ref  (s = 1 for se3, t_x fixed when given)
+    rp = quat_rotate(np.broadcast_to(q_w, (len(pb.p_e), 4)), pb.p_e)
+    n = len(rp)
+    cols = [np.broadcast_to(np.eye(3), (n, 3, 3))]
+    rhs = p_r.copy()
+    if given is None:
+        cols.append(-quat_to_matrix(q_r))
+    else:
+        rhs += quat_rotate(q_r, np.broadcast_to(t_x, rhs.shape))
+    if method == "sim3":
+        cols.append(rp[:, :, None])
+    else:
+        rhs -= rp
+    a_mat = np.concatenate(cols, axis=2)
+    normal = np.einsum("nak,nal->kl", a_mat, a_mat)
+    sol = np.linalg.lstsq(normal, np.einsum("nak,na->k", a_mat, rhs), rcond=1e-12)[0]
+    t = sol[:3]
+    if given is None:
+        t_x = sol[3:6]
+    scale = float(sol[-1]) if method == "sim3" else 1.0
+    if not scale > 0:
+        raise SlamevalError("the extrinsic fit's start has a scale <= 0: the estimate does not follow the reference")
+    return _State(q_w, t, scale, q_x, t_x, pb.d0)
+
+
+def _schur_x(h: np.ndarray) -> np.ndarray:
+    """The information of X (columns 6..11) with the other parameters eliminated."""
+    x = np.arange(6, 12)
+    o = np.array([i for i in range(len(h)) if not 6 <= i < 12])
+    h_oo = h[np.ix_(o, o)]
+    h_xo = h[np.ix_(x, o)]
+    inv = np.linalg.pinv(h_oo, rcond=1e-14, hermitian=True)
+    out: np.ndarray = h[np.ix_(x, x)] - h_xo @ inv @ h_xo.T
+    return out
+
+
+def _turn_axis(q_r: np.ndarray) -> np.ndarray:
+    """The axis the reference body turns about most (its body frame): the principal
+    eigenvector of sum w w^T over the rotation vectors w of its steps."""
+    w = _rotvec(quat_multiply(quat_conjugate(q_r[:-1]), q_r[1:]))
+    vals, vecs = np.linalg.eigh(w.T @ w)
+    axis: np.ndarray = vecs[:, -1]
+    return axis
+
+
+def _name(u: np.ndarray, turn: np.ndarray) -> str:
+    """The name of an unobservable direction u (6, scaled: rotation of X, lever arm)."""
+    rot, lever = u[:3], u[3:]
+    rotation = np.linalg.norm(rot) >= np.linalg.norm(lever)
+    part, v = ("rotation about", rot) if rotation else ("the lever arm along", lever)
+    v = v / np.linalg.norm(v)
+    frame = "the estimate body's" if part == "rotation about" else "the reference body's"
+    main = int(np.argmax(np.abs(v)))
+    if abs(v[main]) > 0.99:
+        where = f"{frame} {AXIS_NAMES[main]} axis"
+    else:
+        where = f"{frame} axis ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f})"
+    if abs(float(v @ turn)) > 0.95:
+        where += " (the axis the reference turns about: the vertical of planar motion)"
+    return f"{part} {where}"
+
+
+def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3", estimate_offset: bool = False,
+                       sync: SyncOptions = SyncOptions(), given: tuple[float, ...] | None = None) -> Extrinsic:
+    """X with est = W ref X, fitted jointly with the world alignment (``method`` se3 or sim3)
+    and, with ``estimate_offset``, the clock offset started at ``sync.offset`` (see the
+    module). ``given`` (x y z qx qy qz qw): X is known, only the alignment's scale is fitted
+    (for the lever arm's units in :meth:`Extrinsic.apply`)."""
+    if method not in ("se3", "sim3"):
+        raise SlamevalError(f"the extrinsic is fitted with an se3 or sim3 world alignment, not {method}")
+    known = None if given is None else given_extrinsic(given)
+    pb = _Problem(ref, est, sync, estimate_offset and known is None)
+    st = _start(pb, method, known)
+    if known is not None:
+        return Extrinsic(known[0], known[1], False, st.scale, method=method)
+    with_scale = method == "sim3"
+    k = 12 + with_scale + pb.fit_offset
+    units = np.array([1.0] * 6 + [SLACK_RAD] * 3 + [SLACK_M] * 3 + [1.0] * (k - 12))
+    q_r = pb.read(pb.d0)[1]
+    turn = _turn_axis(q_r)
+    iterations = 0
+    for _ in range(REWEIGHTS):
+        jac, r = _jacobian(pb, st, with_scale)
+        weights = _weights(r)
+        pinned, names = _unobservable(jac, r, weights, units, turn)
+        if len(pinned):  # X along the unobservable parts: none (held there by the fit)
+            xv = np.concatenate([_rotvec(st.q_x[None])[0], st.t_x]) / units[6:12]
+            xv = (xv - pinned.T @ (pinned @ xv)) * units[6:12]
+            st = replace(st, q_x=_quat_exp(xv[:3]), t_x=xv[3:])
+        st, used = _levenberg_marquardt(pb, st, with_scale, weights, pinned, units)
+        iterations += used
+    jac, r = _jacobian(pb, st, with_scale)
+    cov = _sandwich(jac, r, weights, pinned, units)
+    half = T_975_39 * np.sqrt(np.maximum(np.diag(cov), 0.0))
+    r_p, r_r = r[:, :3], r[:, 3:]
+    warnings: tuple[ResultWarning, ...] = ()
+    if names:
+        warnings = (ResultWarning(
+            "extrinsic_degenerate",
+            f"the motion leaves part of the extrinsic unobservable: {', '.join(names)} (a change of "
+            f"{np.degrees(SLACK_RAD):.3g} deg or {SLACK_M:g} m along it would at most double the fit's sum of "
+            "squares); it is held at 0, the rest is estimated",
+            unobservable=names),)
+    offset_s = offset_ci = None
+    if pb.fit_offset:
+        offset_s, h = float(st.d), float(half[-1])
+        offset_ci = (offset_s - h, offset_s + h)
+    return Extrinsic(
+        matrix_to_quat(quat_to_matrix(st.q_x[None]))[0], st.t_x.copy(), True, float(st.scale),
+        tuple(float(x) for x in np.degrees(half[6:9])), tuple(float(x) for x in half[9:12]),  # type: ignore[arg-type]
+        offset_s, offset_ci, tuple(names),
+        float(np.sqrt(np.mean(np.sum(r_p * r_p, axis=1)))),
+        float(np.degrees(np.sqrt(np.mean(np.sum(r_r * r_r, axis=1))))),
+        len(r), pb.stride, iterations, method, warnings)
+
+
+def _weights(r: np.ndarray) -> np.ndarray:
+    """1 / the RMS of the position and of the rotation residuals (per component), for each
+    of the six residual rows."""
+    sigma_p = max(float(np.sqrt(np.mean(r[:, :3] ** 2))), 1e-9)
+    sigma_r = max(float(np.sqrt(np.mean(r[:, 3:] ** 2))), 1e-10)
+    return np.array([1 / sigma_p] * 3 + [1 / sigma_r] * 3)
+
+
+def _normal(jac: np.ndarray, r: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    jw = jac * weights[None, :, None]
+    rw = r * weights[None, :]
+    return np.einsum("nak,nal->kl", jw, jw), np.einsum("nak,na->k", jw, rw)
+
+
+def _unobservable(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, units: np.ndarray, turn: np.ndarray
+                  ) -> tuple[np.ndarray, list[str]]:
+    """The unobservable directions of X (rows, unit vectors in the scaled 6-space of X) and
+    their names (module, step 3)."""
+    h, _ = _normal(jac, r, weights)
+    scaled = h * units[:, None] * units[None, :]
+    info = _schur_x(scaled)
+    vals, vecs = np.linalg.eigh(info)
+    rw = r * weights[None, :]
+    total = float(np.einsum("na,na->", rw, rw))
+    low = vals < total
+    directions = vecs[:, low].T
+    return directions, [_name(u, turn) for u in directions]
+
+
+def _pin(h: np.ndarray, pinned: np.ndarray, units: np.ndarray) -> np.ndarray:
+    """``h`` with a stiff prior against moving X along the pinned directions."""
+    if not len(pinned):
+        return h
+    stiff = 1e8 * float(np.max(np.abs(np.diag(h))))
+    out: np.ndarray = h.copy()
+    d = pinned / units[None, 6:12]
+    out[6:12, 6:12] += stiff * d.T @ d
+    return out
+
+
+def _levenberg_marquardt(pb: _Problem, st: _State, with_scale: bool, weights: np.ndarray, pinned: np.ndarray,
+                         units: np.ndarray) -> tuple[_State, int]:
+    """The state minimising the weighted sum of squares from ``st``, and the iterations."""
+    lam = 1e-6
+    jac, r = _jacobian(pb, st, with_scale)
+    cost = float(np.sum((r * weights) ** 2))
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        h, g = _normal(jac, r, weights)
+        h = _pin(h, pinned, units)
+        diag = np.diag(np.diag(h))
+        while True:
+            step = -np.linalg.solve(h + lam * diag, g)
+            trial = _moved(st, step, with_scale, pb.fit_offset)
+            r_p, r_r, _, _ = _residuals(pb, trial)
+            cost_t = float(np.sum((np.concatenate([r_p, r_r], axis=1) * weights) ** 2))
+            if cost_t <= cost:
+                lam = max(lam / 10, 1e-12)
+                break
+            lam *= 10
+            if lam > 1e8:  # no step lowers the cost: a minimum
+                return st, iteration
+        st = trial
+        if cost - cost_t <= COST_TOL * cost or float(np.max(np.abs(step / units))) < STEP_TOL:
+            return st, iteration
+        cost = cost_t
+        jac, r = _jacobian(pb, st, with_scale)
+    return st, MAX_ITERATIONS
+
+
+def _sandwich(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, pinned: np.ndarray, units: np.ndarray
+              ) -> np.ndarray:
+    """H^-1 V H^-1 (module, step 4); the pinned directions get no variance."""
+    jw = jac * weights[None, :, None]
+    rw = r * weights[None, :]
+    h = _pin(np.einsum("nak,nal->kl", jw, jw), pinned, units)
+    g = np.einsum("nak,na->nk", jw, rw)
+    blocks = np.array([b.sum(axis=0) for b in np.array_split(g, N_BLOCKS)])
+    blocks -= blocks.mean(axis=0)
+    v = N_BLOCKS / (N_BLOCKS - 1) * blocks.T @ blocks
+    inv = np.linalg.inv(h)
+    cov: np.ndarray = inv @ v @ inv
+    return cov
+
