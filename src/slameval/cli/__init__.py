@@ -32,6 +32,7 @@ COMMANDS = {
     "rel": "relative errors over sub-trajectory lengths, as rpg_trajectory_evaluation",
     "demo": "evaluate a built-in synthetic example",
     "offset": "estimate the time offset between an estimate's clock and the reference's",
+    "calibrate": "estimate the estimate's body frame in the reference's (the extrinsic) and the clock offset, jointly",
     "info": "what a trajectory file or bag holds: statistics and checks",
     "convert": "convert any readable input (bags included) to TUM, KITTI or EuRoC, optionally re-framed",
     "bench": "many runs: algorithms x sequences x trials, tables, gates, history",

@@ -56,13 +56,17 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
 
 
 def describe_additions(res: ApeResult) -> list[str]:
-    """The lines of what slameval adds to evo's result: the estimated time offset, the RMSE's
-    interval, the NEES and the diagnosis, each when computed."""
+    """The lines of what slameval adds to evo's result: the estimated time offset, the
+    extrinsic, the RMSE's interval, the NEES and the diagnosis, each when computed."""
     lines = []
     if res.time_offset is not None:
         t = res.time_offset
         lines.append(f"time offset: estimated {t.estimated_s:+.5f} s (95 % {t.ci95_s[0]:+.5f} .. {t.ci95_s[1]:+.5f}), "
-                     + ("added to the estimate's stamps" if t.applied else "not applied (see the warning)"))
+                     + ("added to the estimate's stamps" if t.applied
+                        else "refined jointly with the extrinsic (below)" if res.extrinsic is not None
+                        and res.extrinsic.offset_s is not None else "not applied (see the warning)"))
+    if res.extrinsic is not None:
+        lines.append(res.extrinsic.line())
     if res.rmse_ci is not None:
         lines.append(f"rmse {res.stats.rmse:.6g} {res.unit}, {res.ci_level:g} % interval {res.rmse_ci[0]:.6g} .. "
                      f"{res.rmse_ci[1]:.6g} (moving block bootstrap)")

@@ -70,6 +70,8 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
         lines += common.warning_lines(res)
         if res.alignment.method != "none":
             lines += ["  " + x for x in [common.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
+        if res.extrinsic is not None:
+            lines.append("  " + res.extrinsic.line())
         rows.append((common.row_label(info, suffix), res.stats.to_dict()))
     lines.append(common.stats_table(rows, first.unit))
     return "\n".join(lines)

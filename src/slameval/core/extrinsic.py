@@ -49,7 +49,7 @@ import numpy as np
 from slameval.core.alignment import fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import option
+from slameval.core.options import check_options, option
 from slameval.core.rotations import (
     matrix_to_quat,
     quat_angle,
@@ -60,6 +60,7 @@ from slameval.core.rotations import (
     quat_rotate,
     quat_to_matrix,
 )
+from slameval.core.time_offset import TimeOffset, estimate_time_offset, offset_range_option
 from slameval.core.timestamps import median_period
 from slameval.core.trajectory import Trajectory
 
@@ -138,6 +139,15 @@ class Extrinsic:
             m = traj.rotation_matrices @ quat_to_matrix(q_inv[None])[0]
         return traj.with_poses(p, q, m)
 
+    def values(self) -> dict[str, float | int | None]:
+        """The flat values of the bench tables: ``extrinsic_rotation_deg``,
+        ``extrinsic_translation_m`` (|t_x|) and, fitted jointly, ``extrinsic_offset_s``."""
+        out: dict[str, float | int | None] = {"extrinsic_rotation_deg": self.rotation_deg,
+                                              "extrinsic_translation_m": float(np.linalg.norm(self.translation_m))}
+        if self.offset_s is not None:
+            out["extrinsic_offset_s"] = self.offset_s
+        return out
+
     def line(self) -> str:
         """One line: X with its intervals, the offset fitted with it, what is unobservable."""
         t = self.translation_m
@@ -181,6 +191,68 @@ def given_extrinsic(values: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
     if not abs(norm - 1.0) <= QUAT_TOL:
         raise SlamevalError(f"`extrinsic`'s quaternion qx qy qz qw has norm {norm:.6g}, not 1: give a unit quaternion")
     return quat_normalize(v[3:]), v[:3]
+
+
+@dataclass(frozen=True)
+class CalibrateOptions:
+    """What ``slameval calibrate`` fits: the world alignment ``align`` (se3, or sim3 for a
+    monocular estimate) and, with ``estimate_offset``, the clock offset, started from the
+    offset estimated alone within ``offset_range`` (s)."""
+
+    align: str = option("se3", "the world alignment fitted with the extrinsic", choices=("se3", "sim3"),
+                        group="alignment")
+    estimate_offset: bool = option(True, "fit the clock offset jointly (started from the offset estimated alone)",
+                                   group="association")
+    offset_range: float = offset_range_option()
+
+    def __post_init__(self) -> None:
+        check_options(self)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibrate` found: the ``extrinsic`` (with the jointly fitted offset) and
+    the offset estimated alone that started it (``time_offset``; None without
+    ``estimate_offset``, or when it was not trusted: the fit then started at ``sync.offset``)."""
+
+    extrinsic: Extrinsic
+    time_offset: TimeOffset | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"extrinsic": self.extrinsic.to_dict(),
+                "time_offset_alone": None if self.time_offset is None else self.time_offset.to_dict(),
+                "warnings": [w.to_dict() for w in self.extrinsic.warnings]}
+
+
+def calibrate(ref: Trajectory, est: Trajectory, options: CalibrateOptions = CalibrateOptions(), *,
+              sync: SyncOptions = SyncOptions()) -> Calibration:
+    """The extrinsic X (est = W ref X) and, with ``estimate_offset``, the clock offset, fitted
+    jointly; the offset is started from :func:`estimate_time_offset` (when trusted)."""
+    alone = None
+    if options.estimate_offset:
+        alone = estimate_time_offset(ref, est, range_s=options.offset_range, align=options.align, sync=sync)
+        if alone.trusted:
+            sync = replace(sync, offset=alone.estimated_s)
+    found = estimate_extrinsic(ref, est, method=options.align, estimate_offset=options.estimate_offset, sync=sync)
+    return Calibration(found, alone)
+
+
+def check_extrinsic_options(o: Any) -> None:
+    """The checks across the extrinsic fields of an options object: not both
+    ``estimate_extrinsic`` and ``extrinsic``, and a valid given one."""
+    if o.extrinsic is not None:
+        if o.estimate_extrinsic:
+            raise SlamevalError("`estimate_extrinsic` estimates the extrinsic that `extrinsic` gives: give one of them")
+        given_extrinsic(o.extrinsic)
+
+
+def extrinsic_for(ref: Trajectory, est: Trajectory, given: tuple[float, ...] | None, *, method: str,
+                  estimate_offset: bool = False, sync: SyncOptions = SyncOptions()) -> Extrinsic:
+    """The extrinsic a metric applies: ``given`` (x y z qx qy qz qw) or estimated
+    (:func:`estimate_extrinsic`), with the metric's alignment ``method`` when it is se3 or sim3
+    (else se3, the world frame the fit needs)."""
+    fit = method if method in ("se3", "sim3") else "se3"
+    return estimate_extrinsic(ref, est, method=fit, estimate_offset=estimate_offset, sync=sync, given=given)
 
 
 def _rotvec(q: np.ndarray) -> np.ndarray:
@@ -405,8 +477,16 @@ def _name(u: np.ndarray, turn: np.ndarray) -> str:
     else:
         where = f"{frame} axis ({v[0]:+.2f}, {v[1]:+.2f}, {v[2]:+.2f})"
     if abs(float(v @ turn)) > 0.95:
-        where += " (the axis the reference turns about: the vertical of planar motion)"
+        where += " (the axis the reference turns about most: the vertical, for planar motion)"
     return f"{part} {where}"
+
+
+def _slack_text(name: str, slack: float) -> str:
+    """How far X may move along an unobservable direction named ``name`` (``slack`` units of
+    SLACK_RAD or SLACK_M) before the sum of squares doubles."""
+    if name.startswith("rotation"):
+        return "any turn" if slack * SLACK_RAD >= np.pi else f"a turn of {np.degrees(slack * SLACK_RAD):.3g} deg"
+    return "any change" if slack * SLACK_M >= 1e6 else f"a change of {slack * SLACK_M:.3g} m"
 
 
 def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3", estimate_offset: bool = False,
@@ -431,7 +511,7 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
     for _ in range(REWEIGHTS):
         jac, r = _jacobian(pb, st, with_scale)
         weights = _weights(r)
-        pinned, names = _unobservable(jac, r, weights, units, turn)
+        pinned, names, slacks = _unobservable(jac, r, weights, units, turn)
         if len(pinned):  # X along the unobservable parts: none (held there by the fit)
             xv = np.concatenate([_rotvec(st.q_x[None])[0], st.t_x]) / units[6:12]
             xv = (xv - pinned.T @ (pinned @ xv)) * units[6:12]
@@ -446,9 +526,10 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
     if names:
         warnings = (ResultWarning(
             "extrinsic_degenerate",
-            f"the motion leaves part of the extrinsic unobservable: {', '.join(names)} (a change of "
-            f"{np.degrees(SLACK_RAD):.3g} deg or {SLACK_M:g} m along it would at most double the fit's sum of "
-            "squares); it is held at 0, the rest is estimated",
+            "the motion leaves part of the extrinsic unobservable: "
+            + "; ".join(f"{name} ({_slack_text(name, k)} would only double the fit's sum of squares)"
+                        for name, k in zip(names, slacks))
+            + f"; held at 0 (the limits: {np.degrees(SLACK_RAD):.3g} deg, {SLACK_M:g} m), the rest is estimated",
             unobservable=names),)
     offset_s = offset_ci = None
     if pb.fit_offset:
@@ -478,9 +559,10 @@ def _normal(jac: np.ndarray, r: np.ndarray, weights: np.ndarray) -> tuple[np.nda
 
 
 def _unobservable(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, units: np.ndarray, turn: np.ndarray
-                  ) -> tuple[np.ndarray, list[str]]:
-    """The unobservable directions of X (rows, unit vectors in the scaled 6-space of X) and
-    their names (module, step 3)."""
+                  ) -> tuple[np.ndarray, list[str], list[float]]:
+    """The unobservable directions of X (rows, unit vectors in the scaled 6-space of X),
+    their names and the change along each (in SLACK units) that doubles the sum of squares
+    (module, step 3)."""
     h, _ = _normal(jac, r, weights)
     scaled = h * units[:, None] * units[None, :]
     info = _schur_x(scaled)
@@ -489,7 +571,9 @@ def _unobservable(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, units: np
     total = float(np.einsum("na,na->", rw, rw))
     low = vals < total
     directions = vecs[:, low].T
-    return directions, [_name(u, turn) for u in directions]
+    with np.errstate(divide="ignore"):
+        slack = np.sqrt(total / np.maximum(vals[low], 0.0))
+    return directions, [_name(u, turn) for u in directions], [float(k) for k in slack]
 
 
 def _pin(h: np.ndarray, pinned: np.ndarray, units: np.ndarray) -> np.ndarray:

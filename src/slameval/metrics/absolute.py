@@ -45,6 +45,13 @@ from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.extrinsic import (
+    Extrinsic,
+    check_extrinsic_options,
+    estimate_extrinsic_option,
+    extrinsic_for,
+    extrinsic_option,
+)
 from slameval.core.nees import Nees, nees
 from slameval.core.options import check_options, option_fields, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
@@ -92,6 +99,7 @@ class ApeResult:
     nees: Nees | None = None
     plane: str | None = None
     time_origin_ns: int | None = None
+    extrinsic: Extrinsic | None = None
 
     metric = "ape"
 
@@ -120,7 +128,8 @@ class ApeResult:
             "coverage": None if self.coverage is None else self.coverage.to_dict(),
             "breakdown": {k: error_stats(v).to_dict() for k, v in self.breakdown().items()},
         }
-        extra = {"diagnosis": self.diagnosis, "time_offset": self.time_offset, "nees": self.nees}
+        extra = {"diagnosis": self.diagnosis, "time_offset": self.time_offset, "nees": self.nees,
+                 "extrinsic": self.extrinsic}
         out.update({k: v.to_dict() for k, v in extra.items() if v is not None})
         if self.diagnosis is None and any(w.code == "diagnosis_skipped" for w in self.warnings):
             out["diagnosis"] = None  # asked for, and too few pairs: the warning says why
@@ -145,6 +154,8 @@ class ApeResult:
             out.update(rmse_ci_lo=self.rmse_ci[0], rmse_ci_hi=self.rmse_ci[1])
         if self.time_offset is not None:
             out["time_offset_s"] = self.time_offset.estimated_s
+        if self.extrinsic is not None:
+            out.update(self.extrinsic.values())
         if self.nees is not None:
             for part in ("position", "orientation"):
                 got = self.nees.to_dict()[part]
@@ -205,6 +216,8 @@ class ApeOptions:
     align_skip: float | None = align_skip_option()
     estimate_offset: bool = estimate_offset_option()
     offset_range: float = offset_range_option()
+    estimate_extrinsic: bool = estimate_extrinsic_option()
+    extrinsic: tuple[float, ...] | None = extrinsic_option()
     project_to_plane: str | None = project_to_plane_option()
     diagnosis: bool = diagnosis_option()
     ci: float | None = ci_option()
@@ -214,6 +227,7 @@ class ApeOptions:
         check_options(self)
         check_align_options(self)
         check_companions(self, COMPANIONS)
+        check_extrinsic_options(self)
 
 
 # options that only act with another one: (field, its companion, what the field is); a field
@@ -264,6 +278,13 @@ def ape(
             untrusted = ResultWarning("offset_untrusted", offset.distrust() + "; it is not applied",
                                       estimated_s=offset.estimated_s, rmse_m=offset.rmse_m,
                                       rmse_start_m=offset.rmse_start_m)
+    extrinsic = None
+    if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
+        extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align, estimate_offset=o.estimate_offset, sync=sync)
+        est = extrinsic.apply(est)
+        if extrinsic.offset_s is not None:  # the offset fitted jointly replaces the one fitted alone
+            sync = replace(sync, offset=extrinsic.offset_s)
+            offset = None if offset is None else replace(offset, applied=False)
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
@@ -283,9 +304,11 @@ def ape(
         found = diagnose(ref_m, est_a, errors, align=o.align, relation=o.relation, time_origin_ns=first_stamp(ref),
                          tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())
     warnings = (alignment.warnings + coverage.warnings(info) + tuple(w for w in (skipped, untrusted) if w is not None)
-                + (() if nees_found is None else tuple(nees_found.warnings)))
+                + (() if nees_found is None else tuple(nees_found.warnings))
+                + (() if extrinsic is None else extrinsic.warnings))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
-                     warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref))
+                     warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref),
+                     extrinsic)
 
 
 def first_stamp(traj: Trajectory) -> int | None:

@@ -32,6 +32,13 @@ from slameval.core.alignment import (
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.extrinsic import (
+    Extrinsic,
+    check_extrinsic_options,
+    estimate_extrinsic_option,
+    extrinsic_for,
+    extrinsic_option,
+)
 from slameval.core.options import check_options, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
@@ -64,11 +71,12 @@ class RpeResult:
     warnings: tuple[ResultWarning, ...] = ()
     coverage: Coverage | None = None
     time_origin_ns: int | None = None
+    extrinsic: Extrinsic | None = None
 
     metric = "rpe"
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "metric": self.metric,
             "relation": self.relation,
             "unit": self.unit,
@@ -82,13 +90,16 @@ class RpeResult:
             "warnings": [w.to_dict() for w in self.warnings],
             "coverage": None if self.coverage is None else self.coverage.to_dict(),
         }
+        if self.extrinsic is not None:
+            out["extrinsic"] = self.extrinsic.to_dict()
+        return out
 
     def values(self) -> dict[str, float | int | None]:
         """The flat values that bench tables, gates and the history read (``coverage_pct``:
         100 x the coverage's ref_time_fraction)."""
         return {**self.stats.to_dict(), "n_matched": self.sync.n_matched,
                 "coverage_pct": None if self.coverage is None else self.coverage.percent,
-                "n_warnings": len(self.warnings)}
+                "n_warnings": len(self.warnings), **({} if self.extrinsic is None else self.extrinsic.values())}
 
     def pooled_errors(self) -> np.ndarray:
         """The individual errors pooled over trials (per pose pair)."""
@@ -137,10 +148,13 @@ class RpeOptions:
     align_t_start: float | None = align_t_start_option()
     align_t_end: float | None = align_t_end_option()
     align_skip: float | None = align_skip_option()
+    estimate_extrinsic: bool = estimate_extrinsic_option()
+    extrinsic: tuple[float, ...] | None = extrinsic_option()
 
     def __post_init__(self) -> None:
         check_options(self)
         check_align_options(self)
+        check_extrinsic_options(self)
 
 
 def rpe(
@@ -158,6 +172,10 @@ def rpe(
     o = with_fields(options, changes, "rpe")
     ref.require_orientations("rpe")
     est.require_orientations("rpe")
+    extrinsic = None
+    if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
+        extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align, sync=sync)
+        est = extrinsic.apply(est)
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
@@ -170,9 +188,9 @@ def rpe(
         )
     errors = pair_errors(ref_m, est_a, i, j, o.relation)
     coverage = trajectory_coverage(ref, est, info, sync)
-    warnings = alignment.scale_warnings + coverage.warnings(info)
+    warnings = alignment.scale_warnings + coverage.warnings(info) + (() if extrinsic is None else extrinsic.warnings)
     return RpeResult(o.relation, UNITS[o.relation], o.delta, o.delta_unit, o.all_pairs, alignment, info,
-                     error_stats(errors), errors, i, j, ref_m, est_a, warnings, coverage, first_stamp(ref))
+                     error_stats(errors), errors, i, j, ref_m, est_a, warnings, coverage, first_stamp(ref), extrinsic)
 
 
 def _extent(traj: Trajectory, unit: str) -> str:
