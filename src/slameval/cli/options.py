@@ -57,7 +57,7 @@ def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str,
             if opt.default is not None:
                 help_text += f" (default {_default_text(opt.default)})"
             if kind is tuple:
-                kw.update(nargs="+", type=float)
+                kw.update(nargs="+", type=numbers)
             else:
                 kw["type"] = kind
             if spec.choices is not None:
@@ -71,10 +71,30 @@ def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str,
         target.add_argument(command_flag(opt), **kw)
 
 
+def numbers(value: str) -> list[float]:
+    """One argument of a list option: a number, or several separated by spaces or commas (a
+    quoted "x y z")."""
+    try:
+        found = [float(x) for x in value.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a list of numbers") from None
+    if not found:
+        raise argparse.ArgumentTypeError("an empty argument is not a number")
+    return found
+
+
+def _parsed(opt: OptionField, value: Any) -> Any:
+    """The value of ``opt`` as parsed: a list option's arguments (each a list, see
+    :func:`numbers`) joined into one list."""
+    if base_type(opt.type) is tuple and isinstance(value, list) and all(isinstance(v, list) for v in value):
+        return [x for v in value for x in v]
+    return value
+
+
 def options_from(cls: type[T], args: argparse.Namespace, **changes: Any) -> T:
     """The options ``cls`` as parsed into ``args`` by :func:`add_options`, with the fields
     named in ``changes`` given those values instead (one value of a repeated option)."""
-    return cls(**{opt.name: changes[opt.name] if opt.name in changes else getattr(args, opt.name)
+    return cls(**{opt.name: changes[opt.name] if opt.name in changes else _parsed(opt, getattr(args, opt.name))
                   for opt in option_fields(cls)})
 
 

@@ -60,7 +60,7 @@ from slameval.core.rotations import (
     quat_rotate,
     quat_to_matrix,
 )
-from slameval.core.time_offset import TimeOffset, estimate_time_offset, offset_range_option
+from slameval.core.time_offset import TimeOffset, _brent, estimate_time_offset, offset_range_option
 from slameval.core.timestamps import median_period
 from slameval.core.trajectory import Trajectory
 
@@ -75,6 +75,8 @@ REWEIGHTS = 3  # the residual weights are estimated this many times
 STEP_TOL = 1e-10  # the LM stops when the scaled step is below this ...
 COST_TOL = 1e-9  # ... or a step lowers the cost by less than this fraction
 OFFSET_STEP_S = 1e-3  # the central difference of the offset's column (s)
+OFFSET_SCAN_S = 0.01  # the offset is scanned over +- this (s, at least 2 reference periods) ...
+OFFSET_SCAN_POINTS = 21  # ... in this many points before each Levenberg-Marquardt run
 QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
 AXIS_NAMES = ("x", "y", "z")
 
@@ -299,6 +301,7 @@ class _Problem:
             offset_ns = int(round(sync.offset * 1e9))
             limit_ns = int(round(1e9 * (sync.max_gap if sync.max_gap is not None
                                         else 3 * median_period((s - s[0]) / 1e9))))
+            self.ref_period = median_period((s - s[0]) / 1e9)
             margin_ns = max(limit_ns, 100_000_000)  # d may move this far before a stamp leaves the reference
             x = e + offset_ns
             nxt = np.clip(np.searchsorted(s, x), 1, len(s) - 1)
@@ -516,6 +519,8 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
             xv = np.concatenate([_rotvec(st.q_x[None])[0], st.t_x]) / units[6:12]
             xv = (xv - pinned.T @ (pinned @ xv)) * units[6:12]
             st = replace(st, q_x=_quat_exp(xv[:3]), t_x=xv[3:])
+        if pb.fit_offset:
+            st = _offset_search(pb, st, weights)
         st, used = _levenberg_marquardt(pb, st, with_scale, weights, pinned, units)
         iterations += used
     jac, r = _jacobian(pb, st, with_scale)
@@ -585,6 +590,22 @@ def _pin(h: np.ndarray, pinned: np.ndarray, units: np.ndarray) -> np.ndarray:
     d = pinned / units[None, 6:12]
     out[6:12, 6:12] += stiff * d.T @ d
     return out
+
+
+def _offset_search(pb: _Problem, st: _State, weights: np.ndarray) -> _State:
+    """``st`` with the offset that minimises the weighted sum of squares, the rest fixed: a
+    scan of d +- max(OFFSET_SCAN_S, 2 reference periods) in OFFSET_SCAN_POINTS steps, then
+    Brent's method between the best point's neighbours. The interpolated reference has kinks
+    at its poses, which leave local minima in d that a Gauss-Newton step does not leave."""
+    def cost(d: float) -> float:
+        r_p, r_r, _, _ = _residuals(pb, st, d)
+        return float(np.sum((np.concatenate([r_p, r_r], axis=1) * weights) ** 2))
+
+    half = max(OFFSET_SCAN_S, 2 * pb.ref_period)
+    scan = st.d + np.linspace(-half, half, OFFSET_SCAN_POINTS)
+    best = int(np.argmin([cost(float(d)) for d in scan]))
+    lo, hi = scan[max(best - 1, 0)], scan[min(best + 1, OFFSET_SCAN_POINTS - 1)]
+    return replace(st, d=_brent(cost, float(lo), float(hi), tol=1e-6))
 
 
 def _levenberg_marquardt(pb: _Problem, st: _State, with_scale: bool, weights: np.ndarray, pinned: np.ndarray,
