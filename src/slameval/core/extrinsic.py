@@ -18,8 +18,9 @@ lever arm). Written with the alignment S = W^-1 that slameval applies to the est
    squares with R and R_x fixed;
 2. Levenberg-Marquardt on all of them (left perturbations of R, right of R_x, s -> s e^sigma),
    the reference read at the estimate's stamps + d by linear / slerp interpolation (d's
-   column by central differences of that), the position and rotation residuals weighted by
-   1 / their RMS, re-estimated twice;
+   column by central differences of that; first a 1-D search of d alone, past the local
+   minima that the interpolation's kinks leave), the position and rotation residuals
+   weighted by 1 / their RMS, re-estimated twice;
 3. observability: the information (normal) matrix of X after the other parameters are
    eliminated (its Schur complement), in units of SLACK_RAD rad and SLACK_M m. An eigen-
    direction u with eigenvalue below the fit's weighted sum of squares is one along which X
@@ -41,6 +42,7 @@ units), after which the metric's own alignment runs as usual.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -65,7 +67,7 @@ from slameval.core.timestamps import median_period
 from slameval.core.trajectory import Trajectory
 
 MIN_POSES = 20  # the fewest matched poses the fit takes
-MAX_POSES = 20_000  # beyond, an evenly strided subsample of the matched poses is fitted
+MAX_POSES = 10_000  # beyond, an evenly strided subsample of the matched poses is fitted
 N_BLOCKS = 40  # blocks of the batch-means covariance
 T_975_39 = 2.023  # Student t, 97.5 % quantile, 39 degrees of freedom (N_BLOCKS - 1)
 SLACK_RAD = 0.5  # the units of the observability test: a rotation of X by 0.5 rad (28.6 deg) ...
@@ -76,7 +78,8 @@ STEP_TOL = 1e-10  # the LM stops when the scaled step is below this ...
 COST_TOL = 1e-9  # ... or a step lowers the cost by less than this fraction
 OFFSET_STEP_S = 1e-3  # the central difference of the offset's column (s)
 OFFSET_SCAN_S = 0.01  # the offset is scanned over +- this (s, at least 2 reference periods) ...
-OFFSET_SCAN_POINTS = 21  # ... in this many points before each Levenberg-Marquardt run
+OFFSET_SCAN_POINTS = 21  # ... in this many points before the first Levenberg-Marquardt run, ...
+OFFSET_SCAN_POSES = 3000  # ... on at most this many of the poses
 QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
 AXIS_NAMES = ("x", "y", "z")
 
@@ -333,6 +336,18 @@ class _Problem:
         ref_p, _ = self.read(self.d0)
         self.centre_r = ref_p.mean(axis=0)
 
+    def thinned(self, most: int) -> _Problem:
+        """This problem on at most ``most`` of its poses, evenly strided (the same centres)."""
+        step = -(-len(self.est) // most)
+        if step <= 1:
+            return self
+        out = copy.copy(self)
+        out.est = self.est.subset(np.arange(0, len(self.est), step))
+        out.q_e, out.p_e = self.q_e[::step], self.p_e[::step]
+        if not self.fit_offset:
+            out.ref_m = self.ref_m.subset(np.arange(0, len(self.est), step))
+        return out
+
     def read(self, d: float) -> tuple[np.ndarray, np.ndarray]:
         """The reference's positions (less its centre, once set) and quaternions at the fitted
         estimate poses, at offset d."""
@@ -355,8 +370,8 @@ class _State:
     d: float
 
 
-def _residuals(pb: _Problem, st: _State, d: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                          np.ndarray]:
+def _residuals(pb: _Problem, st: _State, d: float | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(r_p (N, 3), r_R (N, 3), q_ref, q_E) at the state (offset ``d`` instead of the state's)."""
     p_r, q_r = pb.read(st.d if d is None else d)
     q_we = quat_premultiply(st.q_w, pb.q_e)
@@ -366,15 +381,16 @@ def _residuals(pb: _Problem, st: _State, d: float | None = None) -> tuple[np.nda
     return r_p, _rotvec(q_e), q_r, q_e
 
 
-def _columns(pb: _Problem, with_scale: bool) -> list[str]:
-    cols = ["R"] * 3 + ["t"] * 3 + ["Rx"] * 3 + ["tx"] * 3
-    return cols + (["s"] if with_scale else []) + (["d"] if pb.fit_offset else [])
+Residuals = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-def _jacobian(pb: _Problem, st: _State, with_scale: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(J (N, 6, k), r (N, 6)) of the stacked residuals [r_p, r_R] in the columns of
-    :func:`_columns` (left perturbation of R, right of R_x, s -> s e^sigma, d + delta)."""
-    r_p, r_r, q_r, q_err = _residuals(pb, st)
+def _jacobian(pb: _Problem, st: _State, with_scale: bool, at: Residuals | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(J (N, 6, k), r (N, 6)) of the stacked residuals [r_p, r_R] (``at``: those of
+    :func:`_residuals` at ``st``, computed already) in the columns R (3), t (3), R_x (3), t_x (3),
+    s (sim3), d (with the offset): left perturbation of R, right of R_x, s -> s e^sigma,
+    d + delta."""
+    r_p, r_r, q_r, q_err = _residuals(pb, st) if at is None else at
     n = len(r_p)
     k = 12 + with_scale + pb.fit_offset
     jac = np.zeros((n, 6, k))
@@ -436,8 +452,8 @@ def _start(pb: _Problem, method: str, given: tuple[np.ndarray, np.ndarray] | Non
     else:
         rhs -= rp
     a_mat = np.concatenate(cols, axis=2)
-    normal = np.einsum("nak,nal->kl", a_mat, a_mat)
-    sol = np.linalg.lstsq(normal, np.einsum("nak,na->k", a_mat, rhs), rcond=1e-12)[0]
+    normal, moment = _normal(a_mat, rhs, np.ones(3))
+    sol = np.linalg.lstsq(normal, moment, rcond=1e-12)[0]
     t = sol[:3]
     if given is None:
         t_x = sol[3:6]
@@ -511,19 +527,21 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
     q_r = pb.read(pb.d0)[1]
     turn = _turn_axis(q_r)
     iterations = 0
-    for _ in range(REWEIGHTS):
-        jac, r = _jacobian(pb, st, with_scale)
+    jac, r = _jacobian(pb, st, with_scale)
+    for rounds in range(REWEIGHTS):
         weights = _weights(r)
         pinned, names, slacks = _unobservable(jac, r, weights, units, turn)
+        moved = False
         if len(pinned):  # X along the unobservable parts: none (held there by the fit)
             xv = np.concatenate([_rotvec(st.q_x[None])[0], st.t_x]) / units[6:12]
             xv = (xv - pinned.T @ (pinned @ xv)) * units[6:12]
-            st = replace(st, q_x=_quat_exp(xv[:3]), t_x=xv[3:])
-        if pb.fit_offset:
-            st = _offset_search(pb, st, weights)
-        st, used = _levenberg_marquardt(pb, st, with_scale, weights, pinned, units)
+            st, moved = replace(st, q_x=_quat_exp(xv[:3]), t_x=xv[3:]), True
+        if pb.fit_offset and rounds == 0:
+            st, moved = _offset_search(pb, st, weights), True
+        if moved:
+            jac, r = _jacobian(pb, st, with_scale)
+        st, jac, r, used = _levenberg_marquardt(pb, st, jac, r, with_scale, weights, pinned, units)
         iterations += used
-    jac, r = _jacobian(pb, st, with_scale)
     cov = _sandwich(jac, r, weights, pinned, units)
     half = T_975_39 * np.sqrt(np.maximum(np.diag(cov), 0.0))
     r_p, r_r = r[:, :3], r[:, 3:]
@@ -558,9 +576,10 @@ def _weights(r: np.ndarray) -> np.ndarray:
 
 
 def _normal(jac: np.ndarray, r: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    jw = jac * weights[None, :, None]
-    rw = r * weights[None, :]
-    return np.einsum("nak,nal->kl", jw, jw), np.einsum("nak,na->k", jw, rw)
+    """J^T W J and J^T W r of the weighted residuals (W = diag(weights)^2)."""
+    jw = (jac * weights[None, :, None]).reshape(-1, jac.shape[2])
+    rw = (r * weights[None, :]).reshape(-1)
+    return jw.T @ jw, jw.T @ rw
 
 
 def _unobservable(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, units: np.ndarray, turn: np.ndarray
@@ -593,14 +612,17 @@ def _pin(h: np.ndarray, pinned: np.ndarray, units: np.ndarray) -> np.ndarray:
 
 
 def _offset_search(pb: _Problem, st: _State, weights: np.ndarray) -> _State:
-    """``st`` with the offset that minimises the weighted sum of squares, the rest fixed: a
+    """``st`` with the offset that minimises the weighted sum of squares, the rest fixed (the
+    start of the first Levenberg-Marquardt run): a
     scan of d +- max(OFFSET_SCAN_S, 2 reference periods) in OFFSET_SCAN_POINTS steps, then
-    Brent's method between the best point's neighbours. The interpolated reference has kinks
+    Brent's method between the best point's neighbours, on at most OFFSET_SCAN_POSES of the
+    poses (evenly strided). The interpolated reference has kinks
     at its poses, which leave local minima in d that a Gauss-Newton step does not leave."""
     def cost(d: float) -> float:
         r_p, r_r, _, _ = _residuals(pb, st, d)
         return float(np.sum((np.concatenate([r_p, r_r], axis=1) * weights) ** 2))
 
+    pb = pb.thinned(OFFSET_SCAN_POSES)
     half = max(OFFSET_SCAN_S, 2 * pb.ref_period)
     scan = st.d + np.linspace(-half, half, OFFSET_SCAN_POINTS)
     best = int(np.argmin([cost(float(d)) for d in scan]))
@@ -608,11 +630,12 @@ def _offset_search(pb: _Problem, st: _State, weights: np.ndarray) -> _State:
     return replace(st, d=_brent(cost, float(lo), float(hi), tol=1e-6))
 
 
-def _levenberg_marquardt(pb: _Problem, st: _State, with_scale: bool, weights: np.ndarray, pinned: np.ndarray,
-                         units: np.ndarray) -> tuple[_State, int]:
-    """The state minimising the weighted sum of squares from ``st``, and the iterations."""
+def _levenberg_marquardt(pb: _Problem, st: _State, jac: np.ndarray, r: np.ndarray, with_scale: bool,
+                         weights: np.ndarray, pinned: np.ndarray, units: np.ndarray
+                         ) -> tuple[_State, np.ndarray, np.ndarray, int]:
+    """The state minimising the weighted sum of squares from ``st`` (whose Jacobian and
+    residuals are ``jac``, ``r``), its Jacobian and residuals, and the iterations."""
     lam = 1e-6
-    jac, r = _jacobian(pb, st, with_scale)
     cost = float(np.sum((r * weights) ** 2))
     for iteration in range(1, MAX_ITERATIONS + 1):
         h, g = _normal(jac, r, weights)
@@ -621,29 +644,27 @@ def _levenberg_marquardt(pb: _Problem, st: _State, with_scale: bool, weights: np
         while True:
             step = -np.linalg.solve(h + lam * diag, g)
             trial = _moved(st, step, with_scale, pb.fit_offset)
-            r_p, r_r, _, _ = _residuals(pb, trial)
-            cost_t = float(np.sum((np.concatenate([r_p, r_r], axis=1) * weights) ** 2))
+            at = _residuals(pb, trial)
+            cost_t = float(np.sum((np.concatenate(at[:2], axis=1) * weights) ** 2))
             if cost_t <= cost:
                 lam = max(lam / 10, 1e-12)
                 break
             lam *= 10
             if lam > 1e8:  # no step lowers the cost: a minimum
-                return st, iteration
-        st = trial
-        if cost - cost_t <= COST_TOL * cost or float(np.max(np.abs(step / units))) < STEP_TOL:
-            return st, iteration
-        cost = cost_t
-        jac, r = _jacobian(pb, st, with_scale)
-    return st, MAX_ITERATIONS
+                return st, jac, r, iteration
+        done = cost - cost_t <= COST_TOL * cost or float(np.max(np.abs(step / units))) < STEP_TOL
+        st, cost = trial, cost_t
+        jac, r = _jacobian(pb, st, with_scale, at)
+        if done:
+            return st, jac, r, iteration
+    return st, jac, r, MAX_ITERATIONS
 
 
 def _sandwich(jac: np.ndarray, r: np.ndarray, weights: np.ndarray, pinned: np.ndarray, units: np.ndarray
               ) -> np.ndarray:
     """H^-1 V H^-1 (module, step 4); the pinned directions get no variance."""
-    jw = jac * weights[None, :, None]
-    rw = r * weights[None, :]
-    h = _pin(np.einsum("nak,nal->kl", jw, jw), pinned, units)
-    g = np.einsum("nak,na->nk", jw, rw)
+    h = _pin(_normal(jac, r, weights)[0], pinned, units)
+    g = np.einsum("nak,na->nk", jac * weights[None, :, None], r * weights[None, :])
     blocks = np.array([b.sum(axis=0) for b in np.array_split(g, N_BLOCKS)])
     blocks -= blocks.mean(axis=0)
     v = N_BLOCKS / (N_BLOCKS - 1) * blocks.T @ blocks
