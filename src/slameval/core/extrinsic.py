@@ -153,6 +153,11 @@ class Extrinsic:
             out["extrinsic_offset_s"] = self.offset_s
         return out
 
+    def note(self) -> str:
+        """A few words for a figure's title: ``extrinsic 11.7 deg, 7.5 cm applied``."""
+        return (f"extrinsic {self.rotation_deg:.3g} deg, {100 * float(np.linalg.norm(self.translation_m)):.3g} cm "
+                f"{'estimated and ' if self.estimated else ''}applied")
+
     def line(self) -> str:
         """One line: X with its intervals, the offset fitted with it, what is unobservable."""
         t = self.translation_m

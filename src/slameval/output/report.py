@@ -760,7 +760,9 @@ def _alignment_section(figs: Figures, results: list) -> str:
             f'<div class="card"><h3>{esc(view.label)}</h3><table class="kv">'
             f"<tr><th>method</th><td>{esc(a['method'])} ({esc(res.alignment.title)})</td></tr>"
             f"<tr><th>poses used</th>{_cell(a['n_used'], p + 'n_used')}</tr>"
-            f"<tr><th>scale s</th>{_cell(a['scale'], p + 'scale')}</tr></table>"
+            f"<tr><th>scale s</th>{_cell(a['scale'], p + 'scale')}</tr>"
+            + (f"<tr><th>extrinsic X</th><td>{esc(res.extrinsic.line())}</td></tr>"
+               if getattr(res, "extrinsic", None) is not None else "") + "</table>"
             f'<table class="matrix"><caption>rotation R</caption>{rot}</table>'
             f'<table class="matrix"><caption>translation t (m)</caption>{trans}</table></div>'
         )

@@ -144,7 +144,8 @@ def jumps_of(view: View) -> tuple[Any, ...]:
 
 def result_note(result: object) -> str:
     """What goes beside a result's number: its coverage (% of the reference's time span) and
-    its warnings' codes, e.g. ``coverage 40 %, warning alignment_degenerate``; "" without either."""
+    its warnings' codes, e.g. ``coverage 40 %, warning alignment_degenerate``, and the extrinsic
+    applied to it; "" without any."""
     parts = []
     cov = getattr(result, "coverage", None)
     if cov is not None and cov.percent is not None:
@@ -152,6 +153,9 @@ def result_note(result: object) -> str:
     codes = list(dict.fromkeys(w.code for w in getattr(result, "warnings", ())))
     if codes:
         parts.append(("warnings " if len(codes) > 1 else "warning ") + ", ".join(codes))
+    extrinsic = getattr(result, "extrinsic", None)
+    if extrinsic is not None:
+        parts.append(extrinsic.note())
     return ", ".join(parts)
 
 
