@@ -87,7 +87,7 @@ AXIS_NAMES = ("x", "y", "z")
 def estimate_extrinsic_option() -> Any:
     """The ``estimate_extrinsic`` option of a metric."""
     return option(False, "estimate the estimate's body frame in the reference's (rotation and lever arm) jointly with "
-                         "the alignment (and, with --estimate-offset, the clock offset), then apply it",
+                         "the world alignment (and the clock offset, with ape's --estimate-offset), then apply it",
                   group="alignment")
 
 
