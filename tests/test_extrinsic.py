@@ -266,3 +266,22 @@ def test_a_bad_extrinsic_on_the_command_line_is_one_line(case_files, capsys):
     assert len(err.strip().splitlines()) == 1 and "--extrinsic's quaternion" in err
     assert main(["ape", ref, est, "--extrinsic", "0 0 x"]) == 2
     assert "not a list of numbers" in capsys.readouterr().err
+
+
+def test_a_result_file_written_before_the_extrinsic_options_still_loads(case_files, capsys, tmp_path):
+    ref, est, _ = case_files
+    path = tmp_path / "old.json"
+    assert main(["ape", ref, est, "--align", "se3", "--no-diagnosis", "-q", "--save-results", str(path)]) == 0
+    capsys.readouterr()
+    data = json.loads(path.read_text())
+    for name in ("estimate_extrinsic", "extrinsic"):
+        del data["options"][name]  # as a file written before these options existed
+    path.write_text(json.dumps(data))
+    from slameval import load_result
+
+    saved = load_result(str(path))
+    assert saved.options["estimate_extrinsic"] is False and saved.options["extrinsic"] is None
+    del data["options"]["relation"]  # any other option lacking is still refused
+    path.write_text(json.dumps(data))
+    with pytest.raises(SlamevalError, match="options lacks relation"):
+        load_result(str(path))

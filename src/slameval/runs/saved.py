@@ -49,6 +49,9 @@ from slameval.formats.text.source import read_document
 
 FORMAT_TAG = "slameval-result"
 FORMAT_VERSION = 1
+# options added after result files first recorded every option: a file written before lacks them,
+# and its result was evaluated with them at their defaults (off)
+LATER_OPTIONS = ("estimate_extrinsic", "extrinsic")
 KINDS = ("ape", "rpe", "kitti", "rel")
 MAX_INT_DIGITS = 30  # a result file's integers are counts and int64 stamps: more digits than this is not one
 
@@ -130,11 +133,13 @@ class SavedResult:
         those the result shows (relation, delta, segment lengths, the alignment's method,
         window and robust kernel, the plane, whether an offset was estimated, the interval's
         level) over the kind's defaults."""
-        recorded = self.raw.get("options")
-        if isinstance(recorded, dict):
-            return dict(recorded)
         from slameval.core.options import options_dict
         from slameval.metrics.registry import METRICS
+
+        recorded = self.raw.get("options")
+        if isinstance(recorded, dict):
+            defaults = options_dict(METRICS[self.kind].options())
+            return {**{k: defaults[k] for k in LATER_OPTIONS if k in defaults}, **recorded}
 
         res = self.result
         shown: dict[str, Any] = {k: res[k] for k in ("relation", "delta", "delta_unit", "all_pairs", "step")
@@ -390,7 +395,7 @@ def parse_result(data: Any, path: str) -> SavedResult:
 
         if not isinstance(recorded, dict):
             raise _refuse(path, "options must be a JSON object")
-        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in recorded]
+        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in recorded and k not in LATER_OPTIONS]
         if lacking:
             raise _refuse(path, f"options lacks {', '.join(lacking[:4])}{' ...' if len(lacking) > 4 else ''}: "
                                 f"every option of {kind} is recorded in a result file")
