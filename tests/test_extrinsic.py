@@ -127,7 +127,9 @@ def test_exactly_planar_driving_warns_and_still_estimates_the_rest(real):
     assert np.linalg.norm(x.translation_m[:2] - truth["t_x"][:2]) < LEVER_TOL_M  # the observable part
     assert _rotation_error_deg(truth["q_x"], x.rotation_xyzw) < ROTATION_TOL_DEG
     assert x.offset_s is not None and abs(x.offset_s - truth["d"]) < OFFSET_TOL_S
-    assert x.translation_ci95_m is not None and x.translation_ci95_m[2] == pytest.approx(0.0, abs=1e-9)
+    assert x.translation_ci95_m is not None and x.translation_ci95_m[2] is None  # held, not known
+    assert None not in x.translation_ci95_m[:2] and None not in (x.rotation_ci95_deg or (None,))
+    assert "held" in x.line() and "lever arm" in x.line()
     assert res.stats.rmse < ROTATION_ATE_TOL_DEG
 
 
@@ -159,8 +161,8 @@ def test_the_intervals_cover_the_truth(real):
         delta = quat_multiply(quat_conjugate(truth["q_x"]), x.rotation_xyzw)
         delta = np.where(delta[3] < 0, -delta, delta)
         rot_err = np.degrees(2 * delta[:3])  # the rotation vector, small angles
-        inside += int(np.sum(np.abs(rot_err) <= x.rotation_ci95_deg))
-        inside += int(np.sum(np.abs(x.translation_m - truth["t_x"]) <= x.translation_ci95_m))
+        inside += int(np.sum(np.abs(rot_err) <= np.array(x.rotation_ci95_deg, dtype=float)))
+        inside += int(np.sum(np.abs(x.translation_m - truth["t_x"]) <= np.array(x.translation_ci95_m, dtype=float)))
         inside += int(x.offset_ci95_s[0] <= truth["d"] <= x.offset_ci95_s[1])
         total += 7
     assert 0.88 <= inside / total <= 0.995, inside / total

@@ -48,13 +48,12 @@ def render(c: Calibration, quiet: bool = False) -> str:
         lines.append(f"offset: {x.offset_s:+.5f} s (95 % {lo:+.5f} .. {hi:+.5f}), add it to the estimate's stamps "
                      f"(--offset {x.offset_s:.5f}){alone}")
     q, t = x.rotation_xyzw, x.translation_m
-    rot_ci = x.rotation_ci95_deg or (0.0, 0.0, 0.0)
-    lev_ci = x.translation_ci95_m or (0.0, 0.0, 0.0)
+    rot_ci = " / ".join("held" if h is None else f"+-{h:.3g}" for h in x.rotation_ci95_deg or ())
+    lev_ci = " / ".join("held" if h is None else f"+-{h:.3g}" for h in x.translation_ci95_m or ())
     lines.append(f"extrinsic rotation: {x.rotation_deg:.4f} deg, q xyzw {q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f} "
-                 f"(95 % +-{rot_ci[0]:.3g} / {rot_ci[1]:.3g} / {rot_ci[2]:.3g} deg about the estimate body's "
-                 "x / y / z)")
-    lines.append(f"extrinsic lever arm: {t[0]:+.4f} {t[1]:+.4f} {t[2]:+.4f} m (95 % +-{lev_ci[0]:.3g} / "
-                 f"{lev_ci[1]:.3g} / {lev_ci[2]:.3g} m along the reference body's x / y / z)")
+                 f"(95 % {rot_ci} deg about the estimate body's x / y / z)")
+    lines.append(f"extrinsic lever arm: {t[0]:+.4f} {t[1]:+.4f} {t[2]:+.4f} m (95 % {lev_ci} m along the reference "
+                 "body's x / y / z; held: an axis an unobservable part leans on, X being 0 along that part)")
     lines.append(f"  apply it: --extrinsic \"{t[0]:.6g} {t[1]:.6g} {t[2]:.6g} {q[0]:.6g} {q[1]:.6g} {q[2]:.6g} "
                  f"{q[3]:.6g}\"; est = W ref X, from {x.n_used} poses{f' (every {x.stride}th)' if x.stride > 1 else ''}"
                  f", {x.method} world fit (scale {x.scale:.6g}); residuals {x.residual_rms_m:.4g} m, "

@@ -82,6 +82,7 @@ OFFSET_SCAN_POINTS = 21  # ... in this many points before the first Levenberg-Ma
 OFFSET_SCAN_POSES = 3000  # ... on at most this many of the poses
 QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
 AXIS_NAMES = ("x", "y", "z")
+PINNED_COMPONENT = 0.1  # an unobservable direction leans on an axis (and a block) by more than this
 
 
 def estimate_extrinsic_option() -> Any:
@@ -104,7 +105,8 @@ class Extrinsic:
     that est = W ref X. ``estimated`` False: given, not fitted (no intervals). ``scale``: the
     fit's s (estimate units -> m; 1 for se3). ``rotation_ci95_deg`` / ``translation_ci95_m``:
     95 % half-widths per axis (rotation about the estimate body's axes, lever arm along the
-    reference body's), 0 along an unobservable part; ``offset_s`` / ``offset_ci95_s`` the
+    reference body's), None for an axis an unobservable part leans on (by over
+    PINNED_COMPONENT); ``offset_s`` / ``offset_ci95_s`` the
     jointly fitted clock offset (None when it was not fitted); ``unobservable`` the names of
     the parts the motion leaves undetermined; ``residual_rms_m`` / ``residual_rms_deg`` the
     fit's RMS position / rotation residual; ``n_used`` the poses fitted (every
@@ -114,8 +116,8 @@ class Extrinsic:
     translation_m: np.ndarray
     estimated: bool
     scale: float = 1.0
-    rotation_ci95_deg: tuple[float, float, float] | None = None
-    translation_ci95_m: tuple[float, float, float] | None = None
+    rotation_ci95_deg: tuple[float | None, ...] | None = None
+    translation_ci95_m: tuple[float | None, ...] | None = None
     offset_s: float | None = None
     offset_ci95_s: tuple[float, float] | None = None
     unobservable: tuple[str, ...] = ()
@@ -163,8 +165,8 @@ class Extrinsic:
         t = self.translation_m
         ci_r = ci_t = ""
         if self.rotation_ci95_deg is not None and self.translation_ci95_m is not None:
-            ci_r = " (95 % +-" + "/".join(f"{x:.2g}" for x in self.rotation_ci95_deg) + " deg about x/y/z)"
-            ci_t = " (95 % +-" + "/".join(f"{100 * x:.2g}" for x in self.translation_ci95_m) + " cm)"
+            ci_r = " (95 % " + "/".join(_half_text(x) for x in self.rotation_ci95_deg) + " deg about x/y/z)"
+            ci_t = " (95 % " + "/".join(_half_text(x, 100) for x in self.translation_ci95_m) + " cm)"
         q = self.rotation_xyzw
         how = "estimated" if self.estimated else "given"
         out = (f"extrinsic ({how}, applied): rotation {self.rotation_deg:.4g} deg{ci_r}, lever arm "
@@ -190,6 +192,11 @@ class Extrinsic:
             "residual_rms_deg": self.residual_rms_deg, "n_used": self.n_used, "stride": self.stride,
             "iterations": self.iterations, "method": self.method,
         }
+
+
+def _half_text(half: float | None, factor: float = 1.0) -> str:
+    """A 95 % half-width as the text line shows it ("held" for an axis held by the fit)."""
+    return "held" if half is None else f"+-{factor * half:.2g}"
 
 
 def given_extrinsic(values: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -565,7 +572,7 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
         offset_ci = (offset_s - h, offset_s + h)
     return Extrinsic(
         matrix_to_quat(quat_to_matrix(st.q_x[None]))[0], st.t_x.copy(), True, float(st.scale),
-        tuple(float(x) for x in np.degrees(half[6:9])), tuple(float(x) for x in half[9:12]),  # type: ignore[arg-type]
+        _halves(np.degrees(half[6:9]), pinned[:, :3]), _halves(half[9:12], pinned[:, 3:]),
         offset_s, offset_ci, tuple(names),
         float(np.sqrt(np.mean(np.sum(r_p * r_p, axis=1)))),
         float(np.degrees(np.sqrt(np.mean(np.sum(r_r * r_r, axis=1))))),
@@ -578,6 +585,16 @@ def _weights(r: np.ndarray) -> np.ndarray:
     sigma_p = max(float(np.sqrt(np.mean(r[:, :3] ** 2))), 1e-9)
     sigma_r = max(float(np.sqrt(np.mean(r[:, 3:] ** 2))), 1e-10)
     return np.array([1 / sigma_p] * 3 + [1 / sigma_r] * 3)
+
+
+def _halves(half: np.ndarray, pinned: np.ndarray) -> tuple[float | None, ...]:
+    """The per-axis 95 % half-widths, None on the axes the pinned directions (rows, this
+    block's part) lean on by over PINNED_COMPONENT: the fit holds them, it does not know them."""
+    held = np.zeros(3, dtype=bool)
+    for u in pinned:
+        if np.linalg.norm(u) > PINNED_COMPONENT:
+            held |= np.abs(u / np.linalg.norm(u)) > PINNED_COMPONENT
+    return tuple(None if h else float(x) for x, h in zip(half, held))
 
 
 def _normal(jac: np.ndarray, r: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
