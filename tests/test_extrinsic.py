@@ -107,7 +107,9 @@ def test_x_and_the_offset_are_recovered_on_real_ground_truth(real, name):
     assert _rotation_error_deg(truth["q_x"], x.rotation_xyzw) < ROTATION_TOL_DEG
     assert np.linalg.norm(x.translation_m - truth["t_x"]) < LEVER_TOL_M
     assert x.offset_s is not None and abs(x.offset_s - truth["d"]) < OFFSET_TOL_S
-    assert res.sync.offset == x.offset_s  # the joint offset is the one applied
+    assert res.sync.offset == x.offset_s  # the joint offset is the one applied, not the one alone
+    assert res.time_offset is not None and res.time_offset.applied is False
+    assert res.values()["extrinsic_offset_s"] == x.offset_s
     assert res.stats.rmse < ROTATION_ATE_TOL_DEG
     # without X the rotation error is the constant rotation of X, 10 deg or more
     assert ape(ref, est, **options).stats.rmse > 9.0
@@ -287,3 +289,19 @@ def test_a_result_file_written_before_the_extrinsic_options_still_loads(case_fil
     path.write_text(json.dumps(data))
     with pytest.raises(SlamevalError, match="options lacks relation"):
         load_result(str(path))
+
+
+def test_the_orientation_covariances_follow_the_extrinsic():
+    """An estimate drawn from its covariances, its body turned by X (covariances R_x^T C R_x):
+    with X given, the NEES is that of a consistent estimator again."""
+    from test_nees import assert_consistent, synthetic
+
+    ref, p, q, pos_cov, rot_cov, stamps, _ = synthetic(4000, seed=1)
+    q_x = _random_quat(np.random.default_rng(0), 25.0)
+    from slameval.core.rotations import quat_to_matrix
+
+    r_x = quat_to_matrix(q_x[None])[0]
+    turned = Trajectory(p, quat_multiply(q, np.broadcast_to(q_x, q.shape)), stamps, position_cov=pos_cov,
+                        orientation_cov=r_x.T @ rot_cov @ r_x)
+    res = ape(ref, turned, align="se3", extrinsic=(0, 0, 0, *q_x))
+    assert_consistent(res.nees)

@@ -137,14 +137,19 @@ class Extrinsic:
 
     def apply(self, traj: Trajectory) -> Trajectory:
         """``traj`` (an estimate) moved onto the reference's body: each pose times X^-1,
-        R' = R R_x^T, p' = p - (1 / scale) R' t_x."""
+        R' = R R_x^T, p' = p - (1 / scale) R' t_x; its body-frame orientation covariances
+        turned into the reference body's axes (R_x C R_x^T; the position covariances are kept
+        as they are, without the lever arm's share of the orientation's uncertainty)."""
         q_inv = quat_conjugate(self.rotation_xyzw)
         q = quat_multiply(traj.require_orientations("`extrinsic`"), q_inv[None])
         p = traj.positions - quat_rotate(q, np.broadcast_to(self.translation_m / self.scale, traj.positions.shape))
-        m = None
-        if traj.rotation_matrices is not None:
-            m = traj.rotation_matrices @ quat_to_matrix(q_inv[None])[0]
-        return traj.with_poses(p, q, m)
+        r_x = quat_to_matrix(self.rotation_xyzw[None])[0]
+        m = None if traj.rotation_matrices is None else traj.rotation_matrices @ r_x.T
+        moved = traj.with_poses(p, q, m)
+        if moved.orientation_cov is None:
+            return moved
+        # a body-frame orientation covariance in the reference's body axes: R_x C R_x^T
+        return replace(moved, orientation_cov=r_x @ moved.orientation_cov @ r_x.T)
 
     def values(self) -> dict[str, float | int | None]:
         """The flat values of the bench tables: ``extrinsic_rotation_deg``,
