@@ -63,7 +63,7 @@ from slameval.core.rotations import (
     quat_to_matrix,
 )
 from slameval.core.time_offset import TimeOffset, _brent, estimate_time_offset, offset_range_option
-from slameval.core.timestamps import median_period
+from slameval.core.timestamps import median_period, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
 MIN_POSES = 20  # the fewest matched poses the fit takes
@@ -76,6 +76,7 @@ MAX_ITERATIONS = 50
 REWEIGHTS = 3  # the residual weights are estimated this many times
 STEP_TOL = 1e-10  # the LM stops when the scaled step is below this ...
 COST_TOL = 1e-9  # ... or a step lowers the cost by less than this fraction
+MARGIN_S = 0.1  # with the offset fitted, the poses fitted lie this far inside the reference's ends
 OFFSET_STEP_S = 1e-3  # the central difference of the offset's column (s)
 OFFSET_SCAN_S = 0.01  # the offset is scanned over +- this (s, at least 2 reference periods) ...
 OFFSET_SCAN_POINTS = 21  # ... in this many points before the first Levenberg-Marquardt run, ...
@@ -318,18 +319,18 @@ class _Problem:
                                     "`estimate_offset` out")
             self.ref = Trajectory(ref.positions, ref.orientations_xyzw, ref.stamps_ns)
             s, e = ref.stamps_ns, est.stamps_ns
-            offset_ns = int(round(sync.offset * 1e9))
-            limit_ns = int(round(1e9 * (sync.max_gap if sync.max_gap is not None
-                                        else 3 * median_period((s - s[0]) / 1e9))))
             self.ref_period = median_period((s - s[0]) / 1e9)
-            margin_ns = max(limit_ns, 100_000_000)  # d may move this far before a stamp leaves the reference
-            x = e + offset_ns
+            # the poses read off the reference where its poses are at most max_gap apart (default: 3 periods, as
+            # the interpolating association), and MARGIN_S inside its ends, which d then never leaves
+            limit_ns = seconds_to_ns(sync.max_gap if sync.max_gap is not None else 3 * self.ref_period)
+            margin_ns = max(limit_ns, seconds_to_ns(MARGIN_S))
+            x = e + seconds_to_ns(sync.offset)
             nxt = np.clip(np.searchsorted(s, x), 1, len(s) - 1)
             keep = (x >= s[0] + margin_ns) & (x <= s[-1] - margin_ns) & (s[nxt] - s[nxt - 1] <= limit_ns)
             if sync.t_start is not None:
-                keep &= x >= int(round(sync.t_start * 1e9))
+                keep &= x >= seconds_to_ns(sync.t_start)
             if sync.t_end is not None:
-                keep &= x <= int(round(sync.t_end * 1e9))
+                keep &= x <= seconds_to_ns(sync.t_end)
             index = np.flatnonzero(keep)
             self.est = est.subset(index)
         else:
@@ -370,7 +371,7 @@ class _Problem:
         estimate poses, at offset d."""
         if self.fit_offset:
             assert self.est.stamps_ns is not None
-            got = interpolate_at(self.ref, self.est.stamps_ns + np.int64(round(d * 1e9)))
+            got = interpolate_at(self.ref, self.est.stamps_ns + np.int64(seconds_to_ns(d)))
             p, q = got.positions, got.require_orientations("")
         else:
             p, q = self.ref_m.positions, self.ref_m.require_orientations("")
