@@ -305,3 +305,22 @@ def test_the_orientation_covariances_follow_the_extrinsic():
                         orientation_cov=r_x.T @ rot_cov @ r_x)
     res = ape(ref, turned, align="se3", extrinsic=(0, 0, 0, *q_x))
     assert_consistent(res.nees)
+
+
+def test_the_bench_takes_the_extrinsic_options(case_files, tmp_path):
+    from slameval.runs import load_config, run_bench
+
+    ref, est, truth = case_files
+    given = ", ".join(repr(float(v)) for v in (*truth["t_x"], *truth["q_x"]))
+    cfg = tmp_path / "b.yaml"
+    cfg.write_text(f"sequences: {{fr1: {ref}}}\nalgorithms:\n  x: {{estimate: {est}}}\nmetrics:\n"
+                   "  fitted: {type: ape, relation: rot, align: se3, estimate_offset: true, estimate_extrinsic: true}\n"
+                   f"  given: {{type: ape, relation: rot, align: se3, extrinsic: [{given}]}}\n"
+                   f"sync: {{offset: {truth['d']!r}}}\n")
+    res = run_bench(load_config(str(cfg)), jobs=1, progress=False)
+    got = {o.metric: o for o in res.outcomes}
+    direct = ape(read_trajectory(ref), read_trajectory(est), relation="rot", align="se3", estimate_offset=True,
+                 estimate_extrinsic=True, sync=_sync(truth["d"]))
+    assert got["fitted"].values["rmse"] == direct.stats.rmse
+    assert got["fitted"].values["extrinsic_rotation_deg"] == direct.values()["extrinsic_rotation_deg"]
+    assert got["given"].values["rmse"] < ROTATION_ATE_TOL_DEG

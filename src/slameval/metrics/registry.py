@@ -106,20 +106,29 @@ def _lengths(lengths: list[float] | None, default: str) -> str:
 
 def _describe_ape(o: dict[str, Any]) -> str:
     """``APE trans, align se3, window 2 s .. end, robust huber, planar xy, offset estimated``:
-    the relation, the alignment and what shapes its fit (:func:`fit_choices`), the projection
-    and the estimated time offset, those set."""
+    the relation, the alignment and what shapes its fit (:func:`fit_choices`), the projection,
+    the estimated time offset and the extrinsic, those set."""
     parts = fit_choices(o.get("align_t_start"), o.get("align_t_end"), o.get("align_skip"), o.get("align_first"),
                         o.get("robust"), o.get("robust_scale"))
     if o.get("project_to_plane") is not None:
         parts.append(f"planar {o['project_to_plane']}")
     if o.get("estimate_offset"):
         parts.append("offset estimated")
+    parts += _extrinsic_words(o)
     return f"APE {o['relation']}, align {o['align']}" + "".join(f", {p}" for p in parts)
+
+
+def _extrinsic_words(o: dict[str, Any]) -> list[str]:
+    """``extrinsic estimated`` or ``extrinsic given``, when one is applied."""
+    if o.get("estimate_extrinsic"):
+        return ["extrinsic estimated"]
+    return ["extrinsic given"] if o.get("extrinsic") is not None else []
 
 
 def _describe_rpe(o: dict[str, Any]) -> str:
     return (f"RPE {o['relation']}, delta {o['delta']:g} {o['delta_unit']}"
-            + (", all pairs" if o["all_pairs"] else "") + (f", align {o['align']}" if o["align"] != "none" else ""))
+            + (", all pairs" if o["all_pairs"] else "") + (f", align {o['align']}" if o["align"] != "none" else "")
+            + "".join(f", {p}" for p in _extrinsic_words(o)))
 
 
 def _describe_kitti(o: dict[str, Any]) -> str:
