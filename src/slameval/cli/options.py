@@ -9,6 +9,7 @@ import argparse
 import re
 from typing import Any, TypeVar
 
+from slameval.cli import StoreOnce
 from slameval.core.options import OptionField, base_type, option_fields
 
 T = TypeVar("T")
@@ -57,7 +58,7 @@ def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str,
             if opt.default is not None:
                 help_text += f" (default {_default_text(opt.default)})"
             if kind is tuple:
-                kw.update(nargs="+", type=numbers)
+                kw.update(nargs="+", type=numbers, action=NumberList)
             else:
                 kw["type"] = kind
             if spec.choices is not None:
@@ -83,18 +84,19 @@ def numbers(value: str) -> list[float]:
     return found
 
 
-def _parsed(opt: OptionField, value: Any) -> Any:
-    """The value of ``opt`` as parsed: a list option's arguments (each a list, see
-    :func:`numbers`) joined into one list."""
-    if base_type(opt.type) is tuple and isinstance(value, list) and all(isinstance(v, list) for v in value):
-        return [x for v in value for x in v]
-    return value
+class NumberList(StoreOnce):
+    """A list option's arguments (each a number or a quoted list of them, see :func:`numbers`)
+    stored as one flat list, given once."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        super().__call__(parser, namespace, [x for v in values for x in v], option_string)
 
 
 def options_from(cls: type[T], args: argparse.Namespace, **changes: Any) -> T:
     """The options ``cls`` as parsed into ``args`` by :func:`add_options`, with the fields
     named in ``changes`` given those values instead (one value of a repeated option)."""
-    return cls(**{opt.name: changes[opt.name] if opt.name in changes else _parsed(opt, getattr(args, opt.name))
+    return cls(**{opt.name: changes[opt.name] if opt.name in changes else getattr(args, opt.name)
                   for opt in option_fields(cls)})
 
 
