@@ -144,6 +144,11 @@ def test_a_scaled_estimate_with_sim3(real):
     assert _rotation_error_deg(truth["q_x"], x.rotation_xyzw) < ROTATION_TOL_DEG
     assert np.linalg.norm(x.translation_m - truth["t_x"]) < LEVER_TOL_M  # in metres, not the estimate's units
     assert x.offset_s is not None and abs(x.offset_s - truth["d"]) < OFFSET_TOL_S
+    # the true X given: its lever arm (m) applied in the estimate's units, the ATE that of the noise (2 mm per axis)
+    given = ape(ref, est, align="sim3", extrinsic=(*truth["t_x"], *truth["q_x"]), sync=_sync(truth["d"]),
+                diagnosis=False)
+    assert given.extrinsic is not None and given.extrinsic.scale == pytest.approx(1 / 3.0, rel=1e-3)
+    assert given.stats.rmse < 0.005
 
 
 def _sync(offset: float):

@@ -162,7 +162,7 @@ class Extrinsic:
         return out
 
     def note(self) -> str:
-        """A few words for a figure's title: ``extrinsic 11.7 deg, 7.5 cm applied``."""
+        """A few words for a figure's title: ``extrinsic 11.7 deg, 7.5 cm estimated and applied``."""
         return (f"extrinsic {self.rotation_deg:.3g} deg, {100 * float(np.linalg.norm(self.translation_m)):.3g} cm "
                 f"{'estimated and ' if self.estimated else ''}applied")
 
@@ -308,8 +308,8 @@ def _skew(v: np.ndarray) -> np.ndarray:
 class _Problem:
     """The matched poses of the fit and the reference read at their stamps + d."""
 
-    def __init__(self, ref: Trajectory, est: Trajectory, sync: SyncOptions, fit_offset: bool):
-        why = "`estimate_extrinsic`"
+    def __init__(self, ref: Trajectory, est: Trajectory, sync: SyncOptions, fit_offset: bool,
+                 why: str = "`estimate_extrinsic`"):
         ref.require_orientations(why)
         est.require_orientations(why)
         self.fit_offset = fit_offset
@@ -534,11 +534,14 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
     (for the lever arm's units in :meth:`Extrinsic.apply`)."""
     if method not in ("se3", "sim3"):
         raise SlamevalError(f"the extrinsic is fitted with an se3 or sim3 world alignment, not {method}")
-    known = None if given is None else given_extrinsic(given)
-    pb = _Problem(ref, est, sync, estimate_offset and known is None)
-    st = _start(pb, method, known)
-    if known is not None:
-        return Extrinsic(known[0], known[1], False, st.scale, method=method)
+    if given is not None:
+        known = given_extrinsic(given)
+        scale = 1.0
+        if method == "sim3":  # the lever arm, in m, is applied in the estimate's units
+            scale = _start(_Problem(ref, est, sync, False, "`extrinsic`"), method, known).scale
+        return Extrinsic(known[0], known[1], False, scale, method=method)
+    pb = _Problem(ref, est, sync, estimate_offset)
+    st = _start(pb, method, None)
     with_scale = method == "sim3"
     k = 12 + with_scale + pb.fit_offset
     units = np.array([1.0] * 6 + [SLACK_RAD] * 3 + [SLACK_M] * 3 + [1.0] * (k - 12))
@@ -576,8 +579,9 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
     if pb.fit_offset:
         offset_s, h = float(st.d), float(half[-1])
         offset_ci = (offset_s - h, offset_s + h)
+    q_x = quat_normalize(st.q_x)
     return Extrinsic(
-        matrix_to_quat(quat_to_matrix(st.q_x[None]))[0], st.t_x.copy(), True, float(st.scale),
+        -q_x if q_x[3] < 0 else q_x, st.t_x.copy(), True, float(st.scale),
         _halves(np.degrees(half[6:9]), pinned[:, :3]), _halves(half[9:12], pinned[:, 3:]),
         offset_s, offset_ci, tuple(names),
         float(np.sqrt(np.mean(np.sum(r_p * r_p, axis=1)))),
