@@ -329,3 +329,18 @@ def test_the_bench_takes_the_extrinsic_options(case_files, tmp_path):
     assert got["fitted"].values["rmse"] == direct.stats.rmse
     assert got["fitted"].values["extrinsic_rotation_deg"] == direct.values()["extrinsic_rotation_deg"]
     assert got["given"].values["rmse"] < ROTATION_ATE_TOL_DEG
+
+
+@pytest.mark.parametrize("plane", [[], ["--project-to-plane", "xy"]])
+def test_save_aligned_holds_the_estimate_on_the_reference_body(case_files, capsys, tmp_path, plane):
+    """The --save-aligned file, evaluated with --align none and no offset, gives the same
+    rotation errors: it holds the estimate with X applied (also re-made for a planar ape)."""
+    ref, est, _ = case_files
+    saved = str(tmp_path / "aligned.txt")
+    args = ["--relation", "rot", "--no-diagnosis", "--json"]
+    assert main(["ape", ref, est, "--align", "se3", "--estimate-offset", "--estimate-extrinsic", *args, *plane,
+                 "--save-aligned", saved]) == 0
+    first = json.loads(capsys.readouterr().out)["stats"]
+    assert main(["ape", ref, saved, *args, *plane]) == 0
+    again = json.loads(capsys.readouterr().out)["stats"]
+    assert again["rmse"] == pytest.approx(first["rmse"], rel=1e-6) and first["rmse"] < ROTATION_ATE_TOL_DEG

@@ -450,11 +450,12 @@ def aligned_format(path: str, est_info: dict, to: str | None) -> str:
 
 def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOptions) -> Trajectory:
     """What --save-aligned writes of ``result`` (of ``est`` against ``ref`` paired by ``sync``):
-    its matched poses moved by its alignment, in 3-D (a planar ape's ``est_aligned`` holds the
-    projected poses: the pairs are made again with the offset the result used and moved by its
-    alignment), with the stamps on the reference's clock (t + the result's sync offset, the
-    --offset given or the --estimate-offset estimate), so that evaluating the file with
-    --align none and no offset pairs the same poses."""
+    its matched poses (its extrinsic applied) moved by its alignment, in 3-D (a planar ape's
+    ``est_aligned`` holds the projected poses: the pairs are made again with the offset the
+    result used, with its extrinsic, and moved by its alignment), with the stamps on the
+    reference's clock (t + the result's sync offset, the --offset given or the --estimate-offset
+    estimate), so that evaluating the file with --align none and no offset pairs the same
+    poses."""
     from dataclasses import replace
 
     from slameval.core.associate import synchronize
@@ -462,6 +463,8 @@ def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOp
 
     moved: Trajectory = result.est_aligned
     if getattr(result, "plane", None) is not None:
+        if getattr(result, "extrinsic", None) is not None:  # the estimate on the reference's body, as evaluated
+            est = result.extrinsic.apply(est)
         _, est_m, _ = synchronize(ref, est, replace(sync, offset=result.sync.offset))
         moved = result.alignment.apply(est_m)
     offset_ns = seconds_to_ns(result.sync.offset)
