@@ -9,6 +9,7 @@ import argparse
 import re
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from slameval.cli import StoreOnce
 from slameval.core.options import (
     OptionField,
     OptionPath,
@@ -79,7 +80,10 @@ def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str,
                 help_text += f" (default {_default_text(p.default)})"
             if kind is tuple:
                 items, size = tuple_items(opt.type)
-                kw.update(nargs="+" if size is None else size, type=items)
+                if items is float:  # numbers, also as one quoted list: --extrinsic "x y z qx qy qz qw"
+                    kw.update(nargs="+", type=numbers, action=NumberList)
+                else:
+                    kw.update(nargs="+" if size is None else size, type=items)
             else:
                 kw["type"] = kind
             if spec.choices is not None:
@@ -91,6 +95,27 @@ def add_options(parser: argparse._ActionsContainer, cls: type, groups: dict[str,
                 kw.update(action="append", default=None)
         kw["help"] = help_text.replace("%", "%%")
         target.add_argument(command_flag(p), **kw)
+
+
+def numbers(value: str) -> list[float]:
+    """One argument of a list option: a number, or several separated by spaces or commas (a
+    quoted "x y z")."""
+    try:
+        found = [float(x) for x in value.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a list of numbers") from None
+    if not found:
+        raise argparse.ArgumentTypeError("an empty argument is not a number")
+    return found
+
+
+class NumberList(StoreOnce):
+    """A list option's arguments (each a number or a quoted list of them, see :func:`numbers`)
+    stored as one flat list, given once."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        super().__call__(parser, namespace, [x for v in values for x in v], option_string)
 
 
 def options_from(cls: type[T], args: argparse.Namespace, prefix: str = "", **changes: Any) -> T:

@@ -203,9 +203,9 @@ def estimate_time_offset(
         fit.trim(d_star)
         scan = np.linspace(a, b, 9)
         best = int(np.argmin([fit.sse(d) for d in scan]))
-        d_star = _brent(fit.sse, scan[max(best - 1, 0)], scan[min(best + 1, 8)])
+        d_star = brent_minimum(fit.sse, scan[max(best - 1, 0)], scan[min(best + 1, 8)])
         if fit.trim(d_star):
-            d_star = _brent(fit.sse, max(a, d_star - h / 8), min(b, d_star + h / 8))
+            d_star = brent_minimum(fit.sse, max(a, d_star - h / 8), min(b, d_star + h / 8))
         edge = 1e-3 * (b - a)
         at_a, at_b = d_star - a < edge, b - d_star < edge
         if (at_a and a <= lo) or (at_b and b >= hi):
@@ -382,7 +382,7 @@ def _cumsum0(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def _brent(f: Callable[[float], float], a: float, b: float, tol: float = 1e-5) -> float:
+def brent_minimum(f: Callable[[float], float], a: float, b: float, tol: float = 1e-5) -> float:
     """The minimum of ``f`` on [a, b] to ``tol`` (s) by Brent's method: parabolic steps through
     the three best points while they shrink the bracket fast enough, golden sections else."""
     golden = (3 - 5**0.5) / 2

@@ -49,6 +49,9 @@ from slameval.formats.text.source import read_document
 
 FORMAT_TAG = "slameval-result"
 FORMAT_VERSION = 1
+# options added after result files first recorded every option: a file written before lacks them,
+# and its result was evaluated with them at their defaults (off)
+LATER_OPTIONS = ("estimate_extrinsic", "extrinsic", "velocity_source")
 KINDS = ("ape", "rpe", "kitti", "rel")
 MAX_INT_DIGITS = 30  # a result file's integers are counts and int64 stamps: more digits than this is not one
 
@@ -136,7 +139,8 @@ class SavedResult:
         cls = METRICS[self.kind].options
         recorded = self.raw.get("options")
         if isinstance(recorded, dict):  # an earlier file's flat alignment and offset names nested
-            return nest_flat(cls, recorded)
+            defaults = options_dict(cls())
+            return {**{k: defaults[k] for k in LATER_OPTIONS if k in defaults}, **nest_flat(cls, recorded)}
 
         res = self.result
         shown: dict[str, Any] = {k: res[k] for k in ("relation", "delta", "delta_unit", "all_pairs", "step")
@@ -395,7 +399,7 @@ def parse_result(data: Any, path: str) -> SavedResult:
         if not isinstance(recorded, dict):
             raise _refuse(path, "options must be a JSON object")
         nested = nest_flat(METRICS[kind].options, recorded)
-        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in nested]
+        lacking = [k for k in options_dict(METRICS[kind].options()) if k not in nested and k not in LATER_OPTIONS]
         if lacking:
             raise _refuse(path, f"options lacks {', '.join(lacking[:4])}{' ...' if len(lacking) > 4 else ''}: "
                                 f"every option of {kind} is recorded in a result file")
