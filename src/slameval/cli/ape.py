@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
@@ -14,15 +14,15 @@ from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, ApeOptions, checks=True)
+    arguments.add_per_estimate_arguments(p, ApeOptions, checks=True)
 
 
 def run(args: argparse.Namespace) -> int:
     from slameval.cli.result_checks import ResultChecks
 
     options = options_from(ApeOptions, args)
-    return common.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync), save_errors, render,
-                                   options_from(ResultChecks, args))
+    return per_estimate.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync),
+                                         save_errors, render, options_from(ResultChecks, args))
 
 
 def save_errors(path: str, res: ApeResult) -> None:
@@ -46,12 +46,12 @@ def render(results: list[tuple[ApeResult, dict]], ref_info: dict) -> str:
         sync_txt = (f"{s.method}, {s.n_matched} pairs" if s.method == "index"
                     else f"{s.method} max-dt {s.max_dt} s offset {offset} s: {s.n_matched} pairs "
                          f"of {s.n_est} estimate poses")
-        lines.append(f"{common.estimate_heading(info)}: {sync_txt}{extra}{common.describe_coverage(res)}")
-        lines += common.warning_lines(res)
-        lines += ["  " + x for x in [common.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
+        lines.append(f"{rendering.estimate_heading(info)}: {sync_txt}{extra}{rendering.describe_coverage(res)}")
+        lines += rendering.warning_lines(res)
+        lines += ["  " + x for x in [rendering.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
         lines += ["  " + x for x in describe_additions(res)]
-        rows.append((common.row_label(info), res.stats.to_dict()))
-    lines.append(common.stats_table(rows, first.unit))
+        rows.append((rendering.row_label(info), res.stats.to_dict()))
+    lines.append(rendering.stats_table(rows, first.unit))
     return "\n".join(lines)
 
 

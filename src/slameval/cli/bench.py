@@ -8,7 +8,7 @@ import math
 import os
 import sys
 
-from slameval.cli import common
+from slameval.cli import arguments
 from slameval.core.errors import SlamevalError
 
 
@@ -42,7 +42,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="cell over trials: rpg 'mean, median (min - max)' (default), one statistic, or pooled errors")
     g.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     g.add_argument("--plot", metavar="DIR", help="write box plots and overview figures (PNG) into DIR")
-    common.add_plot_range(g, "the value scale of every box plot")
+    arguments.add_plot_range(g, "the value scale of every box plot")
     g.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report of the benchmark")
     g = p.add_argument_group("regression gates")
     g.add_argument("--fail-if", action="append", default=[], metavar="EXPR",

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.extrinsic import CalibrateOptions, Calibration, calibrate
@@ -14,7 +14,7 @@ from slameval.core.extrinsic import CalibrateOptions, Calibration, calibrate
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", help="estimated trajectory")
-    common.add_input_options(p)
+    arguments.add_input_options(p)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment")}
     add_options(p, CalibrateOptions, groups)
     add_options(p, SyncOptions, groups)
@@ -25,13 +25,13 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     options = options_from(CalibrateOptions, args)
-    sync = common.sync_options(args)
-    common.check_outputs(args, common.metric_inputs(args, [(args.ref, args.est)]))
-    ref, ref_info = common.load(args.ref, "ref", args)
-    est, est_info = common.load(args.est, "est", args)
+    sync = inputs.sync_options(args)
+    outputs.check_outputs(args, inputs.metric_inputs(args, [(args.ref, args.est)]))
+    ref, ref_info = inputs.load(args.ref, "ref", args)
+    est, est_info = inputs.load(args.est, "est", args)
     found = calibrate(ref, est, options, sync=sync)
     if args.json:
-        common.emit_json(dict(found.to_dict(), ref=ref_info, est=est_info))
+        outputs.emit_json(dict(found.to_dict(), ref=ref_info, est=est_info))
     else:
         print(render(found, args.quiet))
     return 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import detect_format, read_trajectory, write_trajectory
@@ -28,7 +28,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("output", metavar="OUT", help="the file to write")
     p.add_argument("--to", choices=OUT_FORMATS,
                    help="output format (default: euroc for a .csv OUT, kitti for .kitti, else tum)")
-    common.add_single_input_options(p)
+    arguments.add_single_input_options(p)
     t = p.add_argument_group("frames")
     t.add_argument("--transform-left", metavar="FILE",
                    help="new world frame: each pose T becomes L T (a 4x4 or 3x4 matrix, 'x y z qx qy qz qw', or a "
@@ -45,7 +45,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    to = args.to or common.trajectory_format(args.output)
+    to = args.to or outputs.trajectory_format(args.output)
     if args.save_times and to != "kitti":
         raise SlamevalError(f"--save-times is for --to kitti (a {to} file keeps its stamps)")
     if (args.invert_left and not args.transform_left) or (args.invert_right and not args.transform_right):
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
          ("--transform-right", args.transform_right)],
         [("OUT", args.output), ("--save-times", args.save_times), ("--json", "-" if args.json else None)],
         stdout_ok=("OUT", "--save-times", "--json"))
-    reading = common.read_options(args)
+    reading = inputs.read_options(args)
     fmt = reading.format or detect_format(args.input)
     left = read_transform(args.transform_left) if args.transform_left else None
     right = read_transform(args.transform_right) if args.transform_right else None
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     right = right.inverse() if right is not None and args.invert_right else right
     traj = read_trajectory(args.input, reading, format=fmt)
     traj = transform_trajectory(traj, left, right)
-    common.require_writable(traj, to, args.input)
+    outputs.require_writable(traj, to, args.input)
     if to == "kitti" and traj.has_stamps and not args.save_times:
         warn("KITTI pose files have no timestamps: the stamps are not written (--save-times FILE keeps them)",
              args.output)
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
                "transform_left": left.matrix if left is not None else None,
                "transform_right": right.matrix if right is not None else None}
     if args.json:
-        common.emit_json(summary)
+        outputs.emit_json(summary)
     elif not args.quiet:
         what = " (transformed)" if left is not None or right is not None else ""
         where = "the standard output" if is_stdout(args.output) else plain_text(args.output)

@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.core.trajectory import Trajectory
@@ -33,7 +33,7 @@ FORMAT_NAMES = {"tum": "TUM", "kitti": "KITTI", "euroc": "EuRoC CSV", "bag": "RO
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", metavar="FILE", nargs="+",
                    help="trajectory files, ROS 1 bags, ROS 2 bag folders or MCAP files")
-    g = common.add_single_input_options(p)
+    g = arguments.add_single_input_options(p)
     g.add_argument("--topics", action="store_true",
                    help="bag/MCAP: list the topics with their types and message counts, nothing else")
     c = p.add_argument_group("checks")
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         raise SlamevalError(f"--jump-factor must be > 0, got {args.jump_factor}")
     results = [describe(path, args) for path in args.files]
     if args.json:
-        common.emit_json(results[0] if len(results) == 1 else {"results": results})
+        outputs.emit_json(results[0] if len(results) == 1 else {"results": results})
     else:
         print("\n\n".join(render(r) for r in results))
     bad = any(not t["info"]["ok"] for r in results for t in r.get("trajectories", []))
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
 def describe(path: str, args: argparse.Namespace) -> dict:
     """The JSON-ready description of one input."""
-    reading = common.read_options(args)
+    reading = inputs.read_options(args)
     fmt = reading.format or detect_format(path)
     out: dict = {"path": path, "format": fmt}
     frames, topic = reading.frames, reading.topic

@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import options_from
 from slameval.core.errors import SlamevalError
 from slameval.formats import default_label
@@ -21,7 +21,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "(GT/[poses/]NN.txt and EST/[data/]NN.txt, paired by name)")
     p.add_argument("--pairs", nargs="+", metavar="FILE",
                    help="several sequences pooled as the devkit pools them: GT1 EST1 GT2 EST2 ...")
-    out = common.add_metric_arguments(p, KittiOptions)
+    out = arguments.add_metric_arguments(p, KittiOptions)
     out.add_argument("--label", metavar="NAME",
                      help="the result's name in the text, JSON (each inputs[].est.label) and --save-results file "
                           "(default: the (first) estimate's file name)")
@@ -57,26 +57,26 @@ def input_pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 def run(args: argparse.Namespace) -> int:
     paths = input_pairs(args)  # lists the folders of the devkit's layout; reads no file
-    to_stdout = common.check_outputs(args, common.metric_inputs(args, paths))
+    to_stdout = outputs.check_outputs(args, inputs.metric_inputs(args, paths))
     loaded, infos = [], []
     for ref_path, est_path in paths:
-        ref, ref_info = common.load(ref_path, "ref", args)
-        est, est_info = common.load(est_path, "est", args)
+        ref, ref_info = inputs.load(ref_path, "ref", args)
+        est, est_info = inputs.load(est_path, "est", args)
         loaded.append((ref, est))
         infos.append((ref_info, est_info))
-    res = kitti_odometry_pooled(loaded, options_from(KittiOptions, args), sync=common.sync_options(args))
+    res = kitti_odometry_pooled(loaded, options_from(KittiOptions, args), sync=inputs.sync_options(args))
     label = args.label if args.label is not None else default_label(infos[0][1])
     for _, est_info in infos:  # the pooled result's name, as each per-estimate command's est.label
         est_info["label"] = label
     if args.save_errors:
         save_errors(args.save_errors, res, [p for p, _ in paths])
     if args.save_results:
-        common.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label,
-                            common.result_options(args, res))
+        outputs.save_results(args.save_results, res, [r for r, _ in infos], [e for _, e in infos], label,
+                            outputs.result_options(args, res))
     obj = dict(res.to_dict(), inputs=[{"ref": r, "est": e} for r, e in infos])
-    common.draw(args, [(res, infos[0][1])], infos[0][0], obj)
+    outputs.draw(args, [(res, infos[0][1])], infos[0][0], obj)
     if args.json:
-        common.emit_json(obj)
+        outputs.emit_json(obj)
     else:
         print(render(res, infos, args.label), file=sys.stderr if to_stdout else sys.stdout)
     return 0

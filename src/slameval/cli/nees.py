@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs, rendering
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
@@ -22,7 +22,7 @@ from slameval.output.markup import plain_text
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", nargs="+", help="the runs: estimates of one system with covariances")
-    common.add_input_options(p, several_topics=True)
+    arguments.add_input_options(p, several_topics=True)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment", "consistency")}
     add_options(p, ConsistencyOptions, groups)
     add_options(p, SyncOptions, groups)
@@ -42,23 +42,23 @@ def run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
     from slameval.output.progress import iterate
 
-    specs = common.estimate_specs(args)
+    specs = inputs.estimate_specs(args)
     if not 1 <= args.envelope_run <= len(specs):
         raise SlamevalError(f"--envelope-run {args.envelope_run}: there are {len(specs)} runs; give 1 .. {len(specs)}")
-    inputs = common.metric_inputs(args, [(args.ref, e) for e in args.est])
-    outputs = [("--plot", args.plot), ("--plot-envelope", args.plot_envelope),
+    named = inputs.metric_inputs(args, [(args.ref, e) for e in args.est])
+    written = [("--plot", args.plot), ("--plot-envelope", args.plot_envelope),
                ("--json", "-" if args.json else None)]
-    check_paths(inputs, outputs, stdout_ok=("--json",))
+    check_paths(named, written, stdout_ok=("--json",))
     for path in (args.plot, args.plot_envelope):
         if path:
             from slameval.output.figures import figure_format
 
             figure_format(path)
-    ref, ref_info = common.load(args.ref, "ref", args)
+    ref, ref_info = inputs.load(args.ref, "ref", args)
     runs: list[Trajectory] = []
     infos: list[dict] = []
     for spec in iterate(specs, "runs", enabled=len(specs) > 1):
-        est, info = common.load(spec.path, "est", args, spec.topic)
+        est, info = inputs.load(spec.path, "est", args, spec.topic)
         if not est.has_covariances:
             raise SlamevalError(f"run {len(runs) + 1}{' topic ' + spec.topic if spec.topic else ''} has no "
                                 "covariances: give estimates with covariances (ov_eval's 20-column files, "
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         info["label"] = spec.label
         runs.append(est)
         infos.append(info)
-    result = nees_consistency(ref, runs, options_from(ConsistencyOptions, args), sync=common.sync_options(args))
+    result = nees_consistency(ref, runs, options_from(ConsistencyOptions, args), sync=inputs.sync_options(args))
     if args.plot or args.plot_envelope:
         from slameval.output.consistency_figures import plot_anees, plot_envelope
 
@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         obj["ref"] = ref_info
         for run_obj, info in zip(obj["runs"], infos):
             run_obj["est"] = info
-        common.emit_json(obj)
+        outputs.emit_json(obj)
     else:
         print(render(result, ref_info, infos))
     return 0
@@ -101,14 +101,14 @@ def render(result: ConsistencyResult, ref_info: dict, infos: list[dict]) -> str:
                      f"{100 * part.frac_outside:.1f} % outside ({100 * part.frac_above:.1f} % above, "
                      f"{100 * part.frac_below:.1f} % below; at most {100 * result.max_outside:g} % for consistent): "
                      f"{part.verdict}")
-    label_w = max([len("run")] + [len(common.row_label(i)) for i in infos])
+    label_w = max([len("run")] + [len(rendering.row_label(i)) for i in infos])
     names = [n for n in ("position", "orientation", "planar") if any(
         r.nees is not None and n in r.nees.parts() for r in result.runs)]
     lines.append(f"{'run':<{label_w}}  {'pairs':>7}" + "".join(f"  {n + ' NEES':>16}" for n in names))
     for res, info in zip(result.runs, infos):
         parts = {} if res.nees is None else res.nees.parts()
         cells = "".join(f"  {parts[n].mean:>16.4g}" if n in parts else f"  {'-':>16}" for n in names)
-        lines.append(f"{common.row_label(info):<{label_w}}  {res.sync.n_matched:>7d}{cells}")
+        lines.append(f"{rendering.row_label(info):<{label_w}}  {res.sync.n_matched:>7d}{cells}")
     for res, info in zip(result.runs, infos):
-        lines += [f"  {common.row_label(info)}: {line.strip()}" for line in common.warning_lines(res)]
+        lines += [f"  {rendering.row_label(info)}: {line.strip()}" for line in rendering.warning_lines(res)]
     return "\n".join(lines)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options
 from slameval.core.alignment import AlignOptions
 from slameval.core.associate import SyncOptions
@@ -14,7 +14,7 @@ from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_o
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("ref", metavar="REF", help="reference (ground truth) trajectory")
     p.add_argument("est", metavar="EST", help="estimated trajectory")
-    common.add_input_options(p)
+    arguments.add_input_options(p)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment")}
     add_options(p, OffsetOptions, groups, only=("offset.range",), prefix="offset.")
     add_options(p, AlignOptions, groups, only=("align.method",), prefix="align.", defaults=AlignOptions("se3"))
@@ -25,14 +25,14 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    sync = common.sync_options(args)
-    common.check_outputs(args, common.metric_inputs(args, [(args.ref, args.est)]))
-    ref, ref_info = common.load(args.ref, "ref", args)
-    est, est_info = common.load(args.est, "est", args)
+    sync = inputs.sync_options(args)
+    outputs.check_outputs(args, inputs.metric_inputs(args, [(args.ref, args.est)]))
+    ref, ref_info = inputs.load(args.ref, "ref", args)
+    est, est_info = inputs.load(args.est, "est", args)
     found = estimate_time_offset(ref, est, offset_range=getattr(args, "offset.range"),
                                  align=getattr(args, "align.method"), sync=sync)
     if args.json:
-        common.emit_json(dict(found.to_dict(), ref=ref_info, est=est_info))
+        outputs.emit_json(dict(found.to_dict(), ref=ref_info, est=est_info))
     else:
         print(render(found))
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from slameval.cli import common
+from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
@@ -16,7 +16,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", metavar="FILE", nargs="+", help="trajectories to draw (read as estimates)")
     p.add_argument("--align-to", metavar="REF",
                    help="draw REF too and align each FILE to it (--align, associated as ape associates)")
-    common.add_input_options(p)
+    arguments.add_input_options(p)
     groups = {name: p.add_argument_group(name) for name in ("association", "alignment", "output")}
     add_options(p, TrajectoryPlotOptions, groups)
     add_options(p, SyncOptions, groups)
@@ -34,17 +34,17 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.plot and not args.report:
         raise SlamevalError("plot needs an output: give --plot FILE.png|pdf|svg or --report FILE.html")
-    inputs = [("FILE", f) for f in args.files] + [("--align-to", args.align_to),
+    named = [("FILE", f) for f in args.files] + [("--align-to", args.align_to),
                                                   ("--ref-times", getattr(args, "ref.times")),
                                                   ("--est-times", getattr(args, "est.times"))]
-    check_paths(inputs, [("--plot", args.plot), ("--report", args.report), ("--json", "-" if args.json else None)],
+    check_paths(named, [("--plot", args.plot), ("--report", args.report), ("--json", "-" if args.json else None)],
                 stdout_ok=("--report", "--json"))
     if args.plot:
         figure_format(args.plot)
     options = options_from(TrajectoryPlotOptions, args)
-    reference = common.load(args.align_to, "ref", args) if args.align_to else None
-    trajectories = [common.load(path, "est", args) for path in args.files]
-    plotted = plotted_trajectories(trajectories, reference, options, sync=common.sync_options(args))
+    reference = inputs.load(args.align_to, "ref", args) if args.align_to else None
+    trajectories = [inputs.load(path, "est", args) for path in args.files]
+    plotted = plotted_trajectories(trajectories, reference, options, sync=inputs.sync_options(args))
     if args.plot:
         from slameval.output.trajectories import write_trajectory_figure
 
@@ -54,5 +54,5 @@ def run(args: argparse.Namespace) -> int:
 
         write_trajectory_report(plotted, args.report, argv=sys.argv[1:], quiet=args.quiet)
     if args.json:
-        common.emit_json(plotted.to_dict())
+        outputs.emit_json(plotted.to_dict())
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
 from slameval.formats.write import atomic_write
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
@@ -12,12 +12,13 @@ from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, RelOptions)
+    arguments.add_per_estimate_arguments(p, RelOptions)
 
 
 def run(args: argparse.Namespace) -> int:
     options = options_from(RelOptions, args)
-    return common.run_per_estimate(args, lambda ref, est, sync: rel(ref, est, options, sync=sync), save_errors, render)
+    return per_estimate.run_per_estimate(args, lambda ref, est, sync: rel(ref, est, options, sync=sync),
+                                         save_errors, render)
 
 
 def save_errors(path: str, res: RelResult) -> None:
@@ -36,8 +37,8 @@ def render(results: list[tuple[RelResult, dict]], ref_info: dict) -> str:
     lines = [f"relative error over sub-trajectories (rpg), reference {plain_text(ref_info['path'])} "
              f"(path {first.ref_path_length:.4g} m)"]
     for res, info in results:
-        lines.append(f"{common.estimate_heading(info)}: {res.sync.n_matched} matched poses; "
-                     f"{common.describe_alignment(res.alignment)} (only its scale enters these errors)")
+        lines.append(f"{rendering.estimate_heading(info)}: {res.sync.n_matched} matched poses; "
+                     f"{rendering.describe_alignment(res.alignment)} (only its scale enters these errors)")
         lines.append(f"{'length m':>9} {'n':>6} {'trans m rmse':>12} {'median':>9} {'trans %':>8} "
                      f"{'rot deg':>8} {'deg/m':>8} {'yaw deg':>8} {'grav deg':>8}   (means unless said)")
         for x in res.lengths:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from slameval.cli import common
+from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.write import atomic_write
@@ -17,7 +17,7 @@ from slameval.output.markup import plain_text
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    common.add_per_estimate_arguments(p, RpeOptions, checks=True, repeat=("delta",))
+    arguments.add_per_estimate_arguments(p, RpeOptions, checks=True, repeat=("delta",))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,9 +27,9 @@ def run(args: argparse.Namespace) -> int:
     options = [options_from(RpeOptions, args, delta=d) for d in deltas]
     checks = options_from(ResultChecks, args)
     if len(options) == 1:
-        return common.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options[0], sync=sync), save_errors,
-                                       render, checks)
-    return common.run_per_estimate(args, [(delta_name(o.delta, o.delta_unit), _evaluate(o)) for o in options],
+        return per_estimate.run_per_estimate(args, lambda ref, est, sync: rpe(ref, est, options[0], sync=sync),
+                                             save_errors, render, checks)
+    return per_estimate.run_per_estimate(args, [(delta_name(o.delta, o.delta_unit), _evaluate(o)) for o in options],
                                    save_errors, render, checks)
 
 
@@ -65,13 +65,13 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
     rows = []
     for res, info in results:
         suffix = delta_name(res.delta, res.delta_unit) if several else ""
-        lines.append(f"{common.estimate_heading(info, suffix)}: {res.sync.n_matched} matched poses "
-                     f"({res.sync.method}), {len(res.errors)} pairs{common.describe_coverage(res)}")
-        lines += common.warning_lines(res)
+        lines.append(f"{rendering.estimate_heading(info, suffix)}: {res.sync.n_matched} matched poses "
+                     f"({res.sync.method}), {len(res.errors)} pairs{rendering.describe_coverage(res)}")
+        lines += rendering.warning_lines(res)
         if res.alignment.method != "none":
-            lines += ["  " + x for x in [common.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
+            lines += ["  " + x for x in [rendering.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
         if res.extrinsic is not None:
             lines.append("  " + res.extrinsic.line())
-        rows.append((common.row_label(info, suffix), res.stats.to_dict()))
-    lines.append(common.stats_table(rows, first.unit))
+        rows.append((rendering.row_label(info, suffix), res.stats.to_dict()))
+    lines.append(rendering.stats_table(rows, first.unit))
     return "\n".join(lines)
