@@ -158,7 +158,7 @@ def main() -> int:
     if not args.skip_dask:
         from distributed import LocalCluster
 
-        from slameval.runs.runner import local_cluster
+        from slameval.runs.dask_cluster import local_cluster
 
         for label, make in (("--scheduler local settings: no MALLOC_TRIM_THRESHOLD_", local_cluster),
                             ("Dask's default worker settings",

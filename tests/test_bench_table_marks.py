@@ -14,8 +14,8 @@ from slameval.core.trajectory import Trajectory
 from slameval.formats import write_trajectory
 from slameval.runs import load_config, run_bench, tables
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.outcome import Outcome
 from slameval.runs.results import BenchResults
-from slameval.runs.runner import Outcome
 from slameval.synthetic import make_pair
 
 

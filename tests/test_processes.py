@@ -462,10 +462,12 @@ class _Peer:
             c.close()
 
 
+# what the peer answered is what distributed's handshake made of it (a message length of
+# exabytes for HTTP's first bytes): the answer itself is not shown
 @pytest.mark.parametrize("kind, said", [("http", "it sent nothing within 2 s"),
-                                        ("http400", "it answered 'HTTP/1.1 400 Bad Request'"),
+                                        ("http400", "it answered what is not Dask's handshake (MemoryError: "),
                                         ("silent", "it sent nothing within 2 s"),
-                                        ("garbage", "it answered bytes that are not Dask's handshake ("),
+                                        ("garbage", "it answered what is not Dask's handshake ("),
                                         ("close", "it closed the connection")])
 def test_a_peer_that_is_not_a_dask_scheduler_is_exit_2_within_the_timeout(tmp_path, synthetic, kind, said):
     pytest.importorskip("distributed")

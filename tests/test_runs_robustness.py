@@ -20,6 +20,7 @@ from slameval.metrics.absolute import ApeOptions
 from slameval.runs import load_config, tables
 from slameval.runs.figures import bench_report_html
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.outcome import Outcome
 from slameval.runs.results import BenchResults
 from slameval.runs.robustness import (
     RobustnessOptions,
@@ -29,7 +30,6 @@ from slameval.runs.robustness import (
     error_curve,
     success_rates,
 )
-from slameval.runs.runner import Outcome
 
 # four trials: ATE (m), coverage (%), finished; the third failed, the fourth covers too little
 ATE = np.array([0.04, 0.15, np.nan, 0.3])

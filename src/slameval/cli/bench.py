@@ -119,9 +119,9 @@ def _run(args: argparse.Namespace) -> int:
     from slameval.formats.write import check_paths
     from slameval.output.markup import plain_text
     from slameval.runs import load_config, run_bench
+    from slameval.runs.dask_cluster import check_scheduler, check_timeout
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.history import database_files
-    from slameval.runs.runner import check_scheduler, check_timeout
     from slameval.runs.tables import render
 
     check_count("--jobs", args.jobs)

@@ -16,10 +16,13 @@ from functools import partial
 from typing import TYPE_CHECKING
 
 from slameval.runs.config import BenchConfig, ConfigErrors, load_config
+from slameval.runs.coordinator import execute
+from slameval.runs.dask_cluster import check_scheduler, check_timeout
 from slameval.runs.gates import Gate, GateCheck, evaluate_gates, parse_gate
 from slameval.runs.metrics import MetricSpec
+from slameval.runs.outcome import Outcome
 from slameval.runs.results import BenchResults
-from slameval.runs.runner import Outcome, Summary, check_scheduler, check_timeout, execute, summarize
+from slameval.runs.trials import Summary, summarize
 
 if TYPE_CHECKING:
     from slameval.runs.history import History

@@ -126,7 +126,7 @@ def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
 
 
 def evaluate_gates(gates: list[Gate], runs: list[dict]) -> list[GateCheck]:
-    """Every gate against every run (dicts of runner.Outcome.to_dict shape) it concerns."""
+    """Every gate against every run (dicts of outcome.Outcome.to_dict shape) it concerns."""
     checks: list[GateCheck] = []
     metrics = {(r["metric"], r["kind"]) for r in runs}
     for gate in gates:

@@ -203,7 +203,7 @@ class History:
                             (time.time(), bench_id))
 
     def record(self, bench_id: int, outcomes: Iterable) -> int:
-        """Store a batch of runs (runner.Outcome or their dicts) of entry ``bench_id`` in one
+        """Store a batch of runs (outcome.Outcome or their dicts) of entry ``bench_id`` in one
         transaction; returns how many new result rows it added."""
         from slameval.version import __version__
 
@@ -276,7 +276,7 @@ class History:
         return n
 
     def bench_runs(self, bench_id: int) -> list[dict]:
-        """The runs of one entry, in the shape of runner.Outcome.to_dict."""
+        """The runs of one entry, in the shape of outcome.Outcome.to_dict."""
         rows = self.db.execute(
             "SELECT br.algorithm, br.sequence, br.trial, br.metric, br.error, br.kind, r.options, r.stats, "
             "r.ref_path, r.est_path, r.ref_sha256, r.est_sha256, r.version FROM bench_runs br "

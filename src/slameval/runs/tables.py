@@ -34,7 +34,7 @@ from slameval.runs.metrics import STAT_KEYS, MetricSpec
 from slameval.runs.results import BenchResults
 from slameval.runs.robustness import RobustnessOptions, Scores, success_header, tex_signs
 from slameval.runs.robustness import describe as describe_robustness
-from slameval.runs.runner import Summary
+from slameval.runs.trials import Summary
 
 CELLS = ("rpg", "mean", "median", "min", "max", "std", "pooled")
 FORMATS = ("md", "csv", "latex", "json")
