@@ -18,7 +18,7 @@ import math
 import types
 import typing
 from collections.abc import Mapping
-from dataclasses import field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 from slameval.core.errors import SlamevalError
@@ -33,27 +33,22 @@ MAX_SECONDS = 9.2e9
 MAX_LENGTH_M = 1e9  # the longest segment length an option takes (beyond, float32 distances are not exact)
 
 
+@dataclass(frozen=True)
 class OptionSpec:
     """What an option is besides its type and default: ``help`` (one line), ``choices``,
     inclusive ``minimum`` / ``maximum``, ``positive`` (> 0), ``unit`` (for messages),
     ``metavar`` and ``flag`` (the command line's name when it is not ``--field-name``),
-    ``group`` (the help section it is listed in). A plain class: defining a dataclass costs
-    ~1 ms of every start of the command line."""
+    ``group`` (the help section it is listed in)."""
 
-    __slots__ = ("help", "choices", "minimum", "maximum", "positive", "unit", "metavar", "flag", "group")
-
-    def __init__(self, help: str, choices: tuple[str, ...] | None = None, minimum: float | None = None,
-                 maximum: float | None = None, positive: bool = False, unit: str = "", metavar: str | None = None,
-                 flag: str | None = None, group: str | None = None):
-        self.help = help
-        self.choices = choices
-        self.minimum = minimum
-        self.maximum = maximum
-        self.positive = positive
-        self.unit = unit
-        self.metavar = metavar
-        self.flag = flag
-        self.group = group
+    help: str
+    choices: tuple[str, ...] | None = None
+    minimum: float | None = None
+    maximum: float | None = None
+    positive: bool = False
+    unit: str = ""
+    metavar: str | None = None
+    flag: str | None = None
+    group: str | None = None
 
 
 def option(default: Any, help: str, **spec: Any) -> Any:
