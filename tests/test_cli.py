@@ -225,7 +225,8 @@ def test_import_is_lazy_and_api_names_stay_functions():
 
 
 def test_console_script_settles_its_process(tmp_path):
-    # one OpenBLAS thread, set before numpy is imported; no cyclic garbage collector
+    # one OpenBLAS thread, set before numpy is imported; the cyclic garbage collector left on (off
+    # saved under 5 % of a command)
     code = ("import os, sys; sys.argv = ['slameval', '--version']\n"
             "os.environ.pop('OPENBLAS_NUM_THREADS', None)\n"
             "from slameval import cli\n"
@@ -233,7 +234,7 @@ def test_console_script_settles_its_process(tmp_path):
             "gc.isenabled()) or 0\n"
             "cli.entry()")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.stdout.split() == ["1", "False", "False"], r.stderr
+    assert r.stdout.split() == ["1", "False", "True"], r.stderr
 
 
 def test_lazy_exports_are_the_public_names():

@@ -22,12 +22,12 @@ import sys as _sys
 # Python library, whose __main__ is another program, is left alone.
 if (getattr(_sys.modules.get("__main__"), "__file__", None) or "").replace("\\", "/").rsplit("/", 1)[-1] in (
         "slameval", "slameval-script.py"):
-    import _signal  # type: ignore[import-not-found]  # what ``signal`` wraps, without its enums
     import os as _os
+    import signal as _signal
 
     def _early_exit(signum: int, _frame: object) -> None:
-        name = {_signal.SIGINT: "interrupted", _signal.SIGTERM: "terminated by SIGTERM"}.get(
-            signum, "terminated by SIGHUP")
+        names: dict[int, str] = {_signal.SIGINT: "interrupted", _signal.SIGTERM: "terminated by SIGTERM"}
+        name = names.get(signum, "terminated by SIGHUP")
         _os.write(2, f"slameval: error: {name}\n".encode())
         _os._exit(128 + signum)
 
@@ -35,9 +35,7 @@ if (getattr(_sys.modules.get("__main__"), "__file__", None) or "").replace("\\",
         if _signum is not None and _signal.getsignal(_signum) in (_signal.SIG_DFL, _signal.default_int_handler):
             _signal.signal(_signum, _early_exit)
 
-# nothing else is imported here (not even typing): each import before the command line's own
-# handlers would be in place lengthens the time a Ctrl-C is answered by the early exit above
-TYPE_CHECKING = False
+from typing import TYPE_CHECKING  # noqa: E402
 
 from slameval.version import __version__ as __version__  # noqa: E402  (re-exported)
 

@@ -19,11 +19,9 @@ import importlib  # noqa: E402
 import os  # noqa: E402
 import sys  # noqa: E402
 import warnings  # noqa: E402
+from typing import Any, NoReturn  # noqa: E402
 
 from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
-
-if startup.TYPE_CHECKING:
-    from typing import Any, NoReturn
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import gc
 import math
 import os
 import sys
@@ -101,9 +100,6 @@ def output_format(path: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from slameval.output.progress import is_quiet, set_quiet
 
-    collecting = gc.isenabled()
-    gc.enable()  # many runs, in this process or its workers: the console script turned it off
-
     before = is_quiet()
     if args.quiet:
         set_quiet(True)
@@ -111,8 +107,6 @@ def run(args: argparse.Namespace) -> int:
         return _run(args)
     finally:
         set_quiet(before)
-        if not collecting:
-            gc.disable()
 
 
 def _run(args: argparse.Namespace) -> int:

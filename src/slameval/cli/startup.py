@@ -1,7 +1,7 @@
 """Process-level start-up settings of the command line: what the console script sets for its
-own process before a command runs (never the library on its own): one OpenBLAS thread, no
-cyclic garbage collector, malloc's thresholds, the standard streams, the signals; and its
-immediate exit.
+own process before a command runs (never the library on its own): one OpenBLAS thread,
+malloc's thresholds, the standard streams, the signals; and its immediate exit. Each speed
+setting is kept for its measured gain (said beside it), at least 5 % of a command.
 
 Signals (:func:`handle_signals`): SIGINT, SIGTERM and SIGHUP end a command with exit status
 128 + N and one line on stderr (``slameval: error: interrupted``, ``... terminated by
@@ -21,19 +21,15 @@ cannot write the output: ...`` with exit 2; a closed pipe (``| head``) stays a q
 
 from __future__ import annotations
 
-import _signal  # type: ignore[import-not-found]  # what ``signal`` wraps, without its ~0.7 ms of enums
 import errno
-import gc
 import os
+import signal
 import sys
+from typing import Any, NoReturn
 
-TYPE_CHECKING = False  # typing (~2 ms) is imported by numpy later: not before the signals are handled
-if TYPE_CHECKING:
-    from typing import Any, NoReturn
-
-SIGINT: int = _signal.SIGINT
-SIGTERM: int = _signal.SIGTERM
-SIGHUP: int | None = getattr(_signal, "SIGHUP", None)
+SIGINT: int = signal.SIGINT
+SIGTERM: int = signal.SIGTERM
+SIGHUP: int | None = getattr(signal, "SIGHUP", None)
 _NAMES = {SIGINT: "SIGINT", SIGTERM: "SIGTERM", SIGHUP: "SIGHUP"}
 
 
@@ -44,17 +40,14 @@ def settle_process() -> None:
     is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
     command does matrix work large enough to gain from them.
 
-    The cyclic garbage collector is off: in a short command it would only re-scan the
-    objects of numpy's and our imports again and again (~6 ms of a 0.1 s run); arrays are
-    freed by reference counting. ``bench``, which runs long, turns it back on.
-
     malloc keeps freed memory for reuse (:func:`keep_freed_memory`). The signals end the
     command with one line (:func:`handle_signals`); the standard streams are checked
     (:func:`settle_streams`)."""
     handle_signals()
+    # measured (perf/ data, ape --align se3, best of 15 interleaved): 1.33x faster at 2k poses, 1.35x at 100k
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    gc.disable()
     settle_streams()
+    # measured (same): CPU time 1.03-1.06x less at 2k and 100k poses, a third fewer page faults at 100k
     keep_freed_memory()
 
 
@@ -107,11 +100,11 @@ def handle_signals() -> None:
         if signum is None:
             continue
         try:
-            current = _signal.getsignal(signum)
+            current = signal.getsignal(signum)
             # the default, or the early exit slameval/__init__ installed for the console script
-            if current in (_signal.SIG_DFL, _signal.default_int_handler) or \
+            if current in (signal.SIG_DFL, signal.default_int_handler) or \
                     getattr(current, "__name__", "") == "_early_exit":
-                _signal.signal(signum, _on_signal)
+                signal.signal(signum, _on_signal)
                 _handled.append(signum)
         except (OSError, ValueError):  # not the main thread, or a signal this system lacks
             pass
@@ -128,7 +121,7 @@ def _forked() -> None:
     later): Ctrl-C is the parent's to handle, SIGTERM and SIGHUP end it the default way,
     instead of this module's handlers (a traceback from the child, or its own line)."""
     for signum in _handled:
-        _signal.signal(signum, _signal.SIG_IGN if signum == SIGINT else _signal.SIG_DFL)
+        signal.signal(signum, signal.SIG_IGN if signum == SIGINT else signal.SIG_DFL)
 
 
 def arm() -> None:
@@ -326,7 +319,7 @@ def exit_now(status: int) -> NoReturn:
         sys.stderr.flush()
     except OSError:
         pass
-    os._exit(status)
+    os._exit(status)  # measured (ape 2k poses, best of 15): 1.06x less CPU time, 1.10-1.13x less wall time
 
 
 _malloc_tuned = False
