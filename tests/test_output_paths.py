@@ -19,6 +19,7 @@ import pytest
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
 from slameval.formats import write
+from slameval.process_state import STATE
 
 DEVNULL = os.devnull
 
@@ -210,7 +211,7 @@ def test_a_regular_file_is_replaced_keeping_its_permissions(tmp_path):
 
 @pytest.mark.parametrize("anonymous", [True, False], ids=["O_TMPFILE", "named-temp"])
 def test_both_ways_of_replacing_give_the_same_file(tmp_path, monkeypatch, anonymous):
-    monkeypatch.setattr(write, "_anonymous_ok", anonymous and write._anonymous_ok)
+    monkeypatch.setattr(STATE.temporary, "anonymous", anonymous and STATE.temporary.anonymous)
     p = tmp_path / "x.txt"
     write.atomic_write(str(p), "one\n")
     write.atomic_write(str(p), "two\n" * 100_000)
@@ -402,7 +403,7 @@ def test_a_leftover_temp_of_a_dead_process_is_removed_by_the_next_write(tmp_path
 @pytest.mark.parametrize("existing", [True, False], ids=["replacing", "new"])
 def test_an_interrupted_write_leaves_the_old_file_and_no_temp(tmp_path, monkeypatch, anonymous, exc, existing):
     """SIGTERM / SIGHUP are turned into an exception by the command line: the write must undo itself."""
-    monkeypatch.setattr(write, "_anonymous_ok", anonymous and write._anonymous_ok)
+    monkeypatch.setattr(STATE.temporary, "anonymous", anonymous and STATE.temporary.anonymous)
     p = tmp_path / "out.txt"
     if existing:
         p.write_text("old\n")
@@ -439,7 +440,9 @@ def test_an_interrupted_command_leaves_no_temp(files, capsys, monkeypatch):
 KILLED_WRITER = """
 import os, signal, sys
 from slameval.formats import write
-write._anonymous_ok = sys.argv[2] == "1"
+from slameval.process_state import STATE
+from slameval.process_state import STATE
+STATE.temporary.anonymous = sys.argv[2] == "1"
 real = os.write
 def killed(fd, data):
     real(fd, bytes(data[:10]))
@@ -457,7 +460,7 @@ def test_after_sigkill_nothing_partial_is_seen_and_the_next_write_cleans_up(tmp_
     assert child.wait(60) == -signal.SIGKILL
     assert p.read_text() == "old\n", "nothing partial under the output's name"
     left = temps(tmp_path)
-    if anonymous and write._anonymous_ok:
+    if anonymous and STATE.temporary.anonymous:
         assert left == [], "an anonymous file leaves nothing"
     else:
         assert len(left) == 1 and left[0].startswith(f".slameval-{child.pid}-") and left[0].endswith(".tmp")

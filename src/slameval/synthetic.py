@@ -12,6 +12,9 @@ numbers on them (tests/data/make_fixtures.py).
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -383,8 +386,6 @@ def fixture_poses() -> Fixtures:
 def write_fixtures(folder: str) -> list[str]:
     """Write the test fixtures (FIXTURE_FILES) into ``folder``; returns their paths. The bag
     and the MCAP file need the ``rosbags`` package."""
-    import os
-
     fx = fixture_poses()
     os.makedirs(folder, exist_ok=True)
     paths: list[str] = []
@@ -444,8 +445,6 @@ def _each(t: Poses) -> Iterator[tuple[int, list[float], list[float]]]:
 def _write_ros1_bag(path: str, ref: Poses, est: Poses) -> str:
     """groundtruth and estimate (PoseStamped), /tf odom -> base_link (the estimate, recorded
     2 ms after its stamp) and /tf_static base_link -> camera."""
-    import os
-
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -476,10 +475,6 @@ def _write_ros1_bag(path: str, ref: Poses, est: Poses) -> str:
 def _write_mcap(path: str, ref: Poses, est: Poses) -> str:
     """/odom (nav_msgs/Odometry, the reference) and /amcl_pose (PoseWithCovarianceStamped, the
     estimate, published 30 ms after its stamp) in a bare ROS 2 .mcap file."""
-    import os
-    import shutil
-    import tempfile
-
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 

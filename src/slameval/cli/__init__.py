@@ -22,6 +22,7 @@ import warnings  # noqa: E402
 from typing import Any, NoReturn  # noqa: E402
 
 from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
+from slameval.process_state import STATE  # noqa: E402
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -150,7 +151,7 @@ def _run(argv: list[str]) -> int:
         return _failure(e, argv)
     finally:
         startup.disarm()
-        _remove_spooled()
+        STATE.spooled.remove()  # the streams' temporary copies (the immediate exit skips atexit)
     return _unless_caught(status)
 
 
@@ -175,13 +176,6 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
         if hint is not None:
             raise SlamevalError(hint)
     return args
-
-
-def _remove_spooled() -> None:
-    """The temporary files of streams read by the command, removed (when a reader ran)."""
-    source = sys.modules.get("slameval.formats.text.source")
-    if source is not None:
-        source.remove_spooled()
 
 
 def _say(line: str) -> None:

@@ -6,7 +6,7 @@ import argparse
 import math
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -455,8 +455,6 @@ def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOp
     alignment), with the stamps on the reference's clock (t + the result's sync offset, the
     --offset given or the --estimate-offset estimate), so that evaluating the file with
     --align none and no offset pairs the same poses."""
-    from dataclasses import replace
-
     from slameval.core.associate import synchronize
     from slameval.core.timestamps import seconds_to_ns
 

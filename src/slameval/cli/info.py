@@ -12,6 +12,7 @@ TF tree; ``--topics`` lists the topics only.
 from __future__ import annotations
 
 import argparse
+import os
 
 import numpy as np
 
@@ -119,8 +120,6 @@ def _inspect(traj: Trajectory, args: argparse.Namespace) -> TrajectoryInfo:
 
 
 def _base(path: str) -> str:
-    import os
-
     return os.path.basename(path.rstrip("/"))
 
 

@@ -21,6 +21,7 @@ cannot write the output: ...`` with exit 2; a closed pipe (``| head``) stays a q
 
 from __future__ import annotations
 
+import ctypes
 import errno
 import os
 import signal
@@ -336,8 +337,6 @@ def keep_freed_memory() -> None:
         return
     _malloc_tuned = True
     try:
-        import ctypes
-
         mallopt = ctypes.CDLL(None).mallopt
         mallopt(-1, 64 << 20)  # M_TRIM_THRESHOLD
         mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import struct
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
@@ -754,8 +755,6 @@ def _mcap_file(data: _ByOffset, topic: str) -> list[tuple[np.ndarray, np.ndarray
     MessageIndex (0x07): channel u16, [(log time u64, record offset u64)]; Message (0x05):
     channel u16, sequence u32, log time u64, publish time u64, data.
     """
-    import zlib
-
     size = len(data)
     if size < 8 + 9 + 20 + 8 or data[:8] != _MCAP_MAGIC or data[size - 8:] != _MCAP_MAGIC:
         return None

@@ -32,6 +32,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import ns_to_seconds_text
+from slameval.process_state import STATE
 
 STDOUT = "-"
 _STDOUT_NAMES = frozenset((STDOUT, "/dev/stdout", "/dev/fd/1", "/proc/self/fd/1"))
@@ -40,8 +41,6 @@ _STDERR_NAMES = frozenset(("/dev/stderr", "/dev/fd/2", "/proc/self/fd/2"))
 _STDIN_NAMES = frozenset((STDOUT, "/dev/stdin", "/dev/fd/0", "/proc/self/fd/0"))
 TEMP_PREFIX = ".slameval-"
 TEMP_SUFFIX = ".tmp"
-_anonymous_ok = hasattr(os, "O_TMPFILE") and sys.platform.startswith("linux")  # off once it fails
-_swept: set[tuple[str, str]] = set()  # (folder, prefix) whose leftover temporary files this process removed
 
 
 def format_rows(
@@ -256,10 +255,9 @@ def _write_all(fd: int, data: bytes) -> None:
 def _replace(target: str, data: bytes, mode: int | None) -> None:
     """Replace the regular file ``target`` (or create it) with ``data``, atomically; ``mode``:
     the permissions of the file replaced (a new file gets 0o666 less the umask)."""
-    global _anonymous_ok
     folder = os.path.dirname(target) or "."
     sweep(folder)
-    if _anonymous_ok:
+    if STATE.temporary.anonymous:
         try:
             fd = os.open(folder, os.O_TMPFILE | os.O_WRONLY | os.O_CLOEXEC, 0o666)
         except OSError:
@@ -271,7 +269,7 @@ def _replace(target: str, data: bytes, mode: int | None) -> None:
                     os.fchmod(fd, mode)
                 if _publish(fd, target, folder, mode is None):
                     return
-                _anonymous_ok = False  # no /proc, or linkat refused: named temporary files from now on
+                STATE.temporary.anonymous = False  # no /proc, or linkat refused: named temporary files from now on
             finally:
                 os.close(fd)
     fd, tmp = _named_temp(folder)
@@ -360,9 +358,9 @@ def sweep(folder: str, prefix: str = TEMP_PREFIX, suffixes: tuple[str, ...] = (T
     outputs' ``.slameval-<pid>-*.tmp``) left by processes that are gone (killed while writing);
     once per folder, prefix and process. Returns their paths."""
     key = (os.path.abspath(folder), prefix)
-    if key in _swept or os.name != "posix":
+    if key in STATE.temporary.swept or os.name != "posix":
         return []
-    _swept.add(key)
+    STATE.temporary.swept.add(key)
     removed = []
     try:
         entries = os.scandir(folder)

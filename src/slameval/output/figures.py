@@ -25,6 +25,7 @@ which the HTML report shares; the panels of each metric kind are declared once, 
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Callable
@@ -114,8 +115,6 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
 def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet: bool = False) -> Figure:
     """The figure ``draw()`` makes, written to ``path`` (.png, .pdf, .svg) atomically, with a
     progress bar; the path is checked before the work of drawing. Returns the Figure."""
-    import io
-
     from slameval.formats.write import atomic_write, check_output
     from slameval.output.progress import Progress
 

@@ -22,19 +22,18 @@ import time
 from collections.abc import Iterable, Iterator, Sized
 from typing import IO, Any, TypeVar
 
-T = TypeVar("T")
+from slameval.process_state import STATE
 
-_quiet = False
+T = TypeVar("T")
 
 
 def set_quiet(quiet: bool = True) -> None:
     """Silence (or allow again) every progress bar of this process, for ``--quiet``."""
-    global _quiet
-    _quiet = bool(quiet)
+    STATE.quiet = bool(quiet)
 
 
 def is_quiet() -> bool:
-    return _quiet
+    return STATE.quiet
 
 
 def _shown(label: str) -> str:
@@ -70,7 +69,7 @@ class Progress:
         self._last_draw = -1.0
         self._drawn = False
         self._closed = False
-        self.active = bool(enabled) and not _quiet and _isatty(self.stream)
+        self.active = bool(enabled) and not STATE.quiet and _isatty(self.stream)
 
     def __enter__(self) -> Progress:
         return self

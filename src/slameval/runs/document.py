@@ -18,6 +18,7 @@ from typing import Any
 
 from slameval.core.errors import SlamevalError
 from slameval.formats.text.source import read_document
+from slameval.process_state import STATE
 
 MAX_DEPTH = 64
 """Deepest nesting of mappings and lists a config may have (a real one has 4 or 5 levels)."""
@@ -273,16 +274,13 @@ class _Unreadable(SlamevalError):
     """A YAML value that could not be built (an unknown tag, a bad date, a huge number)."""
 
 
-_LOADER: type | None = None
-
-
 def _loader_class() -> type:
     """A SafeLoader whose composer bounds the nesting (:data:`MAX_DEPTH`) and what aliases add
     (:data:`MAX_ALIAS_VALUES`, recursive aliases refused) as it composes the node graph, so a
-    bomb is refused before anything is expanded. Made once, at the first YAML config."""
-    global _LOADER
-    if _LOADER is not None:
-        return _LOADER
+    bomb is refused before anything is expanded. Made once, at the first YAML config (kept in
+    ``STATE.yaml_loader``)."""
+    if STATE.yaml_loader is not None:
+        return STATE.yaml_loader
     import yaml
 
     class BoundedLoader(yaml.SafeLoader):
@@ -329,8 +327,8 @@ def _loader_class() -> type:
             self.shape[id(node)] = (1 + sum(s for s, _ in shapes), 1 + max((lv for _, lv in shapes), default=0))
             return node
 
-    _LOADER = BoundedLoader
-    return _LOADER
+    STATE.yaml_loader = BoundedLoader
+    return BoundedLoader
 
 
 _NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")

@@ -11,19 +11,16 @@ import warnings
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.process_state import STATE, LastUsed
 from slameval.runs.metrics import MetricSpec, evaluate
 from slameval.runs.outcome import Outcome, read_options
 from slameval.runs.plan import Task
-from slameval.runs.read_cache import ReadCache, read_input
-
-# The references this process has read, kept for its next tasks: the one piece of state a
-# worker (of a pool, of Dask) carries from a task to the next.
-WORKER_REFERENCES = ReadCache(16)
+from slameval.runs.read_cache import read_input, read_kept
 
 
-def evaluate_task(task: Task, references: ReadCache = WORKER_REFERENCES) -> list[Outcome]:
-    """All metrics of one task, its reference read through ``references``; never raises (a
-    failure is a failed Outcome per metric)."""
+def evaluate_task(task: Task, references: LastUsed) -> list[Outcome]:
+    """All metrics of one task, its reference read through ``references`` (kept there for
+    the next tasks); never raises (a failure is a failed Outcome per metric)."""
 
     def outcome(spec: MetricSpec, **kw) -> Outcome:
         return Outcome(task.algorithm, task.sequence, task.trial, spec.name, spec.kind, spec.options,
@@ -34,8 +31,8 @@ def evaluate_task(task: Task, references: ReadCache = WORKER_REFERENCES) -> list
     t0 = time.perf_counter()
     try:
         assert task.est is not None, "a task without an error has its estimate"
-        ref, ref_sha, ref_warn = references.read(task.ref, task.ref_format, task.ref_times, task.ref_duplicates,
-                                                 task.ref_ignore_covariances)
+        ref, ref_sha, ref_warn = read_kept(references, task.ref, task.ref_format, task.ref_times,
+                                           task.ref_duplicates, task.ref_ignore_covariances)
         est, est_sha, est_warn = read_input(task.est, task.est_format, task.est_times, task.est_duplicates,
                                             task.est_ignore_covariances)
     except Exception as e:  # noqa: BLE001 - reported as this run's failure
@@ -61,11 +58,11 @@ def evaluate_task(task: Task, references: ReadCache = WORKER_REFERENCES) -> list
 
 
 def evaluate_chunk(tasks: list[Task]) -> list[Outcome]:
-    """The outcomes of a chunk of tasks (what a pool or Dask worker runs), the references read
-    through this process's :data:`WORKER_REFERENCES`."""
+    """The outcomes of a chunk of tasks (what a pool or Dask worker runs), the references
+    kept in this process's ``STATE.references`` (:mod:`slameval.process_state`)."""
     out: list[Outcome] = []
     for t in tasks:
-        out.extend(evaluate_task(t, WORKER_REFERENCES))
+        out.extend(evaluate_task(t, STATE.references))
     return out
 
 

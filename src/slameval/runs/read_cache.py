@@ -7,35 +7,12 @@ from __future__ import annotations
 import hashlib
 import os
 import warnings
-from collections import OrderedDict
 
 from slameval.core.trajectory import Trajectory
 from slameval.formats import file_sha256, read_trajectory
+from slameval.process_state import LastUsed
 
 Read = tuple[Trajectory, str, list[str]]  # (trajectory, sha256 of the file [and its times file], warnings)
-
-
-class ReadCache:
-    """The last ``size`` inputs read, by path, reading options and the file's mtime and size
-    (a file changed since is read again)."""
-
-    def __init__(self, size: int = 16) -> None:
-        self.size = size
-        self._entries: OrderedDict[tuple, Read] = OrderedDict()
-
-    def read(self, path: str, fmt: str | None, times: str | None, duplicates: str, ignore_covariances: bool) -> Read:
-        """What :func:`read_input` gives, from this cache when the file was read already."""
-        st = os.stat(path)
-        key = (path, fmt, times, duplicates, ignore_covariances, st.st_mtime_ns, st.st_size)
-        entry = self._entries.get(key)
-        if entry is not None:
-            self._entries.move_to_end(key)
-            return entry
-        entry = read_input(path, fmt, times, duplicates, ignore_covariances)
-        self._entries[key] = entry
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
-        return entry
 
 
 def read_input(path: str, fmt: str | None, times: str | None, duplicates: str, ignore_covariances: bool) -> Read:
@@ -49,3 +26,16 @@ def read_input(path: str, fmt: str | None, times: str | None, duplicates: str, i
     if times:
         sha = hashlib.sha256((sha + file_sha256(times)).encode()).hexdigest()
     return traj, sha, [str(w.message) for w in caught]
+
+
+def read_kept(kept: LastUsed, path: str, fmt: str | None, times: str | None, duplicates: str,
+              ignore_covariances: bool) -> Read:
+    """What :func:`read_input` gives, from ``kept`` when this file was read with these options
+    already and has not changed since (the same mtime and size); else read, and kept."""
+    st = os.stat(path)
+    key = (path, fmt, times, duplicates, ignore_covariances, st.st_mtime_ns, st.st_size)
+    entry: Read | None = kept.get(key)
+    if entry is None:
+        entry = read_input(path, fmt, times, duplicates, ignore_covariances)
+        kept.put(key, entry)
+    return entry

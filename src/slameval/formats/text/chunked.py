@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, BinaryIO
 
@@ -179,8 +180,6 @@ def _parse_all(f: BinaryIO, text: bytes, more: bool, ncols: int, comma: bool, st
 
 def _chunk_loadtxt(buf: bytes, ncols: int, comma: bool, stamps: bool) -> Chunk:
     """A chunk that the fast parser declined, read as the loadtxt path reads whole files."""
-    import warnings
-
     text = buf[PAD:-PAD]
     options: dict[str, Any] = dict(comments=("#", "%"), delimiter="," if comma else None, encoding="utf-8")
     with warnings.catch_warnings():

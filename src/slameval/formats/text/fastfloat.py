@@ -5,15 +5,12 @@ extended precision); None where it cannot decide and ``np.loadtxt`` must read th
 
 from __future__ import annotations
 
+import re
 import sys
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from slameval.core.timestamps import parse_seconds_ns
-
-if TYPE_CHECKING:
-    import re
 
 # ---------------------------------------------------------------------------------------------
 # The vectorised reader.
@@ -50,7 +47,8 @@ _MUL1, _MUL2, _MUL3 = _U64(10 * 256 + 1), _U64(100 * 65536 + 1), _U64(10000 * 2*
 _SH8, _SH16, _SH32 = _U64(8), _U64(16), _U64(32)
 _TWO53 = _U64(1 << 53)
 _I64_MAX = (1 << 63) - 1
-_NUMBER: re.Pattern[bytes] | None = None  # the regex of a decimal number that loadtxt and float() both take
+# a decimal number that loadtxt and float() both take
+_NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _tables_cache: dict = {}
 
 
@@ -324,11 +322,6 @@ def fast_values(buf: bytes, ncols: int, comma: bool, stamps: bool) -> Chunk | No
 def _python_floats(buf: bytes, s: np.ndarray, e: np.ndarray, idx: np.ndarray, values: np.ndarray) -> bool:
     """Fields the fast paths do not cover, by Python's float() (correctly rounded, as
     loadtxt); False when one is not a plain decimal number (loadtxt must judge it)."""
-    global _NUMBER
-    if _NUMBER is None:
-        import re
-
-        _NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
     for i, a, z in zip(idx.tolist(), s.take(idx).tolist(), e.take(idx).tolist()):
         tok = buf[a:z]
         if not _NUMBER.fullmatch(tok):

@@ -7,14 +7,16 @@ is not read again). And whether a file changed while it was read (:func:`identit
 
 from __future__ import annotations
 
+import atexit
 import os
 import stat
 import sys
 from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from typing import IO
 
 from slameval.core.errors import SlamevalError
+from slameval.process_state import STATE
 
 FIRST_BYTES = 1 << 16  # the first look at a file: what binary detection sees
 PIECE_BYTES = 1 << 22  # untrusted files are read in pieces of 4 MiB: bounded memory, signals heard between
@@ -23,10 +25,6 @@ PIECE_BYTES = 1 << 22  # untrusted files are read in pieces of 4 MiB: bounded me
 # (/dev/zero, /dev/urandom, an endless pipe) is refused there, not read until memory runs out
 MAX_TRAJECTORY_BYTES = 16 << 30
 MAX_DOCUMENT_BYTES = 1 << 30
-
-# the streams read so far: the path as given -> the path of the file holding their bytes
-_spooled: dict[str, str] = {}
-_keep: list[IO[bytes]] = []  # the temporary files (open: an unnamed one lives as long as its descriptor)
 
 
 def read_document(path: str, what: str, limit: int = MAX_DOCUMENT_BYTES) -> bytes:
@@ -129,7 +127,7 @@ def local_path(path: str) -> str:
     does not exist: its open says so); for a stream, a regular file with all the stream gave,
     read on first use (named with the container's extension when it is a bag or MCAP file, for
     the bag readers). Other binary data is refused at its first 64 KiB, not read to its end."""
-    got = _spooled.get(path)
+    got = STATE.spooled.paths.get(path)
     if got is not None:
         return got
     if path != "-":
@@ -139,13 +137,12 @@ def local_path(path: str) -> str:
             return path
         if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
             return path
-    _spooled[path] = got = _spool(path)
+    STATE.spooled.paths[path] = got = _spool(path)
     return got
 
 
 def _spool(path: str) -> str:
-    import atexit
-    import tempfile
+    import tempfile  # ~5 ms (shutil, random): only when a stream is read
 
 
     try:
@@ -163,9 +160,9 @@ def _spool(path: str) -> str:
             proc = os.path.isdir("/proc/self/fd") and container is None
             tmp: IO[bytes] = (tempfile.TemporaryFile(prefix="slameval-") if proc
                               else _named_temporary("" if container is None else "." + container))
-            if not _keep:  # one cleanup for them all, at exit (the command line's os._exit skips it)
-                atexit.register(remove_spooled)
-            _keep.append(tmp)
+            if not STATE.spooled.files:  # one cleanup for them all, at exit (the command line's at its end)
+                atexit.register(STATE.spooled.remove)
+            STATE.spooled.files.append(tmp)
             tmp.write(first)
             copied = len(first)
             while piece := src.read(PIECE_BYTES):  # in pieces: a signal is heard, a zero byte refused at once
@@ -186,25 +183,12 @@ def _spool(path: str) -> str:
     return f"/proc/self/fd/{tmp.fileno()}" if proc else tmp.name
 
 
-def remove_spooled() -> None:
-    """Close and remove the temporary files streams were read into (the command line calls it
-    when a command ends, as its fast exit skips ``atexit``, where it is registered too; a later
-    read of the same stream would find it read already)."""
-    for tmp in _keep:
-        tmp.close()
-        if isinstance(tmp.name, str):  # a named one (an unnamed one's name is its descriptor)
-            with suppress(FileNotFoundError):
-                os.unlink(tmp.name)
-    _keep.clear()
-    _spooled.clear()
-
-
 SPOOL_PREFIX = "slameval-"  # a stream's named copy: slameval-<pid>-<random><suffix> in the temporary folder
 SPOOL_SUFFIXES = (".bag", ".mcap", ".tmp")
 
 
 def _named_temporary(suffix: str = "") -> IO[bytes]:
-    """A named temporary file, removed by :func:`remove_spooled` (a bag reader needs the name's
+    """A named temporary file, removed by ``STATE.spooled.remove`` (a bag reader needs the name's
     extension, or /proc/self/fd cannot reopen an unnamed one). Its name holds this process's id,
     so that the next process that spools removes it when this one was killed (SIGKILL leaves it)."""
     import tempfile
@@ -222,10 +206,10 @@ def identity(path: str) -> tuple[int, int, int, int] | None:
     inode; None for a stream (its copy does not change) and where it cannot be seen (its
     readers then say why)."""
     try:
-        st = os.stat(_spooled.get(path, path))
+        st = os.stat(STATE.spooled.paths.get(path, path))
     except OSError:
         return None
-    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)) or path in _spooled:
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)) or path in STATE.spooled.paths:
         return None
     return st.st_size, st.st_mtime_ns, st.st_dev, st.st_ino
 
