@@ -12,17 +12,16 @@ import gc
 import math
 import os
 import re
-import signal
 import threading
 import time
 from collections.abc import Generator
-from contextlib import contextmanager
 from typing import Any
 
 from slameval.core.errors import SlamevalError
 from slameval.runs.evaluation import evaluate_chunk
 from slameval.runs.outcome import Outcome, failed_outcomes
 from slameval.runs.plan import Task
+from slameval.runs.workers import signals_held
 
 
 def iter_dask(chunks: list[list[Task]], scheduler: str, timeout: float = 15.0) -> Generator[list[Outcome], None, None]:
@@ -158,7 +157,7 @@ def local_cluster(n_workers: int):
     * Without Dask's default MALLOC_TRIM_THRESHOLD_=65536 for workers: with it glibc maps and
       unmaps every array above 128 KiB, which makes the metrics ~1.5 times slower.
     * Its processes die with this one (Dask's nanny holds a pipe they watch) and leave Ctrl-C
-      to it (:func:`dask_setup`): this process closes the cluster.
+      to it (:func:`~slameval.runs.workers.dask_setup`): this process closes the cluster.
     * Dask's own log lines are not printed (a closed cluster's cancelled tasks, restarted or
       lost workers): a failed run says what failed in its outcome.
     """
@@ -171,7 +170,7 @@ def local_cluster(n_workers: int):
     env.pop("MALLOC_TRIM_THRESHOLD_", None)
     cluster = None
     try:
-        with _signals_held(), dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        with signals_held(), dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.CRITICAL,
                                    preload=["slameval.runs.workers"])
@@ -182,31 +181,6 @@ def local_cluster(n_workers: int):
             raise SlamevalError(f"cannot start a local Dask cluster of {n_workers} workers: {e}") from None
         raise
     return cluster
-
-
-@contextmanager
-def _signals_held():
-    """SIGINT, SIGTERM and SIGHUP held back meanwhile (their Python handlers, in the main
-    thread), then the first one that came raised as its handler does: a cluster interrupted
-    half started would not be closed (its processes die, but the semaphores of its queues are
-    left to multiprocessing's resource tracker, which complains on stderr)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    came: list[int] = []
-    saved = {}
-    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
-        signum = getattr(signal, name, None)
-        if signum is not None and callable(signal.getsignal(signum)):  # SIG_DFL and SIG_IGN stay as they are
-            saved[signum] = signal.signal(signum, lambda n, _frame: came.append(n))
-    try:
-        yield
-    finally:
-        for signum, handler in saved.items():
-            signal.signal(signum, handler)
-        if came:
-            signal.raise_signal(came[0])  # its handler raises (KeyboardInterrupt...) here
-
 
 
 # A silent peer (it accepted the connection, sends nothing) is told this long after Dask's own

@@ -1,5 +1,6 @@
 """The life of a worker process (of the pool, of a local Dask cluster): it dies with the
-coordinator however that ends, and leaves Ctrl-C to it.
+coordinator however that ends, and leaves Ctrl-C to it; and the coordinator's signals held
+while it starts a cluster of them (:func:`signals_held`).
 
 * Dies with its parent: on Linux the kernel kills it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``);
   elsewhere, or when that fails, a daemon thread looks every 0.2 s whether the parent is
@@ -18,7 +19,8 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 _WATCH_S = 0.2  # how often the portable fallback looks at the parent
@@ -106,8 +108,32 @@ def _alive(pid: int) -> bool:
 
 def dask_setup(worker) -> None:
     """Run by each worker of :func:`~slameval.runs.dask_cluster.local_cluster` as it starts
-    (this module is its Dask preload): Ctrl-C at the terminal, which reaches the whole process group, is left to the
-    coordinator, instead of a KeyboardInterrupt traceback from every worker. (A worker still
+    (this module is its Dask preload): Ctrl-C at the terminal, which reaches the whole process
+    group, is left to the coordinator, instead of a KeyboardInterrupt traceback from every worker. (A worker still
     importing Dask when the Ctrl-C comes has not got here yet.)"""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
+
+@contextmanager
+def signals_held() -> Iterator[None]:
+    """In the coordinator, while it starts worker processes: SIGINT, SIGTERM and SIGHUP held
+    back (their Python handlers, in the main thread), then the first one that came raised as
+    its handler does: a cluster interrupted half started would not be closed (its processes
+    die, but the semaphores of its queues are left to multiprocessing's resource tracker,
+    which complains on stderr)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+    saved = {}
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None and callable(signal.getsignal(signum)):  # SIG_DFL and SIG_IGN stay as they are
+            saved[signum] = signal.signal(signum, lambda n, _frame: came.append(n))
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+        if came:
+            signal.raise_signal(came[0])  # its handler raises (KeyboardInterrupt...) here
