@@ -1,7 +1,8 @@
 """Process-level start-up settings of the command line: what the console script sets for its
 own process before a command runs (never the library on its own): one OpenBLAS thread,
-malloc's thresholds, the standard streams, the signals; and its immediate exit. Each speed
-setting is kept for its measured gain (said beside it), at least 5 % of a command.
+the garbage collector's threshold, malloc's thresholds, the standard streams, the signals;
+and its immediate exit. Each speed setting is kept for its measured gain (said beside it),
+at least 5 % of a command.
 
 Signals (:func:`handle_signals`): SIGINT, SIGTERM and SIGHUP end a command with exit status
 128 + N and one line on stderr (``slameval: error: interrupted``, ``... terminated by
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import gc
 import os
 import signal
 import sys
@@ -41,12 +43,18 @@ def settle_process() -> None:
     is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
     command does matrix work large enough to gain from them.
 
+    The cyclic garbage collector runs after 100,000 new objects, not 700: a short command
+    would spend its time re-scanning the objects of numpy's and our imports, while a long one
+    (``bench``) still has its cycles collected.
+
     malloc keeps freed memory for reuse (:func:`keep_freed_memory`). The signals end the
     command with one line (:func:`handle_signals`); the standard streams are checked
     (:func:`settle_streams`)."""
     handle_signals()
     # measured (perf/ data, ape --align se3, best of 15 interleaved): 1.33x faster at 2k poses, 1.35x at 100k
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # measured (same, 2k poses): 1.05x less CPU time than the default threshold, as fast as no collector
+    gc.set_threshold(100_000)
     settle_streams()
     # measured (same): CPU time 1.03-1.06x less at 2k and 100k poses, a third fewer page faults at 100k
     keep_freed_memory()
