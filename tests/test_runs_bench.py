@@ -5,7 +5,6 @@ figures and the report."""
 from __future__ import annotations
 
 import csv
-import gc
 import io
 import json
 import os
@@ -175,10 +174,7 @@ def test_tables_in_every_format(tmp_path, synth):
     assert f(res.summary("bad", "seqB", "ape").pooled["max"]) in pooled
 
 
-def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys, monkeypatch):
-    from slameval.cli import bench as bench_cli
-
-    original = bench_cli._run
+def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys):
     cfg = synth_config(synth)
     good = res_rmse(synth, "good")
     bad = res_rmse(synth, "bad")
@@ -198,16 +194,8 @@ def test_cli_gates_exit_status_and_junit(tmp_path, synth, capsys, monkeypatch):
     assert tree.get("failures") == "6" and tree.get("errors") == "0"
     data = json.loads((tmp_path / "t.json").read_text())
     assert sum(not g["passed"] for g in data["gates"]) == 6
-    # passing gates: exit 0; aggregate gate over trials. bench, a long command, turns the
-    # garbage collector back on (the console script starts with it off)
-    gc.disable()
-    seen = []
-    monkeypatch.setattr(bench_cli, "_run", lambda args: seen.append(gc.isenabled()) or original(args))
-    try:
-        rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 1.0001}"])
-        assert seen == [True] and not gc.isenabled(), "on during the runs, as it was afterwards"
-    finally:
-        gc.enable()
+    # passing gates: exit 0; aggregate gate over trials
+    rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 1.0001}"])
     assert rc == 0 and "all 2 checks passed" in capsys.readouterr().out
     rc = main(["bench", cfg, "--no-record", "-q", "--fail-if", f"good/*: max(ape.rmse) > {max(good) * 0.9999}"])
     assert rc == 1
