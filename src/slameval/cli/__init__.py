@@ -19,11 +19,10 @@ import importlib  # noqa: E402
 import os  # noqa: E402
 import sys  # noqa: E402
 import warnings  # noqa: E402
+from typing import Any, NoReturn  # noqa: E402
 
 from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
-
-if startup.TYPE_CHECKING:
-    from typing import Any, NoReturn
+from slameval.process_state import STATE  # noqa: E402
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -154,7 +153,7 @@ def _run(argv: list[str]) -> int:
         return _failure(e, argv)
     finally:
         startup.disarm()
-        _remove_spooled()
+        STATE.spooled.remove()  # the streams' temporary copies (the immediate exit skips atexit)
     return _unless_caught(status)
 
 
@@ -179,13 +178,6 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
         if hint is not None:
             raise SlamevalError(hint)
     return args
-
-
-def _remove_spooled() -> None:
-    """The temporary files of streams read by the command, removed (when a reader ran)."""
-    source = sys.modules.get("slameval.formats.text.source")
-    if source is not None:
-        source.remove_spooled()
 
 
 def _say(line: str) -> None:

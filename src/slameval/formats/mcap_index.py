@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import struct
+import zlib
 from pathlib import Path
 from typing import Any, BinaryIO, overload
 
@@ -83,8 +84,6 @@ def _mcap_file(data: ByOffset, topic: str) -> list[tuple[np.ndarray, np.ndarray,
     MessageIndex (0x07): channel u16, [(log time u64, record offset u64)]; Message (0x05):
     channel u16, sequence u32, log time u64, publish time u64, data.
     """
-    import zlib
-
     size = len(data)
     if size < 8 + 9 + 20 + 8 or data[:8] != _MCAP_MAGIC or data[size - 8:] != _MCAP_MAGIC:
         return None
