@@ -10,7 +10,6 @@ import io
 import numpy as np
 import pytest
 
-from slameval.core.options import options_dict
 from slameval.core.trajectory import Trajectory
 from slameval.formats import write_trajectory
 from slameval.metrics.absolute import ApeOptions
@@ -82,7 +81,7 @@ def outcome(alg: str, trial: str, rmse: float, ci: tuple[float, float] | None) -
 
 
 def test_rmse_plus_minus_half_width():
-    res = BenchResults("", [MetricSpec("ape", "ape", options_dict(ApeOptions(align="se3")))],
+    res = BenchResults("", [MetricSpec("ape", "ape", ApeOptions(align="se3"))],
                        [("s", "")], [("a", ""), ("b", ""), ("c", "")],
                        [outcome("a", "0", 0.1234, (0.11, 0.14)), outcome("b", "0", 0.2, None),
                         outcome("c", "0", 0.3, (0.2, 0.4)), outcome("c", "1", 0.31, (0.2, 0.4))])

@@ -94,7 +94,7 @@ def test_anchors_and_merge_keys_still_work(tmp_path, tum):
         labels: {{robot: &r r2, copy: *r}}
     """)
     c = load_config(cfg)
-    by_name = {m.name: m.options for m in c.metrics}
+    by_name = {m.name: m.options_json for m in c.metrics}
     assert by_name["ape"]["align"]["method"] == "se3" and by_name["rpe"]["align"]["method"] == "se3"
     assert by_name["rel"]["align"]["method"] == "posyaw"  # the mapping's own key wins over the merged one
     assert c.labels == {"robot": "r2", "copy": "r2"}

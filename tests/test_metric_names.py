@@ -9,6 +9,7 @@ import pytest
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
 from slameval.formats import write_trajectory
+from slameval.metrics.absolute import ApeOptions
 from slameval.runs import load_config, run_bench
 from slameval.runs.gates import evaluate_gates, failed_table, parse_gate
 from slameval.runs.history import History
@@ -53,7 +54,8 @@ def test_a_gate_names_its_metric_not_every_metric_of_the_kind():
 
 
 def test_a_kind_of_several_metrics_is_refused_by_name():
-    specs = [MetricSpec("ape_se3", "ape"), MetricSpec("ape_sim3", "ape")]
+    specs = [MetricSpec("ape_se3", "ape", ApeOptions(align="se3")),
+             MetricSpec("ape_sim3", "ape", ApeOptions(align="sim3"))]
     with pytest.raises(SlamevalError) as e:
         parse_gate("ape.rmse > 1", specs)
     assert str(e.value) == ("the gate 'ape.rmse > 1': no metric is named 'ape' and 2 are of that kind "

@@ -13,7 +13,7 @@ import pytest
 import slameval
 from slameval.cli import build_parser
 from slameval.cli.options import command_flag
-from slameval.core.options import option_paths, options_dict
+from slameval.core.options import option_paths
 from slameval.metrics.registry import METRICS
 from slameval.runs import load_config
 
@@ -87,7 +87,7 @@ def test_every_option_is_a_config_key_by_its_field_name(kind, tmp_path, syntheti
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             got = load_config(str(cfg)).metrics[0].options
-        assert got == options_dict(cls(**body)) == options_dict(cls()), p.path
+        assert got == cls(**body) == cls(), p.path
 
 
 def test_the_api_takes_the_same_names_and_says_where_a_misplaced_one_belongs(synthetic):
@@ -128,3 +128,24 @@ def test_a_nested_mapping_changes_only_the_fields_it_names():
     assert slameval.RelOptions(align={"first": 10}).align == slameval.AlignOptions("posyaw", first=10)
     assert slameval.ApeOptions(align="sim3", offset={"estimate": True}).offset == slameval.OffsetOptions(True, 1.0)
     assert slameval.ReadOptions("kitti") == slameval.ReadOptions(format="kitti")
+
+
+def test_a_bench_reads_bag_topics_per_input_as_the_commands_do(real, tmp_path):
+    """The reading options are one ReadOptions per input in the bench too (topic, frames,
+    use_record_time were the command line's only): the same numbers as the API."""
+    bag = real("ROS_example.bag")
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(json.dumps({
+        "sequences": {"ex": {"groundtruth": bag, "topic": "groundtruth"}},
+        "algorithms": {"orb": {"estimate": bag, "topic": "ORB-SLAM"}},
+        "metrics": {"ape": {"align": "se3"}}}))
+    config = load_config(str(cfg))
+    task = config.tasks[0]
+    assert (task.ref_read.topic, task.est_read.topic) == ("groundtruth", "ORB-SLAM")
+    from slameval.runs import run_bench
+
+    got = run_bench(config, jobs=1, progress=False).outcomes[0]
+    direct = slameval.ape(slameval.read_trajectory(bag, topic="groundtruth"),
+                          slameval.read_trajectory(bag, topic="ORB-SLAM"), align="se3")
+    assert got.ok and got.values["rmse"] == direct.stats.rmse
+    assert got.read["ref_topic"] == "groundtruth" and got.read["est_topic"] == "ORB-SLAM"

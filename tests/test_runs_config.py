@@ -11,7 +11,6 @@ import pytest
 
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
-from slameval.core.options import options_dict
 from slameval.metrics.absolute import ApeOptions
 from slameval.runs import ConfigErrors, load_config, parse_gate
 from slameval.runs.gates import evaluate_gates
@@ -56,8 +55,8 @@ def test_yaml_config_resolves_sequences_algorithms_trials(tmp_path, trial_dir, f
     """)
     c = load_config(cfg)
     assert [m.name for m in c.metrics] == ["ape", "rpe_1m", "rpe_2m"]
-    assert c.metrics[0].options == options_dict(ApeOptions(align="se3"))  # every option, defaults filled in
-    assert c.metrics[1].options["delta"] == 1.0 and c.metrics[2].options["delta"] == 2.0
+    assert c.metrics[0].options == ApeOptions(align="se3")  # the typed options, every default filled in
+    assert c.metrics[1].options.delta == 1.0 and c.metrics[2].options.delta == 2.0
     orb = [t for t in c.tasks if t.algorithm == "orb"]
     assert [t.trial for t in orb] == ["0", "1", "2"]
     assert orb[1].est.endswith("run_1.txt") and orb[0].ref == fr2["gt"]
@@ -102,7 +101,7 @@ def test_toml_config(tmp_path, fr2):
     """)
     c = load_config(cfg)
     assert [(m.name, m.kind) for m in c.metrics] == [("ape", "ape"), ("rpe_frames", "rpe")]
-    assert c.metrics[1].options["delta"] == 10.0 and c.metrics[1].options["delta_unit"] == "frames"
+    assert c.metrics[1].options.delta == 10.0 and c.metrics[1].options.delta_unit == "frames"
 
 
 def test_all_errors_reported_with_lines_before_any_work(tmp_path, fr2):
@@ -145,7 +144,8 @@ def test_cli_prints_one_line_per_error_exit_2(tmp_path, fr2, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
         f"slameval: error: {cfg}:2: algorithms.orb.trails: unknown key 'trails'; known keys: name, label, "
-        "estimate, trials, format, times, sync, sequences, duplicates, ignore_covariances, drop_duplicates",
+        "estimate, trials, format, times, sync, sequences, topic, frames, use_record_time, duplicates, "
+        "ignore_covariances, drop_duplicates",
         f"slameval: error: {cfg}:3: metrics.rpe.delta: must be positive, got -1",
     ]
 
@@ -227,11 +227,11 @@ def test_rpg_tree_is_read_as_it_is(tmp_path, synthetic):
     assert [m.name for m in c.metrics] == ["ape", "rel"]
     vio = [t for t in c.tasks if t.algorithm == "vio"]
     assert [t.trial for t in vio] == ["0", "1"]
-    assert {m.options["align"]["method"] for t in vio for m in t.metrics} == {"posyaw"}
+    assert {m.options.align.method for t in vio for m in t.metrics} == {"posyaw"}
     assert vio[0].sync == {"max_dt": 0.02, "one_to_one": True}
     okvis = [t for t in c.tasks if t.algorithm == "okvis"]
     assert len(okvis) == 1 and "no stamped_traj_estimate" in okvis[0].error
-    assert {m.options["align"]["method"] for m in okvis[0].metrics} == {"sim3"}  # rpg's default without eval_cfg.yaml
+    assert {m.options.align.method for m in okvis[0].metrics} == {"sim3"}  # rpg's default without eval_cfg.yaml
 
 
 def test_rpg_tree_bench_numbers(tmp_path, synthetic, capsys):
@@ -277,7 +277,7 @@ def test_config_duplicates_read_as_the_api(tmp_path, repeated_stamps, where, rea
     """)
     config = load_config(cfg)
     task = config.tasks[0]
-    assert (task.ref_duplicates, task.est_duplicates) == ((mode, "keep") if where == "sequence" else
+    assert (task.ref_read.duplicates, task.est_read.duplicates) == ((mode, "keep") if where == "sequence" else
                                                           ("keep", "last"))
     out = tmp_path / "r.json"
     assert main(["bench", cfg, "--no-record", "-q", "-o", str(out)]) == 0

@@ -15,7 +15,7 @@ import pytest
 import slameval
 from slameval import ape, read_trajectory
 from slameval.cli import main
-from slameval.core.options import OptionError, options_dict
+from slameval.core.options import OptionError
 from slameval.metrics.absolute import ApeOptions
 from slameval.runs import load_config, tables
 from slameval.runs.metrics import MetricSpec
@@ -70,12 +70,12 @@ def test_options_are_checked():
 
 def outcome(alg: str, seq: str, trial: int, ate: float | None, coverage: float | None) -> Outcome:
     ok = ate is not None
-    return Outcome(alg, seq, str(trial), "ape", "ape", SPEC.options, "ok" if ok else "failed",
+    return Outcome(alg, seq, str(trial), "ape", "ape", SPEC.options_json, "ok" if ok else "failed",
                    None if ok else "no matching stamps",
                    {"rmse": ate, "coverage_pct": coverage, "n_warnings": 0} if ok else None)
 
 
-SPEC = MetricSpec("ape", "ape", options_dict(ApeOptions(align="se3")))
+SPEC = MetricSpec("ape", "ape", ApeOptions(align="se3"))
 
 
 def hand_made(robustness: RobustnessOptions | None) -> BenchResults:

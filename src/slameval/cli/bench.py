@@ -137,7 +137,7 @@ def _run(args: argparse.Namespace) -> int:
         more["rpg_est_types"] = tuple(args.rpg_est_type)
     config = load_config(args.config, args.rpg_tree, extra_gates=args.fail_if, **more)  # all, before any work
     named = {(role, path) for task in config.tasks for role, path in (
-        ("REF", task.ref), ("EST", task.est), ("times", task.ref_times), ("times", task.est_times)) if path}
+        ("REF", task.ref), ("EST", task.est), ("times", task.ref_read.times), ("times", task.est_read.times)) if path}
     check_paths(sorted(named), outputs)  # nor any file the config names
     if args.stat:
         from slameval.runs.metrics import STAT_KEYS, known_value, value_names

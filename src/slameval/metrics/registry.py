@@ -23,8 +23,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from slameval.core.alignment import fit_choices
-from slameval.core.associate import SyncOptions
-from slameval.core.trajectory import Trajectory
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
 from slameval.metrics.kitti import KITTI_LENGTHS, KittiOptions, KittiResult, kitti_odometry
 from slameval.metrics.motion import UNITS
@@ -74,10 +72,6 @@ class MetricKind:
         if key in COUNT_KEYS or key.endswith(".n"):
             return ""
         return self.unit_of(key, options)
-
-    def evaluate(self, ref: Trajectory, est: Trajectory, options: dict[str, Any], sync: SyncOptions) -> Any:
-        """The result of this metric on one pair, ``options`` given as a dict."""
-        return self.compute(ref, est, self.options(**options), sync=sync)
 
 
 def _relation_unit(key: str, options: dict[str, Any]) -> str:

@@ -31,13 +31,13 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
-from dataclasses import fields
+from dataclasses import fields, replace
 from functools import partial
 from typing import Any
 
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
-from slameval.core.options import OptionError, check_value, flat_names, nested_fields, option_fields, options_dict
+from slameval.core.options import OptionError, check_value, flat_names, nested_fields, option_fields
 from slameval.formats.options import ReadOptions, duplicates_mode
 from slameval.metrics.registry import METRICS
 from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
@@ -58,7 +58,7 @@ MAX_TRIALS = 10**9  # a count of trials beyond this is not one (the runs' limit 
 CONFIG_KEYS = ("title", "root", "sequences", "algorithms", "metrics", "sync", "gates", "labels", "robustness")
 # the reading options of a sequence's ground truth or an algorithm's estimates: the ReadOptions
 # fields and drop_duplicates, the older name of duplicates first
-READ_KEYS = ("duplicates", "ignore_covariances", "drop_duplicates")
+READ_KEYS = (*(o.name for o in option_fields(ReadOptions) if o.name not in ("format", "times")), "drop_duplicates")
 SEQUENCE_KEYS = ("name", "groundtruth", "label", "format", "times", "sync", *READ_KEYS)
 ALGORITHM_KEYS = ("name", "label", "estimate", "trials", "format", "times", "sync", "sequences", *READ_KEYS)
 
@@ -336,19 +336,25 @@ def _bool(doc: Doc, kp: tuple, value) -> bool:
     return value
 
 
-def _reading(doc: Doc, kp: tuple, body: dict) -> dict[str, Any]:
-    """The reading options of a sequence or algorithm ``body`` ({"duplicates", "ignore_covariances"}),
-    each checked by its ReadOptions field; ``drop_duplicates`` is resolved into ``duplicates``
+def _reading(doc: Doc, kp: tuple, body: dict, fmt: str | None, times: str | None = None) -> ReadOptions:
+    """The reading options of a sequence or algorithm ``body`` (its format ``fmt`` and times
+    file ``times`` already checked; ``duplicates``, ``ignore_covariances``, ``topic``,
+    ``frames``, ``use_record_time``), each checked by its ReadOptions field;
+    ``drop_duplicates`` is resolved into ``duplicates``
     (:func:`~slameval.formats.options.duplicates_mode`)."""
     raw = {k: body[k] for k in READ_KEYS if k in body and k != "drop_duplicates"}
     checked = _options(doc, kp, raw, ReadOptions) or {}
     drop = _bool(doc, kp + ("drop_duplicates",), body.get("drop_duplicates"))
     try:
-        duplicates = duplicates_mode(checked.get("duplicates"), drop)
+        checked["duplicates"] = duplicates_mode(checked.get("duplicates"), drop)
     except SlamevalError as e:
         doc.error(kp + ("duplicates",), str(e))
-        duplicates = "keep"
-    return {"duplicates": duplicates, "ignore_covariances": bool(checked.get("ignore_covariances", False))}
+        checked["duplicates"] = "keep"
+    try:
+        return ReadOptions(**{**checked, "format": fmt, "times": times})
+    except SlamevalError as e:
+        doc.error(kp, str(e))
+        return ReadOptions(format=fmt, times=times)
 
 
 def _sequences(doc: Doc, data: dict, base: str) -> list[Sequence]:
@@ -372,11 +378,9 @@ def _sequences(doc: Doc, data: dict, base: str) -> list[Sequence]:
         if not isinstance(label, (str, int, float)):
             doc.error(kp + ("label",), "must be a string")
             label = ""
-        out.append(Sequence(
-            name, gt or "", str(label), _format(doc, kp + ("format",), body.get("format")),
-            _file(doc, kp + ("times",), body.get("times"), base, "times file"),
-            _sync(doc, kp + ("sync",), body.get("sync")), **_reading(doc, kp, body),
-        ))
+        read = _reading(doc, kp, body, _format(doc, kp + ("format",), body.get("format")),
+                        _file(doc, kp + ("times",), body.get("times"), base, "times file"))
+        out.append(Sequence(name, gt or "", str(label), read, _sync(doc, kp + ("sync",), body.get("sync"))))
     if "sequences" in data and not out and not doc.errors:
         doc.error(("sequences",), "no sequence given")
     return out
@@ -448,17 +452,18 @@ def _algorithms(doc: Doc, data: dict, base: str, seq_names: set) -> list[Algorit
             times = None
         out.append(Algorithm(
             name, os.path.join(base, _expand(pattern)), str(label), trials,
-            _format(doc, kp + ("format",), body.get("format")),
+            _reading(doc, kp, body, _format(doc, kp + ("format",), body.get("format"))),
             os.path.join(base, _expand(times)) if times else None,
-            _sync(doc, kp + ("sync",), body.get("sync")), seqs, **_reading(doc, kp, body),
+            _sync(doc, kp + ("sync",), body.get("sync")), seqs,
         ))
     if "algorithms" in data and not out and not doc.errors:
         doc.error(("algorithms",), "no algorithm given")
     return out
 
 
-def _defaults(kind: str, **overrides) -> dict:
-    return options_dict(METRICS[kind].options(**overrides))
+def _defaults(kind: str, **overrides: Any) -> Any:
+    """The options of the metric ``kind`` (its options class) with ``overrides``."""
+    return METRICS[kind].options(**overrides)
 
 
 def _metrics(doc: Doc, raw) -> list[MetricSpec]:
@@ -517,7 +522,7 @@ def _metrics(doc: Doc, raw) -> list[MetricSpec]:
                 continue
             if checked is not None:
                 opts = _defaults(kind, **checked, delta=delta)
-                out.append(MetricSpec(f"{name}_{delta:g}{opts['delta_unit']}".replace(".", "_"), kind, opts))
+                out.append(MetricSpec(f"{name}_{delta:g}{opts.delta_unit}".replace(".", "_"), kind, opts))
                 written.append(kp + ("delta", i))
     first: dict[str, tuple] = {}
     for spec, kp in zip(out, written):
@@ -572,10 +577,7 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
         tried = []
         for seq in seqs:
             merged = {**sync, **seq.sync, **alg.sync}
-            task = partial(Task, metrics=tuple(metrics), sync=merged, ref_format=seq.format, est_format=alg.format,
-                           ref_times=seq.times, ref_duplicates=seq.duplicates, est_duplicates=alg.duplicates,
-                           ref_ignore_covariances=seq.ignore_covariances,
-                           est_ignore_covariances=alg.ignore_covariances)
+            task = partial(Task, metrics=tuple(metrics), sync=merged, ref_read=seq.read)
             if alg.trials == "glob":
                 found, pat = find_trials(alg.estimate, {"sequence": seq.name, "algorithm": alg.name})
                 tried.append(pat)
@@ -584,7 +586,7 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
                                      error=f"no estimate file matches {pat}"))
                 for trial, path in found:
                     mine.append(task(alg.name, seq.name, trial, seq.groundtruth, path,
-                                     est_times=_times(alg, seq, trial)))
+                                     est_read=replace(alg.read, times=_times(alg, seq, trial))))
             else:
                 for t in alg.trials:
                     path = substitute(alg.estimate, {"sequence": seq.name, "algorithm": alg.name, "trial": t},
@@ -592,7 +594,7 @@ def _resolve(doc: Doc, sequences: list[Sequence], algorithms: list[Algorithm], m
                     tried.append(path)
                     err = None if os.path.exists(path) else f"missing file {path}"
                     mine.append(task(alg.name, seq.name, str(t), seq.groundtruth, path,
-                                     est_times=_times(alg, seq, t), error=err))
+                                     est_read=replace(alg.read, times=_times(alg, seq, t)), error=err))
         if seqs and all(t.error for t in mine):
             shown = "; ".join(tried[:3]) + (f"; ... ({len(tried)} tried)" if len(tried) > 3 else "")
             doc.error(kp, f"the pattern matches no file for any sequence (tried {shown})")

@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 
+from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.process_state import STATE, LastUsed
 from slameval.runs.metrics import MetricSpec, evaluate
@@ -23,7 +24,7 @@ def evaluate_task(task: Task, references: LastUsed) -> list[Outcome]:
     the next tasks); never raises (a failure is a failed Outcome per metric)."""
 
     def outcome(spec: MetricSpec, **kw) -> Outcome:
-        return Outcome(task.algorithm, task.sequence, task.trial, spec.name, spec.kind, spec.options,
+        return Outcome(task.algorithm, task.sequence, task.trial, spec.name, spec.kind, spec.options_json,
                        ref=task.ref, est=task.est, sync=task.sync, read=read_options(task), **kw)
 
     if task.error:
@@ -31,10 +32,9 @@ def evaluate_task(task: Task, references: LastUsed) -> list[Outcome]:
     t0 = time.perf_counter()
     try:
         assert task.est is not None, "a task without an error has its estimate"
-        ref, ref_sha, ref_warn = read_kept(references, task.ref, task.ref_format, task.ref_times,
-                                           task.ref_duplicates, task.ref_ignore_covariances)
-        est, est_sha, est_warn = read_input(task.est, task.est_format, task.est_times, task.est_duplicates,
-                                            task.est_ignore_covariances)
+        sync = SyncOptions(**task.sync)  # checked when the config was read
+        ref, ref_sha, ref_warn = read_kept(references, task.ref, task.ref_read)
+        est, est_sha, est_warn = read_input(task.est, task.est_read)
     except Exception as e:  # noqa: BLE001 - reported as this run's failure
         return [outcome(s, status="failed", error=_describe(e), seconds=time.perf_counter() - t0)
                 for s in task.metrics]
@@ -45,7 +45,7 @@ def evaluate_task(task: Task, references: LastUsed) -> list[Outcome]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                values, errs, steps = evaluate(spec, ref, est, task.sync)
+                values, errs, steps = evaluate(spec, ref, est, sync)
                 values = {k: _finite(v) for k, v in values.items()}
                 o = outcome(spec, status="ok", values=values, errors=np.asarray(errs, dtype=np.float64),
                             nees_steps=steps)

@@ -137,9 +137,9 @@ def delta_groups(results: BenchResults) -> list[list[str]]:
     for spec in results.metrics:
         if spec.kind != "rpe":
             continue
-        rest = {k: v for k, v in spec.options.items() if k != "delta"}
+        rest = {k: v for k, v in spec.options_json.items() if k != "delta"}
         groups.setdefault(repr(sorted(rest.items())), []).append(spec.name)
-    delta = {spec.name: float(spec.options.get("delta", 0.0)) for spec in results.metrics}
+    delta = {spec.name: float(spec.options_json.get("delta", 0.0)) for spec in results.metrics}
     return [sorted(names, key=lambda n: delta[n]) for names in groups.values()
             if len({delta[n] for n in names}) > 1]
 
@@ -176,8 +176,7 @@ def delta_box_figure(results: BenchResults, metrics: list[str], sequence: str,
             bp["boxes"][0].set_facecolor(colours[a])
             bp["boxes"][0].set_alpha(0.7)
             bp["boxes"][0].set_gid(f"box:{g}:{alg}")
-    ax.set_xticks(range(len(specs)), [f"{float(s.options['delta']):g} {s.options.get('delta_unit', '')}".strip()
-                                      for s in specs])
+    ax.set_xticks(range(len(specs)), [f"{s.options.delta:g} {s.options.delta_unit}" for s in specs])
     ax.set_xlim(-0.6, len(specs) - 0.4)
     ax.set_xlabel("delta")
     unit = specs[0].pooled_unit()

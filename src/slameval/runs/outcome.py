@@ -56,24 +56,27 @@ class Outcome:
 
 def failed_outcomes(chunk: list[Task], message: str) -> list[Outcome]:
     """Every run of ``chunk`` failed with ``message`` (its worker died, its Dask task failed)."""
-    return [Outcome(t.algorithm, t.sequence, t.trial, s.name, s.kind, s.options, "failed", message,
+    return [Outcome(t.algorithm, t.sequence, t.trial, s.name, s.kind, s.options_json, "failed", message,
                     ref=t.ref, est=t.est, sync=t.sync, read=read_options(t)) for t in chunk for s in t.metrics]
 
 
 def read_options(task: Task) -> dict:
-    """How the inputs were read (format, times file, duplicates, covariances): part of a
+    """How the inputs were read (format, times file, duplicates, covariances, bag topic...): part of a
     result's identity. The keys of the history's first entries stay as they were
     (``ref_drop_duplicates``: duplicates first); ``ref_duplicates`` ("last") and
     ``ref_ignore_covariances`` (true), and their ``est_`` twins, are added only when set, so
     that an unchanged config keeps the identity it had."""
-    out: dict = {"ref_format": task.ref_format, "est_format": task.est_format, "ref_times": task.ref_times,
-                 "est_times": task.est_times}
-    for role, duplicates, ignore in (("ref", task.ref_duplicates, task.ref_ignore_covariances),
-                                     ("est", task.est_duplicates, task.est_ignore_covariances)):
-        out[f"{role}_drop_duplicates"] = duplicates == "first"
-        if duplicates not in ("keep", "first"):
-            out[f"{role}_duplicates"] = duplicates
-        if ignore:
+    ref, est = task.ref_read, task.est_read
+    out: dict = {"ref_format": ref.format, "est_format": est.format, "ref_times": ref.times, "est_times": est.times}
+    for role, read in (("ref", ref), ("est", est)):
+        out[f"{role}_drop_duplicates"] = read.duplicates == "first"
+        if read.duplicates not in ("keep", "first"):
+            out[f"{role}_duplicates"] = read.duplicates
+        if read.ignore_covariances:
             out[f"{role}_ignore_covariances"] = True
+        for name in ("topic", "frames", "use_record_time"):  # set only when given: identities stay as they were
+            value = getattr(read, name)
+            if value not in (None, False):
+                out[f"{role}_{name}"] = list(value) if isinstance(value, tuple) else value
     return out
 

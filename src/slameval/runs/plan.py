@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from slameval.formats.options import ReadOptions
 from slameval.runs.gates import Gate
 from slameval.runs.metrics import MetricSpec
 from slameval.runs.robustness import RobustnessOptions
@@ -13,36 +14,37 @@ from slameval.runs.robustness import RobustnessOptions
 
 @dataclass(frozen=True)
 class Sequence:
+    """A sequence: its ground truth, read with ``read`` (its format, KITTI times file, bag
+    topic, duplicates...: :class:`~slameval.formats.options.ReadOptions`)."""
+
     name: str
     groundtruth: str
     label: str = ""
-    format: str | None = None
-    times: str | None = None
+    read: ReadOptions = ReadOptions()
     sync: dict = field(default_factory=dict)
-    duplicates: str = "keep"  # the ReadOptions fields (drop_duplicates resolved into duplicates)
-    ignore_covariances: bool = False
 
 
 @dataclass(frozen=True)
 class Algorithm:
+    """An algorithm: its estimates' path pattern, read with ``read`` (``times`` there is
+    unset: each trial's KITTI times file comes from the pattern ``times``)."""
+
     name: str
     estimate: str
     label: str = ""
     trials: str | list[int | str] | range = "glob"  # "glob" or the trial ids (range(N) for N trials)
-    format: str | None = None
+    read: ReadOptions = ReadOptions()
     times: str | None = None
     sync: dict = field(default_factory=dict)
     sequences: tuple[str, ...] | None = None
-    duplicates: str = "keep"
-    ignore_covariances: bool = False
 
 
 @dataclass(frozen=True)
 class Task:
     """One (algorithm, sequence, trial): its ``metrics`` run on one (reference, estimate)
-    pair, each read with its reading options (``duplicates``, ``ignore_covariances``: the
-    fields of :class:`~slameval.formats.options.ReadOptions`). ``error`` set: the run fails
-    without reading anything (no file for this trial)."""
+    pair, each input read with its own reading options (``ref_read``, ``est_read``). ``sync``
+    holds the association options the config gave (the run's identity; the others default).
+    ``error`` set: the run fails without reading anything (no file for this trial)."""
 
     algorithm: str
     sequence: str
@@ -51,14 +53,8 @@ class Task:
     est: str | None
     metrics: tuple[MetricSpec, ...]
     sync: dict
-    ref_format: str | None = None
-    est_format: str | None = None
-    ref_times: str | None = None
-    est_times: str | None = None
-    ref_duplicates: str = "keep"
-    est_duplicates: str = "keep"
-    ref_ignore_covariances: bool = False
-    est_ignore_covariances: bool = False
+    ref_read: ReadOptions = ReadOptions()
+    est_read: ReadOptions = ReadOptions()
     error: str | None = None
 
 

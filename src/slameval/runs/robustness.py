@@ -159,7 +159,7 @@ def scores_of(algorithm: str, sequence: str | None, ate: np.ndarray, coverage_pc
 
 def is_ate_metric(spec: MetricSpec) -> bool:
     """Whether ``spec`` gives an ATE in metres: an ape metric of relation ``trans``."""
-    return spec.kind == "ape" and spec.options.get("relation", "trans") == "trans"
+    return spec.kind == "ape" and spec.options.relation == "trans"
 
 
 def success_header(threshold: float) -> str:

@@ -19,6 +19,8 @@ from functools import partial
 from typing import Any
 
 from slameval.core.errors import SlamevalError
+from slameval.core.options import with_fields
+from slameval.formats.options import ReadOptions
 from slameval.runs.metrics import MetricSpec
 from slameval.runs.patterns import natural_key
 from slameval.runs.plan import Algorithm, Sequence, Task
@@ -135,10 +137,10 @@ def rpg_tasks(rpg: dict, metrics: list[MetricSpec], sync: dict, use_eval_cfg: bo
                 over = _eval_cfg(folder)
             except SlamevalError as e:
                 over, err = {}, str(e)
-            mets = tuple(replace(m, options={**m.options, "align": {**m.options["align"], **over}})
-                         if "align" in m.options else m for m in metrics)
+            mets = tuple(replace(m, options=with_fields(m.options, {"align": over}, m.kind))
+                         if over and hasattr(m.options, "align") else m for m in metrics)
         gt = os.path.join(folder, RPG_GT)
-        task = partial(Task, metrics=mets, sync=sync, ref_format="tum", est_format="tum")
+        task = partial(Task, metrics=mets, sync=sync, ref_read=ReadOptions("tum"), est_read=ReadOptions("tum"))
         names = os.listdir(folder)
         for est_type in rpg["est_types"]:
             pattern = _est_file_re(est_type)

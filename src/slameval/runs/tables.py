@@ -44,7 +44,7 @@ EXTENSIONS = {".md": "md", ".markdown": "md", ".csv": "csv", ".tex": "latex", ".
 def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
     """A short title of the metric and its options (alignments as actually used by its runs,
     which can differ per folder of an rpg tree)."""
-    o = dict(spec.options)
+    o = dict(spec.options_json)
     if results is not None and "align" in o:
         aligns = {a["method"] for r in results.outcomes if r.metric == spec.name and r.ok
                   and isinstance(a := r.options.get("align"), dict)}
