@@ -13,10 +13,11 @@ import pytest
 from slameval.core.trajectory import Trajectory
 from slameval.formats import write_trajectory
 from slameval.metrics.absolute import ApeOptions
-from slameval.runs import load_config, run_bench, tables
-from slameval.runs.metrics import MetricSpec
+from slameval.runs import bench_tables as tables
+from slameval.runs import load_config, run_bench
+from slameval.runs.bench_results import BenchResults
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.outcome import Outcome
-from slameval.runs.results import BenchResults
 from slameval.synthetic import make_pair
 
 

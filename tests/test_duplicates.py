@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from slameval import SlamevalError, SyncOptions, ape, read_trajectory
 from slameval.core.options import OptionError, option_fields
 from slameval.formats import DUPLICATES, ReadOptions
-from slameval.formats.checks import checked_trajectory
 from slameval.formats.options import duplicates_mode
+from slameval.formats.validation import checked_trajectory
 
 
 def checked(stamps: list[int], duplicates: str, cov: bool = False):

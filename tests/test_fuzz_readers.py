@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from slameval import SlamevalError, read_trajectory
 from slameval.core.stats import to_json_text
-from slameval.formats.checks import MAX_COORDINATE_M
+from slameval.formats.validation import MAX_COORDINATE_M
 from slameval.metrics.inspection import inspect_trajectory
 
 # a bounded number of examples, no deadline (a 2-core machine shared with other runs);

@@ -13,7 +13,7 @@ from slameval.metrics.absolute import ApeOptions
 from slameval.runs import load_config, run_bench
 from slameval.runs.gates import evaluate_gates, failed_table, parse_gate
 from slameval.runs.history import History
-from slameval.runs.metrics import MetricSpec
+from slameval.runs.metric_specs import MetricSpec
 from slameval.synthetic import make_pair
 
 

@@ -1,4 +1,4 @@
-"""One output-path policy for every writer (slameval.formats.write): an output never replaces an
+"""One output-path policy for every writer (slameval.formats.output_paths): an output never replaces an
 input or another output; a regular file is replaced atomically (through a symlink, its target);
 a FIFO, a device or ``-`` is written as a stream; a missing folder is named; no temporary file
 outlives an interrupted or killed write."""
@@ -18,7 +18,7 @@ import pytest
 
 from slameval.cli import main
 from slameval.core.errors import SlamevalError
-from slameval.formats import write
+from slameval.formats import output_paths as write
 from slameval.process_state import STATE
 
 DEVNULL = os.devnull
@@ -439,7 +439,7 @@ def test_an_interrupted_command_leaves_no_temp(files, capsys, monkeypatch):
 
 KILLED_WRITER = """
 import os, signal, sys
-from slameval.formats import write
+from slameval.formats import output_paths as write
 from slameval.process_state import STATE
 from slameval.process_state import STATE
 STATE.temporary.anonymous = sys.argv[2] == "1"

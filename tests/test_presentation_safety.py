@@ -234,7 +234,7 @@ def test_figures_draw_labels_shown_and_cut(tmp_path, synthetic):
 def test_table_plot_draws_long_labels_cut(tmp_path, synthetic, capsys):
     pytest.importorskip("matplotlib")
     from slameval.runs.result_files import load_result
-    from slameval.runs.result_table import table_figure
+    from slameval.runs.saved_tables import table_figure
 
     path = str(tmp_path / "r.json")
     label = "L" * 100_000
@@ -357,7 +357,7 @@ class _ShortWrites:
 
 
 def test_standard_output_writes_all_of_a_cut_short_write():
-    from slameval.formats.write import _write_std
+    from slameval.formats.output_paths import _write_std
 
     class Stream:
         encoding, errors = "utf-8", "strict"

@@ -143,7 +143,7 @@ def test_failed_runs_are_reported_and_counted_never_stop_the_others(tmp_path, sy
     assert "missing file" in status[("seqB", "2")][1]
     assert res.n_failed == 4
     assert res.summary("x", "seqA", "ape").n_ok == 2 and res.summary("x", "seqB", "ape").n_ok == 0
-    from slameval.runs.tables import markdown
+    from slameval.runs.bench_tables import markdown
 
     md = markdown(res)
     assert "| x         | " in md and "(2/3 ok)" in md and "| failed" in md
@@ -151,7 +151,7 @@ def test_failed_runs_are_reported_and_counted_never_stop_the_others(tmp_path, sy
 
 
 def test_tables_in_every_format(tmp_path, synth):
-    from slameval.runs import tables
+    from slameval.runs import bench_tables as tables
 
     res = run_bench(load_config(synth_config(synth)), jobs=2, progress=False)
     md = tables.markdown(res)

@@ -17,11 +17,12 @@ from slameval import ape, read_trajectory
 from slameval.cli import main
 from slameval.core.options import OptionError
 from slameval.metrics.absolute import ApeOptions
-from slameval.runs import load_config, tables
-from slameval.runs.metrics import MetricSpec
+from slameval.runs import bench_tables as tables
+from slameval.runs import load_config
+from slameval.runs.bench_results import BenchResults
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.outcome import Outcome
 from slameval.runs.report import bench_page
-from slameval.runs.results import BenchResults
 from slameval.runs.robustness import (
     RobustnessOptions,
     band_points,

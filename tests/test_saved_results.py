@@ -348,7 +348,7 @@ def test_significant_on_bench_runs():
 
 
 def test_table_curve_breaks_at_the_reference_dropout(saved_pair):
-    from slameval.runs.result_table import curve
+    from slameval.runs.saved_tables import curve
 
     s = slameval.load_result(saved_pair[0])
     x, y, label = curve(s)
@@ -360,7 +360,7 @@ def test_table_curve_breaks_at_the_reference_dropout(saved_pair):
 
 
 def test_segment_errors_are_dots_at_their_start(tmp_path, tum):
-    from slameval.runs.result_table import curve
+    from slameval.runs.saved_tables import curve
 
     gt, est = str(DATA / "kitti_groundtruth.txt"), str(DATA / "kitti_estimate.txt")
     ref, e = read_trajectory(gt), read_trajectory(est)

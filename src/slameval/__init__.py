@@ -54,7 +54,7 @@ _EXPORTS = {
     "ReadOptions": "formats", "detect_format": "formats", "read_trajectory": "formats", "write_trajectory": "formats",
     "ErrorStats": "core.stats", "error_stats": "core.stats",
     "Trajectory": "core.trajectory",
-    "SavedResult": "runs.saved", "load_result": "runs.result_files", "save_result": "runs.saved",
+    "SavedResult": "runs.saved_results", "load_result": "runs.result_files", "save_result": "runs.saved_results",
     "SlamevalError": "core.errors", "SlamevalWarning": "core.errors",
 }
 __all__ = [
@@ -78,7 +78,7 @@ if TYPE_CHECKING:
     from slameval.metrics.relative import RpeOptions, RpeResult, rpe
     from slameval.metrics.subtrajectory import RelOptions, RelResult, rel
     from slameval.runs.result_files import load_result
-    from slameval.runs.saved import SavedResult, save_result
+    from slameval.runs.saved_results import SavedResult, save_result
 
 
 def __getattr__(name: str):

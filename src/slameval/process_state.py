@@ -7,7 +7,7 @@
   stands for what it gave until :meth:`SpooledStreams.remove` (at the end of a command, and at
   exit).
 * ``temporary``: how atomic writes make their temporary files here, and the folders whose
-  leftovers were swept already (:mod:`slameval.formats.write`).
+  leftovers were swept already (:mod:`slameval.formats.output_paths`).
 * ``references``: the references a bench worker has read, for its next tasks
   (:mod:`slameval.runs.read_cache`).
 * ``yaml_loader``: the bounded YAML loader class, made at the first YAML document

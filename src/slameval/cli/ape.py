@@ -7,7 +7,7 @@ import argparse
 from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
 from slameval.core.timestamps import ns_to_seconds_text
-from slameval.formats.write import atomic_write
+from slameval.formats.output_paths import atomic_write
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
 from slameval.metrics.motion import RELATION_TITLES
 from slameval.output.markup import plain_text

@@ -60,7 +60,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 def check_digits(digits: int) -> None:
     """``--digits`` of bench, compare and history: 1..17 significant digits."""
-    from slameval.runs.tables import check_digits as check
+    from slameval.runs.bench_tables import check_digits as check
 
     check(digits, "--digits")
 
@@ -88,7 +88,7 @@ def parse_labels(items: list[str]) -> dict:
 
 
 def output_format(path: str) -> str:
-    from slameval.runs.tables import EXTENSIONS
+    from slameval.runs.bench_tables import EXTENSIONS
 
     ext = os.path.splitext(path)[1].lower()
     if ext not in EXTENSIONS:
@@ -110,13 +110,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from slameval.formats.write import check_paths
+    from slameval.formats.output_paths import check_paths
     from slameval.output.markup import plain_text
     from slameval.runs import load_config, run_bench
+    from slameval.runs.bench_tables import render
     from slameval.runs.dask_cluster import check_scheduler, check_timeout
     from slameval.runs.gates import failed_table, junit_xml
     from slameval.runs.history import database_files
-    from slameval.runs.tables import render
 
     check_count("--jobs", args.jobs)
     check_count("--max-runs", args.max_runs)
@@ -140,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
         ("REF", task.ref), ("EST", task.est), ("times", task.ref_read.times), ("times", task.est_read.times)) if path}
     check_paths(sorted(named), outputs)  # nor any file the config names
     if args.stat:
-        from slameval.runs.metrics import STAT_KEYS, known_value, value_names
+        from slameval.runs.metric_specs import STAT_KEYS, known_value, value_names
 
         if not any(known_value(m, args.stat) for m in config.metrics) and args.stat not in STAT_KEYS:
             raise SlamevalError(f"--stat {args.stat}: no metric of this benchmark has that value; "
@@ -155,7 +155,7 @@ def _run(args: argparse.Namespace) -> int:
                 if w not in seen:
                     seen.add(w)
                     print(f"slameval: warning: {plain_text(w)}", file=sys.stderr)
-    from slameval.formats.write import atomic_write
+    from slameval.formats.output_paths import atomic_write
 
     for path, fmt in formats:
         atomic_write(path, render(results, fmt, args.stat, args.cell, args.digits))

@@ -16,8 +16,8 @@ from slameval.cli import arguments, inputs, outputs
 from slameval.core.errors import SlamevalError, warn
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats import detect_format, read_trajectory, write_trajectory
+from slameval.formats.output_paths import atomic_write, check_paths, is_stdout
 from slameval.formats.transform import read_transform, transform_trajectory
-from slameval.formats.write import atomic_write, check_paths, is_stdout
 from slameval.output.markup import plain_text
 
 OUT_FORMATS = ("tum", "kitti", "euroc")

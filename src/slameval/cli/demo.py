@@ -29,7 +29,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.write import check_paths, is_stdout
+    from slameval.formats.output_paths import check_paths, is_stdout
 
     if not MIN_POSES <= args.poses <= MAX_POSES:
         raise SlamevalError(f"--poses must be {MIN_POSES} .. {MAX_POSES} (the ground truth has 5 times as many), "

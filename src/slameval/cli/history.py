@@ -52,9 +52,9 @@ def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.cli.bench import check_count, check_digits, parse_labels
-    from slameval.formats.write import atomic_write, check_paths
+    from slameval.formats.output_paths import atomic_write, check_paths
+    from slameval.runs.bench_tables import fmt
     from slameval.runs.history import History
-    from slameval.runs.tables import fmt
 
     check_digits(args.digits)
     check_count("--limit", args.limit)

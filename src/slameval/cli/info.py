@@ -22,8 +22,8 @@ from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.core.trajectory import Trajectory
 from slameval.formats import BAG_FORMATS, detect_format, read_trajectory
-from slameval.formats.checks import checked_trajectory
 from slameval.formats.options import ReadOptions
+from slameval.formats.validation import checked_trajectory
 from slameval.metrics.inspection import JUMP_FACTOR, TrajectoryInfo, inspect_trajectory
 from slameval.output.markup import plain_text
 

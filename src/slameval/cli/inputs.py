@@ -87,7 +87,7 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
     order; by default the EST's file name, ``FILE:TOPIC`` with a topic given, and the path as
     given where file names repeat. A --label count that is not the estimates' is an error."""
     from slameval.formats import default_label
-    from slameval.formats.write import safe_filename
+    from slameval.formats.output_paths import safe_filename
 
     refuse_repeats(args)
     topics: list[str | None] = list(getattr(args, "est.topic", None) or [None])

@@ -10,7 +10,7 @@ from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import options_from
 from slameval.core.errors import SlamevalError
 from slameval.formats import default_label
-from slameval.formats.write import atomic_write
+from slameval.formats.output_paths import atomic_write
 from slameval.metrics.kitti import KittiOptions, KittiResult, kitti_odometry_pooled
 from slameval.output.markup import csv_field, plain_text
 

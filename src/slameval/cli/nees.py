@@ -39,7 +39,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.write import check_paths
+    from slameval.formats.output_paths import check_paths
     from slameval.output.progress import iterate
 
     specs = inputs.estimate_specs(args)

@@ -34,7 +34,7 @@ def output_files(args: argparse.Namespace, flag: str, stems: list[str], noun: st
     """The files of the per-result output ``flag`` (--save-errors, --save-results,
     --save-aligned) for the results (each a ``noun``) named ``stems`` (:func:`errors_path`);
     empty when the flag is not given. Several results and a stream (``-``) are an error."""
-    from slameval.formats.write import is_stream
+    from slameval.formats.output_paths import is_stream
 
     base = getattr(args, flag.removeprefix("--").replace("-", "_"), None)
     if base is None:
@@ -48,13 +48,13 @@ def output_files(args: argparse.Namespace, flag: str, stems: list[str], noun: st
 def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]],
                   estimates: list[str] | None = None, results: list[str] | None = None) -> bool:
     """Refuse, before anything is read, outputs that could not be written or would replace an
-    input or each other (:func:`slameval.formats.write.check_paths`), so that a failure leaves
+    input or each other (:func:`slameval.formats.output_paths.check_paths`), so that a failure leaves
     no output behind (each file itself is written atomically). ``estimates``: the stems of the
     estimates (one --save-aligned file each), ``results`` those of the results (one
     --save-errors and --save-results file each; default: one per estimate). Returns whether an
     output is the standard output (--save-errors -, --report -...): the text table then goes
     to stderr."""
-    from slameval.formats.write import check_paths
+    from slameval.formats.output_paths import check_paths
 
     estimates = estimates or ["result"]
     per_result = results is not None and len(results) != len(estimates)
@@ -80,9 +80,9 @@ def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]]
 
 def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: dict | list[dict],
                  label: str, options: dict | None = None) -> None:
-    """--save-results: ``result`` as a result file (:func:`slameval.runs.saved.save_result`)
+    """--save-results: ``result`` as a result file (:func:`slameval.runs.saved_results.save_result`)
     with the command line, ``label`` and the evaluation ``options`` (:func:`result_options`)."""
-    from slameval.runs.saved import save_result
+    from slameval.runs.saved_results import save_result
 
     save_result(path, result, ref_info=ref_info, est_info=est_info, argv=sys.argv[1:], label=label,
                 options=options)
@@ -90,12 +90,12 @@ def save_results(path: str, result: Any, ref_info: dict | list[dict], est_info: 
 
 def result_options(args: argparse.Namespace, result: Any) -> dict:
     """The evaluation options of ``result`` as parsed into ``args``
-    (:func:`slameval.runs.saved.evaluation_options`: the metric's options, sync and read); a
+    (:func:`slameval.runs.saved_results.evaluation_options`: the metric's options, sync and read); a
     repeatable option (rpe's --delta) takes the result's own value."""
     from slameval.core.options import options_dict
     from slameval.formats.options import PER_INPUT
     from slameval.metrics.registry import METRICS
-    from slameval.runs.saved import evaluation_options
+    from slameval.runs.saved_results import evaluation_options
 
     own = {name: getattr(result, name) for name in getattr(args, "_repeatable", ())}
     out = evaluation_options(options_from(METRICS[result.metric].options, args, **own), sync_options(args))
@@ -197,7 +197,7 @@ def errors_path(base: str, index: int, count: int, name: str, default_ext: str =
     result, else ``STEM_<index + 1>_<name>.EXT`` (EXT: base's, or ``default_ext``)."""
     if count == 1:
         return base
-    from slameval.formats.write import safe_filename
+    from slameval.formats.output_paths import safe_filename
 
     stem, ext = os.path.splitext(base)
     return f"{stem}_{index + 1}_{safe_filename(name)}{ext or default_ext}"

@@ -45,7 +45,7 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
     a coverage below --min-coverage: exit 1 with one line).
 
     Each result's ``est`` is the estimate's description with its ``label``."""
-    from slameval.formats.write import safe_filename
+    from slameval.formats.output_paths import safe_filename
     from slameval.output.progress import iterate
 
     variants = evaluate if isinstance(evaluate, list) else [("", evaluate)]

@@ -28,7 +28,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.write import check_paths
+    from slameval.formats.output_paths import check_paths
     from slameval.output.figures import figure_format
     from slameval.output.trajectories import plotted_trajectories
 

@@ -6,7 +6,7 @@ import argparse
 
 from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
-from slameval.formats.write import atomic_write
+from slameval.formats.output_paths import atomic_write
 from slameval.metrics.subtrajectory import ERROR_KINDS, ERROR_UNITS, RelOptions, RelResult, rel
 from slameval.output.markup import plain_text
 

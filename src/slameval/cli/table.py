@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
 def add_parser(p: argparse.ArgumentParser) -> None:
     from slameval.output.markup import FIGURE_TEXT_CHARS
-    from slameval.runs.result_table import FORMATS
+    from slameval.runs.saved_tables import FORMATS
 
     p.add_argument("results", metavar="RESULT", nargs="+",
                    help="result file written by ape, rpe, kitti or rel --save-results FILE.json, or by evo_ape or "
@@ -61,10 +61,10 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.core.errors import SlamevalError
-    from slameval.formats.write import check_paths
+    from slameval.formats.output_paths import check_paths
+    from slameval.runs.bench_tables import check_digits
     from slameval.runs.result_files import load_result
-    from slameval.runs.result_table import is_ate_result, labels_of, render, write_table_figure
-    from slameval.runs.tables import check_digits
+    from slameval.runs.saved_tables import is_ate_result, labels_of, render, write_table_figure
 
     check_digits(args.digits, "--digits")
     check_paths([("RESULT", p) for p in args.results], [("--plot", args.plot)])

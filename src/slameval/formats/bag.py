@@ -54,9 +54,9 @@ from slameval.formats.bag_messages import (
 from slameval.formats.bag_open import open_bag
 from slameval.formats.bag_storage import collect_messages
 from slameval.formats.bag_tf import collect_tf_tree
-from slameval.formats.checks import checked_trajectory
 from slameval.formats.text.source import unchanged
 from slameval.formats.tf import TfTree, frame_name
+from slameval.formats.validation import checked_trajectory
 
 if TYPE_CHECKING:
     from rosbags.highlevel import AnyReader

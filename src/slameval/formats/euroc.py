@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from slameval.core.trajectory import Trajectory
-from slameval.formats.checks import checked_trajectory
+from slameval.formats.output_paths import atomic_write, format_rows
 from slameval.formats.text import Layouts, read_table
-from slameval.formats.write import atomic_write, format_rows
+from slameval.formats.validation import checked_trajectory
 
 EUROC_COLUMNS = (8, 11, 14, 17)
 # positions 1-3, the quaternion stored w first (4-7) kept as x y z w; the ground truth's 17 columns:

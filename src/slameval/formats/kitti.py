@@ -12,9 +12,9 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.core.rotations import matrix_to_quat, orthonormalize
 from slameval.core.trajectory import Trajectory
-from slameval.formats.checks import checked_trajectory
+from slameval.formats.output_paths import atomic_write, format_rows
 from slameval.formats.text import read_table
-from slameval.formats.write import atomic_write, format_rows
+from slameval.formats.validation import checked_trajectory
 
 ROTATION_TOL = 1e-2
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from slameval.core.trajectory import Trajectory
-from slameval.formats.checks import checked_trajectory
+from slameval.formats.output_paths import atomic_write, format_rows
 from slameval.formats.text import Layouts, read_table
-from slameval.formats.write import atomic_write, format_rows
+from slameval.formats.validation import checked_trajectory
 
 # stamp, then positions 1-3 and the quaternion 4-7 (x y z w); 4 columns: positions only; 20: ov_eval's,
 # the upper triangles of the orientation (8-13) and the position (14-19) covariances after

@@ -98,7 +98,7 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
 def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet: bool = False) -> Figure:
     """The figure ``draw()`` makes, written to ``path`` (.png, .pdf, .svg) atomically, with a
     progress bar; the path is checked before the work of drawing. Returns the Figure."""
-    from slameval.formats.write import atomic_write, check_output
+    from slameval.formats.output_paths import atomic_write, check_output
     from slameval.output.progress import Progress
 
     fmt = figure_format(path)

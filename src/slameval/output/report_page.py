@@ -28,7 +28,7 @@ from slameval.output.report_cells import cell, flatten_json, num_text
 def write_page(path: str, render: Callable[[], str]) -> None:
     """The page ``render()`` makes, written to ``path`` atomically; the path is checked before
     the work of rendering it."""
-    from slameval.formats.write import atomic_write, check_output
+    from slameval.formats.output_paths import atomic_write, check_output
 
     if not path:
         raise SlamevalError("--report needs a file name")

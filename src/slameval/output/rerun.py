@@ -110,7 +110,7 @@ def recording_bytes(results: list, ref_info: dict | None = None) -> bytes:
 def write_rrd(path: str, results: list, ref_info: dict | None = None) -> None:
     """Write the Rerun recording of ``results`` [(result, est_info), ...] (ape, rpe, kitti or
     rel; see the module) to ``path`` atomically; it passes ``rerun rrd verify``."""
-    from slameval.formats.write import atomic_write
+    from slameval.formats.output_paths import atomic_write
 
     check_rrd_output(path)
     atomic_write(path, recording_bytes(results, ref_info))
@@ -122,7 +122,7 @@ def check_rrd_output(path: str) -> None:
     imported: importing rerun takes a while)."""
     import importlib.util
 
-    from slameval.formats.write import check_output
+    from slameval.formats.output_paths import check_output
 
     if not path:
         raise SlamevalError("--rerun needs a file name")

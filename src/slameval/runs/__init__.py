@@ -15,13 +15,13 @@ from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
 
+from slameval.runs.bench_results import BenchResults
 from slameval.runs.config import BenchConfig, ConfigErrors, load_config
 from slameval.runs.coordinator import execute
 from slameval.runs.dask_cluster import check_scheduler, check_timeout
 from slameval.runs.gates import Gate, GateCheck, evaluate_gates, parse_gate
-from slameval.runs.metrics import MetricSpec
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.outcome import Outcome
-from slameval.runs.results import BenchResults
 from slameval.runs.trials import Summary, summarize
 
 if TYPE_CHECKING:

@@ -42,7 +42,7 @@ from slameval.formats.options import ReadOptions, duplicates_mode
 from slameval.metrics.registry import METRICS
 from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
 from slameval.runs.gates import parse_gate
-from slameval.runs.metrics import KINDS, NAME_RE, MetricSpec
+from slameval.runs.metric_specs import KINDS, NAME_RE, MetricSpec
 from slameval.runs.patterns import PLACEHOLDER_RE, PLACEHOLDERS, find_trials, substitute
 from slameval.runs.plan import Algorithm, BenchConfig, Sequence, Task
 from slameval.runs.robustness import RobustnessOptions, is_ate_metric

@@ -13,7 +13,7 @@ import numpy as np
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.process_state import STATE, LastUsed
-from slameval.runs.metrics import MetricSpec, evaluate
+from slameval.runs.metric_specs import MetricSpec, evaluate
 from slameval.runs.outcome import Outcome, read_options
 from slameval.runs.plan import Task
 from slameval.runs.read_cache import read_input, read_kept

@@ -1,5 +1,5 @@
 """evo's result files: the zip that ``evo_ape`` and ``evo_rpe --save_results FILE.zip`` write,
-read as a :class:`~slameval.runs.saved.SavedResult` beside slameval's own result files (by
+read as a :class:`~slameval.runs.saved_results.SavedResult` beside slameval's own result files (by
 ``slameval table``, ``slameval compare`` and :func:`slameval.load_result`).
 
 The zip, as evo 1.38 writes it (older evo named the ``.npy`` members ``.npz``):
@@ -44,7 +44,7 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.core.timestamps import INT64_MAX, float_seconds_to_ns
 from slameval.formats import default_label
-from slameval.runs.saved import SavedResult
+from slameval.runs.saved_results import SavedResult
 
 ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")  # a zip's first bytes (an empty one's: its end record)
 NPY_MAGIC = b"\x93NUMPY"  # a .npy file's first bytes

@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.formats.write import atomic_write, safe_filename
+from slameval.formats.output_paths import atomic_write, safe_filename
 from slameval.output.markup import figure_text
-from slameval.runs.results import BenchResults
+from slameval.runs.bench_results import BenchResults
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -200,7 +200,7 @@ def results_label(results: BenchResults, sequence: str) -> str:
 
 
 def overview_figure(results: BenchResults, metric: str, stat: str | None = None) -> Figure:
-    from slameval.runs.tables import default_stat
+    from slameval.runs.bench_tables import default_stat
 
     spec = next(m for m in results.metrics if m.name == metric)
     key = default_stat(spec, stat)

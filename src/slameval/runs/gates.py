@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.runs.metrics import MetricSpec, known_value, value_names
+from slameval.runs.metric_specs import MetricSpec, known_value, value_names
 
 OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
 AGGS: dict[str, Callable[[np.ndarray], Any]] = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}

@@ -128,7 +128,7 @@ class History:
         self.path = path
         if not create and not os.path.exists(path):
             raise SlamevalError("no history database here (record one with slameval bench --db PATH)", path)
-        from slameval.formats.write import check_folder
+        from slameval.formats.output_paths import check_folder
 
         check_folder(path, "the history")
         try:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from slameval.formats.options import ReadOptions
 from slameval.runs.gates import Gate
-from slameval.runs.metrics import MetricSpec
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.robustness import RobustnessOptions
 
 

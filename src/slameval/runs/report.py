@@ -1,6 +1,6 @@
 """What the pages of ``bench --report`` and ``history --report`` show, as blocks of a
 :class:`~slameval.output.plain_page.PlainPage` (which renders them as HTML): the benchmark's
-meta line and command, its regression gates, per metric the table of :mod:`slameval.runs.tables`
+meta line and command, its regression gates, per metric the table of :mod:`slameval.runs.bench_tables`
 with its overview and box plots (:mod:`slameval.runs.figures`), the rpe metrics grouped by
 delta, the robustness scores and the failed runs; the history's trend figure and table."""
 
@@ -9,8 +9,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from slameval.formats.write import atomic_write
+from slameval.formats.output_paths import atomic_write
 from slameval.output.plain_page import Block, Figure, Heading, Note, PlainPage, Section, Table
+from slameval.runs.bench_results import BenchResults
 from slameval.runs.figures import (
     box_figure,
     box_png_name,
@@ -23,14 +24,13 @@ from slameval.runs.figures import (
     png_bytes,
     trend_figure,
 )
-from slameval.runs.results import BenchResults
 
 
 def bench_page(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
                argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> PlainPage:
     """The benchmark's report page; ``pngs`` the figures already drawn ({file name: PNG},
     :func:`~slameval.runs.figures.figure_pngs`), the others are drawn here."""
-    from slameval.runs.tables import grid_notes, metric_grid, title_of
+    from slameval.runs.bench_tables import grid_notes, metric_grid, title_of
     from slameval.version import __version__
 
     title = results.title or "slameval benchmark"
@@ -92,10 +92,10 @@ def bench_page(results: BenchResults, stat: str | None = None, cell: str = "rpg"
 
 def robustness_blocks(results: BenchResults, digits: int = 4) -> list[Block]:
     """The report's robustness section (the config's ``robustness:`` key; nothing without it):
-    per ATE metric the table of :func:`slameval.runs.tables.robustness_grid`, how it is
+    per ATE metric the table of :func:`slameval.runs.bench_tables.robustness_grid`, how it is
     computed, and the cumulative error curve of each algorithm over all its runs."""
+    from slameval.runs.bench_tables import robustness_grid, robustness_title
     from slameval.runs.robustness import describe
-    from slameval.runs.tables import robustness_grid, robustness_title
 
     options = results.robustness
     if options is None:

@@ -35,7 +35,7 @@ import numpy as np
 from slameval.core.options import OptionError, check_options, option, options_dict
 
 if TYPE_CHECKING:
-    from slameval.runs.metrics import MetricSpec
+    from slameval.runs.metric_specs import MetricSpec
 
 
 @dataclass(frozen=True)

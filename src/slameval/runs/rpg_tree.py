@@ -21,7 +21,7 @@ from typing import Any
 from slameval.core.errors import SlamevalError
 from slameval.core.options import with_fields
 from slameval.formats.options import ReadOptions
-from slameval.runs.metrics import MetricSpec
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.patterns import natural_key
 from slameval.runs.plan import Algorithm, Sequence, Task
 

@@ -193,7 +193,7 @@ def _named_temporary(suffix: str = "") -> IO[bytes]:
     so that the next process that spools removes it when this one was killed (SIGKILL leaves it)."""
     import tempfile
 
-    from slameval.formats.write import sweep
+    from slameval.formats.output_paths import sweep
 
     folder = tempfile.gettempdir()
     sweep(folder, SPOOL_PREFIX, SPOOL_SUFFIXES)

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from slameval.core.coverage import COMPARABLE_POINTS, is_comparable
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, markdown_grid, md_text, tex_escape
-from slameval.runs.metrics import STAT_KEYS, MetricSpec
-from slameval.runs.results import BenchResults
+from slameval.runs.bench_results import BenchResults
+from slameval.runs.metric_specs import STAT_KEYS, MetricSpec
 from slameval.runs.robustness import RobustnessOptions, Scores, success_header, tex_signs
 from slameval.runs.robustness import describe as describe_robustness
 from slameval.runs.trials import Summary
@@ -56,7 +56,7 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
 def default_stat(spec: MetricSpec, stat: str | None, cell: str = "rpg") -> str:
     """The value a table shows for ``spec``: ``stat`` when that metric has it, else its main
     one; for pooled cells a statistic of the pooled errors (rmse for ape/rpe, else mean)."""
-    from slameval.runs.metrics import known_value
+    from slameval.runs.metric_specs import known_value
 
     if cell == "pooled":
         if stat in STAT_KEYS:

@@ -10,7 +10,7 @@ import numpy as np
 
 from slameval.core.stats import to_json_text
 from slameval.runs.gates import GateCheck
-from slameval.runs.metrics import MetricSpec
+from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.outcome import Outcome
 from slameval.runs.robustness import RobustnessOptions, Scores, is_ate_metric, scores_of
 from slameval.runs.trials import Summary, summarize

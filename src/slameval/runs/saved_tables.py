@@ -28,6 +28,7 @@ import numpy as np
 
 from slameval.core.errors import SlamevalError
 from slameval.output.markup import csv_text, figure_text, markdown_grid, md_text, tex_escape
+from slameval.runs.bench_tables import check_digits, csv_number, fmt
 from slameval.runs.robustness import (
     RobustnessOptions,
     Scores,
@@ -39,8 +40,7 @@ from slameval.runs.robustness import (
     success_header,
     tex_signs,
 )
-from slameval.runs.saved import SavedResult
-from slameval.runs.tables import check_digits, csv_number, fmt
+from slameval.runs.saved_results import SavedResult
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

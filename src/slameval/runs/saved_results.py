@@ -285,7 +285,7 @@ def save_result(path: str, result: Any, *, ref_info: dict | list[dict], est_info
     table shows (default: the estimate's file name); ``options``: the evaluation options
     (:func:`evaluation_options`), recorded for ``compare`` and ``table``."""
     from slameval.core.stats import to_json_text
-    from slameval.formats.write import atomic_write
+    from slameval.formats.output_paths import atomic_write
 
     atomic_write(path, to_json_text(result_document(result, ref_info=ref_info, est_info=est_info, argv=argv,
                                                     label=label, options=options)))
