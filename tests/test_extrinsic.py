@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from slameval.cli import main
+from slameval.core.calibration import CalibrateOptions, calibrate
 from slameval.core.errors import SlamevalError
-from slameval.core.extrinsic import CalibrateOptions, calibrate, estimate_extrinsic
+from slameval.core.extrinsic import estimate_extrinsic
 from slameval.core.rotations import (
     axis_quat,
     quat_conjugate,

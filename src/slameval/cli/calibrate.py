@@ -8,7 +8,7 @@ import argparse
 from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
-from slameval.core.extrinsic import CalibrateOptions, Calibration, calibrate
+from slameval.core.calibration import CalibrateOptions, Calibration, calibrate
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

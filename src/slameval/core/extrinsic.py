@@ -48,21 +48,24 @@ from typing import Any
 
 import numpy as np
 
-from slameval.core.alignment import AlignOptions, fit_alignment
+from slameval.core.alignment import fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import check_options, nested, option
+from slameval.core.options import option
 from slameval.core.rotations import (
     matrix_to_quat,
     quat_angle,
     quat_conjugate,
+    quat_exp,
+    quat_log,
     quat_multiply,
     quat_normalize,
     quat_premultiply,
     quat_rotate,
     quat_to_matrix,
+    skew,
 )
-from slameval.core.time_offset import OffsetOptions, TimeOffset, brent_minimum, estimate_time_offset
+from slameval.core.time_offset import brent_minimum
 from slameval.core.timestamps import median_period, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
@@ -216,55 +219,6 @@ def given_extrinsic(values: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
     return quat_normalize(v[3:]), v[:3]
 
 
-@dataclass(frozen=True)
-class CalibrateOptions:
-    """What ``slameval calibrate`` fits: the world alignment ``align.method`` (se3, or sim3 for
-    a monocular estimate; the fit uses every matched pose) and, with ``offset.estimate`` (on by
-    default), the clock offset, started from the offset estimated alone within
-    ``offset.range`` (s)."""
-
-    align: AlignOptions = nested(AlignOptions, method="se3")
-    offset: OffsetOptions = nested(OffsetOptions, estimate=True)
-
-    def __post_init__(self) -> None:
-        check_options(self)
-        if self.align.method not in ("se3", "sim3"):
-            raise SlamevalError(f"`align.method` {self.align.method}: the extrinsic is fitted with an se3 or sim3 "
-                                "world alignment; give se3 or sim3")
-        if self.align != AlignOptions(self.align.method):
-            raise SlamevalError("the extrinsic fit uses every matched pose, without a robust kernel: give only "
-                                "`align.method`")
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """What :func:`calibrate` found: the ``extrinsic`` (with the jointly fitted offset) and
-    the offset estimated alone that started it (``time_offset``; None without
-    ``estimate_offset``, or when it was not trusted: the fit then started at ``sync.offset``)."""
-
-    extrinsic: Extrinsic
-    time_offset: TimeOffset | None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"extrinsic": self.extrinsic.to_dict(),
-                "time_offset_alone": None if self.time_offset is None else self.time_offset.to_dict(),
-                "warnings": [w.to_dict() for w in self.extrinsic.warnings]}
-
-
-def calibrate(ref: Trajectory, est: Trajectory, options: CalibrateOptions = CalibrateOptions(), *,
-              sync: SyncOptions = SyncOptions()) -> Calibration:
-    """The extrinsic X (est = W ref X) and, with ``estimate_offset``, the clock offset, fitted
-    jointly; the offset is started from :func:`estimate_time_offset` (when trusted)."""
-    alone = None
-    method = options.align.method
-    if options.offset.estimate:
-        alone = estimate_time_offset(ref, est, offset_range=options.offset.range, align=method, sync=sync)
-        if alone.trusted:
-            sync = replace(sync, offset=alone.estimated_s)
-    found = estimate_extrinsic(ref, est, method=method, estimate_offset=options.offset.estimate, sync=sync)
-    return Calibration(found, alone)
-
-
 def check_extrinsic_options(o: Any) -> None:
     """The checks across the extrinsic fields of an options object: not both
     ``estimate_extrinsic`` and ``extrinsic``, and a valid given one."""
@@ -281,33 +235,6 @@ def extrinsic_for(ref: Trajectory, est: Trajectory, given: tuple[float, ...] | N
     (else se3, the world frame the fit needs)."""
     fit = method if method in ("se3", "sim3") else "se3"
     return estimate_extrinsic(ref, est, method=fit, estimate_offset=estimate_offset, sync=sync, given=given)
-
-
-def _rotvec(q: np.ndarray) -> np.ndarray:
-    """Log of unit quaternions (N, 4): the rotation vectors (N, 3), angle in [0, pi]."""
-    q = np.where(q[..., 3:4] < 0, -q, q)
-    v = q[..., :3]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, q[..., 3:4])
-    # angle / s -> 2 as s -> 0
-    factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    out: np.ndarray = v * factor
-    return out
-
-
-def _quat_exp(w: np.ndarray) -> np.ndarray:
-    """Exp of one rotation vector (3,) as a unit quaternion (4,)."""
-    angle = float(np.linalg.norm(w))
-    if angle < 1e-12:
-        return quat_normalize(np.concatenate([w / 2, [1.0]]))
-    return np.concatenate([np.sin(angle / 2) * w / angle, [np.cos(angle / 2)]])
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]x for vectors (N, 3): (N, 3, 3)."""
-    z = np.zeros(len(v))
-    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
-                     np.stack([-v[:, 1], v[:, 0], z], -1)], axis=1)
 
 
 class _Problem:
@@ -401,7 +328,7 @@ def _residuals(pb: _Problem, st: _State, d: float | None = None
     p_pred = st.scale * quat_rotate(np.broadcast_to(st.q_w, (len(pb.p_e), 4)), pb.p_e) + st.t
     r_p = p_pred - p_r - quat_rotate(q_r, np.broadcast_to(st.t_x, p_r.shape))
     q_e = quat_multiply(quat_conjugate(st.q_x)[None], quat_multiply(quat_conjugate(q_r), q_we))
-    return r_p, _rotvec(q_e), q_r, q_e
+    return r_p, quat_log(q_e), q_r, q_e
 
 
 Residuals = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -418,7 +345,7 @@ def _jacobian(pb: _Problem, st: _State, with_scale: bool, at: Residuals | None =
     k = 12 + with_scale + pb.fit_offset
     jac = np.zeros((n, 6, k))
     srp = st.scale * quat_rotate(np.broadcast_to(st.q_w, (n, 4)), pb.p_e)
-    jac[:, :3, 0:3] = -_skew(srp)
+    jac[:, :3, 0:3] = -skew(srp)
     jac[:, :3, 3:6] = np.eye(3)
     jac[:, :3, 9:12] = -quat_to_matrix(q_r)
     jac[:, 3:, 0:3] = quat_to_matrix(quat_conjugate(quat_premultiply(st.q_w, pb.q_e)))
@@ -437,8 +364,8 @@ def _jacobian(pb: _Problem, st: _State, with_scale: bool, at: Residuals | None =
 
 
 def _moved(st: _State, step: np.ndarray, with_scale: bool, fit_offset: bool) -> _State:
-    new = replace(st, q_w=quat_multiply(_quat_exp(step[0:3]), st.q_w), t=st.t + step[3:6],
-                  q_x=quat_multiply(st.q_x, _quat_exp(step[6:9])), t_x=st.t_x + step[9:12])
+    new = replace(st, q_w=quat_multiply(quat_exp(step[0:3]), st.q_w), t=st.t + step[3:6],
+                  q_x=quat_multiply(st.q_x, quat_exp(step[6:9])), t_x=st.t_x + step[9:12])
     col = 12
     if with_scale:
         new.scale = st.scale * float(np.exp(step[col]))
@@ -500,7 +427,7 @@ def _schur_x(h: np.ndarray) -> np.ndarray:
 def _turn_axis(q_r: np.ndarray) -> np.ndarray:
     """The axis the reference body turns about most (its body frame): the principal
     eigenvector of sum w w^T over the rotation vectors w of its steps."""
-    w = _rotvec(quat_multiply(quat_conjugate(q_r[:-1]), q_r[1:]))
+    w = quat_log(quat_multiply(quat_conjugate(q_r[:-1]), q_r[1:]))
     vals, vecs = np.linalg.eigh(w.T @ w)
     axis: np.ndarray = vecs[:, -1]
     return axis
@@ -559,9 +486,9 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
         pinned, names, slacks = _unobservable(jac, r, weights, units, turn)
         moved = False
         if len(pinned):  # X along the unobservable parts: none (held there by the fit)
-            xv = np.concatenate([_rotvec(st.q_x[None])[0], st.t_x]) / units[6:12]
+            xv = np.concatenate([quat_log(st.q_x[None])[0], st.t_x]) / units[6:12]
             xv = (xv - pinned.T @ (pinned @ xv)) * units[6:12]
-            st, moved = replace(st, q_x=_quat_exp(xv[:3]), t_x=xv[3:]), True
+            st, moved = replace(st, q_x=quat_exp(xv[:3]), t_x=xv[3:]), True
         if pb.fit_offset and rounds == 0:
             st, moved = _offset_search(pb, st, weights), True
         if moved:

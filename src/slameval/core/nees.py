@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import ResultWarning
-from slameval.core.rotations import quat_conjugate, quat_multiply
+from slameval.core.rotations import quat_conjugate, quat_log, quat_multiply
 from slameval.core.trajectory import Trajectory
 
 # a covariance whose smallest eigenvalue is at most this fraction of its largest is singular
@@ -207,7 +207,7 @@ def _errors(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np.nda
         position_error = est_aligned.positions - ref.positions
     q_est, q_ref = est_aligned.orientations_xyzw, ref.orientations_xyzw
     if est_aligned.orientation_cov is not None and q_est is not None and q_ref is not None:
-        orientation_error = rotation_vectors(quat_multiply(quat_conjugate(q_est), q_ref))
+        orientation_error = quat_log(quat_multiply(quat_conjugate(q_est), q_ref))
     return position_error, position_cov, orientation_error
 
 
@@ -230,18 +230,6 @@ def axis_errors(ref: Trajectory, est_aligned: Trajectory, alignment_rotation: np
     if orientation_error is not None and est_aligned.orientation_cov is not None:
         for k in range(3):
             out[AXES[3 + k]] = (orientation_error[:, k], np.sqrt(np.maximum(est_aligned.orientation_cov[:, k, k], 0.0)))
-    return out
-
-
-def rotation_vectors(q_xyzw: np.ndarray) -> np.ndarray:
-    """Log of unit quaternions (N, 4): rotation vectors (N, 3), angle in [0, pi] (rad) times
-    the unit axis; 2 v near the identity (v the vector part)."""
-    q = np.where(q_xyzw[:, 3:4] < 0, -q_xyzw, q_xyzw)  # w >= 0: the angle at most pi
-    v = q[:, :3]
-    s = np.linalg.norm(v, axis=1)
-    angle = 2.0 * np.arctan2(s, q[:, 3])
-    factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    out: np.ndarray = v * factor[:, None]
     return out
 
 

@@ -278,3 +278,30 @@ def axis_quat(axis: int, angle: np.ndarray) -> np.ndarray:
     out[..., axis] = np.sin(angle / 2)
     out[..., 3] = np.cos(angle / 2)
     return out
+
+
+def quat_log(q: np.ndarray) -> np.ndarray:
+    """Log of unit quaternions (..., 4) xyzw: the rotation vectors (..., 3), the angle
+    2 atan2(|v|, w) in [0, pi] (rad) along the vector part v (2 v near the identity)."""
+    q = np.where(q[..., 3:4] < 0, -q, q)  # w >= 0: the angle at most pi
+    v = q[..., :3]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    out: np.ndarray = v * factor
+    return out
+
+
+def quat_exp(w: np.ndarray) -> np.ndarray:
+    """Exp of one rotation vector (3,) (rad) as a unit quaternion (4,) xyzw."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return quat_normalize(np.concatenate([w / 2, [1.0]]))
+    return np.concatenate([np.sin(angle / 2) * w / angle, [np.cos(angle / 2)]])
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """The cross-product matrices [v]x of vectors (N, 3): (N, 3, 3)."""
+    z = np.zeros(len(v))
+    return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
+                     np.stack([-v[:, 1], v[:, 0], z], -1)], axis=1)

@@ -59,7 +59,7 @@ import numpy as np
 
 from slameval.core.errors import ResultWarning
 from slameval.core.options import option
-from slameval.core.rotations import quat_conjugate, quat_multiply, vector_norms
+from slameval.core.rotations import quat_conjugate, quat_log, quat_multiply, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import median_period
 from slameval.core.trajectory import Trajectory
@@ -73,7 +73,6 @@ from slameval.metrics.diagnosis_jumps import (
     jump_event,
     level_shifts,
     merge_events,
-    rotation_vectors_deg,
 )
 from slameval.metrics.diagnosis_results import Diagnosis, Drift, ErrorTrend, Explained, NoiseLevel
 from slameval.metrics.windows import moving_mean, poses_per, variance, window_bounds
@@ -162,7 +161,7 @@ def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None
     if q_ref is not None and q_est is not None and (events or relation in ("rot", "full")):
         rot_err = quat_multiply(quat_conjugate(q_ref), q_est)  # the rotation error R_ref^T R_est
         if relation in ("rot", "full"):
-            rot_events = level_shifts(rotation_vectors_deg(rot_err), allowed, hole, neighbours, level, far)
+            rot_events = level_shifts(np.degrees(quat_log(rot_err)), allowed, hole, neighbours, level, far)
             events = merge_events(events, rot_events)
     # shares, step by step: the jumps, the slow part of the rest, the noise that is left
     rest = e

@@ -117,15 +117,6 @@ def level_shifts(x: np.ndarray, allowed: np.ndarray, hole: np.ndarray, neighbour
     return [(int(a), int(b)) for a, b in zip(first[keep], last[keep])]
 
 
-def rotation_vectors_deg(q: np.ndarray) -> np.ndarray:
-    """Rotation vectors (deg) of unit quaternions (n, 4) xyzw: angle 2 atan2(|v|, w) along v."""
-    q = np.where(q[:, 3:] < 0, -q, q)
-    s = vector_norms(q[:, :3])
-    angle = 2.0 * np.arctan2(s, q[:, 3])
-    out: np.ndarray = q[:, :3] * (np.degrees(angle) / np.where(s > 0, s, 1.0))[:, None]
-    return out
-
-
 def merge_events(a: list[tuple[int, int]], b: list[tuple[int, int]]) -> list[tuple[int, int]]:
     """The events of ``a`` and ``b`` in order, those that overlap or lie within MIN_SIDE steps of
     each other as one."""
