@@ -93,3 +93,12 @@ def test_rmse_plus_minus_half_width():
     assert r"0.1234 $\pm$ 0.015" in tables.latex(res)
     row = next(r for r in csv.DictReader(io.StringIO(tables.to_csv(res))) if r["algorithm"] == "a")
     assert (float(row["ci_lo"]), float(row["ci_hi"])) == (0.11, 0.14)
+
+
+def test_the_best_cell_is_the_lowest_error_the_nees_nearest_3_and_the_highest_coverage():
+    from slameval.runs.bench_tables import badness
+
+    assert badness("rmse", 0.1) < badness("rmse", 0.2)
+    assert badness("nees_position_mean", 3.02) < badness("nees_position_mean", 0.75)  # underconfident is not best
+    assert badness("nees_orientation_mean", 2.9) < badness("nees_orientation_mean", 3.5)
+    assert badness("coverage_pct", 99.0) < badness("coverage_pct", 90.0)

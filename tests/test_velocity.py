@@ -127,7 +127,16 @@ def test_v102_ground_truth_velocity_is_the_derivative_of_its_positions(real):
     stored = ape(gt, est, relation="velocity", align="se3")
     poses = ape(gt, est, relation="velocity", align="se3", velocity_source="poses")
     assert stored.stats.n == poses.stats.n == 798
-    assert 0.0 < abs(stored.stats.rmse - poses.stats.rmse) < 0.01  # the two references of the velocity agree closely
+    # V102.txt stores no velocity: both are differenced from the poses, whatever the source
+    assert np.array_equal(stored.errors, poses.errors)
+    # a stored velocity is used only where both store one: the ground truth against itself, subsampled with a gap
+    keep = np.ones(len(gt), bool)
+    keep[5000:5600] = False  # 3 s without poses
+    sub = gt.subset(np.flatnonzero(keep)[::10])
+    both = ape(gt, sub, relation="velocity")  # both stored: v_RS_R against itself
+    assert both.stats.max == 0.0
+    mixed = ape(gt, Trajectory(sub.positions, sub.orientations_xyzw, sub.stamps_ns), relation="velocity")
+    assert mixed.stats.max < 1e-9  # the same poses differenced alike: no error at the gap either
 
 
 def test_odometry_twist_is_turned_into_the_parent_frame(real):

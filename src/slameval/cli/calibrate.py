@@ -7,6 +7,7 @@ import argparse
 
 from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
+from slameval.cli.rendering import ordinal
 from slameval.core.associate import SyncOptions
 from slameval.core.calibration import CalibrateOptions, Calibration, calibrate
 
@@ -54,8 +55,9 @@ def render(c: Calibration, quiet: bool = False) -> str:
                  f"(95 % {rot_ci} deg about the estimate body's x / y / z)")
     lines.append(f"extrinsic lever arm: {t[0]:+.4f} {t[1]:+.4f} {t[2]:+.4f} m (95 % {lev_ci} m along the reference "
                  "body's x / y / z; held: an axis an unobservable part leans on, X being 0 along that part)")
+    every = f" (every {ordinal(x.stride)})" if x.stride > 1 else ""
     lines.append(f"  apply it: --extrinsic \"{t[0]:.6g} {t[1]:.6g} {t[2]:.6g} {q[0]:.6g} {q[1]:.6g} {q[2]:.6g} "
-                 f"{q[3]:.6g}\"; est = W ref X, from {x.n_used} poses{f' (every {x.stride}th)' if x.stride > 1 else ''}"
+                 f"{q[3]:.6g}\"; est = W ref X, from {x.n_used} poses{every}"
                  f", {x.method} world fit (scale {x.scale:.6g}); residuals {x.residual_rms_m:.4g} m, "
                  f"{x.residual_rms_deg:.4g} deg RMS")
     if not quiet:

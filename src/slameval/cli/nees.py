@@ -9,6 +9,7 @@ average NEES per reference timestep is judged against the chi-square bounds for 
 from __future__ import annotations
 
 import argparse
+import os
 
 from slameval.cli import arguments, inputs, outputs, rendering
 from slameval.cli.options import add_options, options_from
@@ -54,6 +55,11 @@ def run(args: argparse.Namespace) -> int:
             from slameval.output.figures import figure_format
 
             figure_format(path)
+    seen = [(os.path.realpath(s.path), s.topic) for s in specs]
+    twice = next((s for s, key in zip(specs, seen) if seen.count(key) > 1), None)
+    if twice is not None:  # one run counted twice would tighten the bounds as an independent one
+        raise SlamevalError(f"the run {twice.path}{' topic ' + twice.topic if twice.topic else ''} is given twice: "
+                            "the runs must be independent; give each once")
     ref, ref_info = inputs.load(args.ref, "ref", args)
     runs: list[Trajectory] = []
     infos: list[dict] = []
@@ -82,16 +88,18 @@ def run(args: argparse.Namespace) -> int:
             run_obj["est"] = info
         outputs.emit_json(obj)
     else:
-        print(render(result, ref_info, infos))
+        print(render(result, ref_info, infos, quiet=args.quiet))
     return 0
 
 
-def render(result: ConsistencyResult, ref_info: dict, infos: list[dict]) -> str:
-    """The text output: the verdict, each part's ANEES against its bounds, and each run's NEES."""
+def render(result: ConsistencyResult, ref_info: dict, infos: list[dict], quiet: bool = False) -> str:
+    """The text output: the verdict, each part's ANEES against its bounds, and each run's NEES
+    (and the warnings, unless ``quiet``)."""
     first = result.runs[0]
     lines = [f"NEES over {result.n_runs} run{'s' if result.n_runs > 1 else ''}, {first.alignment.title}; reference "
              f"{plain_text(ref_info['path'])} ({ref_info['format']}, {ref_info['n']} poses): {result.verdict}"]
-    lines += [f"  warning: {plain_text(w.message)}" for w in result.warnings]
+    if not quiet:
+        lines += [f"  warning: {plain_text(w.message)}" for w in result.warnings]
     titles = {"planar": "planar (x, y, yaw)"}
     for name, part in result.parts.items():
         lo, hi = part.bounds
@@ -109,6 +117,6 @@ def render(result: ConsistencyResult, ref_info: dict, infos: list[dict]) -> str:
         parts = {} if res.nees is None else res.nees.parts()
         cells = "".join(f"  {parts[n].mean:>16.4g}" if n in parts else f"  {'-':>16}" for n in names)
         lines.append(f"{rendering.row_label(info):<{label_w}}  {res.sync.n_matched:>7d}{cells}")
-    for res, info in zip(result.runs, infos):
+    for res, info in zip(result.runs, infos if not quiet else []):
         lines += [f"  {rendering.row_label(info)}: {line.strip()}" for line in rendering.warning_lines(res)]
     return "\n".join(lines)

@@ -6,6 +6,7 @@ import argparse
 
 from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options
+from slameval.cli.rendering import ordinal
 from slameval.core.alignment import AlignOptions
 from slameval.core.associate import SyncOptions
 from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
@@ -43,7 +44,7 @@ def render(o: TimeOffset) -> str:
     lo, hi = o.ci95_s
     coarse = (f"coarse {o.coarse_s:+.4f} s (motion-profile correlation {o.correlation:.3f})"
               if o.correlation is not None else "no coarse search (the range is within the refinement's)")
-    sub = f", every {o.stride}th" if o.stride > 1 else ""
+    sub = f", every {ordinal(o.stride)}" if o.stride > 1 else ""
     return (f"offset: {o.estimated_s:+.5f} s (95 % {lo:+.5f} .. {hi:+.5f}), add it to the estimate's stamps "
             f"(--offset {o.estimated_s:.5f}); RMSE {o.rmse_m:.4f} m at it, {o.rmse_start_m:.4f} m at "
             f"{o.start_s:g}\n"

@@ -74,3 +74,9 @@ def stats_table(rows: list[tuple[str, dict]], unit: str) -> str:
             f"{label:<{label_w}}  " + "  ".join(f"{st[k]:>10.6g}" for k in keys) + f"  {st['n']:>7d}"
         )
     return "\n".join(lines) + f"\n(values in {unit})"
+
+
+def ordinal(n: int) -> str:
+    """``n`` as an ordinal: 1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st..."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"

@@ -87,6 +87,10 @@ OFFSET_SCAN_POSES = 3000  # ... on at most this many of the poses
 QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
 AXIS_NAMES = ("x", "y", "z")
 PINNED_COMPONENT = 0.1  # an unobservable direction leans on an axis (and a block) by more than this
+# the residual scales are at least these: an estimate whose orientations copy the reference's (a
+# simulator) has rotation residuals of exactly 0, whose weight would swamp the positions'
+SIGMA_FLOOR_M = 1e-4
+SIGMA_FLOOR_RAD = 1e-4
 
 
 def estimate_extrinsic_option() -> Any:
@@ -143,13 +147,16 @@ class Extrinsic:
         """``traj`` (an estimate) moved onto the reference's body: each pose times X^-1,
         R' = R R_x^T, p' = p - (1 / scale) R' t_x; its body-frame orientation covariances
         turned into the reference body's axes (R_x C R_x^T; the position covariances are kept
-        as they are, without the lever arm's share of the orientation's uncertainty)."""
+        as they are, without the lever arm's share of the orientation's uncertainty). Stored
+        velocities are dropped: they are the estimate body's, and the reference body's would
+        need the angular rate (v' = v - w x R' t_x); the velocity relation then differences the
+        moved poses."""
         q_inv = quat_conjugate(self.rotation_xyzw)
         q = quat_multiply(traj.require_orientations("`extrinsic`"), q_inv[None])
         p = traj.positions - quat_rotate(q, np.broadcast_to(self.translation_m / self.scale, traj.positions.shape))
         r_x = quat_to_matrix(self.rotation_xyzw[None])[0]
         m = None if traj.rotation_matrices is None else traj.rotation_matrices @ r_x.T
-        moved = traj.with_poses(p, q, m)
+        moved = replace(traj.with_poses(p, q, m), velocities=None)
         if moved.orientation_cov is None:
             return moved
         # a body-frame orientation covariance in the reference's body axes: R_x C R_x^T
@@ -524,8 +531,8 @@ def estimate_extrinsic(ref: Trajectory, est: Trajectory, *, method: str = "se3",
 def _weights(r: np.ndarray) -> np.ndarray:
     """1 / the RMS of the position and of the rotation residuals (per component), for each
     of the six residual rows."""
-    sigma_p = max(float(np.sqrt(np.mean(r[:, :3] ** 2))), 1e-9)
-    sigma_r = max(float(np.sqrt(np.mean(r[:, 3:] ** 2))), 1e-10)
+    sigma_p = max(float(np.sqrt(np.mean(r[:, :3] ** 2))), SIGMA_FLOOR_M)
+    sigma_r = max(float(np.sqrt(np.mean(r[:, 3:] ** 2))), SIGMA_FLOOR_RAD)
     return np.array([1 / sigma_p] * 3 + [1 / sigma_r] * 3)
 
 

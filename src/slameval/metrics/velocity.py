@@ -3,9 +3,11 @@
 Both velocities are of the body's origin, in the reference's world frame, at the matched poses
 (ape's association and alignment), each taken, by ``velocity_source``:
 
-- ``auto`` (default): the velocity the file stored where it did (the Trajectory's
-  ``velocities``: EuRoC ground truth's v_RS_R, nav_msgs/Odometry's twist turned from the child
-  frame into the parent frame, v = R v_child), else from the poses;
+- ``auto`` (default): the velocities the files stored when both trajectories store them (the
+  Trajectory's ``velocities``: EuRoC ground truth's v_RS_R, nav_msgs/Odometry's twist turned
+  from the child frame into the parent frame, v = R v_child), else both from the poses (a
+  stored instantaneous velocity beside a difference across a gap would differ where the two
+  agree: both are taken alike);
 - ``poses``: always from the poses.
 
 From the poses: central differences of the matched positions on the reference's clock,
@@ -82,6 +84,8 @@ def velocity_errors(ref: Trajectory, est_aligned: Trajectory, alignment: Alignme
     """|v_est - v_ref| (m/s) per matched pose of ``ref`` and the aligned estimate (ape's
     ``ref`` and ``est_aligned``), the estimate aligned by ``alignment``; see the module
     docstring for ``source`` and the frames."""
+    if ref.velocities is None or est_aligned.velocities is None:
+        source = "poses"  # both alike: stored only where both store them
     return vector_norms(estimate_velocities(est_aligned, ref, alignment, source) - reference_velocities(ref, source))
 
 

@@ -49,7 +49,8 @@ def anees_figure(result: ConsistencyResult) -> Figure:
         ax = fig.add_subplot(len(parts), 1, i + 1)
         x, label = _seconds(part.stamps_ns, part.index)
         lo, hi = part.bounds
-        ax.plot(x, part.anees, lw=0.9, color="C0", label=f"ANEES over {part.n_runs} runs")
+        runs = f"{part.n_runs} run{'s' if part.n_runs > 1 else ''}"
+        ax.plot(x, part.anees, lw=0.9, color="C0", label=f"ANEES over {runs}")
         out = (part.anees < lo) | (part.anees > hi)
         ax.plot(x[out], part.anees[out], ".", ms=3, color="C3", label=f"outside ({100 * part.frac_outside:.1f} %)")
         ax.axhspan(lo, hi, color="C2", alpha=0.12, lw=0)

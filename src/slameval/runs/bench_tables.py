@@ -10,7 +10,8 @@ rmse, t_err_pct, trans_pct.mean) summarised by ``--cell``:
 - ``pooled``: the statistic ``--stat`` of all trials' individual errors pooled (rmse, mean,
   median, std, min, max).
 
-The best (lowest) cell of each column is bold. A cell whose runs all failed reads
+The best cell of each column is bold: the lowest error, the mean NEES nearest 3, the highest
+coverage. A cell whose runs all failed reads
 ``failed``; one where some failed adds ``(k/n ok)``; an algorithm not configured for a
 sequence reads ``n/a``.
 
@@ -165,8 +166,20 @@ def _cell_warnings(results: BenchResults, metric: str) -> dict[tuple[str, str], 
     return {cell: tuple(found) for cell, found in out.items()}
 
 
+NEES_DOF = 3  # a consistent estimator's mean NEES, of each part (position, orientation, planar)
+
+
+def badness(key: str, value: float) -> float:
+    """How far ``value`` of ``key`` is from the best: the value itself (errors: lower is
+    better), its distance from 3 for a mean NEES (consistent is best, neither over- nor
+    underconfident), its negative for the coverage (more is better)."""
+    if key.startswith("nees_") and key.endswith("_mean"):
+        return abs(value - NEES_DOF)
+    return -value if key == "coverage_pct" else value
+
+
 def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell: str, digits: int, latex: bool = False):
-    """(key, rows [(label, [Cell])]). The best (lowest) value of a column is marked among the
+    """(key, rows [(label, [Cell])]). The best value of a column (:func:`badness`) is marked among the
     cells whose coverage is within :data:`COMPARABLE_POINTS` of the column's best coverage
     (cells without a coverage figure take part); the others are not comparable."""
     key = default_stat(spec, stat, cell)
@@ -188,10 +201,14 @@ def metric_grid(results: BenchResults, spec: MetricSpec, stat: str | None, cell:
     def comparable(seq: str, cov: float | None) -> bool:
         return is_comparable(cov, top_coverage.get(seq))
 
+    rank: dict[str, float] = {}
     for (_, seq), s in cells.items():
         v = cell_value(s, key, cell)
-        if v is not None and comparable(seq, _trial_mean(s, "coverage_pct")) and (seq not in best or v < best[seq]):
-            best[seq] = v
+        if v is None or not comparable(seq, _trial_mean(s, "coverage_pct")):
+            continue
+        r = badness(key, v)
+        if seq not in rank or r < rank[seq]:
+            best[seq], rank[seq] = v, r
     warned = _cell_warnings(results, spec.name)
     rows = []
     for alg, alg_label in results.algorithms:
