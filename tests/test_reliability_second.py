@@ -367,8 +367,8 @@ def test_zero_bytes_after_a_valid_head_are_refused_at_their_line_in_bounded_memo
 
 def test_a_stream_of_zero_bytes_after_text_is_refused_as_it_comes(tmp_path):
     text = (Path(__file__).parent / "data" / "tum_estimate.txt").read_bytes() * 20  # ~290 kB of text
+    (tmp_path / "t.txt").write_bytes(text)  # before the feed starts: its cat reads it whole, then the zeros
     feed = subprocess.Popen(["sh", "-c", 'cat "$0"; cat /dev/zero', str(tmp_path / "t.txt")], stdout=subprocess.PIPE)
-    (tmp_path / "t.txt").write_bytes(text)
     try:
         code, err, _ = _measured(["info", "-"], stdin=feed.stdout)
     finally:
