@@ -19,7 +19,8 @@ from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from slameval.output import figures as plot  # noqa: E402
-from slameval.output.trajectories import TrajectoryPlotOptions, plotted_trajectories, trajectory_figure  # noqa: E402
+from slameval.output.plot_options import TrajectoryPlotOptions
+from slameval.output.trajectories import plotted_trajectories, trajectory_figure  # noqa: E402
 from test_plot_command import axes, run_cli  # noqa: E402  (tests/test_plot_command.py: one copy)
 
 

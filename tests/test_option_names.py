@@ -32,7 +32,7 @@ def _classes() -> dict[str, type]:
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import ReadOptions
     from slameval.metrics.consistency import ConsistencyOptions
-    from slameval.output.trajectories import TrajectoryPlotOptions
+    from slameval.output.plot_options import TrajectoryPlotOptions
     from slameval.runs.robustness import RobustnessOptions
 
     return {**{kind: m.options for kind, m in METRICS.items()}, "sync": SyncOptions, "read": ReadOptions,

@@ -13,7 +13,8 @@ import pytest
 from slameval import ape
 from slameval.core.associate import SyncOptions
 from slameval.formats import read_trajectory
-from slameval.output.trajectories import TrajectoryPlotOptions, plotted_trajectories, trajectory_figure
+from slameval.output.plot_options import TrajectoryPlotOptions
+from slameval.output.trajectories import plotted_trajectories, trajectory_figure
 
 pytest.importorskip("matplotlib")
 

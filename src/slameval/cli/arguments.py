@@ -120,8 +120,7 @@ def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGr
 
 
 def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
-    from slameval.output.trajectories import TrajectoryPlotOptions
-    from slameval.output.view import X_AXES
+    from slameval.output.plot_options import X_AXES, TrajectoryPlotOptions
 
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")

@@ -140,11 +140,11 @@ def _run(args: argparse.Namespace) -> int:
         ("REF", task.ref), ("EST", task.est), ("times", task.ref_read.times), ("times", task.est_read.times)) if path}
     check_paths(sorted(named), outputs)  # nor any file the config names
     if args.stat:
-        from slameval.runs.metric_specs import STAT_KEYS, known_value, value_names
+        from slameval.runs.metric_specs import STAT_KEYS
 
-        if not any(known_value(m, args.stat) for m in config.metrics) and args.stat not in STAT_KEYS:
+        if not any(m.metric.knows(args.stat) for m in config.metrics) and args.stat not in STAT_KEYS:
             raise SlamevalError(f"--stat {args.stat}: no metric of this benchmark has that value; "
-                                f"{config.metrics[0].name} has {', '.join(value_names(config.metrics[0]))}")
+                                f"{config.metrics[0].name} has {', '.join(config.metrics[0].metric.value_names)}")
     results = run_bench(config, jobs=args.jobs, scheduler=args.scheduler, db=args.db if args.record else None,
                         labels=labels, argv=sys.argv[1:], progress=not args.quiet,
                         scheduler_timeout=args.scheduler_timeout)

@@ -9,7 +9,7 @@ from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
-from slameval.output.trajectories import TrajectoryPlotOptions
+from slameval.output.plot_options import TrajectoryPlotOptions
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

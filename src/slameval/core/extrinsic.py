@@ -51,7 +51,7 @@ import numpy as np
 from slameval.core.alignment import fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.options import option
+from slameval.core.extrinsic_options import given_extrinsic
 from slameval.core.rotations import (
     matrix_to_quat,
     quat_angle,
@@ -84,26 +84,12 @@ OFFSET_STEP_S = 1e-3  # the central difference of the offset's column (s)
 OFFSET_SCAN_S = 0.01  # the offset is scanned over +- this (s, at least 2 reference periods) ...
 OFFSET_SCAN_POINTS = 21  # ... in this many points before the first Levenberg-Marquardt run, ...
 OFFSET_SCAN_POSES = 3000  # ... on at most this many of the poses
-QUAT_TOL = 1e-3  # a given extrinsic's quaternion may be this far from unit norm
 AXIS_NAMES = ("x", "y", "z")
 PINNED_COMPONENT = 0.1  # an unobservable direction leans on an axis (and a block) by more than this
 # the residual scales are at least these: an estimate whose orientations copy the reference's (a
 # simulator) has rotation residuals of exactly 0, whose weight would swamp the positions'
 SIGMA_FLOOR_M = 1e-4
 SIGMA_FLOOR_RAD = 1e-4
-
-
-def estimate_extrinsic_option() -> Any:
-    """The ``estimate_extrinsic`` option of a metric."""
-    return option(False, "estimate the estimate's body frame in the reference's (rotation and lever arm) jointly with "
-                         "the world alignment (and the clock offset, with ape's --estimate-offset), then apply it",
-                  group="alignment")
-
-
-def extrinsic_option() -> Any:
-    """The ``extrinsic`` option: a known X, x y z qx qy qz qw."""
-    return option(None, "a known extrinsic to apply: the estimate's body frame in the reference's body frame, "
-                        "x y z (m) qx qy qz qw", metavar="V", group="alignment")
 
 
 @dataclass(frozen=True)
@@ -213,26 +199,6 @@ class Extrinsic:
 def _half_text(half: float | None, factor: float = 1.0) -> str:
     """A 95 % half-width as the text line shows it ("held" for an axis held by the fit)."""
     return "held" if half is None else f"+-{factor * half:.2g}"
-
-
-def given_extrinsic(values: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(q_xyzw, t) of the ``extrinsic`` option's seven numbers x y z qx qy qz qw."""
-    if len(values) != 7:
-        raise SlamevalError(f"`extrinsic` takes 7 numbers, x y z qx qy qz qw; got {len(values)}")
-    v = np.asarray(values, dtype=np.float64)
-    norm = float(np.linalg.norm(v[3:]))
-    if not abs(norm - 1.0) <= QUAT_TOL:
-        raise SlamevalError(f"`extrinsic`'s quaternion qx qy qz qw has norm {norm:.6g}, not 1: give a unit quaternion")
-    return quat_normalize(v[3:]), v[:3]
-
-
-def check_extrinsic_options(o: Any) -> None:
-    """The checks across the extrinsic fields of an options object: not both
-    ``estimate_extrinsic`` and ``extrinsic``, and a valid given one."""
-    if o.extrinsic is not None:
-        if o.estimate_extrinsic:
-            raise SlamevalError("`estimate_extrinsic` estimates the extrinsic that `extrinsic` gives: give one of them")
-        given_extrinsic(o.extrinsic)
 
 
 def extrinsic_for(ref: Trajectory, est: Trajectory, given: tuple[float, ...] | None, *, method: str,

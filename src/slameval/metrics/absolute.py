@@ -26,7 +26,7 @@ the warnings that apply (``alignment_degenerate``: :mod:`slameval.core.alignment
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,13 +35,7 @@ from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options
 from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.extrinsic import (
-    Extrinsic,
-    check_extrinsic_options,
-    estimate_extrinsic_option,
-    extrinsic_for,
-    extrinsic_option,
-)
+from slameval.core.extrinsic_options import check_extrinsic_options, estimate_extrinsic_option, extrinsic_option
 from slameval.core.nees import Nees, nees
 from slameval.core.options import check_options, nested, option_fields, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
@@ -64,6 +58,9 @@ from slameval.metrics.velocity import (
     velocity_errors,
     velocity_source_option,
 )
+
+if TYPE_CHECKING:
+    from slameval.core.extrinsic import Extrinsic
 
 
 @dataclass(frozen=True)
@@ -271,6 +268,8 @@ def ape(
                                       rmse_start_m=offset.rmse_start_m)
     extrinsic = None
     if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
+        from slameval.core.extrinsic import extrinsic_for  # the fit, only for a run that uses it
+
         extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align.method, estimate_offset=o.offset.estimate,
                                   sync=sync)
         est = extrinsic.apply(est)

@@ -13,7 +13,7 @@ much of the reference the matched estimate covers (:mod:`slameval.core.coverage`
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,19 +21,16 @@ from slameval.core.alignment import Alignment, AlignOptions, align_with, first_s
 from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.extrinsic import (
-    Extrinsic,
-    check_extrinsic_options,
-    estimate_extrinsic_option,
-    extrinsic_for,
-    extrinsic_option,
-)
+from slameval.core.extrinsic_options import check_extrinsic_options, estimate_extrinsic_option, extrinsic_option
 from slameval.core.options import check_options, nested, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
+
+if TYPE_CHECKING:
+    from slameval.core.extrinsic import Extrinsic
 
 
 @dataclass(frozen=True)
@@ -156,6 +153,8 @@ def rpe(
     est.require_orientations("rpe")
     extrinsic = None
     if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
+        from slameval.core.extrinsic import extrinsic_for  # the fit, only for a run that uses it
+
         extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align.method, sync=sync)
         est = extrinsic.apply(est)
     ref_m, est_m, info = synchronize(ref, est, sync)

@@ -39,12 +39,11 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.output.box_panels import distribution_panel, grouped_boxes, legend_patches, rpe_delta_panel
 from slameval.output.markup import figure_text
+from slameval.output.plot_options import PLOT_MODES, X_AXES
 from slameval.output.series_panels import breakdown_panels, error_panel
 from slameval.output.trajectory_panel import estimate_colour, trajectory_panel
 from slameval.output.view import (
-    PLOT_MODES,
     REL_ERRORS,
-    X_AXES,
     Figures,
     best_plane,
     result_note,

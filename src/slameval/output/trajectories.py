@@ -17,16 +17,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from slameval.core.alignment import Alignment, AlignOptions, align_with
+from slameval.core.alignment import Alignment, align_with
 from slameval.core.alignment import first_stamp as reference_start
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
-from slameval.core.options import check_options, nested, option
 from slameval.core.trajectory import Trajectory
 from slameval.output.markup import figure_text
+from slameval.output.plot_options import TRAJECTORY_MODES, TrajectoryPlotOptions
 from slameval.output.view import (
     MAX_DISPLAY_POINTS,
-    PLOT_MODES,
     axis_label,
     best_plane,
     breaks_of,
@@ -42,21 +41,6 @@ from slameval.output.view import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-TRAJECTORY_MODES = tuple(m for m in PLOT_MODES if m != "auto")  # the projections drawn
-
-
-@dataclass(frozen=True)
-class TrajectoryPlotOptions:
-    """How ``slameval plot`` draws: the projection (``plot_mode``, which the metric commands'
-    ``--plot`` figures take too), and how each trajectory is aligned to the reference when one
-    is given (``--align-to``)."""
-
-    align: AlignOptions = nested(AlignOptions, method="se3")
-    plot_mode: str = option("auto", "the projection of the trajectory panel (xyz: 3D; auto: the plane the motion "
-                            "spans most: KITTI xz)", choices=PLOT_MODES, group="output")
-
-    def __post_init__(self) -> None:
-        check_options(self)
 
 
 @dataclass(frozen=True)

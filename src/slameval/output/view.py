@@ -25,6 +25,7 @@ from slameval.core.errors import SlamevalError
 from slameval.core.rotations import vector_norms
 from slameval.core.timestamps import median_period
 from slameval.metrics.diagnosis_results import largest
+from slameval.output.plot_options import X_AXES
 
 if TYPE_CHECKING:
     from slameval.metrics.absolute import ApeResult
@@ -32,9 +33,6 @@ if TYPE_CHECKING:
     from slameval.metrics.relative import RpeResult
     from slameval.metrics.subtrajectory import RelResult
 
-# the projections of a trajectory panel; auto: the plane the motion spans most (KITTI: xz)
-PLOT_MODES = ("auto", "xy", "xz", "yz", "xyz")
-X_AXES = ("time", "distance", "index")
 GAP_FACTOR = 5.0  # a line breaks where consecutive stamps are further apart than this x the median period
 SMALL_COORDINATE = 1e4  # m: coordinates up to this are shown as they are (float32 keeps ~1 mm there)
 MAX_DISPLAY_POINTS = 20_000  # beyond this a line is drawn from a decimated copy

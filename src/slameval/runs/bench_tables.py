@@ -57,13 +57,11 @@ def describe(spec: MetricSpec, results: BenchResults | None = None) -> str:
 def default_stat(spec: MetricSpec, stat: str | None, cell: str = "rpg") -> str:
     """The value a table shows for ``spec``: ``stat`` when that metric has it, else its main
     one; for pooled cells a statistic of the pooled errors (rmse for ape/rpe, else mean)."""
-    from slameval.runs.metric_specs import known_value
-
     if cell == "pooled":
         if stat in STAT_KEYS:
             return stat
         return spec.metric.pooled_stat
-    if stat and known_value(spec, stat):
+    if stat and spec.metric.knows(stat):
         return stat
     return spec.primary
 

@@ -23,12 +23,14 @@ import operator
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.runs.metric_specs import MetricSpec, known_value, value_names
+
+if TYPE_CHECKING:
+    from slameval.runs.metric_specs import MetricSpec
 
 OPS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
 AGGS: dict[str, Callable[[np.ndarray], Any]] = {"mean": np.mean, "median": np.median, "min": np.min, "max": np.max}
@@ -117,10 +119,10 @@ def parse_gate(text: str, metrics: list[MetricSpec] | None = None) -> Gate:
         if len(matching) > 1:
             raise SlamevalError(f"the gate {text!r}: no metric is named {gate.metric!r} and {len(matching)} are of "
                                 f"that kind ({', '.join(names)}); name one, e.g. {names[0]}.{gate.key}")
-        if not any(known_value(s, gate.key) for s in matching):
+        if not any(s.metric.knows(gate.key) for s in matching):
             raise SlamevalError(
                 f"the gate {text!r}: {gate.metric} has no value {gate.key!r}; it has "
-                f"{', '.join(value_names(matching[0]))}"
+                f"{', '.join(matching[0].metric.value_names)}"
             )
     return gate
 

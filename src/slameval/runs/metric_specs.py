@@ -17,7 +17,7 @@ from slameval.core.associate import SyncOptions
 from slameval.core.options import options_dict
 from slameval.metrics.registry import KINDS, METRICS, STAT_KEYS, MetricKind
 
-__all__ = ["KINDS", "NAME_RE", "STAT_KEYS", "MetricSpec", "evaluate", "known_value", "value_names"]
+__all__ = ["KINDS", "NAME_RE", "STAT_KEYS", "MetricSpec", "evaluate"]
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
@@ -54,16 +54,6 @@ class MetricSpec:
 
     def pooled_unit(self) -> str:
         return self.metric.pooled_unit(self.options_json)
-
-
-def known_value(spec: MetricSpec, key: str) -> bool:
-    """Whether ``key`` is a value this metric produces (per-length keys by their shape)."""
-    return spec.metric.knows(key)
-
-
-def value_names(spec: MetricSpec) -> list[str]:
-    """The values every run of this metric has (for help and error messages)."""
-    return list(spec.metric.value_names)
 
 
 def evaluate(spec: MetricSpec, ref, est, sync: SyncOptions) -> tuple[dict, np.ndarray, dict | None]:
