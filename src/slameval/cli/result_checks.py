@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from slameval.core.errors import SlamevalError
 from slameval.core.options import check_options, option
-from slameval.runs.gates import Gate
+
+if TYPE_CHECKING:
+    from slameval.runs.gates import Gate
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,8 @@ class ResultChecks:
         """``min_coverage`` as the gate ``KIND.coverage_pct < PCT`` (None when not given)."""
         if self.min_coverage is None:
             return None
+        from slameval.runs.gates import Gate  # the gates' module, only for a run that asks for one
+
         return Gate(f"{kind}.coverage_pct < {self.min_coverage:g}", kind, "coverage_pct", "<", self.min_coverage)
 
 
