@@ -346,3 +346,19 @@ def test_save_aligned_holds_the_estimate_on_the_reference_body(case_files, capsy
     assert main(["ape", ref, saved, *args, *plane]) == 0
     again = json.loads(capsys.readouterr().out)["stats"]
     assert again["rmse"] == pytest.approx(first["rmse"], rel=1e-6) and first["rmse"] < ROTATION_ATE_TOL_DEG
+
+
+def test_rpe_estimates_the_clock_offset_as_ape_does(real):
+    """rpe has ape's offset options (offset.estimate, offset.range): the same estimate, and
+    with the extrinsic the offset fitted jointly."""
+    from slameval import rpe
+
+    ref = read_trajectory(real("freiburg1_xyz-groundtruth.txt"))
+    est = Trajectory(ref.positions, ref.orientations_xyzw, ref.stamps_ns + np.int64(30_000_000))  # 30 ms late
+    est = est.subset(np.arange(0, len(est), 5))
+    by_ape = ape(ref, est, align="se3", offset={"estimate": True}, diagnosis=False).time_offset
+    got = rpe(ref, est, align="se3", offset={"estimate": True}, delta=1.0, delta_unit="m")
+    assert got.time_offset is not None and got.time_offset.applied
+    assert got.time_offset.estimated_s == by_ape.estimated_s and abs(got.time_offset.estimated_s + 0.030) < 1e-3
+    assert got.sync.offset == got.time_offset.estimated_s and got.values()["time_offset_s"] == got.sync.offset
+    assert "time_offset" in got.to_dict() and "time_offset" not in rpe(ref, est, align="se3").to_dict()

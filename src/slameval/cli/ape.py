@@ -59,12 +59,9 @@ def describe_additions(res: ApeResult) -> list[str]:
     """The lines of what slameval adds to evo's result: the estimated time offset, the
     extrinsic, the RMSE's interval, the NEES and the diagnosis, each when computed."""
     lines = []
-    if res.time_offset is not None:
-        t = res.time_offset
-        lines.append(f"time offset: estimated {t.estimated_s:+.5f} s (95 % {t.ci95_s[0]:+.5f} .. {t.ci95_s[1]:+.5f}), "
-                     + ("added to the estimate's stamps" if t.applied
-                        else "refined jointly with the extrinsic (below)" if res.extrinsic is not None
-                        and res.extrinsic.offset_s is not None else "not applied (see the warning)"))
+    offset = rendering.time_offset_line(res)
+    if offset is not None:
+        lines.append(offset)
     if res.extrinsic is not None:
         lines.append(res.extrinsic.line())
     if res.rmse_ci is not None:

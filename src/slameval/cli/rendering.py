@@ -80,3 +80,14 @@ def ordinal(n: int) -> str:
     """``n`` as an ordinal: 1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st..."""
     suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
     return f"{n}{suffix}"
+
+
+def time_offset_line(res: Any) -> str | None:
+    """The line of a result's estimated time offset (ape, rpe), None without one."""
+    t = res.time_offset
+    if t is None:
+        return None
+    joint = res.extrinsic is not None and res.extrinsic.offset_s is not None
+    how = ("added to the estimate's stamps" if t.applied else "refined jointly with the extrinsic (below)" if joint
+           else "not applied (see the warning)")
+    return f"time offset: estimated {t.estimated_s:+.5f} s (95 % {t.ci95_s[0]:+.5f} .. {t.ci95_s[1]:+.5f}), {how}"

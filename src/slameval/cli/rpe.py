@@ -70,6 +70,9 @@ def render(results: list[tuple[RpeResult, dict]], ref_info: dict) -> str:
         lines += rendering.warning_lines(res)
         if res.alignment.method != "none":
             lines += ["  " + x for x in [rendering.describe_alignment(res.alignment), *res.alignment.describe_fit()]]
+        offset = rendering.time_offset_line(res)
+        if offset is not None:
+            lines.append("  " + offset)
         if res.extrinsic is not None:
             lines.append("  " + res.extrinsic.line())
         rows.append((rendering.row_label(info, suffix), res.stats.to_dict()))

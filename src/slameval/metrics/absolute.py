@@ -25,7 +25,7 @@ the warnings that apply (``alignment_degenerate``: :mod:`slameval.core.alignment
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -48,8 +48,9 @@ from slameval.core.rotations import (
     vector_norms,
 )
 from slameval.core.stats import ErrorStats, error_stats
-from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
+from slameval.core.time_offset import OffsetOptions, TimeOffset
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.clock_and_body import prepare
 from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
 from slameval.metrics.motion import UNITS, rotation_error_matrix
 from slameval.metrics.velocity import (
@@ -255,27 +256,8 @@ def ape(
     if o.relation not in ("trans", "velocity"):
         ref.require_orientations(f"`relation` {o.relation}")
         est.require_orientations(f"`relation` {o.relation}")
-    offset, untrusted = None, None
-    if o.offset.estimate:
-        fit = o.align.method if o.align.method in ("se3", "sim3", "posyaw") else "se3"
-        offset = estimate_time_offset(ref, est, offset_range=o.offset.range, align=fit, sync=sync)
-        if offset.trusted:
-            offset = replace(offset, applied=True)
-            sync = replace(sync, offset=offset.estimated_s)
-        else:  # evaluated at the offset given, and said why
-            untrusted = ResultWarning("offset_untrusted", offset.distrust() + "; it is not applied",
-                                      estimated_s=offset.estimated_s, rmse_m=offset.rmse_m,
-                                      rmse_start_m=offset.rmse_start_m)
-    extrinsic = None
-    if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
-        from slameval.core.extrinsic import extrinsic_for  # the fit, only for a run that uses it
-
-        extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align.method, estimate_offset=o.offset.estimate,
-                                  sync=sync)
-        est = extrinsic.apply(est)
-        if extrinsic.offset_s is not None:  # the offset fitted jointly replaces the one fitted alone
-            sync = replace(sync, offset=extrinsic.offset_s)
-            offset = None if offset is None else replace(offset, applied=False)
+    prepared = prepare(ref, est, sync, o.offset, o.align.method, o.estimate_extrinsic, o.extrinsic)
+    est, sync, offset, extrinsic = prepared.est, prepared.sync, prepared.time_offset, prepared.extrinsic
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o.align, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
@@ -298,9 +280,8 @@ def ape(
         found = diagnose(ref_m, est_a, errors, align=o.align.method, relation=o.relation,
                          time_origin_ns=first_stamp(ref),
                          tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())
-    warnings = (alignment.warnings + coverage.warnings(info) + tuple(w for w in (skipped, untrusted) if w is not None)
-                + (() if nees_found is None else tuple(nees_found.warnings))
-                + (() if extrinsic is None else extrinsic.warnings))
+    warnings = (alignment.warnings + coverage.warnings(info) + (() if skipped is None else (skipped,))
+                + prepared.warnings + (() if nees_found is None else tuple(nees_found.warnings)))
     return ApeResult(o.relation, UNITS[o.relation], alignment, info, stats, errors, ref_m, est_a, length, pct,
                      warnings, coverage, ci, o.ci, found, offset, nees_found, o.project_to_plane, first_stamp(ref),
                      extrinsic)

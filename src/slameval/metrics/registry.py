@@ -33,9 +33,11 @@ STAT_KEYS = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
 COUNT_KEYS = ("n", "n_matched", "n_segments", "n_lengths", "n_warnings")
 # values without a unit that are not counts
 UNITLESS_KEYS = ("nees_position_mean", "nees_orientation_mean", "nees_planar_mean")
+# an applied extrinsic's values (core.extrinsic.Extrinsic.values), in their own units
+EXTRINSIC_UNITS = {"extrinsic_rotation_deg": "deg", "extrinsic_translation_m": "m", "extrinsic_offset_s": "s"}
 APE_EXTRA = ("rmse_pct", "path_length", "n_matched", "coverage_pct", "n_warnings", "rmse_ci_lo", "rmse_ci_hi",
-             "time_offset_s", *UNITLESS_KEYS)
-RPE_EXTRA = ("n_matched", "coverage_pct", "n_warnings")
+             "time_offset_s", *UNITLESS_KEYS, *EXTRINSIC_UNITS)
+RPE_EXTRA = ("n_matched", "coverage_pct", "n_warnings", "time_offset_s", *EXTRINSIC_UNITS)
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,8 @@ def _relation_unit(key: str, options: dict[str, Any]) -> str:
         return "m"
     if key == "time_offset_s":
         return "s"
+    if key in EXTRINSIC_UNITS:
+        return EXTRINSIC_UNITS[key]
     if key in UNITLESS_KEYS:
         return ""
     return {**UNITS, "full": ""}[options["relation"]]

@@ -26,7 +26,9 @@ from slameval.core.options import check_options, nested, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
+from slameval.core.time_offset import OffsetOptions, TimeOffset
 from slameval.core.trajectory import Trajectory
+from slameval.metrics.clock_and_body import prepare
 from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
 
 if TYPE_CHECKING:
@@ -57,6 +59,7 @@ class RpeResult:
     coverage: Coverage | None = None
     time_origin_ns: int | None = None
     extrinsic: Extrinsic | None = None
+    time_offset: TimeOffset | None = None
 
     metric = "rpe"
 
@@ -77,6 +80,8 @@ class RpeResult:
         }
         if self.extrinsic is not None:
             out["extrinsic"] = self.extrinsic.to_dict()
+        if self.time_offset is not None:
+            out["time_offset"] = self.time_offset.to_dict()
         return out
 
     def values(self) -> dict[str, float | int | None]:
@@ -84,7 +89,8 @@ class RpeResult:
         100 x the coverage's ref_time_fraction)."""
         return {**self.stats.to_dict(), "n_matched": self.sync.n_matched,
                 "coverage_pct": None if self.coverage is None else self.coverage.percent,
-                "n_warnings": len(self.warnings), **({} if self.extrinsic is None else self.extrinsic.values())}
+                "n_warnings": len(self.warnings), **({} if self.extrinsic is None else self.extrinsic.values()),
+                **({} if self.time_offset is None else {"time_offset_s": self.time_offset.estimated_s})}
 
     def pooled_errors(self) -> np.ndarray:
         """The individual errors pooled over trials (per pose pair)."""
@@ -127,6 +133,7 @@ class RpeOptions:
     delta_tol: float = option(0.1, "with all_pairs: relative tolerance on the delta", minimum=0.0, metavar="TOL")
     pairs_from_ref: bool = option(False, "choose pairs along the reference instead of the estimate")
     align: AlignOptions = nested(AlignOptions)
+    offset: OffsetOptions = nested(OffsetOptions)
     estimate_extrinsic: bool = estimate_extrinsic_option()
     extrinsic: tuple[float, ...] | None = extrinsic_option()
 
@@ -151,12 +158,8 @@ def rpe(
     sync = sync_options(sync)
     ref.require_orientations("rpe")
     est.require_orientations("rpe")
-    extrinsic = None
-    if o.estimate_extrinsic or o.extrinsic is not None:  # est moved onto the reference's body: est X^-1
-        from slameval.core.extrinsic import extrinsic_for  # the fit, only for a run that uses it
-
-        extrinsic = extrinsic_for(ref, est, o.extrinsic, method=o.align.method, sync=sync)
-        est = extrinsic.apply(est)
+    prepared = prepare(ref, est, sync, o.offset, o.align.method, o.estimate_extrinsic, o.extrinsic)
+    est, sync = prepared.est, prepared.sync
     ref_m, est_m, info = synchronize(ref, est, sync)
     alignment = align_with(o.align, ref_m, est_m, time_origin_ns=first_stamp(ref))
     est_a = alignment.apply(est_m)
@@ -169,9 +172,10 @@ def rpe(
         )
     errors = pair_errors(ref_m, est_a, i, j, o.relation)
     coverage = trajectory_coverage(ref, est, info, sync)
-    warnings = alignment.scale_warnings + coverage.warnings(info) + (() if extrinsic is None else extrinsic.warnings)
+    warnings = alignment.scale_warnings + coverage.warnings(info) + prepared.warnings
     return RpeResult(o.relation, UNITS[o.relation], o.delta, o.delta_unit, o.all_pairs, alignment, info,
-                     error_stats(errors), errors, i, j, ref_m, est_a, warnings, coverage, first_stamp(ref), extrinsic)
+                     error_stats(errors), errors, i, j, ref_m, est_a, warnings, coverage, first_stamp(ref),
+                     prepared.extrinsic, prepared.time_offset)
 
 
 def _extent(traj: Trajectory, unit: str) -> str:
