@@ -224,17 +224,18 @@ def test_import_is_lazy_and_api_names_stay_functions():
     assert r.stdout.split() == ["Trajectory", "read_trajectory"]
 
 
-def test_console_script_settles_its_process(tmp_path):
-    # one OpenBLAS thread, set before numpy is imported; the cyclic garbage collector on, after
-    # 100,000 new objects
-    code = ("import os, sys; sys.argv = ['slameval', '--version']\n"
+@pytest.mark.parametrize("command, collector", [("--version", ["False", "700"]), ("bench", ["True", "100000"])])
+def test_console_script_settles_its_process(tmp_path, command, collector):
+    # one OpenBLAS thread, set before numpy is imported; the cyclic garbage collector off for a
+    # one-shot command, on for bench (after 100,000 new objects)
+    code = (f"import os, sys; sys.argv = ['slameval', '{command}']\n"
             "os.environ.pop('OPENBLAS_NUM_THREADS', None)\n"
             "from slameval import cli\n"
             "import gc; cli.main = lambda: print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules, "
             "gc.isenabled(), gc.get_threshold()[0]) or 0\n"
             "cli.entry()")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.stdout.split() == ["1", "False", "True", "100000"], r.stderr
+    assert r.stdout.split() == ["1", "False", *collector], r.stderr
 
 
 def test_lazy_exports_are_the_public_names():

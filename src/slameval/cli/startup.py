@@ -43,9 +43,9 @@ def settle_process() -> None:
     is imported spin for ~0.1 s waiting for work, taking a core from the file parse, and no
     command does matrix work large enough to gain from them.
 
-    The cyclic garbage collector runs after 100,000 new objects, not 700: a short command
-    would spend its time re-scanning the objects of numpy's and our imports, while a long one
-    (``bench``) still has its cycles collected.
+    The cyclic garbage collector is off for the one-shot commands: they end before their
+    cycles matter, and would spend their time re-scanning the objects of numpy's and our
+    imports; ``bench``, which runs for long, keeps it (after 100,000 new objects, not 700).
 
     malloc keeps freed memory for reuse (:func:`keep_freed_memory`). The signals end the
     command with one line (:func:`handle_signals`); the standard streams are checked
@@ -53,8 +53,12 @@ def settle_process() -> None:
     handle_signals()
     # measured (perf/ data, ape --align se3, best of 15 interleaved): 1.33x faster at 2k poses, 1.35x at 100k
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    # measured (same, 2k poses): 1.05x less CPU time than the default threshold, as fast as no collector
-    gc.set_threshold(100_000)
+    # measured (perf/ data, ape 2k poses, 12 interleaved runs under load): off 1.13x faster wall than
+    # a threshold of 100,000 (best 238 against 283 ms); the threshold 1.05x less CPU than the default
+    if sys.argv[1:2] == ["bench"]:
+        gc.set_threshold(100_000)
+    else:
+        gc.disable()
     settle_streams()
     # measured (same): CPU time 1.03-1.06x less at 2k and 100k poses, a third fewer page faults at 100k
     keep_freed_memory()
