@@ -294,7 +294,9 @@ def test_interrupted_bench_is_marked_and_a_bad_scheduler_records_nothing(tmp_pat
     def stopped(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runs, "execute", stopped)
+    import slameval.runs.benchmark as benchmark
+
+    monkeypatch.setattr(benchmark, "execute", stopped)
     with pytest.raises(KeyboardInterrupt):
         runs.run_bench(cfg, db=db, progress=False)
     with sqlite3.connect(db) as c:
