@@ -48,7 +48,8 @@ class ResultWarning:
     """A warning attached to a result (not raised): ``code`` names its kind
     (``alignment_degenerate``, ``low_coverage``, ...), ``message`` says it in one line, and
     ``numbers`` holds the measured values behind it. JSON: ``{"code", "message", **numbers}``.
-    A plain class, as OptionSpec: defining a dataclass costs ~1 ms of every start."""
+    A plain class, for its constructor that takes the numbers as keywords (``ResultWarning(code,
+    message, rmse_m=0.1)``)."""
 
     __slots__ = ("code", "message", "numbers")
 
