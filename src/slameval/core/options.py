@@ -151,9 +151,10 @@ def option_paths(cls: type, prefix: str = "", defaults: Any = None) -> tuple[Opt
     (``defaults``: the instance whose values are the defaults; the class's own when None)."""
     out: list[OptionPath] = []
     nested_by_name = {n.name: n for n in nested_fields(cls)}
+    options = {o.name: o for o in option_fields(cls)}
     for f in fields(cls):
-        if "option" in f.metadata:
-            opt = next(o for o in option_fields(cls) if o.name == f.name)
+        if f.name in options:
+            opt = options[f.name]
             out.append(OptionPath(prefix + f.name, opt, opt.default if defaults is None else getattr(defaults, f.name)))
         elif f.name in nested_by_name:
             n = nested_by_name[f.name]
@@ -319,6 +320,18 @@ def check_options(obj: object) -> None:
             object.__setattr__(obj, n.name, nested_value(n, value))
 
 
+def check_companions(o: object, companions: tuple[tuple[str, str, str], ...], path: str = "") -> None:
+    """Raise :class:`SlamevalError` naming both fields (by their ``path``: where ``o`` sits)
+    when a field of ``o`` differs from its default while its companion is off (False or None):
+    ``companions`` holds (field, companion, what the field is); an option that only acts with
+    another one is an error without it, not silently ignored."""
+    defaults = {f.name: f.default for f in option_fields(type(o))}
+    for name, companion, what in companions:
+        if getattr(o, name) != defaults[name] and getattr(o, companion) in (False, None):
+            raise SlamevalError(f"`{path}{name}` is {what}, which is off: give `{path}{companion}` too, or leave "
+                                f"`{path}{name}` out")
+
+
 def nested_value(n: NestedField, value: Any) -> Any:
     """``value`` given for the nested field ``n`` as its class's value: a mapping of its
     fields, or the value of the class's ``SHORTHAND`` field, over the field's defaults; errors
@@ -374,13 +387,13 @@ def _merged(name: str, current: Any, changes: Mapping[str, Any]) -> Any:
 
 def _misplaced(key: str, what: str, cls: type, names: list[str], held: Mapping[str, NestedField],
                elsewhere: Mapping[str, type]) -> str:
-    for n in held.values():
-        inner = [p.path for p in option_paths(n.cls)]
-        short = key.removeprefix(n.name + "_")
-        for candidate in (key, short):
-            if candidate in inner:
-                return (f"{what} has no option {key!r}: it is `{n.name}.{candidate}`, a field of {n.cls.__name__}; "
-                        f"pass {n.name}={{{candidate!r}: ...}}")
+    flat = flat_names(cls)
+    path = next(((n.name, key) for n in held.values() if key in {o.name for o in option_fields(n.cls)}),
+                flat.get(key))
+    if path is not None:
+        name, leaf = path
+        return (f"{what} has no option {key!r}: it is `{name}.{leaf}`, a field of {held[name].cls.__name__}; "
+                f"pass {name}={{{leaf!r}: ...}}")
     for arg, other in elsewhere.items():
         if key in [o.name for o in option_fields(other)]:
             return f"{what} has no option {key!r}: it is a {other.__name__} field; pass {arg}={{{key!r}: ...}}"

@@ -65,7 +65,7 @@ import numpy as np
 from slameval.core.alignment import ALIGN_METHODS, AlignOptions, fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.options import MAX_SECONDS, build_options, check_options, option
+from slameval.core.options import MAX_SECONDS, build_options, check_companions, check_options, option
 from slameval.core.rotations import step_angles, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import median_period, seconds_to_ns
@@ -98,9 +98,7 @@ class OffsetOptions:
 
     def __post_init__(self) -> None:
         check_options(self)
-        if self.range != DEFAULT_RANGE_S and not self.estimate:
-            raise SlamevalError("`offset.range` is the half-width of the offset estimate's search, which is off: give "
-                                "`offset.estimate` too, or leave `offset.range` out")
+        check_companions(self, (("range", "estimate", "the half-width of the offset estimate's search"),), "offset.")
 
 
 @dataclass(frozen=True)

@@ -34,10 +34,10 @@ from slameval.core.alignment import Alignment, AlignOptions, align_with, first_s
 from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options, synchronize
 from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
-from slameval.core.errors import ResultWarning, SlamevalError
+from slameval.core.errors import ResultWarning
 from slameval.core.extrinsic_options import check_extrinsic_options, estimate_extrinsic_option, extrinsic_option
 from slameval.core.nees import Nees, nees
-from slameval.core.options import check_options, nested, option_fields, with_fields
+from slameval.core.options import check_companions, check_options, nested, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
 from slameval.core.rotations import (
     euler_sxyz,
@@ -222,15 +222,6 @@ class ApeOptions:
 COMPANIONS = (
     ("seed", "ci", "the random seed of the RMSE interval's bootstrap"),
 )
-
-
-def check_companions(o: Any, companions: tuple[tuple[str, str, str], ...]) -> None:
-    """Raise :class:`SlamevalError` naming both fields when a field of ``o`` differs from its
-    default while its companion is off (False or None)."""
-    defaults = {f.name: f.default for f in option_fields(type(o))}
-    for name, companion, what in companions:
-        if getattr(o, name) != defaults[name] and getattr(o, companion) in (False, None):
-            raise SlamevalError(f"`{name}` is {what}, which is off: give `{companion}` too, or leave `{name}` out")
 
 
 def ape(

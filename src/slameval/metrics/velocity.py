@@ -83,27 +83,14 @@ def velocity_errors(ref: Trajectory, est_aligned: Trajectory, alignment: Alignme
                     ) -> np.ndarray:
     """|v_est - v_ref| (m/s) per matched pose of ``ref`` and the aligned estimate (ape's
     ``ref`` and ``est_aligned``), the estimate aligned by ``alignment``; see the module
-    docstring for ``source`` and the frames."""
-    if ref.velocities is None or est_aligned.velocities is None:
-        source = "poses"  # both alike: stored only where both store them
-    return vector_norms(estimate_velocities(est_aligned, ref, alignment, source) - reference_velocities(ref, source))
-
-
-def reference_velocities(ref: Trajectory, source: str = "auto") -> np.ndarray:
-    """The matched reference's velocities (N, 3), m/s: stored, or from its poses."""
-    if source == "auto" and ref.velocities is not None:
-        return ref.velocities
-    return central_velocities(ref.positions, _clock(ref))
-
-
-def estimate_velocities(est_aligned: Trajectory, ref: Trajectory, alignment: Alignment, source: str = "auto"
-                        ) -> np.ndarray:
-    """The aligned estimate's velocities (N, 3), m/s, in the reference frame: stored (moved by
-    the alignment: s R v), or from its aligned poses on the reference's clock."""
-    if source == "auto" and est_aligned.velocities is not None:
-        moved: np.ndarray = alignment.scale * (est_aligned.velocities @ np.asarray(alignment.rotation).T)
-        return moved
-    return central_velocities(est_aligned.positions, _clock(ref))
+    docstring for ``source`` and the frames: both velocities stored, or both from the poses."""
+    if source == "auto" and ref.velocities is not None and est_aligned.velocities is not None:
+        v_ref = ref.velocities
+        v_est = alignment.scale * (est_aligned.velocities @ np.asarray(alignment.rotation).T)  # s R v
+    else:
+        clock = _clock(ref)
+        v_ref, v_est = central_velocities(ref.positions, clock), central_velocities(est_aligned.positions, clock)
+    return vector_norms(v_est - v_ref)
 
 
 def _clock(ref: Trajectory) -> np.ndarray:
