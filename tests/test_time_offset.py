@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from slameval.cli import main
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
-from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
+from slameval.core.offset_options import OffsetOptions
+from slameval.core.time_offset import TimeOffset, estimate_time_offset
 from slameval.core.trajectory import Trajectory
 from slameval.formats import detect_format, read_trajectory
 from slameval.synthetic import make_pair

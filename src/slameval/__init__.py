@@ -43,7 +43,7 @@ from slameval.version import __version__ as __version__  # noqa: E402  (re-expor
 # does not import numpy, so the command line can settle its process first (cli.entry).
 _EXPORTS = {
     "Alignment": "core.alignment", "AlignOptions": "core.alignment", "align": "core.alignment",
-    "OffsetOptions": "core.time_offset",
+    "OffsetOptions": "core.offset_options",
     "ApeOptions": "metrics.absolute", "ApeResult": "metrics.absolute", "ape": "metrics.absolute",
     "RpeOptions": "metrics.relative", "RpeResult": "metrics.relative", "rpe": "metrics.relative",
     "KittiOptions": "metrics.kitti", "KittiResult": "metrics.kitti", "kitti_odometry": "metrics.kitti",
@@ -69,8 +69,8 @@ if TYPE_CHECKING:
     from slameval.core.alignment import Alignment, AlignOptions, align
     from slameval.core.associate import SyncInfo, SyncOptions, associate_nearest, associate_one_to_one, synchronize
     from slameval.core.errors import SlamevalError, SlamevalWarning
+    from slameval.core.offset_options import OffsetOptions
     from slameval.core.stats import ErrorStats, error_stats
-    from slameval.core.time_offset import OffsetOptions
     from slameval.core.trajectory import Trajectory
     from slameval.formats import ReadOptions, detect_format, read_trajectory, write_trajectory
     from slameval.metrics.absolute import ApeOptions, ApeResult, ape

@@ -13,7 +13,9 @@
 * ``yaml_loader``: the bounded YAML loader class, made at the first YAML document
   (:mod:`slameval.runs.document`).
 
-Only the standard library is imported here: the command line reaches this before numpy.
+Only the standard library is imported here: the command line reaches this before numpy. The
+holders are plain classes, not dataclasses: mutable state that is never compared, copied or
+printed, which every command would otherwise pay ~1 ms of class building for at start-up.
 """
 
 from __future__ import annotations
@@ -22,17 +24,16 @@ import os
 import sys
 from collections import OrderedDict
 from contextlib import suppress
-from dataclasses import dataclass, field
 from typing import IO, Any
 
 
-@dataclass
 class SpooledStreams:
     """``paths``: a stream's path as given -> the path of the file holding its bytes; ``files``:
     those temporary files, open (an unnamed one lives as long as its descriptor)."""
 
-    paths: dict[str, str] = field(default_factory=dict)
-    files: list[IO[bytes]] = field(default_factory=list)
+    def __init__(self) -> None:
+        self.paths: dict[str, str] = {}
+        self.files: list[IO[bytes]] = []
 
     def remove(self) -> None:
         """Close and remove the temporary files (a later read of the same stream would find
@@ -46,14 +47,14 @@ class SpooledStreams:
         self.paths.clear()
 
 
-@dataclass
 class TemporaryFiles:
     """``anonymous``: whether an atomic write can make its file unnamed (``O_TMPFILE``, then
     linked into place); off once that failed here. ``swept``: the (folder, prefix) whose
     leftover temporary files of killed processes this one removed already."""
 
-    anonymous: bool = hasattr(os, "O_TMPFILE") and sys.platform.startswith("linux")
-    swept: set[tuple[str, str]] = field(default_factory=set)
+    def __init__(self) -> None:
+        self.anonymous = hasattr(os, "O_TMPFILE") and sys.platform.startswith("linux")
+        self.swept: set[tuple[str, str]] = set()
 
 
 class LastUsed:
@@ -76,13 +77,15 @@ class LastUsed:
             self._entries.popitem(last=False)
 
 
-@dataclass
 class ProcessState:
-    quiet: bool = False
-    spooled: SpooledStreams = field(default_factory=SpooledStreams)
-    temporary: TemporaryFiles = field(default_factory=TemporaryFiles)
-    references: LastUsed = field(default_factory=lambda: LastUsed(16))
-    yaml_loader: type | None = None
+    """The state the module docstring lists, one attribute each."""
+
+    def __init__(self) -> None:
+        self.quiet = False
+        self.spooled = SpooledStreams()
+        self.temporary = TemporaryFiles()
+        self.references = LastUsed(16)
+        self.yaml_loader: type | None = None
 
 
 STATE = ProcessState()

@@ -9,7 +9,8 @@ from slameval.cli.options import add_options
 from slameval.cli.rendering import ordinal
 from slameval.core.alignment import AlignOptions
 from slameval.core.associate import SyncOptions
-from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
+from slameval.core.offset_options import OffsetOptions
+from slameval.core.time_offset import TimeOffset, estimate_time_offset
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:

@@ -26,7 +26,7 @@ window and :func:`align`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -34,12 +34,15 @@ from slameval.core.conditioning import Conditioning, conditioning, degeneracy_wa
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.fits import FITTED_METHODS, MIN_PAIRS, check_pairs, fit_positions
 from slameval.core.options import MAX_SECONDS, check_options, option
-from slameval.core.robust_fit import ROBUST_KERNELS, ROBUST_TUNING, RobustSummary, fit_robust
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
 from slameval.core.timestamps import saturating_add, seconds_to_ns
 from slameval.core.trajectory import Trajectory
 
+if TYPE_CHECKING:
+    from slameval.core.robust_fit import RobustSummary
+
 ALIGN_METHODS = ("none", "origin", "scale", "se3", "sim3", "posyaw")
+ROBUST_KERNELS = ("none", "huber", "cauchy")  # the IRLS kernels of core.robust_fit, "none" a plain fit
 METHOD_TITLES = {
     "none": "not aligned",
     "origin": "origin alignment",
@@ -381,6 +384,8 @@ def align_with(o: AlignOptions, ref: Trajectory, est: Trajectory, *, mask: np.nd
     if o.robust == "none":
         fit = fit_positions(method, e, r, None)
     else:
+        from slameval.core.robust_fit import ROBUST_TUNING, RobustSummary, fit_robust  # only for a robust fit
+
         fit, weights, c, iterations, converged = fit_robust(method, e, r, o.robust, o.robust_scale)
         used = np.arange(n) if index is None else index
         stamps_s = None

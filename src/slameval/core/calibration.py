@@ -11,8 +11,9 @@ from slameval.core.alignment import AlignOptions
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.extrinsic import Extrinsic, estimate_extrinsic
+from slameval.core.offset_options import OffsetOptions
 from slameval.core.options import check_options, nested
-from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
+from slameval.core.time_offset import TimeOffset, estimate_time_offset
 from slameval.core.trajectory import Trajectory
 
 

@@ -13,7 +13,6 @@ from slameval.core.errors import SlamevalError
 from slameval.core.fits import fit_positions, float_resolution, residual_norms
 from slameval.core.stats import MAD_TO_SIGMA, median
 
-ROBUST_KERNELS = ("none", "huber", "cauchy")
 # tuning constants in units of the residual scale (95 % efficiency under Gaussian noise)
 ROBUST_TUNING = {"huber": 1.345, "cauchy": 2.3849}
 ROBUST_MAX_ITERATIONS = 50

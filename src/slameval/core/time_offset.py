@@ -65,7 +65,8 @@ import numpy as np
 from slameval.core.alignment import ALIGN_METHODS, AlignOptions, fit_alignment
 from slameval.core.associate import SyncOptions, interpolate_at
 from slameval.core.errors import SlamevalError, warn
-from slameval.core.options import MAX_SECONDS, build_options, check_companions, check_options, option
+from slameval.core.offset_options import DEFAULT_RANGE_S, OffsetOptions
+from slameval.core.options import build_options
 from slameval.core.rotations import step_angles, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import median_period, seconds_to_ns
@@ -80,25 +81,6 @@ T_975_19 = 2.093  # Student t, 97.5 % quantile, 19 degrees of freedom (N_BLOCKS 
 SMOOTH_STEPS = 5  # the coarse profiles' box filter, in grid steps
 MAX_RECENTRES = 3  # brackets moved to a minimum found at their end
 OFFSET_ALIGN_METHODS = tuple(m for m in ALIGN_METHODS if m != "origin")
-
-
-DEFAULT_RANGE_S = 1.0
-
-
-@dataclass(frozen=True)
-class OffsetOptions:
-    """Whether a metric first estimates the clock offset (``estimate``), searching
-    ``sync.offset`` +- ``range`` seconds; the motion is fitted by the metric's alignment method
-    when that is se3, sim3 or posyaw, else by se3. A metric's options hold one as ``offset``."""
-
-    estimate: bool = option(False, "estimate the constant offset to add to the estimate's stamps, then use it",
-                            flag="--estimate-offset", group="association")
-    range: float = option(DEFAULT_RANGE_S, "with the offset estimate: search the given offset +- S", positive=True,
-                          maximum=MAX_SECONDS, unit="s", metavar="S", group="association")
-
-    def __post_init__(self) -> None:
-        check_options(self)
-        check_companions(self, (("range", "estimate", "the half-width of the offset estimate's search"),), "offset.")
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from slameval.core.bootstrap import ci_option, rmse_interval, seed_option
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning
 from slameval.core.extrinsic_options import check_extrinsic_options, estimate_extrinsic_option, extrinsic_option
-from slameval.core.nees import Nees, nees
+from slameval.core.offset_options import OffsetOptions
 from slameval.core.options import check_companions, check_options, nested, with_fields
 from slameval.core.projection import project_to_plane, project_to_plane_option
 from slameval.core.rotations import (
@@ -48,7 +48,6 @@ from slameval.core.rotations import (
     vector_norms,
 )
 from slameval.core.stats import ErrorStats, error_stats
-from slameval.core.time_offset import OffsetOptions, TimeOffset
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.clock_and_body import prepare
 from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
@@ -62,6 +61,8 @@ from slameval.metrics.velocity import (
 
 if TYPE_CHECKING:
     from slameval.core.extrinsic import Extrinsic
+    from slameval.core.nees import Nees
+    from slameval.core.time_offset import TimeOffset
 
 
 @dataclass(frozen=True)
@@ -254,6 +255,8 @@ def ape(
     est_a = alignment.apply(est_m)
     nees_found = None
     if est_a.has_covariances:
+        from slameval.core.nees import nees  # only for an estimate with covariances
+
         nees_found = nees(ref_m, est_a, alignment.rotation, alignment.scale)
     coverage = trajectory_coverage(ref, est, info, sync)
     if o.project_to_plane is not None:

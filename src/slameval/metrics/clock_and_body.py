@@ -11,11 +11,12 @@ from typing import TYPE_CHECKING
 
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import ResultWarning
-from slameval.core.time_offset import OffsetOptions, TimeOffset, estimate_time_offset
+from slameval.core.offset_options import OffsetOptions
 from slameval.core.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from slameval.core.extrinsic import Extrinsic
+    from slameval.core.time_offset import TimeOffset
 
 OFFSET_FITS = ("se3", "sim3", "posyaw")
 
@@ -40,6 +41,8 @@ def prepare(ref: Trajectory, est: Trajectory, sync: SyncOptions, offset: OffsetO
     module docstring); ``method`` is the metric's alignment method."""
     found, warnings = None, []
     if offset.estimate:
+        from slameval.core.time_offset import estimate_time_offset  # only for a run that estimates it
+
         fit = method if method in OFFSET_FITS else "se3"
         found = estimate_time_offset(ref, est, offset_range=offset.range, align=fit, sync=sync)
         if found.trusted:

@@ -22,17 +22,18 @@ from slameval.core.associate import SyncArg, SyncInfo, SyncOptions, sync_options
 from slameval.core.coverage import Coverage, trajectory_coverage
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.extrinsic_options import check_extrinsic_options, estimate_extrinsic_option, extrinsic_option
+from slameval.core.offset_options import OffsetOptions
 from slameval.core.options import check_options, nested, option, with_fields
 from slameval.core.pairs import DELTA_UNITS, accumulated, pairs_by_delta
 from slameval.core.rotations import quat_conjugate, quat_multiply, quat_rotate, relative_angle
 from slameval.core.stats import ErrorStats, error_stats
-from slameval.core.time_offset import OffsetOptions, TimeOffset
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.clock_and_body import prepare
 from slameval.metrics.motion import UNITS, relation_option, relative_motion_matrix, rotation_error_matrix
 
 if TYPE_CHECKING:
     from slameval.core.extrinsic import Extrinsic
+    from slameval.core.time_offset import TimeOffset
 
 
 @dataclass(frozen=True)
