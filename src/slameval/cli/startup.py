@@ -1,7 +1,7 @@
 """Process-level start-up settings of the command line: what the console script sets for its
 own process before a command runs (never the library on its own): one OpenBLAS thread,
-the garbage collector's threshold, malloc's thresholds, the standard streams, the signals;
-and its immediate exit. Each speed setting is kept for its measured gain (said beside it),
+the garbage collector's threshold, the standard streams, the signals; and its immediate
+exit. Each speed setting is kept for its measured gain (said beside it),
 at least 5 % of a command.
 
 Signals (:func:`handle_signals`): SIGINT, SIGTERM and SIGHUP end a command with exit status
@@ -22,7 +22,6 @@ cannot write the output: ...`` with exit 2; a closed pipe (``| head``) stays a q
 
 from __future__ import annotations
 
-import ctypes
 import errno
 import gc
 import os
@@ -47,8 +46,7 @@ def settle_process() -> None:
     cycles matter, and would spend their time re-scanning the objects of numpy's and our
     imports; ``bench``, which runs for long, keeps it (after 100,000 new objects, not 700).
 
-    malloc keeps freed memory for reuse (:func:`keep_freed_memory`). The signals end the
-    command with one line (:func:`handle_signals`); the standard streams are checked
+    The signals end the command with one line (:func:`handle_signals`); the standard streams are checked
     (:func:`settle_streams`)."""
     handle_signals()
     # measured (perf/ data, ape --align se3, best of 15 interleaved): 1.33x faster at 2k poses, 1.35x at 100k
@@ -60,8 +58,6 @@ def settle_process() -> None:
     else:
         gc.disable()
     settle_streams()
-    # measured (same): CPU time 1.03-1.06x less at 2k and 100k poses, a third fewer page faults at 100k
-    keep_freed_memory()
 
 
 # --------------------------------------------------------------------------------------
@@ -333,27 +329,6 @@ def exit_now(status: int) -> NoReturn:
     except OSError:
         pass
     os._exit(status)  # measured (ape 2k poses, best of 15): 1.06x less CPU time, 1.10-1.13x less wall time
-
-
-_malloc_tuned = False
-
-
-def keep_freed_memory() -> None:
-    """Ask glibc's malloc to keep freed memory for reuse (trim threshold 64 MB, mmap threshold
-    32 MB) instead of returning it to the system after every chunk, which makes every chunk's
-    temporaries page-fault anew (a fifth of the parse time; more in virtual machines). Once per
-    process; elsewhere than glibc it does nothing. A process-wide setting, so the command line
-    makes it (for its own process), never the library on its own."""
-    global _malloc_tuned
-    if _malloc_tuned or not sys.platform.startswith("linux"):
-        return
-    _malloc_tuned = True
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-        mallopt(-1, 64 << 20)  # M_TRIM_THRESHOLD
-        mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD
-    except (OSError, AttributeError):
-        pass
 
 
 def is_console_script() -> bool:
