@@ -238,21 +238,23 @@ def test_console_script_settles_its_process(tmp_path, command, collector):
     assert r.stdout.split() == ["1", "False", *collector], r.stderr
 
 
-# the modules of the features a plain ape run does not use
+# the modules of features that an ape run imports only when it uses them (the diagnosis is on by default)
 FEATURE_MODULES = ("slameval.core.time_offset", "slameval.core.robust_fit", "slameval.core.extrinsic",
-                   "slameval.core.nees")
+                   "slameval.core.nees", "slameval.metrics.diagnosis")
+DIAGNOSIS = "slameval.metrics.diagnosis"
 
 
 @pytest.mark.parametrize("extra, covariances, brought", [
-    ((), False, set()),
-    (("--estimate-offset",), False, {"slameval.core.time_offset"}),
-    (("--robust", "huber"), False, {"slameval.core.robust_fit"}),
-    (("--estimate-extrinsic",), False, {"slameval.core.extrinsic", "slameval.core.time_offset"}),  # its offset scan
-    ((), True, {"slameval.core.nees"}),
+    ((), False, {DIAGNOSIS}),
+    (("--no-diagnosis",), False, set()),
+    (("--estimate-offset",), False, {"slameval.core.time_offset", DIAGNOSIS}),
+    (("--robust", "huber"), False, {"slameval.core.robust_fit", DIAGNOSIS}),
+    (("--estimate-extrinsic",), False, {"slameval.core.extrinsic", "slameval.core.time_offset", DIAGNOSIS}),
+    ((), True, {"slameval.core.nees", DIAGNOSIS}),
 ])
 def test_a_run_imports_only_the_features_it_uses(tmp_path, synthetic, extra, covariances, brought):
-    # a plain ape run imports no feature module it does not use (nor pyarrow, matplotlib or the
-    # bench machinery); a run that uses one imports it
+    # an ape run imports no feature module it does not use (nor pyarrow, matplotlib or the bench
+    # machinery); a run that uses one imports it
     est = synthetic("tum_estimate.txt")
     if covariances:  # ov_eval's 20 columns: the orientation, then the position covariance (upper triangles)
         rows = [line for line in Path(est).read_text().splitlines() if line and not line.startswith("#")]
@@ -260,14 +262,15 @@ def test_a_run_imports_only_the_features_it_uses(tmp_path, synthetic, extra, cov
         Path(est).write_text("".join(f"{line} 1e-4 0 0 1e-4 0 1e-4 1e-4 0 0 1e-4 0 1e-4\n" for line in rows))
     argv = ["ape", synthetic("tum_groundtruth.txt"), est, "--align", "se3", "--json", "-q", *extra]
     code = (f"import sys; from slameval.cli import main; status = main({argv!r})\n"
-            "print(status, *sorted(m for m in sys.modules if m.startswith(('slameval.core.', 'slameval.runs', "
-            "'pyarrow', 'matplotlib'))))")
+            "print(status, *sorted(m for m in sys.modules if m.startswith(('slameval.core.', 'slameval.metrics.', "
+            "'slameval.runs', 'pyarrow', 'matplotlib'))))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     out, last = r.stdout.rsplit("\n", 2)[0], r.stdout.split("\n")[-2].split()
     assert last[0] == "0", r.stderr
     assert not any(m.startswith(("slameval.runs", "pyarrow", "matplotlib")) for m in last[1:])
     assert {m for m in FEATURE_MODULES if m in last[1:]} == brought
-    assert ("nees" in json.loads(out)) == covariances
+    result = json.loads(out)
+    assert ("nees" in result) == covariances and ("diagnosis" in result) == (DIAGNOSIS in brought)
 
 
 def test_lazy_exports_are_the_public_names():

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from slameval import SyncOptions, Trajectory, ape, read_trajectory
-from slameval.metrics.diagnosis import MIN_PAIRS, diagnose
+from slameval.metrics.diagnosis import diagnose
 from slameval.metrics.diagnosis_jumps import JUMP_MEDIANS
+from slameval.metrics.diagnosis_options import MIN_PAIRS
 from slameval.metrics.inspection import inspect_trajectory
 from slameval.metrics.motion_jumps import motion_outliers
 from slameval.synthetic import RUN_KINDS, make_pair, make_run

@@ -50,7 +50,7 @@ from slameval.core.rotations import (
 from slameval.core.stats import ErrorStats, error_stats
 from slameval.core.trajectory import Trajectory
 from slameval.metrics.clock_and_body import prepare
-from slameval.metrics.diagnosis import Diagnosis, diagnose, diagnosis_option, skipped_warning
+from slameval.metrics.diagnosis_options import diagnosis_option, skipped_warning
 from slameval.metrics.motion import UNITS, rotation_error_matrix
 from slameval.metrics.velocity import (
     ape_relation_option,
@@ -63,6 +63,7 @@ if TYPE_CHECKING:
     from slameval.core.extrinsic import Extrinsic
     from slameval.core.nees import Nees
     from slameval.core.time_offset import TimeOffset
+    from slameval.metrics.diagnosis import Diagnosis
 
 
 @dataclass(frozen=True)
@@ -271,6 +272,8 @@ def ape(
     ci = None if o.ci is None else rmse_interval(errors, o.ci, o.seed)
     found, skipped = None, skipped_warning(len(errors)) if o.diagnosis else None
     if o.diagnosis and skipped is None:
+        from slameval.metrics.diagnosis import diagnose  # not for a run without the diagnosis
+
         found = diagnose(ref_m, est_a, errors, align=o.align.method, relation=o.relation,
                          time_origin_ns=first_stamp(ref),
                          tracking_gaps_s=coverage.gaps if coverage.basis == "time" else ())

@@ -53,12 +53,8 @@ the moving windows come from :mod:`slameval.metrics.windows` and the result type
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from slameval.core.errors import ResultWarning
-from slameval.core.options import option
 from slameval.core.rotations import quat_conjugate, quat_log, quat_multiply, vector_norms
 from slameval.core.stats import median
 from slameval.core.timestamps import median_period
@@ -78,26 +74,11 @@ from slameval.metrics.diagnosis_results import Diagnosis, Drift, ErrorTrend, Exp
 from slameval.metrics.windows import moving_mean, poses_per, variance, window_bounds
 
 # what ape imports from here (Diagnosis: the result, from diagnosis_results)
-__all__ = ["MIN_PAIRS", "Diagnosis", "diagnose", "diagnosis_option", "skipped_warning"]
+__all__ = ["Diagnosis", "diagnose"]
 
-MIN_PAIRS = 50  # fewer matched pairs: no diagnosis (diagnosis_skipped)
 HOLE_PERIODS, HOLE_S = 10.0, 1.0  # a step over max(10 median intervals, 1 s) spans a stretch without pairs
 SLOW_WINDOW_S = 1.0  # the slow part: the moving mean over 1 s ...
 SLOW_WINDOW_M = 1.0  # ... or over 1 m of the reference's path without stamps
-
-
-def diagnosis_option() -> Any:
-    """The ``diagnosis`` option of ape (the command line offers ``--no-diagnosis``)."""
-    return option(True, "say what kind of error it is: drift, jumps or noise (see slameval.metrics.diagnosis)",
-                  group="diagnosis")
-
-
-def skipped_warning(n_pairs: int) -> ResultWarning | None:
-    """``diagnosis_skipped`` when ``n_pairs`` is below MIN_PAIRS (else None)."""
-    if n_pairs >= MIN_PAIRS:
-        return None
-    return ResultWarning("diagnosis_skipped", f"no diagnosis: {n_pairs} matched pairs, fewer than the {MIN_PAIRS} it "
-                         "needs to tell jumps, drift and noise apart", n_pairs=n_pairs, min_pairs=MIN_PAIRS)
 
 
 def diagnose(ref: Trajectory, est_aligned: Trajectory, errors: np.ndarray | None = None, *, align: str,
