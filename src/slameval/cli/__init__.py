@@ -22,7 +22,10 @@ import warnings  # noqa: E402
 from typing import Any, NoReturn  # noqa: E402
 
 from slameval.core.errors import SlamevalError, SlamevalWarning  # noqa: E402
+from slameval.output.markup import plain_text  # noqa: E402
+from slameval.output.progress import is_quiet, set_quiet  # noqa: E402
 from slameval.process_state import STATE  # noqa: E402
+from slameval.version import __version__  # noqa: E402
 
 COMMANDS = {
     "ape": "absolute pose error (ATE)",
@@ -70,8 +73,6 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser of ``command`` alone (its module is the only one imported), so a command
     starts without building or importing the rest; None: every command (the overall help,
     an unknown command)."""
-    from slameval.version import __version__
-
     parser = _Parser(prog="slameval", description="Trajectory accuracy: ATE, RPE, KITTI, relative errors.")
     parser.add_argument("--version", action="version", version=f"slameval {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -95,10 +96,8 @@ def _command_of(argv: list[str]) -> str | None:
 
 def _format_warning(w: warnings.WarningMessage, command: str | None) -> str:
     """The one line of a warning (control characters in it shown, not obeyed)."""
-    from slameval.output.markup import plain_text
-
     if issubclass(w.category, SlamevalWarning):
-        from slameval.cli.options import with_flags
+        from slameval.cli.options import with_flags  # not at the top: cli.options takes StoreOnce from here
 
         return f"slameval: warning: {plain_text(with_flags(str(w.message), command))}"
     return f"slameval: warning: {plain_text(f'{w.category.__name__}: {w.message}')}"
@@ -115,7 +114,6 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command; its exit status (see the module). Warnings are held back and printed
     to stderr when the command succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-    from slameval.output.progress import is_quiet, set_quiet
 
     was_quiet = is_quiet()
     with warnings.catch_warnings(record=True) as caught:
@@ -216,7 +214,6 @@ def _failure(e: BaseException, argv: list[str]) -> int:
         return 128 + signum
     if isinstance(e, SlamevalError):
         from slameval.cli.options import with_flags
-        from slameval.output.markup import plain_text
 
         for error in getattr(e, "errors", None) or [e]:  # several at once (a config's): one line each
             _say(f"slameval: error: {plain_text(with_flags(str(error), _command_of(argv)))}")
@@ -238,7 +235,6 @@ def _failure(e: BaseException, argv: list[str]) -> int:
         raise e
     if os.environ.get("SLAMEVAL_DEBUG"):
         raise e
-    from slameval.output.markup import plain_text
 
     _say(f"slameval: error: internal error {type(e).__name__}: {plain_text(e)} "
          "(please report it; SLAMEVAL_DEBUG=1 shows the traceback)")

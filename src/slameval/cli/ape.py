@@ -6,6 +6,7 @@ import argparse
 
 from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
+from slameval.cli.result_checks import ResultChecks
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.output_paths import atomic_write
 from slameval.metrics.absolute import ApeOptions, ApeResult, ape
@@ -18,8 +19,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.cli.result_checks import ResultChecks
-
     options = options_from(ApeOptions, args)
     return per_estimate.run_per_estimate(args, lambda ref, est, sync: ape(ref, est, options, sync=sync),
                                          save_errors, render, options_from(ResultChecks, args))

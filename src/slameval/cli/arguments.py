@@ -9,11 +9,14 @@ from typing import TYPE_CHECKING, Any
 
 from slameval.cli import StoreOnce
 from slameval.cli.options import add_options
+from slameval.cli.result_checks import ResultChecks
 from slameval.core.associate import SyncOptions
 from slameval.core.options import option_fields
 from slameval.core.trajectory import Trajectory
 from slameval.formats import TEXT_FORMATS
+from slameval.formats.options import PER_INPUT, ReadOptions
 from slameval.output.markup import FIGURE_TEXT_CHARS
+from slameval.output.plot_options import X_AXES, TrajectoryPlotOptions
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -48,8 +51,6 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                      help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
                           "FILE, kitti for .kitti, else tum)")
     if checks:
-        from slameval.cli.result_checks import ResultChecks
-
         add_options(p, ResultChecks, {"checks": p.add_argument_group("checks")})
 
 
@@ -70,8 +71,6 @@ def add_input_options(p: argparse.ArgumentParser, several_topics: bool = False) 
     (``ref.format`` is --ref-format, ``est.topic`` --est-topic...) and the others once
     (:func:`add_read_options`); ``several_topics``: --est-topic may repeat (one estimate per
     topic of each EST, see :func:`~slameval.cli.inputs.estimate_specs`)."""
-    from slameval.formats.options import PER_INPUT, ReadOptions
-
     g = p.add_argument_group("input")
     for role, what in (("ref", "the reference"), ("est", "the estimate(s)")):
         add_options(g, ReadOptions, only=tuple(f"{role}.{f}" for f in PER_INPUT), prefix=f"{role}.",
@@ -100,8 +99,6 @@ def add_read_options(g: argparse._ArgumentGroup) -> None:
     """The reading options set once for every input (:class:`~slameval.formats.options.ReadOptions`:
     --duplicates, --ignore-covariances, --use-record-time) and --drop-duplicates, the older
     name of --duplicates first."""
-    from slameval.formats.options import PER_INPUT, ReadOptions
-
     add_options(g, ReadOptions, only=tuple(o.name for o in option_fields(ReadOptions) if o.name not in PER_INPUT))
     g.add_argument("--drop-duplicates", action=_AliasOnce, dest="duplicates", const="first",
                    help="the same as --duplicates first")
@@ -111,8 +108,6 @@ def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGr
     """The input group of the one-input commands (info, convert): every reading option
     (:class:`~slameval.formats.options.ReadOptions`) by its own name (--format, --topic...);
     returns it for more options."""
-    from slameval.formats.options import PER_INPUT, ReadOptions
-
     g = p.add_argument_group("input")
     add_options(g, ReadOptions, only=PER_INPUT)
     add_read_options(g)
@@ -120,8 +115,6 @@ def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGr
 
 
 def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
-    from slameval.output.plot_options import X_AXES, TrajectoryPlotOptions
-
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv",

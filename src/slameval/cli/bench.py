@@ -9,6 +9,9 @@ import sys
 
 from slameval.cli import arguments
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import atomic_write, check_paths
+from slameval.output.markup import plain_text
+from slameval.output.progress import is_quiet, set_quiet
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -98,8 +101,6 @@ def output_format(path: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.output.progress import is_quiet, set_quiet
-
     before = is_quiet()
     if args.quiet:
         set_quiet(True)
@@ -110,8 +111,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from slameval.formats.output_paths import check_paths
-    from slameval.output.markup import plain_text
     from slameval.runs import load_config, run_bench
     from slameval.runs.bench_tables import render
     from slameval.runs.dask_cluster import check_scheduler, check_timeout
@@ -155,7 +154,6 @@ def _run(args: argparse.Namespace) -> int:
                 if w not in seen:
                     seen.add(w)
                     print(f"slameval: warning: {plain_text(w)}", file=sys.stderr)
-    from slameval.formats.output_paths import atomic_write
 
     for path, fmt in formats:
         atomic_write(path, render(results, fmt, args.stat, args.cell, args.digits))

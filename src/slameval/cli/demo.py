@@ -9,6 +9,7 @@ import sys
 from slameval.cli import ape as ape_cli
 from slameval.core.errors import SlamevalError
 from slameval.formats import write_trajectory
+from slameval.formats.output_paths import check_paths, is_stdout
 from slameval.metrics.absolute import ape
 from slameval.output.markup import plain_text
 from slameval.synthetic import make_pair
@@ -29,8 +30,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.output_paths import check_paths, is_stdout
-
     if not MIN_POSES <= args.poses <= MAX_POSES:
         raise SlamevalError(f"--poses must be {MIN_POSES} .. {MAX_POSES} (the ground truth has 5 times as many), "
                             f"got {args.poses}")

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import os
 
+from slameval.cli import COMMANDS
+
 EVO_FORMATS = ("tum", "kitti", "euroc", "bag", "bag2", "mcap")
 # the commands whose first word is a trajectory (where evo's take the format first)
 TRAJECTORY_COMMANDS = ("ape", "rpe", "kitti", "rel", "offset", "info", "convert", "plot")
@@ -208,8 +210,6 @@ def evo_hint(argv: list[str], refused: bool) -> str | None:
     """The one line saying ``argv``'s evo words (see the module) in slameval's, or None when it
     has none. ``refused``: argparse refused ``argv``, whose flags are then read too (otherwise
     only a format word first and an evo command name count)."""
-    from slameval.cli import COMMANDS
-
     at = next((i for i, word in enumerate(argv) if not word.startswith("-")), None)
     if at is None:
         return None

@@ -10,6 +10,8 @@ import sys
 import time
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import atomic_write, check_paths
+from slameval.output.markup import csv_text, markdown_grid
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -37,8 +39,6 @@ def _labels(d: dict) -> str:
 
 
 def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
-    from slameval.output.markup import csv_text, markdown_grid
-
     if fmt == "json":
         json.dump(objs, sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
@@ -52,7 +52,6 @@ def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.cli.bench import check_count, check_digits, parse_labels
-    from slameval.formats.output_paths import atomic_write, check_paths
     from slameval.runs.bench_tables import fmt
     from slameval.runs.history import History
 

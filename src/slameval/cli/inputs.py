@@ -14,7 +14,9 @@ from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.options import build_options, option_fields
 from slameval.core.trajectory import Trajectory
-from slameval.formats import read_trajectory
+from slameval.formats import default_label, detect_format, read_trajectory
+from slameval.formats.options import PER_INPUT, ReadOptions
+from slameval.formats.output_paths import safe_filename
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -30,8 +32,6 @@ def read_options(args: argparse.Namespace, role: str | None = None, **changes: A
     commands) as parsed by :func:`~slameval.cli.arguments.add_input_options` or
     :func:`~slameval.cli.arguments.add_single_input_options`,
     with ``changes`` (one --est-topic of several)."""
-    from slameval.formats.options import PER_INPUT, ReadOptions
-
     prefix = "" if role is None else role + "."
     values = {o.name: getattr(args, (prefix if o.name in PER_INPUT else "") + o.name)
               for o in option_fields(ReadOptions)}
@@ -46,8 +46,6 @@ def load(path: str, role: str, args: argparse.Namespace, topic: str | None = Non
     """Read the input ``path`` as the ``role`` 'ref' or 'est' with that role's options (the
     bag ``topic`` given, else the role's --ref-topic / --est-topic); returns the trajectory
     and its description for the output."""
-    from slameval.formats import detect_format
-
     reading = read_options(args, role, **({} if topic is None else {"topic": topic}))
     fmt = reading.format or detect_format(path)
     topic, frames = reading.topic, reading.frames
@@ -86,9 +84,6 @@ def estimate_specs(args: argparse.Namespace) -> list[EstimateSpec]:
     (one topic, or none, is one estimate per EST). Labels: --label, once per estimate in that
     order; by default the EST's file name, ``FILE:TOPIC`` with a topic given, and the path as
     given where file names repeat. A --label count that is not the estimates' is an error."""
-    from slameval.formats import default_label
-    from slameval.formats.output_paths import safe_filename
-
     refuse_repeats(args)
     topics: list[str | None] = list(getattr(args, "est.topic", None) or [None])
     pairs = [(path, topic) for path in args.est for topic in topics]

@@ -16,8 +16,10 @@ from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
+from slameval.formats.output_paths import check_paths
 from slameval.metrics.consistency import ConsistencyOptions, ConsistencyResult, nees_consistency
 from slameval.output.markup import plain_text
+from slameval.output.progress import iterate
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -40,9 +42,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.output_paths import check_paths
-    from slameval.output.progress import iterate
-
     specs = inputs.estimate_specs(args)
     if not 1 <= args.envelope_run <= len(specs):
         raise SlamevalError(f"--envelope-run {args.envelope_run}: there are {len(specs)} runs; give 1 .. {len(specs)}")

@@ -10,6 +10,9 @@ import re
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from slameval.cli import StoreOnce
+from slameval.cli.result_checks import ResultChecks
+from slameval.core.alignment import AlignOptions
+from slameval.core.associate import SyncOptions
 from slameval.core.options import (
     OptionField,
     OptionPath,
@@ -20,6 +23,7 @@ from slameval.core.options import (
     option_paths,
     tuple_items,
 )
+from slameval.formats.options import PER_INPUT, ReadOptions
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -142,10 +146,6 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     (:class:`~slameval.formats.options.ReadOptions`) and metric options, as ``command``
     spells them: a reading option set per input (``format``) is ``--format`` for the
     one-input commands, ``--ref-format / --est-format`` for the others."""
-    from slameval.cli.result_checks import ResultChecks
-    from slameval.core.alignment import AlignOptions
-    from slameval.core.associate import SyncOptions
-    from slameval.formats.options import PER_INPUT, ReadOptions
     from slameval.metrics.consistency import ConsistencyOptions
     from slameval.metrics.registry import METRICS
 

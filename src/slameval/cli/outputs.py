@@ -13,10 +13,15 @@ import numpy as np
 
 from slameval.cli.inputs import read_options, sync_options
 from slameval.cli.options import options_from
-from slameval.core.associate import SyncOptions
+from slameval.core.associate import SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
+from slameval.core.options import options_dict
+from slameval.core.stats import to_json_text
+from slameval.core.timestamps import seconds_to_ns
 from slameval.core.trajectory import Trajectory
-from slameval.formats import TEXT_FORMATS
+from slameval.formats import TEXT_FORMATS, write_trajectory
+from slameval.formats.options import PER_INPUT
+from slameval.formats.output_paths import check_paths, is_stream, safe_filename
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -34,8 +39,6 @@ def output_files(args: argparse.Namespace, flag: str, stems: list[str], noun: st
     """The files of the per-result output ``flag`` (--save-errors, --save-results,
     --save-aligned) for the results (each a ``noun``) named ``stems`` (:func:`errors_path`);
     empty when the flag is not given. Several results and a stream (``-``) are an error."""
-    from slameval.formats.output_paths import is_stream
-
     base = getattr(args, flag.removeprefix("--").replace("-", "_"), None)
     if base is None:
         return []
@@ -54,8 +57,6 @@ def check_outputs(args: argparse.Namespace, inputs: list[tuple[str, str | None]]
     --save-errors and --save-results file each; default: one per estimate). Returns whether an
     output is the standard output (--save-errors -, --report -...): the text table then goes
     to stderr."""
-    from slameval.formats.output_paths import check_paths
-
     estimates = estimates or ["result"]
     per_result = results is not None and len(results) != len(estimates)
     outputs: list[tuple[str, str | None]] = []
@@ -92,8 +93,6 @@ def result_options(args: argparse.Namespace, result: Any) -> dict:
     """The evaluation options of ``result`` as parsed into ``args``
     (:func:`slameval.runs.saved_results.evaluation_options`: the metric's options, sync and read); a
     repeatable option (rpe's --delta) takes the result's own value."""
-    from slameval.core.options import options_dict
-    from slameval.formats.options import PER_INPUT
     from slameval.metrics.registry import METRICS
     from slameval.runs.saved_results import evaluation_options
 
@@ -135,9 +134,6 @@ def aligned_estimate(result: Any, ref: Trajectory, est: Trajectory, sync: SyncOp
     reference's clock (t + the result's sync offset, the --offset given or the --estimate-offset
     estimate), so that evaluating the file with --align none and no offset pairs the same
     poses."""
-    from slameval.core.associate import synchronize
-    from slameval.core.timestamps import seconds_to_ns
-
     moved: Trajectory = result.est_aligned
     if getattr(result, "plane", None) is not None:
         if getattr(result, "extrinsic", None) is not None:  # the estimate on the reference's body, as evaluated
@@ -155,8 +151,6 @@ def save_aligned(files: list[str], aligned: list[tuple[Trajectory, dict]], to: s
     ``files`` with its estimate's description; all are checked before the first is written: a
     format that needs what the estimate lacks (orientations; stamps, for tum and euroc) is an
     error."""
-    from slameval.formats import write_trajectory
-
     jobs = [(path, traj, aligned_format(path, info, to)) for path, (traj, info) in zip(files, aligned)]
     for (_, traj, fmt), (_, info) in zip(jobs, aligned):
         require_writable(traj, fmt, str(info["path"]))
@@ -186,8 +180,6 @@ def draw(args: argparse.Namespace, results: list, ref_info: dict, json_obj: dict
 
 
 def emit_json(obj: dict) -> None:
-    from slameval.core.stats import to_json_text
-
     sys.stdout.write(to_json_text(obj))  # built whole first: a failure prints nothing half-done
 
 
@@ -197,7 +189,6 @@ def errors_path(base: str, index: int, count: int, name: str, default_ext: str =
     result, else ``STEM_<index + 1>_<name>.EXT`` (EXT: base's, or ``default_ext``)."""
     if count == 1:
         return base
-    from slameval.formats.output_paths import safe_filename
 
     stem, ext = os.path.splitext(base)
     return f"{stem}_{index + 1}_{safe_filename(name)}{ext or default_ext}"

@@ -20,10 +20,13 @@ from slameval.cli.outputs import (
     save_results,
 )
 from slameval.cli.rendering import estimate_heading
+from slameval.cli.result_checks import check_results
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.trajectory import Trajectory
+from slameval.formats.output_paths import safe_filename
 from slameval.output.markup import plain_text
+from slameval.output.progress import iterate
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -45,9 +48,6 @@ def run_per_estimate(args: argparse.Namespace, evaluate: Evaluate | list[tuple[s
     a coverage below --min-coverage: exit 1 with one line).
 
     Each result's ``est`` is the estimate's description with its ``label``."""
-    from slameval.formats.output_paths import safe_filename
-    from slameval.output.progress import iterate
-
     variants = evaluate if isinstance(evaluate, list) else [("", evaluate)]
     if args.to is not None and args.save_aligned is None:
         raise SlamevalError(f"--to {args.to} is the format of --save-aligned: give --save-aligned FILE too")
@@ -92,7 +92,6 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
     line and gives 1."""
     if checks is None:
         return 0
-    from slameval.cli.result_checks import check_results
 
     line = check_results(results, checks)
     if line is None:

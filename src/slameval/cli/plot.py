@@ -9,6 +9,7 @@ from slameval.cli import arguments, inputs, outputs
 from slameval.cli.options import add_options, options_from
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import check_paths
 from slameval.output.plot_options import TrajectoryPlotOptions
 
 
@@ -28,7 +29,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.formats.output_paths import check_paths
     from slameval.output.figures import figure_format
     from slameval.output.trajectories import plotted_trajectories
 

@@ -10,6 +10,7 @@ import numpy as np
 from slameval.core.alignment import Alignment
 from slameval.core.associate import SyncOptions
 from slameval.core.trajectory import Trajectory
+from slameval.formats import default_label
 from slameval.output.markup import plain_text
 
 if TYPE_CHECKING:
@@ -32,8 +33,6 @@ def estimate_heading(info: dict, suffix: str = "") -> str:
     """The start of an estimate's line in a text output: where it was read (``PATH`` or
     ``PATH:TOPIC``), after its label when --label named it, then ``suffix``; as
     :func:`~slameval.output.markup.plain_text`."""
-    from slameval.formats import default_label
-
     source = f"{info['path']}:{info['topic']}" if info.get("topic") else str(info["path"])
     label = info.get("label")
     named = source if label is None or label in (source, default_label(info)) else f"{label} ({source})"

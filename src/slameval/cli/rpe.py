@@ -9,6 +9,7 @@ import argparse
 
 from slameval.cli import arguments, per_estimate, rendering
 from slameval.cli.options import options_from
+from slameval.cli.result_checks import ResultChecks
 from slameval.core.timestamps import ns_to_seconds_text
 from slameval.formats.output_paths import atomic_write
 from slameval.metrics.motion import RELATION_TITLES
@@ -21,8 +22,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.cli.result_checks import ResultChecks
-
     deltas = args.delta if args.delta is not None else [RpeOptions.delta]
     options = [options_from(RpeOptions, args, delta=d) for d in deltas]
     checks = options_from(ResultChecks, args)

@@ -7,12 +7,17 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
+from slameval.cli.options import add_options, command_flag
+from slameval.core.errors import SlamevalError
+from slameval.core.options import OptionError, option_fields, option_paths
+from slameval.formats.output_paths import check_paths
+from slameval.output.markup import FIGURE_TEXT_CHARS
+
 if TYPE_CHECKING:
     from slameval.runs.robustness import RobustnessOptions
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
-    from slameval.output.markup import FIGURE_TEXT_CHARS
     from slameval.runs.saved_tables import FORMATS
 
     p.add_argument("results", metavar="RESULT", nargs="+",
@@ -25,8 +30,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--digits", type=int, default=4, metavar="N", help="significant digits, 1..17 (default 4)")
     p.add_argument("--plot", metavar="FILE",
                    help="draw the error curves, box plots and histograms into FILE (.png, .pdf or .svg)")
-    from slameval.cli.options import add_options
-    from slameval.core.options import option_fields
     from slameval.runs.robustness import RobustnessOptions
 
     g = p.add_argument_group("robustness scores of the ape results (shown with --robustness or any of these "
@@ -41,9 +44,6 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
     """The RobustnessOptions of the flags given (the others their defaults), or None when
     neither --robustness nor any of its flags was given."""
-    from slameval.cli.options import command_flag
-    from slameval.core.errors import SlamevalError
-    from slameval.core.options import OptionError, option_fields, option_paths
     from slameval.runs.robustness import RobustnessOptions
 
     fields = option_fields(RobustnessOptions)
@@ -60,8 +60,6 @@ def robustness_options(args: argparse.Namespace) -> RobustnessOptions | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from slameval.core.errors import SlamevalError
-    from slameval.formats.output_paths import check_paths
     from slameval.runs.bench_tables import check_digits
     from slameval.runs.result_files import load_result
     from slameval.runs.saved_tables import is_ate_result, labels_of, render, write_table_figure

@@ -37,9 +37,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import atomic_write, check_output
 from slameval.output.box_panels import distribution_panel, grouped_boxes, legend_patches, rpe_delta_panel
 from slameval.output.markup import figure_text
 from slameval.output.plot_options import PLOT_MODES, X_AXES
+from slameval.output.progress import Progress
 from slameval.output.series_panels import breakdown_panels, error_panel
 from slameval.output.trajectory_panel import estimate_colour, trajectory_panel
 from slameval.output.view import (
@@ -53,6 +55,7 @@ from slameval.output.view import (
     sub_lengths,
     views_of,
 )
+from slameval.version import __version__
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -97,9 +100,6 @@ def plot_results(results: list, path: str, *, mode: str = "xy", x_axis: str = "t
 def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet: bool = False) -> Figure:
     """The figure ``draw()`` makes, written to ``path`` (.png, .pdf, .svg) atomically, with a
     progress bar; the path is checked before the work of drawing. Returns the Figure."""
-    from slameval.formats.output_paths import atomic_write, check_output
-    from slameval.output.progress import Progress
-
     fmt = figure_format(path)
     check_output(path, "the figure")
     with Progress(2, f"drawing {os.path.basename(path)}", not quiet) as bar:
@@ -115,8 +115,6 @@ def write_figure(path: str, draw: Callable[[], Figure], *, dpi: int = DPI, quiet
 def figure_metadata(fmt: str) -> dict:
     """The metadata a figure file of format ``fmt`` records: slameval and its version as the
     creator (PNG ``Software``, PDF and SVG ``Creator``)."""
-    from slameval.version import __version__
-
     creator = f"slameval {__version__}"
     if fmt == "png":
         return {"Software": creator}

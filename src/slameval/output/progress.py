@@ -22,6 +22,7 @@ import time
 from collections.abc import Iterable, Iterator, Sized
 from typing import IO, Any, TypeVar
 
+from slameval.output.markup import plain_text
 from slameval.process_state import STATE
 
 T = TypeVar("T")
@@ -39,8 +40,6 @@ def is_quiet() -> bool:
 def _shown(label: str) -> str:
     """``label`` with its control characters shown (a file name in it: no ESC reaches the
     terminal); markup imported only once a bar is made, not with this module at every start."""
-    from slameval.output.markup import plain_text
-
     return plain_text(label)
 
 

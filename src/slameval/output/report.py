@@ -24,6 +24,7 @@ from __future__ import annotations
 from typing import Any
 
 from slameval.output.markup import esc
+from slameval.output.progress import Progress
 from slameval.output.report_cells import to_jsonable
 from slameval.output.report_data import payload_of
 from slameval.output.report_kinds import KINDS
@@ -45,8 +46,6 @@ def write_report(results: list, path: str, *, ref_info: dict | None = None, argv
 def render_report(results: list, *, ref_info: dict | None = None, argv: list[str] | None = None,
                   title: str | None = None, quiet: bool = False, json_obj: dict | None = None) -> str:
     """The HTML text of the report (see :func:`write_report`)."""
-    from slameval.output.progress import Progress
-
     figs = views_of(results)
     with Progress(3, "writing the report", not quiet) as bar:
         hashes = input_hashes(ref_info, results)

@@ -21,15 +21,16 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.formats import file_sha256
+from slameval.formats.output_paths import atomic_write, check_output
 from slameval.output.markup import esc, page
 from slameval.output.report_cells import cell, flatten_json, num_text
+from slameval.version import __version__
 
 
 def write_page(path: str, render: Callable[[], str]) -> None:
     """The page ``render()`` makes, written to ``path`` atomically; the path is checked before
     the work of rendering it."""
-    from slameval.formats.output_paths import atomic_write, check_output
-
     if not path:
         raise SlamevalError("--report needs a file name")
     check_output(path, "the report")
@@ -47,8 +48,6 @@ def report_page(title: str, header: list[str], sections: list[str], payload: dic
     section (``argv``: the command line, None from Python), then the tooltip, the data the
     script draws (``payload``), the JSON shown (``raw``) and the script, under a CSP that
     admits only these inline script and style."""
-    from slameval.version import __version__
-
     js, css = _asset("report.js"), _asset("report.css")
     csp = (f"default-src 'none'; script-src {_csp_hash(js)}; style-src {_csp_hash(css)}; img-src data:; "
            "base-uri 'none'; form-action 'none'")
@@ -114,8 +113,6 @@ def input_hashes(ref_info: dict | None, results: list) -> dict[str, str | None]:
 
 def sha256_of(path: str) -> str | None:
     """sha256 of an input (a file, or a ROS 2 bag folder), or None when it cannot be read."""
-    from slameval.formats import file_sha256
-
     try:
         return file_sha256(path) if os.path.exists(path) else None
     except OSError:

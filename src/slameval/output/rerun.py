@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import atomic_write, check_output
 from slameval.output.markup import md_text
 from slameval.output.view import decimate_indices, display_origin, origin_note, views_of
 
@@ -110,8 +111,6 @@ def recording_bytes(results: list, ref_info: dict | None = None) -> bytes:
 def write_rrd(path: str, results: list, ref_info: dict | None = None) -> None:
     """Write the Rerun recording of ``results`` [(result, est_info), ...] (ape, rpe, kitti or
     rel; see the module) to ``path`` atomically; it passes ``rerun rrd verify``."""
-    from slameval.formats.output_paths import atomic_write
-
     check_rrd_output(path)
     atomic_write(path, recording_bytes(results, ref_info))
 
@@ -122,7 +121,6 @@ def check_rrd_output(path: str) -> None:
     imported: importing rerun takes a while)."""
     import importlib.util
 
-    from slameval.formats.output_paths import check_output
 
     if not path:
         raise SlamevalError("--rerun needs a file name")

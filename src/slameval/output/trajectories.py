@@ -21,6 +21,7 @@ from slameval.core.alignment import Alignment, align_with
 from slameval.core.alignment import first_stamp as reference_start
 from slameval.core.associate import SyncInfo, SyncOptions, synchronize
 from slameval.core.errors import SlamevalError
+from slameval.core.rotations import euler_sxyz
 from slameval.core.trajectory import Trajectory
 from slameval.output.markup import figure_text
 from slameval.output.plot_options import TRAJECTORY_MODES, TrajectoryPlotOptions
@@ -136,8 +137,6 @@ def series_of(item: PlottedTrajectory, t0_ns: int | None) -> dict[str, np.ndarra
     """What is drawn over time of one trajectory: ``t`` (s since ``t0_ns``, or the pose
     index without stamps), ``x``, ``y``, ``z`` (m) and, with orientations, ``roll``,
     ``pitch``, ``yaw`` (deg, static x-y-z Euler angles of the orientation)."""
-    from slameval.core.rotations import euler_sxyz
-
     t = item.trajectory
     if t.stamps_ns is not None and t0_ns is not None:
         x = (t.stamps_ns - t0_ns) / 1e9

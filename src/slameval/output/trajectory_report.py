@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from slameval.output.markup import esc, header_cells, plain_text
+from slameval.output.progress import Progress
 from slameval.output.report_cells import CURVE_POINTS, cell, to_jsonable
 from slameval.output.report_data import TRAJECTORY_POINTS, b64, breaks_data, stamps_data
 from slameval.output.report_page import VIEWS_SECTION, input_hashes, inputs_section, report_page, write_page
@@ -23,7 +24,6 @@ def write_trajectory_report(plotted: Any, path: str, *, argv: list[str] | None =
 
 def render_trajectory_report(plotted: Any, *, argv: list[str] | None = None, quiet: bool = False) -> str:
     """The HTML text of :func:`write_trajectory_report`."""
-    from slameval.output.progress import Progress
     from slameval.output.trajectories import CURVES, curve, curve_label, first_stamp, series_of, shown_origin
 
     items = plotted.all

@@ -22,9 +22,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.core.rotations import vector_norms
+from slameval.core.rotations import euler_sxyz, vector_norms
 from slameval.core.timestamps import median_period
 from slameval.metrics.diagnosis_results import largest
+from slameval.metrics.motion import RELATION_TITLES, relative_motion_matrix
 from slameval.output.plot_options import X_AXES
 
 if TYPE_CHECKING:
@@ -215,8 +216,6 @@ def _rel_view(res: RelResult, info: dict, label: str) -> View:
 
 
 def _ape_titles(first: ApeResult | RpeResult, views: list[View], extra: str = "") -> Figures:
-    from slameval.metrics.motion import RELATION_TITLES
-
     title = f"{first.metric.upper()} {RELATION_TITLES[first.relation]} ({first.unit})" + extra
     return Figures(first.metric, title, first.unit, first.alignment.title, title, views)
 
@@ -474,9 +473,6 @@ def rpe_breakdown(result: RpeResult) -> dict[str, np.ndarray]:
     the pair's first pose (its norm is the trans error); ``roll``, ``pitch``, ``yaw`` (deg), the
     static x-y-z Euler angles (:func:`~slameval.core.rotations.euler_sxyz`) of the rotation
     error R(inv(G_i) G_j)^T R(inv(E_i) E_j), each in (-180, 180]."""
-    from slameval.core.rotations import euler_sxyz
-    from slameval.metrics.motion import relative_motion_matrix
-
     i, j = result.first, result.second
     ref_r, ref_t = relative_motion_matrix(result.ref, i, j)
     est_r, est_t = relative_motion_matrix(result.est_aligned, i, j)

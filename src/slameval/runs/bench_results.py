@@ -14,6 +14,7 @@ from slameval.runs.metric_specs import MetricSpec
 from slameval.runs.outcome import Outcome
 from slameval.runs.robustness import RobustnessOptions, Scores, is_ate_metric, scores_of
 from slameval.runs.trials import Summary, summarize
+from slameval.version import __version__
 
 FORMAT_TAG = "slameval-bench-results"
 FORMAT_VERSION = 1
@@ -66,8 +67,6 @@ class BenchResults:
                 for spec in self.metrics if is_ate_metric(spec)}
 
     def to_json(self) -> dict:
-        from slameval.version import __version__
-
         return {
             "format": FORMAT_TAG,
             "format_version": FORMAT_VERSION,

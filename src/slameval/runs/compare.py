@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from slameval.core.errors import SlamevalError
 from slameval.formats.text.source import special_file_kind
 from slameval.metrics.registry import METRICS
+from slameval.output.markup import markdown_grid, md_text
 from slameval.runs.bench_results import FORMAT_TAG
 from slameval.runs.evo_results import is_zip, load_evo_result
 from slameval.runs.saved_results import (
@@ -228,7 +229,6 @@ def _natural(s: str):
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
-    from slameval.output.markup import markdown_grid, md_text
     from slameval.runs.bench_tables import plus_minus
 
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]

@@ -38,6 +38,7 @@ from typing import Any
 from slameval.core.associate import SyncOptions
 from slameval.core.errors import SlamevalError
 from slameval.core.options import OptionError, check_value, flat_names, nested_fields, option_fields
+from slameval.formats import FORMATS
 from slameval.formats.options import ReadOptions, duplicates_mode
 from slameval.metrics.registry import METRICS
 from slameval.runs.document import ConfigErrors, Doc, dotted, read_doc
@@ -304,8 +305,6 @@ def _check_keys(doc: Doc, kp: tuple, body: dict, known: tuple) -> None:
 
 
 def _format(doc: Doc, kp: tuple, value) -> str | None:
-    from slameval.formats import FORMATS
-
     if value is None:
         return None
     if value not in FORMATS:

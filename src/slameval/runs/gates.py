@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.output.markup import markdown_grid
+from slameval.output.markup import xml_attr as quoteattr
 
 if TYPE_CHECKING:
     from slameval.runs.metric_specs import MetricSpec
@@ -183,7 +185,6 @@ def failed_table(checks: list[GateCheck]) -> str:
     for c in bad:
         rows.append([c.gate.text, c.metric, c.algorithm, c.sequence, c.trial,
                      "-" if c.value is None else f"{c.value:.6g}", c.message])
-    from slameval.output.markup import markdown_grid
 
     return markdown_grid(rows)
 
@@ -191,8 +192,6 @@ def failed_table(checks: list[GateCheck]) -> str:
 def junit_xml(checks: list[GateCheck], runs: list[dict], suite: str = "slameval bench", seconds: float = 0.0) -> str:
     """JUnit XML: one test case per (run, gate); without gates one per run (failed runs are
     errors). Runs concerned by no gate are still listed, as passed (or errored) runs."""
-    from slameval.output.markup import xml_attr as quoteattr
-
     cases = []
     gated = set()
     for c in checks:

@@ -30,6 +30,8 @@ from collections.abc import Iterable
 from typing import Any
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import check_folder
+from slameval.version import __version__
 
 SCHEMA_VERSION = 1
 SCHEMA = """
@@ -128,7 +130,6 @@ class History:
         self.path = path
         if not create and not os.path.exists(path):
             raise SlamevalError("no history database here (record one with slameval bench --db PATH)", path)
-        from slameval.formats.output_paths import check_folder
 
         check_folder(path, "the history")
         try:
@@ -177,8 +178,6 @@ class History:
 
     def start_bench(self, *, title: str = "", config: str | None = None, argv: list[str] | None = None,
                     labels: dict | None = None, n_runs: int | None = None) -> int:
-        from slameval.version import __version__
-
         with self.transaction():
             cur = self.db.execute(
                 "INSERT INTO benches (created, status, title, config, argv, labels, version, host, n_runs) "
@@ -205,8 +204,6 @@ class History:
     def record(self, bench_id: int, outcomes: Iterable) -> int:
         """Store a batch of runs (outcome.Outcome or their dicts) of entry ``bench_id`` in one
         transaction; returns how many new result rows it added."""
-        from slameval.version import __version__
-
         added = 0
         now = time.time()
         with self.transaction():

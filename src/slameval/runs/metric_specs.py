@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.associate import SyncOptions
+from slameval.core.errors import warn
 from slameval.core.options import options_dict
 from slameval.metrics.registry import KINDS, METRICS, STAT_KEYS, MetricKind
 
@@ -62,7 +63,6 @@ def evaluate(spec: MetricSpec, ref, est, sync: SyncOptions) -> tuple[dict, np.nd
     SlamevalError on bad input. The result's own warnings (``alignment_degenerate``...) are
     issued as SlamevalWarnings ``CODE: message``, which the runner keeps with the run
     (``Outcome.warnings``)."""
-    from slameval.core.errors import warn
     from slameval.runs.consistency import nees_steps
 
     result = spec.metric.compute(ref, est, spec.options, sync=sync)

@@ -24,6 +24,7 @@ from slameval.runs.figures import (
     png_bytes,
     trend_figure,
 )
+from slameval.version import __version__
 
 
 def bench_page(results: BenchResults, stat: str | None = None, cell: str = "rpg", digits: int = 4,
@@ -31,7 +32,6 @@ def bench_page(results: BenchResults, stat: str | None = None, cell: str = "rpg"
     """The benchmark's report page; ``pngs`` the figures already drawn ({file name: PNG},
     :func:`~slameval.runs.figures.figure_pngs`), the others are drawn here."""
     from slameval.runs.bench_tables import grid_notes, metric_grid, title_of
-    from slameval.version import __version__
 
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)

@@ -44,8 +44,13 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.core.options import nest_flat, options_dict
+from slameval.core.stats import error_stats, to_json_text
+from slameval.core.timestamps import ns_to_float_seconds
 from slameval.formats import default_label
+from slameval.formats.output_paths import atomic_write
 from slameval.formats.text.source import read_document
+from slameval.version import __version__
 
 FORMAT_TAG = "slameval-result"
 FORMAT_VERSION = 1
@@ -90,7 +95,6 @@ class SavedResult:
         """The stamps in float64 seconds (None without timestamps)."""
         if self.stamps_ns is None:
             return None
-        from slameval.core.timestamps import ns_to_float_seconds
 
         return ns_to_float_seconds(self.stamps_ns)
 
@@ -133,7 +137,6 @@ class SavedResult:
         those the result shows (relation, delta, segment lengths, the alignment's method,
         window and robust kernel, the plane, whether an offset was estimated, the interval's
         level) over the kind's defaults."""
-        from slameval.core.options import nest_flat, options_dict
         from slameval.metrics.registry import METRICS
 
         cls = METRICS[self.kind].options
@@ -244,9 +247,6 @@ def result_document(result: Any, *, ref_info: dict | list[dict], est_info: dict 
     KittiResult or RelResult) read from the inputs ``ref_info`` / ``est_info`` (the commands'
     ``{"path", "format", "n", ...}``; lists of them, in pair order, for pooled kitti
     sequences), evaluated with ``options`` (the module's ``options``; None: not recorded)."""
-    from slameval.core.stats import error_stats
-    from slameval.version import __version__
-
     refs = ref_info if isinstance(ref_info, list) else [ref_info]
     ests = est_info if isinstance(est_info, list) else [est_info]
     if len(refs) != len(ests) or not refs:
@@ -284,9 +284,6 @@ def save_result(path: str, result: Any, *, ref_info: dict | list[dict], est_info
     order, for kitti's pooled sequences); ``argv``: the command line; ``label``: the name a
     table shows (default: the estimate's file name); ``options``: the evaluation options
     (:func:`evaluation_options`), recorded for ``compare`` and ``table``."""
-    from slameval.core.stats import to_json_text
-    from slameval.formats.output_paths import atomic_write
-
     atomic_write(path, to_json_text(result_document(result, ref_info=ref_info, est_info=est_info, argv=argv,
                                                     label=label, options=options)))
 
@@ -294,8 +291,6 @@ def save_result(path: str, result: Any, *, ref_info: dict | list[dict], est_info
 def evaluation_options(options: Any, sync: Any = None, read: Any = None) -> dict[str, Any]:
     """The ``options`` a result file records: the metric's options (an ``ApeOptions``...)
     as JSON values, with ``sync`` (``SyncOptions``) and ``read`` (``ReadOptions``) when given."""
-    from slameval.core.options import options_dict
-
     out = options_dict(options)
     if sync is not None:
         out["sync"] = options_dict(sync)
@@ -393,7 +388,6 @@ def parse_result(data: Any, path: str) -> SavedResult:
                             "in m, deg or %")
     recorded = data.get("options")
     if recorded is not None:
-        from slameval.core.options import nest_flat, options_dict
         from slameval.metrics.registry import METRICS
 
         if not isinstance(recorded, dict):

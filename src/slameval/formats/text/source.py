@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from typing import IO
 
 from slameval.core.errors import SlamevalError
+from slameval.formats.output_paths import sweep
 from slameval.process_state import STATE
 
 FIRST_BYTES = 1 << 16  # the first look at a file: what binary detection sees
@@ -193,7 +194,6 @@ def _named_temporary(suffix: str = "") -> IO[bytes]:
     so that the next process that spools removes it when this one was killed (SIGKILL leaves it)."""
     import tempfile
 
-    from slameval.formats.output_paths import sweep
 
     folder = tempfile.gettempdir()
     sweep(folder, SPOOL_PREFIX, SPOOL_SUFFIXES)
