@@ -17,7 +17,9 @@ from slameval.formats.text.source import special_file_kind
 from slameval.metrics.registry import METRICS
 from slameval.output.markup import markdown_grid, md_text
 from slameval.runs.bench_results import FORMAT_TAG
+from slameval.runs.bench_tables import plus_minus
 from slameval.runs.evo_results import is_zip, load_evo_result
+from slameval.runs.patterns import natural_key
 from slameval.runs.saved_results import (
     SavedResult,
     interval,
@@ -223,14 +225,10 @@ def _joined(*notes: str) -> str:
 
 
 def _natural(s: str):
-    from slameval.runs.patterns import natural_key
-
     return natural_key(s)
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:
-    from slameval.runs.bench_tables import plus_minus
-
     rows = [["algorithm", "sequence", "trial", "value", "baseline", "current", "change", "%", "status", "note"]]
     for c in changes:
         if only_changes and c.status == "same":

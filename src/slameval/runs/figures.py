@@ -19,7 +19,9 @@ import numpy as np
 from slameval.core.errors import SlamevalError
 from slameval.formats.output_paths import atomic_write, safe_filename
 from slameval.output.markup import figure_text
+from slameval.output.view import box_summary
 from slameval.runs.bench_results import BenchResults
+from slameval.runs.bench_tables import default_stat
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -79,8 +81,6 @@ def box_range(results: BenchResults, metrics: list[str]) -> tuple[float, float] 
     """The one value scale of the box plots of ``metrics`` on every sequence: from the lowest
     to the highest whisker (1.5 IQR, as drawn; outliers are not), with a 5 % margin; None
     without a finite error."""
-    from slameval.output.view import box_summary
-
     lo, hi = np.inf, -np.inf
     for metric in metrics:
         for seq, _ in results.sequences:
@@ -200,8 +200,6 @@ def results_label(results: BenchResults, sequence: str) -> str:
 
 
 def overview_figure(results: BenchResults, metric: str, stat: str | None = None) -> Figure:
-    from slameval.runs.bench_tables import default_stat
-
     spec = next(m for m in results.metrics if m.name == metric)
     key = default_stat(spec, stat)
     n_s, n_a = len(results.sequences), len(results.algorithms)

@@ -12,6 +12,7 @@ from typing import Any
 from slameval.formats.output_paths import atomic_write
 from slameval.output.plain_page import Block, Figure, Heading, Note, PlainPage, Section, Table
 from slameval.runs.bench_results import BenchResults
+from slameval.runs.bench_tables import grid_notes, metric_grid, robustness_grid, robustness_title, title_of
 from slameval.runs.figures import (
     box_figure,
     box_png_name,
@@ -24,6 +25,7 @@ from slameval.runs.figures import (
     png_bytes,
     trend_figure,
 )
+from slameval.runs.robustness import describe
 from slameval.version import __version__
 
 
@@ -31,8 +33,6 @@ def bench_page(results: BenchResults, stat: str | None = None, cell: str = "rpg"
                argv: list[str] | None = None, pngs: dict[str, bytes] | None = None) -> PlainPage:
     """The benchmark's report page; ``pngs`` the figures already drawn ({file name: PNG},
     :func:`~slameval.runs.figures.figure_pngs`), the others are drawn here."""
-    from slameval.runs.bench_tables import grid_notes, metric_grid, title_of
-
     title = results.title or "slameval benchmark"
     n = len(results.outcomes)
     meta = [f"slameval {__version__}", time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(results.created)),
@@ -94,9 +94,6 @@ def robustness_blocks(results: BenchResults, digits: int = 4) -> list[Block]:
     """The report's robustness section (the config's ``robustness:`` key; nothing without it):
     per ATE metric the table of :func:`slameval.runs.bench_tables.robustness_grid`, how it is
     computed, and the cumulative error curve of each algorithm over all its runs."""
-    from slameval.runs.bench_tables import robustness_grid, robustness_title
-    from slameval.runs.robustness import describe
-
     options = results.robustness
     if options is None:
         return []
