@@ -251,7 +251,7 @@ DIAGNOSIS = "slameval.metrics.diagnosis"
     (("--robust", "huber"), False, {"slameval.core.robust_fit", DIAGNOSIS}),
     (("--estimate-extrinsic",), False, {"slameval.core.extrinsic", "slameval.core.time_offset", DIAGNOSIS}),
     ((), True, {"slameval.core.nees", DIAGNOSIS}),
-])
+], ids=["plain", "no-diagnosis", "estimate-offset", "robust", "estimate-extrinsic", "covariances"])
 def test_a_run_imports_only_the_features_it_uses(tmp_path, synthetic, extra, covariances, brought):
     # an ape run imports no feature module it does not use (nor pyarrow, matplotlib or the bench
     # machinery); a run that uses one imports it
@@ -265,12 +265,26 @@ def test_a_run_imports_only_the_features_it_uses(tmp_path, synthetic, extra, cov
             "print(status, *sorted(m for m in sys.modules if m.startswith(('slameval.core.', 'slameval.metrics.', "
             "'slameval.runs', 'pyarrow', 'matplotlib'))))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.count("\n") >= 2, r.stderr
     out, last = r.stdout.rsplit("\n", 2)[0], r.stdout.split("\n")[-2].split()
     assert last[0] == "0", r.stderr
     assert not any(m.startswith(("slameval.runs", "pyarrow", "matplotlib")) for m in last[1:])
     assert {m for m in FEATURE_MODULES if m in last[1:]} == brought
     result = json.loads(out)
     assert ("nees" in result) == covariances and ("diagnosis" in result) == (DIAGNOSIS in brought)
+
+
+@pytest.mark.parametrize("argv", [["history", "--help"], ["history", "--limit", "x"], ["compare"]], ids=" ".join)
+def test_commands_that_need_no_numpy_do_not_import_it(argv):
+    # the history and compare commands, their errors included (an error names its options through
+    # cli.options), read JSON and SQLite only: numpy's import would be most of their time
+    code = (f"import sys, contextlib, io; from slameval.cli import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
+            f"    try: status = main({argv!r})\n"
+            f"    except SystemExit as e: status = e.code\n"
+            "print(status, 'numpy' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["0" if "--help" in argv else "2", "False"], r.stderr
 
 
 def test_lazy_exports_are_the_public_names():

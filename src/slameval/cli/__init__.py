@@ -114,7 +114,6 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command; its exit status (see the module). Warnings are held back and printed
     to stderr when the command succeeds; a failing command prints its one error line only."""
     argv = sys.argv[1:] if argv is None else argv
-
     was_quiet = is_quiet()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -162,7 +161,7 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
     try:
         args = parser.parse_args(argv)
     except SlamevalError:
-        from slameval.cli.evo_hints import evo_hint
+        from slameval.cli.evo_hints import evo_hint  # only for a refused command line (and a cycle)
 
         hint = evo_hint(argv, refused=True)
         if hint is None:
@@ -213,7 +212,7 @@ def _failure(e: BaseException, argv: list[str]) -> int:
         _say(startup.signal_line(signum))
         return 128 + signum
     if isinstance(e, SlamevalError):
-        from slameval.cli.options import with_flags
+        from slameval.cli.options import with_flags  # not at the top: cli.options takes StoreOnce from here
 
         for error in getattr(e, "errors", None) or [e]:  # several at once (a config's): one line each
             _say(f"slameval: error: {plain_text(with_flags(str(error), _command_of(argv)))}")

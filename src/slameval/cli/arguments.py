@@ -9,14 +9,12 @@ from typing import TYPE_CHECKING, Any
 
 from slameval.cli import StoreOnce
 from slameval.cli.options import add_options
-from slameval.cli.result_checks import ResultChecks
 from slameval.core.associate import SyncOptions
 from slameval.core.options import option_fields
 from slameval.core.trajectory import Trajectory
 from slameval.formats import TEXT_FORMATS
 from slameval.formats.options import PER_INPUT, ReadOptions
 from slameval.output.markup import FIGURE_TEXT_CHARS
-from slameval.output.plot_options import X_AXES, TrajectoryPlotOptions
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -51,6 +49,8 @@ def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks
                      help="format of --save-aligned (default: the estimate's format; for a bag: euroc for a .csv "
                           "FILE, kitti for .kitti, else tum)")
     if checks:
+        from slameval.cli.result_checks import ResultChecks  # the metric commands' only (not info, convert)
+
         add_options(p, ResultChecks, {"checks": p.add_argument_group("checks")})
 
 
@@ -115,6 +115,8 @@ def add_single_input_options(p: argparse.ArgumentParser) -> argparse._ArgumentGr
 
 
 def add_output_options(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    from slameval.output.plot_options import X_AXES, TrajectoryPlotOptions  # the metric commands' only (alignment)
+
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="one JSON object on stdout")
     g.add_argument("--save-errors", metavar="FILE.csv",

@@ -10,7 +10,6 @@ import sys
 import time
 
 from slameval.core.errors import SlamevalError
-from slameval.formats.output_paths import atomic_write, check_paths
 from slameval.output.markup import csv_text, markdown_grid
 
 
@@ -52,6 +51,7 @@ def _emit(rows: list[list[str]], objs: list[dict], fmt: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from slameval.cli.bench import check_count, check_digits, parse_labels
+    from slameval.formats.output_paths import atomic_write, check_paths  # the formats package: numpy
     from slameval.runs.bench_tables import fmt
     from slameval.runs.history import History
 

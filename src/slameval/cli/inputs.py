@@ -21,8 +21,6 @@ from slameval.formats.output_paths import safe_filename
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from slameval.formats.options import ReadOptions
-
     # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
     Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
 

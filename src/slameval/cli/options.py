@@ -10,9 +10,6 @@ import re
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from slameval.cli import StoreOnce
-from slameval.cli.result_checks import ResultChecks
-from slameval.core.alignment import AlignOptions
-from slameval.core.associate import SyncOptions
 from slameval.core.options import (
     OptionField,
     OptionPath,
@@ -23,7 +20,6 @@ from slameval.core.options import (
     option_paths,
     tuple_items,
 )
-from slameval.formats.options import PER_INPUT, ReadOptions
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -146,6 +142,12 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     (:class:`~slameval.formats.options.ReadOptions`) and metric options, as ``command``
     spells them: a reading option set per input (``format``) is ``--format`` for the
     one-input commands, ``--ref-format / --est-format`` for the others."""
+    # here, not at the top: only a message that names an option needs them (and numpy with them),
+    # and every error of every command may be one (history and compare import no numpy)
+    from slameval.cli.result_checks import ResultChecks
+    from slameval.core.alignment import AlignOptions
+    from slameval.core.associate import SyncOptions
+    from slameval.formats.options import PER_INPUT, ReadOptions
     from slameval.metrics.consistency import ConsistencyOptions
     from slameval.metrics.registry import METRICS
 

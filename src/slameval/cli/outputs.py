@@ -189,6 +189,5 @@ def errors_path(base: str, index: int, count: int, name: str, default_ext: str =
     result, else ``STEM_<index + 1>_<name>.EXT`` (EXT: base's, or ``default_ext``)."""
     if count == 1:
         return base
-
     stem, ext = os.path.splitext(base)
     return f"{stem}_{index + 1}_{safe_filename(name)}{ext or default_ext}"

@@ -92,7 +92,6 @@ def apply_checks(checks: ResultChecks | None, results: list[tuple[str, Any]], co
     line and gives 1."""
     if checks is None:
         return 0
-
     line = check_results(results, checks)
     if line is None:
         return 0

@@ -39,7 +39,7 @@ def is_quiet() -> bool:
 
 def _shown(label: str) -> str:
     """``label`` with its control characters shown (a file name in it: no ESC reaches the
-    terminal); markup imported only once a bar is made, not with this module at every start."""
+    terminal)."""
     return plain_text(label)
 
 

@@ -185,7 +185,6 @@ def failed_table(checks: list[GateCheck]) -> str:
     for c in bad:
         rows.append([c.gate.text, c.metric, c.algorithm, c.sequence, c.trial,
                      "-" if c.value is None else f"{c.value:.6g}", c.message])
-
     return markdown_grid(rows)
 
 

@@ -30,7 +30,6 @@ from collections.abc import Iterable
 from typing import Any
 
 from slameval.core.errors import SlamevalError
-from slameval.formats.output_paths import check_folder
 from slameval.version import __version__
 
 SCHEMA_VERSION = 1
@@ -130,6 +129,7 @@ class History:
         self.path = path
         if not create and not os.path.exists(path):
             raise SlamevalError("no history database here (record one with slameval bench --db PATH)", path)
+        from slameval.formats.output_paths import check_folder  # the formats package: numpy, unused here
 
         check_folder(path, "the history")
         try:

@@ -95,7 +95,6 @@ class SavedResult:
         """The stamps in float64 seconds (None without timestamps)."""
         if self.stamps_ns is None:
             return None
-
         return ns_to_float_seconds(self.stamps_ns)
 
     @property

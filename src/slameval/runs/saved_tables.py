@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
+from slameval.metrics.registry import METRICS
 from slameval.output.markup import csv_text, figure_text, markdown_grid, md_text, tex_escape
 from slameval.runs.bench_tables import check_digits, csv_number, fmt
 from slameval.runs.robustness import (
@@ -67,8 +68,6 @@ def _setup(r: SavedResult) -> str:
     """What the result measured and how: its kind's description of its evaluation options
     (:attr:`MetricKind.describe <slameval.metrics.registry.MetricKind>` of
     :attr:`SavedResult.options`: relation, alignment, window, robust kernel...)."""
-    from slameval.metrics.registry import METRICS
-
     return METRICS[r.kind].describe(r.options)
 
 
