@@ -303,3 +303,15 @@ def test_config_reading_options_are_checked_by_their_fields(tmp_path, repeated_s
     with pytest.raises(ConfigErrors) as e:
         load_config(cfg)
     assert [err.message for err in e.value.errors] == [message]
+
+
+@pytest.mark.parametrize("body", ["{align_first: 2, align: se3}", "{align: se3, align_first: 2}"])
+def test_a_nested_shorthand_and_its_flat_spelling_merge_in_either_order(tmp_path, fr2, body):
+    # `align: se3` (the shorthand) and `align_first: 2` (a flat spelling) both set fields of
+    # align: neither replaces the other, whichever the config writes first
+    cfg = write(tmp_path / "b.yaml", f"""
+        sequences: {{s: {{groundtruth: {fr2['gt']}}}}}
+        algorithms: {{a: {{estimate: {fr2['orb']}}}}}
+        metrics: {{ape: {body}}}
+    """)
+    assert load_config(cfg).metrics[0].options.align == ApeOptions(align={"method": "se3", "first": 2}).align

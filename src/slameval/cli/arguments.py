@@ -5,23 +5,15 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from slameval.cli import StoreOnce
 from slameval.cli.options import add_options
 from slameval.core.associate import SyncOptions
 from slameval.core.options import option_fields
-from slameval.core.trajectory import Trajectory
 from slameval.formats import TEXT_FORMATS
 from slameval.formats.options import PER_INPUT, ReadOptions
 from slameval.output.markup import FIGURE_TEXT_CHARS
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-
-    # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
-    Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
 
 
 def add_per_estimate_arguments(p: argparse.ArgumentParser, options: type, checks: bool = False,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from slameval.cli.options import options_from
 from slameval.core.associate import SyncOptions
@@ -17,12 +17,6 @@ from slameval.core.trajectory import Trajectory
 from slameval.formats import default_label, detect_format, read_trajectory
 from slameval.formats.options import PER_INPUT, ReadOptions
 from slameval.formats.output_paths import safe_filename
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-    # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
-    Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
 
 
 def read_options(args: argparse.Namespace, role: str | None = None, **changes: Any) -> ReadOptions:

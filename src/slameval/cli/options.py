@@ -145,7 +145,6 @@ def field_flags(command: str | None = None) -> dict[str, str]:
     # here, not at the top: only a message that names an option needs them (and numpy with them),
     # and every error of every command may be one (history and compare import no numpy)
     from slameval.cli.result_checks import ResultChecks
-    from slameval.core.alignment import AlignOptions
     from slameval.core.associate import SyncOptions
     from slameval.formats.options import PER_INPUT, ReadOptions
     from slameval.metrics.consistency import ConsistencyOptions
@@ -153,7 +152,6 @@ def field_flags(command: str | None = None) -> dict[str, str]:
 
     classes = (SyncOptions, ResultChecks, ReadOptions, ConsistencyOptions, *(m.options for m in METRICS.values()))
     names = {p.path: command_flag(p) for cls in classes for p in option_paths(cls)}
-    names.update({p.path: command_flag(p) for p in option_paths(AlignOptions, "align.")})
     for role in ("ref", "est"):
         names.update({p.path: command_flag(p) for p in option_paths(ReadOptions, role + ".")})
     if command not in SINGLE_INPUT_COMMANDS:

@@ -7,7 +7,7 @@ import argparse
 import os
 import sys
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -22,14 +22,6 @@ from slameval.core.trajectory import Trajectory
 from slameval.formats import TEXT_FORMATS, write_trajectory
 from slameval.formats.options import PER_INPUT
 from slameval.formats.output_paths import check_paths, is_stream, safe_filename
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-
-    # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
-    Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
-
 
 # the per-result output files of the metric commands: flag -> the extension of a file name made per result
 PER_RESULT_OUTPUTS = {"--save-errors": ".csv", "--save-results": ".json", "--save-aligned": ".txt"}

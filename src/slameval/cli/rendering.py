@@ -3,22 +3,13 @@ warnings and the statistics table."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from slameval.core.alignment import Alignment
-from slameval.core.associate import SyncOptions
-from slameval.core.trajectory import Trajectory
 from slameval.formats import default_label
 from slameval.output.markup import plain_text
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-
-    # a metric of one pair: ``evaluate(ref, est, sync)`` -> its result
-    Evaluate = Callable[[Trajectory, Trajectory, SyncOptions], Any]
 
 
 def row_label(info: dict, suffix: str = "") -> str:

@@ -85,14 +85,17 @@ def checked_trajectory(
         low, high = np.sqrt(norm2.min()), np.sqrt(high2)
         if low < 1e-6 or max(high - 1.0, 1.0 - low) > 1e-15:
             quats_xyzw = _normalised(quats_xyzw, np.sqrt(norm2), path, line_of)
+    rotations = rotation_matrices  # the poses' rotations as matrices, made at most once below
     if orientation_cov is not None and quats_xyzw is not None and orientation_cov_frame == "world":
-        r = quat_to_matrix(quats_xyzw) if rotation_matrices is None else rotation_matrices
-        orientation_cov = np.swapaxes(r, 1, 2) @ orientation_cov @ r
+        if rotations is None:
+            rotations = quat_to_matrix(quats_xyzw)
+        orientation_cov = np.swapaxes(rotations, 1, 2) @ orientation_cov @ rotations
     if velocities is not None and velocity_frame == "body":
         if quats_xyzw is None:
             raise ValueError("body-frame velocities need orientations")
-        r = quat_to_matrix(quats_xyzw) if rotation_matrices is None else rotation_matrices
-        velocities = np.einsum("nij,nj->ni", r, velocities)
+        if rotations is None:
+            rotations = quat_to_matrix(quats_xyzw)
+        velocities = np.einsum("nij,nj->ni", rotations, velocities)
     rows = [positions, quats_xyzw, rotation_matrices, position_cov, orientation_cov, velocities]
     # strictly increasing stamps (the usual case) need nothing more
     if stamps_ns is not None and stamps_ns.size > 1 and (step := np.diff(stamps_ns)).min() <= 0:

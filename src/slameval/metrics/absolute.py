@@ -63,7 +63,7 @@ if TYPE_CHECKING:
     from slameval.core.extrinsic import Extrinsic
     from slameval.core.nees import Nees
     from slameval.core.time_offset import TimeOffset
-    from slameval.metrics.diagnosis import Diagnosis
+    from slameval.metrics.diagnosis_results import Diagnosis
 
 
 @dataclass(frozen=True)

@@ -73,8 +73,7 @@ from slameval.metrics.diagnosis_jumps import (
 from slameval.metrics.diagnosis_results import Diagnosis, Drift, ErrorTrend, Explained, NoiseLevel
 from slameval.metrics.windows import moving_mean, poses_per, variance, window_bounds
 
-# what ape imports from here (Diagnosis: the result, from diagnosis_results)
-__all__ = ["Diagnosis", "diagnose"]
+__all__ = ["Diagnosis", "diagnose"]  # Diagnosis: the result, from diagnosis_results
 
 HOLE_PERIODS, HOLE_S = 10.0, 1.0  # a step over max(10 median intervals, 1 s) spans a stretch without pairs
 SLOW_WINDOW_S = 1.0  # the slow part: the moving mean over 1 s ...

@@ -37,12 +37,6 @@ def is_quiet() -> bool:
     return STATE.quiet
 
 
-def _shown(label: str) -> str:
-    """``label`` with its control characters shown (a file name in it: no ESC reaches the
-    terminal)."""
-    return plain_text(label)
-
-
 class Progress:
     """``Progress(total, label, enabled)``: ``update(n)`` adds done work, ``set(done)`` sets
     it, ``close()`` (or leaving the ``with`` block) clears the line. ``total`` None draws a
@@ -59,7 +53,7 @@ class Progress:
         interval: float = 0.1,
     ) -> None:
         self.total = total
-        self.label = _shown(label)
+        self.label = plain_text(label)  # a file name in it: no ESC reaches the terminal
         self.done = 0.0
         self.stream = sys.stderr if stream is None else stream
         self.delay = delay
@@ -82,7 +76,7 @@ class Progress:
     def set(self, done: float, label: str | None = None) -> None:
         self.done = done
         if label is not None:
-            self.label = _shown(label)
+            self.label = plain_text(label)
         if not self.active or self._closed:
             return
         now = time.monotonic()

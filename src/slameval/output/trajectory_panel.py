@@ -54,7 +54,7 @@ def trajectory_panel(fig: Figure, spec: SubplotSpec, figs: Figures, mode: str,
     clim = colour_range(views, plot_range)
     norm = None if clim is None else Normalize(*clim)
     # a fixed --plot-range that the errors leave: the colorbar's ends say it (an arrow each way)
-    data = colour_range(views)
+    data = clim if plot_range is None else colour_range(views)
     extend = "neither" if clim is None or data is None else {
         (False, False): "neither", (True, False): "min", (False, True): "max", (True, True): "both"}[
         (data[0] < clim[0], data[1] > clim[1])]

@@ -157,7 +157,7 @@ def compare(baseline: list[dict], current: list[dict], values: list[str] | None 
     base = {key(r): r for r in baseline}
     cur = {key(r): r for r in current}
     out: list[Change] = []
-    for k in sorted(set(base) | set(cur), key=lambda k: (k[3], k[0], k[1], _natural(k[2]))):
+    for k in sorted(set(base) | set(cur), key=lambda k: (k[3], k[0], k[1], natural_key(k[2]))):
         b, c = base.get(k), cur.get(k)
         run = b or c
         assert run is not None  # k is a key of base or of cur
@@ -222,10 +222,6 @@ def _which(b: dict, c: dict) -> str:
 
 def _joined(*notes: str) -> str:
     return "; ".join(n for n in notes if n)
-
-
-def _natural(s: str):
-    return natural_key(s)
 
 
 def render(changes: list[Change], base_name: str, cur_name: str, digits: int = 4, only_changes: bool = False) -> str:

@@ -221,8 +221,9 @@ def _options(doc: Doc, keypath: tuple, raw: dict, cls: type, kind: str | None = 
             n = held[k]
             shorthand = getattr(n.cls, "SHORTHAND", None)
             if isinstance(v, str) and shorthand is not None:  # align: se3, its error said at align
-                try:
-                    out[k] = {shorthand: check_value(next(o for o in option_fields(n.cls) if o.name == shorthand), v)}
+                try:  # merged with the same field's flat spellings, in whatever order they come (as below)
+                    out[k] = {**out.get(k, {}),
+                              shorthand: check_value(next(o for o in option_fields(n.cls) if o.name == shorthand), v)}
                 except OptionError as e:
                     doc.error(kp, e.reason)
                     ok = False
