@@ -54,6 +54,7 @@ from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.extrinsic_options import given_extrinsic
 from slameval.core.rotations import (
     matrix_to_quat,
+    orthonormalize,
     quat_angle,
     quat_conjugate,
     quat_exp,
@@ -298,13 +299,20 @@ def _residuals(pb: _Problem, st: _State, d: float | None = None
     """(r_p (N, 3), r_R (N, 3), q_ref, q_E) at the state (offset ``d`` instead of the state's)."""
     p_r, q_r = pb.read(st.d if d is None else d)
     q_we = quat_premultiply(st.q_w, pb.q_e)
-    p_pred = st.scale * quat_rotate(np.broadcast_to(st.q_w, (len(pb.p_e), 4)), pb.p_e) + st.t
+    p_pred = st.scale * _rotated(st.q_w, pb.p_e) + st.t
     r_p = p_pred - p_r - quat_rotate(q_r, np.broadcast_to(st.t_x, p_r.shape))
     q_e = quat_multiply(quat_conjugate(st.q_x)[None], quat_multiply(quat_conjugate(q_r), q_we))
     return r_p, quat_log(q_e), q_r, q_e
 
 
 Residuals = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _rotated(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """R(q) p_i of the one rotation ``q`` (4,) over the points ``p`` (N, 3): by its matrix, as
+    Alignment.apply does (the fit's cost functions call this for every trial state)."""
+    rotated: np.ndarray = p @ quat_to_matrix(q[None])[0].T
+    return rotated
 
 
 def _jacobian(pb: _Problem, st: _State, with_scale: bool, at: Residuals | None = None
@@ -317,7 +325,7 @@ def _jacobian(pb: _Problem, st: _State, with_scale: bool, at: Residuals | None =
     n = len(r_p)
     k = 12 + with_scale + pb.fit_offset
     jac = np.zeros((n, 6, k))
-    srp = st.scale * quat_rotate(np.broadcast_to(st.q_w, (n, 4)), pb.p_e)
+    srp = st.scale * _rotated(st.q_w, pb.p_e)
     jac[:, :3, 0:3] = -skew(srp)
     jac[:, :3, 3:6] = np.eye(3)
     jac[:, :3, 9:12] = -quat_to_matrix(q_r)
@@ -357,12 +365,10 @@ def _start(pb: _Problem, method: str, given: tuple[np.ndarray, np.ndarray] | Non
         q_x, t_x = given
     else:
         m = quat_to_matrix(quat_multiply(quat_conjugate(q_r), quat_premultiply(q_w, pb.q_e))).sum(axis=0)
-        u, _, vt = np.linalg.svd(m)
-        fix = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-        q_x = matrix_to_quat((u @ fix @ vt)[None])[0]
+        q_x = matrix_to_quat(orthonormalize(m[None])[0])[0]  # the rotation nearest the mean
         t_x = np.zeros(3)
     # (s, t, t_x) linear in  s R p_e + t - R_ref t_x = p_ref  (s = 1 for se3, t_x fixed when given)
-    rp = quat_rotate(np.broadcast_to(q_w, (len(pb.p_e), 4)), pb.p_e)
+    rp = _rotated(q_w, pb.p_e)
     n = len(rp)
     cols = [np.broadcast_to(np.eye(3), (n, 3, 3))]
     rhs = p_r.copy()
