@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.alignment import fit_alignment
-from slameval.core.associate import SyncOptions, interpolate_at, synchronize
+from slameval.core.associate import INTERPOLATION_GAP_PERIODS, SyncOptions, interpolate_at, synchronize
 from slameval.core.errors import ResultWarning, SlamevalError
 from slameval.core.extrinsic_options import given_extrinsic
 from slameval.core.rotations import (
@@ -225,10 +225,11 @@ class _Problem:
                                     "`estimate_offset` out")
             self.ref = Trajectory(ref.positions, ref.orientations_xyzw, ref.stamps_ns)
             s, e = ref.stamps_ns, est.stamps_ns
-            self.ref_period = median_period((s - s[0]) / 1e9)
-            # the poses read off the reference where its poses are at most max_gap apart (default: 3 periods, as
-            # the interpolating association), and MARGIN_S inside its ends, which d then never leaves
-            limit_ns = seconds_to_ns(sync.max_gap if sync.max_gap is not None else 3 * self.ref_period)
+            self.ref_period = median_period(s) / 1e9  # s
+            # the poses read off the reference where its poses are at most max_gap apart (default: as the
+            # interpolating association), and MARGIN_S inside its ends, which d then never leaves
+            limit_ns = seconds_to_ns(sync.max_gap if sync.max_gap is not None
+                                     else INTERPOLATION_GAP_PERIODS * self.ref_period)
             margin_ns = max(limit_ns, seconds_to_ns(MARGIN_S))
             x = e + seconds_to_ns(sync.offset)
             nxt = np.clip(np.searchsorted(s, x), 1, len(s) - 1)
