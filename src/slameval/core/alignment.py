@@ -32,7 +32,7 @@ import numpy as np
 
 from slameval.core.conditioning import Conditioning, conditioning, degeneracy_warnings
 from slameval.core.errors import ResultWarning, SlamevalError
-from slameval.core.fits import FITTED_METHODS, MIN_PAIRS, check_pairs, fit_positions
+from slameval.core.fits import FITTED_METHODS, MIN_PAIRS, Fit, check_pairs, fit_positions
 from slameval.core.options import MAX_SECONDS, check_options, option
 from slameval.core.rotations import matrix_to_quat, quat_premultiply, quat_to_matrix
 from slameval.core.timestamps import saturating_add, seconds_to_ns
@@ -206,7 +206,7 @@ def align_origin(ref: Trajectory, est: Trajectory) -> Alignment:
                      est.positions[0].copy(), ref.positions[0].copy())
 
 
-def _fitted(method: str, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], n: int, **described: Any
+def _fitted(method: str, fit: Fit, n: int, **described: Any
             ) -> Alignment:
     """The :class:`Alignment` of a fit (R, s, mu_est, mu_ref) of ``method`` on ``n`` pairs
     (``scale``: s alone), with the fields that describe it (conditioning, robust, ...)."""

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import ResultWarning
-from slameval.core.fits import float_resolution, normalised_weights, residual_norms
+from slameval.core.fits import Fit, float_resolution, normalised_weights, residual_norms
 
 # A fit is degenerate when its poses lie closer (RMS) to a rotation axis than DEGENERACY_FACTOR
 # times the fit's residual noise, or span less than that about their centroid for the scale:
@@ -65,7 +65,7 @@ class Conditioning:
         }
 
 
-def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: tuple[np.ndarray, float, np.ndarray, np.ndarray],
+def conditioning(method: str, est: np.ndarray, ref: np.ndarray, fit: Fit,
                  weights: np.ndarray | None = None) -> Conditioning:
     """The :class:`Conditioning` of ``fit`` (R, s, mu_est, mu_ref) on the positions it used."""
     n = len(ref)

@@ -35,7 +35,7 @@ def normalised_weights(weights: np.ndarray) -> np.ndarray:
 
 
 def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.ndarray | None
-             ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+             ) -> Fit:
     """(R, s, mu_est, mu_ref) of Umeyama's closed form: argmin over (s, R, t) of
     sum w_i |ref_i - (s R est_i + t)|^2 (w_i = 1 without ``weights``).
 
@@ -67,7 +67,7 @@ def _umeyama(est: np.ndarray, ref: np.ndarray, with_scale: bool, weights: np.nda
 
 
 def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
-            ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+            ) -> Fit:
     """(R, 1, mu_est, mu_ref) of the rotation about z plus translation (no scale), (weighted)
     least squares over the positions: theta = atan2(sum w (de_x dr_y - de_y dr_x),
     sum w (de_x dr_x + de_y dr_y)) on centred positions (weighted centroids with ``weights``)."""
@@ -89,7 +89,7 @@ def _posyaw(est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
 
 
 def fit_positions(method: str, est: np.ndarray, ref: np.ndarray, weights: np.ndarray | None
-         ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+         ) -> Fit:
     if method == "posyaw":
         return _posyaw(est, ref, weights)
     return _umeyama(est, ref, method in ("sim3", "scale"), weights)
@@ -101,7 +101,7 @@ def check_pairs(method: str, n: int) -> None:
                             f"{MIN_PAIRS[method]} matched poses, got {n}")
 
 
-def residual_norms(fit: tuple[np.ndarray, float, np.ndarray, np.ndarray], est: np.ndarray, ref: np.ndarray
+def residual_norms(fit: Fit, est: np.ndarray, ref: np.ndarray
                     ) -> np.ndarray:
     """|ref_i - (s R (est_i - mu_est) + mu_ref)| of a fit (R, s, mu_est, mu_ref)."""
     rot, scale, mu_e, mu_r = fit

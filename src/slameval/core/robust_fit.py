@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from slameval.core.errors import SlamevalError
-from slameval.core.fits import fit_positions, float_resolution, residual_norms
+from slameval.core.fits import Fit, fit_positions, float_resolution, residual_norms
 from slameval.core.stats import MAD_TO_SIGMA, median
 
 # tuning constants in units of the residual scale (95 % efficiency under Gaussian noise)
@@ -83,7 +83,7 @@ def kernel_weights(kernel: str, u: np.ndarray) -> np.ndarray:
 
 
 def fit_robust(method: str, est: np.ndarray, ref: np.ndarray, kernel: str, scale_m: float | None
-               ) -> tuple[tuple[np.ndarray, float, np.ndarray, np.ndarray], np.ndarray, float, int, bool]:
+               ) -> tuple[Fit, np.ndarray, float, int, bool]:
     """Iteratively reweighted least squares: from the plain fit, weights from the residual norms
     of the current fit (:func:`kernel_weights`, c = ``scale_m`` or 1.4826 median |r_i|), the
     weighted fit again, until no weight changes by more than 1e-6 (at most 50 fits).
